@@ -1,0 +1,83 @@
+cmake_minimum_required(VERSION 3.16)
+project(tandem VERSION 0.1.0 LANGUAGES C CXX)
+
+# tandem: GP-based human-robot interaction (learn -> model -> filter -> recognise -> validate
+# -> transport). Every dependency is a Debian 12 package named in scripts/debian-packages.txt;
+# nothing is downloaded at configure or build time.
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TANDEM_WERROR "Treat compiler warnings as errors (the test build)" OFF)
+option(TANDEM_NATIVE "Optimise for the build machine's CPU (-march=native)" ON)
+option(TANDEM_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(TANDEM_BUILD_BENCHMARKS "Build the Google Benchmark targets" ON)
+
+set(TANDEM_WARNINGS -Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12 reports false "maybe-uninitialized" and "array-bounds" positives inside its own
+  # avx512fintrin.h when Eigen's AVX-512 packets are inlined into code on small fixed-size
+  # vectors (-march=native on AVX-512 machines). The ASan build checks bounds for real.
+  list(APPEND TANDEM_WARNINGS -Wno-maybe-uninitialized -Wno-array-bounds)
+endif()
+if(TANDEM_WERROR)
+  list(APPEND TANDEM_WARNINGS -Werror)
+endif()
+if(TANDEM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(TANDEM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- dependencies (build-notes §3) -------------------------------------------------------------
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
+add_library(lbfgspp::lbfgspp INTERFACE IMPORTED)
+set_target_properties(lbfgspp::lbfgspp PROPERTIES
+  INTERFACE_INCLUDE_DIRECTORIES ${LBFGSPP_INCLUDE_DIR}
+  INTERFACE_LINK_LIBRARIES Eigen3::Eigen)
+
+# ---- the library -------------------------------------------------------------------------------
+add_library(tandem SHARED
+  src/core/student_t.cpp
+  src/gp/jitter_cholesky.cpp
+  src/gp/gp_model.cpp
+  src/gp/gp_training.cpp
+  src/gp/hyper_optimizer.cpp
+  src/learn/demonstration.cpp
+  src/learn/gpmp.cpp
+)
+target_include_directories(tandem PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+
+# ---- command-line front end --------------------------------------------------------------------
+add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp)
+set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
+target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
+target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+
+install(TARGETS tandem tandem_cli
+  LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)
+install(DIRECTORY include/ DESTINATION include)
+install(DIRECTORY data/ DESTINATION share/tandem/data)
+
+# ---- tests and benchmarks ----------------------------------------------------------------------
+include(CTest)
+if(BUILD_TESTING)
+  add_subdirectory(test)
+endif()

@@ -1,0 +1,33 @@
+// tandem: command-line front end over the tandem library. Exit codes: 0 success, 1 the command
+// failed (bad input file, numerical failure), 2 usage error (unknown flag, bad flag value).
+#include <iostream>
+
+#include "commands.hpp"
+#include "tandem/core/error.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"tandem: learn, run and inspect GP models of human-robot interaction"};
+  app.set_version_flag("--version", std::string("tandem ") + TANDEM_VERSION);
+  app.require_subcommand(1);
+  auto gpmp = tandem::cli::add_gpmp_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return 2;
+  }
+  try {
+    if (app.got_subcommand("gpmp")) return gpmp();
+  } catch (const tandem::Error& e) {
+    std::cerr << "tandem: error: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "tandem: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

@@ -1,0 +1,146 @@
+#include "tandem/gp/gp_training.hpp"
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "tandem/core/error.hpp"
+#include "tandem/gp/hyper_optimizer.hpp"
+#include "tandem/gp/jitter_cholesky.hpp"
+
+namespace tandem::gp {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093454836;
+
+// Curb penalty ((v − centre)/width)^p and its derivative, added to the objective.
+double curb(double v, double centre, double width, int p, double* dv) {
+  const double u = (v - centre) / width;
+  *dv = p * std::pow(u, p - 1) / width;
+  return std::pow(u, p);
+}
+
+Eigen::VectorXd column_std(const Eigen::MatrixXd& A) {
+  const Eigen::RowVectorXd m = A.colwise().mean();
+  Eigen::VectorXd s = ((A.rowwise() - m).array().square().colwise().sum() /
+                       std::max<double>(1.0, static_cast<double>(A.rows() - 1)))
+                          .sqrt()
+                          .transpose();
+  for (Eigen::Index i = 0; i < s.size(); ++i)
+    if (!(s(i) > 1e-12)) s(i) = 1.0;  // a constant column: any length-scale, pick 1
+  return s;
+}
+
+}  // namespace
+
+double gram_nlml(const Eigen::MatrixXd& Kt, const Eigen::VectorXd& y, Eigen::MatrixXd* W) {
+  JitterCholesky fac = jitter_cholesky(Kt);
+  if (!fac.ok) return std::numeric_limits<double>::infinity();
+  const Eigen::VectorXd beta = fac.llt.solve(y);
+  if (W) {
+    *W = fac.llt.solve(Eigen::MatrixXd::Identity(Kt.rows(), Kt.cols()));
+    *W = beta * beta.transpose() - *W;
+  }
+  return 0.5 * y.dot(beta) + 0.5 * fac.log_det() + 0.5 * static_cast<double>(y.size()) * kLog2Pi;
+}
+
+double se_ard_nlml(const Eigen::MatrixXd& X, const Eigen::VectorXd& y,
+                   const Eigen::VectorXd& log_ell, double log_sf, double log_sn,
+                   Eigen::VectorXd* grad) {
+  const Eigen::Index N = X.rows(), D = X.cols();
+  const Eigen::MatrixXd K = se_ard_gram(X, X, log_ell, log_sf);
+  Eigen::MatrixXd Kt = K;
+  const double sn2 = std::exp(2.0 * log_sn);
+  Kt.diagonal().array() += sn2;
+  Eigen::MatrixXd W;
+  const double nlml = gram_nlml(Kt, y, grad ? &W : nullptr);
+  if (grad && std::isfinite(nlml)) {
+    grad->resize(D + 2);
+    // ∂K̃/∂log ℓ_d = K ∘ (x_id − x_jd)²/ℓ_d², ∂K̃/∂log α = 2K, ∂K̃/∂log σ_n = 2σ_n² I.
+    const Eigen::MatrixXd WK = W.cwiseProduct(K);
+    const Eigen::ArrayXd inv_ell2 = (-2.0 * log_ell.array()).exp();
+    for (Eigen::Index d = 0; d < D; ++d) {
+      double g = 0.0;
+      for (Eigen::Index j = 0; j < N; ++j)
+        for (Eigen::Index i = 0; i < N; ++i) {
+          const double r = X(i, d) - X(j, d);
+          g += WK(i, j) * r * r;
+        }
+      (*grad)(d) = -0.5 * g * inv_ell2(d);
+    }
+    (*grad)(D) = -WK.sum();
+    (*grad)(D + 1) = -sn2 * W.diagonal().sum();
+  }
+  return nlml;
+}
+
+GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTrainOptions& options,
+                 GpTrainReport* report) {
+  const Eigen::Index N = X.rows(), D = X.cols(), E = Y.cols();
+  require(N >= 2 && D > 0 && E > 0, "GP training: need at least 2 points, D > 0 and E > 0");
+  require(Y.rows() == N, "GP training: X has " + std::to_string(N) + " rows but Y has " +
+                             std::to_string(Y.rows()));
+  require(X.allFinite() && Y.allFinite(), "GP training: data contain NaN or Inf");
+  require(options.restarts >= 1 && options.max_iterations >= 1 && options.snr_max > 1.0 &&
+              options.ell_ratio_max > 1.0 && options.curb_power >= 2 && options.curb_power % 2 == 0,
+          "GP training: invalid options (restarts, max_iterations >= 1; snr_max, ell_ratio_max > 1; "
+          "curb_power even and >= 2)");
+
+  const Eigen::VectorXd sx = column_std(X);
+  const Eigen::VectorXd log_sx = sx.array().log().matrix();
+  const double w_ell = std::log(options.ell_ratio_max), w_snr = std::log(options.snr_max);
+  const int p = options.curb_power;
+
+  GpHyper hyper{Eigen::MatrixXd(E, D), Eigen::VectorXd(E), Eigen::VectorXd(E)};
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(E);
+  if (report) *report = GpTrainReport{};
+
+  for (Eigen::Index a = 0; a < E; ++a) {
+    if (options.constant_mean) mean(a) = Y.col(a).mean();
+    const Eigen::VectorXd y = Y.col(a).array() - mean(a);
+    double sy = std::sqrt(y.squaredNorm() / std::max<double>(1.0, static_cast<double>(N - 1)));
+    if (!(sy > 1e-12)) sy = 1e-3;  // constant targets: a small but valid scale
+
+    auto objective = [&](const Eigen::VectorXd& th, Eigen::VectorXd& g) -> double {
+      double v = se_ard_nlml(X, y, th.head(D), th(D), th(D + 1), &g);
+      if (!std::isfinite(v)) return v;
+      double dv = 0.0;
+      for (Eigen::Index d = 0; d < D; ++d) {
+        v += curb(th(d), log_sx(d), w_ell, p, &dv);
+        g(d) += dv;
+      }
+      v += curb(th(D) - th(D + 1), 0.0, w_snr, p, &dv);
+      g(D) += dv;
+      g(D + 1) -= dv;
+      return v;
+    };
+
+    // trainf.m's start, then shorter/longer length-scales with a lower/higher noise.
+    std::vector<Eigen::VectorXd> starts;
+    const double ell_factor[] = {1.0, 0.3, 3.0, 0.1, 10.0};
+    const double noise_factor[] = {0.1, 0.03, 0.3, 0.01, 0.5};
+    for (int r = 0; r < options.restarts; ++r) {
+      Eigen::VectorXd th(D + 2);
+      th.head(D) = log_sx.array() + std::log(ell_factor[r % 5]);
+      th(D) = std::log(sy);
+      th(D + 1) = std::log(sy * noise_factor[r % 5]);
+      starts.push_back(th);
+    }
+    MinimizeOptions mo;
+    mo.max_iterations = options.max_iterations;
+    const MinimizeResult res = minimize_lbfgs(objective, starts, mo);
+    require(res.ok, "GP training: no finite likelihood for output " + std::to_string(a));
+    hyper.log_ell.row(a) = res.x.head(D).transpose();
+    hyper.log_sf(a) = res.x(D);
+    hyper.log_sn(a) = res.x(D + 1);
+    if (report) {
+      report->nlml.push_back(se_ard_nlml(X, y, res.x.head(D), res.x(D), res.x(D + 1), nullptr));
+      report->iterations.push_back(res.iterations);
+      report->evaluations.push_back(res.evaluations);
+      report->converged_starts.push_back(res.converged_starts);
+    }
+  }
+  return GpModel(X, Y, std::move(hyper), std::move(mean));
+}
+
+}  // namespace tandem::gp

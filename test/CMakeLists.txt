@@ -1,0 +1,26 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary for the library (fast to link, one discovery step).
+add_executable(tandem_tests
+  core/test_student_t.cpp
+  gp/test_se_ard_kernel.cpp
+  gp/test_gp_model.cpp
+  gp/test_gp_training.cpp
+  learn/test_demonstration.cpp
+  learn/test_gpmp.cpp
+  apps/test_cli.cpp
+)
+target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_tests PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_tests PRIVATE
+  TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
+  TANDEM_CLI="$<TARGET_FILE:tandem_cli>")
+add_dependencies(tandem_tests tandem_cli)
+gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
+
+if(TANDEM_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

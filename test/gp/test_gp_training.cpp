@@ -1,0 +1,109 @@
+// (G3) and its analytic gradient against dense formulas and finite differences; type-II ML
+// recovers known hyper-parameters from data drawn from a GP (math-spec §13.4).
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+#include "tandem/core/error.hpp"
+#include "tandem/gp/gp_training.hpp"
+#include "tandem/gp/hyper_optimizer.hpp"
+#include "test_util.hpp"
+
+using namespace tandem::gp;
+
+TEST(GpTraining, NlmlMatchesDenseFormula) {
+  std::mt19937_64 rng(3);
+  const Eigen::MatrixXd X = tandem::test::randn(25, 3, rng);
+  const Eigen::VectorXd y = tandem::test::randn(25, 1, rng);
+  const Eigen::Vector3d log_ell(0.1, -0.3, 0.5);
+  Eigen::MatrixXd K = se_ard_gram(X, X, log_ell, 0.2);
+  K.diagonal().array() += std::exp(2 * -1.0);
+  const double ref = 0.5 * y.dot(K.inverse() * y) + 0.5 * std::log(K.determinant()) +
+                     12.5 * std::log(2 * M_PI);
+  EXPECT_NEAR(se_ard_nlml(X, y, log_ell, 0.2, -1.0, nullptr), ref, 1e-9);
+}
+
+TEST(GpTraining, NlmlGradientMatchesFiniteDifferences) {
+  std::mt19937_64 rng(5);
+  const Eigen::MatrixXd X = tandem::test::randn(40, 3, rng);
+  const Eigen::VectorXd y = (X.col(0).array().sin() + 0.5 * X.col(2).array()).matrix();
+  Eigen::VectorXd th(5);
+  th << 0.2, -0.1, 0.4, 0.3, -1.5;
+  auto f = [&](const Eigen::VectorXd& t, Eigen::VectorXd* g) {
+    return se_ard_nlml(X, y, t.head(3), t(3), t(4), g);
+  };
+  Eigen::VectorXd g;
+  f(th, &g);
+  for (int i = 0; i < 5; ++i) {
+    const double h = 1e-6 * std::max(1.0, std::abs(th(i)));
+    Eigen::VectorXd p = th, m = th;
+    p(i) += h;
+    m(i) -= h;
+    const double fd = (f(p, nullptr) - f(m, nullptr)) / (2 * h);
+    EXPECT_NEAR(g(i), fd, 1e-6 * std::max(1.0, std::abs(fd))) << "parameter " << i;
+  }
+}
+
+TEST(GpTraining, RecoversKnownLengthScales) {
+  // Data drawn from a GP with ℓ = (1.0, 2.5), α = 1, σ_n = 0.1 on [0, 10]².
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> u(0.0, 10.0);
+  const int N = 300;
+  Eigen::MatrixXd X(N, 2);
+  for (int i = 0; i < N; ++i) X.row(i) << u(rng), u(rng);
+  const Eigen::Vector2d ell(1.0, 2.5);
+  Eigen::MatrixXd K = se_ard_gram(X, X, ell.array().log().matrix(), 0.0);
+  K.diagonal().array() += 0.01;
+  const Eigen::MatrixXd L = K.llt().matrixL();
+  const Eigen::MatrixXd Y = L * tandem::test::randn(N, 1, rng);
+
+  GpTrainReport report;
+  const GpModel gp = train_gp(X, Y, {}, &report);
+  const Eigen::VectorXd learned = gp.hyper().log_ell.row(0).transpose().array().exp();
+  std::printf("learned ell = (%.3f, %.3f), sf = %.3f, sn = %.4f (true 1.0, 2.5, 1.0, 0.1)\n",
+              learned(0), learned(1), std::sqrt(gp.signal_var(0)), std::sqrt(gp.noise_var(0)));
+  EXPECT_NEAR(learned(0), 1.0, 0.2);
+  EXPECT_NEAR(learned(1), 2.5, 0.5);
+  EXPECT_NEAR(std::sqrt(gp.noise_var(0)), 0.1, 0.03);
+  // The optimum is a stationary point of the un-curbed (G3) (curbs are inactive here).
+  Eigen::VectorXd g;
+  Eigen::VectorXd y = Y.col(0).array() - gp.mean()(0);
+  se_ard_nlml(X, y, gp.hyper().log_ell.row(0).transpose(), gp.hyper().log_sf(0), gp.hyper().log_sn(0), &g);
+  EXPECT_LT(g.norm(), 1e-2 * std::abs(report.nlml[0]));
+}
+
+TEST(GpTraining, SnrCurbKeepsNoiseAwayFromZero) {
+  // Noise-free data would drive σ_n → 0; the curb keeps α/σ_n near snr_max or below.
+  Eigen::MatrixXd X = Eigen::VectorXd::LinSpaced(40, 0.0, 6.0);
+  Eigen::MatrixXd Y = X.array().sin().matrix();
+  GpTrainOptions opt;
+  opt.snr_max = 100.0;
+  const GpModel gp = train_gp(X, Y, opt);
+  const double snr = std::sqrt(gp.signal_var(0) / gp.noise_var(0));
+  EXPECT_LT(snr, 100.0 * 1.5);
+}
+
+TEST(GpTraining, RejectsBadInputAndOptions) {
+  EXPECT_THROW(train_gp(Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Zero(1, 1)), tandem::Error);
+  Eigen::MatrixXd X = Eigen::MatrixXd::Identity(4, 2), Y = Eigen::MatrixXd::Zero(4, 1);
+  Y(2, 0) = INFINITY;
+  EXPECT_THROW(train_gp(X, Y), tandem::Error);
+  GpTrainOptions bad;
+  bad.curb_power = 3;
+  EXPECT_THROW(train_gp(X, Eigen::MatrixXd::Zero(4, 1), bad), tandem::Error);
+}
+
+TEST(HyperOptimizer, FindsMinimumAndSurvivesInfeasibleRegions) {
+  // A quadratic with an infeasible half-space: the best finite point is kept.
+  auto f = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    if (x(0) > 5.0) return std::numeric_limits<double>::infinity();
+    g = 2.0 * (x - Eigen::Vector2d(1.0, -2.0));
+    return (x - Eigen::Vector2d(1.0, -2.0)).squaredNorm();
+  };
+  const MinimizeResult r = minimize_lbfgs(f, {Eigen::Vector2d(4.0, 4.0), Eigen::Vector2d(-3.0, 0.0)});
+  ASSERT_TRUE(r.ok);
+  EXPECT_NEAR(r.x(0), 1.0, 1e-5);
+  EXPECT_NEAR(r.x(1), -2.0, 1e-5);
+}

@@ -1,0 +1,53 @@
+#pragma once
+// Helpers shared by tandem's tests: temporary files, seeded random data, data-folder lookup.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+namespace tandem::test {
+
+/// A file with the given content in a fresh temporary folder; removed with the object.
+class TempFile {
+ public:
+  TempFile(const std::string& name, const std::string& content) {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("tandem_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter()++));
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / name).string();
+    std::ofstream(path_) << content;
+  }
+  ~TempFile() { std::filesystem::remove_all(dir_); }
+  const std::string& path() const { return path_; }
+
+ private:
+  static int& counter() {
+    static int c = 0;
+    return c;
+  }
+  std::filesystem::path dir_;
+  std::string path_;
+};
+
+/// Standard-normal matrix from a seeded generator (never Eigen::Random).
+inline Eigen::MatrixXd randn(Eigen::Index rows, Eigen::Index cols, std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index j = 0; j < cols; ++j)
+    for (Eigen::Index i = 0; i < rows; ++i) m(i, j) = n(rng);
+  return m;
+}
+
+/// The shipped data folder (data/ in the repository).
+inline std::string data_dir() { return TANDEM_DATA_DIR; }
+
+/// ../shared/data, or "" when absent (tests then skip with a message).
+inline std::string shared_data_dir() {
+  return std::filesystem::is_directory(TANDEM_SHARED_DATA_DIR) ? TANDEM_SHARED_DATA_DIR : "";
+}
+
+}  // namespace tandem::test
