@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds with
+# colcon (Release, warnings as errors), runs every C++ and Python test, then builds the C++
+# tests again with AddressSanitizer + UndefinedBehaviorSanitizer (generic x86-64 code, no
+# -march=native: GCC 12 warns falsely inside its AVX-512 headers under ASan) and runs them. Exit 0 only
+# when every test passed.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+bash scripts/ensure-deps.sh
+bash scripts/loopback-multicast.sh || true
+export MAKEFLAGS="-j2" CMAKE_BUILD_PARALLEL_LEVEL=2
+
+echo "== tandem: Release build and tests"
+bash scripts/build.sh -DTANDEM_WERROR=ON
+colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+
+
+echo "== tandem: ASan + UBSan build and C++ tests"
+colcon build --paths . --build-base build-asan --install-base install-asan \
+  --event-handlers console_cohesion- console_stderr- \
+  --cmake-args -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
+               -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
+  || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
+UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
+  colcon test --paths . --build-base build-asan --install-base install-asan \
+  --return-code-on-test-failure --event-handlers console_direct+
+echo "== tandem: all tests passed"
