@@ -41,11 +41,11 @@ void BM_GpTrainD7(benchmark::State& state) {
     for (int d = 0; d < 7; ++d) X(i, d) = n(rng);
     Y(i, 0) = std::sin(X(i, 0)) + 0.5 * X(i, 1) * X(i, 2) + 0.05 * n(rng);
   }
-  tandem::gp::GpTrainOptions opt;
-  opt.restarts = 1;
-  opt.max_iterations = 50;
-  for (auto _ : state) benchmark::DoNotOptimize(tandem::gp::train_gp(X, Y, opt));
-  state.SetLabel("1 output, 1 start, <= 50 L-BFGS iterations");
+  const tandem::gp::GpTrainOptions opt;  // defaults: 3 starts, <= 200 L-BFGS iterations each
+  tandem::gp::GpTrainReport report;
+  for (auto _ : state) benchmark::DoNotOptimize(tandem::gp::train_gp(X, Y, opt, &report));
+  state.counters["nlml_evals"] = report.evaluations.at(0);
+  state.SetLabel("1 output, default options (3 starts)");
 }
 BENCHMARK(BM_GpTrainD7)->Arg(100)->Arg(200)->Arg(400)->Unit(benchmark::kMillisecond);
 
