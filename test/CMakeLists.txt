@@ -24,3 +24,10 @@ gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
 if(TANDEM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# The C API from a C99 program.
+add_executable(tandem_c_api_test c_api/test_c_api.c)
+set_target_properties(tandem_c_api_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(tandem_c_api_test PRIVATE tandem m)
+target_compile_options(tandem_c_api_test PRIVATE ${TANDEM_WARNINGS})
+add_test(NAME c_api.from_c99 COMMAND tandem_c_api_test)

@@ -1,0 +1,73 @@
+/**
+ * @file
+ * tandem's C API: opaque handles, integer status codes and a last-error string.
+ *
+ * Conventions
+ * - Every function returns TANDEM_OK (0) or a negative TANDEM_E_* code; on failure nothing
+ *   the caller passed is changed, and tandem_last_error() says why.
+ * - No C++ exception crosses this interface: every entry point catches everything.
+ * - Matrices are dense, row-major, double precision; the caller owns every buffer and gives
+ *   its dimensions as documented ("n×d" = n rows of d values).
+ * - Handles are not thread-safe: use one handle per thread (the error string is per thread).
+ * - The header compiles as C99 and as C++.
+ */
+#ifndef TANDEM_TANDEM_H
+#define TANDEM_TANDEM_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Status codes. */
+enum tandem_status {
+  TANDEM_OK = 0,
+  TANDEM_E_INVALID_ARGUMENT = -1, /**< a NULL pointer, a bad dimension, NaN/Inf, … */
+  TANDEM_E_NUMERICAL = -2,        /**< a matrix that should be positive definite is not */
+  TANDEM_E_IO = -3,               /**< a file cannot be read or is malformed */
+  TANDEM_E_INTERNAL = -4          /**< an unexpected failure (out of memory, a bug) */
+};
+
+/** The message of the last failed call on this thread ("" if none). Valid until the next
+ *  call on the same thread. */
+const char* tandem_last_error(void);
+
+/** The library version, "MAJOR.MINOR.PATCH". */
+const char* tandem_version(void);
+
+/** A multi-output GP regression model (math-spec §3) with its moment-matching workspace. */
+typedef struct tandem_gp tandem_gp;
+
+/**
+ * Builds a GP with E independent outputs over N training points of dimension D.
+ * @param n, d, e  N ≥ 1, D ≥ 1, E ≥ 1
+ * @param X        training inputs, n×d
+ * @param Y        training targets, n×e
+ * @param mean     constant prior mean per output (length e), or NULL for zero
+ * @param log_ell  log length-scales, e×d
+ * @param log_sf   log signal standard deviations, length e
+ * @param log_sn   log noise standard deviations, length e
+ * @param out      receives the handle (set to NULL on failure)
+ * Cost O(e·n³). TANDEM_E_NUMERICAL when a Gram matrix stays indefinite after jitter.
+ */
+int tandem_gp_create(int n, int d, int e, const double* X, const double* Y, const double* mean,
+                     const double* log_ell, const double* log_sf, const double* log_sn,
+                     tandem_gp** out);
+
+/** Frees a GP; NULL is allowed. */
+void tandem_gp_destroy(tandem_gp* gp);
+
+/** Dimensions of a GP (any output pointer may be NULL). */
+int tandem_gp_dims(const tandem_gp* gp, int* n, int* d, int* e);
+
+/**
+ * (G1)–(G2) at a deterministic input.
+ * @param x         input, length d
+ * @param mean_out  posterior mean, length e
+ * @param var_out   latent posterior variance (without noise), length e
+ */
+int tandem_gp_predict(const tandem_gp* gp, const double* x, double* mean_out, double* var_out);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* TANDEM_TANDEM_H */

@@ -1,0 +1,107 @@
+"""tandem's C API (include/tandem/tandem.h) through ctypes, standard library only.
+
+>>> lib = load_library()                      # libtandem.so: $TANDEM_LIB, the colcon install, or the loader path
+>>> gp = Gp(lib, X, Y, log_ell, log_sf, log_sn)   # row-major nested lists
+>>> mean, var = gp.predict([0.5])
+"""
+
+import ctypes
+import ctypes.util
+import math
+import os
+import pathlib
+
+from .errors import TandemClientError
+
+
+class CApiError(TandemClientError):
+    """A tandem C API call returned a non-zero status; ``status`` holds it."""
+
+    def __init__(self, status, message):
+        super().__init__("status %d: %s" % (status, message))
+        self.status = status
+
+
+def _candidates():
+    env = os.environ.get("TANDEM_LIB")
+    if env:
+        yield pathlib.Path(env)
+    here = pathlib.Path(__file__).resolve()
+    for parent in here.parents:
+        for rel in ("install/tandem/lib/libtandem.so", "build/tandem/libtandem.so"):
+            yield parent / rel
+    found = ctypes.util.find_library("tandem")
+    if found:
+        yield pathlib.Path(found)
+
+
+def load_library(path=None):
+    """Load libtandem and declare the C API's signatures. Raises CApiError when not found."""
+    paths = [pathlib.Path(path)] if path else list(_candidates())
+    for p in paths:
+        if p.name.startswith("libtandem") and (p.exists() or not p.is_absolute()):
+            try:
+                lib = ctypes.CDLL(str(p))
+            except OSError:
+                continue
+            _declare(lib)
+            return lib
+    raise CApiError(-3, "libtandem.so not found (set TANDEM_LIB or build with scripts/build.sh)")
+
+
+def _declare(lib):
+    d, i, p = ctypes.POINTER(ctypes.c_double), ctypes.c_int, ctypes.c_void_p
+    lib.tandem_last_error.restype = ctypes.c_char_p
+    lib.tandem_version.restype = ctypes.c_char_p
+    lib.tandem_gp_create.argtypes = [i, i, i, d, d, d, d, d, d, ctypes.POINTER(p)]
+    lib.tandem_gp_create.restype = i
+    lib.tandem_gp_destroy.argtypes = [p]
+    lib.tandem_gp_destroy.restype = None
+    lib.tandem_gp_predict.argtypes = [p, d, d, d]
+    lib.tandem_gp_predict.restype = i
+
+
+def _flat(rows, n_rows, n_cols, name):
+    vals = [float(v) for r in rows for v in (r if isinstance(r, (list, tuple)) else [r])]
+    if len(vals) != n_rows * n_cols:
+        raise TandemClientError("%s: expected %d×%d values, got %d" % (name, n_rows, n_cols, len(vals)))
+    return (ctypes.c_double * len(vals))(*vals)
+
+
+class Gp:
+    """A tandem GP regression model (tandem_gp) owned by Python."""
+
+    def __init__(self, lib, X, Y, log_ell, log_sf, log_sn, mean=None):
+        self._lib = lib
+        n, dim = len(X), len(X[0]) if isinstance(X[0], (list, tuple)) else 1
+        e = len(Y[0]) if isinstance(Y[0], (list, tuple)) else 1
+        self.n, self.d, self.e = n, dim, e
+        handle = ctypes.c_void_p()
+        st = lib.tandem_gp_create(n, dim, e, _flat(X, n, dim, "X"), _flat(Y, n, e, "Y"),
+                                  _flat(mean, e, 1, "mean") if mean is not None else None,
+                                  _flat(log_ell, e, dim, "log_ell"), _flat(log_sf, e, 1, "log_sf"),
+                                  _flat(log_sn, e, 1, "log_sn"), ctypes.byref(handle))
+        if st != 0:
+            raise CApiError(st, lib.tandem_last_error().decode())
+        self._h = handle
+
+    def predict(self, x):
+        """Posterior mean and latent variance (lists of length e) at input x (length d)."""
+        m, v = (ctypes.c_double * self.e)(), (ctypes.c_double * self.e)()
+        st = self._lib.tandem_gp_predict(self._h, _flat(x, self.d, 1, "x"), m, v)
+        if st != 0:
+            raise CApiError(st, self._lib.tandem_last_error().decode())
+        return list(m), list(v)
+
+    def close(self):
+        if getattr(self, "_h", None):
+            self._lib.tandem_gp_destroy(self._h)
+            self._h = None
+
+    def __del__(self):
+        self.close()
+
+
+def finite(values):
+    """True when every value is finite."""
+    return all(math.isfinite(v) for v in values)

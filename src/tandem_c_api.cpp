@@ -1,0 +1,105 @@
+// The C facade (include/tandem/tandem.h): each entry point validates its arguments, catches
+// every exception and turns it into a status code plus a per-thread message.
+#include "tandem/tandem.h"
+
+#include <Eigen/Core>
+#include <cmath>
+#include <memory>
+#include <new>
+#include <string>
+
+#include "tandem/core/error.hpp"
+#include "tandem/gp/gp_model.hpp"
+
+struct tandem_gp {
+  tandem::gp::GpModel model;
+};
+
+namespace {
+
+thread_local std::string g_last_error;
+
+using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+int fail(int code, const std::string& message) {
+  g_last_error = message;
+  return code;
+}
+
+// Runs `body`, mapping every exception to a status (the facade's single catch site).
+template <typename F>
+int guarded(F&& body) {
+  try {
+    g_last_error.clear();
+    return body();
+  } catch (const tandem::Error& e) {
+    const std::string m = e.what();
+    const bool numerical = m.find("positive definite") != std::string::npos;
+    return fail(numerical ? TANDEM_E_NUMERICAL : TANDEM_E_INVALID_ARGUMENT, m);
+  } catch (const std::bad_alloc&) {
+    return fail(TANDEM_E_INTERNAL, "out of memory");
+  } catch (const std::exception& e) {
+    return fail(TANDEM_E_INTERNAL, std::string("internal error: ") + e.what());
+  } catch (...) {
+    return fail(TANDEM_E_INTERNAL, "internal error: unknown exception");
+  }
+}
+
+Eigen::MatrixXd read(const double* p, int rows, int cols) {
+  return Eigen::Map<const RowMajor>(p, rows, cols);
+}
+
+}  // namespace
+
+extern "C" {
+
+const char* tandem_last_error(void) { return g_last_error.c_str(); }
+
+const char* tandem_version(void) { return TANDEM_VERSION; }
+
+int tandem_gp_create(int n, int d, int e, const double* X, const double* Y, const double* mean,
+                     const double* log_ell, const double* log_sf, const double* log_sn,
+                     tandem_gp** out) {
+  return guarded([&] {
+    if (!out) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_create: out is NULL");
+    *out = nullptr;
+    if (n < 1 || d < 1 || e < 1)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_create: n, d and e must be >= 1");
+    if (!X || !Y || !log_ell || !log_sf || !log_sn)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_create: X, Y, log_ell, log_sf and log_sn must not be NULL");
+    tandem::gp::GpHyper h{read(log_ell, e, d), read(log_sf, e, 1), read(log_sn, e, 1)};
+    Eigen::VectorXd m = mean ? Eigen::VectorXd(read(mean, e, 1)) : Eigen::VectorXd::Zero(e);
+    auto gp = std::unique_ptr<tandem_gp>(
+        new tandem_gp{tandem::gp::GpModel(read(X, n, d), read(Y, n, e), std::move(h), std::move(m))});
+    *out = gp.release();
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+void tandem_gp_destroy(tandem_gp* gp) { delete gp; }
+
+int tandem_gp_dims(const tandem_gp* gp, int* n, int* d, int* e) {
+  if (!gp) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_dims: gp is NULL");
+  if (n) *n = gp->model.n();
+  if (d) *d = gp->model.d();
+  if (e) *e = gp->model.e();
+  g_last_error.clear();
+  return TANDEM_OK;
+}
+
+int tandem_gp_predict(const tandem_gp* gp, const double* x, double* mean_out, double* var_out) {
+  return guarded([&] {
+    if (!gp || !x || !mean_out || !var_out)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_predict: NULL argument");
+    const int d = gp->model.d(), e = gp->model.e();
+    const Eigen::Map<const Eigen::VectorXd> xv(x, d);
+    if (!xv.allFinite()) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_predict: x contains NaN or Inf");
+    Eigen::VectorXd m(e), v(e);
+    gp->model.predict(xv, m, v);
+    Eigen::Map<Eigen::VectorXd>(mean_out, e) = m;
+    Eigen::Map<Eigen::VectorXd>(var_out, e) = v;
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+}  // extern "C"

@@ -1,0 +1,56 @@
+/* The C API from C99: a GP built from C arrays predicts what the dense formula gives, and bad
+ * arguments give status codes with a message and change nothing. Exit 0 = pass. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "tandem/tandem.h"
+
+static int failures = 0;
+#define CHECK(cond)                                                   \
+  do {                                                                \
+    if (!(cond)) {                                                    \
+      fprintf(stderr, "%s:%d: check failed: %s\n", __FILE__, __LINE__, #cond); \
+      ++failures;                                                     \
+    }                                                                 \
+  } while (0)
+
+int main(void) {
+  /* One input dimension, two points, one output: closed form available. */
+  const double X[2] = {0.0, 1.0}, Y[2] = {1.0, -1.0};
+  const double log_ell[1] = {0.0}, log_sf[1] = {0.0}, log_sn[1] = {log(0.1)};
+  tandem_gp* gp = NULL;
+  CHECK(tandem_gp_create(2, 1, 1, X, Y, NULL, log_ell, log_sf, log_sn, &gp) == TANDEM_OK);
+  CHECK(gp != NULL);
+  int n = 0, d = 0, e = 0;
+  CHECK(tandem_gp_dims(gp, &n, &d, &e) == TANDEM_OK && n == 2 && d == 1 && e == 1);
+
+  /* K̃ = [[1.01, k], [k, 1.01]], k = exp(-1/2); at x = 0.5 both kernel values are exp(-1/8). */
+  const double k = exp(-0.5), a = 1.01, ks = exp(-0.125);
+  const double det = a * a - k * k;
+  const double beta0 = (a * Y[0] - k * Y[1]) / det, beta1 = (a * Y[1] - k * Y[0]) / det;
+  const double quad = ks * ks * (2 * a - 2 * k) / det;
+  double x = 0.5, m = 0, v = 0;
+  CHECK(tandem_gp_predict(gp, &x, &m, &v) == TANDEM_OK);
+  CHECK(fabs(m - ks * (beta0 + beta1)) < 1e-12);
+  CHECK(fabs(v - (1.0 - quad)) < 1e-12);
+
+  /* Bad arguments: a status, a message, outputs untouched. */
+  double nan_x = NAN, m2 = 42.0, v2 = 42.0;
+  CHECK(tandem_gp_predict(gp, &nan_x, &m2, &v2) == TANDEM_E_INVALID_ARGUMENT);
+  CHECK(m2 == 42.0 && v2 == 42.0);
+  CHECK(strstr(tandem_last_error(), "NaN") != NULL);
+  CHECK(tandem_gp_predict(NULL, &x, &m2, &v2) == TANDEM_E_INVALID_ARGUMENT);
+  tandem_gp* bad = (tandem_gp*)1;
+  CHECK(tandem_gp_create(0, 1, 1, X, Y, NULL, log_ell, log_sf, log_sn, &bad) == TANDEM_E_INVALID_ARGUMENT);
+  CHECK(bad == NULL);
+  const double Ynan[2] = {1.0, NAN};
+  CHECK(tandem_gp_create(2, 1, 1, X, Ynan, NULL, log_ell, log_sf, log_sn, &bad) == TANDEM_E_INVALID_ARGUMENT);
+  CHECK(strlen(tandem_last_error()) > 0);
+  CHECK(tandem_gp_predict(gp, &x, &m, &v) == TANDEM_OK && tandem_last_error()[0] == '\0');
+
+  tandem_gp_destroy(gp);
+  tandem_gp_destroy(NULL);
+  if (failures == 0) printf("c api: all checks passed\n");
+  return failures == 0 ? 0 : 1;
+}
