@@ -13,13 +13,6 @@ namespace {
 
 constexpr double kLog2Pi = 1.8378770664093454836;
 
-// Curb penalty ((v − centre)/width)^p and its derivative, added to the objective.
-double curb(double v, double centre, double width, int p, double* dv) {
-  const double u = (v - centre) / width;
-  *dv = p * std::pow(u, p - 1) / width;
-  return std::pow(u, p);
-}
-
 Eigen::VectorXd column_std(const Eigen::MatrixXd& A) {
   const Eigen::RowVectorXd m = A.colwise().mean();
   Eigen::VectorXd s = ((A.rowwise() - m).array().square().colwise().sum() /
@@ -106,10 +99,10 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
       if (!std::isfinite(v)) return v;
       double dv = 0.0;
       for (Eigen::Index d = 0; d < D; ++d) {
-        v += curb(th(d), log_sx(d), w_ell, p, &dv);
+        v += curb_penalty(th(d), log_sx(d), w_ell, p, &dv);
         g(d) += dv;
       }
-      v += curb(th(D) - th(D + 1), 0.0, w_snr, p, &dv);
+      v += curb_penalty(th(D) - th(D + 1), 0.0, w_snr, p, &dv);
       g(D) += dv;
       g(D + 1) -= dv;
       return v;

@@ -7,6 +7,12 @@
 
 namespace tandem::gp {
 
+double curb_penalty(double v, double centre, double width, int p, double* dv) {
+  const double u = (v - centre) / width;
+  *dv = p * std::pow(u, p - 1) / width;
+  return std::pow(u, p);
+}
+
 MinimizeResult minimize_lbfgs(const Objective& f, const std::vector<Eigen::VectorXd>& starts,
                               const MinimizeOptions& options) {
   MinimizeResult best;

@@ -93,12 +93,10 @@ double interp(const Eigen::VectorXd& ph, const Eigen::MatrixXd& values, Eigen::I
   return (1.0 - u) * values(k, c) + u * values(k + 1, c);
 }
 
-// Curb ((v − centre)/width)^p and its derivative.
+// Curb exponent of the hyper-parameter penalties (as gp::GpTrainOptions::curb_power).
+constexpr int kCurbPower = 30;
 double curb(double v, double centre, double width, double* dv) {
-  constexpr int p = 30;
-  const double u = (v - centre) / width;
-  *dv = p * std::pow(u, p - 1) / width;
-  return std::pow(u, p);
+  return gp::curb_penalty(v, centre, width, kCurbPower, dv);
 }
 
 }  // namespace

@@ -28,6 +28,10 @@ struct MinimizeResult {
   bool ok = false;           ///< a finite value was found
 };
 
+/// Smooth curb ((v − centre)/width)^p, p even, and its derivative into *dv: negligible while
+/// |v − centre| < width, steep beyond (the form of PILCO's hypCurb, math-spec §7).
+double curb_penalty(double v, double centre, double width, int p, double* dv);
+
 /// Runs L-BFGS from each start and returns the best point. Deterministic.
 MinimizeResult minimize_lbfgs(const Objective& f, const std::vector<Eigen::VectorXd>& starts,
                               const MinimizeOptions& options = {});
