@@ -55,6 +55,7 @@ add_library(tandem SHARED
   src/gp/hyper_optimizer.cpp
   src/learn/demonstration.cpp
   src/learn/gpmp.cpp
+  src/filter/moment_matching.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
