@@ -25,3 +25,14 @@ gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
 if(TANDEM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# Allocation proof (build-notes §7.2): a separate binary, because it replaces the global
+# allocation functions of the whole process.
+add_executable(tandem_alloc_tests filter/test_no_alloc.cpp)
+target_include_directories(tandem_alloc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests PRIVATE
+  TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60)

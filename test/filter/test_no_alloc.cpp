@@ -1,0 +1,207 @@
+// The real-time path allocates nothing (STYLE.md practice 2, build-notes §7.2).
+//
+// This executable replaces every global operator new/delete and malloc, calloc, realloc, free,
+// posix_memalign and aligned_alloc, forwarding to glibc's __libc_* entry points. Calls from the
+// shared libraries (libtandem, libstdc++, Eigen's aligned_malloc) bind to these definitions, so
+// a thread-local counter sees every heap allocation made while a CountScope is alive.
+#include <gtest/gtest.h>
+
+#include <cerrno>
+#include <cstddef>
+#include <cstdlib>
+#include <new>
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void __libc_free(void*);
+void* __libc_memalign(std::size_t, std::size_t);
+}
+
+namespace {
+thread_local std::size_t g_allocs = 0;
+thread_local bool g_counting = false;
+inline void note() {
+  if (g_counting) ++g_allocs;
+}
+void* aligned(std::size_t n, std::size_t al) {
+  note();
+  return __libc_memalign(al, n == 0 ? 1 : n);
+}
+void* checked(void* p) {
+  if (p == nullptr) throw std::bad_alloc();
+  return p;
+}
+}  // namespace
+
+extern "C" {
+void* malloc(std::size_t n) noexcept {
+  note();
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t k, std::size_t n) noexcept {
+  note();
+  return __libc_calloc(k, n);
+}
+void* realloc(void* p, std::size_t n) noexcept {
+  note();
+  return __libc_realloc(p, n);
+}
+void free(void* p) noexcept { __libc_free(p); }
+int posix_memalign(void** out, std::size_t al, std::size_t n) noexcept {
+  note();
+  *out = __libc_memalign(al, n);
+  return *out != nullptr ? 0 : ENOMEM;
+}
+void* aligned_alloc(std::size_t al, std::size_t n) noexcept {
+  note();
+  return __libc_memalign(al, n);
+}
+}
+
+void* operator new(std::size_t n) { return checked(malloc(n == 0 ? 1 : n)); }
+void* operator new[](std::size_t n) { return checked(malloc(n == 0 ? 1 : n)); }
+void* operator new(std::size_t n, const std::nothrow_t&) noexcept { return malloc(n == 0 ? 1 : n); }
+void* operator new[](std::size_t n, const std::nothrow_t&) noexcept { return malloc(n == 0 ? 1 : n); }
+void* operator new(std::size_t n, std::align_val_t al) { return checked(aligned(n, static_cast<std::size_t>(al))); }
+void* operator new[](std::size_t n, std::align_val_t al) { return checked(aligned(n, static_cast<std::size_t>(al))); }
+void* operator new(std::size_t n, std::align_val_t al, const std::nothrow_t&) noexcept {
+  return aligned(n, static_cast<std::size_t>(al));
+}
+void* operator new[](std::size_t n, std::align_val_t al, const std::nothrow_t&) noexcept {
+  return aligned(n, static_cast<std::size_t>(al));
+}
+void operator delete(void* p) noexcept { free(p); }
+void operator delete[](void* p) noexcept { free(p); }
+void operator delete(void* p, std::size_t) noexcept { free(p); }
+void operator delete[](void* p, std::size_t) noexcept { free(p); }
+void operator delete(void* p, const std::nothrow_t&) noexcept { free(p); }
+void operator delete[](void* p, const std::nothrow_t&) noexcept { free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { free(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { free(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { free(p); }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept { free(p); }
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept { free(p); }
+
+#include <Eigen/Dense>
+#include <vector>
+
+#include "filter/gp_reference.hpp"
+#include "tandem/filter/moment_matching.hpp"
+
+namespace {
+
+/// Counts the heap allocations of this thread while alive.
+class CountScope {
+ public:
+  CountScope() {
+    g_allocs = 0;
+    g_counting = true;
+  }
+  ~CountScope() { g_counting = false; }
+  std::size_t count() const { return g_allocs; }
+};
+
+// Lets pointers escape so that -O2 cannot remove a malloc/free or new/delete pair.
+void* volatile sink = nullptr;
+
+}  // namespace
+
+TEST(AllocationCounter, SeesEveryKindOfAllocation) {
+  std::size_t n_malloc = 0, n_new = 0, n_eigen = 0, n_vector = 0, n_aligned = 0;
+  {
+    CountScope c;
+    void* p = std::malloc(64);
+    sink = p;
+    std::free(p);
+    n_malloc = c.count();
+  }
+  {
+    CountScope c;
+    int* p = new int(3);
+    sink = p;
+    delete p;
+    n_new = c.count();
+  }
+  {
+    CountScope c;
+    Eigen::MatrixXd m(10, 10);
+    sink = m.data();
+    n_eigen = c.count();
+  }
+  {
+    CountScope c;
+    std::vector<double> v;
+    v.push_back(1.0);
+    sink = v.data();
+    n_vector = c.count();
+  }
+  {
+    CountScope c;
+    void* p = std::aligned_alloc(64, 128);
+    sink = p;
+    std::free(p);
+    n_aligned = c.count();
+  }
+  // An allocation inside libtandem (GpModel::predict builds a k_* temporary) is seen too.
+  const auto g = tandem::test::make_gp(10, 2, 1, 9);
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(2), mean(1), var(1);
+  std::size_t n_library = 0;
+  {
+    CountScope c;
+    g.predict(x, mean, var);
+    n_library = c.count();
+  }
+  EXPECT_GE(n_library, 1u);
+  EXPECT_EQ(n_malloc, 1u);
+  EXPECT_EQ(n_new, 1u);
+  EXPECT_GE(n_eigen, 1u);
+  EXPECT_GE(n_vector, 1u);
+  EXPECT_EQ(n_aligned, 1u);
+}
+
+namespace {
+
+// 10⁴ calls of moments() over a cycle of input means; returns the allocations counted.
+std::size_t count_moment_allocations(const tandem::gp::GpModel& g, bool shared_geometry, bool with_noise) {
+  using namespace tandem::filter;
+  std::mt19937_64 rng(5);
+  const Eigen::MatrixXd mus = 0.5 * tandem::test::randn(g.d(), 16, rng);
+  const Eigen::MatrixXd S = tandem::test::random_cov(g.d(), 0.5, rng);
+  MomentWorkspace ws(g);
+  ws.use_shared_geometry = shared_geometry;
+  Eigen::VectorXd M(g.e());
+  Eigen::MatrixXd V(g.e(), g.e()), C(g.d(), g.e());
+  EXPECT_TRUE(moments(g, ws, mus.col(0), S, with_noise, M, V, C).ok());  // warm-up
+  int not_ok = 0;
+  std::size_t n = 0;
+  {
+    CountScope c;
+    for (int k = 0; k < 10000; ++k)
+      if (!moments(g, ws, mus.col(k % 16), S, with_noise, M, V, C).ok()) ++not_ok;
+    n = c.count();
+  }
+  EXPECT_EQ(not_ok, 0);
+  EXPECT_TRUE(M.allFinite() && V.allFinite() && C.allFinite());
+  return n;
+}
+
+}  // namespace
+
+TEST(NoAllocation, MomentsGeneralPath) {
+  const auto g = tandem::test::make_gp(40, 7, 3, 1);
+  EXPECT_EQ(count_moment_allocations(g, false, true), 0u);
+}
+
+TEST(NoAllocation, MomentsSharedLengthScales) {
+  const auto g = tandem::test::make_gp(40, 7, 3, 2, /*shared=*/true);
+  ASSERT_TRUE(g.shared_length_scales());
+  EXPECT_EQ(count_moment_allocations(g, true, false), 0u);
+}
+
+TEST(NoAllocation, MomentsScalarInputAndOutput) {
+  const auto g = tandem::test::make_gp(20, 1, 1, 3);
+  EXPECT_EQ(count_moment_allocations(g, true, true), 0u);
+}
