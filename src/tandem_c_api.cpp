@@ -9,10 +9,19 @@
 #include <string>
 
 #include "tandem/core/error.hpp"
+#include "tandem/filter/moment_matching.hpp"
 #include "tandem/gp/gp_model.hpp"
 
 struct tandem_gp {
+  explicit tandem_gp(tandem::gp::GpModel m)
+      : model(std::move(m)), ws(model), mu(model.d()), Sigma(model.d(), model.d()),
+        M(model.e()), V(model.e(), model.e()), C(model.d(), model.e()) {}
   tandem::gp::GpModel model;
+  tandem::filter::MomentWorkspace ws;
+  Eigen::VectorXd mu;  // column-major copies of the caller's row-major arrays
+  Eigen::MatrixXd Sigma;
+  Eigen::VectorXd M;
+  Eigen::MatrixXd V, C;
 };
 
 namespace {
@@ -69,8 +78,8 @@ int tandem_gp_create(int n, int d, int e, const double* X, const double* Y, cons
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_create: X, Y, log_ell, log_sf and log_sn must not be NULL");
     tandem::gp::GpHyper h{read(log_ell, e, d), read(log_sf, e, 1), read(log_sn, e, 1)};
     Eigen::VectorXd m = mean ? Eigen::VectorXd(read(mean, e, 1)) : Eigen::VectorXd::Zero(e);
-    auto gp = std::unique_ptr<tandem_gp>(
-        new tandem_gp{tandem::gp::GpModel(read(X, n, d), read(Y, n, e), std::move(h), std::move(m))});
+    auto gp = std::make_unique<tandem_gp>(
+        tandem::gp::GpModel(read(X, n, d), read(Y, n, e), std::move(h), std::move(m)));
     *out = gp.release();
     return static_cast<int>(TANDEM_OK);
   });
@@ -98,6 +107,26 @@ int tandem_gp_predict(const tandem_gp* gp, const double* x, double* mean_out, do
     gp->model.predict(xv, m, v);
     Eigen::Map<Eigen::VectorXd>(mean_out, e) = m;
     Eigen::Map<Eigen::VectorXd>(var_out, e) = v;
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+int tandem_gp_moments(tandem_gp* gp, const double* mu, const double* Sigma, int with_noise,
+                      double* M, double* V, double* C) {
+  return guarded([&] {
+    if (!gp || !mu || !Sigma || !M || !V || !C)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_moments: NULL argument");
+    const int d = gp->model.d(), e = gp->model.e();
+    gp->mu = Eigen::Map<const Eigen::VectorXd>(mu, d);
+    gp->Sigma = Eigen::Map<const RowMajor>(Sigma, d, d);
+    if (!gp->mu.allFinite() || !gp->Sigma.allFinite())
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_gp_moments: mu or Sigma contains NaN or Inf");
+    const tandem::filter::MomentStatus st = tandem::filter::moments(
+        gp->model, gp->ws, gp->mu, gp->Sigma, with_noise != 0, gp->M, gp->V, gp->C);
+    if (!st.ok()) return fail(TANDEM_E_NUMERICAL, "tandem_gp_moments: Sigma is not positive semi-definite");
+    Eigen::Map<Eigen::VectorXd>(M, e) = gp->M;
+    Eigen::Map<RowMajor>(V, e, e) = gp->V;
+    Eigen::Map<RowMajor>(C, d, e) = gp->C;
     return static_cast<int>(TANDEM_OK);
   });
 }

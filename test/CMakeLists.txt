@@ -10,6 +10,7 @@ add_executable(tandem_tests
   learn/test_demonstration.cpp
   learn/test_gpmp.cpp
   apps/test_cli.cpp
+  filter/test_moment_matching.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
@@ -31,3 +32,17 @@ set_target_properties(tandem_c_api_test PROPERTIES C_STANDARD 99 C_STANDARD_REQU
 target_link_libraries(tandem_c_api_test PRIVATE tandem m)
 target_compile_options(tandem_c_api_test PRIVATE ${TANDEM_WARNINGS})
 add_test(NAME c_api.from_c99 COMMAND tandem_c_api_test)
+
+# Allocation proof (build-notes §7.2): a separate binary, because it replaces the global
+# allocation functions of the whole process (and so not in the sanitizer build, whose
+# runtime owns malloc).
+if(NOT TANDEM_SANITIZE)
+add_executable(tandem_alloc_tests filter/test_no_alloc.cpp)
+target_include_directories(tandem_alloc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests PRIVATE
+  TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60)
+endif()

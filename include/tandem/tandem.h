@@ -67,6 +67,20 @@ int tandem_gp_dims(const tandem_gp* gp, int* n, int* d, int* e);
  */
 int tandem_gp_predict(const tandem_gp* gp, const double* x, double* mean_out, double* var_out);
 
+/**
+ * Exact moments (math-spec (MM1)–(MM6)) of the GP's outputs at a Gaussian input
+ * x ~ N(mu, Sigma). Allocates nothing (the handle owns the workspace).
+ * @param mu          input mean, length d
+ * @param Sigma       input covariance, d×d, symmetric positive semi-definite
+ * @param with_noise  non-zero: add each output's noise variance to V's diagonal (filtering)
+ * @param M           predicted mean, length e
+ * @param V           predicted covariance, e×e
+ * @param C           input–output covariance Cov[x, g(x)], d×e (not Σ⁻¹C)
+ * TANDEM_E_INVALID_ARGUMENT on NaN/Inf; TANDEM_E_NUMERICAL when Sigma is not PSD.
+ */
+int tandem_gp_moments(tandem_gp* gp, const double* mu, const double* Sigma, int with_noise,
+                      double* M, double* V, double* C);
+
 #ifdef __cplusplus
 }
 #endif

@@ -59,6 +59,8 @@ def _declare(lib):
     lib.tandem_gp_destroy.restype = None
     lib.tandem_gp_predict.argtypes = [p, d, d, d]
     lib.tandem_gp_predict.restype = i
+    lib.tandem_gp_moments.argtypes = [p, d, d, i, d, d, d]
+    lib.tandem_gp_moments.restype = i
 
 
 def _flat(rows, n_rows, n_cols, name):
@@ -92,6 +94,17 @@ class Gp:
         if st != 0:
             raise CApiError(st, self._lib.tandem_last_error().decode())
         return list(m), list(v)
+
+    def moments(self, mu, Sigma, with_noise=True):
+        """Exact moments at x ~ N(mu, Sigma): mean (e), covariance (e×e) and Cov[x, g(x)]
+        (d×e), as nested lists."""
+        e, d = self.e, self.d
+        M, V, C = (ctypes.c_double * e)(), (ctypes.c_double * (e * e))(), (ctypes.c_double * (d * e))()
+        st = self._lib.tandem_gp_moments(self._h, _flat(mu, d, 1, "mu"), _flat(Sigma, d, d, "Sigma"),
+                                         1 if with_noise else 0, M, V, C)
+        if st != 0:
+            raise CApiError(st, self._lib.tandem_last_error().decode())
+        return list(M), [list(V[r * e:(r + 1) * e]) for r in range(e)], [list(C[r * e:(r + 1) * e]) for r in range(d)]
 
     def close(self):
         if getattr(self, "_h", None):

@@ -24,6 +24,10 @@ class CApi(unittest.TestCase):
         mean, var = gp.predict([0.5])
         self.assertAlmostEqual(mean[0], ks * sum(beta), places=12)
         self.assertAlmostEqual(var[0], 1.0 - ks * ks * (2 * a - 2 * k) / det, places=12)
+        M, V, C = gp.moments([0.5], [[0.0]])
+        self.assertAlmostEqual(M[0], mean[0], places=12)
+        self.assertAlmostEqual(V[0][0], var[0] + 0.01, places=12)
+        self.assertAlmostEqual(C[0][0], 0.0, places=14)
         gp.close()
 
     def test_bad_arguments_raise_with_the_library_message(self):

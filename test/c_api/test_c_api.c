@@ -35,6 +35,20 @@ int main(void) {
   CHECK(fabs(m - ks * (beta0 + beta1)) < 1e-12);
   CHECK(fabs(v - (1.0 - quad)) < 1e-12);
 
+  /* Moments at a Gaussian input: Σ = 0 is the deterministic prediction plus the noise
+   * (math-spec §5 "Limit Σ = 0"); a wide Σ shrinks the mean towards the prior. */
+  double mu = 0.5, Sig0 = 0.0, M = 0, V = 0, C = 1;
+  CHECK(tandem_gp_moments(gp, &mu, &Sig0, 1, &M, &V, &C) == TANDEM_OK);
+  CHECK(fabs(M - m) < 1e-12);
+  CHECK(fabs(V - (v + 0.01)) < 1e-12);
+  CHECK(fabs(C) < 1e-15);
+  double Sig_wide = 100.0, Mw = 0, Vw = 0, Cw = 0;
+  CHECK(tandem_gp_moments(gp, &mu, &Sig_wide, 0, &Mw, &Vw, &Cw) == TANDEM_OK);
+  CHECK(fabs(Mw) < fabs(m) && Vw > 0.0);
+  double Sig_bad = -1.0, Mb = 7.0, Vb = 7.0, Cb = 7.0;
+  CHECK(tandem_gp_moments(gp, &mu, &Sig_bad, 1, &Mb, &Vb, &Cb) == TANDEM_E_NUMERICAL);
+  CHECK(Mb == 7.0 && Vb == 7.0 && Cb == 7.0);
+
   /* Bad arguments: a status, a message, outputs untouched. */
   double nan_x = NAN, m2 = 42.0, v2 = 42.0;
   CHECK(tandem_gp_predict(gp, &nan_x, &m2, &v2) == TANDEM_E_INVALID_ARGUMENT);
