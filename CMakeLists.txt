@@ -56,6 +56,7 @@ add_library(tandem SHARED
   src/learn/demonstration.cpp
   src/learn/gpmp.cpp
   src/filter/moment_matching.cpp
+  src/filter/gp_adf.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -11,6 +11,7 @@ add_executable(tandem_tests
   learn/test_gpmp.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
+  filter/test_gp_adf.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)

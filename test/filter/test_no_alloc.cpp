@@ -89,6 +89,7 @@ void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcep
 #include <vector>
 
 #include "filter/gp_reference.hpp"
+#include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/moment_matching.hpp"
 
 namespace {
@@ -204,4 +205,47 @@ TEST(NoAllocation, MomentsSharedLengthScales) {
 TEST(NoAllocation, MomentsScalarInputAndOutput) {
   const auto g = tandem::test::make_gp(20, 1, 1, 3);
   EXPECT_EQ(count_moment_allocations(g, true, true), 0u);
+}
+
+// 10⁴ filter steps (D = 7, F = 3, delta targets) and 10³ five-step look-aheads: no allocation.
+TEST(NoAllocation, GpAdfStepAndLookahead) {
+  using namespace tandem::filter;
+  const int D = 7, F = 3;
+  auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 11));
+  auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 12));
+  const GpAdfModel model(f, h);
+  GpAdfWorkspace ws(model);
+  std::mt19937_64 rng(13);
+  const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
+  const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
+  const Eigen::VectorXd m0 = 0.2 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P0 = tandem::test::random_cov(D, 0.3, rng);
+  Eigen::VectorXd m = m0;
+  Eigen::MatrixXd P = P0;
+  Eigen::MatrixXd means(D, 5), covs(D, 5 * D);
+  EXPECT_TRUE(step(model, ws, m, P, obs.col(0), Spi).ok());  // warm-up
+  EXPECT_TRUE(lookahead(model, ws, m, P, means, covs).ok());
+  int not_ok = 0;
+  std::size_t n_step = 0, n_look = 0;
+  {
+    CountScope c;
+    for (int k = 0; k < 10000; ++k) {
+      if (k % 100 == 0) {  // restart from the prior now and then so the belief stays varied
+        m = m0;
+        P = P0;
+      }
+      if (!step(model, ws, m, P, obs.col(k % 16), Spi).ok()) ++not_ok;
+    }
+    n_step = c.count();
+  }
+  {
+    CountScope c;
+    for (int k = 0; k < 1000; ++k)
+      if (!lookahead(model, ws, m, P, means, covs).ok()) ++not_ok;
+    n_look = c.count();
+  }
+  EXPECT_EQ(not_ok, 0);
+  EXPECT_EQ(n_step, 0u);
+  EXPECT_EQ(n_look, 0u);
+  EXPECT_TRUE(m.allFinite() && P.allFinite() && means.allFinite() && covs.allFinite());
 }

@@ -1,0 +1,148 @@
+#pragma once
+/// @file
+/// The GP-ADF filter step with human-observation uncertainty (math-spec §6).
+///
+/// State model: ξ_k = f(ξ_{k−1}) + ω (dynamics GP f: ℝ^D → ℝ^D) and π_k = h(ξ_k) + ν + e_k
+/// (measurement GP h: ℝ^D → ℝ^F), e_k ~ N(0, Σ_π^k). The belief p(ξ_k | π_{1:k}) ≈ N(m_k, P_k)
+/// is propagated by exact moment matching (tandem/filter/moment_matching.hpp) of f at the old
+/// belief (predict) and of h at the predicted belief (update), with the noise variances of both
+/// GPs included (the GP-ADF convention of (MM6)).
+///
+/// Design (STYLE.md §2): GpAdfModel is immutable (it shares the two GpModels by
+/// shared_ptr<const>); GpAdfWorkspace, built from it, owns every buffer. `step()`, `predict()`
+/// and `lookahead()` allocate nothing on the heap (test/filter/test_no_alloc.cpp) and never
+/// throw on numerical trouble: they return a status and keep the previous belief.
+///
+/// Cost per step (§12): one MM of f (N_f, D, E = D) and one of h (N_h, D, E = F), plus
+/// F³/3 + 3DF² + D²F for the Kalman part and D³/3 for the PD check of P_k.
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <limits>
+#include <memory>
+
+#include "tandem/filter/moment_matching.hpp"
+#include "tandem/gp/gp_model.hpp"
+
+namespace tandem::filter {
+
+/// What the dynamics GP f was trained on (math-spec §7).
+enum class Targets {
+  delta,     ///< (P2) targets Δ = ξ_k − ξ_{k−1}: f predicts the increment (default; reverts to
+             ///< "stay where you are" away from the data)
+  absolute,  ///< (P1) targets ξ_k: f predicts the next state itself
+};
+
+/// The two GPs of the filter and the target convention of f. Immutable.
+class GpAdfModel {
+ public:
+  /// @param f        dynamics GP, D inputs and E = D outputs.
+  /// @param h        measurement GP, D inputs and F outputs.
+  /// @param targets  convention f was trained with.
+  /// @throws tandem::Error if a GP is null or the dimensions do not chain (f.e() ≠ f.d(),
+  ///         h.d() ≠ f.d()).
+  GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+             Targets targets = Targets::delta);
+
+  const gp::GpModel& f() const { return *f_; }
+  const gp::GpModel& h() const { return *h_; }
+  Targets targets() const { return targets_; }
+  int state_dim() const { return f_->d(); }  ///< D
+  int obs_dim() const { return h_->e(); }    ///< F
+
+ private:
+  std::shared_ptr<const gp::GpModel> f_, h_;
+  Targets targets_;
+};
+
+/// Buffers of one filter, sized once from a GpAdfModel. Content between calls is scratch,
+/// except that after a successful `step()` the intermediate results below describe that step
+/// (useful for diagnostics and smoothing):
+///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D);
+///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D); Cov[ξ_{k−1}, ξ_k] is
+///    P_{k−1} + Cf for delta targets and Cf for absolute targets;
+///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π
+///    (F×F, including the jitter actually used) and Cov[ξ_k, π_k] (D×F).
+class GpAdfWorkspace {
+ public:
+  explicit GpAdfWorkspace(const GpAdfModel& model);
+  /// True when this workspace was sized for a model of the same dimensions.
+  bool fits(const GpAdfModel& model) const;
+
+  MomentWorkspace wf, wh;  ///< moment-matching workspaces of f and h
+  Eigen::VectorXd Mf, mp, mh, r, wr, mk;
+  Eigen::MatrixXd Vf, Cf, Pp, Sh, Cxh, S, B, Pk;
+  Eigen::LLT<Eigen::MatrixXd> llt_s;  ///< F×F factor of S
+  Eigen::LLT<Eigen::MatrixXd> llt_p;  ///< D×D factor of P_k (PD check)
+};
+
+/// Outcome of `step()`.
+enum class StepCode {
+  ok = 0,                  ///< belief updated
+  non_finite_observation,  ///< π or Σ_π has NaN/Inf; belief kept
+  predict_failed,          ///< moments of f failed (see StepResult::predict); belief kept
+  update_failed,           ///< moments of h failed (see StepResult::update); belief kept
+  innovation_not_pd,       ///< S = S_h + Σ_π not PD even after the jitter ladder; belief kept
+  posterior_not_pd,        ///< P_k = P_p − C S⁻¹ Cᵀ failed its Cholesky check; belief kept
+};
+
+/// Diagnostics of one filter step.
+struct StepResult {
+  StepCode code = StepCode::ok;
+  MomentStatus predict;  ///< status of MM_f at the old belief
+  MomentStatus update;   ///< status of MM_h at the predicted belief
+  /// log N(π_k | m_h, S), the observation's predictive log-density (gating, task likelihood).
+  /// NaN unless code is ok.
+  double log_likelihood = std::numeric_limits<double>::quiet_NaN();
+  /// Absolute jitter added to S's diagonal (ε·mean diag S, ε ∈ {1e-10, …, 1e-6}); 0 if none.
+  double jitter = 0.0;
+  /// h (or f) is out of support at the belief (§11.4): the update is then almost void.
+  bool out_of_support = false;
+
+  bool ok() const { return code == StepCode::ok; }
+};
+
+/// Predict only, (P1) or (P2): moments of f at N(m, P) (with process noise), then
+///   delta:    m_p = m + M_Δ,  P_p = P + V_Δ + C_Δ + C_Δᵀ
+///   absolute: m_p = M,        P_p = V
+/// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
+/// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
+/// @throws tandem::Error on wrong dimensions.
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
+                     const Eigen::Ref<const Eigen::VectorXd>& m,
+                     const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
+                     Eigen::Ref<Eigen::MatrixXd> P_p);
+
+/// One GP-ADF step: predict as above, then (U1)–(U5):
+///   (U1) (m_h, S_h, C_xh) = MM_h(m_p, P_p), S_h with measurement noise
+///   (U2) S = S_h + Σ_π   (Σ_π symmetrised; jitter ladder if S is not PD)
+///   (U3)–(U4) m_k = m_p + C_xh S⁻¹ (π − m_h)
+///   (U5) P_k = P_p − BᵀB, B = L⁻¹C_xhᵀ, L = chol(S); symmetrised, checked PD.
+/// @param m         in/out belief mean, dim D (m_{k−1} in, m_k out).
+/// @param P         in/out belief covariance, D×D.
+/// @param pi        observation π_k, dim F.
+/// @param Sigma_pi  its extra uncertainty Σ_π^k, F×F PSD (zero allowed).
+/// @return diagnostics; unless ok, m and P are unchanged (no throw, no abort).
+/// @throws tandem::Error on wrong dimensions only. Allocation-free.
+StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
+                Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
+
+/// Result of `lookahead()`.
+struct LookaheadResult {
+  int steps = 0;        ///< number of predictions written (k when ok)
+  MomentStatus status;  ///< status of the first failing prediction, or of the last one
+  bool ok() const { return status.ok(); }
+};
+
+/// Predicts k = means.cols() steps ahead from N(m, P) without updates.
+/// Column j of `means` (D×k) and the D×D block at columns [jD, (j+1)D) of `covs` (D×(k·D))
+/// receive the belief after j+1 predictions. Stops at the first failing prediction; columns
+/// from there on are untouched. Allocation-free. Cost: k MMs of f.
+/// @throws tandem::Error on wrong dimensions.
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
+                          const Eigen::Ref<const Eigen::VectorXd>& m,
+                          const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
+                          Eigen::Ref<Eigen::MatrixXd> covs);
+
+}  // namespace tandem::filter

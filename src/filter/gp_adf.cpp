@@ -1,0 +1,159 @@
+// GP-ADF predict / update (math-spec §6). Contract: the header.
+#include "tandem/filter/gp_adf.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::filter {
+
+GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+                       Targets targets)
+    : f_(std::move(f)), h_(std::move(h)), targets_(targets) {
+  require(f_ != nullptr && h_ != nullptr, "GP-ADF: the dynamics and measurement GPs must be set");
+  require(f_->e() == f_->d(), "GP-ADF: the dynamics GP must map D inputs to D outputs (D = " +
+                                  std::to_string(f_->d()) + ", E = " + std::to_string(f_->e()) + ")");
+  require(h_->d() == f_->d(), "GP-ADF: the measurement GP must have D = " + std::to_string(f_->d()) +
+                                  " inputs, not " + std::to_string(h_->d()));
+}
+
+GpAdfWorkspace::GpAdfWorkspace(const GpAdfModel& m)
+    : wf(m.f()), wh(m.h()), Mf(m.state_dim()), mp(m.state_dim()), mh(m.obs_dim()), r(m.obs_dim()),
+      wr(m.obs_dim()), mk(m.state_dim()), Vf(m.state_dim(), m.state_dim()),
+      Cf(m.state_dim(), m.state_dim()), Pp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()),
+      Cxh(m.state_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()),
+      Pk(m.state_dim(), m.state_dim()), llt_s(m.obs_dim()), llt_p(m.state_dim()) {}
+
+bool GpAdfWorkspace::fits(const GpAdfModel& m) const { return wf.fits(m.f()) && wh.fits(m.h()); }
+
+namespace {
+
+template <typename Mat>
+void symmetrise(Mat& A) {
+  for (Eigen::Index j = 0; j < A.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
+}
+
+void check_fits(const GpAdfModel& model, const GpAdfWorkspace& ws) {
+  if (!ws.fits(model)) throw Error("GP-ADF: workspace was built for a model of other dimensions");
+}
+
+void check_belief(const GpAdfModel& model, Eigen::Index m, Eigen::Index pr, Eigen::Index pc) {
+  const Eigen::Index D = model.state_dim();
+  if (m != D || pr != D || pc != D) throw Error("GP-ADF: the belief must be m (D) and P (D×D)");
+}
+
+}  // namespace
+
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
+                     const Eigen::Ref<const Eigen::VectorXd>& m,
+                     const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
+                     Eigen::Ref<Eigen::MatrixXd> P_p) {
+  check_fits(model, ws);
+  check_belief(model, m.size(), P.rows(), P.cols());
+  check_belief(model, m_p.size(), P_p.rows(), P_p.cols());
+  const MomentStatus st = moments(model.f(), ws.wf, m, P, true, ws.Mf, ws.Vf, ws.Cf);
+  if (!st.ok()) return st;
+  if (model.targets() == Targets::delta) {
+    m_p = m + ws.Mf;  // elementwise: safe when m_p aliases m
+    const Eigen::Index D = model.state_dim();
+    for (Eigen::Index j = 0; j < D; ++j)
+      for (Eigen::Index i = 0; i < D; ++i) P_p(i, j) = P(i, j) + ws.Vf(i, j) + ws.Cf(i, j) + ws.Cf(j, i);
+  } else {
+    m_p = ws.Mf;
+    P_p = ws.Vf;
+  }
+  symmetrise(P_p);
+  return st;
+}
+
+StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
+                Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  check_fits(model, ws);
+  check_belief(model, m.size(), P.rows(), P.cols());
+  const Eigen::Index F = model.obs_dim();
+  if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
+    throw Error("GP-ADF step: pi must have F entries and Sigma_pi must be F×F");
+
+  StepResult res;
+  if (!pi.allFinite() || !Sigma_pi.allFinite()) {
+    res.code = StepCode::non_finite_observation;
+    return res;
+  }
+  res.predict = predict(model, ws, m, P, ws.mp, ws.Pp);
+  if (!res.predict.ok()) {
+    res.code = StepCode::predict_failed;
+    return res;
+  }
+  // (U1)–(U2)
+  res.update = moments(model.h(), ws.wh, ws.mp, ws.Pp, true, ws.mh, ws.Sh, ws.Cxh);
+  res.out_of_support = res.predict.any_out_of_support() || res.update.any_out_of_support();
+  if (!res.update.ok()) {
+    res.code = StepCode::update_failed;
+    return res;
+  }
+  ws.S = ws.Sh + Sigma_pi;
+  symmetrise(ws.S);
+  ws.llt_s.compute(ws.S);
+  if (ws.llt_s.info() != Eigen::Success) {  // jitter ladder of §11.1 / §11.6
+    const double base = std::abs(ws.S.diagonal().mean()) > 0.0 ? std::abs(ws.S.diagonal().mean()) : 1.0;
+    for (double eps = 1e-10; eps < 2e-6; eps *= 10.0) {
+      ws.S.diagonal().array() += eps * base - res.jitter;
+      res.jitter = eps * base;
+      ws.llt_s.compute(ws.S);
+      if (ws.llt_s.info() == Eigen::Success) break;
+    }
+    if (ws.llt_s.info() != Eigen::Success) {
+      res.code = StepCode::innovation_not_pd;
+      return res;
+    }
+  }
+  // (U3)–(U5) in the gpf.m form.
+  ws.r = pi - ws.mh;
+  ws.wr = ws.r;
+  ws.llt_s.matrixL().solveInPlace(ws.wr);
+  ws.B = ws.Cxh.transpose();
+  ws.llt_s.matrixL().solveInPlace(ws.B);
+  ws.mk = ws.mp;
+  ws.mk.noalias() += ws.B.transpose() * ws.wr;
+  ws.Pk = ws.Pp;
+  ws.Pk.noalias() -= ws.B.transpose() * ws.B;
+  symmetrise(ws.Pk);
+  ws.llt_p.compute(ws.Pk);
+  if (ws.llt_p.info() != Eigen::Success || !ws.mk.allFinite()) {
+    res.code = StepCode::posterior_not_pd;
+    return res;
+  }
+  constexpr double kLog2Pi = 1.8378770664093454836;
+  res.log_likelihood = -0.5 * ws.wr.squaredNorm() -
+                       ws.llt_s.matrixLLT().diagonal().array().log().sum() - 0.5 * F * kLog2Pi;
+  m = ws.mk;
+  P = ws.Pk;
+  return res;
+}
+
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
+                          const Eigen::Ref<const Eigen::VectorXd>& m,
+                          const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
+                          Eigen::Ref<Eigen::MatrixXd> covs) {
+  check_fits(model, ws);
+  check_belief(model, m.size(), P.rows(), P.cols());
+  const Eigen::Index D = model.state_dim(), k = means.cols();
+  if (means.rows() != D || covs.rows() != D || covs.cols() != k * D)
+    throw Error("GP-ADF lookahead: means must be D×k and covs D×(k·D)");
+  LookaheadResult res;
+  ws.mk = m;
+  ws.Pk = P;
+  for (Eigen::Index j = 0; j < k; ++j) {
+    res.status = predict(model, ws, ws.mk, ws.Pk, ws.mk, ws.Pk);
+    if (!res.status.ok()) return res;
+    means.col(j) = ws.mk;
+    covs.middleCols(j * D, D) = ws.Pk;
+    ++res.steps;
+  }
+  return res;
+}
+
+}  // namespace tandem::filter

@@ -1,0 +1,276 @@
+// GP-ADF step (math-spec §6) against independent references: the predict moments (P1)/(P2) by
+// Rao-Blackwellised Monte Carlo through f's posterior, the update (U1)–(U5) as Gaussian
+// conditioning on the Monte-Carlo-estimated joint of (ξ_k, π_k), and the conditioning formula
+// with explicit inverses on the analytic joint. Plus failure statuses and the look-ahead.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <memory>
+
+#include "filter/gp_reference.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
+
+using namespace tandem::filter;
+using tandem::gp::GpModel;
+
+namespace {
+
+struct Fixture {
+  std::shared_ptr<const GpModel> f, h;
+  Eigen::VectorXd m, pi;
+  Eigen::MatrixXd P, Spi;
+};
+
+Fixture make_fixture(int D, int F, std::uint64_t seed) {
+  Fixture x;
+  // Delta-target dynamics: small increments (targets scaled by make_gp's sin ∈ [−1, 1]).
+  x.f = std::make_shared<const GpModel>(tandem::test::make_gp(20, D, D, seed));
+  x.h = std::make_shared<const GpModel>(tandem::test::make_gp(25, D, F, seed + 1));
+  std::mt19937_64 rng(seed + 2);
+  x.m = 0.3 * tandem::test::randn(D, 1, rng);
+  x.P = tandem::test::random_cov(D, 0.4, rng);
+  x.pi = 0.5 * tandem::test::randn(F, 1, rng);
+  x.Spi = tandem::test::random_cov(F, 0.2, rng);
+  return x;
+}
+
+// Mean and batch-means standard error of a quantity computed once per batch.
+struct BatchStat {
+  Eigen::MatrixXd sum, sum2;
+  int n = 0;
+  void add(const Eigen::MatrixXd& v) {
+    if (n == 0) {
+      sum = Eigen::MatrixXd::Zero(v.rows(), v.cols());
+      sum2 = sum;
+    }
+    sum += v;
+    sum2 += v.cwiseAbs2();
+    ++n;
+  }
+  Eigen::MatrixXd se() const {
+    const Eigen::ArrayXXd mean = sum.array() / n;
+    return ((sum2.array() / n - mean.square()).max(0.0) / (n - 1.0)).sqrt().matrix();
+  }
+};
+
+void expect_within(const Eigen::MatrixXd& got, const Eigen::MatrixXd& ref, const Eigen::MatrixXd& se,
+                   double k, const char* what) {
+  for (Eigen::Index j = 0; j < got.cols(); ++j)
+    for (Eigen::Index i = 0; i < got.rows(); ++i)
+      EXPECT_LE(std::abs(got(i, j) - ref(i, j)), k * se(i, j))
+          << what << "(" << i << "," << j << "): " << got(i, j) << " vs " << ref(i, j) << " se " << se(i, j);
+}
+
+}  // namespace
+
+class GpAdfVsMonteCarlo : public ::testing::TestWithParam<Targets> {};
+
+TEST_P(GpAdfVsMonteCarlo, PredictAndUpdateWithinFiveStandardErrors) {
+  const int D = 3, F = 2;
+  const Fixture x = make_fixture(D, F, GetParam() == Targets::delta ? 500 : 600);
+  const GpAdfModel model(x.f, x.h, GetParam());
+  GpAdfWorkspace ws(model);
+
+  // Analytic predict and step.
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  ASSERT_TRUE(predict(model, ws, x.m, x.P, mp, Pp).ok());
+  Eigen::VectorXd mk = x.m;
+  Eigen::MatrixXd Pk = x.P;
+  const StepResult res = step(model, ws, mk, Pk, x.pi, x.Spi);
+  ASSERT_TRUE(res.ok());
+  EXPECT_EQ(res.jitter, 0.0);
+  EXPECT_FALSE(res.out_of_support);
+
+  // Predict by MC through f's posterior (mean + variance + process noise): ξ_k moments.
+  const bool delta = GetParam() == Targets::delta;
+  auto to_pred = [&](const Eigen::VectorXd& M, const Eigen::MatrixXd& V, const Eigen::MatrixXd& C,
+                     Eigen::VectorXd& m_out, Eigen::MatrixXd& P_out) {
+    m_out = delta ? Eigen::VectorXd(x.m + M) : M;
+    P_out = delta ? Eigen::MatrixXd(x.P + V + C + C.transpose()) : V;
+  };
+  BatchStat bm, bP;
+  const auto mcf = tandem::test::mc_moments(
+      *x.f, x.m, x.P, true, 100, 10000, 501,
+      [&](const Eigen::VectorXd& M, const Eigen::MatrixXd& V, const Eigen::MatrixXd& C) {
+        Eigen::VectorXd a;
+        Eigen::MatrixXd b;
+        to_pred(M, V, C, a, b);
+        bm.add(a);
+        bP.add(b);
+      });
+  Eigen::VectorXd mp_mc;
+  Eigen::MatrixXd Pp_mc;
+  to_pred(mcf.M, mcf.V, mcf.C, mp_mc, Pp_mc);
+  expect_within(mp, mp_mc, bm.se(), 5.0, "m_p");
+  expect_within(Pp, Pp_mc, bP.se(), 5.0, "P_p");
+
+  // Update: MC joint of (ξ_k, π_k) at the Gaussian N(m_p, P_p), then Gaussian conditioning.
+  auto condition = [&](const Eigen::VectorXd& mh, const Eigen::MatrixXd& Sh, const Eigen::MatrixXd& Cxh,
+                       Eigen::VectorXd& m_out, Eigen::MatrixXd& P_out, double& ll) {
+    const Eigen::MatrixXd S = Sh + x.Spi;
+    const Eigen::MatrixXd Si = S.inverse();  // reference only
+    const Eigen::VectorXd r = x.pi - mh;
+    m_out = mp + Cxh * Si * r;
+    P_out = Pp - Cxh * Si * Cxh.transpose();
+    ll = -0.5 * r.dot(Si * r) - 0.5 * std::log(S.determinant()) - 0.5 * F * std::log(2 * M_PI);
+  };
+  BatchStat bmk, bPk, bll;
+  const auto mch = tandem::test::mc_moments(
+      *x.h, mp, Pp, true, 100, 10000, 502,
+      [&](const Eigen::VectorXd& M, const Eigen::MatrixXd& V, const Eigen::MatrixXd& C) {
+        Eigen::VectorXd a;
+        Eigen::MatrixXd b;
+        double ll;
+        condition(M, V, C, a, b, ll);
+        bmk.add(a);
+        bPk.add(b);
+        bll.add(Eigen::MatrixXd::Constant(1, 1, ll));
+      });
+  Eigen::VectorXd mk_mc;
+  Eigen::MatrixXd Pk_mc;
+  double ll_mc;
+  condition(mch.M, mch.V, mch.C, mk_mc, Pk_mc, ll_mc);
+  expect_within(mk, mk_mc, bmk.se(), 5.0, "m_k");
+  expect_within(Pk, Pk_mc, bPk.se(), 5.0, "P_k");
+  EXPECT_LE(std::abs(res.log_likelihood - ll_mc), 5.0 * bll.se()(0, 0));
+  // The update moved the belief by much more than the MC resolution.
+  EXPECT_GT((mk - mp).cwiseAbs().maxCoeff(), 20.0 * bmk.se().maxCoeff());
+  EXPECT_EQ(Pk, Pk.transpose());
+  EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Pk).eigenvalues().minCoeff(), 0.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Targets, GpAdfVsMonteCarlo, ::testing::Values(Targets::delta, Targets::absolute));
+
+// (U1)–(U5) and log N(π | m_h, S) equal the dense conditioning formulas on the analytic joint.
+TEST(GpAdf, UpdateEqualsDenseConditioning) {
+  const int D = 4, F = 3;
+  const Fixture x = make_fixture(D, F, 700);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mk = x.m;
+  Eigen::MatrixXd Pk = x.P;
+  const StepResult res = step(model, ws, mk, Pk, x.pi, x.Spi);
+  ASSERT_TRUE(res.ok());
+  // Reference joint from an independent moment call at the workspace's predicted belief.
+  MomentWorkspace wh(*x.h);
+  Eigen::VectorXd mh(F);
+  Eigen::MatrixXd Sh(F, F), C(D, F);
+  ASSERT_TRUE(moments(*x.h, wh, ws.mp, ws.Pp, true, mh, Sh, C).ok());
+  const Eigen::MatrixXd S = Sh + x.Spi, Si = S.inverse();
+  const Eigen::VectorXd r = x.pi - mh;
+  const Eigen::VectorXd m_ref = ws.mp + C * Si * r;
+  const Eigen::MatrixXd P_ref = ws.Pp - C * Si * C.transpose();
+  const double ll_ref = -0.5 * r.dot(Si * r) - 0.5 * std::log(S.determinant()) - 0.5 * F * std::log(2 * M_PI);
+  EXPECT_LE((mk - m_ref).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LE((Pk - P_ref).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(res.log_likelihood, ll_ref, 1e-10);
+}
+
+TEST(GpAdf, IndefiniteInnovationKeepsTheBelief) {
+  const Fixture x = make_fixture(3, 2, 710);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd m = x.m;
+  Eigen::MatrixXd P = x.P;
+  const StepResult res = step(model, ws, m, P, x.pi, -100.0 * Eigen::MatrixXd::Identity(2, 2));
+  EXPECT_EQ(res.code, StepCode::innovation_not_pd);
+  EXPECT_GT(res.jitter, 0.0);
+  EXPECT_TRUE(std::isnan(res.log_likelihood));
+  EXPECT_EQ(m, x.m);
+  EXPECT_EQ(P, x.P);
+}
+
+TEST(GpAdf, SingularInnovationIsRescuedByJitter) {
+  // Σ_π = −S_h + tiny: S is (numerically) singular but not strongly indefinite.
+  const Fixture x = make_fixture(3, 2, 715);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd m = x.m;
+  Eigen::MatrixXd P = x.P;
+  ASSERT_TRUE(step(model, ws, m, P, x.pi, x.Spi).ok());
+  const Eigen::MatrixXd Sh = ws.Sh;
+  m = x.m;
+  P = x.P;
+  Eigen::MatrixXd Spi = -Sh;
+  Spi(0, 0) += 1e-3;  // S = diag(1e-3, 0) up to rounding
+  const StepResult res = step(model, ws, m, P, x.pi, Spi);
+  EXPECT_TRUE(res.ok() || res.code == StepCode::posterior_not_pd);
+  EXPECT_GT(res.jitter, 0.0);
+  EXPECT_LE(res.jitter, 1e-6 * std::abs(ws.S.diagonal().mean()) * 1.01 + 1e-300);
+}
+
+TEST(GpAdf, NonFiniteObservationKeepsTheBelief) {
+  const Fixture x = make_fixture(3, 2, 720);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd m = x.m, pi = x.pi;
+  Eigen::MatrixXd P = x.P;
+  pi(1) = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(step(model, ws, m, P, pi, x.Spi).code, StepCode::non_finite_observation);
+  EXPECT_EQ(m, x.m);
+  EXPECT_EQ(P, x.P);
+}
+
+// §11.4: far from h's data the update is (almost) void and flagged; delta targets keep the state.
+TEST(GpAdf, OutOfSupportIsFlaggedAndTheUpdateIsVoid) {
+  const int D = 3, F = 2;
+  const Fixture x = make_fixture(D, F, 730);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd m = Eigen::VectorXd::Constant(D, 30.0);
+  Eigen::MatrixXd P = 0.01 * Eigen::MatrixXd::Identity(D, D);
+  const StepResult res = step(model, ws, m, P, x.pi, x.Spi);
+  ASSERT_TRUE(res.ok());
+  EXPECT_TRUE(res.out_of_support);
+  EXPECT_EQ(res.update.out_of_support, F);
+  EXPECT_LE((m - ws.mp).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LE((P - ws.Pp).cwiseAbs().maxCoeff(), 1e-10);
+  // Delta targets far from f's data: M_Δ → m0 (prior mean of the increment), V_Δ → α² + σ_n².
+  for (int a = 0; a < D; ++a) {
+    EXPECT_NEAR(ws.mp(a), 30.0 + x.f->mean()(a), 1e-10);
+    EXPECT_NEAR(ws.Pp(a, a), 0.01 + x.f->signal_var(a) + x.f->noise_var(a), 1e-10);
+  }
+}
+
+TEST(GpAdf, LookaheadEqualsRepeatedPrediction) {
+  const int D = 3;
+  const Fixture x = make_fixture(D, 2, 740);
+  for (Targets t : {Targets::delta, Targets::absolute}) {
+    const GpAdfModel model(x.f, x.h, t);
+    GpAdfWorkspace ws(model);
+    const int k = 4;
+    Eigen::MatrixXd means(D, k), covs(D, k * D);
+    const LookaheadResult la = lookahead(model, ws, x.m, x.P, means, covs);
+    ASSERT_TRUE(la.ok());
+    EXPECT_EQ(la.steps, k);
+    // Reference: k independent moment calls chained by (P1)/(P2) written out here.
+    MomentWorkspace wf(*x.f);
+    Eigen::VectorXd m = x.m, M(D);
+    Eigen::MatrixXd P = x.P, V(D, D), C(D, D);
+    for (int j = 0; j < k; ++j) {
+      ASSERT_TRUE(moments(*x.f, wf, m, P, true, M, V, C).ok());
+      if (t == Targets::delta) {
+        m += M;
+        P = (P + V + C + C.transpose()).eval();
+        P = (0.5 * (P + P.transpose())).eval();
+      } else {
+        m = M;
+        P = V;
+      }
+      EXPECT_LE((means.col(j) - m).cwiseAbs().maxCoeff(), 1e-12);
+      EXPECT_LE((covs.middleCols(j * D, D) - P).cwiseAbs().maxCoeff(), 1e-12);
+    }
+  }
+}
+
+TEST(GpAdf, ModelRejectsMismatchedGps) {
+  auto f = std::make_shared<const GpModel>(tandem::test::make_gp(10, 3, 3, 1));
+  auto h2 = std::make_shared<const GpModel>(tandem::test::make_gp(10, 2, 2, 2));
+  auto f32 = std::make_shared<const GpModel>(tandem::test::make_gp(10, 3, 2, 3));
+  EXPECT_THROW(GpAdfModel(f, h2), tandem::Error);
+  EXPECT_THROW(GpAdfModel(f32, f), tandem::Error);
+  EXPECT_THROW(GpAdfModel(nullptr, f), tandem::Error);
+}
