@@ -78,7 +78,7 @@ TEST_P(MomentsVsMonteCarlo, EveryEntryWithinFiveStandardErrors) {
   std::mt19937_64 rng(seed + 1);
   const Eigen::VectorXd mu = 0.4 * tandem::test::randn(D, 1, rng);
   const Eigen::MatrixXd S = tandem::test::random_cov(D, 0.6, rng);
-  const bool noise = (D + E) % 2 == 0;
+  const bool noise = (D + E) % 4 == 0;  // half of the cases with σ_n², half latent
   const Mom m = run(g, mu, S, noise);
   ASSERT_TRUE(m.st.ok());
   EXPECT_EQ(m.st.out_of_support, 0);
