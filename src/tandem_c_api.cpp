@@ -3,12 +3,14 @@
 #include "tandem/tandem.h"
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <memory>
 #include <new>
 #include <string>
 
 #include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/moment_matching.hpp"
 #include "tandem/gp/gp_model.hpp"
 
@@ -22,6 +24,20 @@ struct tandem_gp {
   Eigen::MatrixXd Sigma;
   Eigen::VectorXd M;
   Eigen::MatrixXd V, C;
+};
+
+struct tandem_filter {
+  explicit tandem_filter(tandem::filter::GpAdfModel m)
+      : model(std::move(m)), ws(model),
+        m(Eigen::VectorXd::Zero(model.state_dim())),
+        P(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
+        pi(model.obs_dim()), Sigma_pi(model.obs_dim(), model.obs_dim()) {}
+  tandem::filter::GpAdfModel model;
+  tandem::filter::GpAdfWorkspace ws;
+  Eigen::VectorXd m;
+  Eigen::MatrixXd P;
+  Eigen::VectorXd pi;
+  Eigen::MatrixXd Sigma_pi;
 };
 
 namespace {
@@ -130,5 +146,69 @@ int tandem_gp_moments(tandem_gp* gp, const double* mu, const double* Sigma, int 
     return static_cast<int>(TANDEM_OK);
   });
 }
+
+int tandem_filter_create(const tandem_gp* f, const tandem_gp* h, int delta_targets,
+                         tandem_filter** out) {
+  return guarded([&] {
+    if (!out) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_create: out is NULL");
+    *out = nullptr;
+    if (!f || !h) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_create: f or h is NULL");
+    const int D = f->model.d();
+    if (f->model.e() != D || h->model.d() != D)
+      return fail(TANDEM_E_INVALID_ARGUMENT,
+                  "tandem_filter_create: f must map D -> D and h must take D inputs (f is " +
+                      std::to_string(D) + " -> " + std::to_string(f->model.e()) + ", h takes " +
+                      std::to_string(h->model.d()) + ")");
+    auto flt = std::make_unique<tandem_filter>(tandem::filter::GpAdfModel(
+        std::make_shared<const tandem::gp::GpModel>(f->model),
+        std::make_shared<const tandem::gp::GpModel>(h->model),
+        delta_targets ? tandem::filter::Targets::delta : tandem::filter::Targets::absolute));
+    *out = flt.release();
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+int tandem_filter_reset(tandem_filter* flt, const double* m0, const double* P0) {
+  return guarded([&] {
+    if (!flt || !m0 || !P0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_reset: NULL argument");
+    const int D = flt->model.state_dim();
+    const Eigen::VectorXd m = Eigen::Map<const Eigen::VectorXd>(m0, D);
+    const Eigen::MatrixXd P = Eigen::Map<const RowMajor>(P0, D, D);
+    if (!m.allFinite() || !P.allFinite())
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_reset: m0 or P0 contains NaN or Inf");
+    if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-9 * (1.0 + P.cwiseAbs().maxCoeff()))
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_reset: P0 is not symmetric");
+    if (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().minCoeff() <
+        -1e-12 * (1.0 + P.cwiseAbs().maxCoeff()))
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_reset: P0 is not positive semi-definite");
+    flt->m = m;
+    flt->P = P;
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma_pi,
+                       double* m_out, double* P_out) {
+  return guarded([&] {
+    if (!flt || !pi || !Sigma_pi || !m_out || !P_out)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_step: NULL argument");
+    const int D = flt->model.state_dim(), F = flt->model.obs_dim();
+    flt->pi = Eigen::Map<const Eigen::VectorXd>(pi, F);
+    flt->Sigma_pi = Eigen::Map<const RowMajor>(Sigma_pi, F, F);
+    if (!flt->pi.allFinite() || !flt->Sigma_pi.allFinite())
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_step: pi or Sigma_pi contains NaN or Inf");
+    const tandem::filter::StepResult r =
+        tandem::filter::step(flt->model, flt->ws, flt->m, flt->P, flt->pi, flt->Sigma_pi);
+    if (!r.ok())
+      return fail(TANDEM_E_NUMERICAL, "tandem_filter_step: step failed (code " +
+                                          std::to_string(static_cast<int>(r.code)) +
+                                          "); the belief is kept");
+    Eigen::Map<Eigen::VectorXd>(m_out, D) = flt->m;
+    Eigen::Map<RowMajor>(P_out, D, D) = flt->P;
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+void tandem_filter_destroy(tandem_filter* flt) { delete flt; }
 
 }  // extern "C"

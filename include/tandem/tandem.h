@@ -81,6 +81,34 @@ int tandem_gp_predict(const tandem_gp* gp, const double* x, double* mean_out, do
 int tandem_gp_moments(tandem_gp* gp, const double* mu, const double* Sigma, int with_noise,
                       double* M, double* V, double* C);
 
+/** A GP-ADF filter (math-spec §6): dynamics GP f (state D → D) and measurement GP h
+ *  (state D → observation F), with its belief and workspace. */
+typedef struct tandem_filter tandem_filter;
+
+/**
+ * Builds a filter from copies of two GPs: f with d = e = D, h with d = D and e = F.
+ * @param delta_targets non-zero: f predicts the increment ξ_k − ξ_{k−1} (P2); zero: the
+ *                      next state itself (P1)
+ * The belief starts at m = 0, P = I; set it with tandem_filter_reset().
+ */
+int tandem_filter_create(const tandem_gp* f, const tandem_gp* h, int delta_targets,
+                         tandem_filter** out);
+
+/** Sets the belief: m0 (length D), P0 (D×D, symmetric positive semi-definite). */
+int tandem_filter_reset(tandem_filter* flt, const double* m0, const double* P0);
+
+/**
+ * One predict + update step (P1/P2, U1–U5) on the observation pi (length F) with its own
+ * covariance Sigma_pi (F×F, PSD). Writes the new belief to m_out (D) and P_out (D×D).
+ * Allocates nothing. On TANDEM_E_NUMERICAL (innovation or posterior not positive definite)
+ * the belief is kept and the outputs are untouched.
+ */
+int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma_pi,
+                       double* m_out, double* P_out);
+
+/** Frees a filter; NULL is allowed. */
+void tandem_filter_destroy(tandem_filter* flt);
+
 #ifdef __cplusplus
 }
 #endif
