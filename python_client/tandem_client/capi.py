@@ -7,7 +7,6 @@
 
 import ctypes
 import ctypes.util
-import math
 import os
 import pathlib
 
@@ -114,7 +113,3 @@ class Gp:
     def __del__(self):
         self.close()
 
-
-def finite(values):
-    """True when every value is finite."""
-    return all(math.isfinite(v) for v in values)

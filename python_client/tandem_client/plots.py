@@ -1,7 +1,6 @@
 """Plots of tandem's CSV outputs, drawn with :mod:`tandem_client.svg`."""
 
 import csv
-import math
 
 from .errors import InputError
 from .svg import Figure
@@ -81,7 +80,3 @@ def plot_gpmp(gpmp_csv, out_svg, demo_csvs=(), time_column="t_s", title=""):
     fig.save(out_svg)
     return n_panels
 
-
-def finite(values):
-    """The finite entries of ``values``."""
-    return [v for v in values if math.isfinite(v)]
