@@ -12,6 +12,7 @@ add_executable(tandem_tests
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
+  filter/test_filter_properties.cpp
   c_api/test_c_api_matches_cpp.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
