@@ -57,12 +57,13 @@ add_library(tandem SHARED
   src/learn/gpmp.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
+  src/transport/daemon_config.cpp
   src/tandem_c_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp nlohmann_json::nlohmann_json)
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -14,6 +14,7 @@ add_executable(tandem_tests
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
   c_api/test_c_api_matches_cpp.cpp
+  transport/test_daemon_parts.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)

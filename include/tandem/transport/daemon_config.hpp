@@ -1,0 +1,59 @@
+#pragma once
+/// @file
+/// Every setting of tandemd, with its default, its check and its JSON form. The daemon reads an
+/// optional JSON config file, then applies command-line flags on top (apps/tandemd): each field
+/// here is also a flag of the same name with '-' for '_'. `validate()` runs once at start-up and
+/// names the first bad setting; nothing is checked again in the loop.
+
+#include <array>
+#include <string>
+
+#include "tandem/transport/tracking_state.hpp"
+
+namespace tandem::transport {
+
+/// What to do with a target that violates a limit (issue "daemon", validator).
+enum class LimitPolicy { clamp, hold };
+
+struct DaemonConfig {
+  // ---- inputs
+  std::string model;            ///< model bundle (tandem train); required
+  std::string task = "auto";    ///< task name, or "auto" to follow the recogniser
+  std::string urdf;             ///< URDF for validation; empty = the installed share/tandem/urdf/yumi.urdf
+  // ---- LCM
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";  ///< TTL 0: never leaves the host
+  std::string channel_pose = "TANDEM_HUMAN_POSE";
+  std::string channel_target = "TANDEM_JOINT_TARGET";
+  std::string channel_belief = "TANDEM_TASK_BELIEF";
+  std::string channel_status = "TANDEM_STATUS";
+  // ---- timing
+  double rate_hz = 250.0;           ///< control loop rate (EGM cycle 4 ms)
+  double status_rate_hz = 10.0;     ///< status and task-belief publication rate
+  double max_pose_age_s = 0.2;      ///< a pose older than this on arrival is stale
+  double max_future_s = 0.02;       ///< a pose dated further in the future is rejected
+  TrackingPolicy tracking;          ///< predict-only and human-lost timeouts
+  double run_for_s = 0.0;           ///< stop by itself after this long (0 = until a signal)
+  // ---- validation
+  LimitPolicy policy = LimitPolicy::clamp;
+  double accel_limit = 20.0;        ///< rad/s², every joint
+  double limit_margin = 0.0;        ///< rad kept away from each position limit
+  std::array<double, 3> workspace_min{{-0.2, -0.8, -0.2}};  ///< TCP box in yumi_body [m]
+  std::array<double, 3> workspace_max{{0.9, 0.8, 1.0}};
+  /// Rest position of the 14 joints (right arm, then left), used for joints the model does not
+  /// drive and as the first target. Defaults: ABB's "calc" pose, away from self-collision.
+  std::array<double, 14> rest{{0.0, -2.26893, -2.35619, 0.523599, 0.0, 0.698132, 0.0,
+                               0.0, -2.26893, 2.35619, 0.523599, 0.0, 0.698132, 0.0}};
+  // ---- process
+  bool realtime = true;             ///< try SCHED_FIFO and mlockall (reported when refused)
+  int priority = 80;                ///< SCHED_FIFO priority
+
+  /// Throws tandem::Error naming the first invalid setting.
+  void validate() const;
+};
+
+/// Reads a JSON object of the fields above (unknown keys are an error, so is a wrong type).
+/// Fields absent from the file keep the values already in `cfg`.
+/// @throws tandem::Error with the file name and the offending key.
+void load_config_file(const std::string& path, DaemonConfig& cfg);
+
+}  // namespace tandem::transport

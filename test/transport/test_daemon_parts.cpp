@@ -1,0 +1,153 @@
+// The daemon's building blocks: the lock-free latest-value hand-off (single-threaded semantics
+// and a two-thread torture test that every value taken is whole and the sequence never goes
+// back), the loop timing statistics against a sorted reference, the dropout state machine, and
+// the config file's checks.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdint>
+#include <random>
+#include <thread>
+#include <vector>
+
+#include "tandem/core/error.hpp"
+#include "tandem/transport/daemon_config.hpp"
+#include "tandem/transport/latest_box.hpp"
+#include "tandem/transport/loop_stats.hpp"
+#include "tandem/transport/tracking_state.hpp"
+#include "test_util.hpp"
+
+using namespace tandem::transport;
+
+namespace {
+struct Sample {
+  std::int64_t seq;
+  double payload[15];  // every entry equals seq: a torn read would show as a mismatch
+};
+Sample make_sample(std::int64_t s) {
+  Sample x{};
+  x.seq = s;
+  for (double& p : x.payload) p = static_cast<double>(s);
+  return x;
+}
+}  // namespace
+
+TEST(LatestBox, TakesOnlyNewValuesAndTheNewestOne) {
+  LatestBox<Sample> box;
+  Sample out = make_sample(-1);
+  EXPECT_FALSE(box.take(out));
+  EXPECT_EQ(out.seq, -1);
+  box.put(make_sample(1));
+  box.put(make_sample(2));
+  box.put(make_sample(3));
+  ASSERT_TRUE(box.take(out));
+  EXPECT_EQ(out.seq, 3);  // the older two were overwritten, never seen
+  EXPECT_FALSE(box.take(out));
+  EXPECT_EQ(out.seq, 3);
+  box.put(make_sample(4));
+  ASSERT_TRUE(box.take(out));
+  EXPECT_EQ(out.seq, 4);
+  EXPECT_EQ(box.puts(), 4u);
+}
+
+TEST(LatestBox, TwoThreadsNeverTearAValueNorGoBack) {
+  LatestBox<Sample> box;
+  const std::int64_t kPuts = 200000;
+  std::atomic<bool> done{false};
+  std::thread writer([&] {
+    for (std::int64_t s = 0; s < kPuts; ++s) box.put(make_sample(s));
+    done.store(true);
+  });
+  std::int64_t last = -1, taken = 0, torn = 0, backwards = 0;
+  Sample out{};
+  while (!done.load() || box.take(out)) {
+    if (!box.take(out)) continue;
+    ++taken;
+    for (double p : out.payload) torn += p != static_cast<double>(out.seq);
+    backwards += out.seq <= last;
+    last = out.seq;
+  }
+  writer.join();
+  if (box.take(out)) last = out.seq;
+  EXPECT_EQ(torn, 0);
+  EXPECT_EQ(backwards, 0);
+  EXPECT_GT(taken, 0);
+  EXPECT_EQ(last, kPuts - 1);  // the newest value is never lost
+}
+
+TEST(LoopStats, PercentilesMatchASortedReference) {
+  std::mt19937_64 rng(3);
+  std::exponential_distribution<double> d(0.01);
+  LoopStats stats(1000);
+  std::vector<double> all;
+  for (int i = 0; i < 2500; ++i) {
+    const double v = d(rng);
+    stats.add(v);
+    all.push_back(v);
+  }
+  // The window holds the last 1000 samples.
+  std::vector<double> last(all.end() - 1000, all.end());
+  std::sort(last.begin(), last.end());
+  const TimingSummary s = stats.summarise(true);
+  EXPECT_EQ(s.count, 1000u);
+  EXPECT_EQ(s.p50, last[499]);  // nearest rank: ceil(0.5·1000) = 500th
+  EXPECT_EQ(s.p99, last[989]);
+  EXPECT_EQ(s.max, last.back());
+  EXPECT_EQ(stats.summarise(false).count, 0u);  // reset
+}
+
+TEST(TrackingState, WaitingTrackingPredictOnlyLostAndBack) {
+  TrackingPolicy p;
+  p.predict_after_s = 0.05;
+  p.lost_after_s = 0.5;
+  TrackingState t(p);
+  EXPECT_EQ(t.update(0.0, false), Mode::waiting);
+  EXPECT_EQ(t.update(1.0, true), Mode::tracking);
+  EXPECT_EQ(t.update(1.04, false), Mode::tracking);
+  EXPECT_EQ(t.update(1.06, false), Mode::predict_only);
+  EXPECT_EQ(t.update(1.49, false), Mode::predict_only);
+  EXPECT_EQ(t.update(1.51, false), Mode::human_lost);
+  EXPECT_EQ(t.update(3.0, true), Mode::tracking);  // resumes at once when poses return
+  t.reset();
+  EXPECT_EQ(t.update(3.1, false), Mode::waiting);
+}
+
+TEST(DaemonConfig, DefaultsNeedOnlyAModelAndAreValid) {
+  DaemonConfig c;
+  EXPECT_THROW(c.validate(), tandem::Error);
+  c.model = "m.json";
+  EXPECT_NO_THROW(c.validate());
+  EXPECT_EQ(c.lcm_url, "udpm://239.255.76.67:7667?ttl=0");  // never leaves the host
+}
+
+TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
+  tandem::test::TempFile good("tandemd_good.json", R"({"model": "x.json", "rate_hz": 500, "policy": "hold",
+      "predict_after_s": 0.1, "lost_after_s": 1.0, "workspace_min": [0, -1, 0]})");
+  DaemonConfig c;
+  load_config_file(good.path(), c);
+  EXPECT_EQ(c.model, "x.json");
+  EXPECT_EQ(c.rate_hz, 500.0);
+  EXPECT_EQ(c.policy, LimitPolicy::hold);
+  EXPECT_EQ(c.tracking.lost_after_s, 1.0);
+  EXPECT_EQ(c.workspace_min[1], -1.0);
+
+  const char* bad[] = {
+      R"({"model": "y.json", "rate_hz": -1})",                 // out of range
+      R"({"model": "y.json", "rate_hz": "fast"})",             // wrong type
+      R"({"model": "y.json", "ratehz": 100})",                 // unknown key (a typo)
+      R"({"model": "y.json", "policy": "ignore"})",            // bad enum
+      R"({"model": "y.json", "lost_after_s": 0.01})",          // below predict_after_s
+      R"({"model": "y.json", "rest": [0, 1]})",                // wrong length
+      R"({"model": "y.json")",                                  // truncated JSON
+      R"([1, 2])",                                              // not an object
+  };
+  for (const char* text : bad) {
+    tandem::test::TempFile f("tandemd_bad.json", text);
+    const DaemonConfig before = c;
+    EXPECT_THROW(load_config_file(f.path(), c), tandem::Error) << text;
+    EXPECT_EQ(c.model, before.model) << text;
+    EXPECT_EQ(c.rate_hz, before.rate_hz) << text;
+  }
+  EXPECT_THROW(load_config_file("/nonexistent/tandemd.json", c), tandem::Error);
+}
