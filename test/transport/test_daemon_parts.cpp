@@ -15,6 +15,7 @@
 #include "tandem/transport/daemon_config.hpp"
 #include "tandem/transport/latest_box.hpp"
 #include "tandem/transport/loop_stats.hpp"
+#include "tandem/transport/spsc_ring.hpp"
 #include "tandem/transport/tracking_state.hpp"
 #include "test_util.hpp"
 
@@ -150,4 +151,33 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
     EXPECT_EQ(c.rate_hz, before.rate_hz) << text;
   }
   EXPECT_THROW(load_config_file("/nonexistent/tandemd.json", c), tandem::Error);
+}
+
+TEST(SpscRing, KeepsOrderRefusesWhenFullAndCrossesThreadsIntact) {
+  SpscRing<Sample> ring(4);
+  Sample out{};
+  EXPECT_FALSE(ring.pop(out));
+  for (int i = 0; i < 4; ++i) EXPECT_TRUE(ring.push(make_sample(i)));
+  EXPECT_FALSE(ring.push(make_sample(99)));  // full: refused, not overwritten
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_TRUE(ring.pop(out));
+    EXPECT_EQ(out.seq, i);
+  }
+  EXPECT_FALSE(ring.pop(out));
+
+  SpscRing<Sample> big(64);
+  const std::int64_t kN = 200000;
+  std::thread producer([&] {
+    for (std::int64_t s = 0; s < kN;)
+      if (big.push(make_sample(s))) ++s;
+  });
+  std::int64_t expect = 0, torn = 0;
+  while (expect < kN) {
+    if (!big.pop(out)) continue;
+    torn += out.seq != expect;
+    for (double p : out.payload) torn += p != static_cast<double>(out.seq);
+    ++expect;
+  }
+  producer.join();
+  EXPECT_EQ(torn, 0);  // every value, in order, whole
 }
