@@ -1,0 +1,129 @@
+#pragma once
+/// @file
+/// The real-time part of tandemd, without any I/O: once per cycle it takes the poses accepted
+/// since the previous cycle, runs the task's GP-ADF filter, turns the belief into a 14-joint YuMi
+/// target, validates it against the URDF and writes what to publish. Deterministic (time is an
+/// argument), so it is tested without LCM; the daemon drives it from its timer thread.
+///
+/// Model / workspace: the bundle and the validator are shared read-only; ControlLoop owns every
+/// buffer (filter and validator workspaces, belief, history) and `cycle()` allocates nothing.
+///
+/// Behaviour per cycle, by tracking mode (tandem/transport/tracking_state.hpp):
+///  - waiting (no pose yet): publish the rest configuration (validated, so reached smoothly).
+///  - tracking: the first pose starts the belief at the task's prior N(m₀, P₀) (no update, as
+///    row 0 of `tandem predict`); each later pose is one filter step (predict through f, update
+///    with the pose and its own covariance Σ_π). Clock `per_pose`: one step per accepted pose
+///    (the model's period is the tracker's); clock `timer`: one step per model period, on the
+///    newest pose. Between steps the target moves linearly from the belief mean m_k towards the
+///    one-step prediction m̂_{k+1|k} (first-order hold on the model's own dynamics), so a model
+///    period longer than the loop period gives no staircase.
+///  - predict-only (no pose for `predict_after_s`): filter steps without update, σ grows.
+///  - human lost (no pose for `lost_after_s`): the last valid target is held (the validator
+///    ramps the motion down within the acceleration limit); poses resume tracking at once.
+/// A filter step that fails keeps the previous belief (and is counted); the published target is
+/// whatever the validator lets through, so NaN or a limit violation never leaves this class.
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/transport/tracking_state.hpp"
+#include "tandem/validate/validator.hpp"
+
+namespace tandem::transport {
+
+inline constexpr int kYumiJoints = 14;
+
+/// An accepted human pose, as the I/O thread hands it to the loop (trivially copyable).
+struct PoseSample {
+  std::int64_t utime = 0;       ///< sender's time of measurement [µs]
+  std::int64_t seq = -1;
+  std::int64_t recv_utime = 0;  ///< when the daemon received it [µs]
+  std::int32_t source_id = 0;
+  double position[3] = {0, 0, 0};
+  double cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};  ///< row-major 3×3 Σ_π
+};
+
+/// One target to publish (trivially copyable; the I/O thread encodes it as joint_target_t).
+struct TargetSample {
+  std::int64_t utime = 0, seq = 0, pose_seq = -1, pose_utime = 0;
+  std::int32_t task_id = -1;
+  std::int8_t mode = 0;
+  double position[kYumiJoints] = {};
+  double velocity[kYumiJoints] = {};
+  double sigma[kYumiJoints] = {};
+  std::int8_t limit_flags[kYumiJoints] = {};
+};
+
+enum class StepClock { per_pose, timer };
+
+struct ControlLoopOptions {
+  double loop_period_s = 0.004;  ///< must equal the validator's period
+  StepClock clock = StepClock::per_pose;
+  TrackingPolicy tracking;
+  validate::Policy policy = validate::Policy::clamp;
+};
+
+/// Counters of the loop (read by the status publisher; written only by the loop thread).
+struct LoopCounters {
+  std::int64_t cycles = 0;
+  std::int64_t filter_steps = 0;     ///< steps with an update
+  std::int64_t predict_steps = 0;    ///< steps without an update (dropout)
+  std::int64_t filter_failures = 0;  ///< steps whose status was not ok (belief kept)
+  std::int64_t superseded_poses = 0; ///< accepted poses a timer-clocked step did not use
+  std::int64_t targets_held = 0;     ///< cycles whose target was the held one
+};
+
+class ControlLoop {
+ public:
+  /// @throws tandem::Error when the task does not exist, the model's joint names are not URDF
+  ///         joints of the validator, its observation is not 3-D, or the options are invalid.
+  ControlLoop(const model::Bundle& bundle, int task, const validate::Validator& validator,
+              ControlLoopOptions options);
+
+  /// One cycle at time `now_s` [s, monotonic] with the `n` poses accepted since the previous
+  /// cycle (oldest first). Writes the target into `out` (seq and utime are left to the caller).
+  /// Allocation-free; never throws.
+  void cycle(double now_s, const PoseSample* poses, int n, TargetSample& out);
+
+  /// Forget the person and the belief (task switch, restart): back to waiting.
+  void reset();
+
+  Mode mode() const { return tracking_.mode(); }
+  const LoopCounters& counters() const { return counters_; }
+  const validate::ValidatorCounters& limit_counters() const { return vws_.counters; }
+  const Eigen::VectorXd& belief_mean() const { return m_; }
+  const Eigen::MatrixXd& belief_cov() const { return P_; }
+  int task() const { return task_; }
+  /// Index in the 14 YuMi joints of each joint the model drives.
+  const std::vector<int>& driven_joints() const { return joint_index_; }
+
+ private:
+  void filter_step(const PoseSample* pose);  // nullptr: predict only
+  void refresh_preview();
+
+  const model::Bundle& bundle_;
+  const model::TaskModel& model_;
+  const validate::Validator& validator_;
+  ControlLoopOptions opt_;
+  int task_;
+  std::vector<int> joint_index_;
+  filter::GpAdfWorkspace fws_;
+  validate::ValidatorWorkspace vws_;
+  validate::TargetHistory history_;
+  TrackingState tracking_;
+  LoopCounters counters_;
+
+  bool has_belief_ = false;
+  Eigen::VectorXd m_, m_next_, pi_, target_;
+  Eigen::MatrixXd P_, P_next_, Spi_;
+  double last_step_s_ = 0.0;   ///< time of the last filter step
+  double model_clock_s_ = 0.0; ///< timer clock: time owed to the model
+  std::int64_t pose_seq_ = -1, pose_utime_ = 0;
+  bool preview_ok_ = false;
+};
+
+}  // namespace tandem::transport

@@ -1,0 +1,185 @@
+#include "tandem/transport/control_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::transport {
+namespace {
+
+// At most this many filter steps in one cycle (per-pose clock with a burst of poses): the rest
+// of the burst is superseded by its newest pose, so a flood cannot stall the loop.
+constexpr int kMaxStepsPerCycle = 4;
+
+int find_task(const model::Bundle& b, int task) {
+  if (task < 0 || task >= static_cast<int>(b.tasks.size()))
+    throw Error("control loop: task index " + std::to_string(task) + " does not exist (the model has " +
+                std::to_string(b.tasks.size()) + " tasks)");
+  if (!b.tasks[static_cast<std::size_t>(task)].filter)
+    throw Error("control loop: task '" + b.tasks[static_cast<std::size_t>(task)].label + "' has no filter model");
+  return task;
+}
+
+}  // namespace
+
+ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::Validator& validator,
+                         ControlLoopOptions options)
+    : bundle_(bundle),
+      model_(bundle.tasks[static_cast<std::size_t>(find_task(bundle, task))]),
+      validator_(validator),
+      opt_(options),
+      task_(task),
+      fws_(*model_.filter),
+      vws_(validator),
+      history_(validator.dof()),
+      tracking_(options.tracking) {
+  if (validator.dof() != kYumiJoints)
+    throw Error("control loop: the URDF must describe the 14 YuMi arm joints (validator has " +
+                std::to_string(validator.dof()) + ")");
+  if (bundle.obs_dim() != 3)
+    throw Error("control loop: the model observes " + std::to_string(bundle.obs_dim()) +
+                " human coordinates; tandemd's pose message carries a 3-D position");
+  if (!(std::isfinite(opt_.loop_period_s) && opt_.loop_period_s > 0.0) ||
+      std::abs(opt_.loop_period_s - validator.period()) > 1e-12)
+    throw Error("control loop: the loop period must be > 0 and equal the validator's period");
+  if (!(bundle.period > 0.0)) throw Error("control loop: the model's period must be > 0");
+  joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
+  const int D = model_.filter->state_dim();
+  m_ = model_.initial_mean;
+  P_ = model_.initial_cov;
+  m_next_.resize(D);
+  P_next_.resize(D, D);
+  pi_.resize(3);
+  Spi_.resize(3, 3);
+  target_ = validator.rest();
+  history_.reset_at_rest(validator.rest());
+}
+
+void ControlLoop::reset() {
+  tracking_.reset();
+  has_belief_ = false;
+  preview_ok_ = false;
+  model_clock_s_ = 0.0;
+  m_ = model_.initial_mean;
+  P_ = model_.initial_cov;
+}
+
+void ControlLoop::refresh_preview() {
+  // m̂_{k+1|k}: the model's own expectation of the next state (predict through f only).
+  preview_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
+}
+
+void ControlLoop::filter_step(const PoseSample* pose) {
+  if (pose == nullptr) {
+    if (filter::predict(*model_.filter, fws_, m_, P_, m_, P_).ok())
+      ++counters_.predict_steps;
+    else
+      ++counters_.filter_failures;
+    return;
+  }
+  for (int i = 0; i < 3; ++i) pi_(i) = pose->position[i];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
+  const filter::StepResult res = filter::step(*model_.filter, fws_, m_, P_, pi_, Spi_);
+  if (res.ok())
+    ++counters_.filter_steps;
+  else
+    ++counters_.filter_failures;
+}
+
+void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {
+  ++counters_.cycles;
+  if (poses == nullptr || n < 0) n = 0;
+  const Mode mode = tracking_.update(now_s, n > 0);
+  const double period = bundle_.period;
+  bool stepped = false;
+
+  if (n > 0) {
+    pose_seq_ = poses[n - 1].seq;
+    pose_utime_ = poses[n - 1].utime;
+  }
+  if (mode == Mode::tracking || mode == Mode::predict_only) {
+    int first = 0;
+    if (!has_belief_ && n > 0) {
+      // The first pose starts the belief at the prior (no update), as `tandem predict` does.
+      has_belief_ = true;
+      m_ = model_.initial_mean;
+      P_ = model_.initial_cov;
+      first = 1;
+      stepped = true;
+      model_clock_s_ = 0.0;
+    }
+    if (has_belief_) {
+      if (opt_.clock == StepClock::per_pose) {
+        const int todo = n - first;
+        const int start = todo > kMaxStepsPerCycle ? n - kMaxStepsPerCycle : first;
+        counters_.superseded_poses += start - first;
+        for (int i = start; i < n; ++i) filter_step(&poses[i]);
+        stepped = stepped || todo > 0;
+        // In predict-only mode the model's clock runs on: one prediction per model period.
+        if (mode == Mode::predict_only && now_s - last_step_s_ >= period) {
+          filter_step(nullptr);
+          stepped = true;
+        }
+      } else if (!stepped) {
+        model_clock_s_ += opt_.loop_period_s;
+        bool used = false;
+        int steps = 0;
+        while (model_clock_s_ >= period - 1e-12 && steps < kMaxStepsPerCycle) {
+          model_clock_s_ -= period;
+          const PoseSample* p = (n > 0 && !used && mode == Mode::tracking) ? &poses[n - 1] : nullptr;
+          used = used || p != nullptr;
+          filter_step(p);
+          ++steps;
+          stepped = true;
+        }
+        if (model_clock_s_ >= period) model_clock_s_ = 0.0;  // overrun: drop the debt
+        if (n > 0) counters_.superseded_poses += used ? n - 1 : n;
+      }
+      if (stepped) {
+        last_step_s_ = now_s;
+        refresh_preview();
+      }
+    }
+  }
+
+  // The joint target before validation.
+  const Eigen::Ref<const Eigen::VectorXd> rest = validator_.rest();
+  if (mode == Mode::human_lost && history_.size() > 0) {
+    target_ = history_.last();
+    ++counters_.targets_held;
+  } else if (has_belief_) {
+    target_ = rest;
+    double alpha = opt_.clock == StepClock::timer ? model_clock_s_ / period : (now_s - last_step_s_) / period;
+    alpha = preview_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      target_(joint_index_[j]) = m_(i) + alpha * (m_next_(i) - m_(i));
+    }
+  } else {
+    target_ = rest;
+  }
+
+  validate::validate(validator_, vws_, target_, history_, opt_.policy);
+  history_.push(vws_.output);
+
+  out.pose_seq = pose_seq_;
+  out.pose_utime = pose_utime_;
+  out.task_id = has_belief_ ? task_ : -1;
+  out.mode = static_cast<std::int8_t>(mode);
+  for (int i = 0; i < kYumiJoints; ++i) {
+    out.position[i] = vws_.output(i);
+    out.velocity[i] = vws_.velocity(i);
+    out.sigma[i] = 0.0;
+    out.limit_flags[i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
+  }
+  if (has_belief_ && mode != Mode::human_lost)
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0));
+    }
+}
+
+}  // namespace tandem::transport

@@ -1,0 +1,449 @@
+#include "tandem/transport/daemon.hpp"
+
+#include <poll.h>
+#include <pthread.h>
+#include <sched.h>
+#include <sys/eventfd.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+#include <filesystem>
+#include <lcm/lcm-cpp.hpp>
+#include <sstream>
+#include <tandem/daemon_status_t.hpp>
+#include <tandem/human_pose_t.hpp>
+#include <tandem/joint_target_t.hpp>
+#include <tandem/task_belief_t.hpp>
+#include <thread>
+#include <vector>
+
+#include "tandem/core/error.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/transport/control_loop.hpp"
+#include "tandem/transport/latest_box.hpp"
+#include "tandem/transport/loop_stats.hpp"
+#include "tandem/transport/message_decode.hpp"
+#include "tandem/transport/pose_check.hpp"
+#include "tandem/transport/spsc_ring.hpp"
+#include "tandem/validate/validator.hpp"
+
+namespace tandem::transport {
+namespace {
+
+constexpr std::size_t kPoseRing = 1024;    // accepted poses waiting for the loop
+constexpr std::size_t kTargetRing = 4096;  // targets waiting for the I/O thread (16 s at 250 Hz)
+constexpr int kMaxPosesPerCycle = 256;
+
+std::int64_t wall_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+double mono_s(const timespec& t) { return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec); }
+
+void add_ns(timespec& t, long ns) {
+  t.tv_nsec += ns;
+  while (t.tv_nsec >= 1000000000L) {
+    t.tv_nsec -= 1000000000L;
+    ++t.tv_sec;
+  }
+}
+
+// What the loop reports at the status rate (trivially copyable, through a LatestBox).
+struct LoopReport {
+  std::int8_t mode = 0;
+  LoopCounters loop;
+  std::int64_t overruns = 0, targets_dropped = 0, flooded = 0;
+  std::int64_t limit_position = 0, limit_velocity = 0, limit_acceleration = 0, limit_workspace = 0,
+               limit_nonfinite = 0;
+  TimingSummary step, period;
+};
+
+std::string default_urdf() {
+  // <prefix>/lib/libtandem.so → <prefix>/share/tandem/urdf/yumi.urdf; else the source tree's.
+  for (const char* c : {"share/tandem/urdf/yumi.urdf", "../share/tandem/urdf/yumi.urdf"}) {
+    const char* prefix = std::getenv("COLCON_PREFIX_PATH");
+    if (prefix != nullptr) {
+      std::string p = std::string(prefix);
+      p = p.substr(0, p.find(':'));
+      const std::filesystem::path cand = std::filesystem::path(p) / "tandem" / c;
+      if (std::filesystem::exists(cand)) return cand.string();
+    }
+  }
+#ifdef TANDEM_SOURCE_URDF
+  return TANDEM_SOURCE_URDF;
+#else
+  return "urdf/yumi.urdf";
+#endif
+}
+
+validate::Validator make_validator(const DaemonConfig& cfg) {
+  validate::ValidatorConfig vc;
+  vc.period = 1.0 / cfg.rate_hz;
+  vc.position_margin = cfg.limit_margin;
+  vc.acceleration_limit = cfg.accel_limit;
+  vc.rest.assign(cfg.rest.begin(), cfg.rest.end());
+  for (auto& arm : vc.arms) {
+    arm.check_workspace = true;
+    arm.box_lower = Eigen::Vector3d(cfg.workspace_min[0], cfg.workspace_min[1], cfg.workspace_min[2]);
+    arm.box_upper = Eigen::Vector3d(cfg.workspace_max[0], cfg.workspace_max[1], cfg.workspace_max[2]);
+  }
+  return validate::Validator::from_urdf_file(cfg.urdf.empty() ? default_urdf() : cfg.urdf, vc);
+}
+
+int pick_task(const model::Bundle& b, const std::string& name) {
+  if (b.tasks.empty()) throw Error("tandemd: the model has no tasks");
+  if (name == "auto") {
+    if (b.tasks.size() == 1) return 0;
+    throw Error("tandemd: the model has " + std::to_string(b.tasks.size()) +
+                " tasks; choose one with --task (automatic recognition is not wired into tandemd yet)");
+  }
+  for (std::size_t i = 0; i < b.tasks.size(); ++i)
+    if (b.tasks[i].label == name) return static_cast<int>(i);
+  std::string all;
+  for (const auto& t : b.tasks) all += (all.empty() ? "" : ", ") + t.label;
+  throw Error("tandemd: task '" + name + "' is not in the model (tasks: " + all + ")");
+}
+
+}  // namespace
+
+struct Daemon::Impl {
+  DaemonConfig cfg;
+  model::Bundle bundle;
+  validate::Validator validator;
+  int task;
+  ControlLoop loop;
+  lcm::LCM lcm;
+  PoseCheckConfig pose_cfg;
+  SourceTable sources;
+  SpscRing<PoseSample> poses{kPoseRing};
+  SpscRing<TargetSample> targets{kTargetRing};
+  LatestBox<LoopReport> reports;
+  int wake_fd = -1;
+  std::atomic<bool> loop_done{false};
+  std::string rt_note, lock_note;
+  bool rt_ok = false, lock_ok = false;
+
+  // I/O-thread state.
+  tandem::human_pose_t pose_msg;
+  std::vector<std::uint8_t> tx;
+  std::int64_t received = 0, accepted = 0, undecodable = 0, fingerprint = 0, nonfinite = 0,
+               covariance = 0, quaternion = 0, stale = 0, future = 0, out_of_order = 0,
+               ring_full = 0, published = 0, status_seq = 0;
+  std::string last_event = "started";
+
+  Impl(const DaemonConfig& c, model::Bundle b)
+      : cfg(c),
+        bundle(std::move(b)),
+        validator(make_validator(c)),
+        task(pick_task(bundle, c.task)),
+        loop(bundle, task, validator, options(c)),
+        lcm(c.lcm_url) {
+    if (!lcm.good()) throw Error("tandemd: cannot open LCM at '" + c.lcm_url + "' (no multicast route?)");
+    pose_cfg.max_age_us = static_cast<std::int64_t>(c.max_pose_age_s * 1e6);
+    pose_cfg.max_future_us = static_cast<std::int64_t>(c.max_future_s * 1e6);
+    std::string why;
+    if (!pose_cfg.is_valid(&why)) throw Error("tandemd: " + why);
+    wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    if (wake_fd < 0) throw Error(std::string("tandemd: eventfd failed: ") + std::strerror(errno));
+    tandem::joint_target_t probe;
+    tx.resize(static_cast<std::size_t>(probe.getEncodedSize()) + 64);
+    lcm.subscribe(c.channel_pose, &Impl::on_pose, this);
+  }
+  ~Impl() {
+    if (wake_fd >= 0) ::close(wake_fd);
+  }
+
+  static ControlLoopOptions options(const DaemonConfig& c) {
+    ControlLoopOptions o;
+    o.loop_period_s = 1.0 / c.rate_hz;
+    o.tracking = c.tracking;
+    o.policy = c.policy == LimitPolicy::clamp ? validate::Policy::clamp : validate::Policy::hold;
+    o.clock = StepClock::per_pose;
+    return o;
+  }
+
+  // ---- I/O thread -------------------------------------------------------------------------
+  void on_pose(const lcm::ReceiveBuffer* rb, const std::string&) {
+    ++received;
+    const DecodeStatus d = decode_into(rb->data, rb->data_size, pose_msg);
+    if (d == DecodeStatus::wrong_fingerprint) {
+      ++fingerprint;
+      last_event = "rejected a message with another type's fingerprint";
+      return;
+    }
+    if (d != DecodeStatus::ok) {
+      ++undecodable;
+      last_event = "rejected an undecodable pose message";
+      return;
+    }
+    SourceOrder* order = sources.find(pose_msg.source_id);
+    const PoseCheck pc = validate_pose(pose_msg, pose_cfg, wall_us(), order);
+    switch (pc) {
+      case PoseCheck::ok: break;
+      case PoseCheck::non_finite: ++nonfinite; break;
+      case PoseCheck::not_symmetric:
+      case PoseCheck::not_psd: ++covariance; break;
+      case PoseCheck::bad_quaternion: ++quaternion; break;
+      case PoseCheck::future: ++future; break;
+      case PoseCheck::stale: ++stale; break;
+      case PoseCheck::out_of_order: ++out_of_order; break;
+    }
+    if (pc != PoseCheck::ok) {
+      last_event = std::string("rejected a pose: ") + to_string(pc);
+      return;
+    }
+    if (order == nullptr) {
+      ++out_of_order;
+      last_event = "rejected a pose: too many sources";
+      return;
+    }
+    accept(pose_msg, *order);
+    PoseSample s;
+    s.utime = pose_msg.utime;
+    s.seq = pose_msg.seq;
+    s.recv_utime = wall_us();
+    s.source_id = pose_msg.source_id;
+    for (int i = 0; i < 3; ++i) s.position[i] = pose_msg.position[i];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) s.cov[3 * r + c] = pose_msg.position_cov[r][c];
+    if (poses.push(s))
+      ++accepted;
+    else
+      ++ring_full;
+  }
+
+  void publish_target(const TargetSample& t) {
+    tandem::joint_target_t m;
+    m.utime = t.utime;
+    m.seq = t.seq;
+    m.pose_seq = t.pose_seq;
+    m.pose_utime = t.pose_utime;
+    m.task_id = t.task_id;
+    m.mode = t.mode;
+    for (int i = 0; i < kYumiJoints; ++i) {
+      m.position[i] = t.position[i];
+      m.velocity[i] = t.velocity[i];
+      m.sigma[i] = t.sigma[i];
+      m.limit_flags[i] = t.limit_flags[i];
+    }
+    m.valid = 1;
+    const int n = m.encode(tx.data(), 0, static_cast<int>(tx.size()));
+    if (n > 0 && lcm.publish(cfg.channel_target, tx.data(), static_cast<unsigned>(n)) == 0) ++published;
+  }
+
+  void publish_status(const LoopReport& r) {
+    const std::int64_t now = wall_us();
+    tandem::daemon_status_t s;
+    s.utime = now;
+    s.seq = status_seq;
+    s.state = static_cast<std::int8_t>(1 + r.mode);  // 1 waiting, 2 tracking, 3 predict-only, 4 lost
+    s.state_name = to_string(static_cast<Mode>(r.mode));
+    s.message = last_event;
+    s.realtime_scheduling = rt_ok;
+    s.memory_locked = lock_ok;
+    s.cycles = r.loop.cycles;
+    s.overruns = r.overruns;
+    s.targets_published = published;
+    s.targets_held = r.loop.targets_held;
+    s.poses_received = received;
+    s.poses_accepted = accepted;
+    s.rejected_undecodable = undecodable;
+    s.rejected_fingerprint = fingerprint;
+    s.rejected_nonfinite = nonfinite;
+    s.rejected_covariance = covariance;
+    s.rejected_quaternion = quaternion;
+    s.rejected_stale = stale;
+    s.rejected_future = future;
+    s.rejected_out_of_order = out_of_order;
+    s.poses_dropped = ring_full;
+    s.poses_superseded = r.loop.superseded_poses + r.flooded;
+    s.limit_position = r.limit_position;
+    s.limit_velocity = r.limit_velocity;
+    s.limit_acceleration = r.limit_acceleration;
+    s.limit_workspace = r.limit_workspace;
+    s.limit_nonfinite = r.limit_nonfinite;
+    s.filter_failures = r.loop.filter_failures;
+    s.step_us_p50 = r.step.p50;
+    s.step_us_p99 = r.step.p99;
+    s.step_us_max = r.step.max;
+    s.period_us_p50 = r.period.p50;
+    s.period_us_p99 = r.period.p99;
+    s.period_us_max = r.period.max;
+    lcm.publish(cfg.channel_status, &s);
+
+    tandem::task_belief_t b;
+    b.utime = now;
+    b.seq = status_seq++;
+    b.num_tasks = static_cast<std::int32_t>(bundle.tasks.size());
+    for (std::size_t i = 0; i < bundle.tasks.size(); ++i) {
+      b.task_names.push_back(bundle.tasks[i].label);
+      const double p = static_cast<int>(i) == task ? 1.0 : 0.0;  // fixed by configuration
+      b.probability.push_back(p);
+      b.normalised.push_back(p);
+    }
+    b.decision = task;
+    b.decision_name = bundle.tasks[static_cast<std::size_t>(task)].label;
+    b.observed_fraction = 1.0;
+    lcm.publish(cfg.channel_belief, &b);
+  }
+
+  void drain_targets() {
+    TargetSample t;
+    while (targets.pop(t)) publish_target(t);
+  }
+
+  void io_thread() {
+    pollfd fds[2];
+    fds[0].fd = lcm.getFileno();
+    fds[0].events = POLLIN;
+    fds[1].fd = wake_fd;
+    fds[1].events = POLLIN;
+    LoopReport r;
+    while (!loop_done.load(std::memory_order_acquire)) {
+      fds[0].revents = fds[1].revents = 0;
+      const int k = ::poll(fds, 2, 10);
+      if (k > 0 && (fds[0].revents & POLLIN)) lcm.handle();
+      if (k > 0 && (fds[1].revents & POLLIN)) {
+        std::uint64_t v;
+        [[maybe_unused]] const ssize_t got = ::read(wake_fd, &v, sizeof v);
+      }
+      drain_targets();
+      if (reports.take(r)) publish_status(r);
+    }
+    drain_targets();
+    if (reports.take(r)) publish_status(r);
+  }
+
+  // ---- loop thread --------------------------------------------------------------------------
+  void try_realtime() {
+    if (!cfg.realtime) {
+      rt_note = "real-time scheduling not requested (--realtime false)";
+      lock_note = "memory not locked (--realtime false)";
+      return;
+    }
+    sched_param sp{};
+    sp.sched_priority = cfg.priority;
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    rt_ok = e == 0;
+    rt_note = rt_ok ? "SCHED_FIFO priority " + std::to_string(cfg.priority)
+                    : std::string("SCHED_FIFO refused (") + std::strerror(e) + "): running with normal scheduling";
+    lock_ok = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    lock_note = lock_ok ? "memory locked (mlockall)"
+                        : std::string("mlockall refused (") + std::strerror(errno) + "): memory may be paged";
+  }
+
+  void loop_thread(const std::atomic<bool>& stop, double run_for_s) {
+    const long period_ns = static_cast<long>(std::llround(1e9 / cfg.rate_hz));
+    std::vector<PoseSample> batch(kMaxPosesPerCycle);
+    const auto window = static_cast<std::size_t>(std::max(1.0, cfg.rate_hz / cfg.status_rate_hz)) + 1;
+    LoopStats step_stats(window), period_stats(window);
+    const long status_every = std::max(1L, std::lround(cfg.rate_hz / cfg.status_rate_hz));
+    timespec next{}, start{}, now{}, prev{};
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    next = start;
+    prev = start;
+    std::int64_t seq = 0, overruns = 0, dropped = 0, flooded = 0;
+    TargetSample out;
+    LoopReport rep;
+    for (long k = 0;; ++k) {
+      if (stop.load(std::memory_order_relaxed)) break;
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      const double t = mono_s(now) - mono_s(start);
+      if (run_for_s > 0.0 && t >= run_for_s) break;
+      // Drain the ring; in a flood only the newest kMaxPosesPerCycle are kept (in order).
+      std::int64_t total = 0;
+      while (poses.pop(batch[static_cast<std::size_t>(total % kMaxPosesPerCycle)])) ++total;
+      int n = static_cast<int>(std::min<std::int64_t>(total, kMaxPosesPerCycle));
+      if (total > kMaxPosesPerCycle) {
+        std::rotate(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(total % kMaxPosesPerCycle), batch.end());
+        flooded += total - kMaxPosesPerCycle;
+      }
+      loop.cycle(t, batch.data(), n, out);
+      out.seq = seq++;
+      out.utime = wall_us();
+      if (!targets.push(out)) ++dropped;
+      const std::uint64_t one = 1;
+      [[maybe_unused]] const ssize_t w = ::write(wake_fd, &one, sizeof one);
+      timespec done{};
+      clock_gettime(CLOCK_MONOTONIC, &done);
+      step_stats.add(1e6 * (mono_s(done) - mono_s(now)));
+      if (k > 0) period_stats.add(1e6 * (mono_s(now) - mono_s(prev)));
+      prev = now;
+      if (k % status_every == 0) {
+        rep.mode = static_cast<std::int8_t>(loop.mode());
+        rep.loop = loop.counters();
+        rep.overruns = overruns;
+        rep.targets_dropped = dropped;
+        rep.flooded = flooded;
+        const auto& lc = loop.limit_counters();
+        rep.limit_position = lc.position;
+        rep.limit_velocity = lc.velocity;
+        rep.limit_acceleration = lc.acceleration;
+        rep.limit_workspace = lc.workspace;
+        rep.limit_nonfinite = lc.nonfinite;
+        rep.step = step_stats.summarise(true);
+        rep.period = period_stats.summarise(true);
+        reports.put(rep);
+      }
+      add_ns(next, period_ns);
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      if (mono_s(now) > mono_s(next) + 1e-9 * static_cast<double>(period_ns)) {
+        ++overruns;  // more than a period late: skip the missed ticks instead of bursting
+        next = now;
+        add_ns(next, period_ns);
+      }
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
+      }
+    }
+    rep.mode = static_cast<std::int8_t>(loop.mode());
+    rep.loop = loop.counters();
+    rep.overruns = overruns;
+    reports.put(rep);
+  }
+};
+
+Daemon::Daemon(const DaemonConfig& config) {
+  config.validate();
+  model::Bundle b = model::load_bundle(config.model);
+  impl_ = std::make_unique<Impl>(config, std::move(b));
+}
+
+Daemon::~Daemon() = default;
+
+int Daemon::run(const std::atomic<bool>& stop) {
+  Impl& d = *impl_;
+  d.loop_done.store(false);
+  std::thread io([&d] { d.io_thread(); });
+  std::thread rt([&d, &stop] {
+    d.try_realtime();
+    std::fprintf(stderr, "tandemd: %s\ntandemd: %s\n", d.rt_note.c_str(), d.lock_note.c_str());
+    d.loop_thread(stop, d.cfg.run_for_s);
+  });
+  rt.join();
+  d.loop_done.store(true, std::memory_order_release);
+  io.join();
+  return 0;
+}
+
+std::string Daemon::startup_report() const {
+  const Impl& d = *impl_;
+  std::ostringstream os;
+  os << "tandemd: model " << d.cfg.model << " (" << d.bundle.tasks.size() << " tasks, period "
+     << d.bundle.period << " s), task '" << d.bundle.tasks[static_cast<std::size_t>(d.task)].label << "'\n"
+     << "tandemd: drives " << d.loop.driven_joints().size() << " of " << kYumiJoints
+     << " YuMi joints, validated against " << (d.cfg.urdf.empty() ? default_urdf() : d.cfg.urdf) << "\n"
+     << "tandemd: LCM " << d.cfg.lcm_url << ", poses on " << d.cfg.channel_pose << ", targets on "
+     << d.cfg.channel_target << " at " << d.cfg.rate_hz << " Hz\n";
+  return os.str();
+}
+
+}  // namespace tandem::transport
