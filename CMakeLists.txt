@@ -45,6 +45,37 @@ add_library(lbfgspp::lbfgspp INTERFACE IMPORTED)
 set_target_properties(lbfgspp::lbfgspp PROPERTIES
   INTERFACE_INCLUDE_DIRECTORIES ${LBFGSPP_INCLUDE_DIR}
   INTERFACE_LINK_LIBRARIES Eigen3::Eigen)
+find_package(orocos_kdl REQUIRED)
+find_package(urdfdom REQUIRED)
+find_path(LCM_INCLUDE_DIR lcm/lcm.h REQUIRED)
+find_library(LCM_LIBRARY lcm REQUIRED)
+add_library(lcm::lcm UNKNOWN IMPORTED)
+set_target_properties(lcm::lcm PROPERTIES IMPORTED_LOCATION ${LCM_LIBRARY}
+  INTERFACE_INCLUDE_DIRECTORIES ${LCM_INCLUDE_DIR})
+find_program(LCM_GEN lcm-gen REQUIRED)
+
+# ---- LCM message types (lcmtypes/, package tandem), C++ headers generated at build time --------
+# The headers land in <build>/lcmgen/tandem/<type>.hpp (#include <tandem/human_pose_t.hpp>).
+# They are a SYSTEM include directory: lcm-gen's code warns under -Wconversion and friends.
+# They need only <lcm/lcm_coretypes.h> (inline functions), not liblcm itself.
+set(TANDEM_LCM_TYPES human_pose_t robot_joint_state_t joint_target_t task_belief_t daemon_status_t)
+set(TANDEM_LCMGEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/lcmgen)
+set(tandem_lcm_files "")
+set(tandem_lcm_headers "")
+foreach(t IN LISTS TANDEM_LCM_TYPES)
+  list(APPEND tandem_lcm_files ${CMAKE_CURRENT_SOURCE_DIR}/lcmtypes/${t}.lcm)
+  list(APPEND tandem_lcm_headers ${TANDEM_LCMGEN_DIR}/tandem/${t}.hpp)
+endforeach()
+add_custom_command(OUTPUT ${tandem_lcm_headers}
+  COMMAND ${LCM_GEN} -x --cpp-std c++11 --cpp-hpath ${TANDEM_LCMGEN_DIR} ${tandem_lcm_files}
+  DEPENDS ${tandem_lcm_files}
+  COMMENT "lcm-gen: C++ headers of the tandem LCM types"
+  VERBATIM)
+add_custom_target(tandem_lcmtypes_gen DEPENDS ${tandem_lcm_headers})
+add_library(tandem_lcmtypes INTERFACE)
+add_dependencies(tandem_lcmtypes tandem_lcmtypes_gen)
+target_include_directories(tandem_lcmtypes SYSTEM INTERFACE
+  $<BUILD_INTERFACE:${TANDEM_LCMGEN_DIR}> $<BUILD_INTERFACE:${LCM_INCLUDE_DIR}>)
 
 # ---- the library -------------------------------------------------------------------------------
 add_library(tandem SHARED
@@ -58,11 +89,17 @@ add_library(tandem SHARED
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
   src/tandem_c_api.cpp
+  src/transport/pose_check.cpp
+  src/validate/urdf_chain.cpp
+  src/validate/validator.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+# validate/ (KDL types in its public headers; urdfdom only inside) and transport/ (generated types).
+target_include_directories(tandem SYSTEM PUBLIC ${orocos_kdl_INCLUDE_DIRS})
+target_link_libraries(tandem PUBLIC ${orocos_kdl_LIBRARIES} tandem_lcmtypes PRIVATE urdfdom::urdfdom_model)
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
@@ -78,6 +115,9 @@ install(TARGETS tandem tandem_cli
   LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY data/ DESTINATION share/tandem/data)
+install(FILES ${tandem_lcm_files} DESTINATION share/tandem/lcmtypes)
+install(FILES ${tandem_lcm_headers} DESTINATION include/tandem)
+install(FILES urdf/yumi.urdf DESTINATION share/tandem/urdf)
 
 # ---- tests and benchmarks ----------------------------------------------------------------------
 include(CTest)

@@ -13,6 +13,10 @@ add_executable(tandem_tests
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   c_api/test_c_api_matches_cpp.cpp
+  transport/test_pose_check.cpp
+  transport/test_message_decode.cpp
+  validate/test_urdf_chain.cpp
+  validate/test_validator.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
@@ -21,6 +25,7 @@ target_compile_definitions(tandem_tests PRIVATE
   TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   TANDEM_CLI="$<TARGET_FILE:tandem_cli>")
+target_compile_definitions(tandem_tests PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 add_dependencies(tandem_tests tandem_cli)
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
 
@@ -47,4 +52,12 @@ target_compile_definitions(tandem_alloc_tests PRIVATE
   TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60)
+
+# The same proof for validate() and for decoding + checking a pose (test/alloc_counter.hpp).
+add_executable(tandem_alloc_tests_validate validate/test_no_alloc_validate.cpp)
+target_include_directories(tandem_alloc_tests_validate PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests_validate PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests_validate PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests_validate PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
+gtest_discover_tests(tandem_alloc_tests_validate DISCOVERY_TIMEOUT 60)
 endif()
