@@ -57,18 +57,27 @@ add_library(tandem SHARED
   src/learn/gpmp.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
+  src/model/step_cost.cpp
+  src/model/point_selection.cpp
+  src/model/manifest.cpp
+  src/model/bundle.cpp
+  src/model/training.cpp
+  src/model/sequence_filter.cpp
+  src/model/synthetic_handover.cpp
   src/tandem_c_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lbfgspp::lbfgspp)
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- command-line front end --------------------------------------------------------------------
-add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp)
+add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
+  apps/tandem/cmd_train.cpp apps/tandem/cmd_predict.cpp apps/tandem/cmd_inspect.cpp
+  apps/tandem/cmd_synthetic.cpp)
 set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
 target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})

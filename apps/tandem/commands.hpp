@@ -7,4 +7,8 @@
 namespace tandem::cli {
 using Runner = std::function<int()>;
 Runner add_gpmp_command(CLI::App& app);
+Runner add_train_command(CLI::App& app);
+Runner add_predict_command(CLI::App& app);
+Runner add_inspect_command(CLI::App& app);
+Runner add_synthetic_command(CLI::App& app);
 }  // namespace tandem::cli

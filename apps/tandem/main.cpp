@@ -10,6 +10,10 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("tandem ") + TANDEM_VERSION);
   app.require_subcommand(1);
   auto gpmp = tandem::cli::add_gpmp_command(app);
+  auto train = tandem::cli::add_train_command(app);
+  auto predict = tandem::cli::add_predict_command(app);
+  auto inspect = tandem::cli::add_inspect_command(app);
+  auto synth = tandem::cli::add_synthetic_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -22,6 +26,10 @@ int main(int argc, char** argv) {
   }
   try {
     if (app.got_subcommand("gpmp")) return gpmp();
+    if (app.got_subcommand("train")) return train();
+    if (app.got_subcommand("predict")) return predict();
+    if (app.got_subcommand("inspect")) return inspect();
+    if (app.got_subcommand("synth-handover")) return synth();
   } catch (const tandem::Error& e) {
     std::cerr << "tandem: error: " << e.what() << "\n";
     return 1;

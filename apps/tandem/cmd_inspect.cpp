@@ -1,0 +1,97 @@
+// `tandem inspect`: what a model file holds, and what it costs.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/model/bundle.hpp"
+
+namespace tandem::cli {
+namespace {
+
+struct InspectArgs {
+  std::string model;
+  int repeats = 20;
+};
+
+// Median wall time of one filter step from the task's initial belief, observation = the mean
+// human training target (a representative step).
+double measure_step_us(const model::TaskModel& t, int repeats) {
+  filter::GpAdfWorkspace ws(*t.filter);
+  const Eigen::VectorXd pi = t.filter->h().targets().colwise().mean().transpose();
+  const Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(pi.size(), pi.size());
+  std::vector<double> us;
+  for (int i = 0; i < repeats; ++i) {
+    Eigen::VectorXd m = t.initial_mean;
+    Eigen::MatrixXd P = t.initial_cov;
+    const auto t0 = std::chrono::steady_clock::now();
+    filter::step(*t.filter, ws, m, P, pi, Sp);
+    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::nth_element(us.begin(), us.begin() + static_cast<long>(us.size() / 2), us.end());
+  return us[us.size() / 2];
+}
+
+void print_gp(const char* name, const gp::GpModel& g, const std::vector<std::string>& out_names) {
+  std::cout << "    " << name << ": N = " << g.n() << ", D = " << g.d() << ", E = " << g.e() << "\n";
+  for (int a = 0; a < g.e(); ++a) {
+    std::cout << "      " << std::left << std::setw(28) << out_names[static_cast<size_t>(a)] << std::right
+              << " alpha " << std::setw(10) << std::exp(g.hyper().log_sf(a)) << "  sigma_n "
+              << std::setw(10) << std::exp(g.hyper().log_sn(a)) << "  ell";
+    for (int d = 0; d < g.d(); ++d) std::cout << " " << std::exp(g.hyper().log_ell(a, d));
+    std::cout << "\n";
+  }
+}
+
+int run_inspect(const InspectArgs& a) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const model::Bundle b = model::load_bundle(a.model);
+  const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << std::setprecision(4);
+  std::cout << a.model << ": " << std::filesystem::file_size(a.model) << " bytes, schema version "
+            << model::kBundleSchemaVersion << ", loaded and checked in " << load_ms << " ms\n";
+  std::cout << "  made by " << b.provenance.tool << " on " << b.provenance.created_utc << ": "
+            << b.provenance.command << " (" << b.provenance.inputs.size() << " input files)\n";
+  std::cout << "  state " << model::to_string(b.state) << ", D = " << b.state_dim() << ":";
+  for (const auto& n : b.state_names()) std::cout << " " << n;
+  std::cout << " [" << b.robot_unit << ", " << b.robot_unit << "/s]\n  observation F = " << b.obs_dim() << ":";
+  for (const auto& n : b.human_dofs) std::cout << " " << n;
+  std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
+            << b.training.budget_us << " us per step\n";
+  std::cout << "  recognizer: " << (b.recognizer.is_null() ? "none" : "present") << "\n";
+  std::cout << "  tasks: " << b.tasks.size() << "\n";
+  const auto sn = b.state_names();
+  std::vector<std::string> dn;
+  for (const auto& n : sn) dn.push_back("delta " + n);
+  for (const auto& t : b.tasks) {
+    std::cout << "  task '" << t.label << "': " << t.demonstrations << " demonstrations, mean duration "
+              << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
+              << " of " << t.f_record.pool << "), N_h = " << t.filter->h().n() << " ("
+              << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
+              << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (median of "
+              << a.repeats << ")\n";
+    print_gp("f (delta targets)", t.filter->f(), dn);
+    print_gp("h", t.filter->h(), b.human_dofs);
+  }
+  return 0;
+}
+
+}  // namespace
+
+Runner add_inspect_command(CLI::App& app) {
+  auto a = std::make_shared<InspectArgs>();
+  CLI::App* c = app.add_subcommand(
+      "inspect", "Show a model file's dimensions, tasks, hyper-parameters, training-set sizes, "
+                 "estimated and measured step cost, file size and load time");
+  c->add_option("model", a->model, "model file")->required()->check(CLI::ExistingFile);
+  c->add_option("--repeats", a->repeats, "filter steps timed per task")->check(CLI::Range(1, 10000));
+  return [a] { return run_inspect(*a); };
+}
+
+}  // namespace tandem::cli

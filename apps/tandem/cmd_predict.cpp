@@ -1,0 +1,89 @@
+// `tandem predict`: a recorded human observation CSV -> the filtered robot trajectory CSV.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/model/sequence_filter.hpp"
+
+namespace tandem::cli {
+namespace {
+
+struct PredictArgs {
+  std::string model, input, out, task, time_column;
+  std::vector<std::string> columns;
+  double period = 0.0, obs_sd = 0.0;
+};
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return "nan";
+  char b[40];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+int run_predict(const PredictArgs& a) {
+  const model::Bundle b = model::load_bundle(a.model);
+  const model::TaskModel& task = a.task.empty() ? b.tasks.front() : b.task(a.task);
+  learn::CsvSchema schema;
+  schema.position_columns = a.columns.empty() ? b.human_dofs : a.columns;
+  require(static_cast<int>(schema.position_columns.size()) == b.obs_dim(),
+          "--columns must name " + std::to_string(b.obs_dim()) + " human columns");
+  schema.time_column = a.time_column;
+  schema.sampling_period = a.period > 0 ? a.period : b.period;
+  schema.min_samples = 1;
+  const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
+  const Eigen::MatrixXd obs = model::resample(d, b.period);
+  const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());
+  const model::FilteredSequence r = model::filter_sequence(task, obs, Sp);
+
+  std::ofstream out(a.out);
+  require(static_cast<bool>(out), "cannot write '" + a.out + "'");
+  const auto names = b.state_names();
+  out << "step,time_s";
+  for (const auto& n : names) out << "," << n << "_mean," << n << "_sd";
+  for (const auto& n : b.human_dofs) out << ",innovation_" << n;
+  out << ",log_lik,status,out_of_support,jitter\n";
+  int failed = 0, oos = 0;
+  for (Eigen::Index k = 0; k < obs.rows(); ++k) {
+    out << k << "," << num(k * b.period);
+    for (Eigen::Index c = 0; c < r.mean.cols(); ++c) out << "," << num(r.mean(k, c)) << "," << num(r.sd(k, c));
+    for (Eigen::Index c = 0; c < r.innovation.cols(); ++c) out << "," << num(r.innovation(k, c));
+    const auto ks = static_cast<size_t>(k);
+    out << "," << num(r.log_lik(k)) << "," << r.status[ks] << "," << r.out_of_support[ks] << ","
+        << num(r.jitter[ks]) << "\n";
+    failed += r.status[ks] != 0;
+    oos += r.out_of_support[ks];
+  }
+  require(static_cast<bool>(out), "error while writing '" + a.out + "'");
+  std::cout << "predict: task '" << task.label << "', " << obs.rows() << " steps of " << b.period
+            << " s, median step " << r.step_us_median << " us, " << failed << " failed, " << oos
+            << " out of support -> " << a.out << "\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_predict_command(CLI::App& app) {
+  auto a = std::make_shared<PredictArgs>();
+  CLI::App* c = app.add_subcommand(
+      "predict", "Run a model's GP-ADF filter over a recorded human observation CSV and write the "
+                 "robot trajectory (mean and sd per state, innovation, log-likelihood, flags)");
+  c->add_option("model", a->model, "model file (tandem train)")->required()->check(CLI::ExistingFile);
+  c->add_option("human", a->input, "human observation CSV")->required()->check(CLI::ExistingFile);
+  c->add_option("-o,--out", a->out, "output CSV")->required();
+  c->add_option("--task", a->task, "task label (default: the model's first task)");
+  c->add_option("--columns", a->columns, "human columns (default: the model's human DoF names)")->delimiter(',');
+  c->add_option("--time-column", a->time_column, "time column [s] (default: rows --period apart)");
+  c->add_option("--period", a->period, "row period of the CSV [s] (default: the model's step)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--obs-sd", a->obs_sd, "extra observation noise sd per human DoF (Sigma_pi)")
+      ->check(CLI::NonNegativeNumber);
+  return [a] { return run_predict(*a); };
+}
+
+}  // namespace tandem::cli

@@ -1,0 +1,88 @@
+// `tandem train`: paired demonstrations (a manifest) -> a model bundle file.
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "commands.hpp"
+#include "progress_bar.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/model/training.hpp"
+
+namespace tandem::cli {
+namespace {
+
+struct TrainArgs {
+  std::string manifest, out, state = "positions";
+  bool phase = false, no_progress = false;
+  model::TrainOptions options;
+  std::string command;
+};
+
+int run_train(TrainArgs& a) {
+  a.options.state = a.state == "positions" ? model::StateKind::positions
+                                           : model::StateKind::positions_velocities;
+  a.options.phase = a.phase;
+  const std::string bad = a.options.validate();
+  require(bad.empty(), bad);
+  const model::Manifest m = model::load_manifest(a.manifest);
+  const auto t0 = std::chrono::steady_clock::now();
+  model::Bundle b;
+  {
+    ProgressBar bar(!a.no_progress);
+    b = model::train_bundle(m, a.options, a.command,
+                            [&](double f, const std::string& s) { bar.update(f, s); });
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  model::save_bundle(b, a.out);
+  std::cout << "train: " << b.tasks.size() << " task(s), state " << model::to_string(b.state)
+            << (a.phase ? "+phase" : "") << " (D = " << b.state_dim() << ", F = " << b.obs_dim()
+            << "), step " << b.period << " s, trained in " << secs << " s -> " << a.out << " ("
+            << std::filesystem::file_size(a.out) << " bytes)\n";
+  for (const auto& t : b.tasks)
+    std::cout << "  " << t.label << ": " << t.demonstrations << " demonstrations, N_f = "
+              << t.filter->f().n() << " of " << t.f_record.pool << ", N_h = " << t.filter->h().n()
+              << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us\n";
+  return 0;
+}
+
+}  // namespace
+
+Runner add_train_command(CLI::App& app) {
+  auto a = std::make_shared<TrainArgs>();
+  CLI::App* c = app.add_subcommand(
+      "train", "Train GP dynamics (f) and measurement (h) models from paired human/robot "
+               "demonstrations (a manifest, docs/model.md) into one model file");
+  c->add_option("manifest", a->manifest, "manifest JSON naming the CSV files, columns, tasks, period")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("-o,--out", a->out, "model file to write (JSON)")->required();
+  c->add_option("--state", a->state, "hidden state: positions or positions+velocities")
+      ->check(CLI::IsMember({"positions", "positions+velocities"}));
+  c->add_flag("--phase", a->phase, "append the normalised phase to the state");
+  c->add_option("--budget-us", a->options.budget_us, "estimated time budget of one filter step [us]")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--max-points", a->options.max_points, "upper bound on training points per GP")
+      ->check(CLI::Range(10, 5000));
+  c->add_option("--stride", a->options.stride, "filter step = stride x sampling period")
+      ->check(CLI::Range(1, 1000));
+  c->add_option("--gpmp-grid", a->options.gpmp.grid, "GPMP training phase grid (0: median length)")
+      ->check(CLI::Range(0, 1000));
+  c->add_option("--restarts", a->options.gp.restarts, "L-BFGS starts per GP output")
+      ->check(CLI::Range(1, 5));
+  c->add_option("--ns-per-flop", a->options.cost.ns_per_flop, "step cost model: ns per flop")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--ns-per-exp", a->options.cost.ns_per_exp, "step cost model: ns per exp")
+      ->check(CLI::PositiveNumber);
+  c->add_flag("--no-progress", a->no_progress, "no progress bar (it is off anyway when stderr is not a terminal)");
+  return [a] {
+    a->command = "tandem train " + a->manifest + " -o " + a->out + " --state " + a->state +
+                 (a->phase ? " --phase" : "") + " --budget-us " + std::to_string(a->options.budget_us) +
+                 " --max-points " + std::to_string(a->options.max_points) + " --stride " +
+                 std::to_string(a->options.stride);
+    return run_train(*a);
+  };
+}
+
+}  // namespace tandem::cli

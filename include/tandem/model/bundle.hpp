@@ -1,0 +1,128 @@
+#pragma once
+/// @file
+/// The model bundle: everything the filter, the daemon and the C API need for one or more
+/// tasks, and its versioned, self-describing JSON file (docs/model.md, "Bundle schema").
+///
+/// A Bundle is immutable once trained or loaded (it shares its GP models by
+/// shared_ptr<const>); a filter takes a TaskModel's `filter` and builds its own workspace.
+///
+/// File. One JSON object with the schema version, dimensions, DoF names (robot joint names as
+/// in the URDF), units, the step period, per task the hyper-parameters, the training data and
+/// every precomputed factor (Cholesky factors, K̃⁻¹ and β of each output), the initial belief,
+/// the GPMP hyper-parameters and training report, the provenance and an optional
+/// "recognizer" slot (JSON, written by the recognise stage). Scalars are JSON numbers
+/// (printed as the shortest decimal that reads back to the same double); matrices are
+/// base64-encoded little-endian IEEE-754 doubles, so that save → load is bit-exact and large
+/// models load fast.
+///
+/// Loading checks everything: the JSON parses, format and schema version, every field's
+/// presence and type (unknown fields are rejected), dimensions agree, all numbers are finite,
+/// names are non-empty and unique, the initial covariance is symmetric PD, every stored
+/// Cholesky factor is lower-triangular with a positive diagonal, and the GP rebuilt from the
+/// stored data and hyper-parameters reproduces the stored factors, K̃⁻¹ and β. A bad file is
+/// rejected with one tandem::Error that names the field and the reason.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/learn/gpmp.hpp"
+
+namespace tandem::model {
+
+/// The version of the bundle schema this tandem writes and reads.
+inline constexpr int kBundleSchemaVersion = 1;
+
+/// What the hidden state ξ holds.
+enum class StateKind {
+  positions,             ///< ξ = q (D = number of joints)
+  positions_velocities,  ///< ξ = [q; q̇] (D = 2 × number of joints), q̇ in unit/s
+};
+
+/// How one GP's training set was built.
+struct GpTrainingRecord {
+  int pool = 0;                   ///< candidate points (all steps of all demonstrations)
+  std::string selection;          ///< "farthest-point" or "all"
+  double covering_radius = 0.0;   ///< of the chosen points over the pool (scaled inputs)
+  std::vector<double> nlml;       ///< per output, at the optimum
+};
+
+/// One task: the GP-ADF model (f with delta targets, h) and its initial belief.
+struct TaskModel {
+  std::string label;
+  std::shared_ptr<const filter::GpAdfModel> filter;
+  Eigen::VectorXd initial_mean;  ///< m_0: mean of the demonstrations' initial states (D)
+  Eigen::MatrixXd initial_cov;   ///< P_0: their covariance + ε I (D×D)
+  int demonstrations = 0;
+  double mean_duration = 0.0;    ///< [s]
+  std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;  ///< per DoF, phase units
+  GpTrainingRecord f_record, h_record;
+  double estimated_step_us = 0.0;
+};
+
+struct InputFile {
+  std::string path;
+  std::uint64_t bytes = 0;
+  std::string fnv1a64;  ///< 16 hex digits of the FNV-1a 64-bit hash of the content
+};
+
+struct Provenance {
+  std::string tool;         ///< "tandem 0.1.0"
+  std::string command;      ///< the command line that trained it
+  std::string created_utc;  ///< ISO 8601
+  std::vector<InputFile> inputs;
+};
+
+/// Training settings recorded in the file (informative; loading does not depend on them).
+struct TrainingSettings {
+  double budget_us = 0.0;
+  int max_points = 0;
+  int stride = 1;
+  double ns_per_flop = 0.0, ns_per_exp = 0.0, overhead_us = 0.0;
+  int gpmp_grid = 0, gpmp_restarts = 0, gp_restarts = 0;
+};
+
+class Bundle {
+ public:
+  std::vector<std::string> human_dofs;  ///< observation names (F)
+  std::vector<std::string> robot_dofs;  ///< joint names (URDF), n_joints
+  std::string human_unit = "m", robot_unit = "rad";
+  StateKind state = StateKind::positions;
+  double period = 0.0;  ///< filter step period [s]
+  std::vector<TaskModel> tasks;
+  TrainingSettings training;
+  Provenance provenance;
+  /// Optional task classifier (recognise stage, its own to_json/from_json); null when absent.
+  nlohmann::json recognizer;
+
+  int obs_dim() const { return static_cast<int>(human_dofs.size()); }
+  int joints() const { return static_cast<int>(robot_dofs.size()); }
+  int state_dim() const { return state == StateKind::positions ? joints() : 2 * joints(); }
+  /// State names: the joint names, then "<joint>/velocity" for a velocity state.
+  std::vector<std::string> state_names() const;
+  /// The task with this label; throws tandem::Error listing the labels when absent.
+  const TaskModel& task(const std::string& label) const;
+  /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness).
+  void check() const;
+};
+
+/// JSON form of a bundle (the file content).
+nlohmann::json bundle_to_json(const Bundle& b);
+/// Parses and checks a bundle; throws tandem::Error("model file: <field>: <reason>").
+Bundle bundle_from_json(const nlohmann::json& j);
+
+/// Writes the file (atomically: to "<path>.tmp", then renamed). Throws on I/O failure.
+void save_bundle(const Bundle& b, const std::string& path);
+/// Reads and checks a file; throws tandem::Error naming the file and the reason.
+Bundle load_bundle(const std::string& path);
+
+/// FNV-1a 64-bit hash of a file's content, 16 hex digits, and its size.
+InputFile describe_input(const std::string& path);
+
+std::string to_string(StateKind s);
+
+}  // namespace tandem::model

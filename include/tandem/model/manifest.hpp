@@ -1,0 +1,55 @@
+#pragma once
+/// @file
+/// The training manifest: which CSV files hold paired human/robot demonstrations, which
+/// columns are the human observation and the robot joints, the task of each file and the
+/// sampling period (docs/model.md, "Manifest").
+///
+/// Format: a JSON object
+///   {
+///     "tandem_manifest": 1,
+///     "sampling_period": 0.04,          // [s] between rows; or "time_column": "t_s"
+///     "human": {"columns": ["hand_x", "hand_y", "hand_z"], "unit": "m"},
+///     "robot": {"columns": ["q1", ...], "names": ["yumi_joint_1_r", ...], "unit": "rad"},
+///     "tasks": [{"label": "handover", "files": ["demo01.csv", ...]}, ...]
+///   }
+/// "names" (optional) renames the robot columns to the joint names the model file carries
+/// (URDF joint names); "unit" defaults to "m" (human) and "rad" (robot). File paths are
+/// relative to the manifest's folder. Every field is checked; an unknown field is an error.
+
+#include <string>
+#include <vector>
+
+#include "tandem/learn/demonstration.hpp"
+
+namespace tandem::model {
+
+struct ManifestTask {
+  std::string label;
+  std::vector<std::string> files;  ///< resolved paths
+};
+
+struct Manifest {
+  std::string path;  ///< the manifest file itself
+  std::vector<std::string> human_columns, human_names;  ///< names default to the columns
+  std::vector<std::string> robot_columns, robot_names;
+  std::string human_unit = "m", robot_unit = "rad";
+  std::string time_column;       ///< empty: rows are sampling_period apart
+  double sampling_period = 0.0;  ///< [s]; required unless time_column is given
+  std::vector<ManifestTask> tasks;
+};
+
+/// Reads and checks a manifest. Throws tandem::Error naming the file and the reason.
+Manifest load_manifest(const std::string& path);
+
+/// Writes a manifest (paths written relative to the manifest's folder when they lie inside it).
+void save_manifest(const Manifest& m, const std::string& path);
+
+/// The paired demonstrations of one task, human and robot from the same files, in file order.
+struct PairedDemonstrations {
+  std::vector<learn::Demonstration> human, robot;
+};
+
+/// Loads the files of task `t`. Robot DoFs carry the manifest's robot names. All or nothing.
+PairedDemonstrations load_task(const Manifest& m, int t);
+
+}  // namespace tandem::model

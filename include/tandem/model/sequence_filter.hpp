@@ -1,0 +1,42 @@
+#pragma once
+/// @file
+/// Runs a task's GP-ADF filter (tandem/filter/gp_adf.hpp, the code the daemon uses) over a
+/// recorded human observation sequence: the offline counterpart of the live loop, used by
+/// `tandem predict` and the evaluations.
+///
+/// Row 0 is the initial belief N(m_0, P_0) of the task (math-spec §6 "Initialisation"); its
+/// innovation and log-likelihood are those of π_0 under the moments of h at that belief (no
+/// update). Every later row k is one `filter::step()` with π_k: predict through f, update with
+/// π_k. Only the next state is estimated each step; past rows are never revised. A failed step
+/// keeps the previous belief and records its code, so no NaN is ever written as a target.
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "tandem/learn/demonstration.hpp"
+#include "tandem/model/bundle.hpp"
+
+namespace tandem::model {
+
+struct FilteredSequence {
+  Eigen::MatrixXd mean;        ///< T×D belief means
+  Eigen::MatrixXd sd;          ///< T×D square roots of the belief variances
+  Eigen::MatrixXd innovation;  ///< T×F, π_k − m_h (NaN when the step failed before (U1))
+  Eigen::VectorXd log_lik;     ///< T, log N(π_k | m_h, S) (NaN when not computed)
+  std::vector<int> status;     ///< T, 0 = ok, else the filter::StepCode value
+  std::vector<int> out_of_support;  ///< T, 1 when f or h was out of support (§11.4)
+  std::vector<double> jitter;  ///< T, jitter added to S
+  double step_us_median = 0.0; ///< measured wall time per step (median over rows 1..T−1)
+};
+
+/// Filters T ≥ 1 observations (rows of `obs`, T×F) with the constant extra observation
+/// covariance `Sigma_pi` (F×F, PSD; zero allowed). Throws tandem::Error on wrong dimensions or
+/// NaN input (checked up front; the loop itself never throws).
+FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
+                                 const Eigen::MatrixXd& Sigma_pi);
+
+/// A demonstration resampled by linear interpolation onto t_k = k·period, k = 0 … ⌊duration /
+/// period⌋ (positions only): the observation rows a filter at that period sees.
+Eigen::MatrixXd resample(const learn::Demonstration& d, double period);
+
+}  // namespace tandem::model

@@ -1,0 +1,86 @@
+#pragma once
+/// @file
+/// From paired human/robot demonstrations to a TaskModel and a Bundle (math-spec §4, §7;
+/// docs/model.md "Training").
+///
+/// Per task:
+///  1. GPMP encoding (tandem/learn/gpmp.hpp) of each agent over all its demonstrations:
+///     hyper-parameters per DoF.
+///  2. Retrieval of every demonstration, conditioned on that demonstration alone with those
+///     hyper-parameters, onto the common time grid t_k = k·Δt (Δt = stride × sampling period,
+///     K_r = round(duration_r / Δt) + 1 steps), for both agents: smoothed robot positions (and
+///     velocities from (D7), per second) give ξ_k, smoothed human positions give π_k.
+///  3. Pools: f from all transitions (ξ_{k−1} → Δ = ξ_k − ξ_{k−1}, delta targets (P2)),
+///     h from all pairs (ξ_k → π_k).
+///  4. Sizes N_f, N_h from the per-step time budget (step_cost.hpp), points chosen by
+///     farthest-point traversal over the pool (point_selection.hpp).
+///  5. SE-ARD hyper-parameters per output by type-II maximum likelihood on the chosen points
+///     (tandem/gp/gp_training.hpp).
+///  6. Initial belief: m_0 = mean of the demonstrations' first states, P_0 = their covariance
+///     + ε I (math-spec §6 "Initialisation").
+
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tandem/gp/gp_training.hpp"
+#include "tandem/learn/demonstration.hpp"
+#include "tandem/learn/gpmp.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/model/manifest.hpp"
+#include "tandem/model/step_cost.hpp"
+
+namespace tandem::model {
+
+struct TrainOptions {
+  StateKind state = StateKind::positions;
+  bool phase = false;         ///< append the normalised phase s = t / duration to the state
+  bool human_in_state = false;  ///< append the human observation to the state (experimental)
+  double budget_us = 1000.0;  ///< estimated time of one filter step
+  int max_points = 300;       ///< upper bound on N per GP
+  int min_points = 10;        ///< fewer fitting the budget is an error
+  int stride = 1;             ///< filter step = stride × sampling period
+  int retrieval_points = 100; ///< samples per demonstration the retrieval conditions on
+  double initial_cov_floor = 1e-6;  ///< ε of P_0 relative to mean(diag cov), absolute ≥ 1e-10
+  learn::GpmpOptions gpmp;    ///< GPMP fit (grid 100 and 2 starts by default, see below)
+  gp::GpTrainOptions gp;      ///< SE-ARD training of f and h
+  StepCostModel cost;
+  TrainOptions() {
+    gpmp.grid = 100;
+    gpmp.restarts = 2;
+    gp.restarts = 2;
+  }
+  std::string validate() const;  ///< empty when valid
+};
+
+/// fraction ∈ [0, 1] of the whole job, and what is being done.
+using Progress = std::function<void(double fraction, const std::string& stage)>;
+
+/// Demonstrations of both agents on the model grid: per demonstration a K_r×D state sequence
+/// and a K_r×F observation sequence.
+struct GridSequences {
+  std::vector<Eigen::MatrixXd> state, obs;
+  std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;
+  double mean_duration = 0.0;
+};
+
+/// Steps 1–2. Human and robot demonstrations must pair up (same count, same time stamps).
+GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& human,
+                                    const std::vector<learn::Demonstration>& robot, double period,
+                                    const TrainOptions& options, const Progress& progress = {});
+
+/// Steps 3–6 from grid sequences.
+TaskModel fit_task(const std::string& label, const GridSequences& seq, const TrainOptions& options,
+                   const Progress& progress = {});
+
+/// Steps 1–6: one task.
+TaskModel train_task(const std::string& label, const std::vector<learn::Demonstration>& human,
+                     const std::vector<learn::Demonstration>& robot, double period,
+                     const TrainOptions& options, const Progress& progress = {});
+
+/// Every task of a manifest into one bundle, with provenance (`command` is recorded).
+Bundle train_bundle(const Manifest& manifest, const TrainOptions& options,
+                    const std::string& command, const Progress& progress = {});
+
+}  // namespace tandem::model

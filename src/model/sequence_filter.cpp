@@ -1,0 +1,111 @@
+#include "tandem/model/sequence_filter.hpp"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/moment_matching.hpp"
+
+namespace tandem::model {
+
+FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
+                                 const Eigen::MatrixXd& Sigma_pi) {
+  require(task.filter != nullptr, "filter: task has no model");
+  const filter::GpAdfModel& model = *task.filter;
+  const int D = model.state_dim(), F = model.obs_dim();
+  const Eigen::Index T = obs.rows();
+  require(T >= 1 && obs.cols() == F, "filter: observations must be T×" + std::to_string(F) +
+                                          " (got " + std::to_string(obs.rows()) + "×" +
+                                          std::to_string(obs.cols()) + ")");
+  require(obs.allFinite(), "filter: observations contain NaN or Inf");
+  require(Sigma_pi.rows() == F && Sigma_pi.cols() == F && Sigma_pi.allFinite(),
+          "filter: Sigma_pi must be a finite F×F matrix");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+
+  FilteredSequence out;
+  out.mean.resize(T, D);
+  out.sd.resize(T, D);
+  out.innovation = Eigen::MatrixXd::Constant(T, F, nan);
+  out.log_lik = Eigen::VectorXd::Constant(T, nan);
+  out.status.assign(static_cast<size_t>(T), 0);
+  out.out_of_support.assign(static_cast<size_t>(T), 0);
+  out.jitter.assign(static_cast<size_t>(T), 0.0);
+
+  filter::GpAdfWorkspace ws(model);
+  Eigen::VectorXd m = task.initial_mean;
+  Eigen::MatrixXd P = task.initial_cov;
+  constexpr double kLog2Pi = 1.8378770664093454836;
+
+  // Row 0: the prior, with the predictive density of π_0 under h at it.
+  {
+    const filter::MomentStatus st =
+        filter::moments(model.h(), ws.wh, m, P, true, ws.mh, ws.Sh, ws.Cxh);
+    out.mean.row(0) = m.transpose();
+    out.sd.row(0) = P.diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
+    if (st.ok()) {
+      const Eigen::MatrixXd S = ws.Sh + Sigma_pi;
+      Eigen::LLT<Eigen::MatrixXd> llt(S);
+      const Eigen::VectorXd r = obs.row(0).transpose() - ws.mh;
+      out.innovation.row(0) = r.transpose();
+      if (llt.info() == Eigen::Success) {
+        const Eigen::VectorXd w = llt.matrixL().solve(r);
+        const Eigen::MatrixXd L = llt.matrixL();
+        out.log_lik(0) = -0.5 * w.squaredNorm() - L.diagonal().array().log().sum() - 0.5 * F * kLog2Pi;
+      }
+      out.out_of_support[0] = st.any_out_of_support() ? 1 : 0;
+    } else {
+      out.status[0] = static_cast<int>(filter::StepCode::update_failed);
+    }
+  }
+  std::vector<double> times;
+  times.reserve(static_cast<size_t>(std::max<Eigen::Index>(0, T - 1)));
+  Eigen::VectorXd pi(F);
+  for (Eigen::Index k = 1; k < T; ++k) {
+    pi = obs.row(k).transpose();
+    const auto t0 = std::chrono::steady_clock::now();
+    const filter::StepResult r = filter::step(model, ws, m, P, pi, Sigma_pi);
+    const auto t1 = std::chrono::steady_clock::now();
+    times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const auto ks = static_cast<size_t>(k);
+    out.status[ks] = static_cast<int>(r.code);
+    out.out_of_support[ks] = r.out_of_support ? 1 : 0;
+    out.jitter[ks] = r.jitter;
+    if (r.ok()) {
+      out.innovation.row(k) = (pi - ws.mh).transpose();
+      out.log_lik(k) = r.log_likelihood;
+    }
+    out.mean.row(k) = m.transpose();
+    out.sd.row(k) = P.diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
+  }
+  if (!times.empty()) {
+    std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());
+    out.step_us_median = times[times.size() / 2];
+  }
+  return out;
+}
+
+Eigen::MatrixXd resample(const learn::Demonstration& d, double period) {
+  require(period > 0 && std::isfinite(period), "resample: period must be > 0");
+  require(d.samples() >= 1, "resample: empty demonstration");
+  const int K = static_cast<int>(std::floor(d.duration() / period + 1e-9)) + 1;
+  Eigen::MatrixXd out(K, d.n_dof());
+  Eigen::Index j = 0;
+  for (int k = 0; k < K; ++k) {
+    const double t = std::min(k * period, d.duration());
+    while (j + 1 < d.samples() - 1 && d.time(j + 1) < t) ++j;
+    if (d.samples() == 1) {
+      out.row(k) = d.position.row(0);
+      continue;
+    }
+    const Eigen::Index a = std::min<Eigen::Index>(j, d.samples() - 2);
+    const double w = (t - d.time(a)) / (d.time(a + 1) - d.time(a));
+    out.row(k) = (1 - w) * d.position.row(a) + w * d.position.row(a + 1);
+  }
+  return out;
+}
+
+}  // namespace tandem::model

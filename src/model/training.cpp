@@ -1,0 +1,307 @@
+#include "tandem/model/training.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <memory>
+
+#include "tandem/core/error.hpp"
+#include "tandem/model/point_selection.hpp"
+
+namespace tandem::model {
+namespace {
+
+void report(const Progress& p, double f, const std::string& s) {
+  if (p) p(std::clamp(f, 0.0, 1.0), s);
+}
+
+// A primitive's DoF conditioned on one demonstration (at most `max_points` samples, evenly
+// spaced, with velocities when the primitive was fitted with them), evaluated at K phases.
+void retrieve_dof(const learn::GpmpDof& prior, const learn::Demonstration& d, int c, int K,
+                  int max_points, Eigen::Ref<Eigen::VectorXd> pos, Eigen::Ref<Eigen::VectorXd> vel) {
+  const int T = d.samples();
+  const int n = std::min(T, max_points);
+  learn::GpmpObservations o;
+  o.pos_phase.resize(n);
+  o.pos_value.resize(n);
+  o.pos_weight = Eigen::VectorXd::Ones(n);
+  const bool with_vel = prior.observations().vel_phase.size() > 0;
+  if (with_vel) {
+    o.vel_value.resize(n);
+    o.vel_weight = o.pos_weight;
+  }
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<Eigen::Index>(std::llround(double(i) * (T - 1) / std::max(1, n - 1)));
+    o.pos_phase(i) = d.time(k) / d.duration();
+    o.pos_value(i) = d.position(k, c);
+    if (with_vel) o.vel_value(i) = d.velocity(k, c) * d.duration();
+  }
+  if (with_vel) o.vel_phase = o.pos_phase;
+  const learn::GpmpDof g(prior.hyper(), prior.prior_mean(), std::move(o));
+  for (int k = 0; k < K; ++k) {
+    const learn::PhasePrediction p = g.predict(double(k) / (K - 1));
+    pos(k) = p.pos;
+    vel(k) = p.vel / d.duration();
+  }
+}
+
+gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const TrainOptions& o,
+                          std::vector<double>& nlml, const Progress& progress, double f0, double f1,
+                          const std::string& what) {
+  const Eigen::Index E = Y.cols();
+  gp::GpHyper h{Eigen::MatrixXd(E, X.cols()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
+  Eigen::VectorXd mean(E);
+  nlml.clear();
+  for (Eigen::Index a = 0; a < E; ++a) {
+    report(progress, f0 + (f1 - f0) * double(a) / double(E),
+           what + " output " + std::to_string(a + 1) + "/" + std::to_string(E));
+    const double ymean = Y.col(a).mean();
+    const double yspread = (Y.col(a).array() - ymean).abs().maxCoeff();
+    if (yspread <= 1e-12 * (1.0 + std::abs(ymean))) {
+      // Constant targets (a joint that never moves): nothing to learn, and the evidence has
+      // no optimum (it grows without bound as α, σ_n → 0). Fixed tiny scales instead.
+      const double m = o.gp.constant_mean ? ymean : 0.0;
+      for (Eigen::Index d = 0; d < X.cols(); ++d) {
+        const double sd = std::sqrt((X.col(d).array() - X.col(d).mean()).square().mean());
+        h.log_ell(a, d) = std::log(sd > 1e-12 ? sd : 1.0);
+      }
+      h.log_sf(a) = std::log(1e-6 * (1.0 + std::abs(ymean)));
+      h.log_sn(a) = h.log_sf(a) - std::log(10.0);
+      mean(a) = m;
+      const Eigen::VectorXd yc = Y.col(a).array() - m;
+      nlml.push_back(gp::se_ard_nlml(X, yc, h.log_ell.row(a).transpose(), h.log_sf(a), h.log_sn(a), nullptr));
+      continue;
+    }
+    gp::GpTrainReport rep;
+    const gp::GpModel one = gp::train_gp(X, Y.col(a), o.gp, &rep);
+    h.log_ell.row(a) = one.hyper().log_ell.row(0);
+    h.log_sf(a) = one.hyper().log_sf(0);
+    h.log_sn(a) = one.hyper().log_sn(0);
+    mean(a) = one.mean()(0);
+    nlml.push_back(rep.nlml.at(0));
+  }
+  return gp::GpModel(X, Y, std::move(h), std::move(mean));
+}
+
+Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx) {
+  Eigen::MatrixXd B(static_cast<Eigen::Index>(idx.size()), A.cols());
+  for (size_t i = 0; i < idx.size(); ++i) B.row(static_cast<Eigen::Index>(i)) = A.row(idx[i]);
+  return B;
+}
+
+std::string utc_now() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace
+
+std::string TrainOptions::validate() const {
+  if (!(budget_us > 0 && std::isfinite(budget_us))) return "--budget-us must be > 0";
+  if (min_points < 2 || max_points < min_points) return "max_points must be >= min_points >= 2";
+  if (stride < 1) return "--stride must be >= 1";
+  if (retrieval_points < 3) return "retrieval_points must be >= 3";
+  if (!(initial_cov_floor >= 0)) return "initial_cov_floor must be >= 0";
+  if (const std::string g = gpmp.validate(); !g.empty()) return "GPMP: " + g;
+  if (gp.restarts < 1 || gp.max_iterations < 1) return "GP training: restarts and iterations must be >= 1";
+  return cost.validate();
+}
+
+GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& human,
+                                    const std::vector<learn::Demonstration>& robot, double period,
+                                    const TrainOptions& options, const Progress& progress) {
+  require(options.validate().empty(), "training options: " + options.validate());
+  require(human.size() == robot.size() && human.size() >= 2,
+          "training: need at least 2 paired demonstrations (got " + std::to_string(human.size()) +
+              " human, " + std::to_string(robot.size()) + " robot)");
+  require(std::isfinite(period) && period > 0, "training: the sampling period must be > 0");
+  for (size_t r = 0; r < human.size(); ++r) {
+    require(human[r].samples() == robot[r].samples() &&
+                (human[r].time - robot[r].time).cwiseAbs().maxCoeff() <= 1e-9 * (1 + human[r].duration()),
+            "training: " + human[r].source + ": human and robot samples are not time-aligned");
+  }
+  const double dt = period * options.stride;
+  report(progress, 0.0, "GPMP fit (human)");
+  const auto hmp = learn::MovementPrimitive::fit(human, options.gpmp);
+  report(progress, 0.35, "GPMP fit (robot)");
+  const auto rmp = learn::MovementPrimitive::fit(robot, options.gpmp);
+  GridSequences s;
+  for (int c = 0; c < hmp.n_dof(); ++c) s.human_gpmp.push_back(hmp.dof(c).hyper());
+  for (int c = 0; c < rmp.n_dof(); ++c) s.robot_gpmp.push_back(rmp.dof(c).hyper());
+  const int J = rmp.n_dof(), F = hmp.n_dof();
+  const int Dq = options.state == StateKind::positions ? J : 2 * J;
+  const int D = Dq + (options.phase ? 1 : 0) + (options.human_in_state ? F : 0);
+  double total = 0;
+  for (size_t r = 0; r < human.size(); ++r) {
+    report(progress, 0.7 + 0.3 * double(r) / double(human.size()),
+           "retrieval " + std::to_string(r + 1) + "/" + std::to_string(human.size()));
+    const double dur = robot[r].duration();
+    total += dur;
+    const int K = static_cast<int>(std::llround(dur / dt)) + 1;
+    require(K >= 3, "training: " + robot[r].source + " is shorter than 3 filter steps");
+    Eigen::MatrixXd xi(K, D), pi(K, F);
+    Eigen::VectorXd pos(K), vel(K);
+    for (int c = 0; c < J; ++c) {
+      retrieve_dof(rmp.dof(c), robot[r], c, K, options.retrieval_points, pos, vel);
+      xi.col(c) = pos;
+      if (Dq > J) xi.col(J + c) = vel;
+    }
+    if (options.phase) xi.col(Dq) = Eigen::VectorXd::LinSpaced(K, 0.0, 1.0);
+    for (int c = 0; c < F; ++c) {
+      retrieve_dof(hmp.dof(c), human[r], c, K, options.retrieval_points, pos, vel);
+      pi.col(c) = pos;
+    }
+    if (options.human_in_state) xi.rightCols(F) = pi;
+    s.state.push_back(std::move(xi));
+    s.obs.push_back(std::move(pi));
+  }
+  s.mean_duration = total / double(human.size());
+  return s;
+}
+
+TaskModel fit_task(const std::string& label, const GridSequences& seq, const TrainOptions& options,
+                   const Progress& progress) {
+  require(options.validate().empty(), "training options: " + options.validate());
+  require(seq.state.size() == seq.obs.size() && seq.state.size() >= 2, "training: need >= 2 sequences");
+  const Eigen::Index D = seq.state[0].cols(), F = seq.obs[0].cols();
+  Eigen::Index nf = 0, nh = 0;
+  for (size_t r = 0; r < seq.state.size(); ++r) {
+    require(seq.state[r].cols() == D && seq.obs[r].cols() == F && seq.state[r].rows() == seq.obs[r].rows() &&
+                seq.state[r].rows() >= 2,
+            "training: inconsistent grid sequences");
+    nf += seq.state[r].rows() - 1;
+    nh += seq.state[r].rows();
+  }
+  Eigen::MatrixXd Xf(nf, D), Yf(nf, D), Xh(nh, D), Yh(nh, F);
+  Eigen::MatrixXd first(static_cast<Eigen::Index>(seq.state.size()), D);
+  Eigen::Index i = 0, j = 0;
+  for (size_t r = 0; r < seq.state.size(); ++r) {
+    const Eigen::MatrixXd& x = seq.state[r];
+    const Eigen::Index K = x.rows();
+    first.row(static_cast<Eigen::Index>(r)) = x.row(0);
+    Xf.middleRows(i, K - 1) = x.topRows(K - 1);
+    Yf.middleRows(i, K - 1) = x.bottomRows(K - 1) - x.topRows(K - 1);
+    i += K - 1;
+    Xh.middleRows(j, K) = x;
+    Yh.middleRows(j, K) = seq.obs[r];
+    j += K;
+  }
+  // A state dimension that does not move in any demonstration (e.g. a joint held fixed) is made
+  // exactly constant: otherwise retrieval round-off gives it a spread of ~1e-12, its
+  // length-scale follows that spread and the smallest deviation at run time puts the state
+  // out of support.
+  for (Eigen::Index d = 0; d < D; ++d) {
+    const double mu = Xh.col(d).mean();
+    const double sd = std::sqrt((Xh.col(d).array() - mu).square().mean());
+    if (sd <= 1e-9 * (1.0 + std::abs(mu))) {
+      Xh.col(d).setConstant(mu);
+      Xf.col(d).setConstant(mu);
+      Yf.col(d).setZero();
+      for (Eigen::Index r = 0; r < first.rows(); ++r) first(r, d) = mu;
+    }
+  }
+  const PointBudget pb = points_for_budget(options.cost, options.budget_us, int(D), int(F), int(nf),
+                                           int(nh), options.max_points, options.min_points);
+  TaskModel t;
+  t.label = label;
+  t.demonstrations = static_cast<int>(seq.state.size());
+  t.mean_duration = seq.mean_duration;
+  t.human_gpmp = seq.human_gpmp;
+  t.robot_gpmp = seq.robot_gpmp;
+  t.estimated_step_us = pb.estimated_step_us;
+
+  auto select = [](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
+    rec.pool = static_cast<int>(X.rows());
+    std::vector<int> idx;
+    if (n >= X.rows()) {
+      rec.selection = "all";
+      for (int k = 0; k < X.rows(); ++k) idx.push_back(k);
+    } else {
+      rec.selection = "farthest-point";
+      idx = farthest_point_selection(X, n);
+    }
+    rec.covering_radius = covering_radius(X, idx);
+    return idx;
+  };
+  report(progress, 0.0, "select points");
+  const auto idf = select(Xf, pb.n_f, t.f_record);
+  const auto idh = select(Xh, pb.n_h, t.h_record);
+  const double share_f = double(D) * pb.n_f * pb.n_f / (double(D) * pb.n_f * pb.n_f + double(F) * pb.n_h * pb.n_h);
+  // f predicts increments with a zero prior mean, so that away from the data it reverts to
+  // "stay where you are" (math-spec §7); h keeps a constant prior mean (the mean observation).
+  TrainOptions of = options;
+  of.gp.constant_mean = false;
+  auto f = std::make_shared<const gp::GpModel>(
+      train_outputs(rows_of(Xf, idf), rows_of(Yf, idf), of, t.f_record.nlml, progress, 0.0, share_f, "f"));
+  auto h = std::make_shared<const gp::GpModel>(
+      train_outputs(rows_of(Xh, idh), rows_of(Yh, idh), options, t.h_record.nlml, progress, share_f, 1.0, "h"));
+  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, filter::Targets::delta);
+
+  t.initial_mean = first.colwise().mean().transpose();
+  const Eigen::MatrixXd c = first.rowwise() - t.initial_mean.transpose();
+  t.initial_cov = c.transpose() * c / std::max<double>(1.0, double(first.rows() - 1));
+  t.initial_cov = 0.5 * (t.initial_cov + t.initial_cov.transpose()).eval();
+  const double floor = std::max(1e-10, options.initial_cov_floor * std::max(1e-12, t.initial_cov.diagonal().mean()));
+  t.initial_cov.diagonal().array() += floor;
+  report(progress, 1.0, "done");
+  return t;
+}
+
+TaskModel train_task(const std::string& label, const std::vector<learn::Demonstration>& human,
+                     const std::vector<learn::Demonstration>& robot, double period,
+                     const TrainOptions& options, const Progress& progress) {
+  auto sub = [&](double a, double b) -> Progress {
+    if (!progress) return {};
+    return [=](double f, const std::string& s) { progress(a + (b - a) * f, s); };
+  };
+  const GridSequences seq = encode_demonstrations(human, robot, period, options, sub(0.0, 0.4));
+  return fit_task(label, seq, options, sub(0.4, 1.0));
+}
+
+Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::string& command,
+                    const Progress& progress) {
+  require(options.validate().empty(), "training options: " + options.validate());
+  Bundle b;
+  b.human_dofs = m.human_names;
+  b.robot_dofs = m.robot_names;
+  b.human_unit = m.human_unit;
+  b.robot_unit = m.robot_unit;
+  b.state = options.state;
+  b.period = m.sampling_period * options.stride;
+  b.recognizer = nullptr;
+  const size_t T = m.tasks.size();
+  for (size_t t = 0; t < T; ++t) {
+    const PairedDemonstrations p = load_task(m, static_cast<int>(t));
+    const std::string label = m.tasks[t].label;
+    Progress sub;
+    if (progress)
+      sub = [&, t](double f, const std::string& s) {
+        progress((double(t) + f) / double(T), "task '" + label + "': " + s);
+      };
+    b.tasks.push_back(train_task(label, p.human, p.robot, m.sampling_period, options, sub));
+    for (const auto& f : m.tasks[t].files) b.provenance.inputs.push_back(describe_input(f));
+  }
+  b.provenance.inputs.insert(b.provenance.inputs.begin(), describe_input(m.path));
+  b.provenance.tool = std::string("tandem ") + TANDEM_VERSION;
+  b.provenance.command = command;
+  b.provenance.created_utc = utc_now();
+  TrainingSettings& s = b.training;
+  s.budget_us = options.budget_us;
+  s.max_points = options.max_points;
+  s.stride = options.stride;
+  s.ns_per_flop = options.cost.ns_per_flop;
+  s.ns_per_exp = options.cost.ns_per_exp;
+  s.overhead_us = options.cost.overhead_us;
+  s.gpmp_grid = options.gpmp.grid;
+  s.gpmp_restarts = options.gpmp.restarts;
+  s.gp_restarts = options.gp.restarts;
+  b.check();
+  return b;
+}
+
+}  // namespace tandem::model
