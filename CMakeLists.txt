@@ -89,6 +89,8 @@ add_library(tandem SHARED
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
   src/transport/daemon_config.cpp
+  src/transport/control_loop.cpp
+  src/transport/daemon.cpp
   src/model/step_cost.cpp
   src/model/point_selection.cpp
   src/model/manifest.cpp
@@ -108,6 +110,10 @@ target_include_directories(tandem PUBLIC
 target_include_directories(tandem SYSTEM PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(tandem PUBLIC ${orocos_kdl_LIBRARIES} tandem_lcmtypes PRIVATE urdfdom::urdfdom_model)
 target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lbfgspp::lbfgspp)
+# transport/daemon.cpp: LCM I/O and the loop thread.
+find_package(Threads REQUIRED)
+target_link_libraries(tandem PRIVATE lcm::lcm Threads::Threads)
+target_compile_definitions(tandem PRIVATE TANDEM_SOURCE_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
@@ -121,7 +127,13 @@ target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 
-install(TARGETS tandem tandem_cli
+# The daemon's thin front end.
+add_executable(tandemd apps/tandemd/main.cpp)
+target_link_libraries(tandemd PRIVATE tandem CLI11::CLI11)
+target_compile_options(tandemd PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandemd PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+
+install(TARGETS tandem tandem_cli tandemd
   LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)
 install(DIRECTORY include/ DESTINATION include)
 install(DIRECTORY data/ DESTINATION share/tandem/data)

@@ -15,6 +15,7 @@ add_executable(tandem_tests
   filter/test_filter_properties.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
+  transport/test_control_loop.cpp
   transport/test_pose_check.cpp
   transport/test_message_decode.cpp
   validate/test_urdf_chain.cpp

@@ -37,8 +37,8 @@ struct DaemonConfig {
   LimitPolicy policy = LimitPolicy::clamp;
   double accel_limit = 20.0;        ///< rad/s², every joint
   double limit_margin = 0.0;        ///< rad kept away from each position limit
-  std::array<double, 3> workspace_min{{-0.2, -0.8, -0.2}};  ///< TCP box in yumi_body [m]
-  std::array<double, 3> workspace_max{{0.9, 0.8, 1.0}};
+  std::array<double, 3> workspace_min{{-0.10, -0.80, -0.05}};  ///< TCP box in yumi_body [m] (docs/validation.md)
+  std::array<double, 3> workspace_max{{0.80, 0.80, 1.00}};
   /// Rest position of the 14 joints (right arm, then left), used for joints the model does not
   /// drive and as the first target. Defaults: ABB's "calc" pose, away from self-collision.
   std::array<double, 14> rest{{0.0, -2.26893, -2.35619, 0.523599, 0.0, 0.698132, 0.0,

@@ -1,0 +1,141 @@
+// The daemon's real-time loop without I/O: the targets it publishes equal the offline filter
+// (`tandem predict`'s code path, model::filter_sequence) step for step; dropouts go to
+// predict-only (σ grows) and then to a held target; poses resume tracking; every published
+// target is within the URDF limits; a model whose joints are not URDF joints is refused.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tandem/core/error.hpp"
+#include "tandem/model/sequence_filter.hpp"
+#include "transport/loop_fixture.hpp"
+
+using namespace tandem;
+using namespace tandem::transport;
+
+namespace {
+void expect_within_limits(const validate::Validator& v, const TargetSample& t, const TargetSample* prev) {
+  for (int i = 0; i < kYumiJoints; ++i) {
+    ASSERT_TRUE(std::isfinite(t.position[i]) && std::isfinite(t.sigma[i]) && std::isfinite(t.velocity[i]));
+    ASSERT_GE(t.position[i], v.lower()(i));
+    ASSERT_LE(t.position[i], v.upper()(i));
+    if (prev != nullptr) {
+      ASSERT_LE(std::abs(t.position[i] - prev->position[i]), v.max_velocity()(i) * v.period() * (1 + 1e-12));
+    }
+  }
+}
+}  // namespace
+
+TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  const int T = 60;
+  const Eigen::MatrixXd obs = test::loop_observations(T);
+  const model::FilteredSequence ref =
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+  TargetSample out, prev;
+  for (int k = 0; k < T; ++k) {
+    const PoseSample p = test::pose_at(obs, k);
+    loop.cycle(0.004 * k, &p, 1, out);
+    EXPECT_EQ(out.pose_seq, k);
+    EXPECT_EQ(out.mode, static_cast<int>(Mode::tracking));
+    for (int j = 0; j < 7; ++j) {
+      const int i = loop.driven_joints()[static_cast<std::size_t>(j)];
+      EXPECT_NEAR(out.position[i], ref.mean(k, j), 1e-12) << "step " << k << " joint " << j;
+      EXPECT_NEAR(out.sigma[i], ref.sd(k, j), 1e-12) << "step " << k << " joint " << j;
+      EXPECT_EQ(out.limit_flags[i], 0);
+    }
+    for (int i = 7; i < 14; ++i) EXPECT_EQ(out.position[i], v.rest()(i));  // left arm at rest
+    expect_within_limits(v, out, k > 0 ? &prev : nullptr);
+    prev = out;
+  }
+  EXPECT_EQ(loop.counters().filter_steps, T - 1);
+  EXPECT_EQ(loop.counters().filter_failures, 0);
+}
+
+TEST(ControlLoop, DropoutPredictsThenHoldsThenResumes) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o;
+  o.tracking.predict_after_s = 0.02;
+  o.tracking.lost_after_s = 0.2;
+  ControlLoop loop(b, 0, v, o);
+  const Eigen::MatrixXd obs = test::loop_observations(200);
+  TargetSample out, prev;
+  double t = 0.0;
+  int k = 0;
+  for (; k < 20; ++k, t += 0.004) {
+    const PoseSample p = test::pose_at(obs, k);
+    loop.cycle(t, &p, 1, out);
+  }
+  const double sigma_tracking = out.sigma[0];
+  // The person vanishes.
+  Mode last = Mode::tracking;
+  int predict_cycles = 0, lost_cycles = 0;
+  double sigma_max = 0.0;
+  for (int c = 0; c < 100; ++c, t += 0.004) {
+    prev = out;
+    loop.cycle(t, nullptr, 0, out);
+    expect_within_limits(v, out, &prev);
+    const Mode m = static_cast<Mode>(out.mode);
+    if (m == Mode::predict_only) {
+      ++predict_cycles;
+      sigma_max = std::max(sigma_max, out.sigma[0]);
+    }
+    if (m == Mode::human_lost) ++lost_cycles;
+    ASSERT_TRUE(!(last == Mode::human_lost && m == Mode::predict_only)) << "modes only move forwards";
+    last = m;
+  }
+  EXPECT_NEAR(predict_cycles, (0.2 - 0.02) / 0.004, 2);
+  EXPECT_GT(lost_cycles, 40);
+  EXPECT_GT(sigma_max, sigma_tracking);  // predict-only: the belief widens
+  EXPECT_GT(loop.counters().predict_steps, 0);
+  // Held: the target no longer moves once the hold has ramped down.
+  prev = out;
+  loop.cycle(t, nullptr, 0, out);
+  t += 0.004;
+  for (int i = 0; i < 14; ++i) EXPECT_EQ(out.position[i], prev.position[i]);
+  EXPECT_EQ(out.mode, static_cast<int>(Mode::human_lost));
+  // The person returns: tracking at once.
+  const PoseSample p = test::pose_at(obs, k);
+  loop.cycle(t, &p, 1, out);
+  EXPECT_EQ(out.mode, static_cast<int>(Mode::tracking));
+  EXPECT_EQ(out.pose_seq, k);
+}
+
+TEST(ControlLoop, TimerClockStepsOncePerModelPeriodAndInterpolates) {
+  // Model period 20 ms, loop 4 ms: one filter step per 5 cycles, and between steps the target
+  // moves towards the one-step prediction instead of jumping every 20 ms.
+  const model::Bundle b = test::loop_bundle(0.02);
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o;
+  o.clock = StepClock::timer;
+  ControlLoop loop(b, 0, v, o);
+  const Eigen::MatrixXd obs = test::loop_observations(300);
+  TargetSample out, prev;
+  double max_jump = 0.0;
+  for (int c = 0; c < 250; ++c) {
+    const PoseSample p = test::pose_at(obs, c);
+    prev = out;
+    loop.cycle(0.004 * c, &p, 1, out);
+    if (c > 1) max_jump = std::max(max_jump, std::abs(out.position[0] - prev.position[0]));
+    if (c > 0) expect_within_limits(v, out, &prev);
+  }
+  EXPECT_NEAR(loop.counters().filter_steps, 250 / 5, 2);
+  EXPECT_GT(loop.counters().superseded_poses, 150);
+  // Per-step increment of joint 0 in the model is ~1 mrad per model step: spread over 5 cycles.
+  EXPECT_LT(max_jump, 0.0006);
+}
+
+TEST(ControlLoop, RefusesModelsTheUrdfDoesNotDescribe) {
+  model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  b.robot_dofs[3] = "elbow";  // not a YuMi joint
+  EXPECT_THROW(ControlLoop(b, 0, v, ControlLoopOptions{}), Error);
+  b = test::loop_bundle();
+  EXPECT_THROW(ControlLoop(b, 1, v, ControlLoopOptions{}), Error);  // no such task
+  ControlLoopOptions o;
+  o.loop_period_s = 0.002;  // not the validator's period
+  EXPECT_THROW(ControlLoop(b, 0, v, o), Error);
+}
