@@ -1,13 +1,32 @@
 """tandem_client: the standard-library-only Python client of tandem.
 
-Scripting helpers for tandem's outputs: SVG plots (:mod:`tandem_client.svg`) and plots of
-tandem's CSV results (:mod:`tandem_client.plots`). Nothing here imports outside the Python
-standard library.
+Scripting API (every name below has a docstring):
+
+- messages: :mod:`tandem_client.msgs` (lcm-gen's codecs of lcmtypes/*.lcm), :func:`decode`;
+- transport: :class:`Lcm` (UDP multicast publish/subscribe, LC02 and LC03), :func:`parse_url`;
+- logs: :class:`EventLogReader`, :class:`EventLogWriter`, :func:`read_events`;
+- analysis and plots: :func:`analyze_log`, :func:`format_report`, :func:`plot_log`,
+  :func:`plot_gpmp`, :class:`Figure`;
+- sending poses: :func:`poses_from_csv`, :func:`send_poses`;
+- the C API through ctypes: :func:`load_library`, :class:`Gp`, :class:`Filter`.
+
+Nothing here imports outside the Python standard library.
 """
 
-from .errors import TandemClientError
+from . import msgs
+from .analysis import analyze_log, format_report, report_json
+from .capi import CApiError, Filter, Gp, load_library
+from .errors import InputError, TandemClientError
+from .eventlog import Event, EventLogReader, EventLogWriter, read_events
+from .lcm import Lcm, LcmError, multicast_available, parse_url
+from .logplots import plot_log
+from .msgs import DecodeError, decode
 from .plots import plot_gpmp, read_csv_columns
+from .sender import poses_from_csv, send_poses
 from .svg import Axes, Figure
 
-__all__ = ["TandemClientError", "Figure", "Axes", "plot_gpmp", "read_csv_columns"]
+__all__ = ["msgs", "decode", "DecodeError", "Lcm", "LcmError", "parse_url", "multicast_available",
+           "Event", "EventLogReader", "EventLogWriter", "read_events", "analyze_log", "format_report",
+           "report_json", "plot_log", "plot_gpmp", "read_csv_columns", "poses_from_csv", "send_poses",
+           "load_library", "Gp", "Filter", "CApiError", "TandemClientError", "InputError", "Figure", "Axes"]
 __version__ = "0.1.0"

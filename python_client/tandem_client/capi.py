@@ -3,6 +3,9 @@
 >>> lib = load_library()                      # libtandem.so: $TANDEM_LIB, the colcon install, or the loader path
 >>> gp = Gp(lib, X, Y, log_ell, log_sf, log_sn)   # row-major nested lists
 >>> mean, var = gp.predict([0.5])
+>>> flt = Filter(lib, f_gp, h_gp, delta_targets=True)   # GP-ADF (math-spec §6), copies f and h
+>>> flt.reset(m0, P0)
+>>> m, P = flt.step(pi, Sigma_pi)
 """
 
 import ctypes
@@ -60,6 +63,16 @@ def _declare(lib):
     lib.tandem_gp_predict.restype = i
     lib.tandem_gp_moments.argtypes = [p, d, d, i, d, d, d]
     lib.tandem_gp_moments.restype = i
+    lib.tandem_gp_dims.argtypes = [p, ctypes.POINTER(i), ctypes.POINTER(i), ctypes.POINTER(i)]
+    lib.tandem_gp_dims.restype = i
+    lib.tandem_filter_create.argtypes = [p, p, i, ctypes.POINTER(p)]
+    lib.tandem_filter_create.restype = i
+    lib.tandem_filter_reset.argtypes = [p, d, d]
+    lib.tandem_filter_reset.restype = i
+    lib.tandem_filter_step.argtypes = [p, d, d, d, d]
+    lib.tandem_filter_step.restype = i
+    lib.tandem_filter_destroy.argtypes = [p]
+    lib.tandem_filter_destroy.restype = None
 
 
 def _flat(rows, n_rows, n_cols, name):
@@ -113,3 +126,50 @@ class Gp:
     def __del__(self):
         self.close()
 
+
+
+def _matrix(buf, rows, cols):
+    return [list(buf[r * cols:(r + 1) * cols]) for r in range(rows)]
+
+
+class Filter:
+    """A tandem GP-ADF filter (tandem_filter) owned by Python: dynamics GP ``f`` (D → D) and
+    measurement GP ``h`` (D → F); both are copied, so they may be closed afterwards.
+
+    ``delta_targets``: f predicts the increment ξ_k − ξ_{k−1} (math-spec P2) instead of the next
+    state (P1). The belief starts at m = 0, P = I."""
+
+    def __init__(self, lib, f, h, delta_targets=False):
+        self._lib = lib
+        handle = ctypes.c_void_p()
+        st = lib.tandem_filter_create(f._h, h._h, 1 if delta_targets else 0, ctypes.byref(handle))
+        if st != 0:
+            raise CApiError(st, lib.tandem_last_error().decode())
+        self._h = handle
+        self.D, self.F = f.d, h.e
+
+    def reset(self, m0, P0):
+        """Set the belief to m0 (length D) and P0 (D×D, symmetric PSD)."""
+        st = self._lib.tandem_filter_reset(self._h, _flat(m0, self.D, 1, "m0"), _flat(P0, self.D, self.D, "P0"))
+        if st != 0:
+            raise CApiError(st, self._lib.tandem_last_error().decode())
+
+    def step(self, pi, Sigma_pi):
+        """One predict + update on observation ``pi`` (length F) with its covariance
+        ``Sigma_pi`` (F×F). Returns the new belief ``(m, P)`` as lists; on a numerical failure
+        raises :class:`CApiError` and the filter keeps its belief."""
+        D = self.D
+        m, P = (ctypes.c_double * D)(), (ctypes.c_double * (D * D))()
+        st = self._lib.tandem_filter_step(self._h, _flat(pi, self.F, 1, "pi"),
+                                          _flat(Sigma_pi, self.F, self.F, "Sigma_pi"), m, P)
+        if st != 0:
+            raise CApiError(st, self._lib.tandem_last_error().decode())
+        return list(m), _matrix(P, D, D)
+
+    def close(self):
+        if getattr(self, "_h", None):
+            self._lib.tandem_filter_destroy(self._h)
+            self._h = None
+
+    def __del__(self):
+        self.close()

@@ -1,0 +1,258 @@
+"""Analysis of an LCM log of a tandem run (``python3 -m tandem_client analyze LOG``).
+
+>>> report = analyze_log("run.lcmlog")
+>>> report["channels"]["TANDEM_JOINT_TARGET"]["rate_hz"]
+>>> print(format_report(report))
+
+What is measured (every time in the log's own timestamps unless stated):
+
+- per channel: events, message type (by fingerprint), span, mean rate, inter-arrival gaps
+  (median, max, and the gaps longer than ``gap_factor`` × the median);
+- pose → target latency: ``joint_target_t.utime − joint_target_t.pose_utime`` (the daemon's
+  publication time minus the pose's measurement time: two clocks, one host), and, on the
+  logger's single clock, the log time of a target minus the log time of the pose it names
+  (matched by ``pose_seq``);
+- rejected inputs and limit counters: the last ``daemon_status_t`` (cumulative counters),
+  and the limit flags of the joint targets (per joint and kind);
+- task decisions: every change of ``task_belief_t.decision`` with its time and probability;
+- log problems: the reader's counters, and payloads that did not decode.
+"""
+
+import json
+import math
+
+from . import msgs
+from .eventlog import EventLogReader
+
+LIMIT_BITS = ((0, "position"), (1, "velocity"), (2, "acceleration"), (3, "workspace"))
+MODES = {0: "waiting", 1: "tracking", 2: "predict-only", 3: "hold"}
+REJECTED = ("rejected_undecodable", "rejected_fingerprint", "rejected_nonfinite", "rejected_covariance",
+            "rejected_stale", "rejected_future", "rejected_out_of_order")
+LIMITS = ("limit_position", "limit_velocity", "limit_acceleration", "limit_workspace", "limit_nonfinite",
+          "filter_failures")
+JOINTS = ["yumi_joint_%s_%s" % (a, side) for side in ("r", "l") for a in (1, 2, 7, 3, 4, 5, 6)]
+
+
+def percentile(sorted_vals, q):
+    """Linear-interpolation percentile (q in 0..100) of an already sorted list; NaN if empty."""
+    if not sorted_vals:
+        return float("nan")
+    k = (len(sorted_vals) - 1) * q / 100.0
+    lo = int(math.floor(k))
+    hi = min(lo + 1, len(sorted_vals) - 1)
+    return sorted_vals[lo] + (sorted_vals[hi] - sorted_vals[lo]) * (k - lo)
+
+
+def summary(values):
+    """n, mean, p50, p90, p99, min, max of a list of numbers (None entries when empty)."""
+    v = sorted(values)
+    if not v:
+        return {"n": 0, "mean": None, "p50": None, "p90": None, "p99": None, "min": None, "max": None}
+    return {"n": len(v), "mean": sum(v) / len(v), "p50": percentile(v, 50), "p90": percentile(v, 90),
+            "p99": percentile(v, 99), "min": v[0], "max": v[-1]}
+
+
+def load_log(path):
+    """Read and decode a log: returns ``(decoded, reader_stats, undecodable, events)`` where
+    ``decoded`` is a list of ``(timestamp_us, channel, msg)`` for every event of a known type,
+    ``undecodable`` counts, per channel, the events that did not decode (``fingerprint``:
+    unknown type, ``undecodable``: bad payload), and ``events`` lists ``(timestamp_us,
+    channel)`` of every event read. Never raises on corrupt content."""
+    reader = EventLogReader(path)
+    decoded, bad = [], {}
+    raw = []
+    for ev in reader:
+        raw.append((ev.timestamp, ev.channel))
+        try:
+            decoded.append((ev.timestamp, ev.channel, msgs.decode(ev.data)))
+        except msgs.DecodeError as e:
+            slot = bad.setdefault(ev.channel, {"fingerprint": 0, "undecodable": 0})
+            slot[e.reason] += 1
+    return decoded, reader.stats, bad, raw
+
+
+def _channel_stats(times, gap_factor):
+    times = sorted(times)
+    out = {"events": len(times), "first_us": times[0], "last_us": times[-1],
+           "span_s": (times[-1] - times[0]) / 1e6}
+    out["rate_hz"] = (len(times) - 1) / out["span_s"] if out["span_s"] > 0 else None
+    gaps = [(b - a) / 1e3 for a, b in zip(times, times[1:])]
+    if gaps:
+        g = sorted(gaps)
+        med = percentile(g, 50)
+        big = [(times[i] - times[0], gaps[i]) for i in range(len(gaps))
+               if med > 0 and gaps[i] > gap_factor * med]
+        out["gap_ms"] = {"p50": med, "p99": percentile(g, 99), "max": g[-1]}
+        out["long_gaps"] = {"threshold_ms": gap_factor * med, "count": len(big),
+                            "largest": [{"at_s": t / 1e6, "ms": ms} for t, ms in sorted(big, key=lambda x: -x[1])[:5]]}
+    return out
+
+
+def analyze_log(path, gap_factor=3.0):
+    """Analyse an LCM log of a tandem run; returns a JSON-ready dict (see the module doc).
+
+    ``report["empty"]`` is true when the log holds no readable event."""
+    decoded, rstats, bad, raw = load_log(path)
+    rep = {"log": str(path), "empty": not raw, "events": len(raw),
+           "log_problems": {k: v for k, v in rstats.items() if k != "events" and v},
+           "undecodable": bad, "channels": {}}
+    if not raw:
+        return rep
+    t0 = min(t for t, _ in raw)
+    rep["start_us"] = t0
+    rep["span_s"] = (max(t for t, _ in raw) - t0) / 1e6
+    by_chan = {}
+    for t, c in raw:
+        by_chan.setdefault(c, []).append(t)
+    types = {}
+    for _, c, m in decoded:
+        types.setdefault(c, type(m).__name__)
+    for c in sorted(by_chan):
+        rep["channels"][c] = dict(_channel_stats(by_chan[c], gap_factor), type=types.get(c))
+
+    targets = [(t, m) for t, _, m in decoded if isinstance(m, msgs.joint_target_t)]
+    poses = [(t, m) for t, _, m in decoded if isinstance(m, msgs.human_pose_t)]
+    beliefs = [(t, m) for t, _, m in decoded if isinstance(m, msgs.task_belief_t)]
+    status = [(t, m) for t, _, m in decoded if isinstance(m, msgs.daemon_status_t)]
+
+    # latency
+    lat_msg = [(m.utime - m.pose_utime) / 1e3 for _, m in targets if m.pose_seq >= 0 and m.pose_utime > 0]
+    pose_log_time = {}
+    for t, m in poses:
+        pose_log_time.setdefault(m.seq, t)
+    lat_log = [(t - pose_log_time[m.pose_seq]) / 1e3 for t, m in targets
+               if m.pose_seq >= 0 and m.pose_seq in pose_log_time]
+    rep["latency_ms"] = {"message_utimes": summary(lat_msg), "log_times": summary(lat_log)}
+
+    # joint targets: modes and limit flags
+    if targets:
+        modes = {}
+        flags = {}
+        flagged = 0
+        for _, m in targets:
+            modes[MODES.get(m.mode, "mode %d" % m.mode)] = modes.get(MODES.get(m.mode, "mode %d" % m.mode), 0) + 1
+            any_flag = False
+            for j, f in enumerate(m.limit_flags):
+                for bit, kind in LIMIT_BITS:
+                    if f & (1 << bit):
+                        any_flag = True
+                        key = "%s:%s" % (JOINTS[j], kind)
+                        flags[key] = flags.get(key, 0) + 1
+            flagged += any_flag
+        rep["targets"] = {"count": len(targets), "modes": modes, "with_limit_flags": flagged,
+                          "limit_flags": dict(sorted(flags.items())),
+                          "invalid_on_wire": sum(1 for _, m in targets if not m.valid)}
+
+    # daemon status: last counters, states seen
+    if status:
+        last = status[-1][1]
+        first = status[0][1]
+        states = []
+        for t, m in status:
+            if not states or states[-1]["state"] != m.state_name:
+                states.append({"at_s": (t - t0) / 1e6, "state": m.state_name, "message": m.message})
+        rep["daemon"] = {
+            "status_messages": len(status),
+            "rejected": {k[len("rejected_"):]: getattr(last, k) for k in REJECTED},
+            "rejected_total": sum(getattr(last, k) for k in REJECTED),
+            "rejected_in_log": sum(getattr(last, k) - getattr(first, k) for k in REJECTED),
+            "poses_received": last.poses_received, "poses_accepted": last.poses_accepted,
+            "limits": {k: getattr(last, k) for k in LIMITS},
+            "cycles": last.cycles, "overruns": last.overruns,
+            "targets_published": last.targets_published, "targets_held": last.targets_held,
+            "realtime_scheduling": bool(last.realtime_scheduling), "memory_locked": bool(last.memory_locked),
+            "step_us": {"p50": last.step_us_p50, "p99": last.step_us_p99, "max": last.step_us_max},
+            "period_us": {"p50": last.period_us_p50, "p99": last.period_us_p99, "max": last.period_us_max},
+            "states": states,
+        }
+
+    # task decisions
+    if beliefs:
+        changes = []
+        prev = None
+        for t, m in beliefs:
+            if m.decision != prev:
+                p = m.probability[m.decision] if 0 <= m.decision < len(m.probability) else None
+                changes.append({"at_s": (t - t0) / 1e6, "decision": m.decision, "name": m.decision_name,
+                                "probability": p, "observed_fraction": m.observed_fraction})
+                prev = m.decision
+        last = beliefs[-1][1]
+        rep["tasks"] = {"beliefs": len(beliefs), "task_names": list(last.task_names),
+                        "final_decision": last.decision_name, "final_normalised": list(last.normalised),
+                        "decision_changes": changes}
+    return rep
+
+
+def _f(v, fmt="%.3g"):
+    return "-" if v is None else fmt % v
+
+
+def format_report(rep):
+    """The report of :func:`analyze_log` as human-readable text."""
+    lines = []
+    if rep["empty"]:
+        lines.append("%s: empty log: no events%s" % (
+            rep["log"], " (problems: %s)" % _kv(rep["log_problems"]) if rep["log_problems"] else ""))
+        return "\n".join(lines)
+    lines.append("%s: %d events over %.3f s" % (rep["log"], rep["events"], rep["span_s"]))
+    if rep["log_problems"]:
+        lines.append("log problems (skipped): %s" % _kv(rep["log_problems"]))
+    lines.append("")
+    lines.append("%-24s %-20s %8s %9s %10s %10s %6s" % ("channel", "type", "events", "rate Hz",
+                                                       "gap p50 ms", "gap max ms", "long"))
+    for c, s in rep["channels"].items():
+        g = s.get("gap_ms", {})
+        lines.append("%-24s %-20s %8d %9s %10s %10s %6s" % (
+            c, s["type"] or "(unknown)", s["events"], _f(s["rate_hz"], "%.2f"), _f(g.get("p50"), "%.3f"),
+            _f(g.get("max"), "%.3f"), s.get("long_gaps", {}).get("count", "-")))
+    for c, b in rep["undecodable"].items():
+        lines.append("undecodable on %s: %d wrong fingerprint, %d malformed" % (c, b["fingerprint"], b["undecodable"]))
+    lat = rep["latency_ms"]
+    lines.append("")
+    for key, what in (("message_utimes", "pose->target latency (target utime - pose utime)"),
+                      ("log_times", "pose->target latency (log times, matched by pose_seq)")):
+        s = lat[key]
+        if s["n"]:
+            lines.append("%s: n=%d mean %.3f ms, p50 %.3f, p90 %.3f, p99 %.3f, max %.3f"
+                         % (what, s["n"], s["mean"], s["p50"], s["p90"], s["p99"], s["max"]))
+        else:
+            lines.append("%s: no pairs" % what)
+    t = rep.get("targets")
+    if t:
+        lines.append("joint targets: %d (%s); %d with limit flags%s" % (
+            t["count"], _kv(t["modes"]), t["with_limit_flags"],
+            (": " + _kv(t["limit_flags"])) if t["limit_flags"] else ""))
+    d = rep.get("daemon")
+    if d:
+        lines.append("daemon: %d status messages; poses received %d, accepted %d; rejected %d (%s)"
+                     % (d["status_messages"], d["poses_received"], d["poses_accepted"], d["rejected_total"],
+                        _kv(d["rejected"])))
+        lines.append("daemon limits: %s; cycles %d, overruns %d, held %d" % (
+            _kv(d["limits"]), d["cycles"], d["overruns"], d["targets_held"]))
+        lines.append("daemon states: " + " -> ".join("%s@%.2fs" % (s["state"], s["at_s"]) for s in d["states"]))
+    k = rep.get("tasks")
+    if k:
+        lines.append("tasks: %s; final decision %s; normalised %s" % (
+            ", ".join(k["task_names"]), k["final_decision"],
+            " ".join("%.3f" % p for p in k["final_normalised"])))
+        for ch in k["decision_changes"]:
+            lines.append("  at %.3f s: decision %s (%s), p=%s, observed %.2f" % (
+                ch["at_s"], ch["decision"], ch["name"], _f(ch["probability"]), ch["observed_fraction"]))
+    return "\n".join(lines)
+
+
+def _kv(d):
+    return ", ".join("%s %s" % (k, v) for k, v in d.items()) if d else "none"
+
+
+def report_json(rep):
+    """The report as JSON text (NaN is written as null)."""
+    def clean(v):
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list):
+            return [clean(x) for x in v]
+        return v
+    return json.dumps(clean(rep), indent=2, sort_keys=False)

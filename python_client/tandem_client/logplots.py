@@ -1,0 +1,114 @@
+"""SVG plots of an LCM log of a tandem run (``python3 -m tandem_client plot LOG -o DIR``).
+
+>>> written = plot_log("run.lcmlog", "plots/")
+>>> written          # {"joint_targets.svg": {...counts...}, ...}
+
+Files (each only when the log holds the messages it needs):
+
+- ``joint_targets.svg``: per joint, the target position over time with its ±2σ band
+  (``joint_target_t.sigma``), like Fig. 5 of the paper: 14 panels, one line and one band each;
+- ``human_trajectory.svg``: the received human position x, y, z over time with ±2σ bands from
+  the diagonal of ``position_cov``, and the path seen from above (x–y);
+- ``task_probabilities.svg``: each task's one-vs-rest probability over time, and the final
+  normalised distribution as a bar chart (like the paper's Fig. 9);
+- ``latency.svg``: a histogram of the pose → target latency (target utime − pose utime).
+
+Time is in seconds since the first event of the log (log timestamps).
+"""
+
+import math
+import os
+
+from . import msgs
+from .analysis import JOINTS, load_log
+from .svg import Figure
+
+
+def _joint_targets(targets, t0, path):
+    ts = [(t - t0) / 1e6 for t, _ in targets]
+    fig = Figure(1400, 1100, title="joint targets with ±2σ (%d targets)" % len(targets))
+    order = [JOINTS[(i % 2) * 7 + i // 2] for i in range(14)]
+    axes = fig.grid(7, 2, titles=["%s (%s arm)" % (j, "right" if j.endswith("_r") else "left") for j in order],
+                    xlabels=["time [s]"] * 14, ylabels=["rad"] * 14)
+    for i, ax in enumerate(axes):
+        j = (i % 2) * 7 + i // 2          # right arm in the left column, left arm in the right
+        pos = [m.position[j] for _, m in targets]
+        sig = [m.sigma[j] for _, m in targets]
+        ax.band(ts, [p - 2 * s for p, s in zip(pos, sig)], [p + 2 * s for p, s in zip(pos, sig)],
+                color="#1f77b4", label="±2σ" if i == 0 else None)
+        ax.line(ts, pos, color="#d62728", width=1.5, label="target" if i == 0 else None)
+    fig.save(path)
+    return {"panels": 14, "series": 14, "bands": 14, "points": len(targets)}
+
+
+def _human(poses, t0, path):
+    ts = [(t - t0) / 1e6 for t, _ in poses]
+    fig = Figure(1200, 700, title="human position (%d poses)" % len(poses))
+    axes = fig.grid(2, 2, titles=["x", "y", "z", "path seen from above"],
+                    xlabels=["time [s]"] * 3 + ["x [m]"], ylabels=["x [m]", "y [m]", "z [m]", "y [m]"],
+                    equal=[False, False, False, True])
+    for d in range(3):
+        p = [m.position[d] for _, m in poses]
+        s = [math.sqrt(m.position_cov[d][d]) if m.position_cov[d][d] >= 0 else float("nan") for _, m in poses]
+        axes[d].band(ts, [a - 2 * b for a, b in zip(p, s)], [a + 2 * b for a, b in zip(p, s)], color="#2ca02c",
+                     label="±2σ (own covariance)" if d == 0 else None)
+        axes[d].line(ts, p, color="#2ca02c", width=1.5, label="position" if d == 0 else None)
+    axes[3].line([m.position[0] for _, m in poses], [m.position[1] for _, m in poses], color="#2ca02c")
+    fig.save(path)
+    return {"panels": 4, "series": 4, "bands": 3, "points": len(poses)}
+
+
+def _tasks(beliefs, t0, path):
+    ts = [(t - t0) / 1e6 for t, _ in beliefs]
+    last = beliefs[-1][1]
+    names = list(last.task_names)
+    fig = Figure(1200, 420, title="task recognition")
+    a, b = fig.grid(1, 2, titles=["one-vs-rest probability over time", "final normalised distribution"],
+                    xlabels=["time [s]", "task"], ylabels=["probability", "probability"])
+    series = 0
+    for k, name in enumerate(names):
+        ys = [m.probability[k] if k < len(m.probability) else float("nan") for _, m in beliefs]
+        a.line(ts, ys, label=name)
+        series += 1
+    b.bars(names, list(last.normalised))
+    fig.save(path)
+    return {"panels": 2, "series": series, "bars": len(names), "points": len(beliefs)}
+
+
+def _latency(lat_ms, path):
+    fig = Figure(700, 420)
+    (ax,) = fig.grid(1, 1, titles=["pose → target latency (n = %d)" % len(lat_ms)], xlabels=["ms"],
+                     ylabels=["targets"])
+    bins = max(5, min(50, int(math.sqrt(len(lat_ms)))))
+    ax.histogram(lat_ms, bins=bins)
+    fig.save(path)
+    return {"panels": 1, "bars": bins, "points": len(lat_ms)}
+
+
+def plot_log(log_path, out_dir):
+    """Draw the SVG files described in the module doc into ``out_dir`` (created if needed).
+
+    Returns ``{file name: counts}`` for the files written (counts: panels, series, bands,
+    bars, points drawn) and ``{"skipped": {file name: reason}}`` for the others."""
+    decoded, _, _, raw = load_log(log_path)
+    os.makedirs(out_dir, exist_ok=True)
+    out, skipped = {}, {}
+    if not raw:
+        return {"skipped": {"*": "empty log"}}
+    t0 = min(t for t, _ in raw)
+    targets = [(t, m) for t, _, m in decoded if isinstance(m, msgs.joint_target_t)]
+    poses = [(t, m) for t, _, m in decoded if isinstance(m, msgs.human_pose_t)]
+    beliefs = [(t, m) for t, _, m in decoded if isinstance(m, msgs.task_belief_t) and m.num_tasks > 0]
+    lat = [(m.utime - m.pose_utime) / 1e3 for _, m in targets if m.pose_seq >= 0 and m.pose_utime > 0]
+    jobs = (("joint_targets.svg", targets, lambda p: _joint_targets(targets, t0, p)),
+            ("human_trajectory.svg", poses, lambda p: _human(poses, t0, p)),
+            ("task_probabilities.svg", beliefs, lambda p: _tasks(beliefs, t0, p)),
+            ("latency.svg", lat, lambda p: _latency(lat, p)))
+    for name, data, fn in jobs:
+        if data:
+            out[name] = fn(os.path.join(out_dir, name))
+        else:
+            skipped[name] = "no messages for it in the log"
+    if skipped:
+        out["skipped"] = skipped
+    return out
