@@ -9,9 +9,11 @@
 
 Each event is ``sync 0xEDA1DA01 (u32) | eventnum (i64) | timestamp µs (i64) | channel length
 (i32) | data length (i32) | channel | data``, big-endian, with no file header. The reader
-scans for the sync word, so it resynchronises after garbage; an event whose lengths are out
-of range (channel 1..999 bytes, data ≥ 0), that runs past the end of the file, or that is not
-followed by another sync word or the end of the file is skipped, warned about and counted.
+scans for the sync word, so it resynchronises after garbage (counted as ``skipped_bytes``);
+an event whose lengths are out of range (channel 1..999 bytes, data ≥ 0), whose extent
+swallows the next event's sync word, or whose channel is not UTF-8 is skipped, and a last
+event cut off by the end of the file is counted as ``truncated``. Each kind is warned about
+once per read and counted in :attr:`EventLogReader.stats`.
 """
 
 import collections
@@ -106,10 +108,10 @@ class EventLogReader:
                 self.stats["truncated"] += 1
                 self._warn("truncated", i, "last event cut off (%d of %d bytes)" % (size - i, end - i))
                 return
-            if end + 4 <= size and m[end:end + 4] != SYNC_BYTES:
-                # LCM's rule: an event is followed by a sync word or the end of the file
+            if end + 4 <= size and m[end:end + 4] != SYNC_BYTES and m.find(SYNC_BYTES, i + 1, end) >= 0:
+                # not followed by a sync word and another event starts inside: the lengths are corrupt
                 self.stats["bad_header"] += 1
-                self._warn("bad_header", i, "no sync word after the event (length corrupt?)")
+                self._warn("bad_header", i, "event overlaps the next sync word (length corrupt?)")
                 pos = i + 1
                 continue
             raw = m[i + HEADER.size:i + HEADER.size + clen]

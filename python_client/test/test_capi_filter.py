@@ -1,0 +1,100 @@
+"""tandem_filter_* through ctypes gives the numbers of an independent pure-Python GP-ADF
+(test/gpadf_reference.py, from math-spec §3, §5 in the (MM4) form, and §6), for delta and
+absolute dynamics targets; bad arguments raise and keep the belief."""
+
+import math
+import random
+import unittest
+
+from gpadf_reference import RefGp, gpadf_step
+from tandem_client.capi import CApiError, Filter, Gp, load_library
+
+
+def _lib_or_skip(test):
+    try:
+        return load_library()
+    except CApiError as e:
+        test.skipTest("libtandem not built here: %s" % e)
+
+
+def _model(rng, n, d, e, ell, sf, sn):
+    X = [[rng.gauss(0, 1) for _ in range(d)] for _ in range(n)]
+    Y = [[0.5 * rng.gauss(0, 1) for _ in range(e)] for _ in range(n)]
+    return X, Y, [list(ell)] * e, [sf] * e, [sn] * e
+
+
+class FilterMatchesReference(unittest.TestCase):
+    def run_case(self, delta_targets):
+        lib = _lib_or_skip(self)
+        rng = random.Random(5)
+        fX, fY, fell, fsf, fsn = _model(rng, 8, 2, 2, (1.1, 0.9), 0.8, 0.1)
+        hX, hY, hell, hsf, hsn = _model(rng, 7, 2, 1, (1.3, 0.7), 1.0, 0.05)
+        log = lambda v: [math.log(x) for x in v]   # noqa: E731
+        f = Gp(lib, fX, fY, [log(r) for r in fell], log(fsf), log(fsn))
+        h = Gp(lib, hX, hY, [log(r) for r in hell], log(hsf), log(hsn))
+        flt = Filter(lib, f, h, delta_targets=delta_targets)
+        f.close()
+        h.close()                                  # the filter holds copies
+        rf, rh = RefGp(fX, fY, fell, fsf, fsn), RefGp(hX, hY, hell, hsf, hsn)
+        m, P = [0.1, -0.2], [[0.2, 0.05], [0.05, 0.1]]
+        flt.reset(m, P)
+        worst = 0.0
+        for k in range(6):
+            pi, Sp = [0.3 * math.sin(k)], [[0.01 + 0.002 * k]]
+            mc, Pc = flt.step(pi, Sp)
+            m, P = gpadf_step(rf, rh, m, P, pi, Sp, delta_targets)
+            for a, b in zip(mc + sum(Pc, []), m + sum(P, [])):
+                self.assertAlmostEqual(a, b, delta=1e-10 * max(1.0, abs(b)))
+                worst = max(worst, abs(a - b))
+        print("filter (%s targets): 6 steps, max |C API - reference| = %.2e; m = %s"
+              % ("delta" if delta_targets else "absolute", worst, ["%.6f" % v for v in m]))
+        flt.close()
+
+    def test_delta_targets(self):
+        self.run_case(True)
+
+    def test_absolute_targets(self):
+        self.run_case(False)
+
+    def test_gp_moments_match_the_reference(self):
+        lib = _lib_or_skip(self)
+        rng = random.Random(9)
+        X, Y, ell, sf, sn = _model(rng, 6, 2, 2, (0.8, 1.4), 0.9, 0.1)
+        gp = Gp(lib, X, Y, [[math.log(v) for v in r] for r in ell], [math.log(v) for v in sf],
+                [math.log(v) for v in sn])
+        ref = RefGp(X, Y, ell, sf, sn)
+        mu, S = [0.2, -0.1], [[0.3, 0.1], [0.1, 0.2]]
+        for noise in (True, False):
+            M, V, C = gp.moments(mu, S, noise)
+            Mr, Vr, Cr = ref.moments(mu, S, noise)
+            for a, b in zip(M + sum(V, []) + sum(C, []), Mr + sum(Vr, []) + sum(Cr, [])):
+                self.assertAlmostEqual(a, b, delta=1e-10)
+        mean, var = gp.predict(mu)
+        mr, vr = ref.predict(mu)
+        for a, b in zip(mean + var, mr + vr):
+            self.assertAlmostEqual(a, b, delta=1e-11)
+
+    def test_bad_arguments_raise_and_keep_the_belief(self):
+        lib = _lib_or_skip(self)
+        rng = random.Random(1)
+        fX, fY, fell, fsf, fsn = _model(rng, 5, 2, 2, (1.0, 1.0), 1.0, 0.1)
+        hX, hY, hell, hsf, hsn = _model(rng, 5, 2, 1, (1.0, 1.0), 1.0, 0.1)
+        lg = lambda v: [math.log(x) for x in v]   # noqa: E731
+        f = Gp(lib, fX, fY, [lg(r) for r in fell], lg(fsf), lg(fsn))
+        h = Gp(lib, hX, hY, [lg(r) for r in hell], lg(hsf), lg(hsn))
+        with self.assertRaises(CApiError):
+            Filter(lib, h, f)                      # h (2 -> 1) cannot be the dynamics
+        flt = Filter(lib, f, h, delta_targets=True)
+        flt.reset([0.0, 0.0], [[0.1, 0.0], [0.0, 0.1]])
+        with self.assertRaisesRegex(CApiError, "PSD|positive|symmetric"):
+            flt.reset([0.0, 0.0], [[1.0, 2.0], [2.0, 1.0]])
+        with self.assertRaises(CApiError):
+            flt.step([float("nan")], [[0.01]])
+        a = flt.step([0.1], [[0.01]])
+        flt2 = Filter(lib, f, h, delta_targets=True)
+        flt2.reset([0.0, 0.0], [[0.1, 0.0], [0.0, 0.1]])
+        self.assertEqual(flt2.step([0.1], [[0.01]]), a)   # the failed calls changed nothing
+
+
+if __name__ == "__main__":
+    unittest.main()
