@@ -173,6 +173,7 @@ def _cmd_listen(args):
             else:
                 print(_summary_line(channel, msg, recv_utime), flush=True)
         lc.subscribe_messages(args.channel, on_msg)
+        print("tandem_client: listening to '%s' on %s" % (args.channel, lc.url), file=sys.stderr, flush=True)
         try:
             while (args.count is None or got[0] < args.count) and (end is None or time.monotonic() < end):
                 lc.handle(0.2 if end is None else max(0.0, min(0.2, end - time.monotonic())))
@@ -188,6 +189,8 @@ def _cmd_record(args):
     end = _limits(args)
     with Lcm(args.url) as lc, EventLogWriter(args.log, append=args.append) as w:
         lc.subscribe(args.channel, lambda c, d, t: w.write(c, d, t))
+        print("tandem_client: recording '%s' on %s into %s" % (args.channel, lc.url, args.log),
+              file=sys.stderr, flush=True)
         last_flush = time.monotonic()
         try:
             while (args.count is None or w.count < args.count) and (end is None or time.monotonic() < end):

@@ -98,3 +98,34 @@ class FilterMatchesReference(unittest.TestCase):
 
 if __name__ == "__main__":
     unittest.main()
+
+
+class PredictCommand(unittest.TestCase):
+    def test_predict_prints_the_closed_form_two_point_gp(self):
+        import os
+        import subprocess
+        import sys
+        import tempfile
+        lib = _lib_or_skip(self)
+        del lib
+        with tempfile.TemporaryDirectory() as d:
+            csv = os.path.join(d, "train.csv")
+            with open(csv, "w") as f:
+                f.write("t,y\n0,1\n1,-1\n")
+            r = subprocess.run([sys.executable, "-m", "tandem_client", "predict", csv, "--inputs", "t", "--outputs", "y",
+                                "--ell", "1", "--sf", "1", "--sn", "0.1", "--at", "0.5", "--at", "0"],
+                               capture_output=True, text=True, cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+            self.assertEqual(r.returncode, 0, r.stderr)
+            lines = r.stdout.splitlines()
+            self.assertEqual(lines[0], "t,y_mean,y_sd")
+            k, a, ks = math.exp(-0.5), 1.01, math.exp(-0.125)
+            det = a * a - k * k
+            beta = ((a + k) / det, (-a - k) / det)
+            mean = ks * sum(beta)
+            var = 1.0 - ks * ks * (2 * a - 2 * k) / det
+            t, m, sd = [float(v) for v in lines[1].split(",")]
+            self.assertEqual(t, 0.5)
+            self.assertAlmostEqual(m, mean, places=9)
+            self.assertAlmostEqual(sd, math.sqrt(var + 0.01), places=9)
+            t, m, sd = [float(v) for v in lines[2].split(",")]
+            self.assertAlmostEqual(m, beta[0] * 1.0 + beta[1] * k, places=9)
