@@ -30,6 +30,7 @@ def nice_ticks(lo, hi, target=5):
 
 
 def _fmt(v):
+    v = v + 0.0          # -0.0 + 0.0 is +0.0: no "-0" tick label
     return ("%.4g" % v).replace("e+0", "e").replace("e-0", "e-")
 
 
