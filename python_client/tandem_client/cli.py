@@ -9,6 +9,7 @@ import argparse
 import json
 import logging
 import math
+import re
 import sys
 import time
 
@@ -103,6 +104,11 @@ def _floats(text, what, n=None):
 
 
 def _limits(args):
+    from .lcm import Subscription
+    try:
+        Subscription(args.channel, None)      # a bad pattern is reported before any socket is opened
+    except re.error as e:
+        raise InputError("channel pattern %r: %s" % (args.channel, e)) from None
     for name in ("count", "duration"):
         v = getattr(args, name)
         if v is not None and not v > 0:
