@@ -3,7 +3,6 @@ gaps, pose -> target latency, rejected-input counters, task decisions and limit 
 SVG parses as XML with the expected number of series and points; empty and corrupt logs."""
 
 import json
-import math
 import os
 import subprocess
 import sys
