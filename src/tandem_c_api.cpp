@@ -13,6 +13,7 @@
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/moment_matching.hpp"
 #include "tandem/gp/gp_model.hpp"
+#include "tandem/model/bundle.hpp"
 
 struct tandem_gp {
   explicit tandem_gp(tandem::gp::GpModel m)
@@ -38,6 +39,10 @@ struct tandem_filter {
   Eigen::MatrixXd P;
   Eigen::VectorXd pi;
   Eigen::MatrixXd Sigma_pi;
+};
+
+struct tandem_model {
+  tandem::model::Bundle bundle;
 };
 
 namespace {
@@ -210,5 +215,56 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
 }
 
 void tandem_filter_destroy(tandem_filter* flt) { delete flt; }
+
+int tandem_model_load(const char* path, tandem_model** out) {
+  return guarded([&] {
+    if (!out) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_load: out is NULL");
+    *out = nullptr;
+    if (!path) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_load: path is NULL");
+    auto m = std::make_unique<tandem_model>();
+    try {
+      m->bundle = tandem::model::load_bundle(path);
+    } catch (const tandem::Error& e) {
+      return fail(TANDEM_E_IO, e.what());
+    }
+    *out = m.release();
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+int tandem_model_dims(const tandem_model* model, int* state_dim, int* obs_dim, int* tasks) {
+  if (!model) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_dims: model is NULL");
+  if (state_dim) *state_dim = model->bundle.state_dim();
+  if (obs_dim) *obs_dim = model->bundle.obs_dim();
+  if (tasks) *tasks = static_cast<int>(model->bundle.tasks.size());
+  g_last_error.clear();
+  return TANDEM_OK;
+}
+
+const char* tandem_model_task_label(const tandem_model* model, int i) {
+  if (!model || i < 0 || i >= static_cast<int>(model->bundle.tasks.size())) {
+    fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_task_label: no such task");
+    return nullptr;
+  }
+  g_last_error.clear();
+  return model->bundle.tasks[static_cast<size_t>(i)].label.c_str();
+}
+
+int tandem_model_filter(const tandem_model* model, const char* task, tandem_filter** out) {
+  return guarded([&] {
+    if (!out) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_filter: out is NULL");
+    *out = nullptr;
+    if (!model) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_filter: model is NULL");
+    const tandem::model::TaskModel& t =
+        task ? model->bundle.task(task) : model->bundle.tasks.front();
+    auto flt = std::make_unique<tandem_filter>(*t.filter);
+    flt->m = t.initial_mean;
+    flt->P = t.initial_cov;
+    *out = flt.release();
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+void tandem_model_destroy(tandem_model* model) { delete model; }
 
 }  // extern "C"

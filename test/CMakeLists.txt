@@ -13,6 +13,12 @@ add_executable(tandem_tests
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   c_api/test_c_api_matches_cpp.cpp
+  model/test_bundle.cpp
+  model/test_point_selection.cpp
+  model/test_synthetic_handover.cpp
+  model/test_model_cli.cpp
+  model/test_shared_data_eval.cpp
+  c_api/test_c_api_model_matches_cpp.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
@@ -48,3 +54,14 @@ target_compile_definitions(tandem_alloc_tests PRIVATE
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# The model C API from C99, on a model trained by the CLI (a CTest fixture).
+add_executable(tandem_c_api_model_test c_api/test_c_api_model.c)
+set_target_properties(tandem_c_api_model_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(tandem_c_api_model_test PRIVATE tandem m)
+target_compile_options(tandem_c_api_model_test PRIVATE ${TANDEM_WARNINGS})
+add_test(NAME c_api.model_fixture COMMAND tandem_cli train ${PROJECT_SOURCE_DIR}/data/synthetic_handover/manifest.json
+  -o ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json --max-points 30 --gpmp-grid 30 --restarts 1)
+set_tests_properties(c_api.model_fixture PROPERTIES FIXTURES_SETUP c_api_model)
+add_test(NAME c_api.model_from_c99 COMMAND tandem_c_api_model_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json)
+set_tests_properties(c_api.model_from_c99 PROPERTIES FIXTURES_REQUIRED c_api_model)

@@ -35,7 +35,7 @@ int run_predict(const PredictArgs& a) {
           "--columns must name " + std::to_string(b.obs_dim()) + " human columns");
   schema.time_column = a.time_column;
   schema.sampling_period = a.period > 0 ? a.period : b.period;
-  schema.min_samples = 1;
+  schema.min_samples = 3;
   const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
   const Eigen::MatrixXd obs = model::resample(d, b.period);
   const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());

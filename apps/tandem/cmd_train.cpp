@@ -15,7 +15,7 @@ namespace {
 
 struct TrainArgs {
   std::string manifest, out, state = "positions";
-  bool phase = false, no_progress = false;
+  bool phase = true, no_progress = false;
   model::TrainOptions options;
   std::string command;
 };
@@ -60,7 +60,7 @@ Runner add_train_command(CLI::App& app) {
   c->add_option("-o,--out", a->out, "model file to write (JSON)")->required();
   c->add_option("--state", a->state, "hidden state: positions or positions+velocities")
       ->check(CLI::IsMember({"positions", "positions+velocities"}));
-  c->add_flag("--phase", a->phase, "append the normalised phase to the state");
+  c->add_flag("!--no-phase", a->phase, "leave the normalised phase out of the state (default: in)");
   c->add_option("--budget-us", a->options.budget_us, "estimated time budget of one filter step [us]")
       ->check(CLI::PositiveNumber);
   c->add_option("--max-points", a->options.max_points, "upper bound on training points per GP")
@@ -78,7 +78,7 @@ Runner add_train_command(CLI::App& app) {
   c->add_flag("--no-progress", a->no_progress, "no progress bar (it is off anyway when stderr is not a terminal)");
   return [a] {
     a->command = "tandem train " + a->manifest + " -o " + a->out + " --state " + a->state +
-                 (a->phase ? " --phase" : "") + " --budget-us " + std::to_string(a->options.budget_us) +
+                 (a->phase ? "" : " --no-phase") + " --budget-us " + std::to_string(a->options.budget_us) +
                  " --max-points " + std::to_string(a->options.max_points) + " --stride " +
                  std::to_string(a->options.stride);
     return run_train(*a);

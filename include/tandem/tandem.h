@@ -109,6 +109,31 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
 /** Frees a filter; NULL is allowed. */
 void tandem_filter_destroy(tandem_filter* flt);
 
+/** A trained model file (tandem train): one or more tasks, each a GP-ADF filter model with its
+ *  initial belief. Immutable; filters made from it stay valid after it is destroyed. */
+typedef struct tandem_model tandem_model;
+
+/**
+ * Loads and checks a model file (docs/model.md). TANDEM_E_IO with the reason (e.g. "tasks[0].f.X:
+ * contains NaN or Inf") when the file is missing, damaged or of another schema version.
+ */
+int tandem_model_load(const char* path, tandem_model** out);
+
+/** Dimensions: state D, observation F, number of tasks (any pointer may be NULL). */
+int tandem_model_dims(const tandem_model* model, int* state_dim, int* obs_dim, int* tasks);
+
+/** The label of task i (0 ≤ i < tasks), valid while the model lives; NULL when out of range. */
+const char* tandem_model_task_label(const tandem_model* model, int i);
+
+/**
+ * A filter for one task (task = its label, or NULL for the first task), with its belief set to
+ * the task's initial belief (m_0, P_0). Free it with tandem_filter_destroy().
+ */
+int tandem_model_filter(const tandem_model* model, const char* task, tandem_filter** out);
+
+/** Frees a model; NULL is allowed. */
+void tandem_model_destroy(tandem_model* model);
+
 #ifdef __cplusplus
 }
 #endif

@@ -27,6 +27,7 @@ std::vector<std::string> Bundle::state_names() const {
   std::vector<std::string> n = robot_dofs;
   if (state == StateKind::positions_velocities)
     for (const auto& r : robot_dofs) n.push_back(r + "/velocity");
+  if (phase) n.push_back("phase");
   return n;
 }
 
@@ -427,6 +428,7 @@ json bundle_to_json(const Bundle& b) {
   j["schema_version"] = kBundleSchemaVersion;
   j["dims"] = {{"state", b.state_dim()}, {"observation", b.obs_dim()}, {"joints", b.joints()}};
   j["state"] = to_string(b.state);
+  j["phase_in_state"] = b.phase;
   j["state_names"] = sn;
   j["human"] = {{"dofs", b.human_dofs}, {"unit", b.human_unit}};
   j["robot"] = {{"joints", b.robot_dofs}, {"unit", b.robot_unit}, {"velocity_unit", b.robot_unit + "/s"}};
@@ -473,7 +475,7 @@ Bundle bundle_from_json(const json& j) {
   if (version != kBundleSchemaVersion)
     fail("schema_version", "version " + std::to_string(version) + " is not supported (this tandem reads version " +
                                std::to_string(kBundleSchemaVersion) + ")");
-  only(j, "", {"format", "schema_version", "dims", "state", "state_names", "human", "robot",
+  only(j, "", {"format", "schema_version", "dims", "state", "phase_in_state", "state_names", "human", "robot",
                "period_s", "tasks", "training", "provenance", "recognizer"});
   Bundle b;
   const json& dims = j["dims"];
@@ -485,8 +487,12 @@ Bundle bundle_from_json(const json& j) {
   if (st == "positions") b.state = StateKind::positions;
   else if (st == "positions+velocities") b.state = StateKind::positions_velocities;
   else fail("state", "'" + st + "' is neither \"positions\" nor \"positions+velocities\"");
-  if (D != (b.state == StateKind::positions ? J : 2 * J))
-    fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st + " state");
+  if (!j["phase_in_state"].is_boolean())
+    fail("phase_in_state", std::string("expected true or false, got ") + type_name(j["phase_in_state"]));
+  b.phase = j["phase_in_state"].get<bool>();
+  if (D != (b.state == StateKind::positions ? J : 2 * J) + (b.phase ? 1 : 0))
+    fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st +
+                           (b.phase ? "+phase" : "") + " state");
   const json& hu = j["human"];
   only(hu, "human", {"dofs", "unit"});
   b.human_dofs = names(hu["dofs"], "human.dofs", static_cast<size_t>(F));

@@ -104,9 +104,9 @@ std::vector<SyntheticDemo> generate_synthetic_handover(const SyntheticHandoverOp
       side -= side.dot(axis) * axis;
       side = side.norm() > 1e-9 ? side.normalized() : Eigen::Vector3d(0, 0, 1);
       const double bulge = 0.08 * (0.5 + 0.5 * U(rng));  // 0 … 0.08 m sideways
-      const double warp = 0.6 * U(rng);                  // uneven speed: |warp| < 1 keeps it monotone
+      const double warp = 0.5 * U(rng);                  // uneven speed: |warp| < 1 keeps it monotone
       const double t_wait = 0.2 + 0.15 * (0.5 + 0.5 * U(rng));
-      const double t_move = 1.9 + 0.5 * U(rng);          // 1.4 … 2.4 s
+      const double t_move = 2.9 + 0.5 * U(rng);          // 2.4 … 3.4 s
       const double t_hold = 0.6;
       const int T = static_cast<int>(std::floor((t_wait + t_move + t_hold) / o.period)) + 1;
       // Meeting pose: linear in the meeting point, kept 5 % inside the limits.
@@ -126,7 +126,7 @@ std::vector<SyntheticDemo> generate_synthetic_handover(const SyntheticHandoverOp
         const double w = tau + warp * std::sin(2.0 * kPi * tau) / (2.0 * kPi);
         const double s = min_jerk(w);  // hand progress along its path
         const Eigen::Vector3d p = start + s * (meet - start) + bulge * std::sin(kPi * s) * side;
-        const double u = min_jerk((s - 0.2) / 0.7);  // arm progress follows the hand's
+        const double u = min_jerk((s - 0.1) / 0.85);  // arm progress follows the hand's
         d.time(k) = t;
         for (int c = 0; c < 3; ++c) d.hand(k, c) = p(c) + o.hand_noise_sd * N(rng);
         for (int j = 0; j < 7; ++j)

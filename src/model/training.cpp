@@ -135,7 +135,7 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
   for (int c = 0; c < rmp.n_dof(); ++c) s.robot_gpmp.push_back(rmp.dof(c).hyper());
   const int J = rmp.n_dof(), F = hmp.n_dof();
   const int Dq = options.state == StateKind::positions ? J : 2 * J;
-  const int D = Dq + (options.phase ? 1 : 0) + (options.human_in_state ? F : 0);
+  const int D = Dq + (options.phase ? 1 : 0);
   double total = 0;
   for (size_t r = 0; r < human.size(); ++r) {
     report(progress, 0.7 + 0.3 * double(r) / double(human.size()),
@@ -156,7 +156,6 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
       retrieve_dof(hmp.dof(c), human[r], c, K, options.retrieval_points, pos, vel);
       pi.col(c) = pos;
     }
-    if (options.human_in_state) xi.rightCols(F) = pi;
     s.state.push_back(std::move(xi));
     s.obs.push_back(std::move(pi));
   }
@@ -229,7 +228,11 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     return idx;
   };
   report(progress, 0.0, "select points");
-  const auto idf = select(Xf, pb.n_f, t.f_record);
+  // f: cover the joint input-target space, so that an ambiguous state (a robot at rest that
+  // may wait or start) keeps examples of each behaviour instead of one.
+  Eigen::MatrixXd XYf(Xf.rows(), 2 * D);
+  XYf << Xf, Yf;
+  const auto idf = select(XYf, pb.n_f, t.f_record);
   const auto idh = select(Xh, pb.n_h, t.h_record);
   const double share_f = double(D) * pb.n_f * pb.n_f / (double(D) * pb.n_f * pb.n_f + double(F) * pb.n_h * pb.n_h);
   // f predicts increments with a zero prior mean, so that away from the data it reverts to
@@ -272,6 +275,7 @@ Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::s
   b.human_unit = m.human_unit;
   b.robot_unit = m.robot_unit;
   b.state = options.state;
+  b.phase = options.phase;
   b.period = m.sampling_period * options.stride;
   b.recognizer = nullptr;
   const size_t T = m.tasks.size();

@@ -92,6 +92,7 @@ class Bundle {
   std::vector<std::string> robot_dofs;  ///< joint names (URDF), n_joints
   std::string human_unit = "m", robot_unit = "rad";
   StateKind state = StateKind::positions;
+  bool phase = false;   ///< the state ends with the normalised phase s ∈ [0, 1]
   double period = 0.0;  ///< filter step period [s]
   std::vector<TaskModel> tasks;
   TrainingSettings training;
@@ -101,8 +102,10 @@ class Bundle {
 
   int obs_dim() const { return static_cast<int>(human_dofs.size()); }
   int joints() const { return static_cast<int>(robot_dofs.size()); }
-  int state_dim() const { return state == StateKind::positions ? joints() : 2 * joints(); }
-  /// State names: the joint names, then "<joint>/velocity" for a velocity state.
+  int state_dim() const {
+    return (state == StateKind::positions ? joints() : 2 * joints()) + (phase ? 1 : 0);
+  }
+  /// State names: the joint names, then "<joint>/velocity" for a velocity state, then "phase".
   std::vector<std::string> state_names() const;
   /// The task with this label; throws tandem::Error listing the labels when absent.
   const TaskModel& task(const std::string& label) const;

@@ -5,8 +5,8 @@
 /// the right YuMi arm (7 joints, URDF names, chain order 1, 2, 7, 3, 4, 5, 6) reaches to meet
 /// it. Joint-space motion, no inverse kinematics: the arm moves from a rest pose to a meeting
 /// pose that depends linearly on the meeting point, with its progress tied to the hand's
-/// progress (it starts when the hand has covered 20 % of its path and arrives when the hand
-/// reaches 90 %). Every joint stays inside the limits of yumi-kinematics.md §3 with a margin.
+/// progress (it starts when the hand has covered 10 % of its path and arrives when the hand
+/// reaches 95 %). Every joint stays inside the limits of yumi-kinematics.md §3 with a margin.
 /// Deterministic for a given seed (std::mt19937_64, no global state).
 
 #include <Eigen/Core>

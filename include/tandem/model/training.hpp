@@ -35,8 +35,9 @@ namespace tandem::model {
 
 struct TrainOptions {
   StateKind state = StateKind::positions;
-  bool phase = false;         ///< append the normalised phase s = t / duration to the state
-  bool human_in_state = false;  ///< append the human observation to the state (experimental)
+  /// Append the normalised phase s = t / duration ∈ [0, 1] of each demonstration to the
+  /// state (f learns its advance, h its effect on the observation; the filter estimates it).
+  bool phase = true;
   double budget_us = 1000.0;  ///< estimated time of one filter step
   int max_points = 300;       ///< upper bound on N per GP
   int min_points = 10;        ///< fewer fitting the budget is an error

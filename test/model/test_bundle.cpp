@@ -1,0 +1,200 @@
+// The model file: save -> load gives bit-identical predictions, and every damaged file is
+// rejected with its own reason (and never crashes).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "model_fixture.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/model/sequence_filter.hpp"
+
+using nlohmann::json;
+using tandem::test::TempFile;
+namespace model = tandem::model;
+
+namespace {
+
+std::string read_all(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+}
+
+// A human observation sequence: the hand of one shipped demonstration.
+Eigen::MatrixXd observations(const model::Bundle& b) {
+  const model::Manifest m = model::load_manifest(tandem::test::synthetic_manifest());
+  const model::PairedDemonstrations p = model::load_task(m, 0);
+  return model::resample(p.human[0], b.period);
+}
+
+// Saves the bundle, lets `damage` edit its JSON, and returns the loader's message.
+template <typename F>
+std::string load_error(F&& damage) {
+  TempFile f("m.json", "");
+  model::save_bundle(tandem::test::small_bundle(), f.path());
+  json j = json::parse(read_all(f.path()));
+  damage(j);
+  std::ofstream(f.path()) << j.dump();
+  try {
+    model::load_bundle(f.path());
+  } catch (const tandem::Error& e) {
+    return e.what();
+  }
+  return "(loaded without error)";
+}
+
+// Overwrites double number `index` of a base64 blob with `v`.
+void poke(json& blob, size_t index, double v) {
+  static const std::string A = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  const std::string s = blob.get<std::string>();
+  std::vector<unsigned char> bytes;
+  for (size_t i = 0; i < s.size(); i += 4) {
+    unsigned w = 0;
+    int pad = 0;
+    for (int k = 0; k < 4; ++k) {
+      const char c = s[i + static_cast<size_t>(k)];
+      w <<= 6;
+      if (c == '=') ++pad; else w |= static_cast<unsigned>(A.find(c));
+    }
+    bytes.push_back(static_cast<unsigned char>(w >> 16));
+    if (pad < 2) bytes.push_back(static_cast<unsigned char>(w >> 8));
+    if (pad < 1) bytes.push_back(static_cast<unsigned char>(w));
+  }
+  std::memcpy(&bytes[index * 8], &v, 8);  // little-endian machine (x86-64)
+  std::string out;
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const size_t n = std::min<size_t>(3, bytes.size() - i);
+    unsigned w = unsigned(bytes[i]) << 16;
+    if (n > 1) w |= unsigned(bytes[i + 1]) << 8;
+    if (n > 2) w |= bytes[i + 2];
+    out += A[(w >> 18) & 63];
+    out += A[(w >> 12) & 63];
+    out += n > 1 ? A[(w >> 6) & 63] : '=';
+    out += n > 2 ? A[w & 63] : '=';
+  }
+  blob = out;
+}
+
+}  // namespace
+
+TEST(ModelBundle, SaveLoadGivesBitIdenticalPredictions) {
+  const model::Bundle& b = tandem::test::small_bundle();
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  const model::Bundle l = model::load_bundle(f.path());
+  ASSERT_EQ(l.tasks.size(), b.tasks.size());
+  EXPECT_EQ(l.robot_dofs, b.robot_dofs);
+  EXPECT_EQ(l.robot_dofs.front(), "yumi_joint_1_r");
+  EXPECT_EQ(l.provenance.command, b.provenance.command);
+  const Eigen::MatrixXd obs = observations(b);
+  const Eigen::MatrixXd Sp = 1e-6 * Eigen::MatrixXd::Identity(3, 3);
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    const auto& a = b.tasks[t];
+    const auto& c = l.tasks[t];
+    EXPECT_TRUE(same_bits(a.filter->f().hyper().log_ell, c.filter->f().hyper().log_ell));
+    EXPECT_TRUE(same_bits(a.filter->h().hyper().log_sn, c.filter->h().hyper().log_sn));
+    EXPECT_TRUE(same_bits(a.filter->f().chol(0), c.filter->f().chol(0)));
+    EXPECT_TRUE(same_bits(a.initial_cov, c.initial_cov));
+    const model::FilteredSequence r1 = model::filter_sequence(a, obs, Sp);
+    const model::FilteredSequence r2 = model::filter_sequence(c, obs, Sp);
+    EXPECT_TRUE(same_bits(r1.mean, r2.mean)) << "task " << a.label;
+    EXPECT_TRUE(same_bits(r1.sd, r2.sd));
+    EXPECT_TRUE(same_bits(r1.innovation, r2.innovation));
+    EXPECT_TRUE(same_bits(r1.log_lik, r2.log_lik));
+    EXPECT_EQ(r1.status, r2.status);
+  }
+  // The file itself is a fixed point: save(load(file)) == file, byte for byte.
+  TempFile g("m2.json", "");
+  model::save_bundle(l, g.path());
+  EXPECT_EQ(read_all(f.path()), read_all(g.path()));
+}
+
+TEST(ModelBundle, RecognizerSlotRoundTrips) {
+  model::Bundle b = tandem::test::small_bundle();
+  b.recognizer = {{"kind", "laplace-gpc"}, {"weights", {1.5, -2.25}}};
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  EXPECT_EQ(model::load_bundle(f.path()).recognizer, b.recognizer);
+}
+
+TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
+  struct Case {
+    const char* name;
+    std::function<void(json&)> damage;
+    const char* reason;
+  };
+  const std::vector<Case> cases = {
+      {"wrong format", [](json& j) { j["format"] = "other"; }, "not a tandem model file"},
+      {"wrong version", [](json& j) { j["schema_version"] = 2; }, "version 2 is not supported"},
+      {"state dims", [](json& j) { j["dims"]["state"] = 7; }, "dims.state: 7 does not fit 7 joints with a positions+phase state"},
+      {"obs dims", [](json& j) { j["dims"]["observation"] = 2; }, "human.dofs: 3 names, expected 2"},
+      {"matrix dims", [](json& j) { j["tasks"][0]["f"]["X"]["cols"] = 6; }, "tasks[0].f.X: is"},
+      {"gp input dims", [](json& j) { j["tasks"][1]["h"]["d"] = 9; }, "tasks[1].h.d: 9 inputs, but the model's state has 8"},
+      {"short blob", [](json& j) { j["tasks"][0]["h"]["beta"]["f64le_base64"] = "AAAAAAAAAAA="; }, "doubles, expected"},
+      {"bad base64", [](json& j) { j["tasks"][0]["h"]["beta"]["f64le_base64"] = "@@@@"; }, "not valid base64"},
+      {"NaN in data", [](json& j) { poke(j["tasks"][0]["h"]["Y"]["f64le_base64"], 3, std::nan("")); }, "tasks[0].h.Y: contains NaN or Inf"},
+      {"Inf in factor", [](json& j) { poke(j["tasks"][0]["f"]["chol"][2]["lower_f64le_base64"], 1, INFINITY); }, "tasks[0].f.chol[2]: contains NaN or Inf"},
+      {"NaN scalar (null)", [](json& j) { j["tasks"][0]["f"]["log_sf"][1] = nullptr; }, "tasks[0].f.log_sf[1]: expected a number, got null"},
+      {"non-PD factor", [](json& j) { poke(j["tasks"][0]["f"]["chol"][0]["lower_f64le_base64"], 0, -0.5); }, "not a Cholesky factor of a positive definite matrix"},
+      {"altered factor", [](json& j) { poke(j["tasks"][1]["h"]["chol"][1]["lower_f64le_base64"], 2, 0.123); }, "stored Cholesky factor does not match"},
+      {"altered inverse", [](json& j) { poke(j["tasks"][0]["f"]["inv_gram"][0]["lower_f64le_base64"], 0, 1.0); }, "stored inverse Gram matrix does not match"},
+      {"altered data", [](json& j) { poke(j["tasks"][0]["f"]["Y"]["f64le_base64"], 0, 0.3); }, "does not match"},
+      {"non-PD initial covariance", [](json& j) { poke(j["tasks"][0]["initial_cov"]["f64le_base64"], 0, -1.0); }, "tasks[0].initial_cov: not positive definite"},
+      {"string for number", [](json& j) { j["period_s"] = "0.05"; }, "period_s: expected a number, got string"},
+      {"object for array", [](json& j) { j["tasks"] = json::object(); }, "tasks: expected a non-empty array"},
+      {"number for string", [](json& j) { j["tasks"][0]["label"] = 3; }, "tasks[0].label: expected a string, got number"},
+      {"float for integer", [](json& j) { j["tasks"][0]["f"]["n"] = 30.5; }, "tasks[0].f.n: expected an integer, got number"},
+      {"array for object", [](json& j) { j["dims"] = json::array(); }, "dims: expected an object, got array"},
+      {"number for recognizer", [](json& j) { j["recognizer"] = 7; }, "recognizer: expected null or an object, got number"},
+      {"unknown field", [](json& j) { j["tasks"][0]["f"]["colour"] = "red"; }, "tasks[0].f: unknown field 'colour'"},
+      {"missing field", [](json& j) { j["tasks"][0].erase("h"); }, "tasks[0]: missing field 'h'"},
+      {"duplicate joint", [](json& j) { j["robot"]["joints"][1] = j["robot"]["joints"][0]; }, "robot.joints: name 'yumi_joint_1_r' appears twice"},
+      {"names mismatch", [](json& j) { j["tasks"][0]["h"]["outputs"][0] = "hand_w"; }, "tasks[0].h.outputs: names do not match"},
+      {"state names", [](json& j) { j["state_names"][0] = "q1"; }, "state_names: do not match"},
+      {"duplicate task", [](json& j) { j["tasks"][1]["label"] = j["tasks"][0]["label"]; }, "appears twice"},
+      {"hyper out of range", [](json& j) { j["tasks"][0]["h"]["log_sn"][0] = 1e3; }, "out of range"},
+      {"phase flag type", [](json& j) { j["phase_in_state"] = 1; }, "phase_in_state: expected true or false, got number"},
+      {"bad state kind", [](json& j) { j["state"] = "torques"; }, "'torques' is neither"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = load_error(c.damage);
+    EXPECT_NE(msg.find(c.reason), std::string::npos) << c.name << ": " << msg;
+    EXPECT_NE(msg.find("model file"), std::string::npos) << c.name << ": " << msg;
+  }
+}
+
+TEST(ModelBundle, TruncatedAndEmptyFilesAreRejected) {
+  TempFile f("m.json", "");
+  model::save_bundle(tandem::test::small_bundle(), f.path());
+  const std::string text = read_all(f.path());
+  for (const size_t keep : {size_t(0), size_t(1), text.size() / 3, text.size() - 3}) {
+    TempFile g("t.json", text.substr(0, keep));
+    try {
+      model::load_bundle(g.path());
+      ADD_FAILURE() << "a file truncated to " << keep << " bytes loaded";
+    } catch (const tandem::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("not valid JSON (truncated or damaged?)"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(model::load_bundle("/nonexistent/model.json"), tandem::Error);
+}
+
+TEST(ModelBundle, DoublesRoundTripExactlyThroughJsonNumbers) {
+  // Scalars (hyper-parameters) are JSON numbers: the shortest text that reads back exactly.
+  const double values[] = {0.1, 1.0 / 3.0, -2.718281828459045, 5e-324, 1.7976931348623157e308,
+                           std::nextafter(1.0, 2.0), -0.0};
+  for (double v : values) {
+    const double back = json::parse(json(v).dump()).get<double>();
+    EXPECT_EQ(std::memcmp(&v, &back, 8), 0) << v;
+  }
+}

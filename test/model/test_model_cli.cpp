@@ -1,0 +1,82 @@
+// `tandem train`, `predict`, `inspect` and `synth-handover` end to end, their --help, and their
+// exit codes on bad input.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "model_fixture.hpp"
+#include "tandem/model/bundle.hpp"
+
+namespace {
+struct Result {
+  int code;
+  std::string output;
+};
+Result run(const std::string& args) {
+  const std::string cmd = std::string(TANDEM_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf{};
+  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = p ? pclose(p) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+}  // namespace
+
+using tandem::test::TempFile;
+
+TEST(ModelCli, EveryCommandHasHelp) {
+  for (const char* c : {"train", "predict", "inspect", "synth-handover"}) {
+    const Result r = run(std::string(c) + " --help");
+    EXPECT_EQ(r.code, 0) << c;
+    EXPECT_NE(r.output.find("Usage"), std::string::npos) << r.output;
+  }
+}
+
+TEST(ModelCli, TrainPredictInspect) {
+  TempFile model("m.json", ""), out("o.csv", "");
+  const std::string data = tandem::test::data_dir() + "/synthetic_handover";
+  Result r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() +
+                 " --budget-us 300 --max-points 40 --gpmp-grid 30 --restarts 1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("handover_mid"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("["), std::string::npos) << "no progress bar when stderr is not a terminal";
+  r = run("predict " + model.path() + " " + data + "/handover_low_03.csv --task handover_low --time-column t_s -o " + out.path());
+  ASSERT_EQ(r.code, 0) << r.output;
+  std::ifstream in(out.path());
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header.rfind("step,time_s,yumi_joint_1_r_mean,yumi_joint_1_r_sd,", 0), 0u) << header;
+  EXPECT_NE(header.find("innovation_hand_z,log_lik,status,out_of_support,jitter"), std::string::npos);
+  int rows = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    EXPECT_EQ(line.find("nan"), std::string::npos) << line;
+  }
+  EXPECT_GT(rows, 40);
+  r = run("inspect " + model.path());
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* s : {"schema version 1", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s << "\n" << r.output;
+}
+
+TEST(ModelCli, BadInputsExitWithTheirCode) {
+  TempFile bad_manifest("m.json", "{\"tandem_manifest\": 1, \"tasks\": []}");
+  Result r = run("train " + bad_manifest.path() + " -o /dev/null");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("'human' and 'robot' are required"), std::string::npos) << r.output;
+  TempFile not_model("x.json", "{\"format\": \"tandem-model\", \"schema_version\": 9}");
+  r = run("inspect " + not_model.path());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("version 9 is not supported"), std::string::npos) << r.output;
+  r = run("train " + tandem::test::synthetic_manifest() + " -o /dev/null --budget-us -3");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("train " + tandem::test::synthetic_manifest() + " -o /dev/null --state torques");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("train " + tandem::test::synthetic_manifest() + " -o /dev/null --budget-us 1 --restarts 1");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("too small"), std::string::npos) << r.output;
+}

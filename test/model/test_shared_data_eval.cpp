@@ -1,0 +1,160 @@
+// Evaluations on the recorded, unlicensed data sets of ../shared/data (read there, never copied):
+//  - Maeda et al. 3-task hand-overs: leave-one-out per task, human wrist xyz -> 7 joints;
+//  - paired letters: human 'b' -> robot 'a', pairs 1-40 train, 41-50 test.
+// Both print their numbers (docs/model.md quotes them). Cheap settings keep the runtime modest;
+// the assertions are sanity bounds on the run (every step succeeds, no divergence, calibrated
+// band), not the accuracy targets, which docs/model.md reports against the baselines.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "tandem/model/sequence_filter.hpp"
+#include "tandem/model/training.hpp"
+#include "test_util.hpp"
+
+namespace model = tandem::model;
+using tandem::learn::Demonstration;
+
+namespace {
+
+model::TrainOptions eval_options(int max_points, int stride) {
+  model::TrainOptions o;
+  o.max_points = max_points;
+  o.budget_us = 1e6;  // sizes set by max_points here
+  o.stride = stride;
+  o.gpmp.grid = 50;
+  o.gpmp.restarts = 1;
+  o.retrieval_points = 60;
+  o.gp.restarts = 1;
+  return o;
+}
+
+// Mean of the training robot trajectories at the same normalised phase (a known-phase prior).
+Eigen::MatrixXd prior_mean(const std::vector<Demonstration>& robot, int K) {
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(K, robot[0].n_dof());
+  for (const auto& d : robot) {
+    Demonstration p = d;
+    for (Eigen::Index i = 0; i < p.time.size(); ++i) p.time(i) = d.time(i) / d.duration();
+    m += model::resample(p, 1.0 / (K - 1)).topRows(K);
+  }
+  return m / double(robot.size());
+}
+
+}  // namespace
+
+TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
+  const std::string root = tandem::test::shared_data_dir();
+  if (root.empty()) GTEST_SKIP() << "../shared/data is absent: Maeda hand-over evaluation skipped";
+  const std::string dir = root + "/maeda_handover_3task/";
+  const int counts[3] = {14, 19, 12};
+  tandem::learn::CsvSchema hs, rs;
+  hs.position_columns = {"human_x", "human_y", "human_z"};
+  rs.position_columns = {"q1", "q2", "q3", "q4", "q5", "q6", "q7"};
+  hs.sampling_period = rs.sampling_period = 0.01;  // not stated; any value (time is normalised)
+  const int stride = 10;
+  const model::TrainOptions o = eval_options(60, stride);
+  double se_f = 0, se_p = 0;
+  long n = 0;
+  int folds = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int task = 1; task <= 3; ++task) {
+    std::vector<std::string> files;
+    for (int i = 1; i <= counts[task - 1]; ++i) {
+      char b[64];
+      std::snprintf(b, sizeof b, "task%d_demo%02d.csv", task, i);
+      files.push_back(dir + b);
+    }
+    const auto H = tandem::learn::load_demonstrations(files, hs);
+    const auto R = tandem::learn::load_demonstrations(files, rs);
+    double tf = 0, tp = 0;
+    long tn = 0;
+    for (size_t out = 0; out < files.size(); ++out) {
+      std::vector<Demonstration> h, r;
+      for (size_t i = 0; i < files.size(); ++i)
+        if (i != out) {
+          h.push_back(H[i]);
+          r.push_back(R[i]);
+        }
+      const model::TaskModel tm = model::train_task("t", h, r, 0.01, o);
+      const Eigen::MatrixXd obs = model::resample(H[out], 0.01 * stride);
+      const Eigen::MatrixXd gt = model::resample(R[out], 0.01 * stride);
+      const Eigen::MatrixXd prior = prior_mean(r, static_cast<int>(gt.rows()));
+      const model::FilteredSequence fs = model::filter_sequence(tm, obs, Eigen::MatrixXd::Zero(3, 3));
+      for (int s : fs.status) EXPECT_EQ(s, 0);
+      for (Eigen::Index k = 0; k < gt.rows(); ++k) {
+        tf += (fs.mean.row(k).head(7) - gt.row(k)).squaredNorm();
+        tp += (prior.row(k) - gt.row(k)).squaredNorm();
+        tn += 7;
+      }
+      ++folds;
+    }
+    std::printf("[ Maeda task %d, %zu folds ] joint RMSE: filtered %.4f rad, prior mean %.4f rad\n", task,
+                files.size(), std::sqrt(tf / tn), std::sqrt(tp / tn));
+    se_f += tf;
+    se_p += tp;
+    n += tn;
+  }
+  const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n);
+  std::printf("[ Maeda LOO, %d folds, %.1f s ] joint RMSE: filtered %.4f rad, prior mean %.4f rad "
+              "(ProMP reference: 0.1038 -> 0.1030 rad)\n",
+              folds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rf, rp);
+  EXPECT_TRUE(std::isfinite(rf));
+  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
+}
+
+TEST(SharedDataEval, LettersHumanBToRobotA) {
+  const std::string root = tandem::test::shared_data_dir();
+  if (root.empty()) GTEST_SKIP() << "../shared/data is absent: letters evaluation skipped";
+  const std::string dir = root + "/thejose5_letters/a_b_pairs/";
+  tandem::learn::CsvSchema hs, rs;
+  hs.position_columns = {"b_x", "b_y"};
+  rs.position_columns = {"a_x", "a_y"};
+  const double period = 0.01;  // not documented; the filter runs at one sample per step
+  hs.sampling_period = rs.sampling_period = period;
+  auto load = [&](int from, int to, const tandem::learn::CsvSchema& s) {
+    std::vector<std::string> f;
+    for (int i = from; i <= to; ++i) {
+      char b[64];
+      std::snprintf(b, sizeof b, "pair_%02d.csv", i);
+      f.push_back(dir + b);
+    }
+    return tandem::learn::load_demonstrations(f, s);
+  };
+  const auto Htr = load(1, 40, hs), Rtr = load(1, 40, rs), Hte = load(41, 50, hs), Rte = load(41, 50, rs);
+  const int stride = 2;
+  const auto t0 = std::chrono::steady_clock::now();
+  const model::TaskModel tm = model::train_task("ab", Htr, Rtr, period, eval_options(100, stride));
+  const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  double se_f = 0, se_p = 0, jump = 0;
+  long n = 0, inside = 0, points = 0;
+  for (size_t i = 0; i < Hte.size(); ++i) {
+    const Eigen::MatrixXd obs = model::resample(Hte[i], period * stride);
+    const Eigen::MatrixXd gt = model::resample(Rte[i], period * stride);
+    const Eigen::MatrixXd prior = prior_mean(Rtr, static_cast<int>(gt.rows()));
+    const model::FilteredSequence fs = model::filter_sequence(tm, obs, Eigen::MatrixXd::Zero(2, 2));
+    for (int s : fs.status) EXPECT_EQ(s, 0);
+    for (Eigen::Index k = 0; k < gt.rows(); ++k) {
+      se_f += (fs.mean.row(k).head(2) - gt.row(k)).squaredNorm();
+      se_p += (prior.row(k) - gt.row(k)).squaredNorm();
+      n += 2;
+      for (int c = 0; c < 2; ++c) {
+        inside += std::abs(fs.mean(k, c) - gt(k, c)) <= 1.959963984540054 * fs.sd(k, c);
+        ++points;
+      }
+      if (k > 0) jump = std::max(jump, (fs.mean.row(k).head(2) - fs.mean.row(k - 1).head(2)).norm());
+    }
+  }
+  double gt_jump = 0;
+  for (const auto& d : Rte) {
+    const Eigen::MatrixXd g = model::resample(d, period * stride);
+    for (Eigen::Index k = 1; k < g.rows(); ++k) gt_jump = std::max(gt_jump, (g.row(k) - g.row(k - 1)).norm());
+  }
+  const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n), cover = double(inside) / double(points);
+  std::printf("[ letters b -> a, 40 train / 10 test, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
+              "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f\n",
+              train_s, rf, rp, jump, gt_jump, cover);
+  EXPECT_TRUE(std::isfinite(rf));
+  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
+  EXPECT_GT(cover, 0.0);
+}
