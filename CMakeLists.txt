@@ -57,12 +57,17 @@ add_library(tandem SHARED
   src/learn/gpmp.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
+  src/recognise/laplace_gpc.cpp
+  src/recognise/features.cpp
+  src/recognise/task_recognizer.cpp
+  src/recognise/recognizer_json.cpp
   src/tandem_c_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+target_link_libraries(tandem PUBLIC nlohmann_json::nlohmann_json)  # recognise/recognizer_json.hpp
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

@@ -13,9 +13,13 @@ add_executable(tandem_tests
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   c_api/test_c_api_matches_cpp.cpp
+  recognise/test_laplace_gpc.cpp
+  recognise/test_features.cpp
+  recognise/test_task_recognizer.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_link_libraries(tandem_tests PRIVATE lbfgspp::lbfgspp)  # recognise: a generic optimiser as reference
 target_compile_options(tandem_tests PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_tests PRIVATE
   TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"

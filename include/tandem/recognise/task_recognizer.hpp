@@ -1,0 +1,172 @@
+#pragma once
+/// @file
+/// Multi-task recognition from the beginning of a human observation stream (math-spec §8,
+/// docs/recognition.md): speed-invariant window features (features.hpp), one Laplace GP
+/// classifier per task against the rest (laplace_gpc.hpp), and an online decision with a
+/// confidence threshold, hysteresis and an "unknown" outcome.
+///
+/// Two outputs per update, named so that they are not confused:
+///  - `probability` η_c = P(task c | x) from task c's own one-vs-rest classifier (C8). The η_c
+///    come from independent models and do **not** sum to 1; they are what the decision uses.
+///  - `distribution` η_c / Σ_c' η_c': a heuristic normalised distribution over the known tasks
+///    (sums to 1, carries no "unknown" mass); for display only.
+///
+/// Design (STYLE.md §2): TaskRecognizer is immutable; RecognizerWorkspace holds one stream's
+/// state; observe(model, ws, y) allocates nothing and never throws on a bad sample value (it
+/// returns a status and keeps the state); it throws tandem::Error only on a size mismatch.
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "tandem/learn/demonstration.hpp"
+#include "tandem/recognise/features.hpp"
+#include "tandem/recognise/laplace_gpc.hpp"
+
+namespace tandem::recognise {
+
+/// Decision value meaning "no task passes the rule".
+inline constexpr int kUnknownTask = -1;
+
+/// The online decision rule. With η the per-task probabilities and b = argmax_c η_c:
+///  - while the window is less than `min_progress` full: unknown;
+///  - a task d decided before is kept while η_d ≥ `release` (hysteresis), unless another task b
+///    has η_b ≥ `threshold` and η_b > η_d, which takes over;
+///  - otherwise b is decided if η_b ≥ `threshold`, else unknown.
+/// threshold > 0.5 is required: far from all training data every η_c falls back to the prior
+/// value 0.5, and such a stream must come out unknown.
+struct DecisionRule {
+  double threshold = 0.6;     ///< in (0.5, 1)
+  double release = 0.55;      ///< in (0, threshold]
+  double min_progress = 0.3;  ///< in [0, 1]
+  /// Empty when valid, else the reason.
+  std::string validate() const;
+};
+
+/// The rule itself: the decision after an update with per-task probabilities `eta` (dim C),
+/// window fill `progress` and the decision `previous` before it. Pure, allocation-free.
+int decide(const DecisionRule& rule, const Eigen::Ref<const Eigen::VectorXd>& eta, double progress,
+           int previous);
+
+/// Training configuration.
+struct RecognizerOptions {
+  FeatureOptions features;
+  GpcTrainOptions gpc;
+  /// true: one length-scale per observation channel, shared by the M window points (F + 1
+  /// hyper-parameters per task); false: one per feature (M·F + 1).
+  bool tie_length_scales = true;
+  DecisionRule decision;
+  ProbabilityApprox approx = ProbabilityApprox::mackay;
+};
+
+/// The human demonstrations of one task.
+struct TaskData {
+  std::string name;
+  std::vector<learn::Demonstration> demos;  ///< human observation streams (positions used)
+};
+
+/// What training found (per task c, in task order).
+struct RecognizerTrainReport {
+  std::vector<double> log_evidence;  ///< (C5) at the trained hyper-parameters
+  std::vector<int> iterations;       ///< L-BFGS iterations
+  int incomplete_windows = 0;        ///< training demos whose whole stream is shorter than L_w
+};
+
+/// The trained recognizer. Immutable.
+class TaskRecognizer {
+ public:
+  /// Assembles a recognizer from its parts and checks them: at least one task, unique
+  /// non-empty names, one classifier per task, each over the window's feature dimension M·F and
+  /// the same training inputs, labels +1 exactly for the rows of its task (`train_task`, dim N,
+  /// values 0..C−1), a valid window and rule. Throws tandem::Error with the reason.
+  TaskRecognizer(std::vector<std::string> names, FeatureWindow window,
+                 std::vector<LaplaceGpc> classifiers, Eigen::VectorXi train_task,
+                 DecisionRule rule, ProbabilityApprox approx);
+
+  int tasks() const { return static_cast<int>(names_.size()); }  ///< C
+  const std::vector<std::string>& task_names() const { return names_; }
+  /// Task index of `name`, or kUnknownTask.
+  int task_index(const std::string& name) const;
+  const FeatureWindow& window() const { return window_; }
+  const LaplaceGpc& classifier(int c) const { return classifiers_[static_cast<size_t>(c)]; }
+  const DecisionRule& rule() const { return rule_; }
+  ProbabilityApprox approx() const { return approx_; }
+  /// Training features (N×M·F, shared by all classifiers) and the task of each row (dim N).
+  const Eigen::MatrixXd& training_features() const { return classifiers_.front().inputs(); }
+  const Eigen::VectorXi& training_tasks() const { return train_task_; }
+
+  /// η_c for a feature vector (dim M·F) into eta (dim C). Allocates a workspace; not for the
+  /// real-time path. Throws tandem::Error on a wrong size or a non-finite feature.
+  Eigen::VectorXd probabilities(const Eigen::VectorXd& features) const;
+
+  /// A copy with another decision rule (validated).
+  TaskRecognizer with_rule(const DecisionRule& rule) const;
+
+ private:
+  std::vector<std::string> names_;
+  FeatureWindow window_;
+  std::vector<LaplaceGpc> classifiers_;
+  Eigen::VectorXi train_task_;
+  DecisionRule rule_;
+  ProbabilityApprox approx_;
+};
+
+/// Trains one classifier per task (one-vs-rest) on window features of all demonstrations.
+/// Throws tandem::Error on fewer than 2 tasks, a task without demonstrations, duplicate or
+/// empty names, mismatched channel counts, invalid options or a failed training.
+TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
+                                     const RecognizerOptions& options = {},
+                                     RecognizerTrainReport* report = nullptr);
+
+/// One stream's online state, sized from a recognizer. Public fields are outputs (read them
+/// after observe()); they change only through observe() and reset().
+class RecognizerWorkspace {
+ public:
+  explicit RecognizerWorkspace(const TaskRecognizer& model);
+  /// True when sized for this model.
+  bool fits(const TaskRecognizer& model) const;
+  /// Starts a new stream: no samples, probabilities 0.5 (the prior), decision unknown.
+  void reset();
+
+  FeatureTracker tracker;          ///< the window's features so far
+  GpcWorkspace gpc;                ///< prediction scratch
+  Eigen::VectorXd probability;     ///< dim C: η_c, one-vs-rest, do NOT sum to 1 (decision input)
+  Eigen::VectorXd distribution;    ///< dim C: η normalised to sum 1 (heuristic, display only)
+  int decision = kUnknownTask;     ///< decided task index, or kUnknownTask
+  int updates = 0;                 ///< accepted observations since reset
+};
+
+/// Outcome of observe().
+enum class ObserveCode {
+  ok = 0,                  ///< sample accepted; probabilities and decision updated
+  non_finite_observation,  ///< y has NaN/Inf: rejected, workspace unchanged
+};
+
+/// Text for an ObserveCode.
+const char* describe(ObserveCode code);
+
+struct ObserveResult {
+  ObserveCode code = ObserveCode::ok;
+  int decision = kUnknownTask;  ///< the decision after this sample
+  bool changed = false;         ///< the decision differs from the one before this sample
+  double progress = 0.0;        ///< window fill in [0, 1]
+  bool ok() const { return code == ObserveCode::ok; }
+};
+
+/// Adds one observation y (dim F) to the stream: extends the window features (until complete),
+/// updates η and the normalised distribution, applies the decision rule. Allocation-free,
+/// O(C·(N·M·F + N²)) while the window fills, O(C) after.
+/// @throws tandem::Error if ws does not fit the model or y has the wrong size (nothing changed).
+ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
+                      const Eigen::Ref<const Eigen::VectorXd>& y);
+
+/// Runs a whole stream (rows of `positions`, T×F) through a fresh workspace and returns the
+/// final state; when `per_step` is not null it receives T×C per-step probabilities η and
+/// `decisions` (if not null) the T per-step decisions. Throws tandem::Error on fewer than 2
+/// rows ("observation window too short"), a wrong column count or a non-finite value; nothing
+/// is computed then.
+RecognizerWorkspace recognise_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions,
+                                     Eigen::MatrixXd* per_step = nullptr,
+                                     Eigen::VectorXi* decisions = nullptr);
+
+}  // namespace tandem::recognise

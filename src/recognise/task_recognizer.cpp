@@ -1,0 +1,236 @@
+#include "tandem/recognise/task_recognizer.hpp"
+
+#include <cmath>
+#include <set>
+#include <string>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::recognise {
+
+std::string DecisionRule::validate() const {
+  if (!(threshold > 0.5 && threshold < 1.0))
+    return "decision threshold must be in (0.5, 1) (0.5 is the prior far from the data), got " +
+           std::to_string(threshold);
+  if (!(release > 0.0 && release <= threshold))
+    return "decision release level must be in (0, threshold], got " + std::to_string(release);
+  if (!(min_progress >= 0.0 && min_progress <= 1.0))
+    return "decision min_progress must be in [0, 1], got " + std::to_string(min_progress);
+  return "";
+}
+
+TaskRecognizer::TaskRecognizer(std::vector<std::string> names, FeatureWindow window,
+                               std::vector<LaplaceGpc> classifiers, Eigen::VectorXi train_task,
+                               DecisionRule rule, ProbabilityApprox approx)
+    : names_(std::move(names)),
+      window_(window),
+      classifiers_(std::move(classifiers)),
+      train_task_(std::move(train_task)),
+      rule_(rule),
+      approx_(approx) {
+  const int C = static_cast<int>(names_.size());
+  require(C >= 1, "task recognizer: the model has no tasks");
+  std::set<std::string> seen;
+  for (const auto& n : names_) {
+    require(!n.empty(), "task recognizer: a task has an empty name");
+    require(seen.insert(n).second, "task recognizer: task name '" + n + "' appears twice");
+  }
+  std::string why = window_.validate();
+  require(why.empty(), "task recognizer: " + why);
+  why = rule_.validate();
+  require(why.empty(), "task recognizer: " + why);
+  require(approx_ == ProbabilityApprox::mackay || approx_ == ProbabilityApprox::probit,
+          "task recognizer: unknown probability approximation");
+  require(static_cast<int>(classifiers_.size()) == C,
+          "task recognizer: " + std::to_string(C) + " tasks but " +
+              std::to_string(classifiers_.size()) + " classifiers");
+  const Eigen::MatrixXd& X = classifiers_.front().inputs();
+  const Eigen::Index N = X.rows();
+  require(train_task_.size() == N, "task recognizer: " + std::to_string(N) +
+                                       " training rows but " + std::to_string(train_task_.size()) +
+                                       " training task indices");
+  require(N == 0 || (train_task_.minCoeff() >= 0 && train_task_.maxCoeff() < C),
+          "task recognizer: a training task index is outside 0.." + std::to_string(C - 1));
+  for (int c = 0; c < C; ++c) {
+    const LaplaceGpc& g = classifiers_[static_cast<size_t>(c)];
+    const std::string who = "task recognizer: classifier of task '" + names_[static_cast<size_t>(c)] + "'";
+    require(g.dim() == window_.dim(), who + " has input dimension " + std::to_string(g.dim()) +
+                                          ", the window gives " + std::to_string(window_.dim()));
+    require(g.n() == N && g.inputs() == X, who + " has other training inputs than task '" +
+                                               names_.front() + "'");
+    for (Eigen::Index i = 0; i < N; ++i)
+      require(g.labels()(i) == (train_task_(i) == c ? 1.0 : -1.0),
+              who + ": label of training row " + std::to_string(i) +
+                  " disagrees with its training task");
+  }
+}
+
+int TaskRecognizer::task_index(const std::string& name) const {
+  for (size_t c = 0; c < names_.size(); ++c)
+    if (names_[c] == name) return static_cast<int>(c);
+  return kUnknownTask;
+}
+
+Eigen::VectorXd TaskRecognizer::probabilities(const Eigen::VectorXd& features) const {
+  require(features.size() == window_.dim(),
+          "task recognizer: feature vector has " + std::to_string(features.size()) +
+              " entries, expected " + std::to_string(window_.dim()));
+  require(features.allFinite(), "task recognizer: feature vector contains NaN or Inf");
+  GpcWorkspace ws(classifiers_.front().n());
+  Eigen::VectorXd eta(tasks());
+  for (int c = 0; c < tasks(); ++c) eta(c) = classifier(c).probability(features, ws, approx_);
+  return eta;
+}
+
+TaskRecognizer TaskRecognizer::with_rule(const DecisionRule& rule) const {
+  TaskRecognizer copy = *this;
+  const std::string why = rule.validate();
+  require(why.empty(), "task recognizer: " + why);
+  copy.rule_ = rule;
+  return copy;
+}
+
+TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
+                                     const RecognizerOptions& options,
+                                     RecognizerTrainReport* report) {
+  require(tasks.size() >= 2, "task recognizer training: one-vs-rest needs at least 2 tasks, got " +
+                                 std::to_string(tasks.size()));
+  std::string why = options.decision.validate();
+  require(why.empty(), "task recognizer training: " + why);
+  std::vector<std::string> names;
+  std::vector<learn::Demonstration> all;
+  std::vector<int> task_of;
+  for (size_t c = 0; c < tasks.size(); ++c) {
+    require(!tasks[c].demos.empty(),
+            "task recognizer training: task '" + tasks[c].name + "' has no demonstrations");
+    names.push_back(tasks[c].name);
+    for (const auto& d : tasks[c].demos) {
+      all.push_back(d);
+      task_of.push_back(static_cast<int>(c));
+    }
+  }
+  const FeatureWindow window = calibrate_window(all, options.features);
+  const Eigen::Index N = static_cast<Eigen::Index>(all.size());
+  Eigen::MatrixXd X(N, window.dim());
+  Eigen::VectorXi train_task(N);
+  RecognizerTrainReport rep;
+  for (Eigen::Index i = 0; i < N; ++i) {
+    double progress = 0.0;
+    X.row(i) = stream_features(window, all[static_cast<size_t>(i)].position, &progress).transpose();
+    if (progress < 1.0) ++rep.incomplete_windows;
+    train_task(i) = task_of[static_cast<size_t>(i)];
+  }
+  Eigen::VectorXi groups;
+  if (options.tie_length_scales) {
+    groups.resize(window.dim());
+    for (int d = 0; d < window.dim(); ++d) groups(d) = d % window.channels;
+  }
+  std::vector<LaplaceGpc> classifiers;
+  for (size_t c = 0; c < tasks.size(); ++c) {
+    Eigen::VectorXd labels(N);
+    for (Eigen::Index i = 0; i < N; ++i) labels(i) = train_task(i) == static_cast<int>(c) ? 1.0 : -1.0;
+    GpcTrainReport gr;
+    classifiers.push_back(train_gpc(X, labels, groups, options.gpc, &gr));
+    rep.log_evidence.push_back(gr.log_evidence);
+    rep.iterations.push_back(gr.iterations);
+  }
+  if (report) *report = rep;
+  return TaskRecognizer(std::move(names), window, std::move(classifiers), std::move(train_task),
+                        options.decision, options.approx);
+}
+
+RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
+    : tracker(model.window()),
+      gpc(model.classifier(0).n()),
+      probability(Eigen::VectorXd::Constant(model.tasks(), 0.5)),
+      distribution(Eigen::VectorXd::Constant(model.tasks(), 1.0 / model.tasks())) {}
+
+bool RecognizerWorkspace::fits(const TaskRecognizer& model) const {
+  return tracker.fits(model.window()) && gpc.kstar.size() == model.classifier(0).n() &&
+         probability.size() == model.tasks();
+}
+
+void RecognizerWorkspace::reset() {
+  tracker.reset();
+  probability.setConstant(0.5);
+  distribution.setConstant(1.0 / static_cast<double>(distribution.size()));
+  decision = kUnknownTask;
+  updates = 0;
+}
+
+int decide(const DecisionRule& rule, const Eigen::Ref<const Eigen::VectorXd>& eta, double progress,
+           int previous) {
+  if (!(progress >= rule.min_progress) || eta.size() == 0) return kUnknownTask;
+  Eigen::Index best = 0;
+  const double eta_best = eta.maxCoeff(&best);
+  const int b = static_cast<int>(best);
+  if (previous >= 0 && previous < eta.size() && eta(previous) >= rule.release) {
+    if (b != previous && eta_best >= rule.threshold && eta_best > eta(previous)) return b;
+    return previous;
+  }
+  return eta_best >= rule.threshold ? b : kUnknownTask;
+}
+
+const char* describe(ObserveCode code) {
+  switch (code) {
+    case ObserveCode::ok: return "ok";
+    case ObserveCode::non_finite_observation:
+      return "observation contains NaN or Inf: rejected, recognizer state unchanged";
+  }
+  return "unknown code";
+}
+
+ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
+                      const Eigen::Ref<const Eigen::VectorXd>& y) {
+  require(ws.fits(model), "task recognizer: the workspace was made for another model");
+  require(y.size() == model.window().channels,
+          "task recognizer: observation has " + std::to_string(y.size()) +
+              " entries, expected " + std::to_string(model.window().channels));
+  ObserveResult r;
+  r.decision = ws.decision;
+  r.progress = ws.tracker.progress(model.window());
+  if (!y.allFinite()) {
+    r.code = ObserveCode::non_finite_observation;
+    return r;
+  }
+  const bool was_complete = ws.tracker.complete();
+  ws.tracker.add(model.window(), y);
+  ++ws.updates;
+  if (!was_complete) {
+    for (int c = 0; c < model.tasks(); ++c)
+      ws.probability(c) = model.classifier(c).probability(ws.tracker.features(), ws.gpc, model.approx());
+    ws.distribution = ws.probability / ws.probability.sum();
+  }
+  const int before = ws.decision;
+  r.progress = ws.tracker.progress(model.window());
+  const int d = decide(model.rule(), ws.probability, r.progress, before);
+  ws.decision = d;
+  r.decision = d;
+  r.changed = d != before;
+  return r;
+}
+
+RecognizerWorkspace recognise_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions,
+                                     Eigen::MatrixXd* per_step, Eigen::VectorXi* decisions) {
+  const int F = model.window().channels;
+  require(positions.cols() == F, "observation stream has " + std::to_string(positions.cols()) +
+                                     " channels, the recognizer expects " + std::to_string(F));
+  require(positions.rows() >= 2, "observation window too short: need at least 2 samples, got " +
+                                     std::to_string(positions.rows()));
+  for (Eigen::Index k = 0; k < positions.rows(); ++k)
+    require(positions.row(k).allFinite(),
+            "observation stream: sample " + std::to_string(k) + " contains NaN or Inf");
+  RecognizerWorkspace ws(model);
+  if (per_step) per_step->resize(positions.rows(), model.tasks());
+  if (decisions) decisions->resize(positions.rows());
+  Eigen::VectorXd y(F);
+  for (Eigen::Index k = 0; k < positions.rows(); ++k) {
+    y = positions.row(k).transpose();
+    const ObserveResult r = observe(model, ws, y);
+    if (per_step) per_step->row(k) = ws.probability.transpose();
+    if (decisions) (*decisions)(k) = r.decision;
+  }
+  return ws;
+}
+
+}  // namespace tandem::recognise

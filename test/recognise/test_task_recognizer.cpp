@@ -1,0 +1,495 @@
+// Task recognition end to end: Maeda's 3-task hand-over data (leave-one-out from the first
+// 30 % of the human motion, and the same decision at 0.5× and 2× speed), letters as tasks
+// (unseen letters come out "unknown"), the decision rule, JSON round trip and validation, and
+// bad inputs that must change nothing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "tandem/core/error.hpp"
+#include "tandem/recognise/recognizer_json.hpp"
+#include "tandem/recognise/task_recognizer.hpp"
+#include "test_util.hpp"
+
+namespace {
+
+using namespace tandem::recognise;
+using tandem::learn::CsvSchema;
+using tandem::learn::Demonstration;
+
+// file → column value of an index.csv (first column = file name).
+std::vector<std::pair<std::string, std::string>> read_index(const std::string& path, int column) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::pair<std::string, std::string>> out;
+  while (std::getline(in, line)) {
+    std::stringstream ss(line);
+    std::string cell;
+    std::vector<std::string> cells;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (static_cast<int>(cells.size()) > column) out.emplace_back(cells[0], cells[static_cast<size_t>(column)]);
+  }
+  return out;
+}
+
+struct Labelled {
+  std::string task;
+  Demonstration demo;
+};
+
+std::vector<Labelled> load_maeda(const std::string& dir) {
+  CsvSchema s;
+  s.position_columns = {"human_x", "human_y", "human_z"};
+  s.sampling_period = 0.01;  // not stated by the data set; the fraction window does not use it
+  std::vector<Labelled> out;
+  for (const auto& [file, task] : read_index(dir + "/index.csv", 1))
+    out.push_back({"task" + task, tandem::learn::load_demonstration_csv(dir + "/" + file, s)});
+  return out;
+}
+
+std::vector<TaskData> group(const std::vector<Labelled>& all, const std::vector<bool>& use) {
+  std::vector<TaskData> tasks;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (!use[i]) continue;
+    auto it = std::find_if(tasks.begin(), tasks.end(), [&](const TaskData& t) { return t.name == all[i].task; });
+    if (it == tasks.end()) {
+      tasks.push_back({all[i].task, {}});
+      it = tasks.end() - 1;
+    }
+    it->demos.push_back(all[i].demo);
+  }
+  std::sort(tasks.begin(), tasks.end(), [](const TaskData& a, const TaskData& b) { return a.name < b.name; });
+  return tasks;
+}
+
+// Linear resampling to m samples over the same motion.
+Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) {
+  const int n = static_cast<int>(P.rows());
+  Eigen::MatrixXd Q(m, P.cols());
+  for (int k = 0; k < m; ++k) {
+    const double u = static_cast<double>(k) * (n - 1) / (m - 1);
+    const int i = std::min(static_cast<int>(std::floor(u)), n - 2);
+    const double lam = u - i;
+    Q.row(k) = (1.0 - lam) * P.row(i) + lam * P.row(i + 1);
+  }
+  return Q;
+}
+
+Eigen::MatrixXd every_second(const Eigen::MatrixXd& P) {
+  Eigen::MatrixXd Q((P.rows() + 1) / 2, P.cols());
+  for (Eigen::Index k = 0; k < Q.rows(); ++k) Q.row(k) = P.row(2 * k);
+  return Q;
+}
+
+int argmax(const Eigen::VectorXd& v) {
+  Eigen::Index i = 0;
+  v.maxCoeff(&i);
+  return static_cast<int>(i);
+}
+
+std::string shared(const std::string& sub) {
+  const std::string root = tandem::test::shared_data_dir();
+  if (root.empty() || !std::filesystem::is_directory(root + "/" + sub)) return "";
+  return root + "/" + sub;
+}
+
+// A small synthetic 2-task problem: task "x" moves along +x, task "y" along +y, with
+// different speeds and a little noise; 2-D observations.
+std::vector<TaskData> synthetic_tasks(unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<TaskData> tasks{{"x", {}}, {"y", {}}};
+  for (int c = 0; c < 2; ++c)
+    for (int r = 0; r < 6; ++r) {
+      const int T = 60 + 10 * r;
+      Demonstration d;
+      d.source = "synthetic";
+      d.dofs = {"a", "b"};
+      d.time = Eigen::VectorXd::LinSpaced(T, 0.0, 0.01 * (T - 1));
+      d.position.resize(T, 2);
+      const double bend = 0.2 * n(rng);
+      for (int k = 0; k < T; ++k) {
+        const double s = static_cast<double>(k) / (T - 1);
+        const double along = s, across = bend * s * s + 0.01 * n(rng);
+        d.position.row(k) = c == 0 ? Eigen::RowVector2d(along, across) : Eigen::RowVector2d(across, along);
+      }
+      d.velocity = Eigen::MatrixXd::Zero(T, 2);
+      tasks[static_cast<size_t>(c)].demos.push_back(d);
+    }
+  return tasks;
+}
+
+const TaskRecognizer& synthetic_model() {
+  static const TaskRecognizer m = train_task_recognizer(synthetic_tasks(1));
+  return m;
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------ Maeda 3-task hand-over --
+
+TEST(RecogniseMaeda, LeaveOneOutFromTheFirst30PercentOfTheHumanMotion) {
+  const std::string dir = shared("maeda_handover_3task");
+  if (dir.empty()) GTEST_SKIP() << "../shared/data/maeda_handover_3task not found; this test needs it";
+  const auto all = load_maeda(dir);
+  ASSERT_EQ(all.size(), 45u);
+  int correct = 0, decided_right = 0, decided_wrong = 0, unknown = 0;
+  std::map<std::string, std::vector<Eigen::VectorXd>> by_task;
+  std::vector<std::string> names;
+  std::ostringstream csv;
+  csv << "demo,true_task,p_task1,p_task2,p_task3,argmax,decision,window_progress\n";
+  for (size_t i = 0; i < all.size(); ++i) {
+    std::vector<bool> use(all.size(), true);
+    use[i] = false;
+    const auto tasks = group(all, use);
+    const TaskRecognizer model = train_task_recognizer(tasks);
+    names = model.task_names();
+    const Eigen::MatrixXd& P = all[i].demo.position;
+    const int n30 = static_cast<int>(std::lround(0.3 * P.rows()));
+    const RecognizerWorkspace ws = recognise_stream(model, P.topRows(n30));
+    const int truth = model.task_index(all[i].task);
+    correct += argmax(ws.probability) == truth;
+    if (ws.decision == kUnknownTask) ++unknown;
+    else if (ws.decision == truth) ++decided_right;
+    else ++decided_wrong;
+    by_task[all[i].task].push_back(ws.probability);
+    csv << all[i].demo.source.substr(all[i].demo.source.rfind('/') + 1) << "," << all[i].task << ","
+        << ws.probability(0) << "," << ws.probability(1) << "," << ws.probability(2) << ","
+        << names[static_cast<size_t>(argmax(ws.probability))] << ","
+        << (ws.decision == kUnknownTask ? "unknown" : names[static_cast<size_t>(ws.decision)]) << ","
+        << ws.tracker.progress(model.window()) << "\n";
+  }
+  std::printf("Maeda 3-task leave-one-out, first 30 %% of the wrist motion: argmax correct %d / 45; "
+              "decision (threshold 0.6, release 0.55): %d right, %d unknown, %d wrong\n",
+              correct, decided_right, unknown, decided_wrong);
+  std::printf("per true task: mean +- sd of eta_c (one-vs-rest, not summing to 1), Fig. 9 style\n");
+  for (const auto& [task, ps] : by_task) {
+    std::printf("  %s (%2zu demos):", task.c_str(), ps.size());
+    for (int c = 0; c < 3; ++c) {
+      double m = 0, s = 0;
+      for (const auto& p : ps) m += p(c);
+      m /= ps.size();
+      for (const auto& p : ps) s += (p(c) - m) * (p(c) - m);
+      s = std::sqrt(s / (ps.size() - 1));
+      std::printf("  eta_%s %.3f +- %.3f", names[static_cast<size_t>(c)].c_str(), m, s);
+    }
+    std::printf("\n");
+  }
+  if (const char* out = std::getenv("TANDEM_RECOGNITION_CSV")) {
+    std::ofstream(out) << csv.str();
+    std::printf("per-demo probabilities written to %s\n", out);
+  }
+  EXPECT_GE(correct, 43);
+  EXPECT_LE(decided_wrong, 2);
+}
+
+TEST(RecogniseMaeda, SameDecisionAtHalfAndDoubleSpeed) {
+  const std::string dir = shared("maeda_handover_3task");
+  if (dir.empty()) GTEST_SKIP() << "../shared/data/maeda_handover_3task not found; this test needs it";
+  const auto all = load_maeda(dir);
+  // The data set's suggested split: demos 1–11 / 1–15 / 1–9 train, the rest test.
+  std::vector<bool> train(all.size());
+  std::map<std::string, int> count;
+  const std::map<std::string, int> n_train{{"task1", 11}, {"task2", 15}, {"task3", 9}};
+  for (size_t i = 0; i < all.size(); ++i) train[i] = ++count[all[i].task] <= n_train.at(all[i].task);
+  const TaskRecognizer model = train_task_recognizer(group(all, train));
+  int tested = 0, same = 0, right = 0;
+  double max_deta = 0.0;
+  for (size_t i = 0; i < all.size(); ++i) {
+    if (train[i]) continue;
+    const Eigen::MatrixXd& P = all[i].demo.position;  // 300 samples
+    const Eigen::MatrixXd slow = resample(P, 2 * static_cast<int>(P.rows()) - 1);  // 0.5×
+    const Eigen::MatrixXd fast = every_second(P);                                   // 2×
+    // The whole stream (the window completes) and the first 30 % of the motion.
+    for (bool first30 : {false, true}) {
+      // The same motion in each: up to sample 90 of the original (= 180 slow, 45 fast).
+      const auto head = [&](const Eigen::MatrixXd& Q, Eigen::Index rows) {
+        return first30 ? Eigen::MatrixXd(Q.topRows(rows)) : Q;
+      };
+      const RecognizerWorkspace w1 = recognise_stream(model, head(P, 91));
+      const RecognizerWorkspace ws = recognise_stream(model, head(slow, 181));
+      const RecognizerWorkspace wf = recognise_stream(model, head(fast, 46));
+      ++tested;
+      same += w1.decision == ws.decision && w1.decision == wf.decision;
+      right += w1.decision == model.task_index(all[i].task);
+      max_deta = std::max({max_deta, (ws.probability - w1.probability).cwiseAbs().maxCoeff(),
+                           (wf.probability - w1.probability).cwiseAbs().maxCoeff()});
+    }
+  }
+  std::printf("Maeda split (%d test streams x {whole, first 30 %%}): same decision at 0.5x, 1x, 2x "
+              "speed in %d / %d; right at 1x %d; max |delta eta| %.2e\n",
+              tested / 2, same, tested, right, max_deta);
+  EXPECT_EQ(same, tested);
+  EXPECT_LT(max_deta, 0.02);
+}
+
+// --------------------------------------------------------------------------- letters as tasks --
+
+TEST(RecogniseLetters, UnseenLettersComeOutUnknownMoreOftenThanSeenOnes) {
+  const std::string dir = shared("uci_chartraj/dtwclust_5_per_letter");
+  if (dir.empty()) GTEST_SKIP() << "../shared/data/uci_chartraj/dtwclust_5_per_letter not found";
+  CsvSchema s;
+  s.position_columns = {"x", "y"};
+  s.time_column = "t_s";
+  std::map<std::string, std::vector<Demonstration>> letters;
+  for (const auto& [file, letter] : read_index(dir + "/index.csv", 1))
+    letters[letter].push_back(tandem::learn::load_demonstration_csv(dir + "/" + file, s));
+  const std::string seen = "abcde";
+  RecognizerOptions opt;
+  opt.features.length = 0.9;        // most of a letter (letters are short, 0.4–0.8 s)
+  opt.features.path_quantile = 0.5;
+  // The same models under three thresholds (release = threshold − 0.05).
+  const double thresholds[] = {0.6, 0.7, 0.8};
+  auto rule = [](double th) {
+    DecisionRule r;
+    r.threshold = th;
+    r.release = th - 0.05;
+    return r;
+  };
+  int seen_total = 0, seen_right[3] = {0, 0, 0}, seen_unknown[3] = {0, 0, 0};
+  // Seen letters: leave one sample out, train on the other 24.
+  for (char held : seen)
+    for (int r = 0; r < 5; ++r) {
+      std::vector<TaskData> tasks;
+      for (char c : seen) {
+        TaskData t{std::string(1, c), {}};
+        for (int q = 0; q < 5; ++q)
+          if (!(c == held && q == r)) t.demos.push_back(letters[t.name][static_cast<size_t>(q)]);
+        tasks.push_back(t);
+      }
+      const TaskRecognizer m = train_task_recognizer(tasks, opt);
+      ++seen_total;
+      for (int k = 0; k < 3; ++k) {
+        const int d = recognise_stream(m.with_rule(rule(thresholds[k])),
+                                       letters[std::string(1, held)][static_cast<size_t>(r)].position)
+                          .decision;
+        seen_right[k] += d == m.task_index(std::string(1, held));
+        seen_unknown[k] += d == kUnknownTask;
+      }
+    }
+  // Unseen letters: train on all 25 samples of the seen letters.
+  std::vector<TaskData> tasks;
+  for (char c : seen) tasks.push_back({std::string(1, c), letters[std::string(1, c)]});
+  const TaskRecognizer m = train_task_recognizer(tasks, opt);
+  int unseen_total = 0, unseen_unknown[3] = {0, 0, 0};
+  for (const auto& [letter, demos] : letters) {
+    if (seen.find(letter) != std::string::npos) continue;
+    for (const auto& d : demos) {
+      ++unseen_total;
+      for (int k = 0; k < 3; ++k)
+        unseen_unknown[k] += recognise_stream(m.with_rule(rule(thresholds[k])), d.position).decision == kUnknownTask;
+    }
+  }
+  std::printf("UCI letters, tasks {a,b,c,d,e} (window 0.9 of the median duration, path quantile 0.5):\n");
+  for (int k = 0; k < 3; ++k)
+    std::printf("  threshold %.1f: seen (leave-one-out) %2d / %d right, %2d unknown; unseen letters "
+                "unknown %2d / %d (%.0f %%)\n",
+                thresholds[k], seen_right[k], seen_total, seen_unknown[k], unseen_unknown[k],
+                unseen_total, 100.0 * unseen_unknown[k] / unseen_total);
+  const double seen_rate = static_cast<double>(seen_unknown[0]) / seen_total;
+  const double unseen_rate = static_cast<double>(unseen_unknown[0]) / unseen_total;
+  EXPECT_GT(unseen_rate, seen_rate + 0.3);  // at the default threshold
+  EXPECT_GE(seen_right[0], 22);
+  EXPECT_GE(unseen_unknown[2], unseen_unknown[0]);  // a stricter threshold says unknown more often
+}
+
+TEST(RecogniseLetters, TwoTaskHandwritingPairsAbCd) {
+  const std::string dir = shared("thejose5_letters/two_task_ab_cd");
+  if (dir.empty()) GTEST_SKIP() << "../shared/data/thejose5_letters/two_task_ab_cd not found";
+  CsvSchema s;
+  s.position_columns = {"human_x", "human_y"};
+  s.sampling_period = 0.01;  // not documented by the data set
+  std::vector<TaskData> tasks{{"a->c", {}}, {"b->d", {}}};
+  std::vector<std::pair<int, Demonstration>> test;
+  int idx = 0;
+  for (const auto& [file, task] : read_index(dir + "/index.csv", 1)) {
+    ++idx;  // pairs 1..100
+    const int c = task == "1" ? 0 : 1;
+    Demonstration d = tandem::learn::load_demonstration_csv(dir + "/" + file, s);
+    const int in_task = c == 0 ? idx : idx - 50;
+    if (in_task <= 40) tasks[static_cast<size_t>(c)].demos.push_back(d);
+    else test.emplace_back(c, d);
+  }
+  ASSERT_EQ(test.size(), 20u);
+  const TaskRecognizer m = train_task_recognizer(tasks);
+  int right = 0, unknown = 0;
+  for (const auto& [c, d] : test) {
+    const int n30 = static_cast<int>(std::lround(0.3 * d.samples()));
+    const int dec = recognise_stream(m, d.position.topRows(n30)).decision;
+    right += dec == c;
+    unknown += dec == kUnknownTask;
+  }
+  std::printf("thejose5 two-task a->c / b->d, first 30 %% of the human letter: %d / 20 right, %d unknown\n",
+              right, unknown);
+  EXPECT_GE(right, 18);
+}
+
+// ---------------------------------------------------------------------------- decision rule --
+
+TEST(RecogniseDecision, ThresholdHysteresisAndUnknown) {
+  DecisionRule r;  // threshold 0.6, release 0.55, min_progress 0.3
+  using V = Eigen::Vector3d;
+  EXPECT_EQ(decide(r, V(0.9, 0.1, 0.1), 0.2, kUnknownTask), kUnknownTask);  // window too empty
+  EXPECT_EQ(decide(r, V(0.59, 0.1, 0.1), 0.5, kUnknownTask), kUnknownTask); // nobody passes
+  EXPECT_EQ(decide(r, V(0.5, 0.5, 0.5), 1.0, kUnknownTask), kUnknownTask);  // the prior
+  EXPECT_EQ(decide(r, V(0.61, 0.1, 0.1), 0.5, kUnknownTask), 0);
+  EXPECT_EQ(decide(r, V(0.57, 0.1, 0.1), 0.5, 0), 0);             // kept: above release
+  EXPECT_EQ(decide(r, V(0.54, 0.1, 0.1), 0.5, 0), kUnknownTask);  // released
+  EXPECT_EQ(decide(r, V(0.57, 0.59, 0.1), 0.5, 0), 0);            // challenger below threshold
+  EXPECT_EQ(decide(r, V(0.7, 0.65, 0.1), 0.5, 0), 0);             // challenger not larger
+  EXPECT_EQ(decide(r, V(0.62, 0.65, 0.1), 0.5, 0), 1);            // challenger takes over
+  EXPECT_EQ(decide(r, V(0.5, 0.62, 0.7), 0.5, 0), 2);             // released, best passes
+  DecisionRule bad = r;
+  bad.threshold = 0.5;
+  EXPECT_FALSE(bad.validate().empty());
+  bad = r;
+  bad.release = 0.7;
+  EXPECT_FALSE(bad.validate().empty());
+}
+
+TEST(RecogniseDecision, OnlineProbabilitiesFollowTheStreamAndFarStreamsAreUnknown) {
+  const TaskRecognizer& m = synthetic_model();
+  const auto tasks = synthetic_tasks(2);  // new draws
+  Eigen::MatrixXd per;
+  Eigen::VectorXi dec;
+  const RecognizerWorkspace ws = recognise_stream(m, tasks[1].demos[2].position, &per, &dec);
+  EXPECT_EQ(ws.decision, 1);
+  EXPECT_NEAR(ws.distribution.sum(), 1.0, 1e-12);
+  EXPECT_GT(per(per.rows() - 1, 1), 0.6);
+  EXPECT_EQ(dec(0), kUnknownTask);  // one sample: the window is empty
+  // Far from every training stream: the prior, unknown.
+  Eigen::MatrixXd far = tasks[0].demos[0].position;
+  far.col(0).array() += 50.0;
+  const RecognizerWorkspace wf = recognise_stream(m, far);
+  EXPECT_EQ(wf.decision, kUnknownTask);
+  EXPECT_NEAR(wf.probability.maxCoeff(), 0.5, 1e-6);
+}
+
+// ------------------------------------------------------------------------------------- JSON --
+
+TEST(RecogniseJson, RoundTripGivesTheSameProbabilities) {
+  const TaskRecognizer& m = synthetic_model();
+  const nlohmann::json j = m;
+  const std::string text = j.dump();
+  const TaskRecognizer back = nlohmann::json::parse(text).get<TaskRecognizer>();
+  EXPECT_EQ(back.task_names(), m.task_names());
+  EXPECT_EQ(back.window().path_length, m.window().path_length);
+  const auto tasks = synthetic_tasks(3);
+  for (const auto& t : tasks) {
+    const RecognizerWorkspace a = recognise_stream(m, t.demos[0].position);
+    const RecognizerWorkspace b = recognise_stream(back, t.demos[0].position);
+    EXPECT_LT((a.probability - b.probability).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_EQ(a.decision, b.decision);
+  }
+  std::printf("recognizer JSON: %zu bytes for %d tasks, %d training streams, %d features\n",
+              text.size(), m.tasks(), m.classifier(0).n(), m.window().dim());
+}
+
+TEST(RecogniseJson, LoadingRejectsBadContentWithOneClearReason) {
+  const nlohmann::json good = synthetic_model();
+  auto expect_error = [&](nlohmann::json j, const std::string& needle) {
+    try {
+      recognizer_from_json(j);
+      ADD_FAILURE() << "no error for " << needle;
+    } catch (const tandem::Error& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    }
+  };
+  nlohmann::json j = good;
+  j["tasks"] = nlohmann::json::array();
+  expect_error(j, "no tasks");
+  j = good;
+  j["training"]["features"][3][2] = std::nan("");
+  expect_error(j, "$.training.features[3][2]: must be finite");
+  j = good;
+  j["classifiers"][1]["mode"][0] = j["classifiers"][1]["mode"][0].get<double>() + 0.1;
+  expect_error(j, "$.classifiers[1].mode: disagrees");
+  j = good;
+  j["classifiers"][0]["log_ell"].erase(0);
+  expect_error(j, "$.classifiers[0].log_ell: must have");
+  j = good;
+  j["features"]["points"] = 3;
+  expect_error(j, "must have");
+  j = good;
+  j.erase("decision");
+  expect_error(j, "missing field 'decision'");
+  j = good;
+  j["decision"]["threshold"] = 0.4;
+  expect_error(j, "threshold");
+  j = good;
+  j["version"] = 2;
+  expect_error(j, "unsupported version");
+  j = good;
+  j["training"]["task"][0] = 5;
+  expect_error(j, "$.training.task[0]");
+  j = good;
+  j["tasks"][1] = j["tasks"][0];
+  expect_error(j, "must be \"x\"");  // classifier/task order check fires first
+  expect_error(nlohmann::json::array(), "must be an object");
+}
+
+// ------------------------------------------------------------------------------- bad inputs --
+
+TEST(RecogniseBadInputs, ClearErrorAndNoStateChange) {
+  const TaskRecognizer& m = synthetic_model();
+  // A model without tasks.
+  EXPECT_THROW(TaskRecognizer({}, m.window(), {}, Eigen::VectorXi(), DecisionRule{},
+                              ProbabilityApprox::mackay),
+               tandem::Error);
+  EXPECT_THROW(train_task_recognizer({}), tandem::Error);
+  auto one = synthetic_tasks(1);
+  one.pop_back();
+  EXPECT_THROW(train_task_recognizer(one), tandem::Error);  // one-vs-rest needs two
+  // Window too short at training.
+  RecognizerOptions o;
+  o.features.unit = WindowUnit::seconds;
+  o.features.length = 0.001;
+  try {
+    train_task_recognizer(synthetic_tasks(1), o);
+    ADD_FAILURE() << "no error";
+  } catch (const tandem::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+  }
+  // Online: a NaN sample or a wrong-sized one changes nothing.
+  RecognizerWorkspace ws(m);
+  const Eigen::MatrixXd P = synthetic_tasks(4)[0].demos[1].position;
+  for (int k = 0; k < 30; ++k) observe(m, ws, P.row(k).transpose());
+  const Eigen::VectorXd f0 = ws.tracker.features(), p0 = ws.probability, d0 = ws.distribution;
+  const int dec0 = ws.decision, up0 = ws.updates, n0 = ws.tracker.samples();
+  const ObserveResult r = observe(m, ws, Eigen::Vector2d(NAN, 0.3));
+  EXPECT_EQ(r.code, ObserveCode::non_finite_observation);
+  EXPECT_EQ(r.decision, dec0);
+  EXPECT_THROW(observe(m, ws, Eigen::Vector3d(0.1, 0.2, 0.3)), tandem::Error);
+  EXPECT_EQ(ws.tracker.features(), f0);
+  EXPECT_EQ(ws.probability, p0);
+  EXPECT_EQ(ws.distribution, d0);
+  EXPECT_EQ(ws.decision, dec0);
+  EXPECT_EQ(ws.updates, up0);
+  EXPECT_EQ(ws.tracker.samples(), n0);
+  // Batch: too short, NaN, wrong channels.
+  try {
+    recognise_stream(m, P.topRows(1));
+    ADD_FAILURE() << "no error";
+  } catch (const tandem::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+  }
+  Eigen::MatrixXd Pn = P;
+  Pn(7, 0) = NAN;
+  EXPECT_THROW(recognise_stream(m, Pn), tandem::Error);
+  EXPECT_THROW(recognise_stream(m, Eigen::MatrixXd::Zero(10, 3)), tandem::Error);
+  // A workspace of another model is refused.
+  std::vector<TaskData> three = synthetic_tasks(1);
+  three.push_back({"z", three[0].demos});
+  for (auto& d : three[2].demos) d.position.col(0).array() += 2.0;
+  const TaskRecognizer m3 = train_task_recognizer(three);
+  RecognizerWorkspace w3(m3);
+  EXPECT_THROW(observe(m, w3, P.row(0).transpose()), tandem::Error);
+}
