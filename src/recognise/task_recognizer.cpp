@@ -182,10 +182,11 @@ const char* describe(ObserveCode code) {
 
 ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
                       const Eigen::Ref<const Eigen::VectorXd>& y) {
-  require(ws.fits(model), "task recognizer: the workspace was made for another model");
-  require(y.size() == model.window().channels,
-          "task recognizer: observation has " + std::to_string(y.size()) +
-              " entries, expected " + std::to_string(model.window().channels));
+  // Checked with `if` (require() would build its message string, an allocation, every call).
+  if (!ws.fits(model)) throw Error("task recognizer: the workspace was made for another model");
+  if (y.size() != model.window().channels)
+    throw Error("task recognizer: observation has " + std::to_string(y.size()) +
+                " entries, expected " + std::to_string(model.window().channels));
   ObserveResult r;
   r.decision = ws.decision;
   r.progress = ws.tracker.progress(model.window());

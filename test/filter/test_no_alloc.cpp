@@ -249,3 +249,47 @@ TEST(NoAllocation, GpAdfStepAndLookahead) {
   EXPECT_EQ(n_look, 0u);
   EXPECT_TRUE(m.allFinite() && P.allFinite() && means.allFinite() && covs.allFinite());
 }
+
+// ---- recognise: the online task recognizer (observe, reset) allocates nothing ----------------
+#include "tandem/recognise/task_recognizer.hpp"
+
+TEST(NoAllocation, TaskRecognizerObserve) {
+  using namespace tandem::recognise;
+  // Two tasks in 2-D: move along x, or along y (slightly bent), 6 demonstrations each.
+  std::vector<TaskData> tasks{{"x", {}}, {"y", {}}};
+  for (int c = 0; c < 2; ++c)
+    for (int r = 0; r < 6; ++r) {
+      const int T = 50 + 7 * r;
+      tandem::learn::Demonstration d;
+      d.time = Eigen::VectorXd::LinSpaced(T, 0.0, 0.01 * (T - 1));
+      d.position.resize(T, 2);
+      for (int k = 0; k < T; ++k) {
+        const double s = static_cast<double>(k) / (T - 1), bend = 0.05 * (r - 2.5) * s * s;
+        d.position.row(k) = c == 0 ? Eigen::RowVector2d(s, bend) : Eigen::RowVector2d(bend, s);
+      }
+      d.velocity = Eigen::MatrixXd::Zero(T, 2);
+      tasks[static_cast<size_t>(c)].demos.push_back(d);
+    }
+  const TaskRecognizer model = train_task_recognizer(tasks);
+  RecognizerWorkspace ws(model);
+  Eigen::VectorXd y(2);
+  std::size_t n = 0;
+  int decided = 0;
+  {
+    CountScope c;
+    for (int rep = 0; rep < 20; ++rep) {
+      ws.reset();
+      for (int k = 0; k < 80; ++k) {
+        const double s = k / 60.0;
+        y << (rep % 2 ? 0.0 : s), (rep % 2 ? s : 0.0);
+        observe(model, ws, y);
+      }
+      y(0) = std::nan("");
+      observe(model, ws, y);  // rejected, still no allocation
+      decided += ws.decision == rep % 2;
+    }
+    n = c.count();
+  }
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(decided, 20);
+}

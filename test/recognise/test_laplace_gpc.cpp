@@ -78,7 +78,7 @@ TEST(LaplaceGpc, NewtonModeMatchesLbfgsOnTheSameObjective) {
   Eigen::MatrixXd X;
   Eigen::VectorXd l;
   toy_data(40, 3, X, l);
-  for (double sf : {1.0, 4.0, 20.0}) {
+  for (double sf : {1.0, 4.0, 20.0, 100.0}) {
     const GpcHyper h = hyper2(0.8, 1.5, sf);
     const Eigen::MatrixXd K = gram_with_jitter(X, h);
     const LaplaceMode m = laplace_mode(K, l);
