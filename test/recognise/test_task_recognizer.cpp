@@ -201,6 +201,8 @@ TEST(RecogniseMaeda, SameDecisionAtHalfAndDoubleSpeed) {
   const std::map<std::string, int> n_train{{"task1", 11}, {"task2", 15}, {"task3", 9}};
   for (size_t i = 0; i < all.size(); ++i) train[i] = ++count[all[i].task] <= n_train.at(all[i].task);
   const TaskRecognizer model = train_task_recognizer(group(all, train));
+  std::printf("Maeda recognizer JSON (3 tasks, %d streams): %zu bytes\n", model.classifier(0).n(),
+              nlohmann::json(model).dump().size());
   int tested = 0, same = 0, right = 0;
   double max_deta = 0.0;
   for (size_t i = 0; i < all.size(); ++i) {
