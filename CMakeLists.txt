@@ -75,6 +75,7 @@ set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${P
 # ---- command-line front end --------------------------------------------------------------------
 add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp)
 set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
+target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp)
 target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")

@@ -16,6 +16,7 @@ add_executable(tandem_tests
   recognise/test_laplace_gpc.cpp
   recognise/test_features.cpp
   recognise/test_task_recognizer.cpp
+  recognise/test_cli_recognize.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)

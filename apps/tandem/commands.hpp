@@ -7,4 +7,6 @@
 namespace tandem::cli {
 using Runner = std::function<int()>;
 Runner add_gpmp_command(CLI::App& app);
+Runner add_recognizer_train_command(CLI::App& app);
+Runner add_recognize_command(CLI::App& app);
 }  // namespace tandem::cli

@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("tandem ") + TANDEM_VERSION);
   app.require_subcommand(1);
   auto gpmp = tandem::cli::add_gpmp_command(app);
+  auto recognizer_train = tandem::cli::add_recognizer_train_command(app);
+  auto recognize = tandem::cli::add_recognize_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -22,6 +24,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (app.got_subcommand("gpmp")) return gpmp();
+    if (app.got_subcommand("recognizer-train")) return recognizer_train();
+    if (app.got_subcommand("recognize")) return recognize();
   } catch (const tandem::Error& e) {
     std::cerr << "tandem: error: " << e.what() << "\n";
     return 1;

@@ -1,0 +1,99 @@
+// `tandem recognizer-train` and `tandem recognize`: a JSON written by one is read by the other
+// and recognises a new stream; bad files exit 1 with their reason.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "test_util.hpp"
+
+namespace {
+struct Result {
+  int code;
+  std::string output;
+};
+Result run(const std::string& args) {
+  const std::string cmd = std::string(TANDEM_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf{};
+  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = p ? pclose(p) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// A stream moving along x (task "x") or y (task "y"), slightly bent, T samples.
+std::string stream_csv(bool along_x, int T, double bend) {
+  std::ostringstream s;
+  s << "t,a,b\n";
+  for (int k = 0; k < T; ++k) {
+    const double u = static_cast<double>(k) / (T - 1), w = bend * u * u;
+    s << 0.01 * k << "," << (along_x ? u : w) << "," << (along_x ? w : u) << "\n";
+  }
+  return s.str();
+}
+}  // namespace
+
+using tandem::test::TempFile;
+
+TEST(CliRecognize, TrainThenRecognizeANewStream) {
+  std::vector<std::unique_ptr<TempFile>> files;
+  std::string tx = "x=", ty = "y=";
+  for (int r = 0; r < 5; ++r) {
+    files.push_back(std::make_unique<TempFile>("x.csv", stream_csv(true, 50 + 8 * r, 0.04 * (r - 2))));
+    tx += (r ? "," : "") + files.back()->path();
+    files.push_back(std::make_unique<TempFile>("y.csv", stream_csv(false, 55 + 6 * r, 0.05 * (r - 2))));
+    ty += (r ? "," : "") + files.back()->path();
+  }
+  TempFile json("r.json", "");
+  Result r = run("recognizer-train --task " + tx + " --task " + ty +
+                 " --columns a,b --time-column t -o " + json.path());
+  ASSERT_EQ(r.code, 0) << r.output;
+  TempFile probe("p.csv", stream_csv(false, 70, 0.03));
+  TempFile out("o.csv", "");
+  r = run("recognize " + probe.path() + " --recognizer " + json.path() +
+          " --columns a,b --time-column t -o " + out.path());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("decision: y"), std::string::npos) << r.output;
+  std::ifstream in(out.path());
+  std::string header, line, last;
+  std::getline(in, header);
+  EXPECT_EQ(header, "k,time_s,eta_x,eta_y,decision");
+  int rows = 0;
+  while (std::getline(in, line)) {
+    ++rows;
+    last = line;
+  }
+  EXPECT_EQ(rows, 70);
+  EXPECT_NE(last.find(",y"), std::string::npos) << last;
+
+  // Bad inputs exit 1 with the reason.
+  TempFile broken("b.json", "{ not json");
+  r = run("recognize " + probe.path() + " --recognizer " + broken.path() + " --columns a,b --time-column t");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("not valid JSON"), std::string::npos) << r.output;
+  std::ifstream jin(json.path());
+  std::string text((std::istreambuf_iterator<char>(jin)), std::istreambuf_iterator<char>());
+  const auto pos = text.find("\"tasks\"");
+  ASSERT_NE(pos, std::string::npos);
+  TempFile no_tasks("n.json", text.substr(0, pos) + "\"tasks\": [], \"x_old_tasks\"" + text.substr(pos + 7));
+  r = run("recognize " + probe.path() + " --recognizer " + no_tasks.path() + " --columns a,b --time-column t");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("no tasks"), std::string::npos) << r.output;
+  r = run("recognize " + probe.path() + " --recognizer " + json.path() + " --columns a --time-column t");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("expects 2"), std::string::npos) << r.output;
+  r = run("recognize " + probe.path() + " --recognizer " + json.path() +
+          " --columns a,b --time-column t --threshold 0.3");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("threshold"), std::string::npos) << r.output;
+  r = run("recognizer-train --task " + tx + " --columns a,b --time-column t -o " + json.path());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("at least 2 tasks"), std::string::npos) << r.output;
+}
