@@ -95,7 +95,7 @@ class TaskRecognizer {
   const Eigen::MatrixXd& training_features() const { return classifiers_.front().inputs(); }
   const Eigen::VectorXi& training_tasks() const { return train_task_; }
 
-  /// η_c for a feature vector (dim M·F) into eta (dim C). Allocates a workspace; not for the
+  /// η_c (dim C) for a feature vector (dim M·F). Allocates a workspace; not for the
   /// real-time path. Throws tandem::Error on a wrong size or a non-finite feature.
   Eigen::VectorXd probabilities(const Eigen::VectorXd& features) const;
 
