@@ -95,6 +95,10 @@ add_library(tandem SHARED
   src/model/training.cpp
   src/model/sequence_filter.cpp
   src/model/synthetic_handover.cpp
+  src/recognise/laplace_gpc.cpp
+  src/recognise/features.cpp
+  src/recognise/task_recognizer.cpp
+  src/recognise/recognizer_json.cpp
   src/tandem_c_api.cpp
   src/transport/pose_check.cpp
   src/validate/urdf_chain.cpp
@@ -116,6 +120,7 @@ add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
   apps/tandem/cmd_train.cpp apps/tandem/cmd_predict.cpp apps/tandem/cmd_inspect.cpp
   apps/tandem/cmd_synthetic.cpp)
 set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
+target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp)
 target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
