@@ -11,4 +11,6 @@ Runner add_train_command(CLI::App& app);
 Runner add_predict_command(CLI::App& app);
 Runner add_inspect_command(CLI::App& app);
 Runner add_synthetic_command(CLI::App& app);
+Runner add_recognizer_train_command(CLI::App& app);
+Runner add_recognize_command(CLI::App& app);
 }  // namespace tandem::cli

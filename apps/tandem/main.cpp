@@ -14,6 +14,8 @@ int main(int argc, char** argv) {
   auto predict = tandem::cli::add_predict_command(app);
   auto inspect = tandem::cli::add_inspect_command(app);
   auto synth = tandem::cli::add_synthetic_command(app);
+  auto recognizer_train = tandem::cli::add_recognizer_train_command(app);
+  auto recognize = tandem::cli::add_recognize_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -30,6 +32,8 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("predict")) return predict();
     if (app.got_subcommand("inspect")) return inspect();
     if (app.got_subcommand("synth-handover")) return synth();
+    if (app.got_subcommand("recognizer-train")) return recognizer_train();
+    if (app.got_subcommand("recognize")) return recognize();
   } catch (const tandem::Error& e) {
     std::cerr << "tandem: error: " << e.what() << "\n";
     return 1;
