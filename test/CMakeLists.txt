@@ -74,6 +74,15 @@ target_link_libraries(tandem_alloc_tests_validate PRIVATE tandem GTest::gtest GT
 target_compile_options(tandem_alloc_tests_validate PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests_validate PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 gtest_discover_tests(tandem_alloc_tests_validate DISCOVERY_TIMEOUT 60)
+
+# The same proof for the daemon's control loop.
+add_executable(tandem_alloc_tests_loop transport/test_no_alloc_loop.cpp)
+target_include_directories(tandem_alloc_tests_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests_loop PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests_loop PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests_loop PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf"
+  TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data" TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(tandem_alloc_tests_loop DISCOVERY_TIMEOUT 60)
 endif()
 
 # The model C API from C99, on a model trained by the CLI (a CTest fixture).

@@ -54,7 +54,7 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
   for (int i = 0; i < N; ++i) {
     const double s = static_cast<double>(i) / (N - 1);
     for (int d = 0; d < D; ++d) {
-      X(i, d) = rest(d) + 0.3 * s * std::sin(1.0 + d) + 0.01 * randn(1, 1, rng)(0);
+      X(i, d) = rest(d) + 0.3 * s * std::sin(1.0 + d) + (i == 0 ? 0.0 : 0.01 * randn(1, 1, rng)(0));
       dX(i, d) = 0.001 * std::sin(1.0 + d) * (1.0 + 0.1 * std::cos(3.0 * s));
     }
     H(i, 0) = 0.4 + 0.2 * s;
@@ -69,8 +69,8 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
   t.label = "handover";
   t.filter = std::make_shared<const filter::GpAdfModel>(loop_gp(X, dX, 0.4, 0.001, 2e-5),
                                                        loop_gp(X, H, 0.4, 0.2, 0.005));
-  t.initial_mean = X.row(0).transpose();
-  t.initial_cov = 1e-4 * Eigen::MatrixXd::Identity(D, D);
+  t.initial_mean = rest;  // the robot starts where the daemon's rest target is
+  t.initial_cov = 1e-6 * Eigen::MatrixXd::Identity(D, D);
   t.human_gpmp.resize(3);
   t.robot_gpmp.resize(7);
   t.demonstrations = 1;
@@ -92,9 +92,11 @@ inline Eigen::MatrixXd loop_observations(int T) {
   return obs;
 }
 
-inline validate::Validator loop_validator(double period = 0.004) {
+/// accel_limit: +Inf switches the acceleration check off (to compare with the offline filter).
+inline validate::Validator loop_validator(double period = 0.004, double accel_limit = 40.0) {
   validate::ValidatorConfig vc;
   vc.period = period;
+  vc.acceleration_limit = accel_limit;
   const transport::DaemonConfig c;
   vc.rest.assign(c.rest.begin(), c.rest.end());
   return validate::Validator::from_urdf_file(TANDEM_URDF, vc);

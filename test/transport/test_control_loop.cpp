@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "tandem/core/error.hpp"
 #include "tandem/model/sequence_filter.hpp"
@@ -28,7 +29,7 @@ void expect_within_limits(const validate::Validator& v, const TargetSample& t, c
 
 TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
   const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
+  const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
   ControlLoop loop(b, 0, v, ControlLoopOptions{});
   const int T = 60;
   const Eigen::MatrixXd obs = test::loop_observations(T);
@@ -114,18 +115,19 @@ TEST(ControlLoop, TimerClockStepsOncePerModelPeriodAndInterpolates) {
   ControlLoop loop(b, 0, v, o);
   const Eigen::MatrixXd obs = test::loop_observations(300);
   TargetSample out, prev;
-  double max_jump = 0.0;
+  int moving = 0;
   for (int c = 0; c < 250; ++c) {
     const PoseSample p = test::pose_at(obs, c);
     prev = out;
     loop.cycle(0.004 * c, &p, 1, out);
-    if (c > 1) max_jump = std::max(max_jump, std::abs(out.position[0] - prev.position[0]));
+    if (c > 5) moving += std::abs(out.position[0] - prev.position[0]) > 1e-9;
     if (c > 0) expect_within_limits(v, out, &prev);
   }
   EXPECT_NEAR(loop.counters().filter_steps, 250 / 5, 2);
   EXPECT_GT(loop.counters().superseded_poses, 150);
-  // Per-step increment of joint 0 in the model is ~1 mrad per model step: spread over 5 cycles.
-  EXPECT_LT(max_jump, 0.0006);
+  // A staircase would move the target in one cycle of five; the first-order hold moves it in
+  // (nearly) every cycle.
+  EXPECT_GT(moving, 0.9 * (250 - 6));
 }
 
 TEST(ControlLoop, RefusesModelsTheUrdfDoesNotDescribe) {

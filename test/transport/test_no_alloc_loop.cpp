@@ -1,0 +1,56 @@
+// The daemon's loop allocates nothing after start-up: 10⁴ cycles of ControlLoop::cycle through
+// every mode (waiting, tracking, predict-only, human lost, tracking again), with the pose
+// hand-off (SPSC ring in, ring out) as the daemon's loop thread uses it, counted by the
+// replaced allocation functions (test/alloc_counter.hpp).
+#include <gtest/gtest.h>
+
+#include "alloc_counter.hpp"
+#include "tandem/transport/spsc_ring.hpp"
+#include "transport/loop_fixture.hpp"
+
+using namespace tandem;
+using namespace tandem::transport;
+
+TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o;
+  o.tracking.predict_after_s = 0.02;
+  o.tracking.lost_after_s = 0.1;
+  ControlLoop loop(b, 0, v, o);
+  SpscRing<PoseSample> in(64);
+  SpscRing<TargetSample> out_ring(64);
+  const Eigen::MatrixXd obs = test::loop_observations(500);
+  std::vector<PoseSample> batch(16);
+  TargetSample out, sink;
+  int modes_seen[4] = {0, 0, 0, 0};
+  std::size_t allocs = 0;
+  {
+    test::CountScope count;
+    for (int c = 0; c < 10000; ++c) {
+      const int phase = c % 500;  // 0–49 waiting/tracking, then a gap, then poses again
+      const bool send = c >= 10 && (phase < 300 || phase > 400);
+      if (send) in.push(test::pose_at(obs, phase));
+      int n = 0;
+      while (n < 16 && in.pop(batch[static_cast<std::size_t>(n)])) ++n;
+      loop.cycle(0.004 * c, batch.data(), n, out);
+      out_ring.push(out);
+      out_ring.pop(sink);
+      ++modes_seen[static_cast<int>(loop.mode())];
+    }
+    allocs = count.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  for (int m = 0; m < 4; ++m) EXPECT_GT(modes_seen[m], 0) << "mode " << m << " not exercised";
+}
+
+TEST(NoAllocation, LoopCounterSeesAnAllocation) {
+  std::size_t allocs = 0;
+  {
+    test::CountScope count;
+    test::alloc_sink = new double[3];
+    allocs = count.count();
+  }
+  delete[] static_cast<double*>(test::alloc_sink);
+  EXPECT_GE(allocs, 1u);
+}
