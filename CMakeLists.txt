@@ -91,6 +91,7 @@ add_library(tandem SHARED
   src/transport/daemon_config.cpp
   src/transport/control_loop.cpp
   src/transport/daemon.cpp
+  src/transport/pose_replay.cpp
   src/model/step_cost.cpp
   src/model/point_selection.cpp
   src/model/manifest.cpp
@@ -127,7 +128,7 @@ add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
   apps/tandem/cmd_train.cpp apps/tandem/cmd_predict.cpp apps/tandem/cmd_inspect.cpp
   apps/tandem/cmd_synthetic.cpp)
 set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
-target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp)
+target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp apps/tandem/cmd_replay.cpp)
 target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")

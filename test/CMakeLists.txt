@@ -16,6 +16,7 @@ add_executable(tandem_tests
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
   transport/test_control_loop.cpp
+  transport/test_daemon_e2e.cpp
   transport/test_pose_check.cpp
   transport/test_message_decode.cpp
   validate/test_urdf_chain.cpp
@@ -40,7 +41,9 @@ target_compile_definitions(tandem_tests PRIVATE
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data"
   TANDEM_CLI="$<TARGET_FILE:tandem_cli>")
 target_compile_definitions(tandem_tests PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
-add_dependencies(tandem_tests tandem_cli)
+add_dependencies(tandem_tests tandem_cli tandemd)
+target_compile_definitions(tandem_tests PRIVATE TANDEM_DAEMON="$<TARGET_FILE:tandemd>")
+target_link_libraries(tandem_tests PRIVATE lcm::lcm)
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
 
 if(TANDEM_BUILD_BENCHMARKS)

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   auto synth = tandem::cli::add_synthetic_command(app);
   auto recognizer_train = tandem::cli::add_recognizer_train_command(app);
   auto recognize = tandem::cli::add_recognize_command(app);
+  auto replay = tandem::cli::add_replay_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("synth-handover")) return synth();
     if (app.got_subcommand("recognizer-train")) return recognizer_train();
     if (app.got_subcommand("recognize")) return recognize();
+    if (app.got_subcommand("replay")) return replay();
   } catch (const tandem::Error& e) {
     std::cerr << "tandem: error: " << e.what() << "\n";
     return 1;

@@ -27,7 +27,8 @@ from .eventlog import EventLogReader
 LIMIT_BITS = ((0, "position"), (1, "velocity"), (2, "acceleration"), (3, "workspace"))
 MODES = {0: "waiting", 1: "tracking", 2: "predict-only", 3: "hold"}
 REJECTED = ("rejected_undecodable", "rejected_fingerprint", "rejected_nonfinite", "rejected_covariance",
-            "rejected_stale", "rejected_future", "rejected_out_of_order")
+            "rejected_stale", "rejected_future", "rejected_out_of_order", "rejected_quaternion",
+            "poses_dropped")
 LIMITS = ("limit_position", "limit_velocity", "limit_acceleration", "limit_workspace", "limit_nonfinite",
           "filter_failures")
 JOINTS = ["yumi_joint_%s_%s" % (a, side) for side in ("r", "l") for a in (1, 2, 7, 3, 4, 5, 6)]

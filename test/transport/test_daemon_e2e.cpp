@@ -1,0 +1,210 @@
+// tandemd end to end over real LCM (udpm on loopback, TTL 0): the daemon process is started on
+// a model file, a replayed human is sent as pose messages, and the targets it publishes are
+// compared with the offline filter (`tandem predict`'s code path) for the same inputs: equal to
+// 1e-12, in order, none missing. Then faults are injected on the pose channel (garbage bytes,
+// another type's fingerprint, NaN, a non-PSD covariance, a stale, a future-dated and an
+// out-of-order pose) and the status counters must match; the person then vanishes and the
+// targets go predict-only, then hold. Every target received is finite and inside the URDF
+// limits. Skips (with the reason) when this machine cannot do multicast on loopback.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <lcm/lcm-cpp.hpp>
+#include <mutex>
+#include <tandem/daemon_status_t.hpp>
+#include <tandem/human_pose_t.hpp>
+#include <tandem/joint_target_t.hpp>
+#include <thread>
+#include <vector>
+
+#include "tandem/model/sequence_filter.hpp"
+#include "tandem/transport/message_decode.hpp"
+#include "tandem/transport/pose_replay.hpp"
+#include "transport/loop_fixture.hpp"
+
+extern char** environ;
+
+using namespace tandem;
+using namespace std::chrono_literals;
+
+namespace {
+
+const char* kUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+struct Collector {
+  std::mutex mu;
+  std::vector<tandem::joint_target_t> targets;
+  std::vector<tandem::daemon_status_t> status;
+  void on_target(const lcm::ReceiveBuffer* rb, const std::string&) {
+    tandem::joint_target_t t;
+    if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
+    std::lock_guard<std::mutex> l(mu);
+    targets.push_back(t);
+  }
+  void on_status(const lcm::ReceiveBuffer* rb, const std::string&) {
+    tandem::daemon_status_t s;
+    if (s.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
+    std::lock_guard<std::mutex> l(mu);
+    status.push_back(s);
+  }
+};
+
+std::int64_t now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+void publish_pose(lcm::LCM& lcm, const std::string& ch, std::int64_t seq, std::int64_t utime, const double* p,
+                  double var) {
+  tandem::human_pose_t m;
+  m.utime = utime;
+  m.seq = seq;
+  m.source_id = 0;
+  for (int i = 0; i < 3; ++i) m.position[i] = p[i];
+  m.orientation[0] = 1;
+  m.orientation[1] = m.orientation[2] = m.orientation[3] = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m.position_cov[r][c] = r == c ? var : 0.0;
+  lcm.publish(ch, &m);
+}
+
+}  // namespace
+
+TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
+  lcm::LCM lcm(kUrl);
+  if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
+  const std::string sfx = "_E2E_" + std::to_string(::getpid());
+  const std::string ch_pose = "POSE" + sfx, ch_target = "TARGET" + sfx, ch_status = "STATUS" + sfx;
+
+  // The model file the daemon loads.
+  const model::Bundle b = test::loop_bundle();
+  test::TempFile model_file("model.json", "");
+  model::save_bundle(b, model_file.path());
+
+  Collector col;
+  lcm.subscribe(ch_target, &Collector::on_target, &col);
+  lcm.subscribe(ch_status, &Collector::on_status, &col);
+  std::atomic<bool> done{false};
+  std::thread rx([&] {
+    while (!done.load()) lcm.handleTimeout(20);
+  });
+
+  std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
+                                   "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
+                                   "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
+                                   "--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
+                                   "--predict-after-s", "0.1", "--lost-after-s", "0.4", "--max-pose-age-s", "0.5",
+                                   "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
+
+  // Wait for the daemon's first targets (waiting mode, rest configuration).
+  for (int i = 0; i < 200; ++i) {
+    {
+      std::lock_guard<std::mutex> l(col.mu);
+      if (!col.targets.empty()) break;
+    }
+    std::this_thread::sleep_for(25ms);
+  }
+  {
+    std::lock_guard<std::mutex> l(col.mu);
+    ASSERT_FALSE(col.targets.empty()) << "tandemd published nothing";
+  }
+
+  // 1. A replayed human: 80 poses at 100 Hz, σ = 1 mm.
+  const int T = 80;
+  const Eigen::MatrixXd obs = test::loop_observations(T);
+  transport::ReplayOptions ro;
+  ro.lcm_url = kUrl;
+  ro.channel = ch_pose;
+  ro.period = 0.01;
+  ro.sigma = 1e-3;
+  const transport::ReplayReport rep = transport::replay_poses(obs, ro);
+  EXPECT_EQ(rep.sent, T);
+  std::this_thread::sleep_for(50ms);
+
+  // 2. Faults on the pose channel, each of a known kind.
+  const double p[3] = {0.4, -0.2, 0.3}, nanp[3] = {0.4, std::nan(""), 0.3};
+  const std::uint8_t garbage[5] = {1, 2, 3, 4, 5};
+  lcm.publish(ch_pose, garbage, sizeof garbage);                    // undecodable
+  tandem::joint_target_t other{};
+  lcm.publish(ch_pose, &other);                                     // wrong fingerprint
+  publish_pose(lcm, ch_pose, 1000, now_us(), nanp, 1e-6);           // non-finite
+  publish_pose(lcm, ch_pose, 1001, now_us(), p, -1e-6);             // covariance not PSD
+  publish_pose(lcm, ch_pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
+  publish_pose(lcm, ch_pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
+  publish_pose(lcm, ch_pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
+  // 3. The person vanishes: predict-only after 0.1 s, hold after 0.4 s.
+  std::this_thread::sleep_for(800ms);
+  ::kill(pid, SIGTERM);
+  int wstatus = 0;
+  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
+  EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
+  std::this_thread::sleep_for(100ms);
+  done.store(true);
+  rx.join();
+
+  std::lock_guard<std::mutex> l(col.mu);
+  // The offline reference for exactly the poses sent.
+  const model::FilteredSequence ref =
+      model::filter_sequence(b.tasks[0], obs, ro.sigma * ro.sigma * Eigen::MatrixXd::Identity(3, 3));
+  const validate::Validator v = test::loop_validator();
+  const std::vector<int> idx = v.check_joint_names(b.robot_dofs);
+  std::vector<int> first(T, -1);
+  std::int64_t last_seq = -1, last_pose_seq = -1;
+  int predict_only = 0, held = 0;
+  double worst = 0.0;
+  for (std::size_t i = 0; i < col.targets.size(); ++i) {
+    const auto& t = col.targets[i];
+    ASSERT_GT(t.seq, last_seq) << "targets out of order";
+    last_seq = t.seq;
+    ASSERT_GE(t.pose_seq, last_pose_seq);
+    last_pose_seq = t.pose_seq;
+    ASSERT_TRUE(t.valid);
+    for (int j = 0; j < 14; ++j) {
+      ASSERT_TRUE(std::isfinite(t.position[j]) && std::isfinite(t.velocity[j]) && std::isfinite(t.sigma[j]));
+      ASSERT_GE(t.position[j], v.lower()(j));
+      ASSERT_LE(t.position[j], v.upper()(j));
+      ASSERT_LE(std::abs(t.velocity[j]), v.max_velocity()(j) * (1 + 1e-9));
+    }
+    if (t.pose_seq >= 0 && t.pose_seq < T && first[static_cast<std::size_t>(t.pose_seq)] < 0)
+      first[static_cast<std::size_t>(t.pose_seq)] = static_cast<int>(i);
+    predict_only += t.mode == 2;
+    held += t.mode == 3;
+  }
+  for (int k = 0; k < T; ++k) {
+    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
+    const auto& t = col.targets[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
+    for (int j = 0; j < 7; ++j) {
+      worst = std::max(worst, std::abs(t.position[idx[static_cast<std::size_t>(j)]] - ref.mean(k, j)));
+      EXPECT_NEAR(t.position[idx[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12) << "pose " << k;
+    }
+  }
+  std::printf("tandemd e2e: %zu targets, %d poses matched (worst |diff| %.2e), %d predict-only, %d held\n",
+              col.targets.size(), T, worst, predict_only, held);
+  EXPECT_GT(predict_only, 0);
+  EXPECT_GT(held, 0);
+
+  ASSERT_FALSE(col.status.empty());
+  const auto& s = col.status.back();
+  EXPECT_EQ(s.poses_received, T + 7);
+  EXPECT_EQ(s.poses_accepted, T);
+  EXPECT_EQ(s.rejected_undecodable, 1);
+  EXPECT_EQ(s.rejected_fingerprint, 1);
+  EXPECT_EQ(s.rejected_nonfinite, 1);
+  EXPECT_EQ(s.rejected_covariance, 1);
+  EXPECT_EQ(s.rejected_stale, 1);
+  EXPECT_EQ(s.rejected_future, 1);
+  EXPECT_EQ(s.rejected_out_of_order, 1);
+  EXPECT_EQ(s.filter_failures, 0);
+  EXPECT_EQ(s.poses_dropped, 0);
+}
