@@ -55,6 +55,9 @@ add_library(tandem SHARED
   src/gp/hyper_optimizer.cpp
   src/learn/demonstration.cpp
   src/learn/gpmp.cpp
+  src/learn/promp.cpp
+  src/eval/online_harness.cpp
+  src/eval/promp_predictor.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
   src/tandem_c_api.cpp

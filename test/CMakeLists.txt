@@ -9,6 +9,8 @@ add_executable(tandem_tests
   gp/test_gp_training.cpp
   learn/test_demonstration.cpp
   learn/test_gpmp.cpp
+  learn/test_promp.cpp
+  eval/test_online_harness.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp

@@ -1,0 +1,89 @@
+#pragma once
+/// @file
+/// The online comparison protocol of issue 8 (letters part): at step k a method commands the
+/// robot's point for step k using only the human samples observed up to k, and the commands are
+/// scored against the recorded robot trajectory. Method-agnostic: any predictor implementing
+/// OnlinePredictor (tandem's filter, the iProMP baseline) runs on the same episodes in the same
+/// process.
+///
+/// Protocol per episode (T samples, times t_0 = 0 < … < t_{T−1}):
+///   reset(duration); for k = 0 … T−1: if k % stride == 0 (and the sample is not dropped),
+///   observe(t_k, human_k); command(t_k) → (mean_k, sd_k).
+/// The time of one observe + command pair is measured with a steady clock (reported, never
+/// asserted).
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace tandem::eval {
+
+/// One recorded human/robot episode (ground truth), common sample times.
+struct Episode {
+  std::string source;     ///< file it came from
+  Eigen::VectorXd time;   ///< T sample times, time(0) = 0, strictly increasing
+  Eigen::MatrixXd human;  ///< T × P
+  Eigen::MatrixXd robot;  ///< T × Q (ground truth of the command)
+  int samples() const { return static_cast<int>(time.size()); }
+  double duration() const { return time.size() ? time(time.size() - 1) : 0.0; }
+};
+
+/// A method that commands the robot online.
+class OnlinePredictor {
+ public:
+  virtual ~OnlinePredictor() = default;
+  virtual std::string name() const = 0;
+  /// Start of an episode. `duration` is the episode's true duration; only a method configured
+  /// as "phase known" may use it (the harness always passes it; its use must be declared in
+  /// the method's name()).
+  virtual void reset(double duration) = 0;
+  /// A human sample at time t (dim P). Returns false if the method rejected it.
+  virtual bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human) = 0;
+  /// The robot command for time t: mean and standard deviation per DoF (dim Q each).
+  virtual void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) = 0;
+};
+
+/// Which human samples the method sees.
+struct OnlineProtocol {
+  int stride = 1;             ///< observe samples k with k % stride == 0
+  double band_z = 1.959963984540054;  ///< band half-width in σ (95 % two-sided Gaussian)
+  std::string validate() const;       ///< empty when valid
+};
+
+/// What a method commanded in one episode.
+struct EpisodeTrace {
+  Eigen::MatrixXd mean, sd;        ///< T × Q
+  Eigen::VectorXd step_seconds;    ///< T: wall time of observe (if any) + command at step k
+};
+
+/// Scores over all episodes of one run (steps pooled across episodes).
+struct OnlineMetrics {
+  double rmse = 0.0;            ///< sqrt(mean over steps and DoFs of (mean − truth)²)
+  double max_jump = 0.0;        ///< max over episodes and k ≥ 1 of ‖mean_k − mean_{k−1}‖₂
+  double truth_max_jump = 0.0;  ///< the same for the ground truth
+  /// Mean over steps of ‖Δ³ mean_k‖² / Δt⁶ (third backward difference, mean Δt of the episode),
+  /// [unit² / time⁶]; and the same for the ground truth.
+  double mean_sq_jerk = 0.0, truth_mean_sq_jerk = 0.0;
+  double coverage = 0.0;        ///< share of (step, DoF) with |truth − mean| ≤ band_z · sd
+  /// Mean over steps of −log N(truth_k | mean_k, diag sd_k²) (summed over DoFs); sd floored
+  /// at 1e-9.
+  double nll = 0.0;
+  double step_seconds_mean = 0.0, step_seconds_max = 0.0;  ///< per observe + command
+  int steps = 0, episodes = 0;
+};
+
+/// Runs `method` on every episode under `protocol`; fills `traces` (one per episode) if given.
+/// @throws tandem::Error on an invalid protocol, an empty or inconsistent episode, or a command
+///         with a non-finite value (NaN must never reach the robot).
+OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& episodes,
+                         const OnlineProtocol& protocol, std::vector<EpisodeTrace>* traces = nullptr);
+
+/// Loads paired episodes from demonstration CSVs (docs/demonstrations.md), one file per episode:
+/// human and robot columns of the same file, time from `time_column` or, if empty, k · period.
+/// All or nothing: throws tandem::Error naming the file on the first bad one.
+std::vector<Episode> load_episodes(const std::vector<std::string>& paths,
+                                   const std::vector<std::string>& human_columns,
+                                   const std::vector<std::string>& robot_columns,
+                                   const std::string& time_column = "", double period = 1.0);
+
+}  // namespace tandem::eval

@@ -1,0 +1,114 @@
+#include "tandem/eval/online_harness.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "tandem/core/error.hpp"
+#include "tandem/learn/demonstration.hpp"
+
+namespace tandem::eval {
+
+std::string OnlineProtocol::validate() const {
+  if (stride < 1) return "stride must be at least 1";
+  if (!(std::isfinite(band_z) && band_z > 0.0)) return "band_z must be positive";
+  return {};
+}
+
+OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& episodes,
+                         const OnlineProtocol& protocol, std::vector<EpisodeTrace>* traces) {
+  const std::string bad = protocol.validate();
+  require(bad.empty(), "online protocol: " + bad);
+  require(!episodes.empty(), "online run: no episodes");
+  constexpr double kLog2Pi = 1.8378770664093454836;
+  OnlineMetrics m;
+  double se = 0.0, nll = 0.0, jerk = 0.0, tjerk = 0.0, secs = 0.0;
+  long n_cells = 0, covered = 0, n_jerk = 0;
+  if (traces) traces->clear();
+  for (const Episode& e : episodes) {
+    const int T = e.samples();
+    require(T >= 2 && e.human.rows() == T && e.robot.rows() == T && e.human.cols() >= 1 &&
+                e.robot.cols() >= 1,
+            "online run: episode " + e.source + " has inconsistent sizes");
+    const Eigen::Index Q = e.robot.cols();
+    EpisodeTrace tr;
+    tr.mean.resize(T, Q);
+    tr.sd.resize(T, Q);
+    tr.step_seconds.resize(T);
+    Eigen::VectorXd mean(Q), sd(Q);
+    method.reset(e.duration());
+    for (int k = 0; k < T; ++k) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (k % protocol.stride == 0) method.observe(e.time(k), e.human.row(k).transpose());
+      method.command(e.time(k), mean, sd);
+      const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      require(mean.allFinite() && sd.allFinite(),
+              "online run: " + method.name() + " commanded a non-finite value in " + e.source);
+      tr.mean.row(k) = mean.transpose();
+      tr.sd.row(k) = sd.transpose();
+      tr.step_seconds(k) = dt;
+      secs += dt;
+      m.step_seconds_max = std::max(m.step_seconds_max, dt);
+    }
+    const Eigen::MatrixXd err = tr.mean - e.robot;
+    se += err.squaredNorm();
+    n_cells += static_cast<long>(T) * Q;
+    for (int k = 0; k < T; ++k) {
+      double lp = 0.0;
+      for (Eigen::Index q = 0; q < Q; ++q) {
+        const double s = std::max(tr.sd(k, q), 1e-9);
+        covered += std::abs(err(k, q)) <= protocol.band_z * tr.sd(k, q);
+        lp += -0.5 * (kLog2Pi + 2.0 * std::log(s) + err(k, q) * err(k, q) / (s * s));
+      }
+      nll -= lp;
+      if (k >= 1) {
+        m.max_jump = std::max(m.max_jump, (tr.mean.row(k) - tr.mean.row(k - 1)).norm());
+        m.truth_max_jump = std::max(m.truth_max_jump, (e.robot.row(k) - e.robot.row(k - 1)).norm());
+      }
+    }
+    const double h = e.duration() / (T - 1);
+    const double h6 = std::pow(h, 6);
+    for (int k = 3; k < T; ++k) {
+      auto d3 = [&](const Eigen::MatrixXd& X) {
+        return (X.row(k) - 3.0 * X.row(k - 1) + 3.0 * X.row(k - 2) - X.row(k - 3)).squaredNorm();
+      };
+      jerk += d3(tr.mean) / h6;
+      tjerk += d3(e.robot) / h6;
+      ++n_jerk;
+    }
+    m.steps += T;
+    ++m.episodes;
+    if (traces) traces->push_back(std::move(tr));
+  }
+  m.rmse = std::sqrt(se / static_cast<double>(n_cells));
+  m.coverage = static_cast<double>(covered) / static_cast<double>(n_cells);
+  m.nll = nll / m.steps;
+  m.mean_sq_jerk = n_jerk ? jerk / n_jerk : 0.0;
+  m.truth_mean_sq_jerk = n_jerk ? tjerk / n_jerk : 0.0;
+  m.step_seconds_mean = secs / m.steps;
+  return m;
+}
+
+std::vector<Episode> load_episodes(const std::vector<std::string>& paths,
+                                   const std::vector<std::string>& human_columns,
+                                   const std::vector<std::string>& robot_columns,
+                                   const std::string& time_column, double period) {
+  require(!human_columns.empty() && !robot_columns.empty(),
+          "episodes: need at least one human and one robot column");
+  learn::CsvSchema hs;
+  hs.position_columns = human_columns;
+  hs.time_column = time_column;
+  hs.sampling_period = period;
+  learn::CsvSchema rs = hs;
+  rs.position_columns = robot_columns;
+  std::vector<Episode> out;
+  out.reserve(paths.size());
+  for (const std::string& p : paths) {
+    const learn::Demonstration h = learn::load_demonstration_csv(p, hs);
+    const learn::Demonstration r = learn::load_demonstration_csv(p, rs);
+    out.push_back(Episode{p, h.time, h.position, r.position});
+  }
+  return out;
+}
+
+}  // namespace tandem::eval

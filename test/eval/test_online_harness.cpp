@@ -1,0 +1,130 @@
+// The online comparison protocol (issue 8, letters): metrics against hand-computed values for
+// scripted predictors, and the iProMP baseline on the a/b letter pairs (human 'b' → robot 'a').
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "tandem/core/error.hpp"
+#include "tandem/eval/online_harness.hpp"
+#include "tandem/eval/promp_predictor.hpp"
+#include "test_util.hpp"
+
+using namespace tandem::eval;
+
+namespace {
+
+// Commands truth + offset with a given sd; counts observations.
+class Scripted : public OnlinePredictor {
+ public:
+  Scripted(const Episode& e, double offset, double sd) : e_(e), off_(offset), sd_(sd) {}
+  std::string name() const override { return "scripted"; }
+  void reset(double) override { k_ = 0; }
+  bool observe(double, const Eigen::Ref<const Eigen::VectorXd>&) override {
+    ++observed;
+    return true;
+  }
+  void command(double, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override {
+    mean = e_.robot.row(k_).transpose().array() + off_;
+    sd.setConstant(sd_);
+    ++k_;
+  }
+  int observed = 0;
+
+ private:
+  const Episode& e_;
+  double off_, sd_;
+  int k_ = 0;
+};
+
+Episode ramp_episode(int T) {
+  Episode e;
+  e.source = "ramp";
+  e.time = Eigen::VectorXd::LinSpaced(T, 0.0, T - 1.0);
+  e.human = e.time;
+  e.robot.resize(T, 2);
+  e.robot.col(0) = 0.1 * e.time;
+  e.robot.col(1) = 0.01 * e.time.array().square().matrix();  // constant second difference
+  return e;
+}
+
+std::vector<std::string> pair_files(const std::string& dir, int first, int last) {
+  std::vector<std::string> out;
+  for (int i = first; i <= last; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/pair_%02d.csv", i);
+    out.push_back(dir + name);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(OnlineHarness, MetricsMatchHandComputedValues) {
+  const Episode e = ramp_episode(20);
+  OnlineProtocol proto;
+  proto.stride = 5;
+  Scripted s(e, 0.3, 0.2);  // |err| = 0.3 > 1.96·0.2 = 0.392? no: 0.3 < 0.392, covered
+  const OnlineMetrics m = run_online(s, {e}, proto);
+  EXPECT_EQ(s.observed, 4);  // k = 0, 5, 10, 15
+  EXPECT_NEAR(m.rmse, 0.3, 1e-12);
+  EXPECT_NEAR(m.coverage, 1.0, 0.0);
+  // Largest step: truth row k − row k−1 = (0.1, 0.01(2k−1)), largest at k = 19.
+  const double j = std::hypot(0.1, 0.01 * 37);
+  EXPECT_NEAR(m.truth_max_jump, j, 1e-12);
+  EXPECT_NEAR(m.max_jump, j, 1e-12);  // a constant offset does not jump
+  EXPECT_NEAR(m.truth_mean_sq_jerk, 0.0, 1e-20);  // quadratic: third difference 0
+  const double nll1 = 0.5 * std::log(2 * M_PI) + std::log(0.2) + 0.5 * 0.09 / 0.04;
+  EXPECT_NEAR(m.nll, 2 * nll1, 1e-12);
+  Scripted wide(e, 0.5, 0.2);  // 0.5 > 0.392: never covered
+  EXPECT_NEAR(run_online(wide, {e}, proto).coverage, 0.0, 0.0);
+  proto.stride = 0;
+  EXPECT_THROW(run_online(s, {e}, proto), tandem::Error);
+}
+
+TEST(OnlineHarness, IpprompOnTheLetterPairs) {
+  const std::string root = tandem::test::shared_data_dir();
+  if (root.empty()) GTEST_SKIP() << "../shared/data is absent: skipping the a/b letter pairs";
+  const std::string dir = root + "/thejose5_letters/a_b_pairs";
+  // Human = 'b' (observed), robot = 'a' (inferred); time in samples (the rate is undocumented).
+  const std::vector<Episode> train = load_episodes(pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
+  const std::vector<Episode> test = load_episodes(pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
+  std::vector<tandem::learn::Demonstration> human, robot;
+  for (const Episode& e : train) {
+    tandem::learn::Demonstration h, r;
+    h.source = r.source = e.source;
+    h.dofs = {"b_x", "b_y"};
+    r.dofs = {"a_x", "a_y"};
+    h.time = r.time = e.time;
+    h.position = e.human;
+    r.position = e.robot;
+    human.push_back(h);
+    robot.push_back(r);
+  }
+  auto model = std::make_shared<const tandem::learn::Promp>(tandem::learn::Promp::fit(human, robot));
+  // Issue 8's reference: a phase-known iProMP-style ProMP (15 basis functions per DoF).
+  const double ref_rmse[3] = {0.039, 0.049, 0.079};
+  const int strides[3] = {1, 5, 25};
+  for (bool known : {true, false}) {
+    PrompPredictor p(model, {}, known);
+    for (int i = 0; i < 3; ++i) {
+      OnlineProtocol proto;
+      proto.stride = strides[i];
+      const OnlineMetrics m = run_online(p, test, proto);
+      std::printf(
+          "[iProMP letters] %-24s every %2d: RMSE %.4f  max jump %.4f (truth %.4f)  coverage %.3f  "
+          "NLL %.3f  jerk %.3g (truth %.3g)  %.1f us/step\n",
+          p.name().c_str(), strides[i], m.rmse, m.max_jump, m.truth_max_jump, m.coverage, m.nll,
+          m.mean_sq_jerk, m.truth_mean_sq_jerk, 1e6 * m.step_seconds_mean);
+      EXPECT_NEAR(m.truth_max_jump, 0.0699, 5e-4);
+      if (known) {
+        // A fair baseline: no worse than the reference by more than 30 %.
+        EXPECT_LT(m.rmse, 1.3 * ref_rmse[i]) << "stride " << strides[i];
+        EXPECT_GT(m.coverage, 0.80);
+      } else {
+        EXPECT_LT(m.rmse, 2.0 * ref_rmse[i]) << "stride " << strides[i];
+      }
+    }
+  }
+}
