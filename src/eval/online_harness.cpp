@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <random>
 
 #include "tandem/core/error.hpp"
 #include "tandem/learn/demonstration.hpp"
@@ -12,6 +13,9 @@ namespace tandem::eval {
 std::string OnlineProtocol::validate() const {
   if (stride < 1) return "stride must be at least 1";
   if (!(std::isfinite(band_z) && band_z > 0.0)) return "band_z must be positive";
+  if (!(drop_fraction >= 0.0 && drop_fraction < 1.0)) return "drop_fraction must be in [0, 1)";
+  if (!(noise_sd.allFinite() && (noise_sd.array() >= 0.0).all()))
+    return "noise_sd must be finite and non-negative";
   return {};
 }
 
@@ -35,11 +39,25 @@ OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& ep
     tr.mean.resize(T, Q);
     tr.sd.resize(T, Q);
     tr.step_seconds.resize(T);
-    Eigen::VectorXd mean(Q), sd(Q);
+    const Eigen::Index P = e.human.cols();
+    require(protocol.noise_sd.size() == 0 || protocol.noise_sd.size() == P,
+            "online run: noise_sd must be empty or have one entry per human DoF");
+    Eigen::VectorXd mean(Q), sd(Q), y(P), var = Eigen::VectorXd::Zero(P);
+    if (protocol.noise_sd.size()) var = protocol.noise_sd.array().square().matrix();
+    std::mt19937_64 rng(protocol.seed + static_cast<unsigned long long>(m.episodes));
+    std::uniform_real_distribution<double> unif(0.0, 1.0);
+    std::normal_distribution<double> normal(0.0, 1.0);
     method.reset(e.duration());
     for (int k = 0; k < T; ++k) {
+      // Degrade the sample before the clock starts (the same draws for every method).
+      bool due = k % protocol.stride == 0;
+      if (due && protocol.drop_fraction > 0.0) due = unif(rng) >= protocol.drop_fraction;
+      if (due) {
+        y = e.human.row(k).transpose();
+        for (Eigen::Index p = 0; p < protocol.noise_sd.size(); ++p) y(p) += protocol.noise_sd(p) * normal(rng);
+      }
       const auto t0 = std::chrono::steady_clock::now();
-      if (k % protocol.stride == 0) method.observe(e.time(k), e.human.row(k).transpose());
+      if (due) method.observe(e.time(k), y, var);
       method.command(e.time(k), mean, sd);
       const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       require(mean.allFinite() && sd.allFinite(),
@@ -87,6 +105,29 @@ OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& ep
   m.truth_mean_sq_jerk = n_jerk ? tjerk / n_jerk : 0.0;
   m.step_seconds_mean = secs / m.steps;
   return m;
+}
+
+Episode warp_episode(const Episode& e, double speed) {
+  require(std::isfinite(speed) && speed > 0.0, "warp: speed must be positive");
+  const int T = e.samples();
+  require(T >= 2, "warp: episode " + e.source + " needs at least 2 samples");
+  const double h = e.duration() / (T - 1);
+  const int Tn = static_cast<int>(std::lround((T - 1) / speed)) + 1;
+  require(Tn >= 2, "warp: speed too high for episode " + e.source);
+  Episode w;
+  w.source = e.source;
+  w.time = Eigen::VectorXd::LinSpaced(Tn, 0.0, h * (Tn - 1));
+  w.human.resize(Tn, e.human.cols());
+  w.robot.resize(Tn, e.robot.cols());
+  int j = 0;
+  for (int k = 0; k < Tn; ++k) {
+    const double t = std::min(w.time(k) * speed, e.duration());
+    while (j + 2 < T && e.time(j + 1) < t) ++j;
+    const double a = std::clamp((t - e.time(j)) / (e.time(j + 1) - e.time(j)), 0.0, 1.0);
+    w.human.row(k) = (1 - a) * e.human.row(j) + a * e.human.row(j + 1);
+    w.robot.row(k) = (1 - a) * e.robot.row(j) + a * e.robot.row(j + 1);
+  }
+  return w;
 }
 
 std::vector<Episode> load_episodes(const std::vector<std::string>& paths,

@@ -26,8 +26,9 @@ void PrompPredictor::reset(double duration) {
   }
 }
 
-bool PrompPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human) {
-  return online_->observe(t, human);
+bool PrompPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+                             const Eigen::Ref<const Eigen::VectorXd>& sensor_var) {
+  return online_->observe(t, human, sensor_var);
 }
 
 void PrompPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean,

@@ -263,7 +263,8 @@ PrompOnline::PrompOnline(const Promp& model, const PrompOnlineOptions& options)
   mean_.assign(static_cast<size_t>(G), model.weight_mean());
   cov_.assign(static_cast<size_t>(G), model.weight_cov());
   loglik_ = Eigen::VectorXd::Zero(G);
-  R_ = (options.noise_scale * model.noise_var().head(P)).asDiagonal();
+  R_base_ = options.noise_scale * model.noise_var().head(P);
+  R_ = R_base_.asDiagonal();
   psi_.resize(B);
   r_.resize(P);
   v_.resize(P);
@@ -287,13 +288,18 @@ double PrompOnline::phase_of(int g, double t) const {
   return std::min(t / durations_(g), 1.0);
 }
 
-bool PrompOnline::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& y) {
+bool PrompOnline::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
+                          const Eigen::Ref<const Eigen::VectorXd>& extra_var) {
   const int P = model_->human_dof(), B = model_->basis().size();
   require(y.size() == P, "ProMP online: observation must have P entries");
-  if (!std::isfinite(t) || t < 0.0 || !y.allFinite()) {
+  require(extra_var.size() == 0 || extra_var.size() == P,
+          "ProMP online: extra variance must be empty or have P entries");
+  if (!std::isfinite(t) || t < 0.0 || !y.allFinite() ||
+      (extra_var.size() && !(extra_var.allFinite() && (extra_var.array() >= 0.0).all()))) {
     ++rejected_;
     return false;
   }
+  for (int p = 0; p < P; ++p) R_(p, p) = R_base_(p) + (extra_var.size() ? extra_var(p) : 0.0);
   bool any = false;
   for (int g = 0; g < static_cast<int>(alpha_.size()); ++g) {
     model_->basis().eval(phase_of(g, t), psi_);

@@ -21,8 +21,11 @@ class Scripted : public OnlinePredictor {
   Scripted(const Episode& e, double offset, double sd) : e_(e), off_(offset), sd_(sd) {}
   std::string name() const override { return "scripted"; }
   void reset(double) override { k_ = 0; }
-  bool observe(double, const Eigen::Ref<const Eigen::VectorXd>&) override {
+  bool observe(double, const Eigen::Ref<const Eigen::VectorXd>& y,
+               const Eigen::Ref<const Eigen::VectorXd>& var) override {
     ++observed;
+    last_y = y;
+    last_var = var;
     return true;
   }
   void command(double, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override {
@@ -31,6 +34,7 @@ class Scripted : public OnlinePredictor {
     ++k_;
   }
   int observed = 0;
+  Eigen::VectorXd last_y, last_var;
 
  private:
   const Episode& e_;
@@ -83,6 +87,43 @@ TEST(OnlineHarness, MetricsMatchHandComputedValues) {
   EXPECT_THROW(run_online(s, {e}, proto), tandem::Error);
 }
 
+TEST(OnlineHarness, DropsAndNoiseAreSeededAndToldToTheMethod) {
+  const Episode e = ramp_episode(2000);
+  OnlineProtocol proto;
+  proto.drop_fraction = 0.1;
+  proto.noise_sd = Eigen::VectorXd::Constant(1, 0.5);
+  proto.seed = 7;
+  Scripted a(e, 0.0, 1.0), b(e, 0.0, 1.0);
+  run_online(a, {e}, proto);
+  run_online(b, {e}, proto);
+  EXPECT_EQ(a.observed, b.observed);               // the same drops for every method
+  EXPECT_NEAR(a.observed, 1800, 3 * std::sqrt(2000 * 0.1 * 0.9));  // binomial, 3 sd
+  EXPECT_DOUBLE_EQ(a.last_y(0), b.last_y(0));       // the same noise draws
+  EXPECT_NEAR(a.last_var(0), 0.25, 0.0);
+  EXPECT_GT(std::abs(a.last_y(0) - e.human(1999, 0)), 0.0);
+  proto.drop_fraction = 1.0;
+  EXPECT_THROW(run_online(a, {e}, proto), tandem::Error);
+  proto.drop_fraction = 0.0;
+  proto.noise_sd = Eigen::VectorXd::Constant(2, 0.5);  // wrong dimension
+  EXPECT_THROW(run_online(a, {e}, proto), tandem::Error);
+}
+
+TEST(OnlineHarness, WarpResamplesHumanAndRobotAlike) {
+  const Episode e = ramp_episode(101);  // robot (0.1 t, 0.01 t²), t = 0 … 100
+  const Episode fast = warp_episode(e, 2.0), slow = warp_episode(e, 0.5);
+  EXPECT_EQ(fast.samples(), 51);
+  EXPECT_EQ(slow.samples(), 201);
+  for (int k = 0; k < slow.samples(); ++k) {
+    const double t = 0.5 * k;  // original time
+    EXPECT_NEAR(slow.human(k, 0), t, 1e-12);
+    EXPECT_NEAR(slow.robot(k, 0), 0.1 * t, 1e-12);
+    // Linear interpolation of t² between integers: exact at integers, + ¼·0.01 at halves.
+    EXPECT_NEAR(slow.robot(k, 1), 0.01 * (t * t + (k % 2 ? 0.25 : 0.0)), 1e-12);
+  }
+  for (int k = 0; k < fast.samples(); ++k) EXPECT_NEAR(fast.robot(k, 1), 0.01 * 4.0 * k * k, 1e-12);
+  EXPECT_THROW(warp_episode(e, 0.0), tandem::Error);
+}
+
 TEST(OnlineHarness, IpprompOnTheLetterPairs) {
   const std::string root = tandem::test::shared_data_dir();
   if (root.empty()) GTEST_SKIP() << "../shared/data is absent: skipping the a/b letter pairs";
@@ -126,5 +167,48 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
         EXPECT_LT(m.rmse, 2.0 * ref_rmse[i]) << "stride " << strides[i];
       }
     }
+  }
+
+  // Time warp (issue 8 b), human seen at every 5th sample: errors against the equally warped
+  // ground truth. The default scaling grid spans the demonstrations' range (± 10 %) as in Maeda
+  // 2017, which 0.5× and 2× leave; a grid over 0.4 … 2.5 is run beside it.
+  tandem::learn::PrompOnlineOptions wide;
+  wide.grid = 61;
+  wide.min_scaling = 0.4;
+  wide.max_scaling = 2.5;
+  OnlineProtocol every5;
+  every5.stride = 5;
+  double rmse_1x_wide = 0.0, rmse_2x_wide = 0.0;
+  for (double speed : {0.5, 0.75, 1.0, 1.5, 2.0}) {
+    std::vector<Episode> warped;
+    for (const Episode& e : test) warped.push_back(warp_episode(e, speed));
+    PrompPredictor known(model, {}, true), est(model, {}, false), est_wide(model, wide, false);
+    const OnlineMetrics mk = run_online(known, warped, every5);
+    const OnlineMetrics me = run_online(est, warped, every5);
+    const OnlineMetrics mw = run_online(est_wide, warped, every5);
+    std::printf("[iProMP warp] speed %.2f×, every 5: RMSE phase known %.4f | estimated, default grid %.4f"
+                " | estimated, grid 0.4–2.5 %.4f (max jump %.3f, coverage %.3f)\n",
+                speed, mk.rmse, me.rmse, mw.rmse, mw.max_jump, mw.coverage);
+    if (speed == 1.0) rmse_1x_wide = mw.rmse;
+    if (speed == 2.0) rmse_2x_wide = mw.rmse;
+    EXPECT_LT(mk.rmse, 1.3 * ref_rmse[1]);  // a known phase does not care about the speed
+  }
+  EXPECT_LT(rmse_2x_wide, 3.0 * rmse_1x_wide);
+
+  // Dropouts and sensor noise (issue 8 d), every sample due, phase estimated (default grid).
+  // "The demonstration's noise" is σ_H of the ProMP fit (pooled ridge residual per human DoF).
+  const Eigen::VectorXd sigma_h = model->noise_var().head(2).cwiseSqrt();
+  std::printf("[iProMP letters] human noise of the demonstrations σ_H = (%.4f, %.4f)\n", sigma_h(0), sigma_h(1));
+  for (int variant = 0; variant < 3; ++variant) {
+    OnlineProtocol proto;
+    const char* label = "10 % dropped";
+    if (variant == 0) proto.drop_fraction = 0.1;
+    if (variant == 1) proto.noise_sd = sigma_h, label = "noise 1× σ_H";
+    if (variant == 2) proto.noise_sd = 3.0 * sigma_h, label = "noise 3× σ_H";
+    PrompPredictor est(model, {}, false);
+    const OnlineMetrics m = run_online(est, test, proto);
+    std::printf("[iProMP degraded] %-13s: RMSE %.4f  max jump %.4f  coverage %.3f  NLL %.3f\n", label,
+                m.rmse, m.max_jump, m.coverage, m.nll);
+    EXPECT_LT(m.rmse, 0.15);
   }
 }

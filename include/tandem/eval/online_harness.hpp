@@ -8,7 +8,7 @@
 ///
 /// Protocol per episode (T samples, times t_0 = 0 < … < t_{T−1}):
 ///   reset(duration); for k = 0 … T−1: if k % stride == 0 (and the sample is not dropped),
-///   observe(t_k, human_k); command(t_k) → (mean_k, sd_k).
+///   observe(t_k, human_k + noise, noise variance); command(t_k) → (mean_k, sd_k).
 /// The time of one observe + command pair is measured with a steady clock (reported, never
 /// asserted).
 
@@ -37,15 +37,24 @@ class OnlinePredictor {
   /// as "phase known" may use it (the harness always passes it; its use must be declared in
   /// the method's name()).
   virtual void reset(double duration) = 0;
-  /// A human sample at time t (dim P). Returns false if the method rejected it.
-  virtual bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human) = 0;
+  /// A human sample at time t (dim P) with its own sensor variance per DoF (dim P, ≥ 0; the
+  /// noise the protocol added, zeros when none: the filter's Σ_π). Returns false if rejected.
+  virtual bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+                       const Eigen::Ref<const Eigen::VectorXd>& sensor_var) = 0;
   /// The robot command for time t: mean and standard deviation per DoF (dim Q each).
   virtual void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) = 0;
 };
 
-/// Which human samples the method sees.
+/// Which human samples the method sees, and how they are degraded.
 struct OnlineProtocol {
   int stride = 1;             ///< observe samples k with k % stride == 0
+  /// Each sample due by the stride is dropped with this probability (0 ≤ p < 1), independently,
+  /// from a generator seeded with `seed` (the same drops for every method).
+  double drop_fraction = 0.0;
+  /// Zero-mean Gaussian noise of this standard deviation added to each human DoF of each
+  /// observed sample (empty: none; else dim P, ≥ 0); told to the method as sensor_var = sd².
+  Eigen::VectorXd noise_sd;
+  unsigned long long seed = 1;  ///< one generator per episode, seeded with seed + episode index
   double band_z = 1.959963984540054;  ///< band half-width in σ (95 % two-sided Gaussian)
   std::string validate() const;       ///< empty when valid
 };
@@ -77,6 +86,11 @@ struct OnlineMetrics {
 ///         with a non-finite value (NaN must never reach the robot).
 OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& episodes,
                          const OnlineProtocol& protocol, std::vector<EpisodeTrace>* traces = nullptr);
+
+/// The episode replayed at `speed` × its original speed (0.5: half as fast, twice as long):
+/// the same sampling period, round((T−1)/speed) + 1 samples, human and robot both linearly
+/// interpolated at original time t · speed. @throws tandem::Error unless speed > 0.
+Episode warp_episode(const Episode& e, double speed);
 
 /// Loads paired episodes from demonstration CSVs (docs/demonstrations.md), one file per episode:
 /// human and robot columns of the same file, time from `time_column` or, if empty, k · period.

@@ -17,7 +17,8 @@ class PrompPredictor : public OnlinePredictor {
                  bool phase_known);
   std::string name() const override;
   void reset(double duration) override;
-  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human) override;
+  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+               const Eigen::Ref<const Eigen::VectorXd>& sensor_var) override;
   void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override;
   /// The last command (scaling and phase used).
   const learn::PrompCommand& last() const { return cmd_; }

@@ -33,8 +33,9 @@
 /// makes its command jump when an observation arrives or the phase estimate switches.
 ///
 /// Design (STYLE.md §2): Promp is immutable after fit(); PrompOnline holds every buffer, sized
-/// once, so observe() and command() do not allocate. Cost per observation: G candidates ×
-/// (P·B·n_w + P²·n_w + n_w²·P) flops, G = grid size (1 with a known phase).
+/// once, so observe() and command() need no new memory (written allocation-free with noalias
+/// and in-place solves; not yet proved by an allocation-counting test). Cost per observation:
+/// G candidates × (P·B·n_w + P²·n_w + n_w²·P) flops, G = grid size (1 with a known phase).
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -172,12 +173,15 @@ class PrompOnline {
   /// Back to the prior (no observations).
   void reset();
   /// Conditions every candidate on the human sample y (dim P) at time t ≥ 0 (same time units as
-  /// the demonstrations). Non-finite y, or a candidate whose innovation is not PD, leaves that
-  /// candidate unchanged and counts a rejection. Returns false if y was rejected as a whole.
-  /// Allocation-free. @throws tandem::Error on a wrong dimension.
-  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& y);
+  /// the demonstrations), with noise Σ_y* = noise_scale · diag(σ_H²) + diag(extra_var)
+  /// (extra_var: the sample's own sensor variance, dim P, ≥ 0; empty = none). Non-finite input
+  /// rejects the sample; a candidate whose innovation is not PD is left unchanged. Both count
+  /// a rejection. Returns false if the sample was rejected as a whole.
+  /// @throws tandem::Error on a wrong dimension.
+  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& y,
+               const Eigen::Ref<const Eigen::VectorXd>& extra_var = Eigen::VectorXd());
   /// The robot's command at time t from the candidate of largest likelihood (ties: the one
-  /// nearest α = 1). Allocation-free after the first call with the same `out`.
+  /// nearest α = 1). Needs no new memory after the first call with the same `out`.
   void command(double t, PrompCommand& out) const;
   /// Log-likelihood of the observations so far per candidate (dim G), and the scalings.
   const Eigen::VectorXd& log_likelihoods() const { return loglik_; }
@@ -193,7 +197,8 @@ class PrompOnline {
   Eigen::VectorXd alpha_, loglik_, durations_;
   std::vector<Eigen::VectorXd> mean_;
   std::vector<Eigen::MatrixXd> cov_;
-  Eigen::MatrixXd R_;
+  Eigen::MatrixXd R_;       // Σ_y* of the current sample
+  Eigen::VectorXd R_base_;  // noise_scale · σ_H²
   int n_obs_ = 0, rejected_ = 0;
   // scratch
   mutable Eigen::VectorXd psi_, r_, v_;
