@@ -271,7 +271,7 @@ PrompOnline::PrompOnline(const Promp& model, const PrompOnlineOptions& options)
   HS_.resize(P, nw);
   A_.resize(P, nw);
   S_.resize(P, P);
-  llt_ = Eigen::LLT<Eigen::MatrixXd>(P);
+  llt_.compute(Eigen::MatrixXd::Identity(P, P));  // sizes the factor (and sets its status)
 }
 
 void PrompOnline::reset() {
