@@ -40,6 +40,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
 add_library(lbfgspp::lbfgspp INTERFACE IMPORTED)
 set_target_properties(lbfgspp::lbfgspp PROPERTIES
@@ -57,14 +58,26 @@ add_library(tandem SHARED
   src/learn/gpmp.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
+  src/filter/vexp.cpp
+  src/filter/worker_thread.cpp
   src/tandem_c_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(tandem PUBLIC Eigen3::Eigen PRIVATE lbfgspp::lbfgspp)
+target_link_libraries(tandem PUBLIC Eigen3::Eigen Threads::Threads PRIVATE lbfgspp::lbfgspp)
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+# The filter's scalar code is compiled without FMA contraction, so that code inlined into a
+# fixed-size (compile-time D, F) and into the dynamic-size path rounds identically: the two give
+# bit-identical results (test/filter/test_fixed_size.cpp). The kernels use FMA explicitly.
+set_source_files_properties(src/filter/moment_matching.cpp src/filter/gp_adf.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+if(TANDEM_NATIVE)
+  # Eigen's alignment and fixed-size layouts in tandem's C++ headers depend on the instruction
+  # set: whoever compiles against them must use the same -march (the C API does not care).
+  target_compile_options(tandem PUBLIC -march=native)
+endif()
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- command-line front end --------------------------------------------------------------------

@@ -12,6 +12,8 @@ add_executable(tandem_tests
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
+  filter/test_vexp.cpp
+  filter/test_fixed_size.cpp
   c_api/test_c_api_matches_cpp.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

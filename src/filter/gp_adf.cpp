@@ -3,7 +3,9 @@
 
 #include <cmath>
 #include <limits>
+#include <memory>
 
+#include "small_dense.hpp"
 #include "tandem/core/error.hpp"
 
 namespace tandem::filter {
@@ -18,14 +20,22 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
                                   " inputs, not " + std::to_string(h_->d()));
 }
 
-GpAdfWorkspace::GpAdfWorkspace(const GpAdfModel& m)
-    : wf(m.f()), wh(m.h()), Mf(m.state_dim()), mp(m.state_dim()), mh(m.obs_dim()), r(m.obs_dim()),
-      wr(m.obs_dim()), mk(m.state_dim()), Vf(m.state_dim(), m.state_dim()),
-      Cf(m.state_dim(), m.state_dim()), Pp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()),
-      Cxh(m.state_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()),
-      Pk(m.state_dim(), m.state_dim()), llt_s(m.obs_dim()), llt_p(m.state_dim()) {}
+template <int D_, int F_>
+GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
+    : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
+      wf(m.f(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),
+      mk(m.state_dim()), mh(m.obs_dim()), r(m.obs_dim()), wr(m.obs_dim()),
+      Vf(m.state_dim(), m.state_dim()), Cf(m.state_dim(), m.state_dim()),
+      Pp(m.state_dim(), m.state_dim()), Pk(m.state_dim(), m.state_dim()),
+      Lp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()),
+      Ls(m.obs_dim(), m.obs_dim()), Cxh(m.state_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()) {
+  require(threads == 1 || threads == 2, "GP-ADF workspace: threads must be 1 or 2");
+}
 
-bool GpAdfWorkspace::fits(const GpAdfModel& m) const { return wf.fits(m.f()) && wh.fits(m.h()); }
+template <int D_, int F_>
+bool GpAdfWorkspaceT<D_, F_>::fits(const GpAdfModel& m) const {
+  return wf.fits(m.f()) && wh.fits(m.h());
+}
 
 namespace {
 
@@ -35,7 +45,8 @@ void symmetrise(Mat& A) {
     for (Eigen::Index i = 0; i < j; ++i) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
 }
 
-void check_fits(const GpAdfModel& model, const GpAdfWorkspace& ws) {
+template <typename WS>
+void check_fits(const GpAdfModel& model, const WS& ws) {
   if (!ws.fits(model)) throw Error("GP-ADF: workspace was built for a model of other dimensions");
 }
 
@@ -46,7 +57,8 @@ void check_belief(const GpAdfModel& model, Eigen::Index m, Eigen::Index pr, Eige
 
 }  // namespace
 
-MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
+template <int D_, int F_>
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& m,
                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
                      Eigen::Ref<Eigen::MatrixXd> P_p) {
@@ -68,7 +80,8 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
   return st;
 }
 
-StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
+template <int D_, int F_>
+StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
                 Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
   check_fits(model, ws);
@@ -94,47 +107,52 @@ StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::V
     res.code = StepCode::update_failed;
     return res;
   }
-  ws.S = ws.Sh + Sigma_pi;
+  const Eigen::Index D = model.state_dim();
+  for (Eigen::Index j = 0; j < F; ++j)
+    for (Eigen::Index i = 0; i < F; ++i)
+      ws.S(i, j) = ws.Sh(i, j) + Sigma_pi(i, j);
   symmetrise(ws.S);
-  ws.llt_s.compute(ws.S);
-  if (ws.llt_s.info() != Eigen::Success) {  // jitter ladder of §11.1 / §11.6
+  ws.Ls = ws.S;
+  bool s_ok = dense::chol(static_cast<int>(F), ws.Ls.data());
+  if (!s_ok) {  // jitter ladder of §11.1 / §11.6
     const double base = std::abs(ws.S.diagonal().mean()) > 0.0 ? std::abs(ws.S.diagonal().mean()) : 1.0;
-    for (double eps = 1e-10; eps < 2e-6; eps *= 10.0) {
+    for (double eps = 1e-10; eps < 2e-6 && !s_ok; eps *= 10.0) {
       ws.S.diagonal().array() += eps * base - res.jitter;
       res.jitter = eps * base;
-      ws.llt_s.compute(ws.S);
-      if (ws.llt_s.info() == Eigen::Success) break;
+      ws.Ls = ws.S;
+      s_ok = dense::chol(static_cast<int>(F), ws.Ls.data());
     }
-    if (ws.llt_s.info() != Eigen::Success) {
+    if (!s_ok) {
       res.code = StepCode::innovation_not_pd;
       return res;
     }
   }
-  // (U3)–(U5) in the gpf.m form.
-  ws.r = pi - ws.mh;
+  // (U3)–(U5) in the gpf.m form: wr = L⁻¹(π − m_h), B = L⁻¹C_xhᵀ, m_k = m_p + Bᵀwr,
+  // P_k = P_p − BᵀB.
+  const int Fi = static_cast<int>(F), Di = static_cast<int>(D);
+  for (int i = 0; i < Fi; ++i) ws.r(i) = pi(i) - ws.mh(i);
   ws.wr = ws.r;
-  ws.llt_s.matrixL().solveInPlace(ws.wr);
-  ws.B = ws.Cxh.transpose();
-  ws.llt_s.matrixL().solveInPlace(ws.B);
-  ws.mk = ws.mp;
-  ws.mk.noalias() += ws.B.transpose() * ws.wr;
-  ws.Pk = ws.Pp;
-  ws.Pk.noalias() -= ws.B.transpose() * ws.B;
+  dense::solve_lower(Fi, ws.Ls.data(), 1, ws.wr.data(), Fi);
+  for (int j = 0; j < Di; ++j)
+    for (int i = 0; i < Fi; ++i) ws.B(i, j) = ws.Cxh(j, i);
+  dense::solve_lower(Fi, ws.Ls.data(), Di, ws.B.data(), Fi);
+  dense::add_atx(Fi, Di, ws.B.data(), ws.wr.data(), ws.mp.data(), ws.mk.data());
+  dense::sub_ata(Fi, Di, ws.B.data(), ws.Pp.data(), ws.Pk.data());
   symmetrise(ws.Pk);
-  ws.llt_p.compute(ws.Pk);
-  if (ws.llt_p.info() != Eigen::Success || !ws.mk.allFinite()) {
+  ws.Lp = ws.Pk;
+  if (!dense::chol(Di, ws.Lp.data()) || !ws.mk.allFinite()) {
     res.code = StepCode::posterior_not_pd;
     return res;
   }
   constexpr double kLog2Pi = 1.8378770664093454836;
-  res.log_likelihood = -0.5 * ws.wr.squaredNorm() -
-                       ws.llt_s.matrixLLT().diagonal().array().log().sum() - 0.5 * F * kLog2Pi;
+  res.log_likelihood = -0.5 * dense::sumsq(Fi, ws.wr.data()) - dense::half_logdet(Fi, ws.Ls.data()) - 0.5 * F * kLog2Pi;
   m = ws.mk;
   P = ws.Pk;
   return res;
 }
 
-LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
+template <int D_, int F_>
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                           const Eigen::Ref<const Eigen::VectorXd>& m,
                           const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
                           Eigen::Ref<Eigen::MatrixXd> covs) {
@@ -155,5 +173,23 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
   }
   return res;
 }
+
+#define TANDEM_ADF_INSTANTIATE(D_, F_)                                                          \
+  template class GpAdfWorkspaceT<D_, F_>;                                                       \
+  template MomentStatus predict<D_, F_>(                                                        \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);                                                             \
+  template StepResult step<D_, F_>(                                                             \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
+      Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
+      const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
+  template LookaheadResult lookahead<D_, F_>(                                                   \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);
+TANDEM_ADF_INSTANTIATE(Eigen::Dynamic, Eigen::Dynamic)
+TANDEM_ADF_INSTANTIATE(7, 3)
+#undef TANDEM_ADF_INSTANTIATE
 
 }  // namespace tandem::filter

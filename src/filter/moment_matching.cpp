@@ -1,115 +1,240 @@
-// Exact moment matching (math-spec §5, §11). Contract and derivation notes: the header.
+// Exact moment matching (math-spec §5, §11). Contract and derivation notes: the header;
+// implementation notes and measurements: docs/filter-performance.md.
 #include "tandem/filter/moment_matching.hpp"
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <type_traits>
 
+#include "q_kernels.hpp"
+#include "small_dense.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/filter/worker_thread.hpp"
 
 namespace tandem::filter {
 
 using Eigen::Index;
 
-MomentWorkspace::MomentWorkspace(const gp::GpModel& m)
-    : Sig(m.d(), m.d()), nu(m.n(), m.d()), W(m.d(), m.n()), A(m.d(), m.d()), Ainv(m.d(), m.d()),
-      G(m.d(), m.d()), P(m.n(), m.d()), Q(m.n(), m.n()), q(m.n(), m.e()), Qbeta(m.n(), m.e()),
-      s(m.d()), t(m.d()), y(m.d()), wa(m.d()), wb(m.d()), h(m.d()), f(m.n()), g(m.n()),
-      Mc(m.e()), Vw(m.e(), m.e()), Cw(m.d(), m.e()), llt(m.d()), n_(m.n()), d_(m.d()), e_(m.e()) {}
+template <int D_, int E_>
+MomentWorkspaceT<D_, E_>::MomentWorkspaceT(const gp::GpModel& m, WorkerThread* w)
+    : worker(w), Sig(m.d(), m.d()), nu(m.n(), m.d()), A(m.d(), m.d()), Hm(m.d(), m.d()),
+      Mx(m.d(), m.d()), q(m.n(), m.e()), R(m.n(), m.e()), g(m.n()), wq(m.n()), s(m.d()), t(m.d()),
+      y(m.d()), Mc(m.e()), Vw(m.e(), m.e()), pair_val(m.e(), m.e()), pair_tr(m.e()),
+      pair_ok(m.e(), m.e()), Cw(m.d(), m.e()), pair0(m.n(), m.d()), pair1(m.n(), m.d()),
+      n_(m.n()), d_(m.d()), e_(m.e()) {
+  require(D_ == Eigen::Dynamic || D_ == m.d(),
+          "moment workspace: fixed input dimension " + std::to_string(D_) + " but the GP has D = " +
+              std::to_string(m.d()));
+  require(E_ == Eigen::Dynamic || E_ == m.e(),
+          "moment workspace: fixed output dimension " + std::to_string(E_) + " but the GP has E = " +
+              std::to_string(m.e()));
+  require(m.d() <= kernels::kMaxRuntimeD,
+          "moment workspace: at most " + std::to_string(kernels::kMaxRuntimeD) + " inputs are supported");
+}
 
 namespace {
 
 constexpr double kSupportFloor = 1e-12;  // §11.4
 
-// A = I + diag(s) Σ diag(s); factor it into ws.llt. Returns false when not PD.
-bool factor_scaled(MomentWorkspace& ws, const Eigen::VectorXd& s) {
-  const Index D = ws.Sig.rows();
-  for (Index j = 0; j < D; ++j)
-    for (Index i = 0; i < D; ++i) ws.A(i, j) = s(i) * ws.Sig(i, j) * s(j) + (i == j ? 1.0 : 0.0);
-  ws.llt.compute(ws.A);
-  return ws.llt.info() == Eigen::Success;
-}
-
-double log_det_llt(const MomentWorkspace& ws) {
-  return 2.0 * ws.llt.matrixLLT().diagonal().array().log().sum();
-}
-
-// (MM1) with unit amplitude into ws.g: q̂_i = |I+Λ^{-½}ΣΛ^{-½}|^{-½} exp(−½‖L⁻¹Λ^{-½}ν_i‖²).
-// Leaves ws.s = ℓ_a^{-1} and ws.llt = chol(I + Λ^{-½}ΣΛ^{-½}) for the C solve.
-bool mean_geometry(const gp::GpModel& model, MomentWorkspace& ws, int a) {
-  ws.s = (-model.hyper().log_ell.row(a).transpose().array()).exp();
-  if (!factor_scaled(ws, ws.s)) return false;
-  const double half_ld = 0.5 * log_det_llt(ws);
-  ws.W.noalias() = ws.s.asDiagonal() * ws.nu.transpose();
-  ws.llt.matrixL().solveInPlace(ws.W);
-  for (Index i = 0; i < ws.W.cols(); ++i) ws.g(i) = std::exp(-half_ld - 0.5 * ws.W.col(i).squaredNorm());
-  return true;
-}
-
-// (MM3) for output a with ws.q.col(a) set: C_a = Σ Λ^{-½}(I+Λ^{-½}ΣΛ^{-½})⁻¹Λ^{-½} Σ_i β_i q_i ν_i.
-void mean_and_cov(const gp::GpModel& model, MomentWorkspace& ws, int a) {
-  ws.f = model.beta().col(a).cwiseProduct(ws.q.col(a));
-  ws.Mc(a) = ws.f.sum();
-  ws.t.noalias() = ws.nu.transpose() * ws.f;
-  ws.y = ws.s.cwiseProduct(ws.t);
-  ws.llt.solveInPlace(ws.y);
-  ws.y.array() *= ws.s.array();
-  ws.Cw.col(a).noalias() = ws.Sig * ws.y;
-}
-
-// (MM4') into ws.Q for the pair (a, b), with the extra log-amplitude `log_amp` added to every
-// exponent. T = Λ_a⁻¹+Λ_b⁻¹, B = I + T^½ΣT^½ = LLᵀ, w_a = Λ_a⁻¹T^{-½}, w_b = Λ_b⁻¹T^{-½},
-// h = (Λ_a+Λ_b)⁻¹ (diagonal). Exponent_ij = f_i + g_j + ν_iᵀ G ν_j ≤ 0 with
-//   f_i = −½(ν_iᵀhν_i + ‖L⁻¹w_aν_i‖²), g_j = −½(ν_jᵀhν_j + ‖L⁻¹w_bν_j‖²), G = h − w_a B⁻¹ w_b,
-// i.e. −½ r_ijᵀ(Λ_a+Λ_b)⁻¹r_ij − ½ d_ijᵀ(C_ab+Σ)⁻¹d_ij expanded; prefactor |B|^{-½}.
-bool pair_q(const gp::GpModel& model, MomentWorkspace& ws, int a, int b, double log_amp) {
-  const auto& le = model.hyper().log_ell;
-  const Index D = ws.Sig.rows();
-  ws.wa = (-2.0 * le.row(a).transpose().array()).exp();  // Λ_a⁻¹
-  ws.wb = (-2.0 * le.row(b).transpose().array()).exp();  // Λ_b⁻¹
-  ws.t = (ws.wa + ws.wb).cwiseSqrt();                    // T^½
-  ws.h = ws.wa.cwiseProduct(ws.wb).cwiseQuotient(ws.wa + ws.wb);
-  ws.wa.array() /= ws.t.array();
-  ws.wb.array() /= ws.t.array();
-  if (!factor_scaled(ws, ws.t)) return false;
-  const double lp = log_amp - 0.5 * log_det_llt(ws);
-  ws.Ainv.setIdentity();
-  ws.llt.solveInPlace(ws.Ainv);
-  for (Index c = 0; c < D; ++c)
-    for (Index r = 0; r < D; ++r) ws.G(r, c) = (r == c ? ws.h(r) : 0.0) - ws.wa(r) * ws.Ainv(r, c) * ws.wb(c);
-
-  const Index N = ws.nu.rows();
-  ws.W.noalias() = ws.wa.asDiagonal() * ws.nu.transpose();
-  ws.llt.matrixL().solveInPlace(ws.W);
-  for (Index i = 0; i < N; ++i)
-    ws.f(i) = -0.5 * (ws.nu.row(i).array().square() * ws.h.transpose().array()).sum() -
-              0.5 * ws.W.col(i).squaredNorm();
-  if (a == b) {
-    ws.g = ws.f;
+// Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D (and for a
+// compile-time D_), else KD = 0 (runtime loops). The same D always reaches the same KD.
+template <int D_, typename Fn>
+void with_kd(int D, Fn&& fn) {
+  if constexpr (D_ != Eigen::Dynamic) {
+    if constexpr (D_ >= 1 && D_ <= 8) {
+      fn(std::integral_constant<int, D_>{});
+    } else {
+      fn(std::integral_constant<int, 0>{});
+    }
   } else {
-    ws.W.noalias() = ws.wb.asDiagonal() * ws.nu.transpose();
-    ws.llt.matrixL().solveInPlace(ws.W);
-    for (Index j = 0; j < N; ++j)
-      ws.g(j) = -0.5 * (ws.nu.row(j).array().square() * ws.h.transpose().array()).sum() -
-                0.5 * ws.W.col(j).squaredNorm();
+    switch (D) {
+      case 1: fn(std::integral_constant<int, 1>{}); break;
+      case 2: fn(std::integral_constant<int, 2>{}); break;
+      case 3: fn(std::integral_constant<int, 3>{}); break;
+      case 4: fn(std::integral_constant<int, 4>{}); break;
+      case 5: fn(std::integral_constant<int, 5>{}); break;
+      case 6: fn(std::integral_constant<int, 6>{}); break;
+      case 7: fn(std::integral_constant<int, 7>{}); break;
+      case 8: fn(std::integral_constant<int, 8>{}); break;
+      default: fn(std::integral_constant<int, 0>{}); break;
+    }
   }
-  ws.P.noalias() = ws.nu * ws.G;
-  ws.Q.noalias() = ws.P * ws.nu.transpose();
-  ws.Q.colwise() += ws.f;
-  ws.Q.rowwise() += ws.g.transpose();
-  ws.Q.array() = (ws.Q.array().min(0.0) + lp).exp();
+}
+
+// A = I + diag(s) Σ diag(s) into `out` (D×D), factored in place. False when not PD.
+template <typename Mat, typename Vec>
+bool factor_scaled(const Mat& Sig, const Vec& s, Mat& out) {
+  const int D = static_cast<int>(Sig.rows());
+  dense::scaled_plus_identity(D, Sig.data(), s.data(), out.data());
+  return dense::chol(D, out.data());
+}
+
+// (MM1) with unit amplitude into ws.g: q̂_i = |I+Λ^{-½}ΣΛ^{-½}|^{-½} exp(−½ ν_iᵀ(Σ+Λ_a)⁻¹ν_i),
+// and ws.Hm = (Σ+Λ_a)⁻¹ = Λ^{-½}(I+Λ^{-½}ΣΛ^{-½})⁻¹Λ^{-½} for the C part.
+template <int D_, int E_>
+bool mean_geometry(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a) {
+  const int D = model.d(), N = model.n();
+  for (int d = 0; d < D; ++d) ws.s(d) = std::exp(-model.hyper().log_ell(a, d));
+  if (!factor_scaled(ws.Sig, ws.s, ws.A)) return false;
+  const double half_ld = dense::half_logdet(D, ws.A.data());
+  dense::inverse(D, ws.A.data(), ws.Mx.data(), ws.Hm.data());
+  for (int j = 0; j < D; ++j)
+    for (int i = 0; i < D; ++i) ws.Hm(i, j) *= ws.s(i) * ws.s(j);
+  with_kd<D_>(D, [&](auto kd) {
+    kernels::quad_rows<decltype(kd)::value>(N, D, ws.nu.data(), ws.Hm.data(), -0.5, -half_ld, ws.g.data());
+  });
+  simd::exp_array(ws.g.data(), ws.g.data(), N);
   return true;
+}
+
+// (MM2)–(MM3) for output a with ws.q.col(a) set: C_a = Σ (Σ+Λ_a)⁻¹ Σ_i β_i q_i ν_i.
+template <int D_, int E_>
+void mean_and_cov(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a) {
+  const int D = model.d(), N = model.n();
+  const double* beta = model.beta().col(a).data();
+  const double* qa = ws.q.col(a).data();
+  double sum = 0.0;
+  for (int i = 0; i < N; ++i) {
+    ws.wq(i) = beta[i] * qa[i];
+    sum += ws.wq(i);
+  }
+  ws.Mc(a) = sum;
+  for (int d = 0; d < D; ++d) ws.t(d) = kernels::dot(N, 0, ws.nu.col(d).data(), ws.wq.data());
+  dense::gemv(D, D, ws.Hm.data(), ws.t.data(), ws.y.data());
+  dense::gemv(D, D, ws.Sig.data(), ws.y.data(), ws.Cw.col(a).data());
+}
+
+// Geometry of the pair (a, b) into the scratch sc, with the log-amplitude `log_amp` added to
+// every exponent (split as half into f and half into g). T = Λ_a⁻¹+Λ_b⁻¹, B = I + T^½ΣT^½,
+// w_a = Λ_a⁻¹T^{-½}, w_b = Λ_b⁻¹T^{-½}, h = (Λ_a+Λ_b)⁻¹ (diagonal). Exponent_ij =
+// f_i + g_j + ν_iᵀ G ν_j ≤ log-prefactor, with G = h − w_a B⁻¹ w_b,
+//   f_i = −½ ν_iᵀ(h + w_a B⁻¹ w_a)ν_i + lp/2,  g_j = −½ ν_jᵀ(h + w_b B⁻¹ w_b)ν_j + lp/2,
+// i.e. −½ r_ijᵀ(Λ_a+Λ_b)⁻¹r_ij − ½ d_ijᵀ(C_ab+Σ)⁻¹d_ij of (MM4') expanded; lp = log_amp −
+// ½log|B|. Returns lp, or NaN when B is not PD.
+template <int KD, int D_, int E_>
+double pair_geometry(const gp::GpModel& model, const MomentWorkspaceT<D_, E_>& ws, PairScratchT<D_>& sc,
+                     int a, int b, double log_amp) {
+  const auto& le = model.hyper().log_ell;
+  const int D = model.d(), N = model.n();
+  for (int d = 0; d < D; ++d) {
+    const double la = std::exp(-2.0 * le(a, d)), lb = std::exp(-2.0 * le(b, d));  // Λ⁻¹
+    const double T = la + lb, st = std::sqrt(T);
+    sc.t(d) = st;
+    sc.h(d) = la * lb / T;
+    sc.wa(d) = la / st;
+    sc.wb(d) = lb / st;
+  }
+  if (!factor_scaled(ws.Sig, sc.t, sc.B)) return std::numeric_limits<double>::quiet_NaN();
+  const double lp = log_amp - dense::half_logdet(D, sc.B.data());
+  dense::inverse(D, sc.B.data(), sc.G.data(), sc.Binv.data());
+  dense::pair_forms(D, sc.h.data(), sc.wa.data(), sc.wb.data(), sc.Binv.data(), sc.G.data(), sc.Ha.data(),
+                    sc.Hb.data());
+  kernels::quad_rows<KD>(N, D, ws.nu.data(), sc.Ha.data(), -0.5, 0.5 * lp, sc.f.data());
+  if (a != b) kernels::quad_rows<KD>(N, D, ws.nu.data(), sc.Hb.data(), -0.5, 0.5 * lp, sc.g.data());
+  kernels::times_small<KD>(N, D, ws.nu.data(), sc.G.data(), sc.P.data());
+  return lp;
+}
+
+// β_aᵀQ^{ab}β_b (and tr(K̃_a⁻¹Q^{aa}) when a = b) into ws.pair_val / ws.pair_tr.
+template <int D_, int E_>
+void compute_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, PairScratchT<D_>& sc, int a,
+                  int b) {
+  const int D = model.d(), N = model.n();
+  with_kd<D_>(D, [&](auto kd) {
+    constexpr int KD = decltype(kd)::value;
+    const double log_amp = 2.0 * (model.hyper().log_sf(a) + model.hyper().log_sf(b));
+    const double lp = pair_geometry<KD>(model, ws, sc, a, b, log_amp);
+    if (std::isnan(lp)) {
+      ws.pair_ok(a, b) = 0;
+      return;
+    }
+    ws.pair_ok(a, b) = 1;
+    const double* nu = ws.nu.data();
+    if (a != b) {
+      ws.pair_val(a, b) = kernels::offdiag<KD>(N, D, nu, sc.P.data(), sc.f.data(), sc.g.data(), lp,
+                                               model.beta().col(a).data(), model.beta().col(b).data());
+    } else {
+      kernels::diag<KD>(N, D, nu, sc.P.data(), sc.f.data(), lp, model.beta().col(a).data(),
+                        model.inv_gram(a).data(), &ws.pair_val(a, a), &ws.pair_tr(a));
+    }
+  });
+}
+
+// Which thread computes pair (a, b): a fixed split by estimated cost (the calling thread also
+// does the mean part). Depends only on (N, D, E), so results never depend on threading.
+inline bool pair_on_worker(int a, int b, int E) {
+  // Off-diagonal pairs (cost N²) alternate by their index; diagonal ones (N²/2) go to the
+  // calling thread, which also does the mean part, only for every other a.
+  if (a == b) return a % 2 == 1;
+  const int idx = a * E - a * (a + 1) / 2 + (b - a - 1);  // 0 … E(E−1)/2 − 1
+  return idx % 2 == 0;
+}
+
+template <int D_, int E_>
+struct PairJob {
+  const gp::GpModel* model;
+  MomentWorkspaceT<D_, E_>* ws;
+  bool on_worker;
+  static void run(void* p) {
+    auto* job = static_cast<PairJob*>(p);
+    const int E = job->model->e();
+    auto& sc = job->on_worker ? job->ws->pair1 : job->ws->pair0;
+    for (int a = 0; a < E; ++a)
+      for (int b = a; b < E; ++b)
+        if (pair_on_worker(a, b, E) == job->on_worker) compute_pair(*job->model, *job->ws, sc, a, b);
+  }
+};
+
+// Shared length-scales: one symmetric unit-amplitude Q̂; R(i, b) = Σ_{j>i} Q̂_ij β_b,j,
+// pair_tr(a) = tr(K̃_a⁻¹Q̂) and pair_val(a, b) = β_aᵀQ̂β_b from the j ≥ i half.
+template <int D_, int E_>
+bool shared_pairs(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws) {
+  const int D = model.d(), N = model.n(), E = model.e();
+  auto& sc = ws.pair0;
+  const auto& beta = model.beta();
+  bool ok = true;
+  with_kd<D_>(D, [&](auto kd) {
+    constexpr int KD = decltype(kd)::value;
+    const double lp = pair_geometry<KD>(model, ws, sc, 0, 0, 0.0);
+    if (std::isnan(lp)) {
+      ok = false;
+      return;
+    }
+    ws.pair_tr.setZero();
+    ws.g.setZero();  // diagonal Q̂_ii
+    for (int i = 0; i < N; ++i) {
+      kernels::sym_row<KD>(N, D, ws.nu.data(), sc.P.data(), sc.f.data(), lp, i, sc.qrow.data());
+      const double qii = sc.qrow(i);
+      ws.g(i) = qii;
+      for (int b = 0; b < E; ++b) ws.R(i, b) = kernels::dot(N, i + 1, sc.qrow.data(), beta.col(b).data());
+      for (int a = 0; a < E; ++a) {
+        const double* iKi = model.inv_gram(a).data() + static_cast<Index>(i) * N;
+        ws.pair_tr(a) += iKi[i] * qii + 2.0 * kernels::dot(N, i + 1, sc.qrow.data(), iKi);
+      }
+    }
+    for (int a = 0; a < E; ++a)
+      for (int b = a; b < E; ++b) {
+        double v = 0.0;
+        for (int i = 0; i < N; ++i)
+          v += ws.g(i) * beta(i, a) * beta(i, b) + beta(i, a) * ws.R(i, b) + beta(i, b) * ws.R(i, a);
+        ws.pair_val(a, b) = v;
+      }
+  });
+  return ok;
 }
 
 }  // namespace
 
-MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
+template <int D_, int E_>
+MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& mu,
                      const Eigen::Ref<const Eigen::MatrixXd>& Sigma, bool with_noise,
                      Eigen::Ref<Eigen::VectorXd> M, Eigen::Ref<Eigen::MatrixXd> V,
                      Eigen::Ref<Eigen::MatrixXd> C) {
   // Boundary checks without building strings on the success path (no allocation).
   if (!ws.fits(model)) throw Error("moments: workspace was built for a model of other dimensions");
-  const int D = model.d(), E = model.e();
+  const int D = model.d(), E = model.e(), N = model.n();
   if (mu.size() != D || Sigma.rows() != D || Sigma.cols() != D)
     throw Error("moments: mu must have D entries and Sigma must be D×D");
   if (M.size() != E || V.rows() != E || V.cols() != E || C.rows() != D || C.cols() != E)
@@ -120,63 +245,68 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
     st.code = MomentCode::non_finite_input;
     return st;
   }
-  ws.Sig = Sigma;
   for (int j = 0; j < D; ++j)
-    for (int i = 0; i < j; ++i) ws.Sig(i, j) = ws.Sig(j, i) = 0.5 * (ws.Sig(i, j) + ws.Sig(j, i));
-  ws.nu = model.inputs();
-  ws.nu.rowwise() -= mu.transpose();
+    for (int i = 0; i < D; ++i) ws.Sig(i, j) = i == j ? Sigma(i, i) : 0.5 * (Sigma(i, j) + Sigma(j, i));
+  const auto& X = model.inputs();
+  for (int d = 0; d < D; ++d)
+    for (int i = 0; i < N; ++i) ws.nu(i, d) = X(i, d) - mu(d);
 
   const bool shared = ws.use_shared_geometry && model.shared_length_scales();
-  const auto& beta = model.beta();
+
+  // The general covariance pairs start on the worker first; they need only Σ and ν.
+  PairJob<D_, E_> worker_job{&model, &ws, true};
+  const bool threaded = !shared && ws.worker != nullptr && E > 1;
+  if (threaded) ws.worker->post(&PairJob<D_, E_>::run, &worker_job);
 
   // ---- (MM1)–(MM3) ----
-  for (int a = 0; a < E; ++a) {
+  bool mean_ok = true;
+  for (int a = 0; a < E && mean_ok; ++a) {
     if ((a == 0 || !shared) && !mean_geometry(model, ws, a)) {
-      st.code = MomentCode::input_not_psd;
-      return st;
+      mean_ok = false;
+      break;
     }
-    if (ws.g.maxCoeff() < kSupportFloor) ++st.out_of_support;
-    ws.q.col(a) = model.signal_var(a) * ws.g;
+    double gmax = 0.0;
+    for (int i = 0; i < N; ++i) gmax = std::max(gmax, ws.g(i));
+    if (gmax < kSupportFloor) ++st.out_of_support;
+    const double sa = model.signal_var(a);
+    for (int i = 0; i < N; ++i) ws.q(i, a) = sa * ws.g(i);
     mean_and_cov(model, ws, a);
   }
 
   // ---- (MM4')–(MM6) ----
-  auto finish_diag = [&](int a, double trace_iKQ) {
-    double ev = model.signal_var(a) - trace_iKQ;  // E_x[var_a(x)]
+  bool pairs_ok = true;
+  if (shared) {
+    pairs_ok = mean_ok && shared_pairs(model, ws);
+    if (pairs_ok)
+      for (int a = 0; a < E; ++a) {
+        const double sa = model.signal_var(a);
+        ws.pair_tr(a) *= sa * sa;
+        for (int b = a; b < E; ++b) ws.pair_val(a, b) *= sa * model.signal_var(b);
+      }
+  } else {
+    PairJob<D_, E_> own{&model, &ws, false};
+    if (!threaded) {
+      for (int a = 0; a < E; ++a)
+        for (int b = a; b < E; ++b) compute_pair(model, ws, ws.pair0, a, b);
+    } else {
+      PairJob<D_, E_>::run(&own);
+      ws.worker->wait();
+    }
+    for (int a = 0; a < E; ++a)
+      for (int b = a; b < E; ++b) pairs_ok = pairs_ok && ws.pair_ok(a, b) == 1;
+  }
+  if (!mean_ok || !pairs_ok) {
+    st.code = MomentCode::input_not_psd;
+    return st;
+  }
+  dense::centre_pairs(E, ws.pair_val.data(), ws.Mc.data(), ws.Vw.data());
+  for (int a = 0; a < E; ++a) {
+    double ev = model.signal_var(a) - ws.pair_tr(a);  // E_x[var_a(x)]
     if (ev < 0.0) {
       ev = 0.0;
       ++st.clamped_variances;
     }
     ws.Vw(a, a) += ev + (with_noise ? model.noise_var(a) : 0.0);
-  };
-  if (shared) {
-    if (!pair_q(model, ws, 0, 0, 0.0)) {  // unit-amplitude Q̂, shared by all pairs
-      st.code = MomentCode::input_not_psd;
-      return st;
-    }
-    for (int b = 0; b < E; ++b) ws.Qbeta.col(b).noalias() = ws.Q * beta.col(b);
-    for (int a = 0; a < E; ++a) {
-      const double sa = model.signal_var(a);
-      for (int b = a; b < E; ++b) {
-        ws.Vw(a, b) = sa * model.signal_var(b) * beta.col(a).dot(ws.Qbeta.col(b)) - ws.Mc(a) * ws.Mc(b);
-        ws.Vw(b, a) = ws.Vw(a, b);
-      }
-      finish_diag(a, sa * sa * (model.inv_gram(a).array() * ws.Q.array()).sum());
-    }
-  } else {
-    for (int a = 0; a < E; ++a) {
-      for (int b = a; b < E; ++b) {
-        const double log_amp = 2.0 * (model.hyper().log_sf(a) + model.hyper().log_sf(b));
-        if (!pair_q(model, ws, a, b, log_amp)) {
-          st.code = MomentCode::input_not_psd;
-          return st;
-        }
-        ws.f.noalias() = ws.Q * beta.col(b);
-        ws.Vw(a, b) = beta.col(a).dot(ws.f) - ws.Mc(a) * ws.Mc(b);
-        ws.Vw(b, a) = ws.Vw(a, b);
-        if (a == b) finish_diag(a, (model.inv_gram(a).array() * ws.Q.array()).sum());
-      }
-    }
   }
 
   M = model.mean() + ws.Mc;
@@ -184,5 +314,16 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
   C = ws.Cw;
   return st;
 }
+
+#define TANDEM_MM_INSTANTIATE(D_, E_)                                                          \
+  template class MomentWorkspaceT<D_, E_>;                                                     \
+  template MomentStatus moments<D_, E_>(                                                       \
+      const gp::GpModel&, MomentWorkspaceT<D_, E_>&, const Eigen::Ref<const Eigen::VectorXd>&, \
+      const Eigen::Ref<const Eigen::MatrixXd>&, bool, Eigen::Ref<Eigen::VectorXd>,             \
+      Eigen::Ref<Eigen::MatrixXd>, Eigen::Ref<Eigen::MatrixXd>);
+TANDEM_MM_INSTANTIATE(Eigen::Dynamic, Eigen::Dynamic)
+TANDEM_MM_INSTANTIATE(7, 7)
+TANDEM_MM_INSTANTIATE(7, 3)
+#undef TANDEM_MM_INSTANTIATE
 
 }  // namespace tandem::filter

@@ -6,6 +6,7 @@
 // a thread-local counter sees every heap allocation made while a CountScope is alive.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstddef>
 #include <cstdlib>
@@ -22,8 +23,12 @@ void* __libc_memalign(std::size_t, std::size_t);
 namespace {
 thread_local std::size_t g_allocs = 0;
 thread_local bool g_counting = false;
+// Process-wide counter (every thread, e.g. the filter's worker thread) while g_all_counting.
+std::atomic<std::size_t> g_all_allocs{0};
+std::atomic<bool> g_all_counting{false};
 inline void note() {
   if (g_counting) ++g_allocs;
+  if (g_all_counting.load(std::memory_order_relaxed)) g_all_allocs.fetch_add(1, std::memory_order_relaxed);
 }
 void* aligned(std::size_t n, std::size_t al) {
   note();
@@ -103,6 +108,17 @@ class CountScope {
   }
   ~CountScope() { g_counting = false; }
   std::size_t count() const { return g_allocs; }
+};
+
+/// Counts the heap allocations of all threads while alive.
+class CountAllScope {
+ public:
+  CountAllScope() {
+    g_all_allocs = 0;
+    g_all_counting = true;
+  }
+  ~CountAllScope() { g_all_counting = false; }
+  std::size_t count() const { return g_all_allocs.load(); }
 };
 
 // Lets pointers escape so that -O2 cannot remove a malloc/free or new/delete pair.
@@ -207,14 +223,17 @@ TEST(NoAllocation, MomentsScalarInputAndOutput) {
   EXPECT_EQ(count_moment_allocations(g, true, true), 0u);
 }
 
-// 10⁴ filter steps (D = 7, F = 3, delta targets) and 10³ five-step look-aheads: no allocation.
-TEST(NoAllocation, GpAdfStepAndLookahead) {
+// 10⁴ filter steps (D = 7, F = 3, delta targets) and 10³ five-step look-aheads: no allocation,
+// for the dynamic and the fixed-size <7,3> workspace, with and without the worker thread (whose
+// allocations the process-wide counter sees).
+template <int D_, int F_>
+void step_and_lookahead_allocate_nothing(int threads) {
   using namespace tandem::filter;
   const int D = 7, F = 3;
   auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 11));
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 12));
   const GpAdfModel model(f, h);
-  GpAdfWorkspace ws(model);
+  GpAdfWorkspaceT<D_, F_> ws(model, threads);
   std::mt19937_64 rng(13);
   const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
   const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
@@ -226,8 +245,9 @@ TEST(NoAllocation, GpAdfStepAndLookahead) {
   EXPECT_TRUE(step(model, ws, m, P, obs.col(0), Spi).ok());  // warm-up
   EXPECT_TRUE(lookahead(model, ws, m, P, means, covs).ok());
   int not_ok = 0;
-  std::size_t n_step = 0, n_look = 0;
+  std::size_t n_step = 0, n_look = 0, n_all = 0;
   {
+    CountAllScope all;
     CountScope c;
     for (int k = 0; k < 10000; ++k) {
       if (k % 100 == 0) {  // restart from the prior now and then so the belief stays varied
@@ -237,6 +257,7 @@ TEST(NoAllocation, GpAdfStepAndLookahead) {
       if (!step(model, ws, m, P, obs.col(k % 16), Spi).ok()) ++not_ok;
     }
     n_step = c.count();
+    n_all = all.count();
   }
   {
     CountScope c;
@@ -247,5 +268,25 @@ TEST(NoAllocation, GpAdfStepAndLookahead) {
   EXPECT_EQ(not_ok, 0);
   EXPECT_EQ(n_step, 0u);
   EXPECT_EQ(n_look, 0u);
+  EXPECT_EQ(n_all, 0u);
   EXPECT_TRUE(m.allFinite() && P.allFinite() && means.allFinite() && covs.allFinite());
+}
+
+TEST(NoAllocation, GpAdfStepAndLookahead) { step_and_lookahead_allocate_nothing<Eigen::Dynamic, Eigen::Dynamic>(1); }
+TEST(NoAllocation, GpAdfStepAndLookaheadFixedSize) { step_and_lookahead_allocate_nothing<7, 3>(1); }
+TEST(NoAllocation, GpAdfStepAndLookaheadWorkerThread) { step_and_lookahead_allocate_nothing<Eigen::Dynamic, Eigen::Dynamic>(2); }
+TEST(NoAllocation, GpAdfStepAndLookaheadFixedSizeWorkerThread) { step_and_lookahead_allocate_nothing<7, 3>(2); }
+
+// The process-wide counter sees an allocation made on another thread.
+TEST(AllocationCounter, SeesAnotherThreadsAllocation) {
+  tandem::filter::WorkerThread w;
+  std::size_t n = 0;
+  {
+    CountAllScope all;
+    w.post([](void*) { sink = new int(4); }, nullptr);
+    w.wait();
+    n = all.count();
+  }
+  delete static_cast<int*>(sink);
+  EXPECT_GE(n, 1u);
 }

@@ -16,12 +16,12 @@
 /// Cost per step (§12): one MM of f (N_f, D, E = D) and one of h (N_h, D, E = F), plus
 /// F³/3 + 3DF² + D²F for the Kalman part and D³/3 for the PD check of P_k.
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <limits>
 #include <memory>
 
 #include "tandem/filter/moment_matching.hpp"
+#include "tandem/filter/worker_thread.hpp"
 #include "tandem/gp/gp_model.hpp"
 
 namespace tandem::filter {
@@ -63,18 +63,42 @@ class GpAdfModel {
 ///    P_{k−1} + Cf for delta targets and Cf for absolute targets;
 ///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π
 ///    (F×F, including the jitter actually used) and Cov[ξ_k, π_k] (D×F).
-class GpAdfWorkspace {
+///
+/// D_ and F_ fix the state and observation dimensions at compile time (`GpAdfWorkspace` is the
+/// dynamic one; `GpAdfWorkspaceT<7, 3>` the YuMi default). Both run the same code and give
+/// bit-identical results.
+template <int D_ = Eigen::Dynamic, int F_ = Eigen::Dynamic>
+class GpAdfWorkspaceT {
  public:
-  explicit GpAdfWorkspace(const GpAdfModel& model);
+  using VecD = Eigen::Matrix<double, D_, 1>;
+  using VecF = Eigen::Matrix<double, F_, 1>;
+  using MatDD = Eigen::Matrix<double, D_, D_>;
+  using MatFF = Eigen::Matrix<double, F_, F_>;
+
+  /// @param threads 1 (default): everything on the calling thread; 2: a persistent worker
+  ///                thread, created here, computes about half of the output pairs of each
+  ///                moment-matching call (results identical to threads = 1).
+  /// @throws tandem::Error if a fixed D_ or F_ differs from the model's, or threads ∉ {1, 2}.
+  explicit GpAdfWorkspaceT(const GpAdfModel& model, int threads = 1);
   /// True when this workspace was sized for a model of the same dimensions.
   bool fits(const GpAdfModel& model) const;
+  int threads() const { return worker_ ? 2 : 1; }
 
-  MomentWorkspace wf, wh;  ///< moment-matching workspaces of f and h
-  Eigen::VectorXd Mf, mp, mh, r, wr, mk;
-  Eigen::MatrixXd Vf, Cf, Pp, Sh, Cxh, S, B, Pk;
-  Eigen::LLT<Eigen::MatrixXd> llt_s;  ///< F×F factor of S
-  Eigen::LLT<Eigen::MatrixXd> llt_p;  ///< D×D factor of P_k (PD check)
+ private:
+  std::unique_ptr<WorkerThread> worker_;  // before wf, wh (they keep a pointer to it)
+
+ public:
+  MomentWorkspaceT<D_, D_> wf;  ///< moment-matching workspace of f
+  MomentWorkspaceT<D_, F_> wh;  ///< moment-matching workspace of h
+  VecD Mf, mp, mk;
+  VecF mh, r, wr;
+  MatDD Vf, Cf, Pp, Pk, Lp;
+  MatFF Sh, S, Ls;
+  Eigen::Matrix<double, D_, F_> Cxh;
+  Eigen::Matrix<double, F_, D_> B;
 };
+
+using GpAdfWorkspace = GpAdfWorkspaceT<>;
 
 /// Outcome of `step()`.
 enum class StepCode {
@@ -108,7 +132,8 @@ struct StepResult {
 /// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
 /// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
 /// @throws tandem::Error on wrong dimensions.
-MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
+template <int D_, int F_>
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& m,
                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
                      Eigen::Ref<Eigen::MatrixXd> P_p);
@@ -124,7 +149,8 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
 /// @param Sigma_pi  its extra uncertainty Σ_π^k, F×F PSD (zero allowed).
 /// @return diagnostics; unless ok, m and P are unchanged (no throw, no abort).
 /// @throws tandem::Error on wrong dimensions only. Allocation-free.
-StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
+template <int D_, int F_>
+StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
                 Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
 
@@ -140,9 +166,29 @@ struct LookaheadResult {
 /// receive the belief after j+1 predictions. Stops at the first failing prediction; columns
 /// from there on are untouched. Allocation-free. Cost: k MMs of f.
 /// @throws tandem::Error on wrong dimensions.
-LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
+template <int D_, int F_>
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                           const Eigen::Ref<const Eigen::VectorXd>& m,
                           const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
                           Eigen::Ref<Eigen::MatrixXd> covs);
+
+// Instantiated in src/filter/gp_adf.cpp for (Dynamic, Dynamic) and (7, 3).
+#define TANDEM_ADF_EXTERN(D_, F_)                                                               \
+  extern template class GpAdfWorkspaceT<D_, F_>;                                                \
+  extern template MomentStatus predict<D_, F_>(                                                 \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);                                                             \
+  extern template StepResult step<D_, F_>(                                                      \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
+      Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
+      const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
+  extern template LookaheadResult lookahead<D_, F_>(                                            \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);
+TANDEM_ADF_EXTERN(Eigen::Dynamic, Eigen::Dynamic)
+TANDEM_ADF_EXTERN(7, 3)
+#undef TANDEM_ADF_EXTERN
 
 }  // namespace tandem::filter

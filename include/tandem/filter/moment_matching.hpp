@@ -10,8 +10,7 @@
 ///
 /// Design (STYLE.md §2.1): the GpModel is the immutable Model; a MomentWorkspace built from it
 /// is the Data and owns every buffer. `moments()` performs no heap allocation (proved by
-/// test/filter/test_no_alloc.cpp) as long as D·N ≤ 16384, the size up to which Eigen keeps its
-/// product blocking buffers on the stack (EIGEN_STACK_ALLOCATION_LIMIT).
+/// test/filter/test_no_alloc.cpp), also when a worker thread takes part.
 ///
 /// Numerics (math-spec §11.2–§11.4):
 ///  - Σ is symmetrised into the workspace and never inverted; it may be singular (Σ = 0 gives
@@ -24,11 +23,16 @@
 ///  - An output whose max_i q_{a,i}/α_a² < 1e-12 is flagged out of support (§11.4): there
 ///    M_a → m0_a, V_aa → α_a² (+σ_n²), C_{:,a} → 0, so a filter update through it is void.
 ///
-/// Cost per call (§12): E·(D³/3 + N·D² + 5N·D) for M and C; per output pair a ≤ b,
-/// 2N²D + N²·(exp + 4) + 2N·D² + O(D³) for V, plus 2N² for the trace when a = b. With shared
-/// length-scales the N×N geometry is built once and each pair costs only 2N² (β_aᵀ Q β_b).
+/// Implementation (docs/filter-performance.md): the exponent of (MM4') is written
+/// f_i + g_j + ν_iᵀ G ν_j (rank D); each entry of Q^{ab} is formed, exponentiated by a
+/// vectorised exp exact to double precision (AVX-512 / AVX2, portable fallback) and reduced into
+/// β_aᵀQβ_b and tr(K̃_a⁻¹Q) in the same pass, row by row, without storing Q. For a = b only
+/// j ≥ i is computed (Q^{aa} is symmetric).
+///
+/// Cost per call (§12): E·(D³/3 + 2N·D²) for M and C; per output pair a < b,
+/// N²·(D + exp + 2) + 3N·D² + O(D³) for V, half the N² part when a = b (plus N² for the
+/// trace). With shared length-scales one symmetric Q̂ serves all pairs: N²/2·(D + exp + 2E).
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "tandem/gp/gp_model.hpp"
@@ -57,13 +61,48 @@ struct MomentStatus {
   bool any_out_of_support() const { return out_of_support > 0; }
 };
 
+class WorkerThread;
+
+/// Per-pair scratch of the covariance part; one per thread that works on pairs.
+template <int D_ = Eigen::Dynamic>
+struct PairScratchT {
+  using MatDD = Eigen::Matrix<double, D_, D_>;
+  using VecD = Eigen::Matrix<double, D_, 1>;
+  explicit PairScratchT(int n, int d)
+      : P(n, d), f(n), g(n), qrow(n), B(d, d), Binv(d, d), G(d, d), Ha(d, d), Hb(d, d), t(d),
+        wa(d), wb(d), h(d) {}
+  Eigen::Matrix<double, Eigen::Dynamic, D_> P;  ///< N×D, ν G
+  Eigen::VectorXd f, g;  ///< N: per-point parts of the (MM4') exponent (half log-prefactor in)
+  Eigen::VectorXd qrow;  ///< N: one row of Q̂ (shared path)
+  MatDD B, Binv, G, Ha, Hb;  ///< chol(I + T^½ΣT^½), its inverse, cross and per-point forms
+  VecD t, wa, wb, h;
+};
+
 /// Every buffer `moments()` needs, sized once from a model of dimensions (N, D, E).
 /// A workspace may be reused with any model of the same (N, D, E); it holds no model data
-/// between calls (no hidden cache). Memory: N² + O(N·(D+E) + D²) doubles.
-class MomentWorkspace {
+/// between calls (no hidden cache). Memory: O(N·(D+E) + E² + D²) doubles (the N×N matrices
+/// Q^{ab} are never stored: each is reduced as it is computed).
+///
+/// D_ and E_ fix the input and output dimensions at compile time (Eigen::Dynamic: taken from
+/// the model); `MomentWorkspace` is the dynamic one, `MomentWorkspaceT<7, 7>` and
+/// `MomentWorkspaceT<7, 3>` the YuMi filter's f and h. All are instantiated in libtandem; the
+/// results of a fixed and the dynamic workspace are identical (test/filter/test_fixed_size.cpp).
+template <int D_ = Eigen::Dynamic, int E_ = Eigen::Dynamic>
+class MomentWorkspaceT {
  public:
+  static constexpr int kD = D_, kE = E_;
+  using MatDD = Eigen::Matrix<double, D_, D_>;
+  using VecD = Eigen::Matrix<double, D_, 1>;
+  using VecE = Eigen::Matrix<double, E_, 1>;
+  using MatEE = Eigen::Matrix<double, E_, E_>;
+  using MatDE = Eigen::Matrix<double, D_, E_>;
+
   /// Allocates for model.n() training points, model.d() inputs and model.e() outputs.
-  explicit MomentWorkspace(const gp::GpModel& model);
+  /// @param worker  optional second thread (not owned; must outlive the workspace) on which
+  ///                about half of the output pairs of (MM4')–(MM6) are computed. The split is
+  ///                fixed, so the results do not depend on whether a worker is given.
+  /// @throws tandem::Error if a fixed D_ or E_ differs from the model's.
+  explicit MomentWorkspaceT(const gp::GpModel& model, WorkerThread* worker = nullptr);
 
   /// True when this workspace was sized for a model with the dimensions of `model`.
   bool fits(const gp::GpModel& model) const {
@@ -75,28 +114,30 @@ class MomentWorkspace {
   /// pairs. Set false to force the general per-pair path (tests, benchmarks); the results
   /// agree to rounding.
   bool use_shared_geometry = true;
+  /// Second thread for the output pairs, or null (see the constructor).
+  WorkerThread* worker = nullptr;
 
   // ---- buffers (public for inspection only; their content is scratch) ----
-  Eigen::MatrixXd Sig;   ///< D×D symmetrised Σ
-  Eigen::MatrixXd nu;    ///< N×D, row i = ν_iᵀ = (x_i − μ)ᵀ
-  Eigen::MatrixXd W;     ///< D×N scaled / solved copies of νᵀ
-  Eigen::MatrixXd A;     ///< D×D, I + Λ^{-½} Σ Λ^{-½}   (mean) or I + T^½ Σ T^½ (pair)
-  Eigen::MatrixXd Ainv;  ///< D×D inverse of the pair matrix
-  Eigen::MatrixXd G;     ///< D×D cross-term matrix of the (MM4') exponent
-  Eigen::MatrixXd P;     ///< N×D, ν G
-  Eigen::MatrixXd Q;     ///< N×N, Q^{ab} (or unit-amplitude Q̂)
-  Eigen::MatrixXd q;     ///< N×E, q_a of (MM1)
-  Eigen::MatrixXd Qbeta; ///< N×E, Q̂ β (shared path)
-  Eigen::VectorXd s, t, y, wa, wb, h;  ///< D-vectors
-  Eigen::VectorXd f, g;  ///< N-vectors: per-point parts of the (MM4') exponent
-  Eigen::VectorXd Mc;    ///< E, M − m0
-  Eigen::MatrixXd Vw;    ///< E×E result before it is copied out
-  Eigen::MatrixXd Cw;    ///< D×E result before it is copied out
-  Eigen::LLT<Eigen::MatrixXd> llt;  ///< D×D factor, pre-sized
+  MatDD Sig;    ///< D×D symmetrised Σ
+  Eigen::Matrix<double, Eigen::Dynamic, D_> nu;  ///< N×D, row i = ν_iᵀ = (x_i − μ)ᵀ
+  MatDD A, Hm, Mx;  ///< D×D: factor of I + Λ^{-½}ΣΛ^{-½}, (Σ + Λ_a)⁻¹ and scratch
+  Eigen::Matrix<double, Eigen::Dynamic, E_> q;   ///< N×E, q_a of (MM1)
+  Eigen::Matrix<double, Eigen::Dynamic, E_> R;   ///< N×E row sums of Q̂ β (shared path)
+  Eigen::VectorXd g, wq;          ///< N-vectors of the mean part
+  VecD s, t, y;                   ///< D-vectors
+  VecE Mc;                        ///< E, M − m0
+  MatEE Vw;                       ///< E×E result before it is copied out
+  MatEE pair_val;                 ///< E×E, β_aᵀ Q^{ab} β_b per computed pair (a ≤ b)
+  VecE pair_tr;                   ///< E, tr(K̃_a⁻¹ Q^{aa})
+  Eigen::Matrix<signed char, E_, E_> pair_ok;  ///< per pair: 1 when B_ab was PD
+  MatDE Cw;                       ///< D×E result before it is copied out
+  PairScratchT<D_> pair0, pair1;  ///< scratch of the calling thread and of the worker
 
  private:
   int n_, d_, e_;
 };
+
+using MomentWorkspace = MomentWorkspaceT<>;
 
 /// Exact moments (MM1)–(MM6) of the GP `model` at x ~ N(μ, Σ).
 ///
@@ -112,10 +153,23 @@ class MomentWorkspace {
 /// @return status; on a code other than ok the outputs are left untouched.
 /// @throws tandem::Error only on wrong dimensions (a programming error at the boundary).
 /// Allocates nothing on the heap (see file comment). Cost: see file comment.
-MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
+template <int D_, int E_>
+MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& mu,
                      const Eigen::Ref<const Eigen::MatrixXd>& Sigma, bool with_noise,
                      Eigen::Ref<Eigen::VectorXd> M, Eigen::Ref<Eigen::MatrixXd> V,
                      Eigen::Ref<Eigen::MatrixXd> C);
+
+// Instantiated in src/filter/moment_matching.cpp (and nowhere else).
+#define TANDEM_MM_EXTERN(D_, E_)                                                              \
+  extern template class MomentWorkspaceT<D_, E_>;                                             \
+  extern template MomentStatus moments<D_, E_>(                                               \
+      const gp::GpModel&, MomentWorkspaceT<D_, E_>&, const Eigen::Ref<const Eigen::VectorXd>&, \
+      const Eigen::Ref<const Eigen::MatrixXd>&, bool, Eigen::Ref<Eigen::VectorXd>,             \
+      Eigen::Ref<Eigen::MatrixXd>, Eigen::Ref<Eigen::MatrixXd>);
+TANDEM_MM_EXTERN(Eigen::Dynamic, Eigen::Dynamic)
+TANDEM_MM_EXTERN(7, 7)
+TANDEM_MM_EXTERN(7, 3)
+#undef TANDEM_MM_EXTERN
 
 }  // namespace tandem::filter

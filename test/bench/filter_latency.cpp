@@ -1,0 +1,218 @@
+// Per-call latency of the GP-ADF step (p50 / p99 / max over many calls) and its floor on this
+// machine, measured in the same run (docs/filter-performance.md):
+//   floor = (number of Q entries the step needs) × (cost of one vectorised exp)
+//         + (the rank-D exponent products at the measured GEMM rate),
+// with E(E+1)/2 output pairs per GP and the E diagonal pairs counted as N(N+1)/2 entries
+// (symmetric). Optionally writes the model, the inputs and tandem's outputs of one step as JSON
+// for the NumPy comparison (test/bench/numpy_step.py), and the results as JSON.
+//
+// Usage: tandem_filter_latency [--calls 100000] [--D 7 --F 3 --N 100] [--json results.json]
+//                              [--dump case.json] [--variants all|dyn1]
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "bench_models.hpp"
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/vexp.hpp"
+
+using namespace tandem;
+using clk = std::chrono::steady_clock;
+
+namespace {
+
+struct Stats {
+  std::string name;
+  double p50 = 0, p99 = 0, max = 0, mean = 0;  // µs
+};
+
+template <int D_, int F_>
+Stats run_variant(const bench::FilterCase& c, int threads, long calls, const char* name) {
+  filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, threads);
+  Eigen::VectorXd m = c.m0;
+  Eigen::MatrixXd P = c.P0;
+  std::vector<double> t(static_cast<size_t>(calls));
+  long bad = 0;
+  for (int k = 0; k < 2000; ++k) {  // warm-up
+    if (k % 100 == 0) m = c.m0, P = c.P0;
+    filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
+  }
+  for (long k = 0; k < calls; ++k) {
+    if (k % 100 == 0) m = c.m0, P = c.P0;  // keep the belief varied but bounded
+    const auto t0 = clk::now();
+    const auto r = filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
+    const auto t1 = clk::now();
+    t[static_cast<size_t>(k)] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (!r.ok()) ++bad;
+  }
+  if (bad) std::fprintf(stderr, "warning: %ld of %ld steps did not return ok\n", bad, calls);
+  Stats s;
+  s.name = name;
+  double sum = 0;
+  for (double x : t) sum += x;
+  s.mean = sum / calls;
+  std::sort(t.begin(), t.end());
+  s.p50 = t[static_cast<size_t>(calls / 2)];
+  s.p99 = t[static_cast<size_t>(calls * 99 / 100)];
+  s.max = t.back();
+  return s;
+}
+
+// ns per double of tandem::filter::vexp on an L1-resident array of exponents in [−30, 0].
+double measure_exp_ns() {
+  std::vector<double> x(1024), y(1024);  // 16 KB: L1-resident
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-30.0, 0.0);
+  for (double& v : x) v = u(rng);
+  double best = 1e9;
+  for (int rep = 0; rep < 7; ++rep) {
+    const int iters = 8000;
+    const auto t0 = clk::now();
+    for (int k = 0; k < iters; ++k) {
+      filter::vexp(x.data(), y.data(), static_cast<long>(x.size()));
+      x[k % 1024] = y[(k * 7) % 1024] - 30.0;  // a dependency so nothing is hoisted
+    }
+    const auto t1 = clk::now();
+    best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count() / (double(iters) * 1024));
+  }
+  return best;
+}
+
+// ns per output entry of the N×D · D×N product (Eigen GEMM), best of several runs.
+double measure_gemm_ns_per_entry(int N, int D) {
+  std::mt19937_64 rng(4);
+  const Eigen::MatrixXd A = bench::randn(N, D, rng), B = bench::randn(D, N, rng);
+  Eigen::MatrixXd C(N, N);
+  double best = 1e9;
+  for (int rep = 0; rep < 7; ++rep) {
+    const int iters = 2000;
+    const auto t0 = clk::now();
+    for (int k = 0; k < iters; ++k) {
+      C.noalias() = A * B;
+      const_cast<double&>(A(k % N, 0)) += 1e-300 * C(0, 0);
+    }
+    const auto t1 = clk::now();
+    best = std::min(best, std::chrono::duration<double, std::nano>(t1 - t0).count() / (double(iters) * N * N));
+  }
+  return best;
+}
+
+double pair_entries(int E, int N) {
+  return 0.5 * E * (E - 1) * double(N) * N + E * 0.5 * double(N) * (N + 1);
+}
+
+nlohmann::json mat(const Eigen::MatrixXd& A) {  // row-major nested arrays
+  nlohmann::json j = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < A.rows(); ++r) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index c = 0; c < A.cols(); ++c) row.push_back(A(r, c));
+    j.push_back(row);
+  }
+  return j;
+}
+
+nlohmann::json gp_json(const gp::GpModel& g) {
+  nlohmann::json j;
+  j["X"] = mat(g.inputs());
+  j["beta"] = mat(g.beta());
+  j["iK"] = nlohmann::json::array();
+  for (int a = 0; a < g.e(); ++a) j["iK"].push_back(mat(g.inv_gram(a)));
+  j["log_ell"] = mat(g.hyper().log_ell);
+  j["log_sf"] = mat(g.hyper().log_sf);
+  j["log_sn"] = mat(g.hyper().log_sn);
+  j["mean"] = mat(g.mean());
+  return j;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  long calls = 100000;
+  int D = 7, F = 3, N = 100;
+  std::string json_out, dump_out, variants = "all";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "missing value after %s\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--calls") calls = std::stol(next());
+    else if (a == "--D") D = std::stoi(next());
+    else if (a == "--F") F = std::stoi(next());
+    else if (a == "--N") N = std::stoi(next());
+    else if (a == "--json") json_out = next();
+    else if (a == "--dump") dump_out = next();
+    else if (a == "--variants") variants = next();
+    else {
+      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|dyn1]\n", argv[0]);
+      return 2;
+    }
+  }
+  if (calls < 100) calls = 100;
+  const bench::FilterCase c = bench::make_case(D, F, N);
+
+  // ---- floor ----
+  const double exp_ns = measure_exp_ns();
+  const double gemm_ns = measure_gemm_ns_per_entry(N, D);
+  const double entries = pair_entries(D, N) + pair_entries(F, N);
+  const double floor_us = entries * (exp_ns + gemm_ns) * 1e-3;
+
+  // ---- latency ----
+  std::vector<Stats> res;
+  res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 1, calls, "dynamic, 1 thread"));
+  if (variants == "all") {
+    res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 2, calls, "dynamic, 2 threads"));
+    if (D == 7 && F == 3) {
+      res.push_back(run_variant<7, 3>(c, 1, calls, "fixed <7,3>, 1 thread"));
+      res.push_back(run_variant<7, 3>(c, 2, calls, "fixed <7,3>, 2 threads"));
+    }
+  }
+
+  std::printf("GP-ADF step latency, (D, F, N) = (%d, %d, %d), %ld calls each, SIMD %s\n", D, F, N, calls,
+              filter::simd_isa());
+  std::printf("%-24s %9s %9s %9s %9s %12s\n", "variant", "p50 µs", "p99 µs", "max µs", "mean µs", "p50 / floor");
+  for (const auto& s : res)
+    std::printf("%-24s %9.1f %9.1f %9.1f %9.1f %12.2f\n", s.name.c_str(), s.p50, s.p99, s.max, s.mean,
+                s.p50 / floor_us);
+  std::printf("floor: %.0f Q entries (f: %.0f, h: %.0f) x (exp %.3f ns + rank-%d exponent %.3f ns) = %.1f µs\n",
+              entries, pair_entries(D, N), pair_entries(F, N), exp_ns, D, gemm_ns, floor_us);
+  std::printf("       (exp: tandem::filter::vexp per double; exponent: Eigen %dx%d*%dx%d GEMM per output entry)\n",
+              N, D, D, N);
+
+  if (!json_out.empty()) {
+    nlohmann::json j;
+    j["D"] = D, j["F"] = F, j["N"] = N, j["calls"] = calls, j["simd"] = filter::simd_isa();
+    j["floor_us"] = floor_us, j["exp_ns"] = exp_ns, j["gemm_ns_per_entry"] = gemm_ns, j["entries"] = entries;
+    for (const auto& s : res)
+      j["variants"].push_back({{"name", s.name}, {"p50_us", s.p50}, {"p99_us", s.p99}, {"max_us", s.max},
+                               {"mean_us", s.mean}, {"p50_over_floor", s.p50 / floor_us}});
+    std::ofstream(json_out) << j.dump(1) << "\n";
+  }
+  if (!dump_out.empty()) {
+    filter::GpAdfWorkspace ws(*c.model);
+    Eigen::VectorXd m = c.m0;
+    Eigen::MatrixXd P = c.P0;
+    const auto r = filter::step(*c.model, ws, m, P, c.pis.col(0), c.Spi);
+    nlohmann::json j;
+    j["D"] = D, j["F"] = F, j["N"] = N, j["delta_targets"] = true;
+    j["f"] = gp_json(*c.f);
+    j["h"] = gp_json(*c.h);
+    j["m"] = mat(c.m0), j["P"] = mat(c.P0), j["pi"] = mat(c.pis.col(0)), j["Sigma_pi"] = mat(c.Spi);
+    j["out"] = {{"ok", r.ok()},       {"m", mat(m)},         {"P", mat(P)},         {"log_likelihood", r.log_likelihood},
+                {"Mf", mat(ws.Mf)},   {"Vf", mat(ws.Vf)},    {"Cf", mat(ws.Cf)},    {"mh", mat(ws.mh)},
+                {"Sh", mat(ws.Sh)},   {"Cxh", mat(ws.Cxh)}};
+    j["tandem_p50_us"] = res[0].p50;
+    for (const auto& s : res) j["tandem"][s.name] = {{"p50_us", s.p50}, {"p99_us", s.p99}};
+    std::ofstream(dump_out) << j.dump() << "\n";
+  }
+  return 0;
+}
