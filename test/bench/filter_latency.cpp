@@ -16,6 +16,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench_models.hpp"
@@ -45,6 +46,14 @@ Stats run_variant(const bench::FilterCase& c, int threads, long calls, const cha
   }
   for (long k = 0; k < calls; ++k) {
     if (k % 100 == 0) m = c.m0, P = c.P0;  // keep the belief varied but bounded
+    if (k % 100 == 0 && k > 0) {
+      // Idle 5 ms every 100 calls (untimed), then two untimed steps to re-warm: under SCHED_FIFO
+      // this keeps the busy share below the kernel's real-time limit (95 %), which would
+      // otherwise stall the process for ~50 ms once a second and show up as the maximum.
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+      for (int w = 0; w < 2; ++w) filter::step(*c.model, ws, m, P, c.pis.col(w), c.Spi);
+      m = c.m0, P = c.P0;
+    }
     const auto t0 = clk::now();
     const auto r = filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
     const auto t1 = clk::now();
