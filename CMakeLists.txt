@@ -40,6 +40,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
 find_path(LBFGSPP_INCLUDE_DIR LBFGS.h REQUIRED)
 add_library(lbfgspp::lbfgspp INTERFACE IMPORTED)
 set_target_properties(lbfgspp::lbfgspp PROPERTIES
@@ -102,6 +103,8 @@ add_library(tandem SHARED
   src/recognise/features.cpp
   src/recognise/task_recognizer.cpp
   src/recognise/recognizer_json.cpp
+  src/filter/vexp.cpp
+  src/filter/worker_thread.cpp
   src/tandem_c_api.cpp
   src/transport/pose_check.cpp
   src/validate/urdf_chain.cpp
@@ -113,9 +116,19 @@ target_include_directories(tandem PUBLIC
 # validate/ (KDL types in its public headers; urdfdom only inside) and transport/ (generated types).
 target_include_directories(tandem SYSTEM PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(tandem PUBLIC ${orocos_kdl_LIBRARIES} tandem_lcmtypes PRIVATE urdfdom::urdfdom_model)
-target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE lbfgspp::lbfgspp)
+target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE lbfgspp::lbfgspp)
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+# The filter's scalar code is compiled without FMA contraction, so that code inlined into a
+# fixed-size (compile-time D, F) and into the dynamic-size path rounds identically: the two give
+# bit-identical results (test/filter/test_fixed_size.cpp). The kernels use FMA explicitly.
+set_source_files_properties(src/filter/moment_matching.cpp src/filter/gp_adf.cpp
+  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+if(TANDEM_NATIVE)
+  # Eigen's alignment and fixed-size layouts in tandem's C++ headers depend on the instruction
+  # set: whoever compiles against them must use the same -march (the C API does not care).
+  target_compile_options(tandem PUBLIC -march=native)
+endif()
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
 # ---- command-line front end --------------------------------------------------------------------

@@ -15,6 +15,8 @@ add_executable(tandem_tests
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
+  filter/test_vexp.cpp
+  filter/test_fixed_size.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_pose_check.cpp
   transport/test_message_decode.cpp
