@@ -9,10 +9,14 @@ add_executable(tandem_tests
   gp/test_gp_training.cpp
   learn/test_demonstration.cpp
   learn/test_gpmp.cpp
+  learn/test_promp.cpp
+  eval/test_online_harness.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
+  filter/test_vexp.cpp
+  filter/test_fixed_size.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
   transport/test_control_loop.cpp
