@@ -1,21 +1,48 @@
 #!/usr/bin/env bash
 # The main job, from a fresh Debian 12 machine: installs what is missing, builds with colcon
-# (Release), fits GP movement primitives to the shipped UCI letters and writes, per letter, the
-# mean and the 95 % band of a new demonstration to out/gpmp_<letter>.csv and a plot to
-# out/gpmp_<letter>.svg (drawn by the stdlib Python client).
+# (Release), trains the YuMi hand-over model from the shipped synthetic demonstrations (one
+# held out), starts tandemd, replays the held-out human over LCM (loopback multicast, TTL 0)
+# while lcm-logger records every channel, stops, and analyses and plots the log with the
+# stdlib Python client: out/run.lcmlog, out/run_report.json, out/plots/*.svg.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/ensure-deps.sh
 bash scripts/build.sh
 set +u; . install/setup.sh; set -u  # colcon's POSIX-shell environment (tandem, tandem_client)
-mkdir -p out
-data=data/uci_chartraj/dtwclust_5_per_letter
-for letter in a b c d e; do
-  demos=("$data/${letter}"_0[1-5].csv)
-  tandem gpmp "${demos[@]}" --columns x,y --velocity-columns vx,vy --velocity-scale 200 \
-    --time-column t_s --points 200 -o "out/gpmp_${letter}.csv"
-  python3 -m tandem_client plot-gpmp "out/gpmp_${letter}.csv" --demos "${demos[@]}" \
-    --title "GP movement primitive of '${letter}' (5 UCI demonstrations)" -o "out/gpmp_${letter}.svg"
-done
-echo "tandem: wrote out/gpmp_{a,b,c,d,e}.csv and .svg"
+bash scripts/loopback-multicast.sh
+mkdir -p out/plots
+data=data/synthetic_handover
+held_out=handover_mid_08.csv
+
+# 1. Train on every demonstration but the held-out one.
+/usr/bin/python3 - "$data" "$held_out" <<'PY'
+import json, os, sys
+data, held = sys.argv[1], sys.argv[2]
+m = json.load(open(os.path.join(data, "manifest.json")))
+for t in m["tasks"]:
+    t["files"] = [os.path.abspath(os.path.join(data, f)) for f in t["files"] if f != held]
+json.dump(m, open("out/train_manifest.json", "w"), indent=1)
+PY
+tandem train out/train_manifest.json -o out/yumi_handover.json --no-progress
+tandem inspect out/yumi_handover.json | head -n 12
+
+# 2. Record, run the daemon, replay the held-out human, stop.
+url="udpm://239.255.76.67:7667?ttl=0"
+lcm-logger --lcm-url="$url" --force --quiet out/run.lcmlog &
+logger=$!
+tandemd --model out/yumi_handover.json --task handover_mid --lcm-url "$url" --run-for-s 60 &
+daemon=$!
+trap 'kill $daemon $logger 2>/dev/null || true' EXIT
+sleep 1
+tandem replay "$data/$held_out" --time-column t_s --columns hand_x,hand_y,hand_z --lcm-url "$url"
+sleep 1.5   # the person is gone: predict-only, then the target is held
+kill -INT $daemon; wait $daemon
+sleep 0.3; kill -INT $logger; wait $logger || true
+trap - EXIT
+
+# 3. Analyse and plot the log.
+python3 -m tandem_client analyze out/run.lcmlog
+python3 -m tandem_client analyze out/run.lcmlog --json > out/run_report.json
+python3 -m tandem_client plot out/run.lcmlog -o out/plots
+echo "tandem: wrote out/run.lcmlog, out/run_report.json and out/plots/*.svg"

@@ -39,10 +39,12 @@ struct DaemonConfig {
   double limit_margin = 0.0;        ///< rad kept away from each position limit
   std::array<double, 3> workspace_min{{-0.10, -0.80, -0.05}};  ///< TCP box in yumi_body [m] (docs/validation.md)
   std::array<double, 3> workspace_max{{0.80, 0.80, 1.00}};
-  /// Rest position of the 14 joints (right arm, then left), used for joints the model does not
-  /// drive and as the first target. Defaults: ABB's "calc" pose, away from self-collision.
-  std::array<double, 14> rest{{0.0, -2.26893, -2.35619, 0.523599, 0.0, 0.698132, 0.0,
-                               0.0, -2.26893, 2.35619, 0.523599, 0.0, 0.698132, 0.0}};
+  /// Rest position of the 14 joints (right arm, then left, chain order), used for joints the
+  /// model does not drive and as the first target: both arms folded in front of the body
+  /// (axis 2 at −130°, axis 7 at ±135°, axis 3 at 30°, axis 5 at 40°), away from self-collision
+  /// and where the synthetic hand-over demonstrations start.
+  std::array<double, 14> rest{{0.0, -2.268928, 2.356194, 0.523599, 0.0, 0.698132, 0.0,
+                               0.0, -2.268928, -2.356194, 0.523599, 0.0, 0.698132, 0.0}};
   // ---- process
   bool realtime = true;             ///< try SCHED_FIFO and mlockall (reported when refused)
   int priority = 80;                ///< SCHED_FIFO priority
