@@ -54,8 +54,8 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
   for (int i = 0; i < N; ++i) {
     const double s = static_cast<double>(i) / (N - 1);
     for (int d = 0; d < D; ++d) {
-      X(i, d) = rest(d) + 0.3 * s * std::sin(1.0 + d) + (i == 0 ? 0.0 : 0.01 * randn(1, 1, rng)(0));
-      dX(i, d) = 0.001 * std::sin(1.0 + d) * (1.0 + 0.1 * std::cos(3.0 * s));
+      X(i, d) = rest(d) + 0.1 * s * std::sin(1.0 + d) + (i == 0 ? 0.0 : 0.01 * randn(1, 1, rng)(0));
+      dX(i, d) = 0.0005 * std::sin(1.0 + d) * (1.0 + 0.1 * std::cos(3.0 * s));
     }
     H(i, 0) = 0.4 + 0.2 * s;
     H(i, 1) = -0.2 + 0.1 * std::sin(2.0 * s);
@@ -71,6 +71,8 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
                                                        loop_gp(X, H, 0.4, 0.2, 0.005));
   t.initial_mean = rest;  // the robot starts where the daemon's rest target is
   t.initial_cov = 1e-6 * Eigen::MatrixXd::Identity(D, D);
+  t.f_record.nlml.assign(7, 0.0);  // not trained: fixed hyper-parameters
+  t.h_record.nlml.assign(3, 0.0);
   t.human_gpmp.resize(3);
   t.robot_gpmp.resize(7);
   t.demonstrations = 1;

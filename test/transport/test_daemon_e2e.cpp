@@ -94,6 +94,21 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   std::thread rx([&] {
     while (!done.load()) lcm.handleTimeout(20);
   });
+  pid_t pid = 0;
+  // Whatever happens below, the receiver thread is joined and the daemon stopped.
+  struct Cleanup {
+    std::atomic<bool>& done;
+    std::thread& rx;
+    pid_t& pid;
+    ~Cleanup() {
+      if (pid > 0 && ::kill(pid, 0) == 0) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+      }
+      done.store(true);
+      if (rx.joinable()) rx.join();
+    }
+  } cleanup{done, rx, pid};
 
   std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
                                    "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
@@ -104,7 +119,6 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
-  pid_t pid = 0;
   ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
 
   // Wait for the daemon's first targets (waiting mode, rest configuration).
@@ -148,6 +162,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   ::kill(pid, SIGTERM);
   int wstatus = 0;
   ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
+  pid = 0;
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
   std::this_thread::sleep_for(100ms);
   done.store(true);
