@@ -105,6 +105,7 @@ std::string TrainOptions::validate() const {
   if (!(budget_us > 0 && std::isfinite(budget_us))) return "--budget-us must be > 0";
   if (min_points < 2 || max_points < min_points) return "max_points must be >= min_points >= 2";
   if (stride < 1) return "--stride must be >= 1";
+  if (phase_rate && !phase) return "the phase rate needs the phase in the state";
   if (retrieval_points < 3) return "retrieval_points must be >= 3";
   if (!(initial_cov_floor >= 0)) return "initial_cov_floor must be >= 0";
   if (const std::string g = gpmp.validate(); !g.empty()) return "GPMP: " + g;
@@ -135,7 +136,7 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
   for (int c = 0; c < rmp.n_dof(); ++c) s.robot_gpmp.push_back(rmp.dof(c).hyper());
   const int J = rmp.n_dof(), F = hmp.n_dof();
   const int Dq = options.state == StateKind::positions ? J : 2 * J;
-  const int D = Dq + (options.phase ? 1 : 0);
+  const int D = Dq + (options.phase ? 1 : 0) + (options.phase && options.phase_rate ? 1 : 0);
   double total = 0;
   for (size_t r = 0; r < human.size(); ++r) {
     report(progress, 0.7 + 0.3 * double(r) / double(human.size()),
@@ -152,6 +153,7 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
       if (Dq > J) xi.col(J + c) = vel;
     }
     if (options.phase) xi.col(Dq) = Eigen::VectorXd::LinSpaced(K, 0.0, 1.0);
+    if (options.phase && options.phase_rate) xi.col(Dq + 1).setConstant(1.0 / double(K - 1));
     for (int c = 0; c < F; ++c) {
       retrieve_dof(hmp.dof(c), human[r], c, K, options.retrieval_points, pos, vel);
       pi.col(c) = pos;
@@ -184,7 +186,8 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     const Eigen::Index K = x.rows();
     first.row(static_cast<Eigen::Index>(r)) = x.row(0);
     Xf.middleRows(i, K - 1) = x.topRows(K - 1);
-    Yf.middleRows(i, K - 1) = x.bottomRows(K - 1) - x.topRows(K - 1);
+    Yf.middleRows(i, K - 1) = x.bottomRows(K - 1);
+    if (!options.absolute_targets) Yf.middleRows(i, K - 1) -= x.topRows(K - 1);
     i += K - 1;
     Xh.middleRows(j, K) = x;
     Yh.middleRows(j, K) = seq.obs[r];
@@ -200,7 +203,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     if (sd <= 1e-9 * (1.0 + std::abs(mu))) {
       Xh.col(d).setConstant(mu);
       Xf.col(d).setConstant(mu);
-      Yf.col(d).setZero();
+      if (options.absolute_targets) Yf.col(d).setConstant(mu); else Yf.col(d).setZero();
       for (Eigen::Index r = 0; r < first.rows(); ++r) first(r, d) = mu;
     }
   }
@@ -214,12 +217,16 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   t.robot_gpmp = seq.robot_gpmp;
   t.estimated_step_us = pb.estimated_step_us;
 
-  auto select = [](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
+  auto select = [&options](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
     rec.pool = static_cast<int>(X.rows());
     std::vector<int> idx;
     if (n >= X.rows()) {
       rec.selection = "all";
       for (int k = 0; k < X.rows(); ++k) idx.push_back(k);
+    } else if (options.selection == Selection::time_stride) {
+      rec.selection = "time-stride";
+      for (int k = 0; k < n; ++k)
+        idx.push_back(static_cast<int>(std::llround(double(k) * double(X.rows() - 1) / double(std::max(1, n - 1)))));
     } else {
       rec.selection = "farthest-point";
       idx = farthest_point_selection(X, n);
@@ -238,12 +245,13 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   // f predicts increments with a zero prior mean, so that away from the data it reverts to
   // "stay where you are" (math-spec §7); h keeps a constant prior mean (the mean observation).
   TrainOptions of = options;
-  of.gp.constant_mean = false;
+  of.gp.constant_mean = options.absolute_targets;
   auto f = std::make_shared<const gp::GpModel>(
       train_outputs(rows_of(Xf, idf), rows_of(Yf, idf), of, t.f_record.nlml, progress, 0.0, share_f, "f"));
   auto h = std::make_shared<const gp::GpModel>(
       train_outputs(rows_of(Xh, idh), rows_of(Yh, idh), options, t.h_record.nlml, progress, share_f, 1.0, "h"));
-  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, filter::Targets::delta);
+  t.filter = std::make_shared<const filter::GpAdfModel>(
+      f, h, options.absolute_targets ? filter::Targets::absolute : filter::Targets::delta);
 
   t.initial_mean = first.colwise().mean().transpose();
   const Eigen::MatrixXd c = first.rowwise() - t.initial_mean.transpose();
@@ -269,6 +277,9 @@ TaskModel train_task(const std::string& label, const std::vector<learn::Demonstr
 Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::string& command,
                     const Progress& progress) {
   require(options.validate().empty(), "training options: " + options.validate());
+  require(!options.phase_rate && !options.absolute_targets,
+          "training options: the phase rate and absolute targets of f are not in the model file "
+          "schema (version 1) yet; they are evaluation options only");
   Bundle b;
   b.human_dofs = m.human_names;
   b.robot_dofs = m.robot_names;

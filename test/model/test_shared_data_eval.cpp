@@ -30,6 +30,15 @@ model::TrainOptions eval_options(int max_points, int stride) {
   return o;
 }
 
+// The best configuration found so far (docs/model.md "Accuracy diagnosis"): the phase rate in
+// the state and f on absolute targets. Not storable in a model file (schema 1) yet.
+model::TrainOptions improved_options(int max_points, int stride) {
+  model::TrainOptions o = eval_options(max_points, stride);
+  o.phase_rate = true;
+  o.absolute_targets = true;
+  return o;
+}
+
 // Mean of the training robot trajectories at the same normalised phase (a known-phase prior).
 Eigen::MatrixXd prior_mean(const std::vector<Demonstration>& robot, int K) {
   Eigen::MatrixXd m = Eigen::MatrixXd::Zero(K, robot[0].n_dof());
@@ -53,7 +62,9 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
   rs.position_columns = {"q1", "q2", "q3", "q4", "q5", "q6", "q7"};
   hs.sampling_period = rs.sampling_period = 0.01;  // not stated; any value (time is normalised)
   const int stride = 10;
-  const model::TrainOptions o = eval_options(60, stride);
+  for (const bool improved : {false, true}) {
+  const model::TrainOptions o = improved ? improved_options(60, stride) : eval_options(60, stride);
+  const char* cfg = improved ? "phase rate + absolute f" : "model-file default";
   double se_f = 0, se_p = 0;
   long n = 0;
   int folds = 0;
@@ -89,18 +100,19 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
       }
       ++folds;
     }
-    std::printf("[ Maeda task %d, %zu folds ] joint RMSE: filtered %.4f rad, prior mean %.4f rad\n", task,
-                files.size(), std::sqrt(tf / tn), std::sqrt(tp / tn));
+    std::printf("[ Maeda task %d, %zu folds, %s ] joint RMSE: filtered %.4f rad, prior mean %.4f rad\n", task,
+                files.size(), cfg, std::sqrt(tf / tn), std::sqrt(tp / tn));
     se_f += tf;
     se_p += tp;
     n += tn;
   }
   const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n);
-  std::printf("[ Maeda LOO, %d folds, %.1f s ] joint RMSE: filtered %.4f rad, prior mean %.4f rad "
+  std::printf("[ Maeda LOO, %d folds, %s, %.1f s ] joint RMSE: filtered %.4f rad, prior mean %.4f rad "
               "(ProMP reference: 0.1038 -> 0.1030 rad)\n",
-              folds, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rf, rp);
+              folds, cfg, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rf, rp);
   EXPECT_TRUE(std::isfinite(rf));
   EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
+  }
 }
 
 TEST(SharedDataEval, LettersHumanBToRobotA) {
@@ -123,8 +135,11 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
   };
   const auto Htr = load(1, 40, hs), Rtr = load(1, 40, rs), Hte = load(41, 50, hs), Rte = load(41, 50, rs);
   const int stride = 2;
+  for (const bool improved : {false, true}) {
+  const char* cfg = improved ? "phase rate + absolute f" : "model-file default";
   const auto t0 = std::chrono::steady_clock::now();
-  const model::TaskModel tm = model::train_task("ab", Htr, Rtr, period, eval_options(100, stride));
+  const model::TaskModel tm = model::train_task(
+      "ab", Htr, Rtr, period, improved ? improved_options(100, stride) : eval_options(100, stride));
   const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   double se_f = 0, se_p = 0, jump = 0;
   long n = 0, inside = 0, points = 0;
@@ -151,10 +166,11 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     for (Eigen::Index k = 1; k < g.rows(); ++k) gt_jump = std::max(gt_jump, (g.row(k) - g.row(k - 1)).norm());
   }
   const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n), cover = double(inside) / double(points);
-  std::printf("[ letters b -> a, 40 train / 10 test, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
+  std::printf("[ letters b -> a, 40 train / 10 test, %s, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
               "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f\n",
-              train_s, rf, rp, jump, gt_jump, cover);
+              cfg, train_s, rf, rp, jump, gt_jump, cover);
   EXPECT_TRUE(std::isfinite(rf));
   EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
   EXPECT_GT(cover, 0.0);
+  }
 }

@@ -33,14 +33,27 @@
 
 namespace tandem::model {
 
+/// How the N training points of f and h are chosen from their pools.
+enum class Selection {
+  farthest_point,  ///< covering of the (input[, target]) space (point_selection.hpp)
+  time_stride,     ///< every (pool / N)-th point of the pool in time order (representative)
+};
+
 struct TrainOptions {
   StateKind state = StateKind::positions;
   /// Append the normalised phase s = t / duration ∈ [0, 1] of each demonstration to the
   /// state (f learns its advance, h its effect on the observation; the filter estimates it).
   bool phase = true;
+  /// Also append the phase rate ρ = Δt / duration (phase advance per filter step, constant over a
+  /// demonstration) after the phase: the filter then tracks phase and speed like a
+  /// constant-velocity model instead of a random walk with the mean advance. Needs `phase`.
+  bool phase_rate = false;
+  /// f trained on absolute targets ξ_k (P1) with a constant prior mean instead of deltas (P2).
+  bool absolute_targets = false;
   double budget_us = 1000.0;  ///< estimated time of one filter step
   int max_points = 300;       ///< upper bound on N per GP
   int min_points = 10;        ///< fewer fitting the budget is an error
+  Selection selection = Selection::farthest_point;
   int stride = 1;             ///< filter step = stride × sampling period
   int retrieval_points = 100; ///< samples per demonstration the retrieval conditions on
   double initial_cov_floor = 1e-6;  ///< ε of P_0 relative to mean(diag cov), absolute ≥ 1e-10
