@@ -8,6 +8,7 @@
 // (libtandem, KDL, libstdc++, Eigen's aligned_malloc) bind to these definitions, so a
 // thread-local counter sees every heap allocation made while a CountScope is alive.
 // (The same scheme as test/filter/test_no_alloc.cpp.) Not for sanitizer builds.
+#include <atomic>
 #include <cerrno>
 #include <cstddef>
 #include <cstdlib>
@@ -24,8 +25,12 @@ void* __libc_memalign(std::size_t, std::size_t);
 namespace {
 thread_local std::size_t g_allocs = 0;
 thread_local bool g_counting = false;
+// Process-wide counter (every thread, e.g. the filter's worker thread) while g_all_counting.
+std::atomic<std::size_t> g_all_allocs{0};
+std::atomic<bool> g_all_counting{false};
 inline void note() {
   if (g_counting) ++g_allocs;
+  if (g_all_counting.load(std::memory_order_relaxed)) g_all_allocs.fetch_add(1, std::memory_order_relaxed);
 }
 void* aligned(std::size_t n, std::size_t al) {
   note();
@@ -98,6 +103,17 @@ class CountScope {
   }
   ~CountScope() { g_counting = false; }
   std::size_t count() const { return g_allocs; }
+};
+
+/// Counts the heap allocations of all threads while alive.
+class CountAllScope {
+ public:
+  CountAllScope() {
+    g_all_allocs = 0;
+    g_all_counting = true;
+  }
+  ~CountAllScope() { g_all_counting = false; }
+  std::size_t count() const { return g_all_allocs.load(); }
 };
 
 // Lets pointers escape so that -O2 cannot remove a malloc/free or new/delete pair.

@@ -2,7 +2,10 @@
 // Helpers shared by tandem's tests: temporary files, seeded random data, data-folder lookup.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <Eigen/Core>
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -49,5 +52,24 @@ inline std::string data_dir() { return TANDEM_DATA_DIR; }
 inline std::string shared_data_dir() {
   return std::filesystem::is_directory(TANDEM_SHARED_DATA_DIR) ? TANDEM_SHARED_DATA_DIR : "";
 }
+
+#ifdef TANDEM_CLI
+/// Exit code and merged stdout + stderr of one run of the `tandem` command line.
+struct CliResult {
+  int code;
+  std::string output;
+};
+
+/// Runs `tandem ARGS` (a shell command line), stderr merged into stdout.
+inline CliResult run_cli(const std::string& args) {
+  const std::string cmd = std::string(TANDEM_CLI) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 512> buf{};
+  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int status = p ? pclose(p) : -1;
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+#endif
 
 }  // namespace tandem::test

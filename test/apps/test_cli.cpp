@@ -10,19 +10,8 @@
 #include "test_util.hpp"
 
 namespace {
-struct Result {
-  int code;
-  std::string output;
-};
-Result run(const std::string& args) {
-  const std::string cmd = std::string(TANDEM_CLI) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 512> buf{};
-  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int status = p ? pclose(p) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = tandem::test::CliResult;
+Result run(const std::string& args) { return tandem::test::run_cli(args); }
 }  // namespace
 
 using tandem::test::TempFile;
