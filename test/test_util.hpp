@@ -5,7 +5,9 @@
 #include <sys/wait.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,6 +53,20 @@ inline std::string data_dir() { return TANDEM_DATA_DIR; }
 /// ../shared/data, or "" when absent (tests then skip with a message).
 inline std::string shared_data_dir() {
   return std::filesystem::is_directory(TANDEM_SHARED_DATA_DIR) ? TANDEM_SHARED_DATA_DIR : "";
+}
+
+/// Linear resampling of the rows of P (a stream of n ≥ 2 samples) to m ≥ 2 samples over the
+/// same motion: the same path at speed (n−1)/(m−1) times the original.
+inline Eigen::MatrixXd resample_rows(const Eigen::MatrixXd& P, int m) {
+  const int n = static_cast<int>(P.rows());
+  Eigen::MatrixXd Q(m, P.cols());
+  for (int k = 0; k < m; ++k) {
+    const double u = static_cast<double>(k) * (n - 1) / (m - 1);
+    const int i = std::min(static_cast<int>(std::floor(u)), n - 2);
+    const double lam = u - i;
+    Q.row(k) = (1.0 - lam) * P.row(i) + lam * P.row(i + 1);
+  }
+  return Q;
 }
 
 #ifdef TANDEM_CLI

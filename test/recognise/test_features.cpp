@@ -6,6 +6,7 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/recognise/features.hpp"
+#include "test_util.hpp"
 
 namespace {
 
@@ -38,18 +39,7 @@ Eigen::MatrixXd curve(int n) {
   return P;
 }
 
-// Linear resampling of a stream to m samples over the same motion (speed factor (n−1)/(m−1)).
-Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) {
-  const int n = static_cast<int>(P.rows());
-  Eigen::MatrixXd Q(m, P.cols());
-  for (int k = 0; k < m; ++k) {
-    const double u = static_cast<double>(k) * (n - 1) / (m - 1);
-    const int i = std::min(static_cast<int>(std::floor(u)), n - 2);
-    const double lam = u - i;
-    Q.row(k) = (1.0 - lam) * P.row(i) + lam * P.row(i + 1);
-  }
-  return Q;
-}
+Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) { return tandem::test::resample_rows(P, m); }
 
 tandem::learn::Demonstration demo_of(const Eigen::MatrixXd& P, double dt) {
   tandem::learn::Demonstration d;

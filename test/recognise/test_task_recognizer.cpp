@@ -70,18 +70,7 @@ std::vector<TaskData> group(const std::vector<Labelled>& all, const std::vector<
   return tasks;
 }
 
-// Linear resampling to m samples over the same motion.
-Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) {
-  const int n = static_cast<int>(P.rows());
-  Eigen::MatrixXd Q(m, P.cols());
-  for (int k = 0; k < m; ++k) {
-    const double u = static_cast<double>(k) * (n - 1) / (m - 1);
-    const int i = std::min(static_cast<int>(std::floor(u)), n - 2);
-    const double lam = u - i;
-    Q.row(k) = (1.0 - lam) * P.row(i) + lam * P.row(i + 1);
-  }
-  return Q;
-}
+Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) { return tandem::test::resample_rows(P, m); }
 
 Eigen::MatrixXd every_second(const Eigen::MatrixXd& P) {
   Eigen::MatrixXd Q((P.rows() + 1) / 2, P.cols());
