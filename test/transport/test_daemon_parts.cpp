@@ -62,15 +62,18 @@ TEST(LatestBox, TwoThreadsNeverTearAValueNorGoBack) {
   });
   std::int64_t last = -1, taken = 0, torn = 0, backwards = 0;
   Sample out{};
-  while (!done.load() || box.take(out)) {
-    if (!box.take(out)) continue;
-    ++taken;
-    for (double p : out.payload) torn += p != static_cast<double>(out.seq);
-    backwards += out.seq <= last;
-    last = out.seq;
+  for (;;) {
+    const bool finished = done.load();  // read before the take: a later put is still seen
+    if (box.take(out)) {
+      ++taken;
+      for (double p : out.payload) torn += p != static_cast<double>(out.seq);
+      backwards += out.seq <= last;
+      last = out.seq;
+    } else if (finished) {
+      break;
+    }
   }
   writer.join();
-  if (box.take(out)) last = out.seq;
   EXPECT_EQ(torn, 0);
   EXPECT_EQ(backwards, 0);
   EXPECT_GT(taken, 0);
