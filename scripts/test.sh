@@ -15,6 +15,7 @@ echo "== tandem: Release build and tests"
 bash scripts/build.sh -DTANDEM_WERROR=ON
 colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+
 
+echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
@@ -24,4 +25,4 @@ colcon build --paths . --build-base build-asan --install-base install-asan \
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   colcon test --paths . --build-base build-asan --install-base install-asan \
   --return-code-on-test-failure --event-handlers console_direct+
-echo "== tandem: all tests passed"
+echo "== tandem: all tests passed in ${SECONDS} s"
