@@ -24,7 +24,7 @@ int run_replay(ReplayArgs& a) {
   schema.position_columns = a.columns;
   schema.time_column = a.time_column;
   schema.sampling_period = a.period > 0 ? a.period : 0.01;
-  schema.min_samples = 2;
+  schema.min_samples = 3;
   const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
   // Resampled to a uniform grid (a time column may be uneven); rows are then opt.period apart.
   a.opt.period = schema.sampling_period;

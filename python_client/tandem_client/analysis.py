@@ -11,7 +11,7 @@ What is measured (every time in the log's own timestamps unless stated):
 - pose → target latency: ``joint_target_t.utime − joint_target_t.pose_utime`` (the daemon's
   publication time minus the pose's measurement time: two clocks, one host), and, on the
   logger's single clock, the log time of a target minus the log time of the pose it names
-  (matched by ``pose_seq``);
+  (matched by ``pose_seq``); both over the first target that answers each pose;
 - rejected inputs and limit counters: the last ``daemon_status_t`` (cumulative counters),
   and the limit flags of the joint targets (per joint and kind);
 - task decisions: every change of ``task_belief_t.decision`` with its time and probability;
@@ -116,13 +116,18 @@ def analyze_log(path, gap_factor=3.0):
     beliefs = [(t, m) for t, _, m in decoded if isinstance(m, msgs.task_belief_t)]
     status = [(t, m) for t, _, m in decoded if isinstance(m, msgs.daemon_status_t)]
 
-    # latency
-    lat_msg = [(m.utime - m.pose_utime) / 1e3 for _, m in targets if m.pose_seq >= 0 and m.pose_utime > 0]
+    # latency: the first target that answers each pose (later targets repeat its pose_seq while
+    # the daemon extrapolates, predicts or holds, and say nothing about latency)
+    answering, seen = [], set()
+    for t, m in targets:
+        if m.pose_seq >= 0 and m.pose_seq not in seen:
+            seen.add(m.pose_seq)
+            answering.append((t, m))
+    lat_msg = [(m.utime - m.pose_utime) / 1e3 for _, m in answering if m.pose_utime > 0]
     pose_log_time = {}
     for t, m in poses:
         pose_log_time.setdefault(m.seq, t)
-    lat_log = [(t - pose_log_time[m.pose_seq]) / 1e3 for t, m in targets
-               if m.pose_seq >= 0 and m.pose_seq in pose_log_time]
+    lat_log = [(t - pose_log_time[m.pose_seq]) / 1e3 for t, m in answering if m.pose_seq in pose_log_time]
     rep["latency_ms"] = {"message_utimes": summary(lat_msg), "log_times": summary(lat_log)}
 
     # joint targets: modes and limit flags
@@ -154,7 +159,7 @@ def analyze_log(path, gap_factor=3.0):
                 states.append({"at_s": (t - t0) / 1e6, "state": m.state_name, "message": m.message})
         rep["daemon"] = {
             "status_messages": len(status),
-            "rejected": {k[len("rejected_"):]: getattr(last, k) for k in REJECTED},
+            "rejected": {k.replace("rejected_", ""): getattr(last, k) for k in REJECTED},
             "rejected_total": sum(getattr(last, k) for k in REJECTED),
             "rejected_in_log": sum(getattr(last, k) - getattr(first, k) for k in REJECTED),
             "poses_received": last.poses_received, "poses_accepted": last.poses_accepted,

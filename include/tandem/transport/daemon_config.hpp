@@ -37,7 +37,10 @@ struct DaemonConfig {
   LimitPolicy policy = LimitPolicy::clamp;
   double accel_limit = 20.0;        ///< rad/s², every joint
   double limit_margin = 0.0;        ///< rad kept away from each position limit
-  std::array<double, 3> workspace_min{{-0.10, -0.80, -0.05}};  ///< TCP box in yumi_body [m] (docs/validation.md)
+  /// TCP box in yumi_body [m], a coarse guard (docs/validation.md). x reaches back to −0.3 m:
+  /// with axis 2 folded the flange passes behind the body's origin (the synthetic hand-overs
+  /// reach x = −0.17 m).
+  std::array<double, 3> workspace_min{{-0.30, -0.80, -0.05}};
   std::array<double, 3> workspace_max{{0.80, 0.80, 1.00}};
   /// Rest position of the 14 joints (right arm, then left, chain order), used for joints the
   /// model does not drive and as the first target: both arms folded in front of the body
