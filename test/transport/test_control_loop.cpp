@@ -141,3 +141,54 @@ TEST(ControlLoop, RefusesModelsTheUrdfDoesNotDescribe) {
   o.loop_period_s = 0.002;  // not the validator's period
   EXPECT_THROW(ControlLoop(b, 0, v, o), Error);
 }
+
+TEST(ControlLoop, RandomModelsAndPosesNeverPublishATargetOutsideTheLimits) {
+  // Models whose f and h are random GPs (outputs of any size, including far outside the joint
+  // ranges), poses from tame to absurd: whatever the filter says, the published target is
+  // finite, inside the URDF's position limits and within v_max·T of the previous one.
+  const validate::Validator v = test::loop_validator();
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  int flagged = 0;
+  for (int c = 0; c < 100; ++c) {
+    model::Bundle b = test::loop_bundle(0.004, 20, 1000 + c);
+    const auto& t0 = *b.tasks[0].filter;
+    const double scale = std::pow(10.0, 3.0 * u(rng));  // increments from 1e-3 to 1e3 rad
+    Eigen::MatrixXd dX = scale * tandem::test::randn(t0.f().n(), 7, rng);
+    Eigen::MatrixXd H = 10.0 * tandem::test::randn(t0.h().n(), 3, rng);
+    b.tasks[0].filter = std::make_shared<const filter::GpAdfModel>(
+        test::loop_gp(t0.f().inputs(), dX, 0.05 + std::abs(u(rng)), scale, 1e-3 * scale),
+        test::loop_gp(t0.h().inputs(), H, 0.05 + std::abs(u(rng)), 10.0, 0.01));
+    ControlLoop loop(b, 0, v, ControlLoopOptions{});
+    TargetSample out, prev;
+    for (int k = 0; k < 50; ++k) {
+      PoseSample p;
+      p.seq = k;
+      const double mag = k % 10 == 9 ? 1e6 : 1.0;
+      for (int i = 0; i < 3; ++i) p.position[i] = mag * u(rng);
+      for (int i = 0; i < 3; ++i) p.cov[4 * i] = std::pow(10.0, -6.0 + 6.0 * std::abs(u(rng)));
+      loop.cycle(0.004 * k, &p, 1, out);
+      expect_within_limits(v, out, k > 0 ? &prev : nullptr);
+      for (int i = 0; i < kYumiJoints; ++i) flagged += out.limit_flags[i] != 0;
+      prev = out;
+    }
+  }
+  std::printf("random models: %d joint-cycles with a limit flag, none published outside the limits\n", flagged);
+  EXPECT_GT(flagged, 0);  // the models did try to leave the limits
+}
+
+TEST(ControlLoop, APoseFloodIsCappedPerCycle) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  const Eigen::MatrixXd obs = test::loop_observations(1000);
+  std::vector<PoseSample> burst;
+  for (int k = 0; k < 1000; ++k) burst.push_back(test::pose_at(obs, k));
+  TargetSample out;
+  loop.cycle(0.0, burst.data(), 1, out);  // starts the belief
+  loop.cycle(0.004, burst.data() + 1, 999, out);
+  // 40 poses per cycle at 10 kHz; 999 at once here: at most 4 steps, the newest pose used.
+  EXPECT_EQ(loop.counters().filter_steps, 4);
+  EXPECT_EQ(loop.counters().superseded_poses, 995);
+  EXPECT_EQ(out.pose_seq, 999);
+}

@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# End-to-end benchmark of tandemd (a script, not a test): pose -> target latency over LCM on
+# loopback at the 250 Hz loop with 1 kHz pose input, and the daemon's resident memory over a
+# long run. Builds (Release), trains the shipped YuMi hand-over model, then
+#   1. LATENCY_S seconds (default 60): poses at 1 kHz; lcm-logger records; the latency is the
+#      logger's time of the first target answering each pose minus the pose's log time;
+#   2. SOAK_S seconds (default 600): poses at 100 Hz; VmRSS of tandemd sampled every second.
+# Writes out/bench-daemon/{latency.lcmlog,latency.json,rss.csv,summary.txt} and prints the summary.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+LATENCY_S="${LATENCY_S:-60}"
+SOAK_S="${SOAK_S:-600}"
+bash scripts/ensure-deps.sh
+bash scripts/build.sh
+set +u; . install/setup.sh; set -u
+bash scripts/loopback-multicast.sh
+out=out/bench-daemon
+mkdir -p "$out"
+url="udpm://239.255.76.67:7667?ttl=0"
+tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --no-progress >/dev/null
+
+# A human moving for the whole run: the held-out hand path, back and forth, resampled to the rate.
+make_human() {  # seconds rate file
+  /usr/bin/python3 - "$1" "$2" "$3" <<'PY'
+import csv, sys
+secs, rate, path = float(sys.argv[1]), float(sys.argv[2]), sys.argv[3]
+rows = list(csv.DictReader(open("data/synthetic_handover/handover_mid_08.csv")))
+pts = [(float(r["hand_x"]), float(r["hand_y"]), float(r["hand_z"])) for r in rows]
+pts = pts + pts[::-1]
+n = int(secs * rate)
+with open(path, "w") as f:
+    f.write("hand_x,hand_y,hand_z\n")
+    for k in range(n):
+        u = (k / rate) / 0.05 % len(pts)            # the recording's own 20 Hz clock
+        i = int(u); lam = u - i; a = pts[i]; b = pts[(i + 1) % len(pts)]
+        f.write("%.6f,%.6f,%.6f\n" % tuple(a[j] + lam * (b[j] - a[j]) for j in range(3)))
+PY
+}
+
+run_daemon() {  # seconds
+  tandemd --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
+    --max-pose-age-s 1 2>"$out/tandemd.err" &
+  echo $!
+}
+
+echo "== latency: ${LATENCY_S} s, 1 kHz poses, 250 Hz loop"
+make_human "$LATENCY_S" 1000 "$out/human_1khz.csv"
+lcm-logger --lcm-url="$url" --force --quiet "$out/latency.lcmlog" &
+logger=$!
+daemon=$(run_daemon $((LATENCY_S + 3)))
+sleep 1
+tandem replay "$out/human_1khz.csv" --period 0.001 --lcm-url "$url" >/dev/null
+sleep 0.5
+kill -INT "$daemon"; wait "$daemon" || true
+kill -INT "$logger"; wait "$logger" || true
+python3 -m tandem_client analyze "$out/latency.lcmlog" --json > "$out/latency.json"
+
+echo "== memory: ${SOAK_S} s, 100 Hz poses"
+make_human "$SOAK_S" 100 "$out/human_100hz.csv"
+daemon=$(run_daemon $((SOAK_S + 3)))
+sleep 1
+tandem replay "$out/human_100hz.csv" --period 0.01 --lcm-url "$url" >/dev/null &
+replay=$!
+echo "t_s,rss_kb" > "$out/rss.csv"
+for ((t = 0; t < SOAK_S; t++)); do
+  rss=$(awk '/VmRSS/ {print $2}' "/proc/$daemon/status" 2>/dev/null || echo "")
+  [ -n "$rss" ] && echo "$t,$rss" >> "$out/rss.csv"
+  sleep 1
+done
+wait "$replay" || true
+kill -INT "$daemon" 2>/dev/null; wait "$daemon" || true
+
+/usr/bin/python3 - "$out" <<'PY' | tee "$out/summary.txt"
+import csv, json, sys
+out = sys.argv[1]
+rep = json.load(open(out + "/latency.json"))
+lat = rep["latency_ms"]["log_times"]
+st = rep.get("daemon", {})
+rss = [int(r["rss_kb"]) for r in csv.DictReader(open(out + "/rss.csv"))]
+print("pose -> target latency over loopback, 1 kHz poses, 250 Hz loop: n=%d p50 %.3f ms, p99 %.3f ms, max %.3f ms"
+      % (lat["n"], lat["p50"], lat["p99"], lat["max"]))
+if rss:
+    first = rss[min(5, len(rss) - 1)]
+    print("tandemd RSS over %d s at 100 Hz: %d kB after 5 s, %d kB at the end, max %d kB (growth %+d kB)"
+          % (len(rss), first, rss[-1], max(rss), rss[-1] - first))
+PY
