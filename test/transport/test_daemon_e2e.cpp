@@ -37,21 +37,25 @@ namespace {
 
 const char* kUrl = "udpm://239.255.76.67:7667?ttl=0";
 
+// Subscribed through LCM's C API with plain C callbacks (the C++ wrapper's member-function
+// subscriptions trip UBSan's vptr check inside lcm-cpp-impl.hpp under the sanitizer build).
 struct Collector {
   std::mutex mu;
   std::vector<tandem::joint_target_t> targets;
   std::vector<tandem::daemon_status_t> status;
-  void on_target(const lcm::ReceiveBuffer* rb, const std::string&) {
+  static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<Collector*>(self);
     tandem::joint_target_t t;
     if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
-    std::lock_guard<std::mutex> l(mu);
-    targets.push_back(t);
+    std::lock_guard<std::mutex> l(c->mu);
+    c->targets.push_back(t);
   }
-  void on_status(const lcm::ReceiveBuffer* rb, const std::string&) {
+  static void on_status(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<Collector*>(self);
     tandem::daemon_status_t s;
     if (s.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
-    std::lock_guard<std::mutex> l(mu);
-    status.push_back(s);
+    std::lock_guard<std::mutex> l(c->mu);
+    c->status.push_back(s);
   }
 };
 
@@ -88,8 +92,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   model::save_bundle(b, model_file.path());
 
   Collector col;
-  lcm.subscribe(ch_target, &Collector::on_target, &col);
-  lcm.subscribe(ch_status, &Collector::on_status, &col);
+  lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &Collector::on_target, &col);
+  lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &Collector::on_status, &col);
   std::atomic<bool> done{false};
   std::thread rx([&] {
     while (!done.load()) lcm.handleTimeout(20);
