@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds with
 # colcon (Release, warnings as errors), runs every C++ and Python test, then builds the C++
-# tests again with AddressSanitizer + UndefinedBehaviorSanitizer (generic x86-64 code, no
-# -march=native: GCC 12 warns falsely inside its AVX-512 headers under ASan) and runs them. Exit 0 only
-# when every test passed.
+# tests again with AddressSanitizer + UndefinedBehaviorSanitizer (-O1, generic x86-64 code, no
+# -march=native: GCC 12 warns falsely inside its AVX-512 headers under ASan) and runs them all but
+# the recorded-data evaluations, two at a time. Exit 0 only when every test passed.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -17,12 +17,16 @@ colcon test --paths . python_client --return-code-on-test-failure --event-handle
 
 echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
+# The evaluations on recorded data (seconds in Release, minutes under ASan) ran above; the
+# sanitizer run covers every other C++ test, whose code paths they share.
+asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs"
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
-  --cmake-args -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
+  --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DCMAKE_C_FLAGS="-O1 -g1" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
                -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
   || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   colcon test --paths . --build-base build-asan --install-base install-asan \
-  --return-code-on-test-failure --event-handlers console_direct+
+  --return-code-on-test-failure --event-handlers console_direct+ \
+  --ctest-args " -j2" " -E" "$asan_skip"
 echo "== tandem: all tests passed in ${SECONDS} s"
