@@ -17,13 +17,13 @@ from tandem_client.lcm import Lcm
 
 
 def find_binary(name):
-    """tandem's executables: $TANDEM_BIN, PATH, or the colcon install/build above this file."""
+    """tandem's executables: $TANDEM_BIN, the colcon build/install above this file, or PATH."""
     env = os.environ.get("TANDEM_BIN")
     if env and (pathlib.Path(env) / name).is_file():
         return str(pathlib.Path(env) / name)
     here = pathlib.Path(__file__).resolve()
     for parent in here.parents:
-        for rel in ("install/tandem/bin/" + name, "build/tandem/" + name):
+        for rel in ("build/tandem/" + name, "install/tandem/bin/" + name):
             if (parent / rel).is_file():
                 return str(parent / rel)
     return shutil.which(name)
