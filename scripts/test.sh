@@ -22,7 +22,7 @@ echo "== tandem: ASan + UBSan build and C++ tests"
 asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs"
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
-  --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1" -DCMAKE_C_FLAGS="-O1 -g1" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
+  --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g1 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
                -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
   || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \

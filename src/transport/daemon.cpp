@@ -156,7 +156,10 @@ struct Daemon::Impl {
     if (wake_fd < 0) throw Error(std::string("tandemd: eventfd failed: ") + std::strerror(errno));
     tandem::joint_target_t probe;
     tx.resize(static_cast<std::size_t>(probe.getEncodedSize()) + 64);
-    lcm.subscribe(c.channel_pose, &Impl::on_pose, this);
+    // Through LCM's C API with a plain callback: the C++ wrapper's member-function
+    // subscription trips UBSan's vptr check inside lcm-cpp-impl.hpp.
+    if (lcm_subscribe(lcm.getUnderlyingLCM(), c.channel_pose.c_str(), &Impl::on_pose_c, this) == nullptr)
+      throw Error("tandemd: cannot subscribe to '" + c.channel_pose + "'");
   }
   ~Impl() {
     if (wake_fd >= 0) ::close(wake_fd);
@@ -172,9 +175,13 @@ struct Daemon::Impl {
   }
 
   // ---- I/O thread -------------------------------------------------------------------------
-  void on_pose(const lcm::ReceiveBuffer* rb, const std::string&) {
+  static void on_pose_c(const lcm_recv_buf_t* rb, const char*, void* self) {
+    static_cast<Impl*>(self)->on_pose(rb->data, rb->data_size);
+  }
+
+  void on_pose(const void* data, std::size_t size) {
     ++received;
-    const DecodeStatus d = decode_into(rb->data, rb->data_size, pose_msg);
+    const DecodeStatus d = decode_into(data, size, pose_msg);
     if (d == DecodeStatus::wrong_fingerprint) {
       ++fingerprint;
       last_event = "rejected a message with another type's fingerprint";
