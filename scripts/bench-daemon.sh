@@ -40,27 +40,27 @@ PY
 
 run_daemon() {  # seconds
   tandemd --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
-    --max-pose-age-s 1 2>"$out/tandemd.err" &
-  echo $!
+    --max-pose-age-s 1 >/dev/null 2>"$out/tandemd.err" &
+  echo $!  # stdout is not inherited: $(run_daemon) returns at once
 }
 
 echo "== latency: ${LATENCY_S} s, 1 kHz poses, 250 Hz loop"
 make_human "$LATENCY_S" 1000 "$out/human_1khz.csv"
 lcm-logger --lcm-url="$url" --force --quiet "$out/latency.lcmlog" &
 logger=$!
-daemon=$(run_daemon $((LATENCY_S + 3)))
+daemon=$(run_daemon $((LATENCY_S + 15)))
 sleep 1
-tandem replay "$out/human_1khz.csv" --period 0.001 --lcm-url "$url" >/dev/null
+tandem replay "$out/human_1khz.csv" --columns hand_x,hand_y,hand_z --period 0.001 --lcm-url "$url" >/dev/null
 sleep 0.5
-kill -INT "$daemon"; wait "$daemon" || true
-kill -INT "$logger"; wait "$logger" || true
+kill -INT "$daemon" 2>/dev/null || true; wait "$daemon" || true
+kill -INT "$logger" 2>/dev/null || true; wait "$logger" || true
 python3 -m tandem_client analyze "$out/latency.lcmlog" --json > "$out/latency.json"
 
 echo "== memory: ${SOAK_S} s, 100 Hz poses"
 make_human "$SOAK_S" 100 "$out/human_100hz.csv"
-daemon=$(run_daemon $((SOAK_S + 3)))
+daemon=$(run_daemon $((SOAK_S + 15)))
 sleep 1
-tandem replay "$out/human_100hz.csv" --period 0.01 --lcm-url "$url" >/dev/null &
+tandem replay "$out/human_100hz.csv" --columns hand_x,hand_y,hand_z --period 0.01 --lcm-url "$url" >/dev/null &
 replay=$!
 echo "t_s,rss_kb" > "$out/rss.csv"
 for ((t = 0; t < SOAK_S; t++)); do
