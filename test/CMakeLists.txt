@@ -30,6 +30,7 @@ add_executable(tandem_tests
   model/test_synthetic_handover.cpp
   model/test_model_cli.cpp
   model/test_shared_data_eval.cpp
+  model/test_style_state.cpp
   c_api/test_c_api_model_matches_cpp.cpp
   recognise/test_laplace_gpc.cpp
   recognise/test_features.cpp

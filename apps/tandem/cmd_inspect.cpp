@@ -67,8 +67,6 @@ int run_inspect(const InspectArgs& a) {
   std::cout << "  recognizer: " << (b.recognizer.is_null() ? "none" : "present") << "\n";
   std::cout << "  tasks: " << b.tasks.size() << "\n";
   const auto sn = b.state_names();
-  std::vector<std::string> dn;
-  for (const auto& n : sn) dn.push_back("delta " + n);
   for (const auto& t : b.tasks) {
     std::cout << "  task '" << t.label << "': " << t.demonstrations << " demonstrations, mean duration "
               << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
@@ -76,7 +74,10 @@ int run_inspect(const InspectArgs& a) {
               << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
               << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (median of "
               << a.repeats << ")\n";
-    print_gp("f (delta targets)", t.filter->f(), dn);
+    if (b.style > 0)
+      std::cout << "    style: " << b.style << " coordinate(s), keeping " << t.style_variance_kept
+                << " of the human's variance\n";
+    print_gp("f (\"delta\": increment, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
   }
   return 0;

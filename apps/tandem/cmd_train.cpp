@@ -1,6 +1,7 @@
 // `tandem train`: paired demonstrations (a manifest) -> a model bundle file.
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -14,8 +15,8 @@ namespace tandem::cli {
 namespace {
 
 struct TrainArgs {
-  std::string manifest, out, state = "positions";
-  bool phase = true, no_progress = false;
+  std::string manifest, out, state = "positions", style = "auto";
+  bool phase = true, phase_rate = false, no_progress = false;
   model::TrainOptions options;
   std::string command;
 };
@@ -24,6 +25,17 @@ int run_train(TrainArgs& a) {
   a.options.state = a.state == "positions" ? model::StateKind::positions
                                            : model::StateKind::positions_velocities;
   a.options.phase = a.phase;
+  if (a.style == "auto") {
+    a.options.style = a.phase ? model::kStyleAuto : 0;  // no phase: no style
+  } else {
+    char* end = nullptr;
+    const long v = std::strtol(a.style.c_str(), &end, 10);
+    require(!a.style.empty() && end && *end == '\0' && v >= 0 && v <= 16,
+            "--style: expected 'auto' or an integer in [0, 16], got '" + a.style + "'");
+    a.options.style = static_cast<int>(v);
+  }
+  // A style state needs the phase rate; without a style the phase rate is its own choice.
+  a.options.phase_rate = a.phase && (a.options.style != 0 || a.phase_rate);
   const std::string bad = a.options.validate();
   require(bad.empty(), bad);
   const model::Manifest m = model::load_manifest(a.manifest);
@@ -37,7 +49,8 @@ int run_train(TrainArgs& a) {
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   model::save_bundle(b, a.out);
   std::cout << "train: " << b.tasks.size() << " task(s), state " << model::to_string(b.state)
-            << (a.phase ? "+phase" : "") << " (D = " << b.state_dim() << ", F = " << b.obs_dim()
+            << (b.phase ? "+phase" : "") << (b.phase_rate ? "+rate" : "")
+            << (b.style ? "+" + std::to_string(b.style) + " style" : std::string()) << " (D = " << b.state_dim() << ", F = " << b.obs_dim()
             << "), step " << b.period << " s, trained in " << secs << " s -> " << a.out << " ("
             << std::filesystem::file_size(a.out) << " bytes)\n";
   for (const auto& t : b.tasks)
@@ -61,6 +74,11 @@ Runner add_train_command(CLI::App& app) {
   c->add_option("--state", a->state, "hidden state: positions or positions+velocities")
       ->check(CLI::IsMember({"positions", "positions+velocities"}));
   c->add_flag("!--no-phase", a->phase, "leave the normalised phase out of the state (default: in)");
+  c->add_option("--style", a->style,
+                "latent style coordinates in the state (docs/model.md \"Style state\"): 'auto' "
+                "(default: one per 5 demonstrations of the smallest task, 1 to 8), a number, or 0 for "
+                "none (the joints then follow increments of f; needs the phase, and adds its rate)");
+  c->add_flag("--phase-rate", a->phase_rate, "with --style 0: also track the phase rate (a style state always does)");
   c->add_option("--budget-us", a->options.budget_us, "estimated time budget of one filter step [us]")
       ->check(CLI::PositiveNumber);
   c->add_option("--max-points", a->options.max_points, "upper bound on training points per GP")
@@ -78,7 +96,8 @@ Runner add_train_command(CLI::App& app) {
   c->add_flag("--no-progress", a->no_progress, "no progress bar (it is off anyway when stderr is not a terminal)");
   return [a] {
     a->command = "tandem train " + a->manifest + " -o " + a->out + " --state " + a->state +
-                 (a->phase ? "" : " --no-phase") + " --budget-us " + std::to_string(a->options.budget_us) +
+                 (a->phase ? "" : " --no-phase") + " --style " + a->style +
+                 (a->phase_rate ? " --phase-rate" : "") + " --budget-us " + std::to_string(a->options.budget_us) +
                  " --max-points " + std::to_string(a->options.max_points) + " --stride " +
                  std::to_string(a->options.stride);
     return run_train(*a);

@@ -12,8 +12,24 @@ namespace tandem::filter {
 
 GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
                        Targets targets)
-    : f_(std::move(f)), h_(std::move(h)), targets_(targets) {
+    : GpAdfModel(f, h, std::vector<Targets>(f ? static_cast<size_t>(f->d()) : 0, targets)) {}
+
+bool GpAdfModel::all_targets(Targets t) const {
+  for (const Targets x : targets_)
+    if (x != t) return false;
+  return true;
+}
+
+GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+                       std::vector<Targets> per_output)
+    : f_(std::move(f)), h_(std::move(h)), targets_(std::move(per_output)) {
   require(f_ != nullptr && h_ != nullptr, "GP-ADF: the dynamics and measurement GPs must be set");
+  require(targets_.size() == static_cast<size_t>(f_->d()),
+          "GP-ADF: " + std::to_string(targets_.size()) + " target conventions for a state of dimension " +
+              std::to_string(f_->d()));
+  carry_.resize(f_->d());
+  for (size_t i = 0; i < targets_.size(); ++i)
+    carry_(static_cast<Eigen::Index>(i)) = targets_[i] == Targets::delta ? 1.0 : 0.0;
   require(f_->e() == f_->d(), "GP-ADF: the dynamics GP must map D inputs to D outputs (D = " +
                                   std::to_string(f_->d()) + ", E = " + std::to_string(f_->e()) + ")");
   require(h_->d() == f_->d(), "GP-ADF: the measurement GP must have D = " + std::to_string(f_->d()) +
@@ -67,14 +83,21 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   check_belief(model, m_p.size(), P_p.rows(), P_p.cols());
   const MomentStatus st = moments(model.f(), ws.wf, m, P, true, ws.Mf, ws.Vf, ws.Cf);
   if (!st.ok()) return st;
-  if (model.targets() == Targets::delta) {
+  const Eigen::Index D = model.state_dim();
+  if (model.all_targets(Targets::delta)) {
     m_p = m + ws.Mf;  // elementwise: safe when m_p aliases m
-    const Eigen::Index D = model.state_dim();
     for (Eigen::Index j = 0; j < D; ++j)
       for (Eigen::Index i = 0; i < D; ++i) P_p(i, j) = P(i, j) + ws.Vf(i, j) + ws.Cf(i, j) + ws.Cf(j, i);
-  } else {
+  } else if (model.all_targets(Targets::absolute)) {
     m_p = ws.Mf;
     P_p = ws.Vf;
+  } else {
+    // ξ_k = A ξ_{k−1} + g(ξ_{k−1}): Cov = A P A + V + A C + Cᵀ A (C = Cov[ξ_{k−1}, g]).
+    const Eigen::VectorXd& a = model.carry();
+    m_p = a.cwiseProduct(m) + ws.Mf;  // elementwise: safe when m_p aliases m
+    for (Eigen::Index j = 0; j < D; ++j)
+      for (Eigen::Index i = 0; i < D; ++i)
+        P_p(i, j) = a(i) * a(j) * P(i, j) + ws.Vf(i, j) + a(i) * ws.Cf(i, j) + a(j) * ws.Cf(j, i);
   }
   symmetrise(P_p);
   return st;

@@ -1,5 +1,6 @@
 #include "tandem/gp/gp_training.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -83,6 +84,30 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
   const Eigen::VectorXd log_sx = sx.array().log().matrix();
   const double w_ell = std::log(options.ell_ratio_max), w_snr = std::log(options.snr_max);
   const int p = options.curb_power;
+  std::vector<char> ignored(static_cast<size_t>(D), 0);
+  for (const int d : options.ignored_inputs) {
+    require(d >= 0 && d < D, "GP training: ignored input " + std::to_string(d) + " is not in [0, " +
+                                 std::to_string(D) + ")");
+    ignored[static_cast<size_t>(d)] = 1;
+  }
+  require(options.ignored_inputs.empty() || options.ignored_ell_ratio > 1.0,
+          "GP training: ignored_ell_ratio must be > 1");
+  require(options.ell_floor.empty() || options.ell_floor.size() == static_cast<size_t>(D),
+          "GP training: ell_floor must be empty or have one value per input");
+  Eigen::VectorXd log_floor = Eigen::VectorXd::Constant(D, -std::numeric_limits<double>::infinity());
+  for (size_t d = 0; d < options.ell_floor.size(); ++d) {
+    const double v = options.ell_floor[d];
+    require(std::isfinite(v) && v >= 0, "GP training: ell_floor values must be finite and >= 0");
+    if (v > 0) log_floor(static_cast<Eigen::Index>(d)) = std::log(v);
+  }
+  constexpr double kFloorWidth = 0.05;
+  // Flat along an ignored input: ratio × its spread, and never below ratio × its magnitude or
+  // ratio × 1 (a nearly constant column must not get a length-scale as small as its spread).
+  Eigen::VectorXd log_flat(D);
+  for (Eigen::Index d = 0; d < D; ++d) {
+    const double mag = X.col(d).cwiseAbs().maxCoeff();
+    log_flat(d) = std::log(options.ignored_ell_ratio) + std::log(std::max({sx(d), mag, 1.0}));
+  }
 
   GpHyper hyper{Eigen::MatrixXd(E, D), Eigen::VectorXd(E), Eigen::VectorXd(E)};
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(E);
@@ -99,8 +124,17 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
       if (!std::isfinite(v)) return v;
       double dv = 0.0;
       for (Eigen::Index d = 0; d < D; ++d) {
+        if (ignored[static_cast<size_t>(d)]) {
+          g(d) = 0.0;  // held at its start: L-BFGS never moves a coordinate with zero gradient
+          continue;
+        }
         v += curb_penalty(th(d), log_sx(d), w_ell, p, &dv);
         g(d) += dv;
+        const double below = log_floor(d) - th(d);
+        if (below > 0) {
+          v += below * below / (kFloorWidth * kFloorWidth);
+          g(d) -= 2.0 * below / (kFloorWidth * kFloorWidth);
+        }
       }
       v += curb_penalty(th(D) - th(D + 1), 0.0, w_snr, p, &dv);
       g(D) += dv;
@@ -115,6 +149,9 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
     for (int r = 0; r < options.restarts; ++r) {
       Eigen::VectorXd th(D + 2);
       th.head(D) = log_sx.array() + std::log(ell_factor[r % 5]);
+      for (Eigen::Index d = 0; d < D; ++d)
+        if (ignored[static_cast<size_t>(d)]) th(d) = log_flat(d);
+        else if (th(d) < log_floor(d)) th(d) = log_floor(d);
       th(D) = std::log(sy);
       th(D + 1) = std::log(sy * noise_factor[r % 5]);
       starts.push_back(th);

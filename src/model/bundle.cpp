@@ -23,11 +23,20 @@ std::string to_string(StateKind s) {
   return s == StateKind::positions ? "positions" : "positions+velocities";
 }
 
+// Output names of f: "delta <state>" for an increment, "<state>" for an absolute output.
+std::vector<std::string> f_output_names(const std::vector<std::string>& s, const std::vector<filter::Targets>& t) {
+  std::vector<std::string> o;
+  for (size_t i = 0; i < s.size(); ++i) o.push_back(t[i] == filter::Targets::delta ? "delta " + s[i] : s[i]);
+  return o;
+}
+
 std::vector<std::string> Bundle::state_names() const {
   std::vector<std::string> n = robot_dofs;
   if (state == StateKind::positions_velocities)
     for (const auto& r : robot_dofs) n.push_back(r + "/velocity");
   if (phase) n.push_back("phase");
+  if (phase_rate) n.push_back("phase_rate");
+  for (int l = 1; l <= style; ++l) n.push_back("style_" + std::to_string(l));
   return n;
 }
 
@@ -385,11 +394,6 @@ std::vector<learn::GpmpHyper> read_gpmp(const json& j, const std::string& where,
   return out;
 }
 
-std::vector<std::string> delta_names(const std::vector<std::string>& s) {
-  std::vector<std::string> o;
-  for (const auto& n : s) o.push_back("delta " + n);
-  return o;
-}
 
 void check_cov(const Eigen::MatrixXd& P, const std::string& where) {
   if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * std::max(1.0, P.cwiseAbs().maxCoeff()))
@@ -411,7 +415,8 @@ void Bundle::check() const {
     require(t.filter != nullptr, "model: task '" + t.label + "' has no filter model");
     require(t.filter->state_dim() == D && t.filter->obs_dim() == F,
             "model: task '" + t.label + "' has other dimensions than the model");
-    require(t.filter->targets() == filter::Targets::delta, "model: f must use delta targets");
+    require(t.style_variance_kept >= 0 && t.style_variance_kept <= 1 + 1e-12,
+            "model: task '" + t.label + "': style_variance_kept must be in [0, 1]");
     require(t.initial_mean.size() == D && t.initial_cov.rows() == D && t.initial_cov.cols() == D &&
                 t.initial_mean.allFinite() && t.initial_cov.allFinite(),
             "model: task '" + t.label + "': bad initial belief");
@@ -429,6 +434,8 @@ json bundle_to_json(const Bundle& b) {
   j["dims"] = {{"state", b.state_dim()}, {"observation", b.obs_dim()}, {"joints", b.joints()}};
   j["state"] = to_string(b.state);
   j["phase_in_state"] = b.phase;
+  j["phase_rate_in_state"] = b.phase_rate;
+  j["style_dims"] = b.style;
   j["state_names"] = sn;
   j["human"] = {{"dofs", b.human_dofs}, {"unit", b.human_unit}};
   j["robot"] = {{"joints", b.robot_dofs}, {"unit", b.robot_unit}, {"velocity_unit", b.robot_unit + "/s"}};
@@ -440,10 +447,13 @@ json bundle_to_json(const Bundle& b) {
     tj["demonstrations"] = t.demonstrations;
     tj["mean_duration_s"] = t.mean_duration;
     tj["estimated_step_us"] = t.estimated_step_us;
-    tj["targets"] = "delta";
+    json tg = json::array();
+    for (const filter::Targets x : t.filter->targets()) tg.push_back(x == filter::Targets::delta ? "delta" : "absolute");
+    tj["targets"] = tg;
+    tj["style_variance_kept"] = t.style_variance_kept;
     tj["initial_mean"] = vec_json(t.initial_mean);
     tj["initial_cov"] = matrix_json(t.initial_cov);
-    tj["f"] = gp_json(t.filter->f(), sn, delta_names(sn), t.f_record);
+    tj["f"] = gp_json(t.filter->f(), sn, f_output_names(sn, t.filter->targets()), t.f_record);
     tj["h"] = gp_json(t.filter->h(), sn, b.human_dofs, t.h_record);
     tj["gpmp"] = {{"human", gpmp_json(t.human_gpmp, b.human_dofs)},
                   {"robot", gpmp_json(t.robot_gpmp, b.robot_dofs)}};
@@ -475,8 +485,9 @@ Bundle bundle_from_json(const json& j) {
   if (version != kBundleSchemaVersion)
     fail("schema_version", "version " + std::to_string(version) + " is not supported (this tandem reads version " +
                                std::to_string(kBundleSchemaVersion) + ")");
-  only(j, "", {"format", "schema_version", "dims", "state", "phase_in_state", "state_names", "human", "robot",
-               "period_s", "tasks", "training", "provenance", "recognizer"});
+  only(j, "", {"format", "schema_version", "dims", "state", "phase_in_state", "phase_rate_in_state",
+               "style_dims", "state_names", "human", "robot", "period_s", "tasks", "training", "provenance",
+               "recognizer"});
   Bundle b;
   const json& dims = j["dims"];
   only(dims, "dims", {"state", "observation", "joints"});
@@ -490,9 +501,16 @@ Bundle bundle_from_json(const json& j) {
   if (!j["phase_in_state"].is_boolean())
     fail("phase_in_state", std::string("expected true or false, got ") + type_name(j["phase_in_state"]));
   b.phase = j["phase_in_state"].get<bool>();
-  if (D != (b.state == StateKind::positions ? J : 2 * J) + (b.phase ? 1 : 0))
+  if (!j["phase_rate_in_state"].is_boolean())
+    fail("phase_rate_in_state", std::string("expected true or false, got ") + type_name(j["phase_rate_in_state"]));
+  b.phase_rate = j["phase_rate_in_state"].get<bool>();
+  if (b.phase_rate && !b.phase) fail("phase_rate_in_state", "a phase rate needs the phase in the state");
+  b.style = integer(j["style_dims"], "style_dims", 0, 16);
+  if (b.style > 0 && !b.phase_rate) fail("style_dims", "a style state needs the phase and its rate in the state");
+  if (D != (b.state == StateKind::positions ? J : 2 * J) + (b.phase ? 1 : 0) + (b.phase_rate ? 1 : 0) + b.style)
     fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st +
-                           (b.phase ? "+phase" : "") + " state");
+                           (b.phase ? "+phase" : "") + (b.phase_rate ? "+rate" : "") +
+                           (b.style ? "+" + std::to_string(b.style) + " style" : "") + " state");
   const json& hu = j["human"];
   only(hu, "human", {"dofs", "unit"});
   b.human_dofs = names(hu["dofs"], "human.dofs", static_cast<size_t>(F));
@@ -514,7 +532,7 @@ Bundle bundle_from_json(const json& j) {
     const std::string w = "tasks[" + std::to_string(i) + "]";
     const json& tj = tasks[i];
     only(tj, w, {"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets",
-                 "initial_mean", "initial_cov", "f", "h", "gpmp"});
+                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp"});
     TaskModel t;
     t.label = string(tj["label"], w + ".label");
     if (t.label.empty()) fail(w + ".label", "empty");
@@ -523,14 +541,25 @@ Bundle bundle_from_json(const json& j) {
     t.demonstrations = integer(tj["demonstrations"], w + ".demonstrations", 1, 1 << 30);
     t.mean_duration = number(tj["mean_duration_s"], w + ".mean_duration_s");
     t.estimated_step_us = number(tj["estimated_step_us"], w + ".estimated_step_us");
-    if (string(tj["targets"], w + ".targets") != "delta")
-      fail(w + ".targets", "only \"delta\" targets are supported");
+    const json& tg = tj["targets"];
+    if (!tg.is_array() || tg.size() != static_cast<size_t>(D))
+      fail(w + ".targets", "expected an array of " + std::to_string(D) + " \"delta\" / \"absolute\" strings");
+    std::vector<filter::Targets> targets;
+    for (size_t k = 0; k < tg.size(); ++k) {
+      const std::string v = string(tg[k], w + ".targets[" + std::to_string(k) + "]");
+      if (v != "delta" && v != "absolute")
+        fail(w + ".targets[" + std::to_string(k) + "]", "'" + v + "' is neither \"delta\" nor \"absolute\"");
+      targets.push_back(v == "delta" ? filter::Targets::delta : filter::Targets::absolute);
+    }
+    t.style_variance_kept = number(tj["style_variance_kept"], w + ".style_variance_kept");
+    if (!(t.style_variance_kept >= 0 && t.style_variance_kept <= 1 + 1e-12))
+      fail(w + ".style_variance_kept", "must be in [0, 1]");
     t.initial_mean = numbers(tj["initial_mean"], w + ".initial_mean", D);
     t.initial_cov = matrix(tj["initial_cov"], w + ".initial_cov", D, D);
     check_cov(t.initial_cov, w + ".initial_cov");
-    auto f = read_gp(tj["f"], w + ".f", sn, delta_names(sn), t.f_record);
+    auto f = read_gp(tj["f"], w + ".f", sn, f_output_names(sn, targets), t.f_record);
     auto h = read_gp(tj["h"], w + ".h", sn, b.human_dofs, t.h_record);
-    t.filter = std::make_shared<const filter::GpAdfModel>(f, h, filter::Targets::delta);
+    t.filter = std::make_shared<const filter::GpAdfModel>(f, h, std::move(targets));
     const json& gm = tj["gpmp"];
     only(gm, w + ".gpmp", {"human", "robot"});
     t.human_gpmp = read_gpmp(gm["human"], w + ".gpmp.human", b.human_dofs);

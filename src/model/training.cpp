@@ -6,6 +6,10 @@
 #include <ctime>
 #include <memory>
 
+#include <Eigen/Cholesky>
+#include <Eigen/SVD>
+
+
 #include "tandem/core/error.hpp"
 #include "tandem/model/point_selection.hpp"
 
@@ -46,9 +50,16 @@ void retrieve_dof(const learn::GpmpDof& prior, const learn::Demonstration& d, in
   }
 }
 
+// How one output of f or h is trained: its prior mean and the inputs it ignores.
+struct OutputSpec {
+  bool constant_mean = true;
+  std::vector<int> ignored_inputs;
+  std::vector<double> ell_floor;
+};
+
 gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const TrainOptions& o,
-                          std::vector<double>& nlml, const Progress& progress, double f0, double f1,
-                          const std::string& what) {
+                          const std::vector<OutputSpec>& spec, std::vector<double>& nlml,
+                          const Progress& progress, double f0, double f1, const std::string& what) {
   const Eigen::Index E = Y.cols();
   gp::GpHyper h{Eigen::MatrixXd(E, X.cols()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
   Eigen::VectorXd mean(E);
@@ -61,7 +72,11 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
     if (yspread <= 1e-12 * (1.0 + std::abs(ymean))) {
       // Constant targets (a joint that never moves): nothing to learn, and the evidence has
       // no optimum (it grows without bound as α, σ_n → 0). Fixed tiny scales instead.
-      const double m = o.gp.constant_mean ? ymean : 0.0;
+      // The prior mean is the constant itself, so that the centred targets are zero and β = 0:
+      // a tiny α with non-zero centred targets would make β ~ y/α² and the moments' variance
+      // a cancellation of huge terms (a phase advance Δs = ρ constant over all demonstrations
+      // did exactly that).
+      const double m = ymean;
       for (Eigen::Index d = 0; d < X.cols(); ++d) {
         const double sd = std::sqrt((X.col(d).array() - X.col(d).mean()).square().mean());
         h.log_ell(a, d) = std::log(sd > 1e-12 ? sd : 1.0);
@@ -74,7 +89,11 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
       continue;
     }
     gp::GpTrainReport rep;
-    const gp::GpModel one = gp::train_gp(X, Y.col(a), o.gp, &rep);
+    gp::GpTrainOptions go = o.gp;
+    go.constant_mean = spec[static_cast<size_t>(a)].constant_mean;
+    go.ignored_inputs = spec[static_cast<size_t>(a)].ignored_inputs;
+    go.ell_floor = spec[static_cast<size_t>(a)].ell_floor;
+    const gp::GpModel one = gp::train_gp(X, Y.col(a), go, &rep);
     h.log_ell.row(a) = one.hyper().log_ell.row(0);
     h.log_sf(a) = one.hyper().log_sf(0);
     h.log_sn(a) = one.hyper().log_sn(0);
@@ -84,10 +103,103 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
   return gp::GpModel(X, Y, std::move(h), std::move(mean));
 }
 
+Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx);
+
+// Noise of output a raised to what the GP makes on demonstrations it has not seen: for each
+// demonstration g, the GP (same hyper-parameters) on the other demonstrations' points predicts
+// g's points; σ_n² ← max(σ_n², τ · mean over points of (residual² − latent variance)), τ the
+// residuals' correlation length below. A GP trained
+// on few demonstrations explains their points with little noise, and a filter that trusts that
+// noise on a new person is over-confident (docs/model.md "Style state").
+void calibrate_noise(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<int>& group,
+                     const std::vector<char>& which, gp::GpHyper& h, const Eigen::VectorXd& mean) {
+  const Eigen::Index N = X.rows();
+  int G = 0;
+  for (int g : group) G = std::max(G, g + 1);
+  if (G < 3) return;
+  for (Eigen::Index a = 0; a < Y.cols(); ++a) {
+    if (!which[static_cast<size_t>(a)]) continue;
+    const Eigen::VectorXd ell = h.log_ell.row(a).transpose();
+    const double sn2 = std::exp(2.0 * h.log_sn(a)), sf2 = std::exp(2.0 * h.log_sf(a));
+    double sum = 0.0, sum_means = 0.0;
+    long count = 0;
+    for (int g = 0; g < G; ++g) {
+      std::vector<int> in, out;
+      for (Eigen::Index i = 0; i < N; ++i) (group[static_cast<size_t>(i)] == g ? out : in).push_back(static_cast<int>(i));
+      if (in.size() < 2 || out.empty()) continue;
+      const Eigen::MatrixXd Xi = rows_of(X, in), Xo = rows_of(X, out);
+      Eigen::VectorXd yi(static_cast<Eigen::Index>(in.size())), yo(static_cast<Eigen::Index>(out.size()));
+      for (size_t k = 0; k < in.size(); ++k) yi(static_cast<Eigen::Index>(k)) = Y(in[k], a) - mean(a);
+      for (size_t k = 0; k < out.size(); ++k) yo(static_cast<Eigen::Index>(k)) = Y(out[k], a) - mean(a);
+      Eigen::MatrixXd K = gp::se_ard_gram(Xi, Xi, ell, h.log_sf(a));
+      K.diagonal().array() += sn2;
+      const Eigen::LLT<Eigen::MatrixXd> llt(K);
+      if (llt.info() != Eigen::Success) continue;
+      const Eigen::MatrixXd Ks = gp::se_ard_gram(Xo, Xi, ell, h.log_sf(a));
+      const Eigen::VectorXd pred = Ks * llt.solve(yi);
+      const Eigen::MatrixXd V = llt.matrixL().solve(Ks.transpose());
+      double rs = 0.0;
+      for (Eigen::Index k = 0; k < yo.size(); ++k) {
+        const double r = yo(k) - pred(k), var = std::max(0.0, sf2 - V.col(k).squaredNorm());
+        sum += r * r - var;
+        rs += r;
+        ++count;
+      }
+      sum_means += rs * rs / double(yo.size());  // n_g · (mean residual)²
+    }
+    double ms = count > 0 ? sum / double(count) : 0.0;
+    // Residuals on one demonstration are correlated in time (a person's offset persists), but a
+    // filter treats each step's as independent evidence. Their effective correlation length
+    // τ = mean_g(n_g · r̄_g²) / mean(r²) (1 for white residuals, n_g for a constant offset)
+    // scales the variance so that τ correlated steps carry one step's worth of evidence.
+    if (ms > 0) ms *= std::max(1.0, (sum_means / double(G)) / ms);
+    if (ms > sn2) h.log_sn(a) = 0.5 * std::log(ms);
+  }
+}
+
 Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx) {
   Eigen::MatrixXd B(static_cast<Eigen::Index>(idx.size()), A.cols());
   for (size_t i = 0; i < idx.size(); ++i) B.row(static_cast<Eigen::Index>(i)) = A.row(idx[i]);
   return B;
+}
+
+// Rows of X (K×C) linearly interpolated onto P evenly spaced phases.
+Eigen::MatrixXd on_phase_grid(const Eigen::MatrixXd& X, int P) {
+  const Eigen::Index K = X.rows();
+  Eigen::MatrixXd Y(P, X.cols());
+  for (int p = 0; p < P; ++p) {
+    const double u = double(p) * double(K - 1) / double(P - 1);
+    const Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(u), K - 2);
+    const double w = u - double(i);
+    Y.row(p) = (1.0 - w) * X.row(i) + w * X.row(i + 1);
+  }
+  return Y;
+}
+
+// Style scores (TrainOptions::style): R×L, unit variance over the demonstrations.
+Eigen::MatrixXd style_scores(const GridSequences& s, int L, int P, double& kept) {
+  const auto R = static_cast<Eigen::Index>(s.state.size());
+  // The human's trajectory only: the filter can learn a style coordinate only from what the
+  // human shows (a component of the robot's motion the human does not reveal would stay at its
+  // prior and only add uncertainty). Robot + human scores were tried and were less robust.
+  const Eigen::Index C = s.obs[0].cols();
+  Eigen::MatrixXd A(R, P * C);
+  for (Eigen::Index r = 0; r < R; ++r) {
+    const Eigen::MatrixXd g = on_phase_grid(s.obs[static_cast<size_t>(r)], P);
+    for (Eigen::Index c = 0; c < C; ++c) A.block(r, c * P, 1, P) = g.col(c).transpose();
+  }
+  A.rowwise() -= A.colwise().mean();
+  for (Eigen::Index c = 0; c < C; ++c) {  // each channel to unit variance over phases and demos
+    const double v = A.middleCols(c * P, P).squaredNorm() / double(R * P);
+    A.middleCols(c * P, P) /= std::sqrt(std::max(v, 1e-24));
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeThinU);
+  const Eigen::VectorXd sv = svd.singularValues();
+  require(sv.size() >= L && sv(L - 1) > 1e-9 * std::max(1e-300, sv(0)),
+          "training: --style " + std::to_string(L) + " needs at least " + std::to_string(L + 1) +
+              " demonstrations that differ in " + std::to_string(L) + " independent ways");
+  kept = sv.head(L).squaredNorm() / std::max(1e-300, sv.squaredNorm());
+  return svd.matrixU().leftCols(L) * std::sqrt(double(R - 1));
 }
 
 std::string utc_now() {
@@ -101,11 +213,17 @@ std::string utc_now() {
 
 }  // namespace
 
+int auto_style_dims(int demonstrations) { return std::clamp(demonstrations / 5, 1, 8); }
+
 std::string TrainOptions::validate() const {
   if (!(budget_us > 0 && std::isfinite(budget_us))) return "--budget-us must be > 0";
   if (min_points < 2 || max_points < min_points) return "max_points must be >= min_points >= 2";
   if (stride < 1) return "--stride must be >= 1";
   if (phase_rate && !phase) return "the phase rate needs the phase in the state";
+  if (style != kStyleAuto && (style < 0 || style > 16)) return "--style must be 'auto' or in [0, 16]";
+  if (style != 0 && !(phase && phase_rate)) return "the style state needs the phase and its rate in the state";
+  if (!(std::isfinite(style_ell_floor) && style_ell_floor > 0)) return "style_ell_floor must be > 0";
+  if (style_phases < 3) return "style_phases must be >= 3";
   if (retrieval_points < 3) return "retrieval_points must be >= 3";
   if (!(initial_cov_floor >= 0)) return "initial_cov_floor must be >= 0";
   if (const std::string g = gpmp.validate(); !g.empty()) return "GPMP: " + g;
@@ -162,12 +280,26 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
     s.obs.push_back(std::move(pi));
   }
   s.mean_duration = total / double(human.size());
+  s.joint_dims = Dq;
+  require(options.style != kStyleAuto, "training: resolve --style auto (auto_style_dims) before encoding");
+  if (options.style > 0) {
+    require(static_cast<int>(human.size()) > options.style,
+            "training: --style " + std::to_string(options.style) + " needs more than " +
+                std::to_string(options.style) + " demonstrations per task");
+    const Eigen::MatrixXd z = style_scores(s, options.style, options.style_phases, s.style_variance_kept);
+    for (size_t r = 0; r < s.state.size(); ++r) {
+      Eigen::MatrixXd x(s.state[r].rows(), D + options.style);
+      x << s.state[r], z.row(static_cast<Eigen::Index>(r)).replicate(s.state[r].rows(), 1);
+      s.state[r] = std::move(x);
+    }
+  }
   return s;
 }
 
 TaskModel fit_task(const std::string& label, const GridSequences& seq, const TrainOptions& options,
                    const Progress& progress) {
   require(options.validate().empty(), "training options: " + options.validate());
+  require(options.style != kStyleAuto, "training: resolve --style auto (auto_style_dims) before fitting");
   require(seq.state.size() == seq.obs.size() && seq.state.size() >= 2, "training: need >= 2 sequences");
   const Eigen::Index D = seq.state[0].cols(), F = seq.obs[0].cols();
   Eigen::Index nf = 0, nh = 0;
@@ -178,16 +310,54 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     nf += seq.state[r].rows() - 1;
     nh += seq.state[r].rows();
   }
+  // State layout: [joints (and velocities) | phase | phase rate | style]. Per output of f: the
+  // joints follow `absolute_targets`; the phase, its rate and the style are integrated (delta).
+  const Eigen::Index Dq = seq.joint_dims > 0 ? seq.joint_dims : D - (options.phase ? 1 : 0) - (options.phase_rate ? 1 : 0) - options.style;
+  require(Dq >= 1 && Dq + (options.phase ? 1 : 0) + (options.phase_rate ? 1 : 0) + options.style == D,
+          "training: the grid sequences do not match the state options");
+  const Eigen::Index i_phase = options.phase ? Dq : -1, i_rate = options.phase_rate ? Dq + 1 : -1;
+  std::vector<filter::Targets> targets(static_cast<size_t>(D), filter::Targets::delta);
+  const bool styled = options.style > 0;
+  for (Eigen::Index d = 0; d < Dq; ++d)
+    if (options.absolute_targets || styled) targets[static_cast<size_t>(d)] = filter::Targets::absolute;
+  std::vector<OutputSpec> fspec(static_cast<size_t>(D)), hspec(static_cast<size_t>(F));
+  for (Eigen::Index a = 0; a < D; ++a) {
+    OutputSpec& o = fspec[static_cast<size_t>(a)];
+    o.constant_mean = targets[static_cast<size_t>(a)] == filter::Targets::absolute;
+    if (a < Dq && styled)
+      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
+    if (a == i_phase && i_rate >= 0)  // Δs = ρ: a function of the rate alone
+      for (Eigen::Index d = 0; d < D; ++d)
+        if (d != i_rate) o.ignored_inputs.push_back(static_cast<int>(d));
+  }
+  std::vector<double> style_floor(static_cast<size_t>(D), 0.0);
+  for (Eigen::Index d = D - options.style; d < D; ++d)
+    style_floor[static_cast<size_t>(d)] = options.style_ell_floor;
+  if (options.style > 0)
+    for (Eigen::Index a = 0; a < Dq; ++a) fspec[static_cast<size_t>(a)].ell_floor = style_floor;
+  for (OutputSpec& o : hspec) {
+    if (options.style > 0) o.ell_floor = style_floor;
+    o.constant_mean = options.gp.constant_mean;
+    if (styled) {
+      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
+      if (i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
+    }
+  }
   Eigen::MatrixXd Xf(nf, D), Yf(nf, D), Xh(nh, D), Yh(nh, F);
   Eigen::MatrixXd first(static_cast<Eigen::Index>(seq.state.size()), D);
+  std::vector<int> group_f, group_h;  // demonstration of each pool row
   Eigen::Index i = 0, j = 0;
   for (size_t r = 0; r < seq.state.size(); ++r) {
     const Eigen::MatrixXd& x = seq.state[r];
     const Eigen::Index K = x.rows();
+    group_f.insert(group_f.end(), static_cast<size_t>(K - 1), static_cast<int>(r));
+    group_h.insert(group_h.end(), static_cast<size_t>(K), static_cast<int>(r));
     first.row(static_cast<Eigen::Index>(r)) = x.row(0);
     Xf.middleRows(i, K - 1) = x.topRows(K - 1);
     Yf.middleRows(i, K - 1) = x.bottomRows(K - 1);
-    if (!options.absolute_targets) Yf.middleRows(i, K - 1) -= x.topRows(K - 1);
+    for (Eigen::Index d = 0; d < D; ++d)
+      if (targets[static_cast<size_t>(d)] == filter::Targets::delta)
+        Yf.block(i, d, K - 1, 1) -= x.block(0, d, K - 1, 1);
     i += K - 1;
     Xh.middleRows(j, K) = x;
     Yh.middleRows(j, K) = seq.obs[r];
@@ -203,7 +373,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     if (sd <= 1e-9 * (1.0 + std::abs(mu))) {
       Xh.col(d).setConstant(mu);
       Xf.col(d).setConstant(mu);
-      if (options.absolute_targets) Yf.col(d).setConstant(mu); else Yf.col(d).setZero();
+      if (targets[static_cast<size_t>(d)] == filter::Targets::absolute) Yf.col(d).setConstant(mu); else Yf.col(d).setZero();
       for (Eigen::Index r = 0; r < first.rows(); ++r) first(r, d) = mu;
     }
   }
@@ -216,6 +386,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   t.human_gpmp = seq.human_gpmp;
   t.robot_gpmp = seq.robot_gpmp;
   t.estimated_step_us = pb.estimated_step_us;
+  t.style_variance_kept = seq.style_variance_kept;
 
   auto select = [&options](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
     rec.pool = static_cast<int>(X.rows());
@@ -242,16 +413,27 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   const auto idf = select(XYf, pb.n_f, t.f_record);
   const auto idh = select(Xh, pb.n_h, t.h_record);
   const double share_f = double(D) * pb.n_f * pb.n_f / (double(D) * pb.n_f * pb.n_f + double(F) * pb.n_h * pb.n_h);
-  // f predicts increments with a zero prior mean, so that away from the data it reverts to
-  // "stay where you are" (math-spec §7); h keeps a constant prior mean (the mean observation).
-  TrainOptions of = options;
-  of.gp.constant_mean = options.absolute_targets;
-  auto f = std::make_shared<const gp::GpModel>(
-      train_outputs(rows_of(Xf, idf), rows_of(Yf, idf), of, t.f_record.nlml, progress, 0.0, share_f, "f"));
-  auto h = std::make_shared<const gp::GpModel>(
-      train_outputs(rows_of(Xh, idh), rows_of(Yh, idh), options, t.h_record.nlml, progress, share_f, 1.0, "h"));
-  t.filter = std::make_shared<const filter::GpAdfModel>(
-      f, h, options.absolute_targets ? filter::Targets::absolute : filter::Targets::delta);
+  // f's increment outputs have a zero prior mean, so that away from the data they revert to
+  // "stay where you are" (math-spec §7); absolute outputs and h keep a constant prior mean.
+  gp::GpModel f0 = train_outputs(rows_of(Xf, idf), rows_of(Yf, idf), options, fspec, t.f_record.nlml, progress, 0.0, share_f, "f");
+  gp::GpModel h0 = train_outputs(rows_of(Xh, idh), rows_of(Yh, idh), options, hspec, t.h_record.nlml, progress, share_f, 1.0, "h");
+  if (styled) {
+    // With a style state, f's joint outputs and h are regressions across demonstrations: their
+    // noise is what they make on a demonstration they have not seen.
+    std::vector<int> gf, gh;
+    for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
+    for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
+    std::vector<char> wf(static_cast<size_t>(D), 0), wh(static_cast<size_t>(F), 1);
+    for (Eigen::Index a = 0; a < Dq; ++a) wf[static_cast<size_t>(a)] = 1;
+    gp::GpHyper hf = f0.hyper(), hh = h0.hyper();
+    calibrate_noise(f0.inputs(), f0.targets(), gf, wf, hf, f0.mean());
+    calibrate_noise(h0.inputs(), h0.targets(), gh, wh, hh, h0.mean());
+    f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
+    h0 = gp::GpModel(h0.inputs(), h0.targets(), std::move(hh), h0.mean());
+  }
+  auto f = std::make_shared<const gp::GpModel>(std::move(f0));
+  auto h = std::make_shared<const gp::GpModel>(std::move(h0));
+  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
 
   t.initial_mean = first.colwise().mean().transpose();
   const Eigen::MatrixXd c = first.rowwise() - t.initial_mean.transpose();
@@ -270,23 +452,30 @@ TaskModel train_task(const std::string& label, const std::vector<learn::Demonstr
     if (!progress) return {};
     return [=](double f, const std::string& s) { progress(a + (b - a) * f, s); };
   };
-  const GridSequences seq = encode_demonstrations(human, robot, period, options, sub(0.0, 0.4));
-  return fit_task(label, seq, options, sub(0.4, 1.0));
+  TrainOptions o = options;
+  if (o.style == kStyleAuto) o.style = auto_style_dims(static_cast<int>(human.size()));
+  const GridSequences seq = encode_demonstrations(human, robot, period, o, sub(0.0, 0.4));
+  return fit_task(label, seq, o, sub(0.4, 1.0));
 }
 
 Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::string& command,
                     const Progress& progress) {
   require(options.validate().empty(), "training options: " + options.validate());
-  require(!options.phase_rate && !options.absolute_targets,
-          "training options: the phase rate and absolute targets of f are not in the model file "
-          "schema (version 1) yet; they are evaluation options only");
+  TrainOptions o = options;
+  if (o.style == kStyleAuto) {  // one state layout for every task: from the smallest task
+    int fewest = 1 << 30;
+    for (size_t t = 0; t < m.tasks.size(); ++t) fewest = std::min(fewest, static_cast<int>(m.tasks[t].files.size()));
+    o.style = auto_style_dims(fewest);
+  }
   Bundle b;
   b.human_dofs = m.human_names;
   b.robot_dofs = m.robot_names;
   b.human_unit = m.human_unit;
   b.robot_unit = m.robot_unit;
   b.state = options.state;
-  b.phase = options.phase;
+  b.phase = o.phase;
+  b.phase_rate = o.phase && o.phase_rate;
+  b.style = o.style;
   b.period = m.sampling_period * options.stride;
   b.recognizer = nullptr;
   const size_t T = m.tasks.size();
@@ -298,7 +487,7 @@ Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::s
       sub = [&, t](double f, const std::string& s) {
         progress((double(t) + f) / double(T), "task '" + label + "': " + s);
       };
-    b.tasks.push_back(train_task(label, p.human, p.robot, m.sampling_period, options, sub));
+    b.tasks.push_back(train_task(label, p.human, p.robot, m.sampling_period, o, sub));
     for (const auto& f : m.tasks[t].files) b.provenance.inputs.push_back(describe_input(f));
   }
   b.provenance.inputs.insert(b.provenance.inputs.begin(), describe_input(m.path));

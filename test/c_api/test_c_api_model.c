@@ -22,20 +22,23 @@ int main(int argc, char** argv) {
   }
   int D = 0, F = 0, T = 0;
   CHECK(tandem_model_dims(model, &D, &F, &T) == TANDEM_OK);
-  CHECK(D == 8 && F == 3 && T == 2); /* 7 joints + phase; hand xyz; two tasks */
+  /* 7 joints, phase, phase rate, 8 demonstrations per task -> one style coordinate (--style
+   * auto, docs/model.md); hand xyz; two tasks */
+  CHECK(D == 10 && F == 3 && T == 2);
+  if (D > 16) return 1;
   CHECK(strcmp(tandem_model_task_label(model, 1), "handover_low") == 0);
   CHECK(tandem_model_task_label(model, 2) == NULL);
 
   tandem_filter* flt = NULL;
   CHECK(tandem_model_filter(model, "handover_low", &flt) == TANDEM_OK && flt != NULL);
   tandem_model_destroy(model); /* the filter keeps what it needs */
-  double pi[3] = {0.95, -0.3, 0.1}, Sp[9] = {0}, m[8], P[64];
+  double pi[3] = {0.95, -0.3, 0.1}, Sp[9] = {0}, m[16], P[256];
   int k;
   for (k = 0; k < 5 && flt; ++k) {
     CHECK(tandem_filter_step(flt, pi, Sp, m, P) == TANDEM_OK);
     pi[0] -= 0.02;
   }
-  for (k = 0; k < 8; ++k) CHECK(isfinite(m[k]) && P[k * 9] > 0.0);
+  for (k = 0; k < D; ++k) CHECK(isfinite(m[k]) && P[k * (D + 1)] > 0.0);
   tandem_filter_destroy(flt);
 
   /* Bad files and arguments: a status, a message, *out set to NULL. */

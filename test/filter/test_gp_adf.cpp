@@ -144,6 +144,57 @@ TEST_P(GpAdfVsMonteCarlo, PredictAndUpdateWithinFiveStandardErrors) {
 
 INSTANTIATE_TEST_SUITE_P(Targets, GpAdfVsMonteCarlo, ::testing::Values(Targets::delta, Targets::absolute));
 
+// Mixed conventions (a style state: joints absolute, phase and style integrated), against a
+// direct Monte Carlo of ξ_k = A ξ_{k−1} + g(ξ_{k−1}): x ~ N(m, P), then each output of g drawn
+// from f's predictive N(μ_a(x), σ_a²(x) + σ_n,a²), 10⁶ samples in 100 batches.
+TEST(GpAdf, MixedTargetsPredictMatchesMonteCarlo) {
+  const int D = 3, F = 2;
+  const Fixture x = make_fixture(D, F, 700);
+  const std::vector<Targets> conv = {Targets::absolute, Targets::delta, Targets::delta};
+  const GpAdfModel model(x.f, x.h, conv);
+  EXPECT_FALSE(model.all_targets(Targets::delta));
+  EXPECT_EQ(model.carry(), Eigen::Vector3d(0, 1, 1));
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  ASSERT_TRUE(predict(model, ws, x.m, x.P, mp, Pp).ok());
+
+  std::mt19937_64 rng(701);
+  const Eigen::MatrixXd L = x.P.llt().matrixL();
+  const Eigen::Vector3d a(0, 1, 1);
+  BatchStat bm, bP;
+  Eigen::MatrixXd mean, var;
+  const int per = 10000;
+  for (int b = 0; b < 100; ++b) {
+    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
+    X.colwise() += x.m;
+    tandem::test::eval_points(*x.f, X, mean, var);
+    Eigen::MatrixXd Xn(D, per);
+    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
+    for (int k = 0; k < per; ++k)
+      for (int i = 0; i < D; ++i)
+        Xn(i, k) = a(i) * X(i, k) + mean(i, k) + std::sqrt(var(i, k) + x.f->noise_var(i)) * eps(i, k);
+    const Eigen::VectorXd mb = Xn.rowwise().mean();
+    const Eigen::MatrixXd c = Xn.colwise() - mb;
+    bm.add(mb);
+    bP.add(c * c.transpose() / (per - 1.0));
+  }
+  expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
+  expect_within(Pp, bP.sum / bP.n, bP.se(), 5.0, "P_p");
+  // The absolute row is the absolute-target prediction, the delta rows the delta one.
+  const GpAdfModel all_abs(x.f, x.h, Targets::absolute), all_delta(x.f, x.h, Targets::delta);
+  GpAdfWorkspace wa(all_abs), wd(all_delta);
+  Eigen::VectorXd ma(D), md(D);
+  Eigen::MatrixXd Pa(D, D), Pd(D, D);
+  ASSERT_TRUE(predict(all_abs, wa, x.m, x.P, ma, Pa).ok());
+  ASSERT_TRUE(predict(all_delta, wd, x.m, x.P, md, Pd).ok());
+  EXPECT_DOUBLE_EQ(mp(0), ma(0));
+  EXPECT_DOUBLE_EQ(Pp(0, 0), Pa(0, 0));
+  EXPECT_DOUBLE_EQ(mp(2), md(2));
+  EXPECT_NEAR(Pp(1, 2), Pd(1, 2), 1e-15);
+  EXPECT_THROW(GpAdfModel(x.f, x.h, std::vector<Targets>{Targets::delta}), tandem::Error);
+}
+
 // (U1)–(U5) and log N(π | m_h, S) equal the dense conditioning formulas on the analytic joint.
 TEST(GpAdf, UpdateEqualsDenseConditioning) {
   const int D = 4, F = 3;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -106,4 +107,46 @@ TEST(HyperOptimizer, FindsMinimumAndSurvivesInfeasibleRegions) {
   ASSERT_TRUE(r.ok);
   EXPECT_NEAR(r.x(0), 1.0, 1e-5);
   EXPECT_NEAR(r.x(1), -2.0, 1e-5);
+}
+
+// An ignored input keeps its fixed, flat length-scale even when the targets depend on it, and
+// the other inputs are trained as before; a length-scale floor is respected.
+TEST(GpTraining, IgnoredInputsAndLengthScaleFloors) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(0.0, 10.0);
+  const int N = 150;
+  Eigen::MatrixXd X(N, 2);
+  Eigen::VectorXd y(N);
+  for (int i = 0; i < N; ++i) {
+    X.row(i) << u(rng), u(rng);
+    y(i) = std::sin(X(i, 0)) + 0.5 * std::sin(2.0 * X(i, 1));
+  }
+  GpTrainOptions o;
+  o.restarts = 1;
+  o.ignored_inputs = {1};
+  const GpModel g = train_gp(X, y, o);
+  const double sx1 = std::sqrt((X.col(1).array() - X.col(1).mean()).square().sum() / (N - 1));
+  const double flat = o.ignored_ell_ratio * std::max({sx1, X.col(1).cwiseAbs().maxCoeff(), 1.0});
+  EXPECT_DOUBLE_EQ(g.hyper().log_ell(0, 1), std::log(flat));
+  EXPECT_GT(std::exp(g.hyper().log_ell(0, 0)), 0.5);  // sin(x0) under noise: ℓ of order 1
+  EXPECT_LT(std::exp(g.hyper().log_ell(0, 0)), 3.0);
+  // Predictions do not depend on the ignored input (to the kernel's flatness, ~1e-8).
+  Eigen::VectorXd m0(1), m1(1), v0(1), v1(1);
+  g.predict(Eigen::Vector2d(3.0, 0.0), m0, v0);
+  g.predict(Eigen::Vector2d(3.0, 10.0), m1, v1);
+  EXPECT_NEAR(m0(0), m1(0), 1e-6);
+  // The ignored input's variation is explained as noise.
+  EXPECT_GT(std::sqrt(g.noise_var(0)), 0.2);
+
+  GpTrainOptions fl;
+  fl.restarts = 1;
+  fl.ell_floor = {0.0, 20.0};
+  const GpModel h = train_gp(X, y, fl);
+  EXPECT_GE(std::exp(h.hyper().log_ell(0, 1)), 20.0 * 0.99);  // barrier: within its width
+  GpTrainOptions bad;
+  bad.ignored_inputs = {2};
+  EXPECT_THROW(train_gp(X, y, bad), tandem::Error);
+  bad.ignored_inputs.clear();
+  bad.ell_floor = {1.0};
+  EXPECT_THROW(train_gp(X, y, bad), tandem::Error);
 }

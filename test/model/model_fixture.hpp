@@ -16,6 +16,8 @@ inline model::TrainOptions small_train_options() {
   o.gpmp.restarts = 1;
   o.retrieval_points = 40;
   o.gp.restarts = 1;
+  o.phase_rate = true;  // the `tandem train` default: a style state
+  o.style = model::kStyleAuto;
   return o;
 }
 

@@ -135,11 +135,11 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
   };
   const std::vector<Case> cases = {
       {"wrong format", [](json& j) { j["format"] = "other"; }, "not a tandem model file"},
-      {"wrong version", [](json& j) { j["schema_version"] = 2; }, "version 2 is not supported"},
-      {"state dims", [](json& j) { j["dims"]["state"] = 7; }, "dims.state: 7 does not fit 7 joints with a positions+phase state"},
+      {"wrong version", [](json& j) { j["schema_version"] = 1; }, "version 1 is not supported"},
+      {"state dims", [](json& j) { j["dims"]["state"] = 7; }, "dims.state: 7 does not fit 7 joints with a positions+phase+rate+1 style state"},
       {"obs dims", [](json& j) { j["dims"]["observation"] = 2; }, "human.dofs: 3 names, expected 2"},
       {"matrix dims", [](json& j) { j["tasks"][0]["f"]["X"]["cols"] = 6; }, "tasks[0].f.X: is"},
-      {"gp input dims", [](json& j) { j["tasks"][1]["h"]["d"] = 9; }, "tasks[1].h.d: 9 inputs, but the model's state has 8"},
+      {"gp input dims", [](json& j) { j["tasks"][1]["h"]["d"] = 9; }, "tasks[1].h.d: 9 inputs, but the model's state has 10"},
       {"short blob", [](json& j) { j["tasks"][0]["h"]["beta"]["f64le_base64"] = "AAAAAAAAAAA="; }, "doubles, expected"},
       {"bad base64", [](json& j) { j["tasks"][0]["h"]["beta"]["f64le_base64"] = "@@@@"; }, "not valid base64"},
       {"NaN in data", [](json& j) { poke(j["tasks"][0]["h"]["Y"]["f64le_base64"], 3, std::nan("")); }, "tasks[0].h.Y: contains NaN or Inf"},

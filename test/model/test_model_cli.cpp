@@ -48,7 +48,7 @@ TEST(ModelCli, TrainPredictInspect) {
   EXPECT_GT(rows, 40);
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* s : {"schema version 1", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in"})
+  for (const char* s : {"schema version 2", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s << "\n" << r.output;
 }
 

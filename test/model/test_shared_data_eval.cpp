@@ -30,12 +30,18 @@ model::TrainOptions eval_options(int max_points, int stride) {
   return o;
 }
 
-// The best configuration found so far (docs/model.md "Accuracy diagnosis"): the phase rate in
-// the state and f on absolute targets. Not storable in a model file (schema 1) yet.
-model::TrainOptions improved_options(int max_points, int stride) {
+// The schema-1 state of docs/model.md "Accuracy diagnosis": joints + phase, f on increments.
+model::TrainOptions no_style_options(int max_points, int stride) {
+  model::TrainOptions o = eval_options(max_points, stride);
+  o.style = 0;
+  return o;
+}
+
+// The default of `tandem train`: joints + phase + phase rate + style (docs/model.md "Style state").
+model::TrainOptions style_options(int max_points, int stride) {
   model::TrainOptions o = eval_options(max_points, stride);
   o.phase_rate = true;
-  o.absolute_targets = true;
+  o.style = model::kStyleAuto;
   return o;
 }
 
@@ -63,8 +69,8 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
   hs.sampling_period = rs.sampling_period = 0.01;  // not stated; any value (time is normalised)
   const int stride = 10;
   for (const bool improved : {false, true}) {
-  const model::TrainOptions o = improved ? improved_options(60, stride) : eval_options(60, stride);
-  const char* cfg = improved ? "phase rate + absolute f" : "model-file default";
+  const model::TrainOptions o = improved ? style_options(100, stride) : no_style_options(60, stride);
+  const char* cfg = improved ? "style state (default)" : "no style";
   double se_f = 0, se_p = 0;
   long n = 0;
   int folds = 0;
@@ -111,7 +117,12 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
               "(ProMP reference: 0.1038 -> 0.1030 rad)\n",
               folds, cfg, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rf, rp);
   EXPECT_TRUE(std::isfinite(rf));
-  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
+  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged";
+  // Issue 4's target: clearly better than the ProMP baseline (0.1030 rad) and the prior mean.
+  if (improved) {
+    EXPECT_LT(rf, 0.1030);
+    EXPECT_LT(rf, 0.9 * rp);
+  }
   }
 }
 
@@ -136,10 +147,10 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
   const auto Htr = load(1, 40, hs), Rtr = load(1, 40, rs), Hte = load(41, 50, hs), Rte = load(41, 50, rs);
   const int stride = 2;
   for (const bool improved : {false, true}) {
-  const char* cfg = improved ? "phase rate + absolute f" : "model-file default";
+  const char* cfg = improved ? "style state (default)" : "no style";
   const auto t0 = std::chrono::steady_clock::now();
   const model::TaskModel tm = model::train_task(
-      "ab", Htr, Rtr, period, improved ? improved_options(100, stride) : eval_options(100, stride));
+      "ab", Htr, Rtr, period, improved ? style_options(300, stride) : no_style_options(100, stride));
   const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   double se_f = 0, se_p = 0, jump = 0;
   long n = 0, inside = 0, points = 0;
@@ -170,7 +181,12 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
               "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f\n",
               cfg, train_s, rf, rp, jump, gt_jump, cover);
   EXPECT_TRUE(std::isfinite(rf));
-  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged (a guard only; docs/model.md gives the numbers)";
+  EXPECT_LT(rf, 5.0 * rp) << "the filter diverged";
   EXPECT_GT(cover, 0.0);
+  if (improved) {  // better than the prior mean and than the online iProMP reference (0.039)
+    EXPECT_LT(rf, 0.5 * rp);
+    EXPECT_LT(rf, 0.039);
+    EXPECT_GT(cover, 0.5);  // over-confident at Σ_π = 0: docs/model.md "Style state"
+  }
   }
 }

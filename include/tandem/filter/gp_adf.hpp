@@ -19,6 +19,7 @@
 #include <Eigen/Core>
 #include <limits>
 #include <memory>
+#include <vector>
 
 #include "tandem/filter/moment_matching.hpp"
 #include "tandem/filter/worker_thread.hpp"
@@ -33,26 +34,39 @@ enum class Targets {
   absolute,  ///< (P1) targets ξ_k: f predicts the next state itself
 };
 
-/// The two GPs of the filter and the target convention of f. Immutable.
+/// The two GPs of the filter and the target convention of each output of f. Immutable.
 class GpAdfModel {
  public:
   /// @param f        dynamics GP, D inputs and E = D outputs.
   /// @param h        measurement GP, D inputs and F outputs.
-  /// @param targets  convention f was trained with.
+  /// @param targets  convention f was trained with, for every output.
   /// @throws tandem::Error if a GP is null or the dimensions do not chain (f.e() ≠ f.d(),
   ///         h.d() ≠ f.d()).
   GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
              Targets targets = Targets::delta);
+  /// Mixed conventions: output i of f predicts the increment of state component i (delta) or
+  /// its next value (absolute). A state with slow, integrating components (a phase, a constant
+  /// latent style) and components given by them (joint positions) uses both.
+  /// @throws tandem::Error as above, or if per_output.size() ≠ D.
+  GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+             std::vector<Targets> per_output);
 
   const gp::GpModel& f() const { return *f_; }
   const gp::GpModel& h() const { return *h_; }
-  Targets targets() const { return targets_; }
+  /// Convention of output i of f.
+  Targets target(int i) const { return targets_[static_cast<size_t>(i)]; }
+  const std::vector<Targets>& targets() const { return targets_; }
+  /// True when every output uses `t`.
+  bool all_targets(Targets t) const;
+  /// a_i = 1 for a delta output, 0 for an absolute one: ξ_k = diag(a) ξ_{k−1} + f(ξ_{k−1}).
+  const Eigen::VectorXd& carry() const { return carry_; }
   int state_dim() const { return f_->d(); }  ///< D
   int obs_dim() const { return h_->e(); }    ///< F
 
  private:
   std::shared_ptr<const gp::GpModel> f_, h_;
-  Targets targets_;
+  std::vector<Targets> targets_;
+  Eigen::VectorXd carry_;
 };
 
 /// Buffers of one filter, sized once from a GpAdfModel. Content between calls is scratch,
@@ -60,7 +74,8 @@ class GpAdfModel {
 /// (useful for diagnostics and smoothing):
 ///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D);
 ///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D); Cov[ξ_{k−1}, ξ_k] is
-///    P_{k−1} + Cf for delta targets and Cf for absolute targets;
+///    P_{k−1} diag(a) + Cf with a = model.carry() (P_{k−1} + Cf for delta targets, Cf for
+///    absolute targets);
 ///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π
 ///    (F×F, including the jitter actually used) and Cov[ξ_k, π_k] (D×F).
 ///
@@ -129,6 +144,7 @@ struct StepResult {
 /// Predict only, (P1) or (P2): moments of f at N(m, P) (with process noise), then
 ///   delta:    m_p = m + M_Δ,  P_p = P + V_Δ + C_Δ + C_Δᵀ
 ///   absolute: m_p = M,        P_p = V
+///   mixed:    m_p = A m + M,  P_p = A P A + V + A C + Cᵀ A,  A = diag(model.carry())
 /// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
 /// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
 /// @throws tandem::Error on wrong dimensions.

@@ -22,6 +22,19 @@ struct GpTrainOptions {
   double ell_ratio_max = 100.0;  ///< curb on ℓ_d / std(X_d) (and its inverse)
   int curb_power = 30;           ///< exponent p of the curb penalty (even)
   bool constant_mean = true;     ///< m0 = mean(y_a); false: m0 = 0
+  /// Inputs every output ignores (indices into the columns of X): their length-scale is fixed at
+  /// `ignored_ell_ratio` × max(std(X_d), max|X_d|, 1) (the SE kernel is then flat along them to ~1e-8), left out
+  /// of the optimisation and of the curb. Lets a model's structure say which state
+  /// components a GP may depend on (docs/model.md "Style state") while keeping one input layout
+  /// for the filter's moment matching.
+  std::vector<int> ignored_inputs;
+  double ignored_ell_ratio = 1e4;
+  /// Lower bounds on the length-scales, per input (empty, or one value per column of X; 0 = no
+  /// bound), enforced by a quadratic barrier ((log ℓ_min − log ℓ_d) / 0.05)² below the bound.
+  /// A floor well above an input's spread keeps the GP smooth, almost linear, along it: a
+  /// latent style coordinate seen at one value per demonstration then generalises between and
+  /// beyond the demonstrations instead of being interpolated like a lookup table.
+  std::vector<double> ell_floor;
 };
 
 struct GpTrainReport {

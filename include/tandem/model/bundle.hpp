@@ -35,7 +35,7 @@
 namespace tandem::model {
 
 /// The version of the bundle schema this tandem writes and reads.
-inline constexpr int kBundleSchemaVersion = 1;
+inline constexpr int kBundleSchemaVersion = 2;
 
 /// What the hidden state ξ holds.
 enum class StateKind {
@@ -62,6 +62,7 @@ struct TaskModel {
   std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;  ///< per DoF, phase units
   GpTrainingRecord f_record, h_record;
   double estimated_step_us = 0.0;
+  double style_variance_kept = 0.0;  ///< share of the human's variance the style keeps (0: no style)
 };
 
 struct InputFile {
@@ -92,7 +93,9 @@ class Bundle {
   std::vector<std::string> robot_dofs;  ///< joint names (URDF), n_joints
   std::string human_unit = "m", robot_unit = "rad";
   StateKind state = StateKind::positions;
-  bool phase = false;   ///< the state ends with the normalised phase s ∈ [0, 1]
+  bool phase = false;       ///< the state holds the normalised phase s ∈ [0, 1] after the joints
+  bool phase_rate = false;  ///< … then the phase rate ρ (phase advance per step)
+  int style = 0;            ///< … then L latent style coordinates (docs/model.md "Style state")
   double period = 0.0;  ///< filter step period [s]
   std::vector<TaskModel> tasks;
   TrainingSettings training;
@@ -103,9 +106,11 @@ class Bundle {
   int obs_dim() const { return static_cast<int>(human_dofs.size()); }
   int joints() const { return static_cast<int>(robot_dofs.size()); }
   int state_dim() const {
-    return (state == StateKind::positions ? joints() : 2 * joints()) + (phase ? 1 : 0);
+    return (state == StateKind::positions ? joints() : 2 * joints()) + (phase ? 1 : 0) + (phase_rate ? 1 : 0) +
+           style;
   }
-  /// State names: the joint names, then "<joint>/velocity" for a velocity state, then "phase".
+  /// State names: the joint names, then "<joint>/velocity" for a velocity state, then "phase",
+  /// "phase_rate", "style_1" … "style_L".
   std::vector<std::string> state_names() const;
   /// The task with this label; throws tandem::Error listing the labels when absent.
   const TaskModel& task(const std::string& label) const;
@@ -127,5 +132,10 @@ Bundle load_bundle(const std::string& path);
 InputFile describe_input(const std::string& path);
 
 std::string to_string(StateKind s);
+
+/// Output names of f: "delta <state name>" for an increment output, "<state name>" for an
+/// absolute one (as in the model file).
+std::vector<std::string> f_output_names(const std::vector<std::string>& state_names,
+                                        const std::vector<filter::Targets>& targets);
 
 }  // namespace tandem::model

@@ -39,6 +39,11 @@ enum class Selection {
   time_stride,     ///< every (pool / N)-th point of the pool in time order (representative)
 };
 
+inline constexpr int kStyleAuto = -1;  ///< TrainOptions::style: chosen from the demonstration count
+
+/// The style dimension L for a task of R demonstrations (TrainOptions::style, kStyleAuto rule).
+int auto_style_dims(int demonstrations);
+
 struct TrainOptions {
   StateKind state = StateKind::positions;
   /// Append the normalised phase s = t / duration ∈ [0, 1] of each demonstration to the
@@ -48,7 +53,23 @@ struct TrainOptions {
   /// demonstration) after the phase: the filter then tracks phase and speed like a
   /// constant-velocity model instead of a random walk with the mean advance. Needs `phase`.
   bool phase_rate = false;
-  /// f trained on absolute targets ξ_k (P1) with a constant prior mean instead of deltas (P2).
+  /// Also append L latent style coordinates z ∈ ℝ^L after the phase rate: per demonstration,
+  /// its scores on the first L principal components of the human trajectory on a common phase
+  /// grid (each channel standardised), scaled to unit variance over the demonstrations. z is
+  /// constant over a demonstration, so f carries it unchanged and the filter accumulates
+  /// evidence on it from every observation, like the weight posterior of an interaction ProMP
+  /// (docs/model.md "Style state"). The state is then [q (q̇) | s | ρ | z] with the structure:
+  /// f's joint outputs absolute (P1) and functions of (s, ρ, z) only; s, ρ, z integrated
+  /// (Δs = ρ, Δρ = 0, Δz = 0); h a function of (s, z) only; length-scales along z floored at
+  /// `style_ell_floor`; the noise of f's joint outputs and of h raised to their leave-one-
+  /// demonstration-out residual. 0: no style (the schema-1 state); kStyleAuto: L = ⌊R / 5⌋
+  /// clamped to [1, 8] for the smallest task's R demonstrations. Needs `phase` and `phase_rate`.
+  int style = 0;
+  int style_phases = 20;          ///< phase grid of the principal component analysis
+  double style_ell_floor = 10.0;  ///< floor on the length-scales along z (z has unit variance)
+  /// f's joint (and velocity) outputs trained on absolute targets ξ_k (P1) with a constant prior
+  /// mean instead of increments (P2); the phase, phase rate and style outputs stay increments.
+  /// Implied by a style state.
   bool absolute_targets = false;
   double budget_us = 1000.0;  ///< estimated time of one filter step
   int max_points = 300;       ///< upper bound on N per GP
@@ -75,6 +96,8 @@ using Progress = std::function<void(double fraction, const std::string& stage)>;
 /// and a K_r×F observation sequence.
 struct GridSequences {
   std::vector<Eigen::MatrixXd> state, obs;
+  int joint_dims = 0;  ///< leading state columns that are joint positions (and velocities)
+  double style_variance_kept = 0.0;  ///< share of the standardised variance the style keeps
   std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;
   double mean_duration = 0.0;
 };
