@@ -97,6 +97,7 @@ add_library(tandem SHARED
   src/transport/daemon_config.cpp
   src/transport/control_loop.cpp
   src/transport/daemon.cpp
+  src/transport/loop_driver.cpp
   src/transport/pose_replay.cpp
   src/model/step_cost.cpp
   src/model/point_selection.cpp

@@ -20,6 +20,7 @@ add_executable(tandem_tests
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
   transport/test_control_loop.cpp
+  transport/test_loop_driver.cpp
   transport/test_daemon_e2e.cpp
   transport/test_pose_check.cpp
   transport/test_message_decode.cpp

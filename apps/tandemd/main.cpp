@@ -23,7 +23,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_file, "JSON file of settings (flags given here override it)");
   // Flags are parsed into a separate copy and applied over the file, so a flag always wins.
   DaemonConfig f;
-  std::string policy;
+  std::string policy, publish;
   app.add_option("--model", f.model, "model bundle written by `tandem train`");
   app.add_option("--task", f.task, "task to run, or \"auto\"")->capture_default_str();
   app.add_option("--urdf", f.urdf, "URDF for validation (default: the installed yumi.urdf)");
@@ -34,6 +34,8 @@ int main(int argc, char** argv) {
   app.add_option("--channel-status", f.channel_status)->capture_default_str();
   app.add_option("--rate-hz", f.rate_hz, "control loop rate")->capture_default_str();
   app.add_option("--status-rate-hz", f.status_rate_hz)->capture_default_str();
+  app.add_option("--publish", publish, "when in its period a target goes out: pose (on arrival, default) or tick")
+      ->check(CLI::IsMember({"pose", "tick"}));
   app.add_option("--max-pose-age-s", f.max_pose_age_s, "older poses are stale")->capture_default_str();
   app.add_option("--max-future-s", f.max_future_s, "tolerated clock skew")->capture_default_str();
   app.add_option("--predict-after-s", f.tracking.predict_after_s, "no pose this long: predict only")
@@ -71,6 +73,8 @@ int main(int argc, char** argv) {
     if (given("--channel-status")) cfg.channel_status = f.channel_status;
     if (given("--rate-hz")) cfg.rate_hz = f.rate_hz;
     if (given("--status-rate-hz")) cfg.status_rate_hz = f.status_rate_hz;
+    if (given("--publish"))
+      cfg.publish = publish == "tick" ? tandem::transport::PublishMode::tick : tandem::transport::PublishMode::on_pose;
     if (given("--max-pose-age-s")) cfg.max_pose_age_s = f.max_pose_age_s;
     if (given("--max-future-s")) cfg.max_future_s = f.max_future_s;
     if (given("--predict-after-s")) cfg.tracking.predict_after_s = f.tracking.predict_after_s;

@@ -61,12 +61,21 @@ void ControlLoop::reset() {
   tracking_.reset();
   has_belief_ = false;
   preview_ok_ = false;
+  preview_due_ = false;
+  started_now_ = false;
+  has_held_ = false;
+  emits_since_step_ = 0;
   model_clock_s_ = 0.0;
   m_ = model_.initial_mean;
   P_ = model_.initial_cov;
 }
 
+void ControlLoop::prepare() {
+  if (preview_due_) refresh_preview();
+}
+
 void ControlLoop::refresh_preview() {
+  preview_due_ = false;
   // m̂_{k+1|k}: the model's own expectation of the next state (predict through f only).
   preview_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
 }
@@ -90,60 +99,79 @@ void ControlLoop::filter_step(const PoseSample* pose) {
 }
 
 void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {
+  ingest(now_s, poses, n);
+  emit(now_s, out);
+}
+
+void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
+  if (poses == nullptr || n <= 0) return;
+  tracking_.update(now_s, true);
+  pose_seq_ = poses[n - 1].seq;
+  pose_utime_ = poses[n - 1].utime;
+  int first = 0;
+  bool stepped = false;
+  if (!has_belief_) {
+    // The first pose starts the belief at the prior (no update), as `tandem predict` does.
+    has_belief_ = true;
+    m_ = model_.initial_mean;
+    P_ = model_.initial_cov;
+    first = 1;
+    stepped = true;
+    started_now_ = true;
+    model_clock_s_ = 0.0;
+  }
+  if (opt_.clock == StepClock::per_pose) {
+    const int todo = n - first;
+    const int start = todo > kMaxStepsPerCycle ? n - kMaxStepsPerCycle : first;
+    counters_.superseded_poses += start - first;
+    for (int i = start; i < n; ++i) filter_step(&poses[i]);
+    stepped = stepped || todo > 0;
+  } else if (n > first) {
+    // Timer clock: the newest pose waits for the next model-period step; older ones (and a
+    // pose still waiting) are superseded.
+    counters_.superseded_poses += (n - first - 1) + (has_held_ ? 1 : 0);
+    held_ = poses[n - 1];
+    has_held_ = true;
+  }
+  if (stepped) {
+    last_step_s_ = now_s;
+    emits_since_step_ = 0;
+    preview_due_ = true;
+  }
+}
+
+void ControlLoop::emit(double now_s, TargetSample& out) {
   ++counters_.cycles;
-  if (poses == nullptr || n < 0) n = 0;
-  const Mode mode = tracking_.update(now_s, n > 0);
+  const Mode mode = tracking_.update(now_s, false);  // right after ingest(now_s): tracking
   const double period = bundle_.period;
   bool stepped = false;
-
-  if (n > 0) {
-    pose_seq_ = poses[n - 1].seq;
-    pose_utime_ = poses[n - 1].utime;
-  }
-  if (mode == Mode::tracking || mode == Mode::predict_only) {
-    int first = 0;
-    if (!has_belief_ && n > 0) {
-      // The first pose starts the belief at the prior (no update), as `tandem predict` does.
-      has_belief_ = true;
-      m_ = model_.initial_mean;
-      P_ = model_.initial_cov;
-      first = 1;
-      stepped = true;
-      model_clock_s_ = 0.0;
+  if ((mode == Mode::tracking || mode == Mode::predict_only) && has_belief_) {
+    if (opt_.clock == StepClock::per_pose) {
+      // In predict-only mode the model's clock runs on: one prediction per model period.
+      if (mode == Mode::predict_only && now_s - last_step_s_ >= period) {
+        filter_step(nullptr);
+        stepped = true;
+      }
+    } else if (!started_now_) {
+      model_clock_s_ += opt_.loop_period_s;
+      int steps = 0;
+      while (model_clock_s_ >= period - 1e-12 && steps < kMaxStepsPerCycle) {
+        model_clock_s_ -= period;
+        const bool use = has_held_ && mode == Mode::tracking;
+        filter_step(use ? &held_ : nullptr);
+        has_held_ = has_held_ && !use;
+        ++steps;
+        stepped = true;
+      }
+      if (model_clock_s_ >= period) model_clock_s_ = 0.0;  // overrun: drop the debt
     }
-    if (has_belief_) {
-      if (opt_.clock == StepClock::per_pose) {
-        const int todo = n - first;
-        const int start = todo > kMaxStepsPerCycle ? n - kMaxStepsPerCycle : first;
-        counters_.superseded_poses += start - first;
-        for (int i = start; i < n; ++i) filter_step(&poses[i]);
-        stepped = stepped || todo > 0;
-        // In predict-only mode the model's clock runs on: one prediction per model period.
-        if (mode == Mode::predict_only && now_s - last_step_s_ >= period) {
-          filter_step(nullptr);
-          stepped = true;
-        }
-      } else if (!stepped) {
-        model_clock_s_ += opt_.loop_period_s;
-        bool used = false;
-        int steps = 0;
-        while (model_clock_s_ >= period - 1e-12 && steps < kMaxStepsPerCycle) {
-          model_clock_s_ -= period;
-          const PoseSample* p = (n > 0 && !used && mode == Mode::tracking) ? &poses[n - 1] : nullptr;
-          used = used || p != nullptr;
-          filter_step(p);
-          ++steps;
-          stepped = true;
-        }
-        if (model_clock_s_ >= period) model_clock_s_ = 0.0;  // overrun: drop the debt
-        if (n > 0) counters_.superseded_poses += used ? n - 1 : n;
-      }
-      if (stepped) {
-        last_step_s_ = now_s;
-        refresh_preview();
-      }
+    if (stepped) {
+      last_step_s_ = now_s;
+      emits_since_step_ = 0;
+      preview_due_ = true;
     }
   }
+  started_now_ = false;
 
   // The joint target before validation.
   const Eigen::Ref<const Eigen::VectorXd> rest = validator_.rest();
@@ -152,7 +180,10 @@ void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSamp
     ++counters_.targets_held;
   } else if (has_belief_) {
     target_ = rest;
-    double alpha = opt_.clock == StepClock::timer ? model_clock_s_ / period : (now_s - last_step_s_) / period;
+    double alpha = opt_.clock == StepClock::timer
+                       ? model_clock_s_ / period
+                       : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
+    if (alpha > 0.0) prepare();
     alpha = preview_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
     for (std::size_t j = 0; j < joint_index_.size(); ++j) {
       const auto i = static_cast<Eigen::Index>(j);
@@ -180,6 +211,7 @@ void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSamp
       const auto i = static_cast<Eigen::Index>(j);
       out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0));
     }
+  ++emits_since_step_;
 }
 
 }  // namespace tandem::transport

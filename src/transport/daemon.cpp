@@ -5,6 +5,7 @@
 #include <sched.h>
 #include <sys/eventfd.h>
 #include <sys/mman.h>
+#include <sys/timerfd.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -28,6 +29,7 @@
 #include "tandem/model/bundle.hpp"
 #include "tandem/transport/control_loop.hpp"
 #include "tandem/transport/latest_box.hpp"
+#include "tandem/transport/loop_driver.hpp"
 #include "tandem/transport/loop_stats.hpp"
 #include "tandem/transport/message_decode.hpp"
 #include "tandem/transport/pose_check.hpp"
@@ -39,7 +41,6 @@ namespace {
 
 constexpr std::size_t kPoseRing = 1024;    // accepted poses waiting for the loop
 constexpr std::size_t kTargetRing = 4096;  // targets waiting for the I/O thread (16 s at 250 Hz)
-constexpr int kMaxPosesPerCycle = 256;
 
 std::int64_t wall_us() {
   return std::chrono::duration_cast<std::chrono::microseconds>(
@@ -49,12 +50,21 @@ std::int64_t wall_us() {
 
 double mono_s(const timespec& t) { return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec); }
 
-void add_ns(timespec& t, long ns) {
-  t.tv_nsec += ns;
-  while (t.tv_nsec >= 1000000000L) {
+double mono_now() {
+  timespec t{};
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return mono_s(t);
+}
+
+timespec to_timespec(double s) {
+  timespec t{};
+  t.tv_sec = static_cast<time_t>(std::floor(s));
+  t.tv_nsec = static_cast<long>(std::llround((s - std::floor(s)) * 1e9));
+  if (t.tv_nsec >= 1000000000L) {
     t.tv_nsec -= 1000000000L;
     ++t.tv_sec;
   }
+  return t;
 }
 
 // What the loop reports at the status rate (trivially copyable, through a LatestBox).
@@ -127,7 +137,9 @@ struct Daemon::Impl {
   SpscRing<PoseSample> poses{kPoseRing};
   SpscRing<TargetSample> targets{kTargetRing};
   LatestBox<LoopReport> reports;
-  int wake_fd = -1;
+  int wake_fd = -1;   // loop → I/O thread: targets to publish
+  int pose_fd = -1;   // I/O thread → loop: a pose was accepted
+  int timer_fd = -1;  // the loop's next deadline (absolute, CLOCK_MONOTONIC)
   std::atomic<bool> loop_done{false};
   std::string rt_note, lock_note;
   bool rt_ok = false, lock_ok = false;
@@ -153,7 +165,10 @@ struct Daemon::Impl {
     std::string why;
     if (!pose_cfg.is_valid(&why)) throw Error("tandemd: " + why);
     wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
-    if (wake_fd < 0) throw Error(std::string("tandemd: eventfd failed: ") + std::strerror(errno));
+    pose_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+    if (wake_fd < 0 || pose_fd < 0) throw Error(std::string("tandemd: eventfd failed: ") + std::strerror(errno));
+    timer_fd = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    if (timer_fd < 0) throw Error(std::string("tandemd: timerfd_create failed: ") + std::strerror(errno));
     tandem::joint_target_t probe;
     tx.resize(static_cast<std::size_t>(probe.getEncodedSize()) + 64);
     // Through LCM's C API with a plain callback: the C++ wrapper's member-function
@@ -162,7 +177,8 @@ struct Daemon::Impl {
       throw Error("tandemd: cannot subscribe to '" + c.channel_pose + "'");
   }
   ~Impl() {
-    if (wake_fd >= 0) ::close(wake_fd);
+    for (int fd : {wake_fd, pose_fd, timer_fd})
+      if (fd >= 0) ::close(fd);
   }
 
   static ControlLoopOptions options(const DaemonConfig& c) {
@@ -218,14 +234,18 @@ struct Daemon::Impl {
     s.utime = pose_msg.utime;
     s.seq = pose_msg.seq;
     s.recv_utime = wall_us();
+    s.recv_s = mono_now();
     s.source_id = pose_msg.source_id;
     for (int i = 0; i < 3; ++i) s.position[i] = pose_msg.position[i];
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) s.cov[3 * r + c] = pose_msg.position_cov[r][c];
-    if (poses.push(s))
+    if (poses.push(s)) {
       ++accepted;
-    else
+      const std::uint64_t one = 1;
+      [[maybe_unused]] const ssize_t w = ::write(pose_fd, &one, sizeof one);
+    } else {
       ++ring_full;
+    }
   }
 
   void publish_target(const TargetSample& t) {
@@ -348,72 +368,85 @@ struct Daemon::Impl {
                         : std::string("mlockall refused (") + std::strerror(errno) + "): memory may be paged";
   }
 
+  static PublishClockOptions clock_options(const DaemonConfig& c) {
+    PublishClockOptions o;
+    o.period_s = 1.0 / c.rate_hz;
+    o.mode = c.publish;
+    return o;
+  }
+
+  // Waits for the earlier of a pose (pose_fd) and `deadline` (timer_fd). Allocation-free.
+  void wait_until(double deadline) {
+    itimerspec its{};
+    its.it_value = to_timespec(deadline);
+    if (its.it_value.tv_sec == 0 && its.it_value.tv_nsec == 0) its.it_value.tv_nsec = 1;  // 0 disarms
+    timerfd_settime(timer_fd, TFD_TIMER_ABSTIME, &its, nullptr);
+    pollfd fds[2];
+    fds[0].fd = timer_fd;
+    fds[0].events = POLLIN;
+    fds[1].fd = pose_fd;
+    fds[1].events = POLLIN;
+    fds[0].revents = fds[1].revents = 0;
+    // A timeout of one period bounds the wait even if the timer were missed.
+    const int k = ::poll(fds, 2, static_cast<int>(std::ceil(2000.0 / cfg.rate_hz)));
+    std::uint64_t v;
+    if (k > 0 && (fds[0].revents & POLLIN)) {
+      [[maybe_unused]] const ssize_t r = ::read(timer_fd, &v, sizeof v);
+    }
+    if (k > 0 && (fds[1].revents & POLLIN)) {
+      [[maybe_unused]] const ssize_t r = ::read(pose_fd, &v, sizeof v);
+    }
+  }
+
   void loop_thread(const std::atomic<bool>& stop, double run_for_s) {
-    const long period_ns = static_cast<long>(std::llround(1e9 / cfg.rate_hz));
-    std::vector<PoseSample> batch(kMaxPosesPerCycle);
+    LoopDriver driver(loop, clock_options(cfg));
     const auto window = static_cast<std::size_t>(std::max(1.0, cfg.rate_hz / cfg.status_rate_hz)) + 1;
     LoopStats step_stats(window), period_stats(window);
     const long status_every = std::max(1L, std::lround(cfg.rate_hz / cfg.status_rate_hz));
-    timespec next{}, start{}, now{}, prev{};
-    clock_gettime(CLOCK_MONOTONIC, &start);
-    next = start;
-    prev = start;
-    std::int64_t seq = 0, overruns = 0, dropped = 0, flooded = 0;
+    const double start = mono_now();
+    driver.start(start);
+    double prev = -1.0;
+    std::int64_t dropped = 0;
     TargetSample out;
     LoopReport rep;
-    for (long k = 0;; ++k) {
+    auto fill = [&] {
+      rep.mode = static_cast<std::int8_t>(loop.mode());
+      rep.loop = loop.counters();
+      rep.overruns = driver.clock().overruns();
+      rep.targets_dropped = dropped;
+      rep.flooded = driver.counters().flooded + driver.counters().superseded;
+      const auto& lc = loop.limit_counters();
+      rep.limit_position = lc.position;
+      rep.limit_velocity = lc.velocity;
+      rep.limit_acceleration = lc.acceleration;
+      rep.limit_workspace = lc.workspace;
+      rep.limit_nonfinite = lc.nonfinite;
+    };
+    for (;;) {
       if (stop.load(std::memory_order_relaxed)) break;
-      clock_gettime(CLOCK_MONOTONIC, &now);
-      const double t = mono_s(now) - mono_s(start);
-      if (run_for_s > 0.0 && t >= run_for_s) break;
-      // Drain the ring; in a flood only the newest kMaxPosesPerCycle are kept (in order).
-      std::int64_t total = 0;
-      while (poses.pop(batch[static_cast<std::size_t>(total % kMaxPosesPerCycle)])) ++total;
-      int n = static_cast<int>(std::min<std::int64_t>(total, kMaxPosesPerCycle));
-      if (total > kMaxPosesPerCycle) {
-        std::rotate(batch.begin(), batch.begin() + static_cast<std::ptrdiff_t>(total % kMaxPosesPerCycle), batch.end());
-        flooded += total - kMaxPosesPerCycle;
+      const double now = mono_now();
+      if (run_for_s > 0.0 && now - start >= run_for_s) break;
+      if (driver.wake(now, poses, out)) {
+        out.utime = wall_us();
+        if (!targets.push(out)) ++dropped;
+        const std::uint64_t one = 1;
+        [[maybe_unused]] const ssize_t w = ::write(wake_fd, &one, sizeof one);
+        step_stats.add(1e6 * (mono_now() - now));  // ingest + emit of the published target
+        loop.prepare();  // the hold's one-step prediction, after the target is on its way
+        if (prev >= 0.0) period_stats.add(1e6 * (now - prev));
+        prev = now;
+        if ((driver.counters().published - 1) % status_every == 0) {
+          fill();
+          rep.step = step_stats.summarise(true);
+          rep.period = period_stats.summarise(true);
+          reports.put(rep);
+        }
       }
-      loop.cycle(t, batch.data(), n, out);
-      out.seq = seq++;
-      out.utime = wall_us();
-      if (!targets.push(out)) ++dropped;
-      const std::uint64_t one = 1;
-      [[maybe_unused]] const ssize_t w = ::write(wake_fd, &one, sizeof one);
-      timespec done{};
-      clock_gettime(CLOCK_MONOTONIC, &done);
-      step_stats.add(1e6 * (mono_s(done) - mono_s(now)));
-      if (k > 0) period_stats.add(1e6 * (mono_s(now) - mono_s(prev)));
-      prev = now;
-      if (k % status_every == 0) {
-        rep.mode = static_cast<std::int8_t>(loop.mode());
-        rep.loop = loop.counters();
-        rep.overruns = overruns;
-        rep.targets_dropped = dropped;
-        rep.flooded = flooded;
-        const auto& lc = loop.limit_counters();
-        rep.limit_position = lc.position;
-        rep.limit_velocity = lc.velocity;
-        rep.limit_acceleration = lc.acceleration;
-        rep.limit_workspace = lc.workspace;
-        rep.limit_nonfinite = lc.nonfinite;
-        rep.step = step_stats.summarise(true);
-        rep.period = period_stats.summarise(true);
-        reports.put(rep);
-      }
-      add_ns(next, period_ns);
-      clock_gettime(CLOCK_MONOTONIC, &now);
-      if (mono_s(now) > mono_s(next) + 1e-9 * static_cast<double>(period_ns)) {
-        ++overruns;  // more than a period late: skip the missed ticks instead of bursting
-        next = now;
-        add_ns(next, period_ns);
-      }
-      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &next, nullptr) == EINTR) {
-      }
+      wait_until(driver.next_wake());
     }
-    rep.mode = static_cast<std::int8_t>(loop.mode());
-    rep.loop = loop.counters();
-    rep.overruns = overruns;
+    fill();
+    rep.step = step_stats.summarise(true);
+    rep.period = period_stats.summarise(true);
     reports.put(rep);
   }
 };
@@ -429,7 +462,17 @@ Daemon::~Daemon() = default;
 int Daemon::run(const std::atomic<bool>& stop) {
   Impl& d = *impl_;
   d.loop_done.store(false);
-  std::thread io([&d] { d.io_thread(); });
+  std::thread io([&d] {
+    // The I/O thread is on the pose → target path too (it receives the pose and publishes the
+    // target): one priority below the loop when permitted, so other processes cannot delay it.
+    if (d.cfg.realtime) {
+      sched_param sp{};
+      sp.sched_priority = d.cfg.priority > 1 ? d.cfg.priority - 1 : 1;
+      const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+      if (e != 0) std::fprintf(stderr, "tandemd: I/O thread: SCHED_FIFO refused (%s)\n", std::strerror(e));
+    }
+    d.io_thread();
+  });
   std::thread rt([&d, &stop] {
     d.try_realtime();
     std::fprintf(stderr, "tandemd: %s\ntandemd: %s\n", d.rt_note.c_str(), d.lock_note.c_str());

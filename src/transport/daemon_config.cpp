@@ -68,7 +68,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
       "model", "task", "urdf", "lcm_url", "channel_pose", "channel_target", "channel_belief",
       "channel_status", "rate_hz", "status_rate_hz", "max_pose_age_s", "max_future_s",
       "predict_after_s", "lost_after_s", "run_for_s", "policy", "accel_limit", "limit_margin",
-      "workspace_min", "workspace_max", "rest", "realtime", "priority"};
+      "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKeys) known = known || it.key() == k;
@@ -98,6 +98,14 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
     c.policy = LimitPolicy::hold;
   else
     fail("'" + path + "': 'policy' must be \"clamp\" or \"hold\", not \"" + policy + "\"");
+  std::string publish = c.publish == PublishMode::on_pose ? "pose" : "tick";
+  read(j, "publish", publish, path);
+  if (publish == "pose")
+    c.publish = PublishMode::on_pose;
+  else if (publish == "tick")
+    c.publish = PublishMode::tick;
+  else
+    fail("'" + path + "': 'publish' must be \"pose\" or \"tick\", not \"" + publish + "\"");
   read(j, "accel_limit", c.accel_limit, path);
   read(j, "limit_margin", c.limit_margin, path);
   read(j, "workspace_min", c.workspace_min, path);

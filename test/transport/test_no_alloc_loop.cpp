@@ -1,10 +1,14 @@
 // The daemon's loop allocates nothing after start-up: 10⁴ cycles of ControlLoop::cycle through
 // every mode (waiting, tracking, predict-only, human lost, tracking again), with the pose
 // hand-off (SPSC ring in, ring out) as the daemon's loop thread uses it, counted by the
-// replaced allocation functions (test/alloc_counter.hpp).
+// replaced allocation functions (test/alloc_counter.hpp). The same for the daemon's wake-up
+// path (LoopDriver: drain, publish clock, ingest, emit) at 1 kHz, 10 kHz and through a dropout.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "alloc_counter.hpp"
+#include "tandem/transport/loop_driver.hpp"
 #include "tandem/transport/spsc_ring.hpp"
 #include "transport/loop_fixture.hpp"
 
@@ -42,6 +46,49 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
   }
   EXPECT_EQ(allocs, 0u);
   for (int m = 0; m < 4; ++m) EXPECT_GT(modes_seen[m], 0) << "mode " << m << " not exercised";
+}
+
+TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o;
+  o.tracking.predict_after_s = 0.02;
+  o.tracking.lost_after_s = 0.1;
+  ControlLoop loop(b, 0, v, o);
+  LoopDriver d(loop, PublishClockOptions{});
+  SpscRing<PoseSample> in(1024);
+  const Eigen::MatrixXd obs = test::loop_observations(500);
+  TargetSample out;
+  std::size_t allocs = 0;
+  int wakes = 0, published = 0;
+  {
+    test::CountScope count;
+    d.start(0.0);
+    double next_pose = 0.001;
+    int k = 0;
+    while (wakes < 10000) {
+      const double t = std::min(d.next_wake(), next_pose);
+      // 0–1 s: 1 kHz; 1–1.3 s: 10 kHz; 1.3–1.6 s: nothing (predict-only, human lost); again 1 kHz.
+      const double phase = std::fmod(t, 2.0);
+      if (t >= next_pose) {
+        if (phase < 1.3 || phase > 1.6) {
+          PoseSample p = test::pose_at(obs, k % 500);
+          p.seq = k++;
+          p.recv_s = t;
+          in.push(p);
+        }
+        next_pose += (phase >= 1.0 && phase < 1.3) ? 0.0001 : 0.001;
+      }
+      published += d.wake(t, in, out) ? 1 : 0;
+      ++wakes;
+    }
+    allocs = count.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_GT(published, 500);
+  EXPECT_GT(d.counters().superseded, 1000);
+  EXPECT_GT(loop.counters().predict_steps, 0);
+  EXPECT_GT(loop.counters().targets_held, 0);
 }
 
 TEST(NoAllocation, LoopCounterSeesAnAllocation) {

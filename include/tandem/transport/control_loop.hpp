@@ -22,6 +22,14 @@
 ///    ramps the motion down within the acceleration limit); poses resume tracking at once.
 /// A filter step that fails keeps the previous belief (and is counted); the published target is
 /// whatever the validator lets through, so NaN or a limit violation never leaves this class.
+///
+/// A cycle has two halves, callable apart: `ingest()` takes poses into the belief (the filter
+/// steps) as soon as they arrive, `emit()` makes and validates one target to publish. tandemd
+/// ingests on pose arrival and emits once per loop period (tandem/transport/loop_driver.hpp);
+/// `cycle()` is both at one time. The hold's position between steps counts targets, not time:
+/// the j-th target emitted after a step is m_k + α(m̂_{k+1|k} − m_k), α = j·T_loop/T_model
+/// (clamped to [0, 1]), so the first target after a step is the belief mean m_k itself, whenever
+/// within its period it is published.
 
 #include <Eigen/Core>
 #include <array>
@@ -42,6 +50,7 @@ struct PoseSample {
   std::int64_t utime = 0;       ///< sender's time of measurement [µs]
   std::int64_t seq = -1;
   std::int64_t recv_utime = 0;  ///< when the daemon received it [µs]
+  double recv_s = 0.0;          ///< when the daemon received it [s, the loop's monotonic clock]
   std::int32_t source_id = 0;
   double position[3] = {0, 0, 0};
   double cov[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};  ///< row-major 3×3 Σ_π
@@ -89,6 +98,21 @@ class ControlLoop {
   /// Allocation-free; never throws.
   void cycle(double now_s, const PoseSample* poses, int n, TargetSample& out);
 
+  /// First half of a cycle: the `n` poses accepted at `now_s` (oldest first) enter the belief
+  /// (per-pose clock: one filter step each, at most 4, the older ones superseded; timer clock:
+  /// the newest is kept for the next model-period step). n = 0 does nothing. Allocation-free.
+  void ingest(double now_s, const PoseSample* poses, int n);
+
+  /// Second half: the target at `now_s` from the current belief (predict-only steps when they
+  /// are due), validated, into `out` (seq and utime are left to the caller). Allocation-free.
+  void emit(double now_s, TargetSample& out);
+
+  /// Work a step leaves for later, done here if due: the one-step prediction m̂_{k+1|k} the
+  /// hold moves towards (the first target after a step does not need it, so the daemon calls
+  /// this after handing that target out, off the pose → target path). emit() calls it itself
+  /// when it needs the prediction and it was not done. Allocation-free.
+  void prepare();
+
   /// Forget the person and the belief (task switch, restart): back to waiting.
   void reset();
 
@@ -124,6 +148,11 @@ class ControlLoop {
   double model_clock_s_ = 0.0; ///< timer clock: time owed to the model
   std::int64_t pose_seq_ = -1, pose_utime_ = 0;
   bool preview_ok_ = false;
+  bool preview_due_ = false;      ///< a step happened since the last refresh_preview()
+  bool started_now_ = false;      ///< the belief was started by the last ingest (timer clock)
+  bool has_held_ = false;         ///< timer clock: a pose waits for the next model-period step
+  PoseSample held_;
+  std::int64_t emits_since_step_ = 0;
 };
 
 }  // namespace tandem::transport

@@ -8,6 +8,7 @@
 #include <array>
 #include <string>
 
+#include "tandem/transport/publish_clock.hpp"
 #include "tandem/transport/tracking_state.hpp"
 
 namespace tandem::transport {
@@ -28,6 +29,9 @@ struct DaemonConfig {
   std::string channel_status = "TANDEM_STATUS";
   // ---- timing
   double rate_hz = 250.0;           ///< control loop rate (EGM cycle 4 ms)
+  /// When in its period a target is published: on pose arrival ("pose", JSON and flag), or at
+  /// the period's end ("tick"). One target per period either way (publish_clock.hpp).
+  PublishMode publish = PublishMode::on_pose;
   double status_rate_hz = 10.0;     ///< status and task-belief publication rate
   double max_pose_age_s = 0.2;      ///< a pose older than this on arrival is stale
   double max_future_s = 0.02;       ///< a pose dated further in the future is rejected

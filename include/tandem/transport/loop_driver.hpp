@@ -1,0 +1,68 @@
+#pragma once
+/// @file
+/// What tandemd's real-time thread does at each wake-up, without the waiting itself: drain the
+/// accepted poses from the I/O thread's ring and, when the PublishClock says a target is due,
+/// step the newest waiting pose(s) through the filter and emit the target. The daemon wakes it
+/// on every pose (eventfd) and at next_wake() (timerfd); tests call it with simulated times,
+/// so the whole wake-up path is checked deterministically.
+///
+/// Poses are stepped when their target is made, `max_steps` (default 1) newest at a time; the
+/// older ones waiting are superseded (counted). A tracker no faster than the loop has every
+/// pose stepped, one per target; a faster tracker's poses that a newer one overtakes within the
+/// period are not stepped: a step of a trained YuMi model costs ≈ 0.6 ms, and stepping poses
+/// no target answers would delay the one that is answered (docs/daemon.md). A flood is thus
+/// one step per period, whatever the rate.
+///
+/// Allocation-free after construction (test/transport/test_no_alloc_loop.cpp).
+
+#include <cstdint>
+#include <vector>
+
+#include "tandem/transport/control_loop.hpp"
+#include "tandem/transport/publish_clock.hpp"
+#include "tandem/transport/spsc_ring.hpp"
+
+namespace tandem::transport {
+
+/// Poses taken from the ring per wake-up at most (the newest are kept in a flood).
+inline constexpr int kMaxPosesPerWake = 256;
+
+struct DriverCounters {
+  std::int64_t wakes = 0;
+  std::int64_t published = 0;      ///< targets handed out
+  std::int64_t flooded = 0;        ///< poses beyond kMaxPosesPerWake waiting, discarded (oldest)
+  std::int64_t superseded = 0;     ///< poses not stepped: a newer one was stepped for the target
+};
+
+class LoopDriver {
+ public:
+  /// `loop` must outlive the driver; its loop period must equal the clock's. max_steps in [1, 4].
+  LoopDriver(ControlLoop& loop, PublishClockOptions clock, int max_steps = 1);
+
+  /// Slot 0 starts at t0 [s, monotonic].
+  void start(double t0);
+
+  /// One wake-up at `now`: drains `in`; when a target is due, steps the newest waiting poses,
+  /// emits the target with the next sequence number into `out` (utime left to the caller) and
+  /// returns true.
+  bool wake(double now, SpscRing<PoseSample>& in, TargetSample& out);
+
+  /// When to wake up if no pose arrives.
+  double next_wake() const { return clock_.next_wake(); }
+  const PublishClock& clock() const { return clock_; }
+  const DriverCounters& counters() const { return counters_; }
+  /// Poses drained and waiting for the next target.
+  int waiting() const { return n_; }
+
+ private:
+  ControlLoop& loop_;
+  PublishClock clock_;
+  std::vector<PoseSample> batch_;  // ring buffer of the newest kMaxPosesPerWake drained poses
+  int head_ = 0, n_ = 0;           // oldest at head_, n_ held
+  std::vector<PoseSample> scratch_;
+  int max_steps_;
+  std::int64_t seq_ = 0;
+  DriverCounters counters_;
+};
+
+}  // namespace tandem::transport

@@ -1,0 +1,53 @@
+#include "tandem/transport/loop_driver.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::transport {
+
+LoopDriver::LoopDriver(ControlLoop& loop, PublishClockOptions clock, int max_steps)
+    : loop_(loop), clock_(clock), batch_(kMaxPosesPerWake), scratch_(kMaxPosesPerWake), max_steps_(max_steps) {
+  if (!(clock.period_s > 0.0) || max_steps < 1 || max_steps > 4)
+    throw Error("loop driver: the period must be > 0 and max_steps in [1, 4]");
+}
+
+void LoopDriver::start(double t0) {
+  clock_.start(t0);
+  head_ = n_ = 0;
+}
+
+bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
+  ++counters_.wakes;
+  clock_.advance(now);
+  // Drain everything; keep the newest kMaxPosesPerWake (oldest overwritten first).
+  PoseSample p;
+  while (in.pop(p)) {
+    clock_.on_arrival(p.recv_s);
+    if (n_ == kMaxPosesPerWake) {
+      head_ = (head_ + 1) % kMaxPosesPerWake;
+      --n_;
+      ++counters_.flooded;
+    }
+    batch_[static_cast<std::size_t>((head_ + n_) % kMaxPosesPerWake)] = p;
+    ++n_;
+  }
+  if (!clock_.publish_now(now)) return false;
+  // The newest waiting poses are stepped for this target; the older ones are superseded.
+  if (n_ > 0) {
+    const int k = std::min(n_, max_steps_), skip = n_ - k;
+    counters_.superseded += skip;
+    for (int i = 0; i < k; ++i)
+      scratch_[static_cast<std::size_t>(i)] = batch_[static_cast<std::size_t>((head_ + skip + i) % kMaxPosesPerWake)];
+    loop_.ingest(now, scratch_.data(), k);
+    head_ = n_ = 0;
+  }
+  loop_.emit(now, out);
+  out.seq = seq_++;
+  clock_.on_published();
+  ++counters_.published;
+  return true;
+}
+
+}  // namespace tandem::transport
