@@ -17,6 +17,7 @@
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
+#include <set>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/human_pose_t.hpp>
 #include <tandem/joint_target_t.hpp>
@@ -226,4 +227,136 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   EXPECT_EQ(s.rejected_out_of_order, 1);
   EXPECT_EQ(s.filter_failures, 0);
   EXPECT_EQ(s.poses_dropped, 0);
+}
+
+TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
+  // ~10 kHz of valid poses for 1.5 s on the pose channel of a real tandemd: the targets keep
+  // coming at the loop rate (one per 4 ms period), each steps at most one pose, and the status
+  // counts the rest as superseded (or dropped, if the hand-off ring overflowed).
+  lcm::LCM lcm(kUrl);
+  if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
+  const std::string sfx = "_FLOOD_" + std::to_string(::getpid());
+  const std::string ch_pose = "POSE" + sfx, ch_target = "TARGET" + sfx, ch_status = "STATUS" + sfx;
+  const model::Bundle b = test::loop_bundle();
+  test::TempFile model_file("model.json", "");
+  model::save_bundle(b, model_file.path());
+
+  Collector col;
+  std::vector<std::chrono::steady_clock::time_point> arrivals;  // of targets, under col.mu
+  struct Timed {
+    Collector* col;
+    std::vector<std::chrono::steady_clock::time_point>* at;
+    static void on_target(const lcm_recv_buf_t* rb, const char* ch, void* self) {
+      auto* t = static_cast<Timed*>(self);
+      Collector::on_target(rb, ch, t->col);
+      std::lock_guard<std::mutex> l(t->col->mu);
+      t->at->push_back(std::chrono::steady_clock::now());
+    }
+  } timed{&col, &arrivals};
+  lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &Timed::on_target, &timed);
+  lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &Collector::on_status, &col);
+  std::atomic<bool> done{false};
+  std::thread rx([&] {
+    while (!done.load()) lcm.handleTimeout(20);
+  });
+  pid_t pid = 0;
+  struct Cleanup {
+    std::atomic<bool>& done;
+    std::thread& rx;
+    pid_t& pid;
+    ~Cleanup() {
+      if (pid > 0 && ::kill(pid, 0) == 0) {
+        ::kill(pid, SIGKILL);
+        ::waitpid(pid, nullptr, 0);
+      }
+      done.store(true);
+      if (rx.joinable()) rx.join();
+    }
+  } cleanup{done, rx, pid};
+
+  std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
+                                   "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
+                                   "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
+                                   "--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
+                                   "--max-pose-age-s", "0.5", "--max-future-s", "0.5"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
+  for (int i = 0; i < 200; ++i) {
+    {
+      std::lock_guard<std::mutex> l(col.mu);
+      if (!col.targets.empty()) break;
+    }
+    std::this_thread::sleep_for(25ms);
+  }
+  {
+    std::lock_guard<std::mutex> l(col.mu);
+    ASSERT_FALSE(col.targets.empty()) << "tandemd published nothing";
+  }
+
+  // The flood: 15 000 poses, one every 100 µs (as fast as this machine manages).
+  const int N = 15000;
+  const Eigen::MatrixXd obs = test::loop_observations(200);
+  std::size_t before = 0;
+  {
+    std::lock_guard<std::mutex> l(col.mu);
+    before = col.targets.size();
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < N; ++k) {
+    std::this_thread::sleep_until(t0 + std::chrono::microseconds(100 * k));
+    const double p[3] = {obs(k % 200, 0), obs(k % 200, 1), obs(k % 200, 2)};
+    publish_pose(lcm, ch_pose, k, now_us(), p, 1e-6);
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  std::this_thread::sleep_for(300ms);
+  ::kill(pid, SIGTERM);
+  int wstatus = 0;
+  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
+  pid = 0;
+  EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
+  std::this_thread::sleep_for(100ms);
+  done.store(true);
+  rx.join();
+
+  std::lock_guard<std::mutex> l(col.mu);
+  const double flood_s = std::chrono::duration<double>(t1 - t0).count();
+  // Targets received while the flood ran, and the longest silence between two of them.
+  int during = 0;
+  double worst_gap_ms = 0.0;
+  for (std::size_t i = before; i < arrivals.size(); ++i) {
+    if (arrivals[i] >= t0 && arrivals[i] <= t1) ++during;
+    if (i > before && arrivals[i - 1] >= t0 && arrivals[i] <= t1)
+      worst_gap_ms = std::max(worst_gap_ms, std::chrono::duration<double, std::milli>(arrivals[i] - arrivals[i - 1]).count());
+  }
+  std::set<std::int64_t> answered;
+  std::int64_t last_seq = -1;
+  for (const auto& t : col.targets) {
+    ASSERT_GT(t.seq, last_seq);
+    last_seq = t.seq;
+    for (int j = 0; j < 14; ++j) ASSERT_TRUE(std::isfinite(t.position[j]));
+    if (t.pose_seq >= 0) answered.insert(t.pose_seq);
+  }
+  ASSERT_FALSE(col.status.empty());
+  const auto& s = col.status.back();
+  const std::int64_t used = s.poses_accepted - s.poses_superseded - s.poses_dropped;
+  std::printf("flood: %d poses in %.2f s (%.0f Hz); %lld received, %lld accepted, %lld superseded, %lld dropped; "
+              "%d targets during the flood (%.0f Hz), longest gap %.1f ms; %zu poses answered\n",
+              N, flood_s, N / flood_s, static_cast<long long>(s.poses_received),
+              static_cast<long long>(s.poses_accepted), static_cast<long long>(s.poses_superseded),
+              static_cast<long long>(s.poses_dropped), during, during / flood_s, worst_gap_ms, answered.size());
+  // The loop kept its rate: at least half the nominal 250 Hz (loose: a loaded test machine).
+  EXPECT_GE(during, static_cast<int>(0.5 * 250.0 * flood_s));
+  EXPECT_LE(worst_gap_ms, 100.0);
+  // Every accepted pose is accounted for: stepped for a target (at most one per target), or
+  // superseded, or dropped.
+  EXPECT_EQ(s.poses_received, s.poses_accepted + s.rejected_undecodable + s.rejected_fingerprint +
+                                  s.rejected_nonfinite + s.rejected_covariance + s.rejected_stale +
+                                  s.rejected_future + s.rejected_out_of_order + s.rejected_quaternion);
+  EXPECT_GE(s.poses_accepted, N / 2);  // UDP on loopback may lose some; most arrive
+  EXPECT_GE(used, static_cast<std::int64_t>(answered.size()));
+  EXPECT_LE(used, s.targets_published);
+  EXPECT_GT(s.poses_superseded + s.poses_dropped, s.poses_accepted * 8 / 10);
+  EXPECT_EQ(s.filter_failures, 0);
 }
