@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   app.add_option("--rest", f.rest, "14 rest joint positions [rad]")->expected(14);
   app.add_option("--realtime", f.realtime, "try SCHED_FIFO and mlockall")->capture_default_str();
   app.add_option("--priority", f.priority, "SCHED_FIFO priority")->capture_default_str();
+  app.add_option("--filter-threads", f.filter_threads, "threads of a filter step (1 or 2)")->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -89,6 +90,7 @@ int main(int argc, char** argv) {
     if (given("--rest")) cfg.rest = f.rest;
     if (given("--realtime")) cfg.realtime = f.realtime;
     if (given("--priority")) cfg.priority = f.priority;
+    if (given("--filter-threads")) cfg.filter_threads = f.filter_threads;
     cfg.validate();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tandemd: %s\n", e.what());

@@ -31,7 +31,7 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
       validator_(validator),
       opt_(options),
       task_(task),
-      fws_(*model_.filter),
+      fws_(*model_.filter, options.filter_threads),
       vws_(validator),
       history_(validator.dof()),
       tracking_(options.tracking) {
@@ -49,7 +49,7 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   const int D = model_.filter->state_dim();
   m_ = model_.initial_mean;
   P_ = model_.initial_cov;
-  m_next_.resize(D);
+  m_next_ = m_;
   P_next_.resize(D, D);
   pi_.resize(3);
   Spi_.resize(3, 3);
@@ -187,7 +187,8 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     alpha = preview_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
     for (std::size_t j = 0; j < joint_index_.size(); ++j) {
       const auto i = static_cast<Eigen::Index>(j);
-      target_(joint_index_[j]) = m_(i) + alpha * (m_next_(i) - m_(i));
+      // α = 0: m_k itself, whatever m̂ holds (it is computed only when needed).
+      target_(joint_index_[j]) = alpha > 0.0 ? m_(i) + alpha * (m_next_(i) - m_(i)) : m_(i);
     }
   } else {
     target_ = rest;

@@ -187,6 +187,7 @@ struct Daemon::Impl {
     o.tracking = c.tracking;
     o.policy = c.policy == LimitPolicy::clamp ? validate::Policy::clamp : validate::Policy::hold;
     o.clock = StepClock::per_pose;
+    o.filter_threads = c.filter_threads;
     return o;
   }
 
@@ -363,6 +364,21 @@ struct Daemon::Impl {
     rt_ok = e == 0;
     rt_note = rt_ok ? "SCHED_FIFO priority " + std::to_string(cfg.priority)
                     : std::string("SCHED_FIFO refused (") + std::strerror(e) + "): running with normal scheduling";
+    if (rt_ok && loop.filter_worker() != nullptr) {
+      // The filter's worker thread: real time too, below the I/O thread (its spin after a job
+      // must not keep the I/O thread from sending the target).
+      static int worker_priority;
+      worker_priority = cfg.priority > 2 ? cfg.priority - 2 : 1;
+      loop.filter_worker()->post(
+          [](void* p) {
+            sched_param w{};
+            w.sched_priority = *static_cast<int*>(p);
+            pthread_setschedparam(pthread_self(), SCHED_FIFO, &w);
+          },
+          &worker_priority);
+      loop.filter_worker()->wait();
+      rt_note += ", filter worker thread at " + std::to_string(worker_priority);
+    }
     lock_ok = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
     lock_note = lock_ok ? "memory locked (mlockall)"
                         : std::string("mlockall refused (") + std::strerror(errno) + "): memory may be paged";

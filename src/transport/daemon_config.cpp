@@ -52,6 +52,7 @@ void DaemonConfig::validate() const {
   for (double r : rest)
     if (!std::isfinite(r)) fail("'rest' must be 14 finite joint positions");
   if (priority < 1 || priority > 99) fail("'priority' must be in [1, 99]");
+  if (filter_threads != 1 && filter_threads != 2) fail("'filter_threads' must be 1 or 2");
 }
 
 void load_config_file(const std::string& path, DaemonConfig& cfg) {
@@ -68,7 +69,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
       "model", "task", "urdf", "lcm_url", "channel_pose", "channel_target", "channel_belief",
       "channel_status", "rate_hz", "status_rate_hz", "max_pose_age_s", "max_future_s",
       "predict_after_s", "lost_after_s", "run_for_s", "policy", "accel_limit", "limit_margin",
-      "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish"};
+      "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish", "filter_threads"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKeys) known = known || it.key() == k;
@@ -113,6 +114,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
   read(j, "rest", c.rest, path);
   read(j, "realtime", c.realtime, path);
   read(j, "priority", c.priority, path);
+  read(j, "filter_threads", c.filter_threads, path);
   c.validate();
   cfg = c;
 }

@@ -141,6 +141,8 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
       R"({"model": "y.json", "rate_hz": "fast"})",             // wrong type
       R"({"model": "y.json", "ratehz": 100})",                 // unknown key (a typo)
       R"({"model": "y.json", "policy": "ignore"})",            // bad enum
+      R"({"model": "y.json", "publish": "sometimes"})",        // bad enum
+      R"({"model": "y.json", "filter_threads": 3})",           // out of range
       R"({"model": "y.json", "lost_after_s": 0.01})",          // below predict_after_s
       R"({"model": "y.json", "rest": [0, 1]})",                // wrong length
       R"({"model": "y.json")",                                  // truncated JSON
@@ -154,6 +156,16 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
     EXPECT_EQ(c.rate_hz, before.rate_hz) << text;
   }
   EXPECT_THROW(load_config_file("/nonexistent/tandemd.json", c), tandem::Error);
+}
+
+TEST(DaemonConfig, PublishModeAndFilterThreadsFromAFile) {
+  tandem::test::TempFile f("tandemd_publish.json", R"({"model": "x.json", "publish": "tick", "filter_threads": 2})");
+  DaemonConfig c;
+  EXPECT_EQ(c.publish, PublishMode::on_pose);  // the default
+  EXPECT_EQ(c.filter_threads, 1);
+  load_config_file(f.path(), c);
+  EXPECT_EQ(c.publish, PublishMode::tick);
+  EXPECT_EQ(c.filter_threads, 2);
 }
 
 TEST(SpscRing, KeepsOrderRefusesWhenFullAndCrossesThreadsIntact) {

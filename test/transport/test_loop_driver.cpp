@@ -269,7 +269,8 @@ TEST(ControlLoop, IngestThenEmitLaterStillGivesTheBeliefMeanThenMovesToThePredic
     loop.ingest(0.004 * k, &p, 1);
     loop.emit(0.004 * k + 0.003, out);
     for (int j = 0; j < 7; ++j)
-      EXPECT_NEAR(out.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12);
+      EXPECT_NEAR(out.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
+          << "pose " << k << " mode " << int(out.mode) << " flags " << int(out.limit_flags[0]);
   }
   filter::GpAdfWorkspace ws(*b.tasks[0].filter);
   Eigen::VectorXd mp(7);

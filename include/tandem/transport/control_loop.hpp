@@ -74,6 +74,9 @@ struct ControlLoopOptions {
   StepClock clock = StepClock::per_pose;
   TrackingPolicy tracking;
   validate::Policy policy = validate::Policy::clamp;
+  /// 1, or 2: the filter's moment matching shares its work with a persistent worker thread
+  /// (filter::GpAdfWorkspace; results identical), which halves a step's time on two free cores.
+  int filter_threads = 1;
 };
 
 /// Counters of the loop (read by the status publisher; written only by the loop thread).
@@ -122,6 +125,9 @@ class ControlLoop {
   const Eigen::VectorXd& belief_mean() const { return m_; }
   const Eigen::MatrixXd& belief_cov() const { return P_; }
   int task() const { return task_; }
+  /// The filter's worker thread (filter_threads = 2), e.g. to give it a real-time priority
+  /// through WorkerThread::post; nullptr with one thread.
+  filter::WorkerThread* filter_worker() { return fws_.wf.worker; }
   /// Index in the 14 YuMi joints of each joint the model drives.
   const std::vector<int>& driven_joints() const { return joint_index_; }
 

@@ -55,6 +55,9 @@ struct DaemonConfig {
   // ---- process
   bool realtime = true;             ///< try SCHED_FIFO and mlockall (reported when refused)
   int priority = 80;                ///< SCHED_FIFO priority
+  /// Threads of the filter step: 1, or 2 (a worker thread, real time at priority − 2 when
+  /// permitted, takes half the moment matching; identical results, about half the step time).
+  int filter_threads = 1;
 
   /// Throws tandem::Error naming the first invalid setting.
   void validate() const;
