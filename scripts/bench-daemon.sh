@@ -17,6 +17,11 @@ set +u; . install/setup.sh; set -u
 bash scripts/loopback-multicast.sh
 out=out/bench-daemon
 mkdir -p "$out"
+# The measuring tools (replay, logger) run SCHED_FIFO when permitted, so that on a busy machine
+# the numbers are tandemd's and not the tools' scheduling delays; TANDEMD_ARGS adds flags.
+rt=""
+if [ "${BENCH_RT:-1}" = 1 ] && chrt -f 70 true 2>/dev/null; then rt="chrt -f 70"; fi
+echo "tools: ${rt:-normal scheduling}; tandemd ${TANDEMD_ARGS:-(defaults)}"
 url="udpm://239.255.76.67:7667?ttl=0"
 tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --no-progress >/dev/null
 
@@ -40,17 +45,17 @@ PY
 
 run_daemon() {  # seconds
   tandemd --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
-    --max-pose-age-s 1 >/dev/null 2>"$out/tandemd.err" &
+    --max-pose-age-s 1 ${TANDEMD_ARGS:-} >/dev/null 2>"$out/tandemd.err" &
   echo $!  # stdout is not inherited: $(run_daemon) returns at once
 }
 
 echo "== latency: ${LATENCY_S} s, 1 kHz poses, 250 Hz loop"
 make_human "$LATENCY_S" 1000 "$out/human_1khz.csv"
-lcm-logger --lcm-url="$url" --force --quiet "$out/latency.lcmlog" &
+$rt lcm-logger --lcm-url="$url" --force --quiet "$out/latency.lcmlog" &
 logger=$!
 daemon=$(run_daemon $((LATENCY_S + 15)))
 sleep 1
-tandem replay "$out/human_1khz.csv" --columns hand_x,hand_y,hand_z --period 0.001 --lcm-url "$url" >/dev/null
+$rt tandem replay "$out/human_1khz.csv" --columns hand_x,hand_y,hand_z --period 0.001 --lcm-url "$url" >/dev/null
 sleep 0.5
 kill -INT "$daemon" 2>/dev/null || true; wait "$daemon" || true
 kill -INT "$logger" 2>/dev/null || true; wait "$logger" || true
@@ -80,6 +85,9 @@ st = rep.get("daemon", {})
 rss = [int(r["rss_kb"]) for r in csv.DictReader(open(out + "/rss.csv"))]
 print("pose -> target latency over loopback, 1 kHz poses, 250 Hz loop: n=%d p50 %.3f ms, p99 %.3f ms, max %.3f ms"
       % (lat["n"], lat["p50"], lat["p99"], lat["max"]))
+msg = rep["latency_ms"]["message_utimes"]
+print("  on the messages' own stamps (target utime - pose utime): p50 %.3f ms, p99 %.3f ms, max %.3f ms"
+      % (msg["p50"], msg["p99"], msg["max"]))
 if rss:
     first = rss[min(5, len(rss) - 1)]
     print("tandemd RSS over %d s at 100 Hz: %d kB after 5 s, %d kB at the end, max %d kB (growth %+d kB)"
