@@ -9,9 +9,14 @@
 ///    order: rejected and counted) and pushes accepted poses into an SPSC ring. It pops the
 ///    loop's targets from another ring, encodes them into a preallocated buffer and publishes
 ///    them in order; it assembles and publishes status and task belief at the status rate.
-///  - loop thread (SCHED_FIFO when permitted, memory locked when permitted): wakes at absolute
-///    times k·T (clock_nanosleep), drains the pose ring, runs ControlLoop::cycle, pushes the
-///    target and wakes the I/O thread through an eventfd. After start-up it allocates nothing.
+///  - loop thread (SCHED_FIFO when permitted, memory locked when permitted): waits on a timerfd
+///    (its next deadline) and on an eventfd the I/O thread signals per accepted pose; each
+///    wake-up is one LoopDriver::wake (drain the ring; when the PublishClock says a target is
+///    due, step the newest pose and emit the target: one per loop period, on the pose's
+///    arrival when its period is free), then it pushes the target and wakes the I/O thread
+///    through another eventfd. After start-up it allocates nothing.
+///  - the I/O thread runs SCHED_FIFO one priority below the loop when permitted (it is on the
+///    pose → target path); the filter's worker thread (filter_threads = 2) two below.
 /// The daemon stops when `stop` becomes true (SIGINT/SIGTERM in tandemd) or after run_for_s.
 
 #include <atomic>
