@@ -9,7 +9,7 @@
 /// Poses are stepped when their target is made, `max_steps` (default 1) newest at a time; the
 /// older ones waiting are superseded (counted). A tracker no faster than the loop has every
 /// pose stepped, one per target; a faster tracker's poses that a newer one overtakes within the
-/// period are not stepped: a step of a trained YuMi model costs ≈ 0.6 ms, and stepping poses
+/// period are not stepped: a step of the trained YuMi model costs ≈ 0.4 ms, and stepping poses
 /// no target answers would delay the one that is answered (docs/daemon.md). A flood is thus
 /// one step per period, whatever the rate.
 ///
