@@ -109,6 +109,7 @@ add_library(tandem SHARED
   src/recognise/features.cpp
   src/recognise/task_recognizer.cpp
   src/recognise/recognizer_json.cpp
+  src/recognise/bundle_recognizer.cpp
   src/filter/vexp.cpp
   src/filter/worker_thread.cpp
   src/tandem_c_api.cpp

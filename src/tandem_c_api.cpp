@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <new>
+#include <optional>
 #include <string>
 
 #include "tandem/core/error.hpp"
@@ -14,6 +15,7 @@
 #include "tandem/filter/moment_matching.hpp"
 #include "tandem/gp/gp_model.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 struct tandem_gp {
   explicit tandem_gp(tandem::gp::GpModel m)
@@ -43,6 +45,7 @@ struct tandem_filter {
 
 struct tandem_model {
   tandem::model::Bundle bundle;
+  std::optional<tandem::recognise::TaskRecognizer> recognizer;  // parsed once at load
 };
 
 namespace {
@@ -224,6 +227,7 @@ int tandem_model_load(const char* path, tandem_model** out) {
     auto m = std::make_unique<tandem_model>();
     try {
       m->bundle = tandem::model::load_bundle(path);
+      m->recognizer = tandem::recognise::bundle_recognizer(m->bundle);
     } catch (const tandem::Error& e) {
       return fail(TANDEM_E_IO, e.what());
     }
@@ -266,5 +270,51 @@ int tandem_model_filter(const tandem_model* model, const char* task, tandem_filt
 }
 
 void tandem_model_destroy(tandem_model* model) { delete model; }
+
+int tandem_model_has_recognizer(const tandem_model* model, int* has) {
+  if (!model || !has) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_has_recognizer: NULL argument");
+  *has = model->recognizer ? 1 : 0;
+  g_last_error.clear();
+  return TANDEM_OK;
+}
+
+int tandem_model_recognize_ex(const tandem_model* model, const double* window, int n,
+                              double* probs_out, double* normalised_out, double* progress_out,
+                              int* decision) {
+  return guarded([&] {
+    if (!model || !window || !probs_out || !decision)
+      return fail(TANDEM_E_INVALID_ARGUMENT,
+                  "tandem_model_recognize: model, window, probs_out and decision must not be NULL");
+    if (!model->recognizer)
+      return fail(TANDEM_E_INVALID_ARGUMENT,
+                  "tandem_model_recognize: the model has no task recognizer (" +
+                      std::string(model->bundle.tasks.size() < 2 ? "it has one task"
+                                                                 : "trained with --no-recognizer") +
+                      ")");
+    if (n < 2 || n > 10000000)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize: observation window too short or too long: n = " +
+                                                 std::to_string(n) + " (need 2 <= n <= 10^7)");
+    const tandem::recognise::TaskRecognizer& r = *model->recognizer;
+    const int F = r.window().channels;
+    const Eigen::MatrixXd Y = read(window, n, F);
+    for (int k = 0; k < n; ++k)
+      if (!Y.row(k).allFinite())
+        return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize: window row " + std::to_string(k) +
+                                                   " contains NaN or Inf");
+    const tandem::recognise::RecognizerWorkspace ws = tandem::recognise::recognise_stream(r, Y);
+    const int C = r.tasks();
+    for (int c = 0; c < C; ++c) probs_out[c] = ws.probability(c);
+    if (normalised_out)
+      for (int c = 0; c < C; ++c) normalised_out[c] = ws.distribution(c);
+    if (progress_out) *progress_out = ws.tracker.progress(r.window());
+    *decision = ws.decision;
+    return static_cast<int>(TANDEM_OK);
+  });
+}
+
+int tandem_model_recognize(const tandem_model* model, const double* window, int n,
+                           double* probs_out, int* decision) {
+  return tandem_model_recognize_ex(model, window, n, probs_out, nullptr, nullptr, decision);
+}
 
 }  // extern "C"

@@ -35,6 +35,7 @@ add_executable(tandem_tests
   recognise/test_features.cpp
   recognise/test_task_recognizer.cpp
   recognise/test_cli_recognize.cpp
+  recognise/test_bundle_recognizer.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
@@ -98,7 +99,9 @@ set_target_properties(tandem_c_api_model_test PROPERTIES C_STANDARD 99 C_STANDAR
 target_link_libraries(tandem_c_api_model_test PRIVATE tandem m)
 target_compile_options(tandem_c_api_model_test PRIVATE ${TANDEM_WARNINGS})
 add_test(NAME c_api.model_fixture COMMAND tandem_cli train ${PROJECT_SOURCE_DIR}/data/synthetic_handover/manifest.json
-  -o ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json --max-points 30 --gpmp-grid 30 --restarts 1)
+  -o ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json --max-points 30 --gpmp-grid 30 --restarts 1
+  --recognizer-window 0.6 --recognizer-relative --recognizer-min-progress 0.8 --recognizer-min-step 0.01)
 set_tests_properties(c_api.model_fixture PROPERTIES FIXTURES_SETUP c_api_model)
-add_test(NAME c_api.model_from_c99 COMMAND tandem_c_api_model_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json)
+add_test(NAME c_api.model_from_c99 COMMAND tandem_c_api_model_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json
+  ${PROJECT_SOURCE_DIR}/data/synthetic_handover/handover_low_08.csv)
 set_tests_properties(c_api.model_from_c99 PROPERTIES FIXTURES_REQUIRED c_api_model)

@@ -11,6 +11,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -49,6 +50,29 @@ void print_gp(const char* name, const gp::GpModel& g, const std::vector<std::str
   }
 }
 
+void print_recognizer(const model::Bundle& b) {
+  const auto r = recognise::bundle_recognizer(b);  // checked at load already
+  if (!r) {
+    std::cout << "  recognizer: none ("
+              << (b.tasks.size() < 2 ? "one task: nothing to recognise, tandemd --task auto runs it"
+                                     : "trained without one: tandemd needs --task LABEL")
+              << ")\n";
+    return;
+  }
+  const recognise::FeatureWindow& w = r->window();
+  std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest (Laplace GP classifiers), "
+            << r->classifier(0).n() << " training streams; window " << w.nominal_seconds
+            << " s nominal = path " << w.path_length << " " << b.human_unit << ", " << w.points
+            << " points" << (w.relative_to_start ? ", relative to the start" : "")
+            << "; decide at eta >= " << r->rule().threshold << ", keep while >= "
+            << r->rule().release << ", not before " << 100.0 * r->rule().min_progress
+            << " % of the window\n";
+  for (int c = 0; c < r->tasks(); ++c)
+    std::cout << "    " << r->task_names()[static_cast<size_t>(c)] << ": alpha "
+              << std::exp(r->classifier(c).hyper().log_sf) << ", log evidence "
+              << r->classifier(c).mode().log_evidence << "\n";
+}
+
 int run_inspect(const InspectArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const model::Bundle b = model::load_bundle(a.model);
@@ -64,7 +88,7 @@ int run_inspect(const InspectArgs& a) {
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
             << b.training.budget_us << " us per step\n";
-  std::cout << "  recognizer: " << (b.recognizer.is_null() ? "none" : "present") << "\n";
+  print_recognizer(b);
   std::cout << "  tasks: " << b.tasks.size() << "\n";
   const auto sn = b.state_names();
   std::vector<std::string> dn;

@@ -9,6 +9,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -26,9 +27,30 @@ std::string num(double v) {
   return b;
 }
 
+// --task auto: the task the model's recognizer decides on the whole stream (as tandemd would
+// end up with, its replay filtering the stream from the start with that task).
+const model::TaskModel& recognised_task(const model::Bundle& b, const Eigen::MatrixXd& human) {
+  if (b.tasks.size() == 1) return b.tasks.front();
+  const auto rec = recognise::bundle_recognizer(b);
+  require(rec.has_value(), "--task auto: the model has " + std::to_string(b.tasks.size()) +
+                               " tasks and no recognizer; choose one with --task");
+  Eigen::VectorXi dec;
+  const recognise::RecognizerWorkspace ws = recognise::recognise_stream(*rec, human, nullptr, &dec);
+  std::string eta;
+  for (int c = 0; c < rec->tasks(); ++c)
+    eta += (c ? ", " : "") + rec->task_names()[static_cast<std::size_t>(c)] + " " + num(ws.probability(c));
+  require(ws.decision >= 0, "--task auto: the task is unknown (eta: " + eta +
+                                "; window " + num(100.0 * ws.tracker.progress(rec->window())) +
+                                " % full): no task passes the decision rule; choose one with --task");
+  Eigen::Index first = 0;
+  while (first + 1 < dec.size() && dec(first) != ws.decision) ++first;
+  std::cout << "predict: task auto -> '" << rec->task_names()[static_cast<std::size_t>(ws.decision)]
+            << "' (decided at sample " << first << " of " << human.rows() << "; eta: " << eta << ")\n";
+  return b.tasks[static_cast<std::size_t>(ws.decision)];
+}
+
 int run_predict(const PredictArgs& a) {
   const model::Bundle b = model::load_bundle(a.model);
-  const model::TaskModel& task = a.task.empty() ? b.tasks.front() : b.task(a.task);
   learn::CsvSchema schema;
   schema.position_columns = a.columns.empty() ? b.human_dofs : a.columns;
   require(static_cast<int>(schema.position_columns.size()) == b.obs_dim(),
@@ -37,6 +59,9 @@ int run_predict(const PredictArgs& a) {
   schema.sampling_period = a.period > 0 ? a.period : b.period;
   schema.min_samples = 3;
   const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
+  const model::TaskModel& task = a.task.empty()      ? b.tasks.front()
+                                 : a.task == "auto" ? recognised_task(b, d.position)
+                                                    : b.task(a.task);
   const Eigen::MatrixXd obs = model::resample(d, b.period);
   const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());
   const model::FilteredSequence r = model::filter_sequence(task, obs, Sp);
@@ -76,7 +101,8 @@ Runner add_predict_command(CLI::App& app) {
   c->add_option("model", a->model, "model file (tandem train)")->required()->check(CLI::ExistingFile);
   c->add_option("human", a->input, "human observation CSV")->required()->check(CLI::ExistingFile);
   c->add_option("-o,--out", a->out, "output CSV")->required();
-  c->add_option("--task", a->task, "task label (default: the model's first task)");
+  c->add_option("--task", a->task,
+                "task label, or \"auto\": the one the model's recognizer decides (default: the first task)");
   c->add_option("--columns", a->columns, "human columns (default: the model's human DoF names)")->delimiter(',');
   c->add_option("--time-column", a->time_column, "time column [s] (default: rows --period apart)");
   c->add_option("--period", a->period, "row period of the CSV [s] (default: the model's step)")

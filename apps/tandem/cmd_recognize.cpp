@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/learn/demonstration.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
@@ -32,8 +33,7 @@ void add_schema_options(CLI::App* c, learn::CsvSchema& s) {
 struct TrainArgs {
   learn::CsvSchema schema;
   std::vector<std::string> tasks;  // NAME=file,file,...
-  RecognizerOptions options;
-  double window_seconds = 0.0;
+  RecognizerFlags flags;
   std::string out;
 };
 
@@ -52,12 +52,8 @@ int run_train(TrainArgs& a) {
     t.demos = learn::load_demonstrations(files, a.schema);
     tasks.push_back(std::move(t));
   }
-  if (a.window_seconds > 0.0) {
-    a.options.features.unit = WindowUnit::seconds;
-    a.options.features.length = a.window_seconds;
-  }
   RecognizerTrainReport rep;
-  const TaskRecognizer m = train_task_recognizer(tasks, a.options, &rep);
+  const TaskRecognizer m = train_task_recognizer(tasks, a.flags.resolved(), &rep);
   std::ofstream out(a.out);
   require(static_cast<bool>(out), "cannot write '" + a.out + "'");
   out << nlohmann::json(m).dump(1) << "\n";
@@ -137,19 +133,7 @@ Runner add_recognizer_train_command(CLI::App& app) {
       ->required()
       ->take_all();
   add_schema_options(c, a->schema);
-  c->add_option("--window", a->options.features.length,
-                "nominal window as a fraction of the median demonstration duration")
-      ->check(CLI::Range(0.0, 1.0));
-  c->add_option("--window-seconds", a->window_seconds, "nominal window in seconds (instead of --window)")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--points", a->options.features.points, "feature points in the window")
-      ->check(CLI::Range(2, 1000));
-  c->add_option("--path-quantile", a->options.features.path_quantile,
-                "window path length = this quantile of the training paths within the nominal window")
-      ->check(CLI::Range(0.0, 1.0));
-  c->add_flag("--relative", a->options.features.relative_to_start, "features relative to the first sample");
-  c->add_option("--threshold", a->options.decision.threshold, "decision threshold on eta, in (0.5, 1)");
-  c->add_option("--release", a->options.decision.release, "hysteresis: keep a decided task while eta >= this");
+  add_recognizer_flags(c, a->flags, "");
   c->add_option("-o,--out", a->out, "output recognizer JSON")->required();
   return [a] { return run_train(*a); };
 }

@@ -7,8 +7,10 @@
 
 #include "commands.hpp"
 #include "progress_bar.hpp"
+#include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/model/training.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -18,6 +20,8 @@ struct TrainArgs {
   bool phase = true, no_progress = false;
   model::TrainOptions options;
   std::string command;
+  RecognizerFlags recognizer;  // the task recognizer, trained when the manifest has >= 2 tasks
+  bool no_recognizer = false;
 };
 
 int run_train(TrainArgs& a) {
@@ -26,6 +30,9 @@ int run_train(TrainArgs& a) {
   a.options.phase = a.phase;
   const std::string bad = a.options.validate();
   require(bad.empty(), bad);
+  const recognise::RecognizerOptions rec_options = a.recognizer.resolved();
+  for (const std::string& why : {rec_options.features.validate(), rec_options.decision.validate()})
+    require(why.empty(), "recognizer options: " + why);  // before the long f/h training
   const model::Manifest m = model::load_manifest(a.manifest);
   const auto t0 = std::chrono::steady_clock::now();
   model::Bundle b;
@@ -34,6 +41,9 @@ int run_train(TrainArgs& a) {
     b = model::train_bundle(m, a.options, a.command,
                             [&](double f, const std::string& s) { bar.update(f, s); });
   }
+  recognise::RecognizerTrainReport rec;
+  const bool has_recognizer =
+      !a.no_recognizer && recognise::train_recognizer(m, b, rec_options, &rec);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   model::save_bundle(b, a.out);
   std::cout << "train: " << b.tasks.size() << " task(s), state " << model::to_string(b.state)
@@ -44,6 +54,21 @@ int run_train(TrainArgs& a) {
     std::cout << "  " << t.label << ": " << t.demonstrations << " demonstrations, N_f = "
               << t.filter->f().n() << " of " << t.f_record.pool << ", N_h = " << t.filter->h().n()
               << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us\n";
+  if (has_recognizer) {
+    const auto r = recognise::bundle_recognizer(b);
+    std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest, " << r->classifier(0).n()
+              << " human streams, window " << r->window().nominal_seconds << " s nominal = path "
+              << r->window().path_length << " " << b.human_unit << ", " << r->window().points
+              << " points, log evidence";
+    for (double e : rec.log_evidence) std::cout << " " << e;
+    std::cout << "\n";
+    if (rec.incomplete_windows > 0)
+      std::cout << "  note: " << rec.incomplete_windows
+                << " training streams are shorter than the recognizer's window path\n";
+  } else {
+    std::cout << "  recognizer: none ("
+              << (b.tasks.size() < 2 ? "one task, nothing to recognise" : "--no-recognizer") << ")\n";
+  }
   return 0;
 }
 
@@ -75,12 +100,16 @@ Runner add_train_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   c->add_option("--ns-per-exp", a->options.cost.ns_per_exp, "step cost model: ns per exp")
       ->check(CLI::PositiveNumber);
+  add_recognizer_flags(c, a->recognizer, "recognizer-");
+  c->add_flag("--no-recognizer", a->no_recognizer,
+              "do not train the task recognizer (it is trained when the manifest has >= 2 tasks)");
   c->add_flag("--no-progress", a->no_progress, "no progress bar (it is off anyway when stderr is not a terminal)");
   return [a] {
     a->command = "tandem train " + a->manifest + " -o " + a->out + " --state " + a->state +
                  (a->phase ? "" : " --no-phase") + " --budget-us " + std::to_string(a->options.budget_us) +
                  " --max-points " + std::to_string(a->options.max_points) + " --stride " +
                  std::to_string(a->options.stride);
+    if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);
   };
 }

@@ -134,6 +134,41 @@ int tandem_model_filter(const tandem_model* model, const char* task, tandem_filt
 /** Frees a model; NULL is allowed. */
 void tandem_model_destroy(tandem_model* model);
 
+/** *has = 1 when the model carries a task recognizer (trained by `tandem train` for two or more
+ *  tasks), 0 when not (a one-task model, or one trained with --no-recognizer). */
+int tandem_model_has_recognizer(const tandem_model* model, int* has);
+
+/**
+ * Task recognition (docs/recognition.md) from the beginning of one person's motion.
+ * @param window     n human observations, row-major n×F (F = obs_dim of tandem_model_dims, the
+ *                   model's human DoFs in order, in its human unit), oldest first, from where the
+ *                   person starts: the recognizer's window is the start of the stream (a path
+ *                   length, so the sampling rate and the person's speed do not matter); samples
+ *                   after the window is full change nothing.
+ * @param n          number of observations, 2 ≤ n ≤ 10⁷
+ * @param probs_out  length tasks (tandem_model_dims): η_c, the probability of task c from task c's
+ *                   own one-vs-rest classifier, in the model's task order. Independent
+ *                   classifiers: they do NOT sum to 1. The decision uses these.
+ * @param decision   receives the decided task index (0 ≤ d < tasks) or -1 = unknown: the
+ *                   observations are fed one by one through the online rule (threshold on η,
+ *                   hysteresis, minimum window fill) and this is its decision after the last one.
+ * TANDEM_E_INVALID_ARGUMENT for a NULL pointer, n out of range, NaN/Inf in the window, or a model
+ * without a recognizer; the outputs are then untouched. Allocates: not for a real-time loop.
+ * Cost O(n·F + C·(M·F·N + N²)) for C tasks, N training streams, M window points.
+ */
+int tandem_model_recognize(const tandem_model* model, const double* window, int n,
+                           double* probs_out, int* decision);
+
+/**
+ * tandem_model_recognize with two more outputs, each optional (NULL = not wanted):
+ * @param normalised_out  length tasks: η_c / Σ_c' η_c', a heuristic distribution over the known
+ *                        tasks (sums to 1, has no "unknown" mass): for display, never for deciding.
+ * @param progress_out    how full the recognizer's window is, in [0, 1] (1 = complete).
+ */
+int tandem_model_recognize_ex(const tandem_model* model, const double* window, int n,
+                              double* probs_out, double* normalised_out, double* progress_out,
+                              int* decision);
+
 #ifdef __cplusplus
 }
 #endif

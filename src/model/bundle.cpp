@@ -13,6 +13,7 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/gp/gp_model.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 namespace tandem::model {
 using nlohmann::json;
@@ -570,6 +571,14 @@ Bundle bundle_from_json(const json& j) {
   if (!rec.is_null() && !rec.is_object())
     fail("recognizer", std::string("expected null or an object, got ") + type_name(rec));
   b.recognizer = rec;
+  if (rec.is_object()) {
+    // The recognizer's tasks must be the bundle's, in order (recognise/bundle_recognizer.hpp).
+    try {
+      recognise::checked_recognizer(rec, recognise::task_labels(b), F);
+    } catch (const Error& e) {
+      fail("recognizer", e.what());
+    }
+  }
   try {
     b.check();
   } catch (const Error& e) {

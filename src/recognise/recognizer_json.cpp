@@ -62,6 +62,17 @@ Eigen::VectorXd vector_of(const json& j, const std::string& path, Eigen::Index n
   return v;
 }
 
+// Unknown fields are rejected, as everywhere in the model file (a misspelt field would
+// otherwise be silently ignored).
+void no_other_fields(const json& j, const std::string& path, std::initializer_list<const char*> keys) {
+  if (!j.is_object()) fail(path, "must be an object");
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool known = false;
+    for (const char* k : keys) known = known || it.key() == k;
+    if (!known) fail(path, "unknown field '" + it.key() + "'");
+  }
+}
+
 }  // namespace
 
 void to_json(nlohmann::json& j, const TaskRecognizer& m) {
@@ -125,6 +136,8 @@ TaskRecognizer recognizer_from_json(const nlohmann::json& j) {
 
   const json& jf = field(j, root, "features");
   const std::string fp = "$.features";
+  no_other_fields(jf, fp, {"channels", "points", "path_length", "relative_to_start", "min_step", "unit",
+                           "length", "path_quantile", "nominal_seconds", "typical_duration"});
   FeatureWindow w;
   w.channels = integer(field(jf, fp, "channels"), fp + ".channels");
   w.points = integer(field(jf, fp, "points"), fp + ".points");
@@ -143,6 +156,7 @@ TaskRecognizer recognizer_from_json(const nlohmann::json& j) {
   if (!why.empty()) fail(fp, why);
 
   const json& jd = field(j, root, "decision");
+  no_other_fields(jd, "$.decision", {"threshold", "release", "min_progress"});
   DecisionRule rule;
   rule.threshold = number(field(jd, "$.decision", "threshold"), "$.decision.threshold");
   rule.release = number(field(jd, "$.decision", "release"), "$.decision.release");
@@ -156,6 +170,7 @@ TaskRecognizer recognizer_from_json(const nlohmann::json& j) {
   else if (an != "mackay") fail("$.probability_approx", "must be \"mackay\" or \"probit\", got \"" + an + "\"");
 
   const json& jtr = field(j, root, "training");
+  no_other_fields(jtr, "$.training", {"features", "task"});
   const json& jx = field(jtr, "$.training", "features");
   if (!jx.is_array() || jx.size() < 2) fail("$.training.features", "must be an array of at least 2 rows");
   const Eigen::Index N = static_cast<Eigen::Index>(jx.size());
@@ -180,6 +195,7 @@ TaskRecognizer recognizer_from_json(const nlohmann::json& j) {
   for (int c = 0; c < C; ++c) {
     const std::string p = "$.classifiers[" + std::to_string(c) + "]";
     const json& g = jc[static_cast<size_t>(c)];
+    no_other_fields(g, p, {"task", "log_ell", "log_sf", "mode", "chol_b", "log_evidence"});
     if (text(field(g, p, "task"), p + ".task") != names[static_cast<size_t>(c)])
       fail(p + ".task", "must be \"" + names[static_cast<size_t>(c)] + "\" (the task order)");
     GpcHyper h;
@@ -212,6 +228,8 @@ TaskRecognizer recognizer_from_json(const nlohmann::json& j) {
       fail(p + ".chol_b", "disagrees with the factor recomputed from the training data and "
                           "hyper-parameters (max difference " + std::to_string(dl) + ")");
   }
+  no_other_fields(j, root, {"format", "version", "tasks", "features", "decision", "probability_approx",
+                            "training", "classifiers"});
   try {
     return TaskRecognizer(std::move(names), w, std::move(classifiers), std::move(train_task), rule, approx);
   } catch (const Error& e) {

@@ -38,3 +38,71 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
   }
   tandem_model_destroy(model);
 }
+
+// tandem_model_recognize(_ex) gives the C++ recognizer's probabilities, distribution, window
+// fill and decision, bit for bit, on every demonstration of both tasks, whole and cut to its
+// first 30 %; a one-task model has no recognizer and says so.
+#include "../recognise/handover_recognizer_fixture.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
+
+TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
+  const tandem::model::Manifest man = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  tandem::model::Bundle b = tandem::test::small_bundle();
+  ASSERT_TRUE(tandem::recognise::train_recognizer(man, b, tandem::test::handover_recognizer_options()));
+  tandem::test::TempFile f("m.json", "");
+  tandem::model::save_bundle(b, f.path());
+  const tandem::recognise::TaskRecognizer rec = *tandem::recognise::bundle_recognizer(b);
+  tandem_model* model = nullptr;
+  ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
+  int has = 0, compared = 0, decided_right = 0;
+  ASSERT_EQ(tandem_model_has_recognizer(model, &has), TANDEM_OK);
+  EXPECT_EQ(has, 1);
+  for (int t = 0; t < 2; ++t)
+    for (const auto& d : tandem::model::load_task(man, t).human)
+      for (const double part : {1.0, 0.3}) {
+        const Eigen::Index n = std::max<Eigen::Index>(2, static_cast<Eigen::Index>(part * static_cast<double>(d.samples())));
+        const Eigen::MatrixXd Y = d.position.topRows(n);
+        const RowMajor Yr = Y;
+        const tandem::recognise::RecognizerWorkspace ws = tandem::recognise::recognise_stream(rec, Y);
+        double probs[2], norm[2], progress = -1;
+        int decision = -5;
+        ASSERT_EQ(tandem_model_recognize_ex(model, Yr.data(), static_cast<int>(n), probs, norm, &progress, &decision),
+                  TANDEM_OK)
+            << tandem_last_error();
+        for (int c = 0; c < 2; ++c) {
+          EXPECT_EQ(probs[c], ws.probability(c));
+          EXPECT_EQ(norm[c], ws.distribution(c));
+        }
+        EXPECT_EQ(progress, ws.tracker.progress(rec.window()));
+        EXPECT_EQ(decision, ws.decision);
+        double p2[2];
+        int d2 = -5;
+        ASSERT_EQ(tandem_model_recognize(model, Yr.data(), static_cast<int>(n), p2, &d2), TANDEM_OK);
+        EXPECT_EQ(std::memcmp(p2, probs, sizeof probs), 0);
+        EXPECT_EQ(d2, decision);
+        ++compared;
+        decided_right += part == 1.0 && decision == t;
+      }
+  EXPECT_EQ(compared, 32);
+  EXPECT_EQ(decided_right, 16);  // training streams, whole: each its own task
+  tandem_model_destroy(model);
+
+  // One task: no recognizer.
+  tandem::model::Bundle one = tandem::test::small_bundle();
+  one.tasks.resize(1);
+  one.recognizer = nullptr;
+  tandem::test::TempFile g("one.json", "");
+  tandem::model::save_bundle(one, g.path());
+  ASSERT_EQ(tandem_model_load(g.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
+  ASSERT_EQ(tandem_model_has_recognizer(model, &has), TANDEM_OK);
+  EXPECT_EQ(has, 0);
+  const double w[6] = {0, 0, 0, 1, 1, 1};
+  double p[1] = {-7};
+  int dec = -5;
+  EXPECT_EQ(tandem_model_recognize(model, w, 2, p, &dec), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(tandem_last_error()).find("no task recognizer (it has one task)"), std::string::npos)
+      << tandem_last_error();
+  EXPECT_EQ(p[0], -7.0);
+  EXPECT_EQ(dec, -5);
+  tandem_model_destroy(model);
+}

@@ -13,6 +13,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 
 using nlohmann::json;
 using tandem::test::TempFile;
@@ -121,7 +122,8 @@ TEST(ModelBundle, SaveLoadGivesBitIdenticalPredictions) {
 
 TEST(ModelBundle, RecognizerSlotRoundTrips) {
   model::Bundle b = tandem::test::small_bundle();
-  b.recognizer = {{"kind", "laplace-gpc"}, {"weights", {1.5, -2.25}}};
+  // The slot holds the recognise stage's recognizer, checked on load (test_bundle_recognizer.cpp).
+  ASSERT_TRUE(tandem::recognise::train_recognizer(model::load_manifest(tandem::test::synthetic_manifest()), b));
   TempFile f("m.json", "");
   model::save_bundle(b, f.path());
   EXPECT_EQ(model::load_bundle(f.path()).recognizer, b.recognizer);

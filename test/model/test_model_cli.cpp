@@ -32,6 +32,7 @@ TEST(ModelCli, TrainPredictInspect) {
                  " --budget-us 300 --max-points 40 --gpmp-grid 30 --restarts 1");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("handover_mid"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("recognizer: 2 tasks one-vs-rest, 16 human streams"), std::string::npos) << r.output;
   EXPECT_EQ(r.output.find("["), std::string::npos) << "no progress bar when stderr is not a terminal";
   r = run("predict " + model.path() + " " + data + "/handover_low_03.csv --task handover_low --time-column t_s -o " + out.path());
   ASSERT_EQ(r.code, 0) << r.output;
@@ -48,8 +49,34 @@ TEST(ModelCli, TrainPredictInspect) {
   EXPECT_GT(rows, 40);
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* s : {"schema version 1", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in"})
+  for (const char* s : {"schema version 1", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in",
+                        "recognizer: 2 tasks one-vs-rest (Laplace GP classifiers), 16 training streams"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s << "\n" << r.output;
+}
+
+// A one-task manifest gives a model without a recognizer, and both train and inspect say so;
+// --no-recognizer leaves it out of a two-task model.
+TEST(ModelCli, RecognizerOnlyForTwoOrMoreTasks) {
+  tandem::model::Manifest m = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  m.tasks.resize(1);
+  TempFile man("manifest.json", ""), model("m.json", "");
+  tandem::model::save_manifest(m, man.path());
+  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
+  Result r = run("train " + man.path() + " -o " + model.path() + cheap);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("recognizer: none (one task, nothing to recognise)"), std::string::npos) << r.output;
+  r = run("inspect " + model.path());
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("recognizer: none (one task: nothing to recognise"), std::string::npos) << r.output;
+  EXPECT_TRUE(tandem::model::load_bundle(model.path()).recognizer.is_null());
+  r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + cheap + " --no-recognizer");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("recognizer: none (--no-recognizer)"), std::string::npos) << r.output;
+  r = run("inspect " + model.path());
+  EXPECT_NE(r.output.find("trained without one: tandemd needs --task LABEL"), std::string::npos) << r.output;
+  r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + " --recognizer-threshold 0.4");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("decision threshold must be in (0.5, 1)"), std::string::npos) << r.output;
 }
 
 TEST(ModelCli, BadInputsExitWithTheirCode) {

@@ -1,0 +1,58 @@
+#pragma once
+// The task recognizer's training options as command-line flags, shared by `tandem train` (with
+// the prefix "recognizer-") and `tandem recognizer-train` (no prefix), so both spell and check
+// them the same way (docs/cli.md).
+#include <CLI/CLI.hpp>
+#include <string>
+
+#include "tandem/recognise/task_recognizer.hpp"
+
+namespace tandem::cli {
+
+struct RecognizerFlags {
+  recognise::RecognizerOptions options;
+  double window_seconds = 0.0;  ///< > 0: nominal window in seconds instead of a fraction
+
+  /// The options with --window-seconds applied.
+  recognise::RecognizerOptions resolved() const {
+    recognise::RecognizerOptions o = options;
+    if (window_seconds > 0.0) {
+      o.features.unit = recognise::WindowUnit::seconds;
+      o.features.length = window_seconds;
+    }
+    return o;
+  }
+};
+
+/// Registers --<prefix>window, --<prefix>window-seconds, --<prefix>points,
+/// --<prefix>path-quantile, --<prefix>min-step, --<prefix>relative, --<prefix>threshold, --<prefix>release and
+/// --<prefix>min-progress on `c`.
+inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::string& prefix) {
+  const std::string p = "--" + prefix;
+  c->add_option(p + "window", f.options.features.length,
+                "recognizer: nominal window as a fraction of the median demonstration duration")
+      ->check(CLI::Range(0.0, 1.0));
+  c->add_option(p + "window-seconds", f.window_seconds,
+                "recognizer: nominal window in seconds (instead of the fraction)")
+      ->check(CLI::PositiveNumber);
+  c->add_option(p + "points", f.options.features.points, "recognizer: feature points in the window")
+      ->check(CLI::Range(2, 1000));
+  c->add_option(p + "path-quantile", f.options.features.path_quantile,
+                "recognizer: window path length = this quantile of the training paths within the "
+                "nominal window")
+      ->check(CLI::Range(0.0, 1.0));
+  c->add_option(p + "min-step", f.options.features.min_step,
+                "recognizer: dead band, a sample adds to the window's path only when this far from "
+                "the last counted one [observation units]")
+      ->check(CLI::NonNegativeNumber);
+  c->add_flag(p + "relative", f.options.features.relative_to_start,
+              "recognizer: features relative to the first sample");
+  c->add_option(p + "threshold", f.options.decision.threshold,
+                "recognizer: decision threshold on eta, in (0.5, 1)");
+  c->add_option(p + "release", f.options.decision.release,
+                "recognizer: hysteresis, keep a decided task while eta >= this");
+  c->add_option(p + "min-progress", f.options.decision.min_progress,
+                "recognizer: no decision before the window is this full, in [0, 1]");
+}
+
+}  // namespace tandem::cli

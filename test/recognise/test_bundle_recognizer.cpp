@@ -1,0 +1,136 @@
+// The task recognizer inside the model bundle: trained from the manifest's human demonstrations
+// (the same recognizer as train_task_recognizer on those streams), saved and loaded with the
+// bundle, checked on load against the bundle's tasks (names and order), unknown fields
+// rejected; a one-task bundle has none.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "../model/model_fixture.hpp"
+#include "handover_recognizer_fixture.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/recognizer_json.hpp"
+
+using namespace tandem;
+using namespace tandem::recognise;
+
+namespace {
+
+// The small two-task bundle with a recognizer trained from its manifest (once per process).
+const model::Bundle& bundle_with_recognizer() {
+  static const model::Bundle b = [] {
+    model::Bundle c = test::small_bundle();
+    EXPECT_TRUE(train_recognizer(model::load_manifest(test::synthetic_manifest()), c,
+                                 test::handover_recognizer_options()));
+    return c;
+  }();
+  return b;
+}
+
+std::string load_error(const nlohmann::json& j) {
+  try {
+    model::bundle_from_json(j);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
+  const model::Bundle& b = bundle_with_recognizer();
+  ASSERT_TRUE(b.recognizer.is_object());
+  // The same recognizer as one trained directly on the manifest's human streams.
+  const model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  const std::vector<TaskData> data = manifest_task_data(m);
+  ASSERT_EQ(data.size(), 2u);
+  EXPECT_EQ(data[0].name, "handover_mid");
+  EXPECT_EQ(data[0].demos.size(), 8u);
+  EXPECT_EQ(data[0].demos[0].n_dof(), 3);
+  const TaskRecognizer direct = train_task_recognizer(data, test::handover_recognizer_options());
+  EXPECT_EQ(nlohmann::json(direct), b.recognizer);
+
+  test::TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  const model::Bundle loaded = model::load_bundle(f.path());
+  const std::optional<TaskRecognizer> r = bundle_recognizer(loaded);
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->task_names(), (std::vector<std::string>{"handover_mid", "handover_low"}));
+  // Same probabilities from the loaded recognizer as from the trained one, on a training stream.
+  const Eigen::MatrixXd& y = data[1].demos[3].position;
+  const RecognizerWorkspace a = recognise_stream(direct, y), c = recognise_stream(*r, y);
+  for (int t = 0; t < 2; ++t) EXPECT_NEAR(a.probability(t), c.probability(t), 1e-12);
+  EXPECT_EQ(c.decision, 1);
+  std::printf("bundle recognizer: %d streams, window %.3f s nominal = path %.4f m; eta on "
+              "handover_low_04 = (%.3f, %.3f), decision %d\n",
+              r->classifier(0).n(), r->window().nominal_seconds, r->window().path_length,
+              c.probability(0), c.probability(1), c.decision);
+}
+
+TEST(BundleRecognizer, OneTaskBundleHasNone) {
+  model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  model::Bundle b = test::small_bundle();
+  m.tasks.resize(1);
+  b.tasks.resize(1);
+  b.recognizer = nlohmann::json::object();  // replaced by null
+  EXPECT_FALSE(train_recognizer(m, b));
+  EXPECT_TRUE(b.recognizer.is_null());
+  EXPECT_FALSE(bundle_recognizer(b).has_value());
+}
+
+TEST(BundleRecognizer, ManifestOfOtherTasksIsRefusedAndChangesNothing) {
+  model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  std::swap(m.tasks[0], m.tasks[1]);
+  model::Bundle b = bundle_with_recognizer();
+  try {
+    train_recognizer(m, b);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not the model's tasks"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(b.recognizer, bundle_with_recognizer().recognizer);
+}
+
+TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
+  const nlohmann::json good = model::bundle_to_json(bundle_with_recognizer());
+  EXPECT_EQ(load_error(good), "");
+  // The two tasks in the other order (a valid recognizer by itself).
+  nlohmann::json j = good;
+  auto& rec = j["recognizer"];
+  std::swap(rec["tasks"][0], rec["tasks"][1]);
+  std::swap(rec["classifiers"][0], rec["classifiers"][1]);
+  for (auto& t : rec["training"]["task"]) t = 1 - t.get<int>();
+  EXPECT_NO_THROW(recognizer_from_json(rec));
+  std::string e = load_error(j);
+  EXPECT_NE(e.find("model file: recognizer: the recognizer's tasks [handover_low, handover_mid] are not the "
+                   "model's tasks [handover_mid, handover_low]"),
+            std::string::npos)
+      << e;
+  // A renamed task.
+  j = good;
+  j["recognizer"]["tasks"][1] = "handover_high";
+  j["recognizer"]["classifiers"][1]["task"] = "handover_high";
+  e = load_error(j);
+  EXPECT_NE(e.find("not the model's tasks"), std::string::npos) << e;
+  // A recognizer of one task only is not that of this bundle either.
+  j = good;
+  j["recognizer"]["tasks"].erase(1);
+  e = load_error(j);
+  EXPECT_NE(e.find("model file: recognizer:"), std::string::npos) << e;
+  // Unknown fields are rejected inside the recognizer too.
+  j = good;
+  j["recognizer"]["features"]["windoow"] = 3;
+  e = load_error(j);
+  EXPECT_NE(e.find("$.features: unknown field 'windoow'"), std::string::npos) << e;
+  j = good;
+  j["recognizer"]["classifiers"][0]["note"] = "x";
+  e = load_error(j);
+  EXPECT_NE(e.find("$.classifiers[0]: unknown field 'note'"), std::string::npos) << e;
+  j = good;
+  j["recognizer"] = 5;
+  e = load_error(j);
+  EXPECT_NE(e.find("recognizer: expected null or an object"), std::string::npos) << e;
+}
