@@ -110,6 +110,7 @@ add_library(tandem SHARED
   src/recognise/task_recognizer.cpp
   src/recognise/recognizer_json.cpp
   src/recognise/bundle_recognizer.cpp
+  src/transport/task_switch.cpp
   src/filter/vexp.cpp
   src/filter/worker_thread.cpp
   src/tandem_c_api.cpp

@@ -182,4 +182,30 @@ void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSamp
     }
 }
 
+void ControlLoop::hold(double /*now_s*/, TargetSample& out) {
+  ++counters_.cycles;
+  ++counters_.targets_held;
+  if (history_.size() > 0)
+    target_ = history_.last();
+  else
+    target_ = validator_.rest();
+  validate::validate(validator_, vws_, target_, history_, opt_.policy);
+  history_.push(vws_.output);
+  out.pose_seq = pose_seq_;
+  out.pose_utime = pose_utime_;
+  out.task_id = -1;
+  out.mode = static_cast<std::int8_t>(Mode::human_lost);
+  for (int i = 0; i < kYumiJoints; ++i) {
+    out.position[i] = vws_.output(i);
+    out.velocity[i] = vws_.velocity(i);
+    out.sigma[i] = 0.0;
+    out.limit_flags[i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
+  }
+}
+
+void ControlLoop::continue_from(const ControlLoop& previous) {
+  if (&previous != this) history_ = previous.history_;  // same sizes: no allocation
+  reset();
+}
+
 }  // namespace tandem::transport

@@ -16,6 +16,7 @@
 #include <ctime>
 #include <filesystem>
 #include <lcm/lcm-cpp.hpp>
+#include <optional>
 #include <sstream>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/human_pose_t.hpp>
@@ -26,12 +27,14 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/transport/control_loop.hpp"
 #include "tandem/transport/latest_box.hpp"
 #include "tandem/transport/loop_stats.hpp"
 #include "tandem/transport/message_decode.hpp"
 #include "tandem/transport/pose_check.hpp"
 #include "tandem/transport/spsc_ring.hpp"
+#include "tandem/transport/task_switch.hpp"
 #include "tandem/validate/validator.hpp"
 
 namespace tandem::transport {
@@ -65,6 +68,7 @@ struct LoopReport {
   std::int64_t limit_position = 0, limit_velocity = 0, limit_acceleration = 0, limit_workspace = 0,
                limit_nonfinite = 0;
   TimingSummary step, period;
+  TaskBelief belief;  // the recogniser's state (task switching)
 };
 
 std::string default_urdf() {
@@ -103,8 +107,10 @@ int pick_task(const model::Bundle& b, const std::string& name) {
   if (b.tasks.empty()) throw Error("tandemd: the model has no tasks");
   if (name == "auto") {
     if (b.tasks.size() == 1) return 0;
-    throw Error("tandemd: the model has " + std::to_string(b.tasks.size()) +
-                " tasks; choose one with --task (automatic recognition is not wired into tandemd yet)");
+    if (b.recognizer.is_null())
+      throw Error("tandemd: the model has " + std::to_string(b.tasks.size()) +
+                  " tasks and no task recognizer (trained with --no-recognizer?): choose one with --task");
+    return kAutoTask;
   }
   for (std::size_t i = 0; i < b.tasks.size(); ++i)
     if (b.tasks[i].label == name) return static_cast<int>(i);
@@ -120,7 +126,8 @@ struct Daemon::Impl {
   model::Bundle bundle;
   validate::Validator validator;
   int task;
-  ControlLoop loop;
+  std::optional<recognise::TaskRecognizer> recognizer;  // --task auto with >= 2 tasks
+  TaskSwitchingLoop loop;
   lcm::LCM lcm;
   PoseCheckConfig pose_cfg;
   SourceTable sources;
@@ -137,7 +144,7 @@ struct Daemon::Impl {
   std::vector<std::uint8_t> tx;
   std::int64_t received = 0, accepted = 0, undecodable = 0, fingerprint = 0, nonfinite = 0,
                covariance = 0, quaternion = 0, stale = 0, future = 0, out_of_order = 0,
-               ring_full = 0, published = 0, status_seq = 0;
+               ring_full = 0, published = 0, status_seq = 0, belief_changes = 0;
   std::string last_event = "started";
 
   Impl(const DaemonConfig& c, model::Bundle b)
@@ -145,7 +152,8 @@ struct Daemon::Impl {
         bundle(std::move(b)),
         validator(make_validator(c)),
         task(pick_task(bundle, c.task)),
-        loop(bundle, task, validator, options(c)),
+        recognizer(task == kAutoTask ? recognise::bundle_recognizer(bundle) : std::nullopt),
+        loop(bundle, task, recognizer ? &*recognizer : nullptr, validator, options(c)),
         lcm(c.lcm_url) {
     if (!lcm.good()) throw Error("tandemd: cannot open LCM at '" + c.lcm_url + "' (no multicast route?)");
     pose_cfg.max_age_us = static_cast<std::int64_t>(c.max_pose_age_s * 1e6);
@@ -254,6 +262,8 @@ struct Daemon::Impl {
     s.seq = status_seq;
     s.state = static_cast<std::int8_t>(1 + r.mode);  // 1 waiting, 2 tracking, 3 predict-only, 4 lost
     s.state_name = to_string(static_cast<Mode>(r.mode));
+    if (task == kAutoTask && r.belief.decision < 0 && r.belief.progress > 0.0)
+      s.state_name = "recognising the task (rest until decided)";
     s.message = last_event;
     s.realtime_scheduling = rt_ok;
     s.memory_locked = lock_ok;
@@ -287,6 +297,10 @@ struct Daemon::Impl {
     s.period_us_max = r.period.max;
     lcm.publish(cfg.channel_status, &s);
 
+    if (task == kAutoTask) {
+      publish_belief(r.belief, now);
+      return;
+    }
     tandem::task_belief_t b;
     b.utime = now;
     b.seq = status_seq++;
@@ -300,6 +314,27 @@ struct Daemon::Impl {
     b.decision = task;
     b.decision_name = bundle.tasks[static_cast<std::size_t>(task)].label;
     b.observed_fraction = 1.0;
+    lcm.publish(cfg.channel_belief, &b);
+  }
+
+  // task_belief_t from the recogniser's state (--task auto).
+  void publish_belief(const TaskBelief& t, std::int64_t now) {
+    tandem::task_belief_t b;
+    b.utime = now;
+    b.seq = status_seq++;
+    b.num_tasks = t.tasks;
+    for (int i = 0; i < t.tasks; ++i) {
+      b.task_names.push_back(bundle.tasks[static_cast<std::size_t>(i)].label);
+      b.probability.push_back(t.probability[i]);
+      b.normalised.push_back(t.normalised[i]);
+    }
+    b.decision = t.decision;
+    b.decision_name = t.decision >= 0 ? bundle.tasks[static_cast<std::size_t>(t.decision)].label : "unknown";
+    b.observed_fraction = t.progress;
+    if (t.changes != belief_changes) {
+      belief_changes = t.changes;
+      last_event = "task decision: " + b.decision_name;
+    }
     lcm.publish(cfg.channel_belief, &b);
   }
 
@@ -385,7 +420,9 @@ struct Daemon::Impl {
       step_stats.add(1e6 * (mono_s(done) - mono_s(now)));
       if (k > 0) period_stats.add(1e6 * (mono_s(now) - mono_s(prev)));
       prev = now;
-      if (k % status_every == 0) {
+      const bool belief_changed = loop.belief_changes() != rep.belief.changes;
+      if (k % status_every == 0 || belief_changed) {  // status and belief; at once on a new decision
+        loop.belief(rep.belief);
         rep.mode = static_cast<std::int8_t>(loop.mode());
         rep.loop = loop.counters();
         rep.overruns = overruns;
@@ -414,6 +451,7 @@ struct Daemon::Impl {
     rep.mode = static_cast<std::int8_t>(loop.mode());
     rep.loop = loop.counters();
     rep.overruns = overruns;
+    loop.belief(rep.belief);
     reports.put(rep);
   }
 };
@@ -445,7 +483,10 @@ std::string Daemon::startup_report() const {
   const Impl& d = *impl_;
   std::ostringstream os;
   os << "tandemd: model " << d.cfg.model << " (" << d.bundle.tasks.size() << " tasks, period "
-     << d.bundle.period << " s), task '" << d.bundle.tasks[static_cast<std::size_t>(d.task)].label << "'\n"
+     << d.bundle.period << " s), task "
+     << (d.task == kAutoTask ? std::string("auto (recognised from the start of each person's motion)")
+                             : "'" + d.bundle.tasks[static_cast<std::size_t>(d.task)].label + "'")
+     << "\n"
      << "tandemd: drives " << d.loop.driven_joints().size() << " of " << kYumiJoints
      << " YuMi joints, validated against " << (d.cfg.urdf.empty() ? default_urdf() : d.cfg.urdf) << "\n"
      << "tandemd: LCM " << d.cfg.lcm_url << ", poses on " << d.cfg.channel_pose << ", targets on "

@@ -54,3 +54,56 @@ TEST(NoAllocation, LoopCounterSeesAnAllocation) {
   delete[] static_cast<double*>(test::alloc_sink);
   EXPECT_GE(allocs, 1u);
 }
+
+// ---- task switching (tandemd --task auto): recognise, switch, replay, track, lose the person,
+// restart for the next one, all without allocating ----------------------------------------------
+#include "model/model_fixture.hpp"
+#include "recognise/handover_recognizer_fixture.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/transport/task_switch.hpp"
+
+TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
+  model::Bundle b = test::small_bundle();
+  const model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  ASSERT_TRUE(recognise::train_recognizer(m, b, test::handover_recognizer_options()));
+  const recognise::TaskRecognizer rec = *recognise::bundle_recognizer(b);
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o;
+  o.tracking.predict_after_s = 0.2;
+  o.tracking.lost_after_s = 0.5;
+  TaskSwitchingLoop loop(b, kAutoTask, &rec, v, o);
+  // Person 1 does handover_mid, person 2 handover_low, person 3 stands still; 1 s apart.
+  const Eigen::MatrixXd people[3] = {model::load_task(m, 0).human[2].position,
+                                     model::load_task(m, 1).human[5].position,
+                                     model::load_task(m, 0).human[0].position.row(0).replicate(40, 1)};
+  TargetSample out;
+  TaskBelief belief;
+  int decided[3] = {-2, -2, -2};
+  std::int64_t seq = 0;
+  std::size_t allocs = 0;
+  {
+    test::CountScope count;
+    long c = 0;
+    for (int p = 0; p < 3; ++p) {
+      const Eigen::MatrixXd& obs = people[p];
+      for (int k = 0; k < obs.rows(); ++k) {
+        for (int r = 0; r < 12; ++r, ++c) {  // one pose per 48 ms
+          PoseSample s = test::pose_at(obs, k);
+          s.seq = seq;
+          loop.cycle(0.004 * static_cast<double>(c), &s, r == 0 ? 1 : 0, out);
+          seq += r == 0;
+          loop.belief(belief);
+        }
+      }
+      decided[p] = loop.task();
+      for (int r = 0; r < 250; ++r, ++c) loop.cycle(0.004 * static_cast<double>(c), nullptr, 0, out);
+    }
+    allocs = count.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_EQ(decided[0], 0);
+  EXPECT_EQ(decided[1], 1);
+  EXPECT_EQ(decided[2], -1);
+  EXPECT_EQ(loop.switch_counters().persons, 3);
+  EXPECT_GT(loop.switch_counters().replayed_poses, 0);
+}

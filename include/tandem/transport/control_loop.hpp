@@ -92,6 +92,17 @@ class ControlLoop {
   /// Forget the person and the belief (task switch, restart): back to waiting.
   void reset();
 
+  /// Task switch (TaskSwitchingLoop, task_switch.hpp): continue from the targets `previous`
+  /// published, whose validator history becomes this loop's (so the velocity and acceleration
+  /// limits hold across the switch), and forget the person and the belief as reset() does.
+  /// `previous` must validate against the same validator. Allocation-free.
+  void continue_from(const ControlLoop& previous);
+
+  /// Safe mode of task switching: one cycle that publishes the last published target again
+  /// (validated, so a motion in progress ramps down within the acceleration limit), as mode 3
+  /// (hold) with task_id −1 and σ 0; the filter does not run. Use after reset(). Allocation-free.
+  void hold(double now_s, TargetSample& out);
+
   Mode mode() const { return tracking_.mode(); }
   const LoopCounters& counters() const { return counters_; }
   const validate::ValidatorCounters& limit_counters() const { return vws_.counters; }
