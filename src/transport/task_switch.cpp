@@ -122,6 +122,8 @@ void TaskSwitchingLoop::cycle(double now_s, const PoseSample* poses, int n, Targ
     if (!seen_pose_ || now_s - last_pose_s_ > opt_.tracking.lost_after_s) new_person();
     seen_pose_ = true;
     last_pose_s_ = now_s;
+    last_seq_ = poses[n - 1].seq;
+    last_utime_ = poses[n - 1].utime;
   }
   for (int i = 0; i < n; ++i) {
     const PoseSample& p = poses[i];
@@ -144,12 +146,17 @@ void TaskSwitchingLoop::cycle(double now_s, const PoseSample* poses, int n, Targ
       loop.hold(now_s, out);
     else
       loop.cycle(now_s, nullptr, 0, out);
-    return;
+  } else {
+    const int k = catching_up_ ? std::min(pending_.size, kReplayPerCycle) : pending_.size;
+    pending_.pop_into(batch_.data(), k);
+    if (pending_.size == 0) catching_up_ = false;
+    loop.cycle(now_s, batch_.data(), k, out);
   }
-  const int k = catching_up_ ? std::min(pending_.size, kReplayPerCycle) : pending_.size;
-  pending_.pop_into(batch_.data(), k);
-  if (pending_.size == 0) catching_up_ = false;
-  loop.cycle(now_s, batch_.data(), k, out);
+  // The target answers the newest pose received (also while unknown or replaying older ones).
+  if (seen_pose_) {
+    out.pose_seq = last_seq_;
+    out.pose_utime = last_utime_;
+  }
 }
 
 void TaskSwitchingLoop::belief(TaskBelief& out) const {

@@ -30,6 +30,8 @@
 ///  - **a new person**: a pose that arrives more than `lost_after_s` after the previous one
 ///    (the loop's human-lost time) starts a new stream: the recogniser restarts (window empty,
 ///    unknown) and so does the buffer; the robot holds until the new person's task is decided.
+/// In automatic mode every target carries the newest received pose's seq and utime (it answers
+/// that pose, also while unknown or while older poses are replayed), so pose_seq never goes back.
 /// Fixed mode (a task index given, no recogniser): one ControlLoop, cycle() forwards to it; the
 /// belief is that task with probability 1.
 
@@ -143,6 +145,7 @@ class TaskSwitchingLoop {
   bool catching_up_ = false, seen_pose_ = false;
   bool ever_decided_ = false, holding_ = false;
   double last_pose_s_ = 0.0;
+  std::int64_t last_seq_ = -1, last_utime_ = 0;  // newest pose received
   TaskSwitchCounters counters_;
 };
 
