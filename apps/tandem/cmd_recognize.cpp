@@ -6,6 +6,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -13,6 +14,8 @@
 #include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/learn/demonstration.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -85,7 +88,14 @@ int run_recognize(const RecognizeArgs& a) {
   } catch (const nlohmann::json::exception& e) {
     throw Error("'" + a.recognizer + "' is not valid JSON: " + e.what());
   }
-  TaskRecognizer m = recognizer_from_json(j);
+  // A model bundle (tandem train) carries its recognizer; a plain recognizer file is one.
+  const bool bundle = j.is_object() && j.value("format", std::string()) == "tandem-model";
+  std::optional<TaskRecognizer> from_bundle;
+  if (bundle) {
+    from_bundle = bundle_recognizer(model::bundle_from_json(j));
+    require(from_bundle.has_value(), "'" + a.recognizer + "' is a model without a task recognizer");
+  }
+  TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(j);
   DecisionRule rule = m.rule();
   if (a.threshold >= 0.0) rule.threshold = a.threshold;
   if (a.release >= 0.0) rule.release = a.release;
@@ -144,7 +154,8 @@ Runner add_recognize_command(CLI::App& app) {
       "recognize", "Run a human observation CSV through a task recognizer JSON: per-step "
                    "probabilities and decisions (CSV), final decision (stdout)");
   c->add_option("file", a->file, "human observation CSV")->required()->check(CLI::ExistingFile);
-  c->add_option("--recognizer", a->recognizer, "recognizer JSON (tandem recognizer-train)")
+  c->add_option("--recognizer", a->recognizer,
+                "recognizer JSON (tandem recognizer-train), or a model file with one (tandem train)")
       ->required()
       ->check(CLI::ExistingFile);
   add_schema_options(c, a->schema);

@@ -263,7 +263,7 @@ struct Daemon::Impl {
     s.state = static_cast<std::int8_t>(1 + r.mode);  // 1 waiting, 2 tracking, 3 predict-only, 4 lost
     s.state_name = to_string(static_cast<Mode>(r.mode));
     if (task == kAutoTask && r.belief.decision < 0 && r.belief.progress > 0.0)
-      s.state_name = "recognising the task (rest until decided)";
+      s.state_name = "recognising the task (the robot waits or holds)";
     s.message = last_event;
     s.realtime_scheduling = rt_ok;
     s.memory_locked = lock_ok;

@@ -47,6 +47,10 @@ TEST(ModelCli, TrainPredictInspect) {
     EXPECT_EQ(line.find("nan"), std::string::npos) << line;
   }
   EXPECT_GT(rows, 40);
+  r = run("recognize " + data + "/handover_low_03.csv --recognizer " + model.path() +
+          " --columns hand_x,hand_y,hand_z --time-column t_s");  // the model's own recognizer
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("handover_low: eta "), std::string::npos) << r.output;
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* s : {"schema version 1", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in",
@@ -74,6 +78,10 @@ TEST(ModelCli, RecognizerOnlyForTwoOrMoreTasks) {
   EXPECT_NE(r.output.find("recognizer: none (--no-recognizer)"), std::string::npos) << r.output;
   r = run("inspect " + model.path());
   EXPECT_NE(r.output.find("trained without one: tandemd needs --task LABEL"), std::string::npos) << r.output;
+  r = run("recognize " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --recognizer " +
+          model.path() + " --columns hand_x,hand_y,hand_z --time-column t_s");
+  EXPECT_EQ(r.code, 1) << r.output;
+  EXPECT_NE(r.output.find("is a model without a task recognizer"), std::string::npos) << r.output;
   r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + " --recognizer-threshold 0.4");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("decision threshold must be in (0.5, 1)"), std::string::npos) << r.output;

@@ -14,8 +14,9 @@
 ///    task_id −1 and σ 0: the robot does not move. Until the first decision since start-up it
 ///    waits at rest (the active loop without poses: mode 0, waiting); after that it holds its
 ///    last target (ControlLoop::hold: mode 3, hold; a motion in progress ramps down within the
-///    acceleration limit). It does not drive back to rest: a joint-space path to rest can leave
-///    the TCP box, where the validator stops it.
+///    acceleration limit). It does not drive back to rest: a joint-space path from a hand-over
+///    pose to rest can leave the TCP box, where the validator stops the arm (seen with the
+///    validator's default box), which is no safer than holding.
 ///  - **a task d is decided**: d's loop continues from the active loop's published targets
 ///    (ControlLoop::continue_from: the limits hold across the switch), its belief restarts at
 ///    d's prior N(m₀, P₀) on the person's first buffered pose, and (`replay`, default on) the
