@@ -6,12 +6,16 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "commands.hpp"
+#include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/learn/demonstration.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -32,8 +36,7 @@ void add_schema_options(CLI::App* c, learn::CsvSchema& s) {
 struct TrainArgs {
   learn::CsvSchema schema;
   std::vector<std::string> tasks;  // NAME=file,file,...
-  RecognizerOptions options;
-  double window_seconds = 0.0;
+  RecognizerFlags flags;
   std::string out;
 };
 
@@ -52,12 +55,8 @@ int run_train(TrainArgs& a) {
     t.demos = learn::load_demonstrations(files, a.schema);
     tasks.push_back(std::move(t));
   }
-  if (a.window_seconds > 0.0) {
-    a.options.features.unit = WindowUnit::seconds;
-    a.options.features.length = a.window_seconds;
-  }
   RecognizerTrainReport rep;
-  const TaskRecognizer m = train_task_recognizer(tasks, a.options, &rep);
+  const TaskRecognizer m = train_task_recognizer(tasks, a.flags.resolved(), &rep);
   std::ofstream out(a.out);
   require(static_cast<bool>(out), "cannot write '" + a.out + "'");
   out << nlohmann::json(m).dump(1) << "\n";
@@ -89,7 +88,14 @@ int run_recognize(const RecognizeArgs& a) {
   } catch (const nlohmann::json::exception& e) {
     throw Error("'" + a.recognizer + "' is not valid JSON: " + e.what());
   }
-  TaskRecognizer m = recognizer_from_json(j);
+  // A model bundle (tandem train) carries its recognizer; a plain recognizer file is one.
+  const bool bundle = j.is_object() && j.value("format", std::string()) == "tandem-model";
+  std::optional<TaskRecognizer> from_bundle;
+  if (bundle) {
+    from_bundle = bundle_recognizer(model::bundle_from_json(j));
+    require(from_bundle.has_value(), "'" + a.recognizer + "' is a model without a task recognizer");
+  }
+  TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(j);
   DecisionRule rule = m.rule();
   if (a.threshold >= 0.0) rule.threshold = a.threshold;
   if (a.release >= 0.0) rule.release = a.release;
@@ -137,19 +143,7 @@ Runner add_recognizer_train_command(CLI::App& app) {
       ->required()
       ->take_all();
   add_schema_options(c, a->schema);
-  c->add_option("--window", a->options.features.length,
-                "nominal window as a fraction of the median demonstration duration")
-      ->check(CLI::Range(0.0, 1.0));
-  c->add_option("--window-seconds", a->window_seconds, "nominal window in seconds (instead of --window)")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--points", a->options.features.points, "feature points in the window")
-      ->check(CLI::Range(2, 1000));
-  c->add_option("--path-quantile", a->options.features.path_quantile,
-                "window path length = this quantile of the training paths within the nominal window")
-      ->check(CLI::Range(0.0, 1.0));
-  c->add_flag("--relative", a->options.features.relative_to_start, "features relative to the first sample");
-  c->add_option("--threshold", a->options.decision.threshold, "decision threshold on eta, in (0.5, 1)");
-  c->add_option("--release", a->options.decision.release, "hysteresis: keep a decided task while eta >= this");
+  add_recognizer_flags(c, a->flags, "");
   c->add_option("-o,--out", a->out, "output recognizer JSON")->required();
   return [a] { return run_train(*a); };
 }
@@ -160,7 +154,8 @@ Runner add_recognize_command(CLI::App& app) {
       "recognize", "Run a human observation CSV through a task recognizer JSON: per-step "
                    "probabilities and decisions (CSV), final decision (stdout)");
   c->add_option("file", a->file, "human observation CSV")->required()->check(CLI::ExistingFile);
-  c->add_option("--recognizer", a->recognizer, "recognizer JSON (tandem recognizer-train)")
+  c->add_option("--recognizer", a->recognizer,
+                "recognizer JSON (tandem recognizer-train), or a model file with one (tandem train)")
       ->required()
       ->check(CLI::ExistingFile);
   add_schema_options(c, a->schema);

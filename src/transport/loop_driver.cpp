@@ -7,8 +7,8 @@
 
 namespace tandem::transport {
 
-LoopDriver::LoopDriver(ControlLoop& loop, PublishClockOptions clock, int max_steps)
-    : loop_(loop), clock_(clock), batch_(kMaxPosesPerWake), scratch_(kMaxPosesPerWake), max_steps_(max_steps) {
+LoopDriver::LoopDriver(void* loop, IngestFn ingest, EmitFn emit, PublishClockOptions clock, int max_steps)
+    : loop_(loop), ingest_(ingest), emit_(emit), clock_(clock), batch_(kMaxPosesPerWake), scratch_(kMaxPosesPerWake), max_steps_(max_steps) {
   if (!(clock.period_s > 0.0) || max_steps < 1 || max_steps > 4)
     throw Error("loop driver: the period must be > 0 and max_steps in [1, 4]");
 }
@@ -40,10 +40,10 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
     counters_.superseded += skip;
     for (int i = 0; i < k; ++i)
       scratch_[static_cast<std::size_t>(i)] = batch_[static_cast<std::size_t>((head_ + skip + i) % kMaxPosesPerWake)];
-    loop_.ingest(now, scratch_.data(), k);
+    ingest_(loop_, now, scratch_.data(), k);
     head_ = n_ = 0;
   }
-  loop_.emit(now, out);
+  emit_(loop_, now, out);
   out.seq = seq_++;
   clock_.on_published();
   ++counters_.published;

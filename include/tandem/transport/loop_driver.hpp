@@ -36,8 +36,15 @@ struct DriverCounters {
 
 class LoopDriver {
  public:
-  /// `loop` must outlive the driver; its loop period must equal the clock's. max_steps in [1, 4].
-  LoopDriver(ControlLoop& loop, PublishClockOptions clock, int max_steps = 1);
+  /// `loop` (a ControlLoop or a TaskSwitchingLoop: anything with ingest(now, poses, n) and
+  /// emit(now, out)) must outlive the driver; its loop period must equal the clock's.
+  /// max_steps in [1, 4].
+  template <class Loop>
+  LoopDriver(Loop& loop, PublishClockOptions clock, int max_steps = 1)
+      : LoopDriver(
+            static_cast<void*>(&loop),
+            [](void* l, double t, const PoseSample* p, int n) { static_cast<Loop*>(l)->ingest(t, p, n); },
+            [](void* l, double t, TargetSample& o) { static_cast<Loop*>(l)->emit(t, o); }, clock, max_steps) {}
 
   /// Slot 0 starts at t0 [s, monotonic].
   void start(double t0);
@@ -55,7 +62,12 @@ class LoopDriver {
   int waiting() const { return n_; }
 
  private:
-  ControlLoop& loop_;
+  using IngestFn = void (*)(void*, double, const PoseSample*, int);
+  using EmitFn = void (*)(void*, double, TargetSample&);
+  LoopDriver(void* loop, IngestFn ingest, EmitFn emit, PublishClockOptions clock, int max_steps);
+  void* loop_;  // type-erased without allocation: two plain function pointers
+  IngestFn ingest_;
+  EmitFn emit_;
   PublishClock clock_;
   std::vector<PoseSample> batch_;  // ring buffer of the newest kMaxPosesPerWake drained poses
   int head_ = 0, n_ = 0;           // oldest at head_, n_ held
