@@ -25,7 +25,8 @@ for t in m["tasks"]:
 json.dump(m, open("out/train_manifest.json", "w"), indent=1)
 PY
 tandem train out/train_manifest.json -o out/yumi_handover.json --no-progress
-tandem inspect out/yumi_handover.json | head -n 12
+tandem inspect out/yumi_handover.json > out/inspect.txt
+head -n 12 out/inspect.txt
 
 # 2. Record, run the daemon, replay the held-out human, stop.
 url="udpm://239.255.76.67:7667?ttl=0"
