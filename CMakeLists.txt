@@ -88,6 +88,7 @@ add_library(tandem SHARED
   src/gp/gp_training.cpp
   src/gp/hyper_optimizer.cpp
   src/learn/demonstration.cpp
+  src/learn/lcm_log.cpp
   src/learn/gpmp.cpp
   src/learn/promp.cpp
   src/eval/online_harness.cpp

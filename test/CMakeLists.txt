@@ -10,6 +10,7 @@ add_executable(tandem_tests
   learn/test_demonstration.cpp
   learn/test_gpmp.cpp
   learn/test_promp.cpp
+  learn/test_lcm_log.cpp
   eval/test_online_harness.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp

@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/learn/lcm_log.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -15,7 +16,8 @@ namespace tandem::cli {
 namespace {
 
 struct PredictArgs {
-  std::string model, input, out, task, time_column;
+  std::string model, input, out, task, time_column, channel = learn::kDefaultHumanChannel;
+  int source_id = -1;
   std::vector<std::string> columns;
   double period = 0.0, obs_sd = 0.0;
 };
@@ -51,20 +53,44 @@ const model::TaskModel& recognised_task(const model::Bundle& b, const Eigen::Mat
 
 int run_predict(const PredictArgs& a) {
   const model::Bundle b = model::load_bundle(a.model);
-  learn::CsvSchema schema;
-  schema.position_columns = a.columns.empty() ? b.human_dofs : a.columns;
-  require(static_cast<int>(schema.position_columns.size()) == b.obs_dim(),
-          "--columns must name " + std::to_string(b.obs_dim()) + " human columns");
-  schema.time_column = a.time_column;
-  schema.sampling_period = a.period > 0 ? a.period : b.period;
-  schema.min_samples = 3;
-  const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
+  learn::Demonstration d;
+  std::vector<Eigen::Matrix3d> pose_cov;  // per sample of d: the pose's own covariance (log input)
+  if (learn::is_lcm_log(a.input)) {
+    require(b.obs_dim() == 3, "an LCM log's human is a 3-D position; the model observes " +
+                                  std::to_string(b.obs_dim()) + " DoFs");
+    learn::HumanLog h = learn::read_human_log(a.input, a.channel, a.source_id, 3);
+    std::cout << "predict: " << h.time.size() << " poses from '" << a.channel << "' (skipped: "
+              << h.skipped_nonfinite << " non-finite, " << h.skipped_not_psd << " non-PSD covariance, "
+              << h.skipped_not_after << " not after the previous)\n";
+    d.source = h.source;
+    d.dofs = b.human_dofs;
+    d.time = h.time;
+    d.position = h.position;
+    d.velocity = learn::estimate_velocity(d.time, d.position);
+    pose_cov = std::move(h.cov);
+  } else {
+    learn::CsvSchema schema;
+    schema.position_columns = a.columns.empty() ? b.human_dofs : a.columns;
+    require(static_cast<int>(schema.position_columns.size()) == b.obs_dim(),
+            "--columns must name " + std::to_string(b.obs_dim()) + " human columns");
+    schema.time_column = a.time_column;
+    schema.sampling_period = a.period > 0 ? a.period : b.period;
+    schema.min_samples = 3;
+    d = learn::load_demonstration_csv(a.input, schema);
+  }
   const model::TaskModel& task = a.task.empty()      ? b.tasks.front()
                                  : a.task == "auto" ? recognised_task(b, d.position)
                                                     : b.task(a.task);
   const Eigen::MatrixXd obs = model::resample(d, b.period);
   const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());
-  const model::FilteredSequence r = model::filter_sequence(task, obs, Sp);
+  // Σ_π per step: --obs-sd², plus (log input) the covariance of the newest pose at or before it.
+  std::vector<Eigen::MatrixXd> Sps(static_cast<size_t>(obs.rows()), Sp);
+  for (size_t k = 0, i = 0; k < Sps.size() && !pose_cov.empty(); ++k) {
+    const double t = static_cast<double>(k) * b.period;
+    while (i + 1 < pose_cov.size() && d.time(static_cast<Eigen::Index>(i + 1)) <= t + 1e-12) ++i;
+    Sps[k] += pose_cov[i];
+  }
+  const model::FilteredSequence r = model::filter_sequence(task, obs, Sps);
 
   std::ofstream out(a.out);
   require(static_cast<bool>(out), "cannot write '" + a.out + "'");
@@ -99,7 +125,14 @@ Runner add_predict_command(CLI::App& app) {
       "predict", "Run a model's GP-ADF filter over a recorded human observation CSV and write the "
                  "robot trajectory (mean and sd per state, innovation, log-likelihood, flags)");
   c->add_option("model", a->model, "model file (tandem train)")->required()->check(CLI::ExistingFile);
-  c->add_option("human", a->input, "human observation CSV")->required()->check(CLI::ExistingFile);
+  c->add_option("human", a->input,
+                "human observation CSV, or an LCM log (lcm-logger) of human_pose_t messages: then each "
+                "pose's position covariance is added to Sigma_pi")
+      ->required()
+      ->check(CLI::ExistingFile);
+  c->add_option("--channel", a->channel, "LCM log input: the pose channel")->capture_default_str();
+  c->add_option("--source-id", a->source_id, "LCM log input: only poses of this source (-1: any)")
+      ->capture_default_str();
   c->add_option("-o,--out", a->out, "output CSV")->required();
   c->add_option("--task", a->task,
                 "task label, or \"auto\": the one the model's recognizer decides (default: the first task)");

@@ -72,7 +72,7 @@ Manifest load_manifest(const std::string& path) {
   }
   if (!j.is_object()) bad(path, "a manifest must be a JSON object");
   only_keys(j, {"tandem_manifest", "sampling_period", "time_column", "human", "robot", "tasks",
-                "comment"},
+                "lcm", "comment"},
             path, "the manifest");
   if (!j.contains("tandem_manifest") || !j["tandem_manifest"].is_number_integer() ||
       j["tandem_manifest"].get<int>() != 1)
@@ -116,6 +116,40 @@ Manifest load_manifest(const std::string& path) {
     }
     m.tasks.push_back(std::move(mt));
   }
+  learn::LcmLogSchema& l = m.lcm;
+  for (size_t i = 0; i < m.robot_columns.size(); ++i) l.robot_indices.push_back(static_cast<int>(i));
+  if (j.contains("lcm")) {
+    const json& lj = j["lcm"];
+    if (!lj.is_object()) bad(path, "'lcm' must be an object");
+    only_keys(lj, {"human_channel", "robot_channel", "source_id", "robot_indices"}, path, "'lcm'");
+    m.lcm_given = true;
+    for (const char* k : {"human_channel", "robot_channel"})
+      if (lj.contains(k) && (!lj[k].is_string() || lj[k].get<std::string>().empty()))
+        bad(path, std::string("'lcm.") + k + "' must be a non-empty string");
+    if (lj.contains("human_channel")) l.human_channel = lj["human_channel"].get<std::string>();
+    if (lj.contains("robot_channel")) l.robot_channel = lj["robot_channel"].get<std::string>();
+    if (lj.contains("source_id")) {
+      if (!lj["source_id"].is_number_integer()) bad(path, "'lcm.source_id' must be an integer (-1: any)");
+      l.source_id = lj["source_id"].get<int>();
+    }
+    if (lj.contains("robot_indices")) {
+      if (!lj["robot_indices"].is_array()) bad(path, "'lcm.robot_indices' must be an array of integers");
+      l.robot_indices.clear();
+      for (const auto& v : lj["robot_indices"]) {
+        if (!v.is_number_integer()) bad(path, "'lcm.robot_indices' must be an array of integers");
+        l.robot_indices.push_back(v.get<int>());
+      }
+    }
+  }
+  l.human_names = m.human_names;
+  l.robot_names = m.robot_names;
+  bool any_log = false;
+  for (const auto& t : m.tasks)
+    for (const auto& f : t.files) any_log = any_log || learn::is_lcm_log(f);
+  if (any_log) {
+    if (m.human_names.size() != 3) bad(path, "an LCM log's human is the pose's x, y, z: give 3 human columns");
+    if (const std::string e = l.validate(); !e.empty()) bad(path, e);
+  }
   return m;
 }
 
@@ -129,6 +163,9 @@ void save_manifest(const Manifest& m, const std::string& path) {
   if (m.human_names != m.human_columns) j["human"]["names"] = m.human_names;
   j["robot"] = {{"columns", m.robot_columns}, {"unit", m.robot_unit}};
   if (m.robot_names != m.robot_columns) j["robot"]["names"] = m.robot_names;
+  if (m.lcm_given)
+    j["lcm"] = {{"human_channel", m.lcm.human_channel}, {"robot_channel", m.lcm.robot_channel},
+                {"source_id", m.lcm.source_id}, {"robot_indices", m.lcm.robot_indices}};
   j["tasks"] = json::array();
   for (const auto& t : m.tasks) {
     json files = json::array();
@@ -152,8 +189,16 @@ PairedDemonstrations load_task(const Manifest& m, int t) {
   hs.time_column = rs.time_column = m.time_column;
   hs.sampling_period = rs.sampling_period = m.sampling_period;
   PairedDemonstrations p;
-  p.human = learn::load_demonstrations(m.tasks[static_cast<size_t>(t)].files, hs);
-  p.robot = learn::load_demonstrations(m.tasks[static_cast<size_t>(t)].files, rs);
+  for (const auto& f : m.tasks[static_cast<size_t>(t)].files) {
+    if (learn::is_lcm_log(f)) {
+      learn::PairedLog l = learn::read_paired_log(f, m.lcm);
+      p.human.push_back(std::move(l.human));
+      p.robot.push_back(std::move(l.robot));
+    } else {
+      p.human.push_back(learn::load_demonstration_csv(f, hs));
+      p.robot.push_back(learn::load_demonstration_csv(f, rs));
+    }
+  }
   for (auto& d : p.human) d.dofs = m.human_names;
   for (auto& d : p.robot) d.dofs = m.robot_names;
   return p;

@@ -14,6 +14,11 @@ namespace tandem::model {
 
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
                                  const Eigen::MatrixXd& Sigma_pi) {
+  return filter_sequence(task, obs, std::vector<Eigen::MatrixXd>(static_cast<size_t>(obs.rows()), Sigma_pi));
+}
+
+FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
+                                 const std::vector<Eigen::MatrixXd>& Sigma_pis) {
   require(task.filter != nullptr, "filter: task has no model");
   const filter::GpAdfModel& model = *task.filter;
   const int D = model.state_dim(), F = model.obs_dim();
@@ -22,8 +27,9 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
                                           " (got " + std::to_string(obs.rows()) + "×" +
                                           std::to_string(obs.cols()) + ")");
   require(obs.allFinite(), "filter: observations contain NaN or Inf");
-  require(Sigma_pi.rows() == F && Sigma_pi.cols() == F && Sigma_pi.allFinite(),
-          "filter: Sigma_pi must be a finite F×F matrix");
+  require(Sigma_pis.size() == static_cast<size_t>(T), "filter: one Sigma_pi per observation");
+  for (const auto& Sp : Sigma_pis)
+    require(Sp.rows() == F && Sp.cols() == F && Sp.allFinite(), "filter: Sigma_pi must be a finite F×F matrix");
   const double nan = std::numeric_limits<double>::quiet_NaN();
 
   FilteredSequence out;
@@ -47,7 +53,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
     out.mean.row(0) = m.transpose();
     out.sd.row(0) = P.diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
     if (st.ok()) {
-      const Eigen::MatrixXd S = ws.Sh + Sigma_pi;
+      const Eigen::MatrixXd S = ws.Sh + Sigma_pis[0];
       Eigen::LLT<Eigen::MatrixXd> llt(S);
       const Eigen::VectorXd r = obs.row(0).transpose() - ws.mh;
       out.innovation.row(0) = r.transpose();
@@ -67,7 +73,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   for (Eigen::Index k = 1; k < T; ++k) {
     pi = obs.row(k).transpose();
     const auto t0 = std::chrono::steady_clock::now();
-    const filter::StepResult r = filter::step(model, ws, m, P, pi, Sigma_pi);
+    const filter::StepResult r = filter::step(model, ws, m, P, pi, Sigma_pis[static_cast<size_t>(k)]);
     const auto t1 = std::chrono::steady_clock::now();
     times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     const auto ks = static_cast<size_t>(k);

@@ -8,7 +8,7 @@
 namespace tandem::transport {
 
 LoopDriver::LoopDriver(void* loop, IngestFn ingest, EmitFn emit, PublishClockOptions clock, int max_steps)
-    : loop_(loop), ingest_(ingest), emit_(emit), clock_(clock), batch_(kMaxPosesPerWake), scratch_(kMaxPosesPerWake), max_steps_(max_steps) {
+    : loop_(loop), ingest_(ingest), emit_(emit), period_s_(clock.period_s), clock_(clock), batch_(kMaxPosesPerWake), scratch_(kMaxPosesPerWake), max_steps_(max_steps) {
   if (!(clock.period_s > 0.0) || max_steps < 1 || max_steps > 4)
     throw Error("loop driver: the period must be > 0 and max_steps in [1, 4]");
 }
@@ -36,7 +36,14 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
   if (!clock_.publish_now(now)) return false;
   // The newest waiting poses are stepped for this target; the older ones are superseded.
   if (n_ > 0) {
-    const int k = std::min(n_, max_steps_), skip = n_ - k;
+    // A tracker no faster than the loop (smoothed pose interval ≥ 0.75 period) has at most one
+    // pose per period but for scheduling jitter: then every waiting pose is stepped (up to
+    // kMaxStepsWhenSlow), so the filter sees the whole stream; a faster tracker's older poses
+    // are superseded by design (max_steps, default 1).
+    const double iv = clock_.pose_interval();
+    const bool slow = iv >= 0.75 * period_s_;
+    const int cap = slow ? std::max(max_steps_, kMaxStepsWhenSlow) : max_steps_;
+    const int k = std::min(n_, cap), skip = n_ - k;
     counters_.superseded += skip;
     for (int i = 0; i < k; ++i)
       scratch_[static_cast<std::size_t>(i)] = batch_[static_cast<std::size_t>((head_ + skip + i) % kMaxPosesPerWake)];

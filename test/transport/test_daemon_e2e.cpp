@@ -201,16 +201,27 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
     predict_only += t.mode == 2;
     held += t.mode == 3;
   }
+  // Every pose gets its own target, except when scheduling jitter puts two poses of this
+  // 100 Hz stream into one 4 ms period: both are stepped and the period's target answers the
+  // newer (LoopDriver). The filter lost nothing as long as every answered target equals the
+  // offline filter that stepped every pose.
+  int unanswered = 0;
   for (int k = 0; k < T; ++k) {
-    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
+    if (first[static_cast<std::size_t>(k)] < 0) {
+      ++unanswered;
+      ASSERT_LT(k, T - 1) << "no target for the last pose";
+      continue;
+    }
     const auto& t = col.targets[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
     for (int j = 0; j < 7; ++j) {
       worst = std::max(worst, std::abs(t.position[idx[static_cast<std::size_t>(j)]] - ref.mean(k, j)));
       EXPECT_NEAR(t.position[idx[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12) << "pose " << k;
     }
   }
-  std::printf("tandemd e2e: %zu targets, %d poses matched (worst |diff| %.2e), %d predict-only, %d held\n",
-              col.targets.size(), T, worst, predict_only, held);
+  std::printf("tandemd e2e: %zu targets, %d poses matched (worst |diff| %.2e), %d answered by a later "
+              "pose's target, %d predict-only, %d held\n",
+              col.targets.size(), T - unanswered, worst, unanswered, predict_only, held);
+  EXPECT_LE(unanswered, T / 10);
   EXPECT_GT(predict_only, 0);
   EXPECT_GT(held, 0);
 

@@ -252,6 +252,42 @@ TEST(LoopDriver, AFloodIsOneFilterStepPerTarget) {
   EXPECT_GT(d.counters().superseded, 0.9 * static_cast<double>(poses.size()));
 }
 
+TEST(LoopDriver, TwoPosesOfASlowTrackerInOnePeriodAreBothStepped) {
+  // 100 Hz tracker whose poses 20 and 40 arrive late, each together with the next one (a
+  // scheduling stall of the sender): the period's target answers the newer pose and the filter
+  // stepped both, so every answered target still equals the offline filter of every pose.
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
+  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  LoopDriver d(loop, PublishClockOptions{});
+  const int T = 60;
+  const Eigen::MatrixXd obs = test::loop_observations(T);
+  auto times = stream(kT0 + 0.0113, 0.01, kT0 + 0.0113 + 0.01 * T - 1e-9);
+  times[20] = times[21];  // drained in one wake-up
+  times[40] = times[41];
+  const auto poses = poses_at(times, obs);
+  const auto pubs = simulate(d, poses, kT0 + 0.64);
+  const model::FilteredSequence ref =
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+  std::vector<int> first(T, -1);
+  for (std::size_t j = 0; j < pubs.size(); ++j) {
+    const auto s = pubs[j].target.pose_seq;
+    if (s >= 0 && first[static_cast<std::size_t>(s)] < 0) first[static_cast<std::size_t>(s)] = static_cast<int>(j);
+  }
+  EXPECT_EQ(first[20], -1);
+  EXPECT_EQ(first[40], -1);
+  for (int k = 0; k < T; ++k) {
+    if (k == 20 || k == 40) continue;
+    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
+    const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(p.target.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
+          << "pose " << k;
+  }
+  EXPECT_EQ(d.counters().superseded, 0);
+  EXPECT_EQ(loop.counters().filter_steps, T - 1);
+}
+
 TEST(ControlLoop, IngestThenEmitLaterStillGivesTheBeliefMeanThenMovesToThePrediction) {
   // A pose stepped at t and its target emitted 3 ms later: the first target after a step is m_k
   // (the offline filter's), the next one is one loop period further along the hold: with the

@@ -15,11 +15,21 @@
 /// "names" (optional) renames the robot columns to the joint names the model file carries
 /// (URDF joint names); "unit" defaults to "m" (human) and "rad" (robot). File paths are
 /// relative to the manifest's folder. Every field is checked; an unknown field is an error.
+///
+/// A task file may also be an LCM log recorded with lcm-logger (detected by its magic, not its
+/// name) holding tandem's human_pose_t and robot_joint_state_t messages; then an optional
+///     "lcm": {"human_channel": "TANDEM_HUMAN_POSE", "robot_channel": "TANDEM_ROBOT_STATE",
+///             "source_id": -1, "robot_indices": [0, 1, ...]}
+/// says where to read (robot_indices: one index into robot_joint_state_t.position per robot
+/// column, default 0, 1, … ; the human is the pose's x, y, z, so 3 human columns). The log's
+/// poses give the times (utime), the robot state is interpolated at them
+/// (tandem/learn/lcm_log.hpp).
 
 #include <string>
 #include <vector>
 
 #include "tandem/learn/demonstration.hpp"
+#include "tandem/learn/lcm_log.hpp"
 
 namespace tandem::model {
 
@@ -36,6 +46,8 @@ struct Manifest {
   std::string time_column;       ///< empty: rows are sampling_period apart
   double sampling_period = 0.0;  ///< [s]; required unless time_column is given
   std::vector<ManifestTask> tasks;
+  learn::LcmLogSchema lcm;       ///< for task files that are LCM logs (names filled from above)
+  bool lcm_given = false;        ///< the manifest had an "lcm" block
 };
 
 /// Reads and checks a manifest. Throws tandem::Error naming the file and the reason.

@@ -34,6 +34,9 @@ struct FilteredSequence {
 /// NaN input (checked up front; the loop itself never throws).
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
                                  const Eigen::MatrixXd& Sigma_pi);
+/// The same with an observation covariance per row (T matrices F×F: each pose's own Σ_π).
+FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
+                                 const std::vector<Eigen::MatrixXd>& Sigma_pis);
 
 /// A demonstration resampled by linear interpolation onto t_k = k·period, k = 0 … ⌊duration /
 /// period⌋ (positions only): the observation rows a filter at that period sees.

@@ -7,8 +7,10 @@
 /// so the whole wake-up path is checked deterministically.
 ///
 /// Poses are stepped when their target is made, `max_steps` (default 1) newest at a time; the
-/// older ones waiting are superseded (counted). A tracker no faster than the loop has every
-/// pose stepped, one per target; a faster tracker's poses that a newer one overtakes within the
+/// older ones waiting are superseded (counted). A tracker no faster than the loop (smoothed pose
+/// interval ≥ 0.75 period) has every pose stepped: one per target, or, when scheduling jitter
+/// puts two in one period, all waiting ones (up to kMaxStepsWhenSlow) for that period's target,
+/// so the filter never loses a pose of a slow stream; a faster tracker's poses that a newer one overtakes within the
 /// period are not stepped: a step of the trained YuMi model costs ≈ 0.4 ms, and stepping poses
 /// no target answers would delay the one that is answered (docs/daemon.md). A flood is thus
 /// one step per period, whatever the rate.
@@ -36,6 +38,8 @@ struct DriverCounters {
 
 class LoopDriver {
  public:
+  /// Poses stepped for one target when the tracker is no faster than the loop (see wake()).
+  static constexpr int kMaxStepsWhenSlow = 4;
   /// `loop` (a ControlLoop or a TaskSwitchingLoop: anything with ingest(now, poses, n) and
   /// emit(now, out)) must outlive the driver; its loop period must equal the clock's.
   /// max_steps in [1, 4].
@@ -68,6 +72,7 @@ class LoopDriver {
   void* loop_;  // type-erased without allocation: two plain function pointers
   IngestFn ingest_;
   EmitFn emit_;
+  double period_s_;
   PublishClock clock_;
   std::vector<PoseSample> batch_;  // ring buffer of the newest kMaxPosesPerWake drained poses
   int head_ = 0, n_ = 0;           // oldest at head_, n_ held
