@@ -30,6 +30,35 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
   carry_.resize(f_->d());
   for (size_t i = 0; i < targets_.size(); ++i)
     carry_(static_cast<Eigen::Index>(i)) = targets_[i] == Targets::delta ? 1.0 : 0.0;
+  for (int a = 0; a < f_->e(); ++a)
+    (f_->beta().col(a).cwiseAbs().maxCoeff() == 0.0 ? static_ : dyn_).push_back(a);
+  if (static_.empty() || dyn_.empty()) {  // nothing to reduce (or nothing would be left)
+    static_.clear();
+    dyn_.clear();
+    for (int a = 0; a < f_->e(); ++a) dyn_.push_back(a);
+    f_dyn_ = f_;
+  } else {
+    const gp::GpHyper& hy = f_->hyper();
+    const auto E = static_cast<Eigen::Index>(dyn_.size());
+    gp::GpHyper h{Eigen::MatrixXd(E, f_->d()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
+    Eigen::MatrixXd Y(f_->n(), E);
+    Eigen::VectorXd mean(E);
+    for (Eigen::Index i = 0; i < E; ++i) {
+      const int a = dyn_[static_cast<size_t>(i)];
+      h.log_ell.row(i) = hy.log_ell.row(a);
+      h.log_sf(i) = hy.log_sf(a);
+      h.log_sn(i) = hy.log_sn(a);
+      Y.col(i) = f_->targets().col(a);
+      mean(i) = f_->mean()(a);
+    }
+    f_dyn_ = std::make_shared<const gp::GpModel>(f_->inputs(), std::move(Y), std::move(h), std::move(mean));
+    static_mean_.resize(static_cast<Eigen::Index>(static_.size()));
+    static_var_.resize(static_cast<Eigen::Index>(static_.size()));
+    for (size_t i = 0; i < static_.size(); ++i) {
+      static_mean_(static_cast<Eigen::Index>(i)) = f_->mean()(static_[i]);
+      static_var_(static_cast<Eigen::Index>(i)) = f_->signal_var(static_[i]) + f_->noise_var(static_[i]);
+    }
+  }
   require(f_->e() == f_->d(), "GP-ADF: the dynamics GP must map D inputs to D outputs (D = " +
                                   std::to_string(f_->d()) + ", E = " + std::to_string(f_->e()) + ")");
   require(h_->d() == f_->d(), "GP-ADF: the measurement GP must have D = " + std::to_string(f_->d()) +
@@ -39,19 +68,49 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
 template <int D_, int F_>
 GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
     : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
-      wf(m.f(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),
+      wf(m.f_moments(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),
       mk(m.state_dim()), mh(m.obs_dim()), r(m.obs_dim()), wr(m.obs_dim()),
       Vf(m.state_dim(), m.state_dim()), Cf(m.state_dim(), m.state_dim()),
       Pp(m.state_dim(), m.state_dim()), Pk(m.state_dim(), m.state_dim()),
       Lp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()),
       Ls(m.obs_dim(), m.obs_dim()), Cxh(m.state_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()) {
   require(threads == 1 || threads == 2, "GP-ADF workspace: threads must be 1 or 2");
+  if (!m.static_outputs().empty()) {
+    const auto E = static_cast<Eigen::Index>(m.moment_outputs().size());
+    Md.resize(E);
+    Vd.resize(E, E);
+    Cd.resize(m.state_dim(), E);
+  }
 }
 
 template <int D_, int F_>
 bool GpAdfWorkspaceT<D_, F_>::fits(const GpAdfModel& m) const {
-  return wf.fits(m.f()) && wh.fits(m.h());
+  return wf.fits(m.f_moments()) && wh.fits(m.h()) &&
+         (m.static_outputs().empty() || (Md.size() == static_cast<Eigen::Index>(m.moment_outputs().size()) &&
+                                         Cd.rows() == m.state_dim()));
 }
+
+// Full moments of f from those of its non-static outputs (GpAdfModel::static_outputs()).
+struct StaticMoments {
+  template <class VM, class MV, class MC>
+  static void scatter(const GpAdfModel& model, const Eigen::VectorXd& Md, const Eigen::MatrixXd& Vd,
+                      const Eigen::MatrixXd& Cd, VM& M, MV& V, MC& C) {
+    const std::vector<int>& dyn = model.dyn_;
+    V.setZero();
+    C.setZero();
+    for (size_t i = 0; i < dyn.size(); ++i) {
+      const auto ii = static_cast<Eigen::Index>(i);
+      M(dyn[i]) = Md(ii);
+      C.col(dyn[i]) = Cd.col(ii);
+      for (size_t j = 0; j < dyn.size(); ++j) V(dyn[i], dyn[j]) = Vd(ii, static_cast<Eigen::Index>(j));
+    }
+    for (size_t i = 0; i < model.static_.size(); ++i) {
+      const auto ii = static_cast<Eigen::Index>(i);
+      M(model.static_[i]) = model.static_mean_(ii);
+      V(model.static_[i], model.static_[i]) = model.static_var_(ii);
+    }
+  }
+};
 
 namespace {
 
@@ -81,9 +140,16 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   check_fits(model, ws);
   check_belief(model, m.size(), P.rows(), P.cols());
   check_belief(model, m_p.size(), P_p.rows(), P_p.cols());
-  const MomentStatus st = moments(model.f(), ws.wf, m, P, true, ws.Mf, ws.Vf, ws.Cf);
-  if (!st.ok()) return st;
   const Eigen::Index D = model.state_dim();
+  MomentStatus st;
+  if (model.static_outputs().empty()) {
+    st = moments(model.f(), ws.wf, m, P, true, ws.Mf, ws.Vf, ws.Cf);
+    if (!st.ok()) return st;
+  } else {
+    st = moments(model.f_moments(), ws.wf, m, P, true, ws.Md, ws.Vd, ws.Cd);
+    if (!st.ok()) return st;
+    StaticMoments::scatter(model, ws.Md, ws.Vd, ws.Cd, ws.Mf, ws.Vf, ws.Cf);
+  }
   if (model.all_targets(Targets::delta)) {
     m_p = m + ws.Mf;  // elementwise: safe when m_p aliases m
     for (Eigen::Index j = 0; j < D; ++j)

@@ -15,10 +15,10 @@ double StepCostModel::moments_us(int N, int D, int E) const {
   return 1e-3 * (flops * ns_per_flop + exps * ns_per_exp);
 }
 
-double StepCostModel::step_us(int n_f, int n_h, int D, int F) const {
+double StepCostModel::step_us(int n_f, int n_h, int D, int F, int E_f) const {
   const double d = D, f = F;
   const double kalman = f * f * f / 3 + 3 * d * f * f + d * d * f + d * d * d / 3;
-  return overhead_us + moments_us(n_f, D, D) + moments_us(n_h, D, F) + 1e-3 * kalman * ns_per_flop;
+  return overhead_us + moments_us(n_f, D, E_f < 0 ? D : E_f) + moments_us(n_h, D, F) + 1e-3 * kalman * ns_per_flop;
 }
 
 std::string StepCostModel::validate() const {
@@ -42,7 +42,7 @@ int largest_fit(const StepCostModel& c, double budget, int D, int E, int cap) {
 }  // namespace
 
 PointBudget points_for_budget(const StepCostModel& cost, double budget_us, int D, int F,
-                              int pool_f, int pool_h, int max_points, int min_points) {
+                              int pool_f, int pool_h, int max_points, int min_points, int E_f) {
   const std::string bad = cost.validate();
   require(bad.empty(), "step cost model: " + bad);
   require(std::isfinite(budget_us) && budget_us > 0, "--budget-us must be a positive number");
@@ -51,17 +51,18 @@ PointBudget points_for_budget(const StepCostModel& cost, double budget_us, int D
   const double fixed = cost.step_us(0, 0, D, F);
   const double half = 0.5 * (budget_us - fixed);
   PointBudget b;
-  b.n_f = largest_fit(cost, half, D, D, std::min(max_points, pool_f));
+  const int Ef = E_f < 0 ? D : std::max(1, std::min(E_f, D));
+  b.n_f = largest_fit(cost, half, D, Ef, std::min(max_points, pool_f));
   b.n_h = largest_fit(cost, half, D, F, std::min(max_points, pool_h));
   const int need_f = std::min(min_points, pool_f), need_h = std::min(min_points, pool_h);
   if (b.n_f < need_f || b.n_h < need_h) {
     std::ostringstream m;
     m << "a step budget of " << budget_us << " us is too small for D = " << D << ", F = " << F
       << ": " << min_points << " points per GP already cost about "
-      << cost.step_us(min_points, min_points, D, F) << " us";
+      << cost.step_us(min_points, min_points, D, F, Ef) << " us";
     throw Error(m.str());
   }
-  b.estimated_step_us = cost.step_us(b.n_f, b.n_h, D, F);
+  b.estimated_step_us = cost.step_us(b.n_f, b.n_h, D, F, Ef);
   return b;
 }
 

@@ -377,8 +377,16 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       for (Eigen::Index r = 0; r < first.rows(); ++r) first(r, d) = mu;
     }
   }
+  // Outputs of f with constant targets are static (no moment matching, GpAdfModel): with a
+  // style state the rate and style increments always, the phase advance when every
+  // demonstration has the same rate.
+  int moving = 0;
+  for (Eigen::Index d = 0; d < D; ++d) {
+    const double lo = Yf.col(d).minCoeff(), hi = Yf.col(d).maxCoeff();
+    moving += hi - lo > 1e-12 * (1.0 + std::abs(hi));
+  }
   const PointBudget pb = points_for_budget(options.cost, options.budget_us, int(D), int(F), int(nf),
-                                           int(nh), options.max_points, options.min_points);
+                                           int(nh), options.max_points, options.min_points, std::max(1, moving));
   TaskModel t;
   t.label = label;
   t.demonstrations = static_cast<int>(seq.state.size());

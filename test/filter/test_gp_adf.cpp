@@ -325,3 +325,51 @@ TEST(GpAdf, ModelRejectsMismatchedGps) {
   EXPECT_THROW(GpAdfModel(f32, f), tandem::Error);
   EXPECT_THROW(GpAdfModel(nullptr, f), tandem::Error);
 }
+
+// Static outputs of f (β ≡ 0: constant targets, like a phase rate's or a style coordinate's
+// increments) are left out of moment matching and filled in analytically; against the full
+// moments of the same f: M and C exactly, V to α² (the documented upper bound), and a step
+// through both agrees to that order.
+TEST(GpAdf, StaticOutputsOfFMatchTheFullMoments) {
+  const int D = 4, F = 2;
+  const tandem::gp::GpModel g = tandem::test::make_gp(25, D, D, 800);
+  Eigen::MatrixXd Y = g.targets();
+  Eigen::VectorXd mean = g.mean();
+  tandem::gp::GpHyper h = g.hyper();
+  for (const int a : {1, 3}) {  // constant targets with the constant as prior mean: β_a = 0
+    Y.col(a).setConstant(0.25 * a);
+    mean(a) = 0.25 * a;
+    h.log_sf(a) = std::log(1e-6);
+    h.log_sn(a) = std::log(1e-7);
+  }
+  auto f = std::make_shared<const GpModel>(g.inputs(), Y, h, mean);
+  auto hm = std::make_shared<const GpModel>(tandem::test::make_gp(25, D, F, 801));
+  const std::vector<Targets> conv = {Targets::absolute, Targets::delta, Targets::absolute, Targets::delta};
+  const GpAdfModel model(f, hm, conv);
+  ASSERT_EQ(model.static_outputs(), (std::vector<int>{1, 3}));
+  EXPECT_EQ(model.moment_outputs(), (std::vector<int>{0, 2}));
+  EXPECT_EQ(model.f_moments().e(), 2);
+
+  std::mt19937_64 rng(802);
+  const Eigen::VectorXd m = 0.3 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P = tandem::test::random_cov(D, 0.4, rng);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  ASSERT_TRUE(predict(model, ws, m, P, mp, Pp).ok());
+  // Reference: full moments of f, then the mixed predict formula by hand.
+  tandem::filter::MomentWorkspace wf(*f);
+  Eigen::VectorXd M(D);
+  Eigen::MatrixXd V(D, D), C(D, D);
+  ASSERT_TRUE(tandem::filter::moments(*f, wf, m, P, true, M, V, C).ok());
+  EXPECT_EQ(ws.Mf, M);
+  EXPECT_LT((ws.Cf - C).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((ws.Vf - V).cwiseAbs().maxCoeff(), 1.1e-12);  // α² = 1e-12
+  for (const int a : {1, 3}) EXPECT_GE(ws.Vf(a, a), V(a, a));  // an upper bound
+  const Eigen::Vector4d c(0, 1, 0, 1);
+  Eigen::VectorXd mref = c.cwiseProduct(m) + M;
+  Eigen::MatrixXd Pref = c.asDiagonal() * P * c.asDiagonal();
+  Pref += V + c.asDiagonal() * C + C.transpose() * c.asDiagonal();
+  EXPECT_LT((mp - mref).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 2e-12);
+}

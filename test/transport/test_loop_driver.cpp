@@ -82,6 +82,16 @@ void expect_one_per_slot(const std::vector<Published>& pubs, double t_end) {
   }
 }
 
+// Index into pubs of the first target answering each of T poses (−1: none).
+std::vector<int> first_target_of_each_pose(const std::vector<Published>& pubs, int T) {
+  std::vector<int> first(static_cast<std::size_t>(T), -1);
+  for (std::size_t j = 0; j < pubs.size(); ++j) {
+    const auto s = pubs[j].target.pose_seq;
+    if (s >= 0 && s < T && first[static_cast<std::size_t>(s)] < 0) first[static_cast<std::size_t>(s)] = static_cast<int>(j);
+  }
+  return first;
+}
+
 }  // namespace
 
 TEST(LoopDriver, WithoutPosesTargetsGoOutAtEverySlotEnd) {
@@ -113,11 +123,7 @@ TEST(LoopDriver, EveryPoseOfASlowerTrackerIsAnsweredOnArrivalAndEqualsTheOffline
   expect_one_per_slot(pubs, t_end);
   const model::FilteredSequence ref =
       model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
-  std::vector<int> first(T, -1);
-  for (std::size_t j = 0; j < pubs.size(); ++j) {
-    const auto s = pubs[j].target.pose_seq;
-    if (s >= 0 && first[static_cast<std::size_t>(s)] < 0) first[static_cast<std::size_t>(s)] = static_cast<int>(j);
-  }
+  const std::vector<int> first = first_target_of_each_pose(pubs, T);
   double worst = 0.0;
   for (int k = 0; k < T; ++k) {
     ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
@@ -269,11 +275,7 @@ TEST(LoopDriver, TwoPosesOfASlowTrackerInOnePeriodAreBothStepped) {
   const auto pubs = simulate(d, poses, kT0 + 0.64);
   const model::FilteredSequence ref =
       model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
-  std::vector<int> first(T, -1);
-  for (std::size_t j = 0; j < pubs.size(); ++j) {
-    const auto s = pubs[j].target.pose_seq;
-    if (s >= 0 && first[static_cast<std::size_t>(s)] < 0) first[static_cast<std::size_t>(s)] = static_cast<int>(j);
-  }
+  const std::vector<int> first = first_target_of_each_pose(pubs, T);
   EXPECT_EQ(first[20], -1);
   EXPECT_EQ(first[40], -1);
   for (int k = 0; k < T; ++k) {

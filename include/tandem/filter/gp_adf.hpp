@@ -63,10 +63,25 @@ class GpAdfModel {
   int state_dim() const { return f_->d(); }  ///< D
   int obs_dim() const { return h_->e(); }    ///< F
 
+  /// Static outputs of f: β_a ≡ 0 (constant training targets, e.g. the increments of a phase
+  /// rate or a style coordinate, which never change). Their moments are known without the
+  /// N×N work: M_a = m0_a, C_{·a} = 0, V_ab = 0 (b ≠ a) and V_aa = α_a² + σ_n,a², an upper
+  /// bound of the exact value (they differ by α_a² tr(K̃_a⁻¹ Q_aa)/α_a² ≤ α_a², ~1e-12 for the
+  /// constant outputs training makes). `f_moments()` is f without them, so a style state pays
+  /// moment matching only for the outputs that move. Empty when no output is static.
+  const std::vector<int>& static_outputs() const { return static_; }
+  /// f's non-static outputs (a GP over the same inputs), or f itself when none is static.
+  const gp::GpModel& f_moments() const { return *f_dyn_; }
+  /// State index of output i of f_moments().
+  const std::vector<int>& moment_outputs() const { return dyn_; }
+
  private:
-  std::shared_ptr<const gp::GpModel> f_, h_;
+  std::shared_ptr<const gp::GpModel> f_, h_, f_dyn_;
   std::vector<Targets> targets_;
   Eigen::VectorXd carry_;
+  std::vector<int> static_, dyn_;
+  Eigen::VectorXd static_mean_, static_var_;
+  friend struct StaticMoments;
 };
 
 /// Buffers of one filter, sized once from a GpAdfModel. Content between calls is scratch,
@@ -93,7 +108,8 @@ class GpAdfWorkspaceT {
   /// @param threads 1 (default): everything on the calling thread; 2: a persistent worker
   ///                thread, created here, computes about half of the output pairs of each
   ///                moment-matching call (results identical to threads = 1).
-  /// @throws tandem::Error if a fixed D_ or F_ differs from the model's, or threads ∉ {1, 2}.
+  /// @throws tandem::Error if a fixed D_ or F_ differs from the model's (a fixed D_ also needs a
+  ///         model without static outputs of f), or threads ∉ {1, 2}.
   explicit GpAdfWorkspaceT(const GpAdfModel& model, int threads = 1);
   /// True when this workspace was sized for a model of the same dimensions.
   bool fits(const GpAdfModel& model) const;
@@ -103,8 +119,12 @@ class GpAdfWorkspaceT {
   std::unique_ptr<WorkerThread> worker_;  // before wf, wh (they keep a pointer to it)
 
  public:
-  MomentWorkspaceT<D_, D_> wf;  ///< moment-matching workspace of f
+  MomentWorkspaceT<D_, D_> wf;  ///< moment-matching workspace of f (its non-static outputs)
   MomentWorkspaceT<D_, F_> wh;  ///< moment-matching workspace of h
+  /// Moments of f's non-static outputs before they are scattered into Mf, Vf, Cf (sized only
+  /// when f has static outputs).
+  Eigen::VectorXd Md;
+  Eigen::MatrixXd Vd, Cd;
   VecD Mf, mp, mk;
   VecF mh, r, wr;
   MatDD Vf, Cf, Pp, Pk, Lp;

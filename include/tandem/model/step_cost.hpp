@@ -22,8 +22,9 @@ struct StepCostModel {
 
   /// Estimated time of one MM(N, D, E) call with mean, covariance and C [µs].
   double moments_us(int N, int D, int E) const;
-  /// Estimated time of one filter step [µs].
-  double step_us(int n_f, int n_h, int D, int F) const;
+  /// Estimated time of one filter step [µs]; `E_f` outputs of f are moment-matched (the others
+  /// are static, filter::GpAdfModel::static_outputs); E_f < 0 means all D.
+  double step_us(int n_f, int n_h, int D, int F, int E_f = -1) const;
   std::string validate() const;  ///< empty when valid
 };
 
@@ -36,7 +37,8 @@ struct PointBudget {
 /// Chooses N_f and N_h: each GP gets half of (budget − overhead − Kalman part); each N is the
 /// largest whose moment-matching estimate fits its half, capped at `max_points` and at the
 /// available pool sizes. Throws tandem::Error when even `min_points` points do not fit.
+/// `E_f`: the outputs of f that are moment-matched (< 0: all D).
 PointBudget points_for_budget(const StepCostModel& cost, double budget_us, int D, int F,
-                              int pool_f, int pool_h, int max_points, int min_points = 10);
+                              int pool_f, int pool_h, int max_points, int min_points = 10, int E_f = -1);
 
 }  // namespace tandem::model
