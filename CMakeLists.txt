@@ -92,6 +92,8 @@ add_library(tandem SHARED
   src/learn/promp.cpp
   src/eval/online_harness.cpp
   src/eval/promp_predictor.cpp
+  src/eval/filter_predictor.cpp
+  src/eval/evaluation.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
   src/transport/daemon_config.cpp
@@ -149,6 +151,8 @@ add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
   apps/tandem/cmd_synthetic.cpp)
 set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
 target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp apps/tandem/cmd_replay.cpp)
+target_sources(tandem_cli PRIVATE apps/tandem/cmd_evaluate.cpp)
+target_compile_definitions(tandem_cli PRIVATE TANDEM_PYTHON_CLIENT_DIR="${PROJECT_SOURCE_DIR}/python_client")
 target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")

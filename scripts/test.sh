@@ -19,7 +19,7 @@ echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
 # The evaluations on recorded data (seconds in Release, minutes under ASan) ran above; the
 # sanitizer run covers every other C++ test, whose code paths they share.
-asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs"
+asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs|EvaluateCli"
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
   --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g1 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \

@@ -11,6 +11,8 @@ add_executable(tandem_tests
   learn/test_gpmp.cpp
   learn/test_promp.cpp
   eval/test_online_harness.cpp
+  eval/test_filter_predictor.cpp
+  eval/test_evaluate_cli.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp

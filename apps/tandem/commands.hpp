@@ -14,4 +14,5 @@ Runner add_synthetic_command(CLI::App& app);
 Runner add_recognizer_train_command(CLI::App& app);
 Runner add_recognize_command(CLI::App& app);
 Runner add_replay_command(CLI::App& app);
+Runner add_evaluate_command(CLI::App& app);
 }  // namespace tandem::cli

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   auto recognizer_train = tandem::cli::add_recognizer_train_command(app);
   auto recognize = tandem::cli::add_recognize_command(app);
   auto replay = tandem::cli::add_replay_command(app);
+  auto evaluate = tandem::cli::add_evaluate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("recognizer-train")) return recognizer_train();
     if (app.got_subcommand("recognize")) return recognize();
     if (app.got_subcommand("replay")) return replay();
+    if (app.got_subcommand("evaluate")) return evaluate();
   } catch (const tandem::Error& e) {
     std::cerr << "tandem: error: " << e.what() << "\n";
     return 1;

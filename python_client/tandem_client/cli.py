@@ -88,6 +88,9 @@ def _parser():
     pr.add_argument("--input-sd", help="input standard deviations: exact moments at x ~ N(at, diag(sd²))")
     pr.add_argument("--lib", help="path of libtandem.so (default: $TANDEM_LIB, the colcon install, the loader)")
     pr.add_argument("--json", action="store_true")
+    pe = sub.add_parser("plot-evaluation", help="SVG figures of a 'tandem evaluate' result (evaluation.json)")
+    pe.add_argument("json", help="evaluation.json written by 'tandem evaluate'")
+    pe.add_argument("-o", "--out-dir", default=".", help="folder for the SVG files (default .)")
     return p
 
 
@@ -280,6 +283,11 @@ def main(argv=None):
         if args.command == "plot-gpmp":
             n = plot_gpmp(args.csv, args.out, args.demos, args.time_column, args.title)
             print("tandem_client: %d panels -> %s" % (n, args.out))
+            return 0
+        if args.command == "plot-evaluation":
+            from .evalplots import plot_evaluation
+            for path in plot_evaluation(args.json, args.out_dir):
+                print("tandem_client: %s" % path)
             return 0
         return COMMANDS[args.command](args)
     except TandemClientError as e:

@@ -1,0 +1,63 @@
+#pragma once
+/// @file
+/// `tandem evaluate` (issue 8): tandem's GP-ADF filter and the iProMP baseline run online on
+/// the same recorded episodes in one process, scored by run_online (online_harness.hpp), and
+/// written as tables (Markdown + JSON) and figure data (docs/evaluation.md).
+///
+/// Parts (each can be switched off; sizes can be cut for a quick run):
+///  - letters: ../shared/data/thejose5_letters/a_b_pairs, human 'b' → robot 'a', pairs 1–40
+///    train, 41–50 test, human seen at every 1st / 5th / 25th sample; time in samples;
+///  - warp: the test humans and their ground truth at 0.5×, 0.75×, 1×, 1.5×, 2× speed, every
+///    5th sample;
+///  - degraded: 10 % of the samples dropped, and Gaussian noise of 1× and 3× the
+///    demonstrations' noise σ_H (the ProMP fit's pooled ridge residual of each human DoF);
+///    every sample due;
+///  - maeda: ../shared/data/maeda_handover_3task, leave-one-out per task, human wrist → 7
+///    joints on a 0.1 s grid (the filter's step), and task recognition against the fraction of
+///    the motion observed (tandem: its Laplace GP recognizer; iProMP: the largest observation
+///    likelihood of each task's ProMP, Maeda 2017);
+///  - uci: data/uci_chartraj/mrfdepth_a_first50.csv, 50 letters 'a' of one writer: human =
+///    the pen's x, robot = its y (40 train, 10 test), every 1st / 5th / 25th sample.
+
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace tandem::eval {
+
+struct EvaluationOptions {
+  std::string shared_data_dir;  ///< ../shared/data (letters, Maeda)
+  std::string data_dir;         ///< the repository's data/ (UCI letters)
+  bool letters = true, warp = true, degraded = true, maeda = true, uci = true;
+  int letters_train = 40;       ///< pairs 1 … letters_train train
+  int letters_test = 10;        ///< the next ones test (41 … 50 by default)
+  std::vector<int> strides{1, 5, 25};
+  std::vector<double> speeds{0.5, 0.75, 1.0, 1.5, 2.0};
+  int warp_stride = 5;
+  double drop_fraction = 0.1;
+  std::vector<double> noise_levels{1.0, 3.0};
+  int maeda_folds = 0;          ///< leave-one-out folds per task (0: all demonstrations)
+  std::vector<double> fractions{0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
+  int letters_points = 300;     ///< N ≤ this for f and h (letters, UCI)
+  int maeda_points = 100;
+  int letters_filter_stride = 1;  ///< filter step in samples (letters, UCI)
+  int maeda_filter_stride = 10;   ///< filter step in samples (Maeda, 0.01 s each)
+  unsigned long long seed = 1;
+  std::string validate() const;  ///< empty when valid
+};
+
+/// Runs the enabled parts; `log` receives one line per finished piece (may be empty).
+/// The result holds "rows" (one per part, condition and method with every OnlineMetrics
+/// field), "recognition" rows, "figures" (trace data) and "settings"/"timing".
+/// @throws tandem::Error on invalid options or a missing / bad data file.
+nlohmann::json run_evaluation(const EvaluationOptions& options,
+                              const std::function<void(const std::string&)>& log = {});
+
+/// The Markdown tables of a result.
+std::string evaluation_markdown(const nlohmann::json& result);
+
+/// Writes `dir`/evaluation.json and `dir`/evaluation.md (creates `dir`).
+void write_evaluation(const nlohmann::json& result, const std::string& dir);
+
+}  // namespace tandem::eval

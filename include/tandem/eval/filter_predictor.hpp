@@ -1,0 +1,77 @@
+#pragma once
+/// @file
+/// tandem's GP-ADF filter (tandem/filter/gp_adf.hpp) behind the OnlinePredictor interface of the
+/// online comparison protocol (online_harness.hpp), so that it runs on the same episodes as the
+/// iProMP baseline.
+///
+/// Time. The filter steps at the model's period Δt (TaskModel trained with stride × sampling
+/// period); a human sample or command at time t belongs to step j = round(t / Δt). The belief
+/// is a chain over steps:
+///  - reset(): the task's initial belief N(m_0, P_0) at step 0 (as model::filter_sequence: the
+///    sample of step 0 does not update it; m_0 is already the training's belief at step 0);
+///  - observe(t, π, var) for a step j > 0: predict (filter::predict) through the unobserved
+///    steps up to j − 1, then one filter::step() with π and Σ_π = diag(var) — predict to j and
+///    update. If a command had already predicted the chain to j, the update starts from the
+///    kept belief at j − 1, so it is the same step. At most one update per step: a sample for
+///    a step already updated, or for an earlier step, is skipped (observe returns false).
+///  - command(t): the belief at step j = round(t / Δt), predicted ahead from the last belief
+///    if needed (the predictions are kept: the chain only moves forward); mean and sd of the
+///    first Q state components (the robot's joints).
+/// With one sample per step this is exactly model::filter_sequence (test/eval/
+/// test_filter_predictor.cpp checks bit equality). The phase is not given: the filter
+/// estimates it (phase and phase rate are state components), and reset() ignores the
+/// duration.
+///
+/// A failed filter step keeps the belief (at j − 1) and is counted; a non-finite sample or
+/// variance is rejected without changing anything. Wrong dimensions throw tandem::Error.
+/// observe() and command() allocate nothing after construction.
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+
+#include "tandem/eval/online_harness.hpp"
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/model/bundle.hpp"
+
+namespace tandem::eval {
+
+class FilterPredictor : public OnlinePredictor {
+ public:
+  /// @param task    a trained task (its filter model and initial belief); shared, immutable.
+  /// @param period  the filter step Δt in the episodes' time unit (> 0).
+  /// @param joints  Q: the leading state components commanded (1 ≤ Q ≤ D).
+  /// @throws tandem::Error on a task without filter, a bad period or Q.
+  FilterPredictor(model::TaskModel task, double period, int joints);
+  std::string name() const override { return "tandem GP-ADF (phase estimated)"; }
+  void reset(double duration) override;
+  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+               const Eigen::Ref<const Eigen::VectorXd>& sensor_var) override;
+  void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override;
+
+  /// The step a time maps to: round(t / Δt) (t < 0 maps to 0).
+  long step_of(double t) const;
+  long belief_step() const { return k_; }        ///< step of the current belief
+  bool belief_updated() const { return updated_; } ///< the current belief had an update
+  int updates() const { return updates_; }       ///< successful filter steps since reset
+  int failed_steps() const { return failed_; }   ///< filter steps that failed since reset
+  int skipped() const { return skipped_; }       ///< samples skipped (stale step) since reset
+  const Eigen::VectorXd& belief_mean() const { return m_; }
+  const Eigen::MatrixXd& belief_cov() const { return P_; }
+  const model::TaskModel& task() const { return task_; }
+
+ private:
+  void advance_to(long j);  // predict the chain forward to step j (≥ k_)
+  model::TaskModel task_;
+  double period_;
+  int Q_;
+  std::unique_ptr<filter::GpAdfWorkspace> ws_;
+  Eigen::VectorXd m_, m_prev_, m_next_, pi_;
+  Eigen::MatrixXd P_, P_prev_, P_next_, Sigma_;
+  long k_ = 0;
+  bool updated_ = true;      // the belief at k_ needs no update (step 0: the initial belief)
+  bool have_prev_ = false;   // m_prev_, P_prev_ hold the belief at k_ − 1 (k_ reached by predict)
+  int updates_ = 0, failed_ = 0, skipped_ = 0;
+};
+
+}  // namespace tandem::eval

@@ -1,0 +1,100 @@
+#include "tandem/eval/filter_predictor.hpp"
+
+#include <cmath>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::eval {
+
+FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joints)
+    : task_(std::move(task)), period_(period), Q_(joints) {
+  require(task_.filter != nullptr, "filter predictor: the task has no filter model");
+  require(std::isfinite(period_) && period_ > 0.0, "filter predictor: the period must be positive");
+  const int D = task_.filter->state_dim(), F = task_.filter->obs_dim();
+  require(Q_ >= 1 && Q_ <= D, "filter predictor: joints must be in [1, state dimension]");
+  require(task_.initial_mean.size() == D && task_.initial_cov.rows() == D && task_.initial_cov.cols() == D,
+          "filter predictor: the initial belief does not match the state dimension");
+  ws_ = std::make_unique<filter::GpAdfWorkspace>(*task_.filter);
+  m_.resize(D);
+  m_prev_.resize(D);
+  m_next_.resize(D);
+  P_next_.resize(D, D);
+  P_.resize(D, D);
+  P_prev_.resize(D, D);
+  pi_.resize(F);
+  Sigma_ = Eigen::MatrixXd::Zero(F, F);
+  reset(0.0);
+}
+
+void FilterPredictor::reset(double /*duration: not used, the filter estimates the phase*/) {
+  m_ = task_.initial_mean;
+  P_ = task_.initial_cov;
+  k_ = 0;
+  updated_ = true;
+  have_prev_ = false;
+  updates_ = failed_ = skipped_ = 0;
+}
+
+long FilterPredictor::step_of(double t) const {
+  return t <= 0.0 ? 0L : std::lround(t / period_);
+}
+
+void FilterPredictor::advance_to(long j) {
+  while (k_ < j) {
+    const filter::MomentStatus st = filter::predict(*task_.filter, *ws_, m_, P_, m_next_, P_next_);
+    if (!st.ok()) {  // belief kept; hold it
+      ++failed_;
+      return;
+    }
+    m_prev_.swap(m_);  // pointer swaps: no allocation
+    m_.swap(m_next_);
+    P_prev_.swap(P_);
+    P_.swap(P_next_);
+    ++k_;
+    updated_ = false;
+    have_prev_ = true;
+  }
+}
+
+bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+                              const Eigen::Ref<const Eigen::VectorXd>& sensor_var) {
+  require(human.size() == pi_.size() && sensor_var.size() == pi_.size(),
+          "filter predictor: the sample and its variance must have " + std::to_string(pi_.size()) +
+              " entries");
+  if (!std::isfinite(t) || !human.allFinite() || !sensor_var.allFinite() || (sensor_var.array() < 0.0).any())
+    return false;
+  const long j = step_of(t);
+  if (j < k_ || (j == k_ && (updated_ || !have_prev_))) {
+    ++skipped_;
+    return false;
+  }
+  if (j == k_) {  // the chain was predicted to j by a command: update from the belief at j − 1
+    m_ = m_prev_;
+    P_ = P_prev_;
+    --k_;
+  } else {
+    advance_to(j - 1);
+  }
+  pi_ = human;
+  Sigma_.diagonal() = sensor_var;
+  const filter::StepResult r = filter::step(*task_.filter, *ws_, m_, P_, pi_, Sigma_);
+  have_prev_ = false;
+  if (!r.ok()) {
+    ++failed_;
+    return false;
+  }
+  k_ = j;
+  updated_ = true;
+  ++updates_;
+  return true;
+}
+
+void FilterPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) {
+  require(mean.size() == Q_ && sd.size() == Q_,
+          "filter predictor: command buffers must have " + std::to_string(Q_) + " entries");
+  advance_to(step_of(t));
+  mean = m_.head(Q_);
+  sd = P_.diagonal().head(Q_).cwiseMax(0.0).cwiseSqrt();
+}
+
+}  // namespace tandem::eval

@@ -1,0 +1,69 @@
+// `tandem evaluate --quick` end to end on a tiny subset of the recorded data (letters, warp,
+// dropouts/noise, Maeda, UCI): every part has rows of both methods, the tables, the JSON and the
+// SVG figures are written; bad flags fail with a clear message and write nothing. Not the
+// evaluation itself (docs/evaluation.md), which is a benchmark-like run.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "test_util.hpp"
+
+namespace fs = std::filesystem;
+
+TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
+  const std::string shared = tandem::test::shared_data_dir();
+  if (shared.empty()) GTEST_SKIP() << "../shared/data is absent: tandem evaluate needs the letters and Maeda data";
+  const fs::path out = fs::temp_directory_path() / ("tandem_eval_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const auto r = tandem::test::run_cli("evaluate --quick --shared-data '" + shared + "' --data '" +
+                                       tandem::test::data_dir() + "' -o '" + out.string() + "'");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("evaluation took"), std::string::npos) << r.output;
+  std::ifstream jf(out / "evaluation.json");
+  ASSERT_TRUE(jf.good());
+  const nlohmann::json j = nlohmann::json::parse(jf);
+  for (const std::string part : {"letters", "warp", "degraded", "maeda", "uci"}) {
+    std::set<std::string> methods;
+    for (const auto& row : j.at("rows"))
+      if (row.at("part") == part) {
+        methods.insert(row.at("method").get<std::string>().substr(0, 6));
+        const auto& m = row.at("metrics");
+        for (const char* k : {"rmse", "max_jump", "truth_max_jump", "mean_sq_jerk", "coverage", "nll", "us_per_update_mean"})
+          EXPECT_TRUE(m.at(k).is_number()) << part << " " << k;
+        EXPECT_GT(m.at("rmse").get<double>(), 0.0);
+        EXPECT_GE(m.at("coverage").get<double>(), 0.0);
+        EXPECT_LE(m.at("coverage").get<double>(), 1.0);
+      }
+    EXPECT_TRUE(methods.count("tandem")) << part;
+    EXPECT_TRUE(methods.count("iProMP")) << part;
+  }
+  ASSERT_EQ(j.at("recognition").size(), 2u);  // --quick: 30 % and 100 %
+  EXPECT_EQ(j.at("recognition")[0].at("demonstrations").get<int>(), 3);  // one fold per task
+  std::ifstream md(out / "evaluation.md");
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("| every 5th | tandem GP-ADF"), std::string::npos) << text;
+  EXPECT_NE(text.find("iProMP (likelihood)"), std::string::npos);
+  for (const char* svg : {"letters_stride5.svg", "warp_rmse.svg", "maeda_recognition.svg", "maeda_fold0.svg"}) {
+    std::ifstream f(out / "figures" / svg);
+    std::string head;
+    std::getline(f, head);
+    EXPECT_NE(head.find("<?xml"), std::string::npos) << svg;
+  }
+  fs::remove_all(out);
+}
+
+TEST(EvaluateCli, BadInputFailsClearlyAndWritesNothing) {
+  const fs::path out = fs::temp_directory_path() / ("tandem_eval_bad_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  auto r = tandem::test::run_cli("evaluate --shared-data /nonexistent/shared --no-plots -o '" + out.string() + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("letters folder not found: /nonexistent/shared"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+  r = tandem::test::run_cli("evaluate --only letters,bogus --no-plots -o '" + out.string() + "'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.output.find("unknown part 'bogus'"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}

@@ -1,0 +1,136 @@
+// tandem's GP-ADF filter behind the online protocol (FilterPredictor): with one sample per step
+// it is model::filter_sequence bit for bit; with a stride it is the hand-written sequence of
+// filter::predict through the unobserved steps and filter::step on the observed ones.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "model/model_fixture.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/eval/filter_predictor.hpp"
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/model/sequence_filter.hpp"
+
+using namespace tandem;
+
+namespace {
+
+// A shipped synthetic hand-over's human, resampled onto the bundle's step grid.
+Eigen::MatrixXd human_obs(double period) {
+  learn::CsvSchema s;
+  s.position_columns = {"hand_x", "hand_y", "hand_z"};
+  s.time_column = "t_s";
+  const learn::Demonstration d =
+      learn::load_demonstration_csv(test::data_dir() + "/synthetic_handover/handover_mid_03.csv", s);
+  return model::resample(d, period);
+}
+
+bool same(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() && (a.array() == b.array()).all();
+}
+
+}  // namespace
+
+TEST(FilterPredictor, OneSamplePerStepIsFilterSequenceBitForBit) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints();
+  const model::FilteredSequence ref = model::filter_sequence(task, obs, Eigen::MatrixXd::Zero(3, 3));
+
+  eval::Episode e;
+  e.source = "handover_mid_03";
+  e.time = Eigen::VectorXd::LinSpaced(T, 0.0, b.period * (T - 1));
+  e.human = obs;
+  e.robot = ref.mean.leftCols(Q);  // truth irrelevant here
+  eval::FilterPredictor p(task, b.period, Q);
+  EXPECT_NE(p.name().find("phase estimated"), std::string::npos);
+  std::vector<eval::EpisodeTrace> tr;
+  eval::run_online(p, {e}, eval::OnlineProtocol{}, &tr);
+  EXPECT_TRUE(same(tr[0].mean, ref.mean.leftCols(Q)));
+  EXPECT_TRUE(same(tr[0].sd, ref.sd.leftCols(Q)));
+  EXPECT_EQ(p.updates(), T - 1);  // step 0 is the initial belief, as in filter_sequence
+  EXPECT_EQ(p.failed_steps(), 0);
+}
+
+TEST(FilterPredictor, StrideIsPredictThroughTheGapsAndStepOnTheSamples) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[1];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), stride = 5;
+  const Eigen::Vector3d var(1e-4, 4e-4, 9e-4);
+
+  // By hand.
+  filter::GpAdfWorkspace ws(*task.filter);
+  Eigen::VectorXd m = task.initial_mean;
+  Eigen::MatrixXd P = task.initial_cov;
+  Eigen::MatrixXd hand_mean(T, Q), hand_sd(T, Q);
+  Eigen::MatrixXd Sigma = Eigen::MatrixXd::Zero(3, 3);
+  Sigma.diagonal() = var;
+  for (int k = 0; k < T; ++k) {
+    if (k > 0) {
+      if (k % stride == 0) {
+        ASSERT_TRUE(filter::step(*task.filter, ws, m, P, obs.row(k).transpose(), Sigma).ok());
+      } else {
+        ASSERT_TRUE(filter::predict(*task.filter, ws, m, P, m, P).ok());
+      }
+    }
+    hand_mean.row(k) = m.head(Q).transpose();
+    hand_sd.row(k) = P.diagonal().head(Q).cwiseSqrt().transpose();
+  }
+
+  // Through the predictor, in both orders of command and observe, and with the samples' times
+  // jittered by up to 0.4 steps (they map to round(t / period)).
+  for (int order = 0; order < 2; ++order) {
+    eval::FilterPredictor p(task, b.period, Q);
+    p.reset(123.0);  // the duration is ignored
+    Eigen::MatrixXd mean(T, Q), sd(T, Q);
+    Eigen::VectorXd cm(Q), cs(Q);
+    for (int k = 0; k < T; ++k) {
+      const double t = k * b.period, ts = (k + (k % 2 ? 0.4 : -0.4)) * b.period;
+      const bool due = k % stride == 0;
+      if (order == 1) p.command(t, cm, cs);  // predicts to k first; the update must redo step k
+      if (due) EXPECT_EQ(p.observe(ts, obs.row(k).transpose(), var), k > 0) << k;
+      p.command(t, cm, cs);
+      mean.row(k) = cm.transpose();
+      sd.row(k) = cs.transpose();
+    }
+    EXPECT_TRUE(same(mean, hand_mean)) << "order " << order;
+    EXPECT_TRUE(same(sd, hand_sd)) << "order " << order;
+    EXPECT_EQ(p.updates(), (T - 1) / stride);
+    EXPECT_EQ(p.belief_step(), T - 1);
+  }
+}
+
+TEST(FilterPredictor, StaleOrBadSamplesChangeNothing) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int Q = b.joints();
+  eval::FilterPredictor p(task, b.period, Q);
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
+  EXPECT_EQ(p.step_of(2.4 * b.period), 2);
+  EXPECT_EQ(p.step_of(2.6 * b.period), 3);
+  EXPECT_EQ(p.step_of(-1.0), 0);
+  ASSERT_TRUE(p.observe(3 * b.period, obs.row(3).transpose(), zero));
+  const Eigen::VectorXd m = p.belief_mean();
+  const Eigen::MatrixXd P = p.belief_cov();
+  EXPECT_FALSE(p.observe(3 * b.period, obs.row(3).transpose(), zero));  // step already updated
+  EXPECT_FALSE(p.observe(2 * b.period, obs.row(2).transpose(), zero));  // an earlier step
+  EXPECT_EQ(p.skipped(), 2);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(p.observe(4 * b.period, Eigen::Vector3d(nan, 0, 0), zero));
+  EXPECT_FALSE(p.observe(4 * b.period, obs.row(4).transpose(), Eigen::Vector3d(-1, 0, 0)));
+  EXPECT_FALSE(p.observe(nan, obs.row(4).transpose(), zero));
+  EXPECT_THROW(p.observe(4 * b.period, Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()), Error);
+  Eigen::VectorXd small(Q - 1), sd(Q);
+  EXPECT_THROW(p.command(4 * b.period, small, sd), Error);
+  EXPECT_TRUE(same(p.belief_mean(), m));
+  EXPECT_TRUE(same(p.belief_cov(), P));
+  EXPECT_EQ(p.belief_step(), 3);
+  EXPECT_THROW(eval::FilterPredictor(task, 0.0, Q), Error);
+  EXPECT_THROW(eval::FilterPredictor(task, b.period, task.filter->state_dim() + 1), Error);
+  model::TaskModel empty;
+  EXPECT_THROW(eval::FilterPredictor(empty, b.period, Q), Error);
+}
