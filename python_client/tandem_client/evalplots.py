@@ -37,6 +37,10 @@ def _load(path):
     return r
 
 
+def _every(stride):
+    return "every sample" if stride == 1 else "every %dth sample" % stride
+
+
 def _trace_figure(tr, out, title, methods=None):
     """Fig. 3 style: each robot DoF over time, the truth and each method's mean with its 95 %
     band, and the observed human samples' times marked below."""
@@ -96,7 +100,7 @@ def plot_evaluation(json_path, out_dir):
     written = []
     for key, tr in sorted(r["figures"].items()):
         title = {"maeda_fold0": "Maeda hand-over, first leave-one-out fold (joints, rad)"}.get(
-            key, "%s: human seen every %d sample(s)" % (key, tr.get("stride", 1)))
+            key, "%s: human seen at %s" % (key, _every(tr.get("stride", 1))))
         written.append(_trace_figure(tr, os.path.join(out_dir, key + ".svg"), title))
     if any(x["part"] == "warp" for x in r["rows"]):
         written.append(_warp_figure(r["rows"], os.path.join(out_dir, "warp_rmse.svg")))

@@ -91,7 +91,9 @@ TEST(FilterPredictor, StrideIsPredictThroughTheGapsAndStepOnTheSamples) {
       const double t = k * b.period, ts = (k + (k % 2 ? 0.4 : -0.4)) * b.period;
       const bool due = k % stride == 0;
       if (order == 1) p.command(t, cm, cs);  // predicts to k first; the update must redo step k
-      if (due) EXPECT_EQ(p.observe(ts, obs.row(k).transpose(), var), k > 0) << k;
+      if (due) {
+        EXPECT_EQ(p.observe(ts, obs.row(k).transpose(), var), k > 0) << k;
+      }
       p.command(t, cm, cs);
       mean.row(k) = cm.transpose();
       sd.row(k) = cs.transpose();
