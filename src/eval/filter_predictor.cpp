@@ -58,9 +58,9 @@ void FilterPredictor::advance_to(long j) {
 
 bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                               const Eigen::Ref<const Eigen::VectorXd>& sensor_var) {
-  require(human.size() == pi_.size() && sensor_var.size() == pi_.size(),
-          "filter predictor: the sample and its variance must have " + std::to_string(pi_.size()) +
-              " entries");
+  if (human.size() != pi_.size() || sensor_var.size() != pi_.size())  // message built only on failure
+    throw Error("filter predictor: the sample and its variance must have " + std::to_string(pi_.size()) +
+                " entries");
   if (!std::isfinite(t) || !human.allFinite() || !sensor_var.allFinite() || (sensor_var.array() < 0.0).any())
     return false;
   const long j = step_of(t);
@@ -90,8 +90,8 @@ bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
 }
 
 void FilterPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) {
-  require(mean.size() == Q_ && sd.size() == Q_,
-          "filter predictor: command buffers must have " + std::to_string(Q_) + " entries");
+  if (mean.size() != Q_ || sd.size() != Q_)
+    throw Error("filter predictor: command buffers must have " + std::to_string(Q_) + " entries");
   advance_to(step_of(t));
   mean = m_.head(Q_);
   sd = P_.diagonal().head(Q_).cwiseMax(0.0).cwiseSqrt();
