@@ -111,3 +111,14 @@ set_tests_properties(c_api.model_fixture PROPERTIES FIXTURES_SETUP c_api_model)
 add_test(NAME c_api.model_from_c99 COMMAND tandem_c_api_model_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json
   ${PROJECT_SOURCE_DIR}/data/synthetic_handover/handover_low_08.csv)
 set_tests_properties(c_api.model_from_c99 PROPERTIES FIXTURES_REQUIRED c_api_model)
+
+# The same proof for tandem's filter behind the online evaluation protocol (FilterPredictor).
+if(NOT TANDEM_SANITIZE)
+add_executable(tandem_alloc_tests_eval eval/test_no_alloc_filter_predictor.cpp)
+target_include_directories(tandem_alloc_tests_eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests_eval PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests_eval PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests_eval PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(tandem_alloc_tests_eval DISCOVERY_TIMEOUT 60)
+endif()

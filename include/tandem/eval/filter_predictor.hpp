@@ -24,8 +24,8 @@
 ///
 /// A failed filter step keeps the belief (at j − 1) and is counted; a non-finite sample or
 /// variance is rejected without changing anything. Wrong dimensions throw tandem::Error.
-/// observe() and command() are written to allocate nothing after construction (buffers sized
-/// once, pointer swaps); no allocation-counting test proves it yet.
+/// observe() and command() allocate nothing after construction (buffers sized once, pointer
+/// swaps; test/eval/test_no_alloc_filter_predictor.cpp counts it).
 
 #include <Eigen/Core>
 #include <memory>
