@@ -128,6 +128,7 @@ struct Pool {
 struct Out {
   json rows = json::array();
   json recognition = json::array();
+  json observed_fraction = json::array();  // Maeda: human seen over the first part only
   json figures = json::object();
   json timing = json::object();
   std::function<void(const std::string&)> log;
@@ -263,6 +264,25 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
 
 // ------------------------------------------------------------------------------- Maeda --
 
+// Forwards the human samples only up to a cutoff time: the method predicts the rest.
+class ObserveUntil : public OnlinePredictor {
+ public:
+  ObserveUntil(OnlinePredictor& m, double cutoff) : m_(m), cut_(cutoff) {}
+  std::string name() const override { return m_.name(); }
+  void reset(double duration) override { m_.reset(duration); }
+  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
+               const Eigen::Ref<const Eigen::VectorXd>& var) override {
+    return t <= cut_ ? m_.observe(t, human, var) : false;
+  }
+  void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override {
+    m_.command(t, mean, sd);
+  }
+
+ private:
+  OnlinePredictor& m_;
+  double cut_;
+};
+
 void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
   // index.csv: file,task,n_samples
   std::ifstream in(dir + "/index.csv");
@@ -299,6 +319,12 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
   auto t0 = Clock::now();
   // Trajectories: leave one out within its task.
   Pool pool_f, pool_p;
+  std::vector<double> cut_fractions;
+  for (double f : o.fractions)
+    if (f < 1.0) cut_fractions.push_back(f);
+  // per fraction, per method (tandem, iProMP): squared errors and cells, whole motion and rest
+  std::vector<std::array<double, 4>> cut_se(cut_fractions.size(), {0, 0, 0, 0});
+  std::vector<std::array<long, 2>> cut_n(cut_fractions.size(), {0, 0});
   std::vector<int> folds_done(static_cast<size_t>(C), 0);
   for (size_t i = 0; i < files.size(); ++i) {
     const int c = task_of[i];
@@ -321,6 +347,37 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     pool_f.add(run_online(fp, {e}, p, &tf), 7);
     pool_p.add(run_online(pe, {e}, p, &tp), 7);
     if (i == 0) out.figures["maeda_fold0"] = trace_json(e, {{fp.name(), tf[0]}, {pe.name(), tp[0]}}, 1);
+    for (size_t fi = 0; fi < cut_fractions.size(); ++fi) {
+      const double cut = cut_fractions[fi] * e.duration() + 1e-9 * period;
+      ObserveUntil cf(fp, cut), cp(pe, cut);
+      std::vector<EpisodeTrace> uf, up;
+      run_online(cf, {e}, p, &uf);
+      run_online(cp, {e}, p, &up);
+      for (int k = 0; k < e.samples(); ++k) {
+        const double ef = (uf[0].mean.row(k) - e.robot.row(k)).squaredNorm();
+        const double ep = (up[0].mean.row(k) - e.robot.row(k)).squaredNorm();
+        cut_se[fi][0] += ef;
+        cut_se[fi][2] += ep;
+        cut_n[fi][0] += 7;
+        if (e.time(k) > cut) {
+          cut_se[fi][1] += ef;
+          cut_se[fi][3] += ep;
+          cut_n[fi][1] += 7;
+        }
+      }
+    }
+  }
+  for (size_t fi = 0; fi < cut_fractions.size(); ++fi) {
+    auto rm = [](double se, long n) { return n ? std::sqrt(se / static_cast<double>(n)) : 0.0; };
+    const json j{{"fraction", cut_fractions[fi]},
+                 {"tandem", {{"rmse_whole", rm(cut_se[fi][0], cut_n[fi][0])}, {"rmse_rest", rm(cut_se[fi][1], cut_n[fi][1])}}},
+                 {"iProMP", {{"rmse_whole", rm(cut_se[fi][2], cut_n[fi][0])}, {"rmse_rest", rm(cut_se[fi][3], cut_n[fi][1])}}}};
+    out.observed_fraction.push_back(j);
+    char b[200];
+    std::snprintf(b, sizeof b, "maeda, human seen over the first %3.0f %% only: joint RMSE whole / rest: tandem %.4f / %.4f, iProMP %.4f / %.4f",
+                  100 * cut_fractions[fi], j["tandem"]["rmse_whole"].get<double>(), j["tandem"]["rmse_rest"].get<double>(),
+                  j["iProMP"]["rmse_whole"].get<double>(), j["iProMP"]["rmse_rest"].get<double>());
+    out.say(b);
   }
   const int folds = static_cast<int>(pool_f.m.episodes);
   out.row("maeda", "LOO, every 0.1 s step", "tandem GP-ADF (phase estimated)",
@@ -528,7 +585,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
                 {"seed", o.seed}, {"band", "95 % (1.96 sd)"},
                 {"noise_definition", "sigma_H: the iProMP fit's pooled ridge residual per human DoF"}};
   return json{{"tool", "tandem evaluate"}, {"settings", settings}, {"rows", out.rows},
-              {"recognition", out.recognition}, {"figures", out.figures}, {"timing", out.timing}};
+              {"recognition", out.recognition}, {"maeda_observed_fraction", out.observed_fraction}, {"figures", out.figures}, {"timing", out.timing}};
 }
 
 std::string evaluation_markdown(const json& r) {
@@ -568,6 +625,17 @@ std::string evaluation_markdown(const json& r) {
          << " | " << t.at("decided_right").get<int>() << " / " << t.at("unknown").get<int>() << " / "
          << t.at("decided_wrong").get<int>() << " | " << x.at("iProMP").at("argmax").get<int>() << " / " << n << " |\n";
     }
+    md << "\n";
+  }
+  if (r.contains("maeda_observed_fraction") && !r.at("maeda_observed_fraction").empty()) {
+    md << "### Maeda hand-overs, leave-one-out, human seen over the first part of the motion only\n\n"
+       << "Joint RMSE [rad] over the whole motion and over the unobserved rest (the method predicts it).\n\n"
+       << "| fraction observed | tandem, whole | tandem, rest | iProMP, whole | iProMP, rest |\n"
+       << "|---|---|---|---|---|\n";
+    for (const auto& x : r.at("maeda_observed_fraction"))
+      md << "| " << fmt(100 * x.at("fraction").get<double>(), "%.0f") << " % | " << fmt(x.at("tandem").at("rmse_whole"))
+         << " | " << fmt(x.at("tandem").at("rmse_rest")) << " | " << fmt(x.at("iProMP").at("rmse_whole")) << " | "
+         << fmt(x.at("iProMP").at("rmse_rest")) << " |\n";
     md << "\n";
   }
   table("uci", "UCI letters 'a' (data/uci_chartraj/mrfdepth_a_first50.csv): human x → robot y");
