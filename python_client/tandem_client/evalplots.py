@@ -93,6 +93,18 @@ def _recognition_figure(rec, out):
     return out
 
 
+def _observed_fraction_figure(rows, out):
+    f = [100 * x["fraction"] for x in rows]
+    fig = Figure(width=640, height=420, title="Maeda: human seen over the first part only (leave-one-out)")
+    ax = fig.grid(1, 1, xlabels=["motion observed [%]"], ylabels=["joint RMSE [rad]"])[0]
+    for name, color in (("tandem", TANDEM), ("iProMP", PROMP)):
+        ax.line(f, [x[name]["rmse_whole"] for x in rows], color=color, width=2.0, label=name + ", whole motion")
+        ax.line(f, [x[name]["rmse_rest"] for x in rows], color=color, width=1.2, dash="5,3",
+                label=name + ", unobserved rest")
+    fig.save(out)
+    return out
+
+
 def plot_evaluation(json_path, out_dir):
     """Draw every figure the result holds into ``out_dir``; returns the files written."""
     r = _load(json_path)
@@ -106,4 +118,7 @@ def plot_evaluation(json_path, out_dir):
         written.append(_warp_figure(r["rows"], os.path.join(out_dir, "warp_rmse.svg")))
     if r["recognition"]:
         written.append(_recognition_figure(r["recognition"], os.path.join(out_dir, "maeda_recognition.svg")))
+    if r.get("maeda_observed_fraction"):
+        written.append(_observed_fraction_figure(r["maeda_observed_fraction"],
+                                                 os.path.join(out_dir, "maeda_observed_fraction.svg")))
     return written

@@ -29,7 +29,9 @@ def _result():
     rec = [{"fraction": f, "demonstrations": 45,
             "tandem": {"argmax": 40, "decided_right": 38, "unknown": 7, "decided_wrong": 0},
             "iProMP": {"argmax": 35, "decided_right": 35, "unknown": 0, "decided_wrong": 10}} for f in (0.3, 1.0)]
-    return {"rows": rows, "figures": {"letters_stride5": trace}, "recognition": rec}
+    cut = [{"fraction": f, "tandem": {"rmse_whole": 0.1, "rmse_rest": 0.12},
+            "iProMP": {"rmse_whole": 0.14, "rmse_rest": 0.16}} for f in (0.3, 0.5)]
+    return {"rows": rows, "figures": {"letters_stride5": trace}, "recognition": rec, "maeda_observed_fraction": cut}
 
 
 class EvaluationFigures(unittest.TestCase):
@@ -40,7 +42,8 @@ class EvaluationFigures(unittest.TestCase):
                 json.dump(_result(), f)
             written = plot_evaluation(path, os.path.join(d, "fig"))
             self.assertEqual(sorted(os.path.basename(p) for p in written),
-                             ["letters_stride5.svg", "maeda_recognition.svg", "warp_rmse.svg"])
+                             ["letters_stride5.svg", "maeda_observed_fraction.svg", "maeda_recognition.svg",
+                              "warp_rmse.svg"])
             root = ET.parse(os.path.join(d, "fig", "letters_stride5.svg")).getroot()
             series = [p for p in root.iter(NS + "path") if p.get("class") == "series"]
             bands = [p for p in root.iter(NS + "path") if p.get("class") == "band"]
@@ -50,6 +53,8 @@ class EvaluationFigures(unittest.TestCase):
             self.assertEqual(len([p for p in root.iter(NS + "path") if p.get("class") == "series"]), 2)
             root = ET.parse(os.path.join(d, "fig", "maeda_recognition.svg")).getroot()
             self.assertEqual(len([p for p in root.iter(NS + "path") if p.get("class") == "series"]), 3)
+            root = ET.parse(os.path.join(d, "fig", "maeda_observed_fraction.svg")).getroot()
+            self.assertEqual(len([p for p in root.iter(NS + "path") if p.get("class") == "series"]), 4)
 
     def test_a_file_that_is_not_a_result_is_refused(self):
         with tempfile.TemporaryDirectory() as d:

@@ -41,12 +41,15 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
     EXPECT_TRUE(methods.count("iProMP")) << part;
   }
   ASSERT_EQ(j.at("recognition").size(), 2u);  // --quick: 30 % and 100 %
+  ASSERT_EQ(j.at("maeda_observed_fraction").size(), 1u);  // 30 % (100 % is the LOO row)
+  EXPECT_GT(j.at("maeda_observed_fraction")[0].at("tandem").at("rmse_rest").get<double>(), 0.0);
   EXPECT_EQ(j.at("recognition")[0].at("demonstrations").get<int>(), 3);  // one fold per task
   std::ifstream md(out / "evaluation.md");
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("| every 5th | tandem GP-ADF"), std::string::npos) << text;
   EXPECT_NE(text.find("iProMP (likelihood)"), std::string::npos);
-  for (const char* svg : {"letters_stride5.svg", "warp_rmse.svg", "maeda_recognition.svg", "maeda_fold0.svg"}) {
+  for (const char* svg : {"letters_stride5.svg", "warp_rmse.svg", "maeda_recognition.svg", "maeda_fold0.svg",
+                          "maeda_observed_fraction.svg"}) {
     std::ifstream f(out / "figures" / svg);
     std::string head;
     std::getline(f, head);
