@@ -29,4 +29,7 @@ UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abo
   colcon test --paths . --build-base build-asan --install-base install-asan \
   --return-code-on-test-failure --event-handlers console_direct+ \
   --ctest-args " -j2" " -E" "$asan_skip"
+echo "== tandem: ASan + UBSan tests done after ${SECONDS} s"
+echo "== tandem: libFuzzer build (clang) and short fuzz runs, 10^4 executions per target"
+bash scripts/fuzz.sh 10000
 echo "== tandem: all tests passed in ${SECONDS} s"

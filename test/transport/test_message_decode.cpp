@@ -108,6 +108,23 @@ TEST(MessageDecode, ForgedCountsInVariableLengthTypesDoNotEscapeAsExceptions) {
   many[27] = 50;
   EXPECT_EQ(tt::decode_into(many.data(), many.size(), out), tt::DecodeStatus::undecodable);
 
+  // A count of 2·10⁸ in a payload of a few bytes: refused before lcm-gen allocates (without
+  // the bound, decode reserved ~6 GB of strings first; test/fuzz/lcm_decode found it).
+  auto huge = buf;
+  huge[24] = 0x0d;
+  huge[25] = huge[26] = huge[27] = 0;
+  EXPECT_EQ(tt::decode_into(huge.data(), huge.size(), out), tt::DecodeStatus::undecodable);
+  // The bound is tight: the smallest payload with n tasks (empty names) still decodes.
+  tandem::task_belief_t small;
+  small.num_tasks = 3;
+  small.task_names = {"", "", ""};
+  small.probability = small.normalised = {0.0, 0.0, 0.0};
+  small.decision = -1;
+  const auto sm = encode(small);
+  EXPECT_EQ(sm.size(), 28u + 21u * 3u + 17u);
+  EXPECT_EQ(tt::decode_into(sm.data(), sm.size(), out), tt::DecodeStatus::ok);
+  EXPECT_EQ(tt::decode_into(sm.data(), sm.size() - 1, out), tt::DecodeStatus::undecodable);
+
   tandem::daemon_status_t s{};
   s.state_name = "tracking";
   s.message = "";

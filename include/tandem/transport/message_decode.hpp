@@ -13,11 +13,15 @@
 /// with strings or variable-length arrays (task_belief_t, daemon_status_t) allocate, and
 /// lcm-gen does not bound their element counts: a forged count is caught (negative counts and
 /// impossible sizes end as std::length_error or std::bad_alloc, turned into `undecodable`),
-/// but only after the allocation attempt. Decode those off the real-time thread.
+/// but only after the allocation attempt. Decode those off the real-time thread. For
+/// task_belief_t, decode_into() first checks that the payload can hold num_tasks entries at
+/// their smallest size (CountBound below): before that check a forged count of ~2·10⁸ made
+/// lcm-gen allocate gigabytes before failing (found by test/fuzz, docs/reliability.md).
 
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <tandem/task_belief_t.hpp>
 
 namespace tandem::transport {
 
@@ -45,6 +49,26 @@ inline std::int64_t payload_fingerprint(const void* data) noexcept {
   return static_cast<std::int64_t>(h);
 }
 
+/// Whether the element counts declared in a payload fit in its size (checked before lcm-gen
+/// allocates). Types with fixed-size fields only: always true.
+template <class Msg>
+struct CountBound {
+  static bool fits(const std::uint8_t*, std::size_t) noexcept { return true; }
+};
+/// task_belief_t: hash 8, utime 8, seq 8 bytes, num_tasks (int32, bytes 24..27), then per task
+/// a string (int32 length + at least the NUL) and two doubles, ≥ 21 bytes; then decision 4,
+/// decision_name ≥ 5 and observed_fraction 8 bytes.
+template <>
+struct CountBound<tandem::task_belief_t> {
+  static bool fits(const std::uint8_t* b, std::size_t size) noexcept {
+    if (size < 28) return false;
+    const auto n = static_cast<std::int32_t>((std::uint32_t{b[24]} << 24) | (std::uint32_t{b[25]} << 16) |
+                                             (std::uint32_t{b[26]} << 8) | std::uint32_t{b[27]});
+    if (n < 0) return false;
+    return 28u + 21u * static_cast<std::uint64_t>(n) + 17u <= size;
+  }
+};
+
 /// Decodes `size` bytes at `data` into `out` (an lcm-gen C++ type). On anything but ok, the
 /// content of `out` is unspecified (decode into scratch and copy if the old value matters).
 template <class Msg>
@@ -52,6 +76,7 @@ DecodeStatus decode_into(const void* data, std::size_t size, Msg& out) noexcept 
   if (data == nullptr || size < 8 || size > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     return DecodeStatus::undecodable;
   if (payload_fingerprint(data) != Msg::getHash()) return DecodeStatus::wrong_fingerprint;
+  if (!CountBound<Msg>::fits(static_cast<const std::uint8_t*>(data), size)) return DecodeStatus::undecodable;
   try {
     const int n = out.decode(data, 0, static_cast<int>(size));
     if (n < 0 || static_cast<std::size_t>(n) != size) return DecodeStatus::undecodable;
