@@ -133,6 +133,12 @@ Demonstration load_demonstration_csv(const std::string& path, const CsvSchema& s
   d.source = path;
   d.dofs = schema.position_columns;
   d.time = Eigen::Map<Eigen::VectorXd>(times.data(), T).array() - times.front();
+  // Finite, increasing times can still overflow (−1e308 … 1e308) or collapse (1 and 1 + 2⁻⁵²
+  // after −1e17) once shifted to start at 0 (found by test/fuzz/demonstration_csv).
+  for (Eigen::Index k = 1; k < T; ++k)
+    if (!(std::isfinite(d.time(k)) && d.time(k) > d.time(k - 1)))
+      fail(path, 0, "times are not finite and strictly increasing once shifted to start at 0 (sample " +
+                        std::to_string(k + 1) + ": span too wide or steps too small for double precision)");
   d.position = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
       pos.data(), T, static_cast<Eigen::Index>(nd));
   if (!vel_idx.empty()) {
@@ -142,6 +148,11 @@ Demonstration load_demonstration_csv(const std::string& path, const CsvSchema& s
   } else {
     d.velocity = estimate_velocity(d.time, d.position);
   }
+  // Finite inputs can give infinite velocities: a velocity column times velocity_scale, or a
+  // difference quotient of huge positions (test/fuzz/demonstration_csv).
+  if (!d.velocity.allFinite())
+    fail(path, 0, d.velocity_from_data ? "a velocity times velocity_scale overflows"
+                                       : "the estimated velocity is not finite (positions too large for their time steps)");
   return d;
 }
 

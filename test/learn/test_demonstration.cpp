@@ -85,6 +85,24 @@ TEST(Demonstration, RejectsEachBadFileWithItsReason) {
   EXPECT_THROW(load_demonstration_csv("/nonexistent/file.csv", xy_schema()), tandem::Error);
 }
 
+// Finite values whose times or velocities overflow or collapse in double precision (found by
+// test/fuzz/demonstration_csv): each file is refused with its reason instead of loading Inf.
+TEST(Demonstration, RejectsFiniteValuesThatOverflowOnceLoaded) {
+  EXPECT_NE(load_error("t,x,y\n-1e308,0,0\n1e308,1,0\n1.5e308,2,0\n1.7e308,3,0\n").find("sample 2: span too wide"),
+            std::string::npos);
+  EXPECT_NE(load_error("t,x,y\n-1e17,0,0\n1,1,0\n1.0000000000000002,2,0\n3,3,0\n").find("sample 3"),
+            std::string::npos);
+  EXPECT_NE(load_error("t,x,y\n0,0,0\n1,1e308,0\n2,-1e308,0\n3,1e308,0\n").find("estimated velocity is not finite"),
+            std::string::npos);
+  CsvSchema vs = xy_schema();
+  vs.velocity_columns = {"vx", "vy"};
+  vs.velocity_scale = 1000.0;
+  EXPECT_NE(load_error("t,x,y,vx,vy\n0,0,0,1e306,0\n1,1,0,0,0\n2,2,0,0,0\n3,3,0,0,0\n", vs).find("overflows"),
+            std::string::npos);
+  // The same shapes at ordinary magnitudes load.
+  EXPECT_EQ(load_error("t,x,y,vx,vy\n0,0,0,1e3,0\n1,1,0,0,0\n2,2,0,0,0\n3,3,0,0,0\n", vs), "");
+}
+
 TEST(Demonstration, SeveralFilesAreAllOrNothing) {
   TempFile good("a.csv", "t,x,y\n0,0,0\n1,1,1\n2,2,2\n3,3,3\n");
   TempFile bad("b.csv", "t,x,y\n0,0,0\n1,1,1\n");
