@@ -304,11 +304,13 @@ class FaultInjectionTest(LcmTestCase):
             def not_lcm():
                 for g in (b"", b"LC", b"\x00" * 7, struct.pack(">II", 0xDEADBEEF, 1) + chan + b"\0" + raw_pose):
                     atk.datagram(g)
-                # An LC02 datagram whose channel lacks its NUL terminator: liblcm delivers it as
-                # an empty message on that channel, which tandemd counts as undecodable.
+
+            def lc02_no_terminator():
+                # An LC02 datagram whose channel lacks its NUL terminator. liblcm looks for the
+                # NUL past the datagram's end, in its reused receive buffer: whether it then
+                # delivers an empty message on the channel depends on what an earlier datagram
+                # left there. tandemd must count such a delivery as undecodable (checked below).
                 atk.datagram(struct.pack(">II", MAGIC_SHORT, 2) + chan)
-                atk.sent += 1
-                atk.expect["undecodable"] += 1
 
             def fragments_never_completed():
                 for s in range(100):  # the first fragment of 3, the others never sent
@@ -321,10 +323,19 @@ class FaultInjectionTest(LcmTestCase):
                     atk.datagram(struct.pack(">IIIIHH", *hdr) + chan + b"\0" + bytes(50))
 
             def lcm_level():
-                not_lcm()
+                not_lcm()  # (lc02_no_terminator is left out: its count is not predictable)
                 fragments_never_completed()
                 fragments_malformed()
             attack("not_lcm_datagrams", not_lcm)
+            attack("lc02_no_terminator", lc02_no_terminator)
+            _, want, got_a = per_attack[-1]
+            delivered = got_a["received"] - want["received"]
+            self.assertIn(delivered, (0, 1))
+            self.assertEqual(got_a["undecodable"], delivered)
+            atk.sent += delivered
+            atk.expect["undecodable"] += delivered
+            per_attack[-1] = ("lc02_no_terminator", dict(want, received=want["received"] + delivered,
+                                                         undecodable=delivered), got_a)
             attack("fragments_never_completed", fragments_never_completed)
             attack("fragments_malformed", fragments_malformed)
 
