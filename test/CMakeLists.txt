@@ -40,6 +40,7 @@ add_executable(tandem_tests
   recognise/test_bundle_recognizer.cpp
   transport/test_task_switch.cpp
   transport/test_daemon_auto_e2e.cpp
+  model/test_json_overflow.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)

@@ -637,7 +637,7 @@ Bundle load_bundle(const std::string& path) {
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number that overflows (1E999)
     throw Error(path + ": model file: not valid JSON (truncated or damaged?): " + e.what());
   }
   try {

@@ -67,7 +67,7 @@ Manifest load_manifest(const std::string& path) {
   json j;
   try {
     j = json::parse(in);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number that overflows
     bad(path, std::string("not valid JSON (") + e.what() + ")");
   }
   if (!j.is_object()) bad(path, "a manifest must be a JSON object");
