@@ -3,7 +3,8 @@
 # colcon (Release, warnings as errors), runs every C++ and Python test, then builds the C++
 # tests again with AddressSanitizer + UndefinedBehaviorSanitizer (-O1, generic x86-64 code, no
 # -march=native: GCC 12 warns falsely inside its AVX-512 headers under ASan) and runs them all but
-# the recorded-data evaluations, two at a time. Exit 0 only when every test passed.
+# the recorded-data evaluations, two at a time; last, builds the libFuzzer targets with clang-14
+# and runs each 10^4 times (scripts/fuzz.sh, about 3 minutes). Exit 0 only when every test passed.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
