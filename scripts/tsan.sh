@@ -13,7 +13,7 @@ bdir="$root/build-tsan"
 flags="-O1 -g1 -DNDEBUG -fsanitize=thread"
 cmake -S "$root" -B "$bdir" -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
   -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=thread -DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=thread \
-  -DTANDEM_NATIVE=OFF -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+  -DTANDEM_NATIVE=OFF -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$bdir" -j2 --target tandem_tests >/dev/null \
   || { cmake --build "$bdir" -j1 --target tandem_tests 2>&1 | tail -n 40 >&2; exit 1; }
 filter="DaemonEndToEnd.*:DaemonConfigAuto.*:LoopDriver.*:ControlLoop.*:SpscRing.*:LatestBox.*:TaskSwitch.*"

@@ -132,4 +132,15 @@ TEST(MessageDecode, ForgedCountsInVariableLengthTypesDoNotEscapeAsExceptions) {
   tandem::daemon_status_t sout;
   EXPECT_EQ(tt::decode_into(sb.data(), sb.size(), sout), tt::DecodeStatus::ok);
   EXPECT_EQ(sout.state_name, "tracking");
+  // A string length of INT32_MIN (lcm-gen would compute length − 1 with signed overflow and
+  // read 2 GB past the buffer; test/fuzz/lcm_decode found it), of 0 and past the end: refused.
+  for (const std::uint32_t len : {0x80000000u, 0u, 0xffffffffu, 1000u}) {
+    auto bad = sb;  // state_name's length sits at bytes 25..28 (after hash, utime, seq, state)
+    for (int i = 0; i < 4; ++i) bad[static_cast<std::size_t>(25 + i)] = static_cast<std::uint8_t>(len >> (24 - 8 * i));
+    EXPECT_EQ(tt::decode_into(bad.data(), bad.size(), sout), tt::DecodeStatus::undecodable) << len;
+  }
+  auto bad_name = buf;  // task_belief_t: the first task name's length (bytes 28..31)
+  bad_name[28] = 0x80;
+  bad_name[29] = bad_name[30] = bad_name[31] = 0;
+  EXPECT_EQ(tt::decode_into(bad_name.data(), bad_name.size(), out), tt::DecodeStatus::undecodable);
 }
