@@ -18,6 +18,10 @@ cmake --build "$bdir" -j2 --target tandem_tests >/dev/null \
   || { cmake --build "$bdir" -j1 --target tandem_tests 2>&1 | tail -n 40 >&2; exit 1; }
 filter="DaemonEndToEnd.*:DaemonConfigAuto.*:LoopDriver.*:ControlLoop.*:SpscRing.*:LatestBox.*:TaskSwitch.*"
 filter+=":*Thread*:*thread*"
+# Left out: the --task auto end-to-end test asserts how far the arm moves within a fixed time,
+# which TSan's 5-15x slowdown of tandemd breaks (the recogniser decides late); it is timing,
+# not a race (its threads are the same as the other DaemonEndToEnd tests').
+filter+="-DaemonEndToEnd.TaskAutoRecognisesTheTaskThenTracksIt"
 # setarch -R: TSan of GCC 12 cannot map its shadow with the kernel's high-entropy ASLR.
 runner=()
 command -v setarch >/dev/null && runner=(setarch "$(uname -m)" -R)
