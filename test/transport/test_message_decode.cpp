@@ -108,6 +108,23 @@ TEST(MessageDecode, ForgedCountsInVariableLengthTypesDoNotEscapeAsExceptions) {
   many[27] = 50;
   EXPECT_EQ(tt::decode_into(many.data(), many.size(), out), tt::DecodeStatus::undecodable);
 
+  // A count of 2·10⁸ in a payload of a few bytes: refused before lcm-gen allocates (without
+  // the bound, decode reserved ~6 GB of strings first; test/fuzz/lcm_decode found it).
+  auto huge = buf;
+  huge[24] = 0x0d;
+  huge[25] = huge[26] = huge[27] = 0;
+  EXPECT_EQ(tt::decode_into(huge.data(), huge.size(), out), tt::DecodeStatus::undecodable);
+  // The bound is tight: the smallest payload with n tasks (empty names) still decodes.
+  tandem::task_belief_t small;
+  small.num_tasks = 3;
+  small.task_names = {"", "", ""};
+  small.probability = small.normalised = {0.0, 0.0, 0.0};
+  small.decision = -1;
+  const auto sm = encode(small);
+  EXPECT_EQ(sm.size(), 28u + 21u * 3u + 17u);
+  EXPECT_EQ(tt::decode_into(sm.data(), sm.size(), out), tt::DecodeStatus::ok);
+  EXPECT_EQ(tt::decode_into(sm.data(), sm.size() - 1, out), tt::DecodeStatus::undecodable);
+
   tandem::daemon_status_t s{};
   s.state_name = "tracking";
   s.message = "";
@@ -115,4 +132,15 @@ TEST(MessageDecode, ForgedCountsInVariableLengthTypesDoNotEscapeAsExceptions) {
   tandem::daemon_status_t sout;
   EXPECT_EQ(tt::decode_into(sb.data(), sb.size(), sout), tt::DecodeStatus::ok);
   EXPECT_EQ(sout.state_name, "tracking");
+  // A string length of INT32_MIN (lcm-gen would compute length − 1 with signed overflow and
+  // read 2 GB past the buffer; test/fuzz/lcm_decode found it), of 0 and past the end: refused.
+  for (const std::uint32_t len : {0x80000000u, 0u, 0xffffffffu, 1000u}) {
+    auto bad = sb;  // state_name's length sits at bytes 25..28 (after hash, utime, seq, state)
+    for (int i = 0; i < 4; ++i) bad[static_cast<std::size_t>(25 + i)] = static_cast<std::uint8_t>(len >> (24 - 8 * i));
+    EXPECT_EQ(tt::decode_into(bad.data(), bad.size(), sout), tt::DecodeStatus::undecodable) << len;
+  }
+  auto bad_name = buf;  // task_belief_t: the first task name's length (bytes 28..31)
+  bad_name[28] = 0x80;
+  bad_name[29] = bad_name[30] = bad_name[31] = 0;
+  EXPECT_EQ(tt::decode_into(bad_name.data(), bad_name.size(), out), tt::DecodeStatus::undecodable);
 }
