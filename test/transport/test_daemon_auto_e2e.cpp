@@ -28,6 +28,7 @@
 #include "tandem/transport/message_decode.hpp"
 #include "tandem/transport/pose_replay.hpp"
 #include "tandem/validate/validator.hpp"
+#include "transport/daemon_fixture.hpp"
 
 extern char** environ;
 
@@ -36,33 +37,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-struct AutoCollector {
-  std::mutex mu;
-  std::vector<tandem::joint_target_t> targets;
-  std::vector<tandem::task_belief_t> beliefs;
-  std::vector<tandem::daemon_status_t> status;
-  static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
-    auto* c = static_cast<AutoCollector*>(self);
-    tandem::joint_target_t t;
-    if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
-    std::lock_guard<std::mutex> l(c->mu);
-    c->targets.push_back(t);
-  }
-  static void on_belief(const lcm_recv_buf_t* rb, const char*, void* self) {
-    auto* c = static_cast<AutoCollector*>(self);
-    tandem::task_belief_t b;
-    if (b.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
-    std::lock_guard<std::mutex> l(c->mu);
-    c->beliefs.push_back(b);
-  }
-  static void on_status(const lcm_recv_buf_t* rb, const char*, void* self) {
-    auto* c = static_cast<AutoCollector*>(self);
-    tandem::daemon_status_t s;
-    if (s.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
-    std::lock_guard<std::mutex> l(c->mu);
-    c->status.push_back(s);
-  }
-};
 
 }  // namespace
 
@@ -82,49 +56,16 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   const model::Manifest man = model::load_manifest(test::synthetic_manifest());
   const Eigen::MatrixXd human = model::load_task(man, 1).human[7].position;  // handover_low_08
 
-  AutoCollector col;
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &AutoCollector::on_target, &col);
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_belief.c_str(), &AutoCollector::on_belief, &col);
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &AutoCollector::on_status, &col);
-  std::atomic<bool> done{false};
-  std::thread rx([&] {
-    while (!done.load()) lcm.handleTimeout(20);
-  });
-  pid_t pid = 0;
-  struct Cleanup {
-    std::atomic<bool>& done;
-    std::thread& rx;
-    pid_t& pid;
-    ~Cleanup() {
-      if (pid > 0 && ::kill(pid, 0) == 0) {
-        ::kill(pid, SIGKILL);
-        ::waitpid(pid, nullptr, 0);
-      }
-      done.store(true);
-      if (rx.joinable()) rx.join();
-    }
-  } cleanup{done, rx, pid};
+  test::DaemonCollector col;
+  test::DaemonRun run(lcm, col, ch_target, ch_status, ch_belief);
 
   std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--task", "auto", "--urdf",
                                    TANDEM_URDF, "--lcm-url", url, "--channel-pose", ch_pose, "--channel-target",
                                    ch_target, "--channel-status", ch_status, "--channel-belief", ch_belief,
                                    "--status-rate-hz", "20", "--max-pose-age-s", "0.5", "--max-future-s", "0.5",
                                    "--realtime", "false", "--run-for-s", "20"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
-  for (int i = 0; i < 200; ++i) {
-    {
-      std::lock_guard<std::mutex> l(col.mu);
-      if (!col.targets.empty()) break;
-    }
-    std::this_thread::sleep_for(25ms);
-  }
-  {
-    std::lock_guard<std::mutex> l(col.mu);
-    ASSERT_FALSE(col.targets.empty()) << "tandemd published nothing";
-  }
+  ASSERT_TRUE(run.spawn(args));
+  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
 
   // The person: 76 poses, sent every 25 ms (twice the recorded speed; the window is a path).
   transport::ReplayOptions ro;
@@ -134,14 +75,8 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   ro.sigma = 1e-3;
   EXPECT_EQ(transport::replay_poses(human, ro).sent, human.rows());
   std::this_thread::sleep_for(200ms);
-  ::kill(pid, SIGTERM);
-  int wstatus = 0;
-  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
-  pid = 0;
+  const int wstatus = run.stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
-  std::this_thread::sleep_for(100ms);
-  done.store(true);
-  rx.join();
 
   std::lock_guard<std::mutex> l(col.mu);
   // Beliefs: unknown first, handover_low at the end; the one-vs-rest probabilities as published.

@@ -27,6 +27,7 @@
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/transport/message_decode.hpp"
 #include "tandem/transport/pose_replay.hpp"
+#include "transport/daemon_fixture.hpp"
 #include "transport/loop_fixture.hpp"
 
 extern char** environ;
@@ -36,48 +37,9 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const char* kUrl = "udpm://239.255.76.67:7667?ttl=0";
-
-// Subscribed through LCM's C API with plain C callbacks (the C++ wrapper's member-function
-// subscriptions trip UBSan's vptr check inside lcm-cpp-impl.hpp under the sanitizer build).
-struct Collector {
-  std::mutex mu;
-  std::vector<tandem::joint_target_t> targets;
-  std::vector<tandem::daemon_status_t> status;
-  static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
-    auto* c = static_cast<Collector*>(self);
-    tandem::joint_target_t t;
-    if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
-    std::lock_guard<std::mutex> l(c->mu);
-    c->targets.push_back(t);
-  }
-  static void on_status(const lcm_recv_buf_t* rb, const char*, void* self) {
-    auto* c = static_cast<Collector*>(self);
-    tandem::daemon_status_t s;
-    if (s.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
-    std::lock_guard<std::mutex> l(c->mu);
-    c->status.push_back(s);
-  }
-};
-
-std::int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-void publish_pose(lcm::LCM& lcm, const std::string& ch, std::int64_t seq, std::int64_t utime, const double* p,
-                  double var) {
-  tandem::human_pose_t m;
-  m.utime = utime;
-  m.seq = seq;
-  m.source_id = 0;
-  for (int i = 0; i < 3; ++i) m.position[i] = p[i];
-  m.orientation[0] = 1;
-  m.orientation[1] = m.orientation[2] = m.orientation[3] = 0;
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) m.position_cov[r][c] = r == c ? var : 0.0;
-  lcm.publish(ch, &m);
-}
+const char* kUrl = test::kDaemonTestUrl;
+using test::now_us;
+using test::publish_pose;
 
 }  // namespace
 
@@ -92,28 +54,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   test::TempFile model_file("model.json", "");
   model::save_bundle(b, model_file.path());
 
-  Collector col;
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &Collector::on_target, &col);
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &Collector::on_status, &col);
-  std::atomic<bool> done{false};
-  std::thread rx([&] {
-    while (!done.load()) lcm.handleTimeout(20);
-  });
-  pid_t pid = 0;
-  // Whatever happens below, the receiver thread is joined and the daemon stopped.
-  struct Cleanup {
-    std::atomic<bool>& done;
-    std::thread& rx;
-    pid_t& pid;
-    ~Cleanup() {
-      if (pid > 0 && ::kill(pid, 0) == 0) {
-        ::kill(pid, SIGKILL);
-        ::waitpid(pid, nullptr, 0);
-      }
-      done.store(true);
-      if (rx.joinable()) rx.join();
-    }
-  } cleanup{done, rx, pid};
+  test::DaemonCollector col;
+  test::DaemonRun run(lcm, col, ch_target, ch_status);
 
   std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
                                    "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
@@ -121,23 +63,9 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
                                    "--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
                                    "--predict-after-s", "0.1", "--lost-after-s", "0.4", "--max-pose-age-s", "0.5",
                                    "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
-
-  // Wait for the daemon's first targets (waiting mode, rest configuration).
-  for (int i = 0; i < 200; ++i) {
-    {
-      std::lock_guard<std::mutex> l(col.mu);
-      if (!col.targets.empty()) break;
-    }
-    std::this_thread::sleep_for(25ms);
-  }
-  {
-    std::lock_guard<std::mutex> l(col.mu);
-    ASSERT_FALSE(col.targets.empty()) << "tandemd published nothing";
-  }
+  ASSERT_TRUE(run.spawn(args));
+  // The daemon's first targets (waiting mode, rest configuration).
+  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
 
   // 1. A replayed human: 80 poses at 100 Hz, σ = 1 mm.
   const int T = 80;
@@ -164,14 +92,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   publish_pose(lcm, ch_pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
   // 3. The person vanishes: predict-only after 0.1 s, hold after 0.4 s.
   std::this_thread::sleep_for(800ms);
-  ::kill(pid, SIGTERM);
-  int wstatus = 0;
-  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
-  pid = 0;
+  const int wstatus = run.stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
-  std::this_thread::sleep_for(100ms);
-  done.store(true);
-  rx.join();
 
   std::lock_guard<std::mutex> l(col.mu);
   // The offline reference for exactly the poses sent.
@@ -252,59 +174,17 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   test::TempFile model_file("model.json", "");
   model::save_bundle(b, model_file.path());
 
-  Collector col;
-  std::vector<std::chrono::steady_clock::time_point> arrivals;  // of targets, under col.mu
-  struct Timed {
-    Collector* col;
-    std::vector<std::chrono::steady_clock::time_point>* at;
-    static void on_target(const lcm_recv_buf_t* rb, const char* ch, void* self) {
-      auto* t = static_cast<Timed*>(self);
-      Collector::on_target(rb, ch, t->col);
-      std::lock_guard<std::mutex> l(t->col->mu);
-      t->at->push_back(std::chrono::steady_clock::now());
-    }
-  } timed{&col, &arrivals};
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &Timed::on_target, &timed);
-  lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &Collector::on_status, &col);
-  std::atomic<bool> done{false};
-  std::thread rx([&] {
-    while (!done.load()) lcm.handleTimeout(20);
-  });
-  pid_t pid = 0;
-  struct Cleanup {
-    std::atomic<bool>& done;
-    std::thread& rx;
-    pid_t& pid;
-    ~Cleanup() {
-      if (pid > 0 && ::kill(pid, 0) == 0) {
-        ::kill(pid, SIGKILL);
-        ::waitpid(pid, nullptr, 0);
-      }
-      done.store(true);
-      if (rx.joinable()) rx.join();
-    }
-  } cleanup{done, rx, pid};
+  test::DaemonCollector col;
+  test::DaemonRun run(lcm, col, ch_target, ch_status);
 
   std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
                                    "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
                                    "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
                                    "--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
                                    "--max-pose-age-s", "0.5", "--max-future-s", "0.5"};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  ASSERT_EQ(posix_spawn(&pid, TANDEM_DAEMON, nullptr, nullptr, argv.data(), environ), 0);
-  for (int i = 0; i < 200; ++i) {
-    {
-      std::lock_guard<std::mutex> l(col.mu);
-      if (!col.targets.empty()) break;
-    }
-    std::this_thread::sleep_for(25ms);
-  }
-  {
-    std::lock_guard<std::mutex> l(col.mu);
-    ASSERT_FALSE(col.targets.empty()) << "tandemd published nothing";
-  }
+  ASSERT_TRUE(run.spawn(args));
+  // The daemon's first targets (waiting mode, rest configuration).
+  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
 
   // The flood: 15 000 poses, one every 100 µs (as fast as this machine manages).
   const int N = 15000;
@@ -322,24 +202,18 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   }
   const auto t1 = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(300ms);
-  ::kill(pid, SIGTERM);
-  int wstatus = 0;
-  ASSERT_EQ(::waitpid(pid, &wstatus, 0), pid);
-  pid = 0;
+  const int wstatus = run.stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
-  std::this_thread::sleep_for(100ms);
-  done.store(true);
-  rx.join();
 
   std::lock_guard<std::mutex> l(col.mu);
   const double flood_s = std::chrono::duration<double>(t1 - t0).count();
   // Targets received while the flood ran, and the longest silence between two of them.
   int during = 0;
   double worst_gap_ms = 0.0;
-  for (std::size_t i = before; i < arrivals.size(); ++i) {
-    if (arrivals[i] >= t0 && arrivals[i] <= t1) ++during;
-    if (i > before && arrivals[i - 1] >= t0 && arrivals[i] <= t1)
-      worst_gap_ms = std::max(worst_gap_ms, std::chrono::duration<double, std::milli>(arrivals[i] - arrivals[i - 1]).count());
+  for (std::size_t i = before; i < col.target_arrivals.size(); ++i) {
+    if (col.target_arrivals[i] >= t0 && col.target_arrivals[i] <= t1) ++during;
+    if (i > before && col.target_arrivals[i - 1] >= t0 && col.target_arrivals[i] <= t1)
+      worst_gap_ms = std::max(worst_gap_ms, std::chrono::duration<double, std::milli>(col.target_arrivals[i] - col.target_arrivals[i - 1]).count());
   }
   std::set<std::int64_t> answered;
   std::int64_t last_seq = -1;

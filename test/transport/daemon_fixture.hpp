@@ -1,0 +1,150 @@
+#pragma once
+// A tandemd process for end-to-end tests over real LCM: a collector of what it publishes
+// (subscribed through LCM's C API with plain C callbacks: the C++ wrapper's member-function
+// subscriptions trip UBSan's vptr check inside lcm-cpp-impl.hpp under the sanitizer build), a
+// receiver thread, the spawned daemon, and a cleanup that kills it and joins the thread whatever
+// the test does.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <lcm/lcm-cpp.hpp>
+#include <mutex>
+#include <string>
+#include <tandem/daemon_status_t.hpp>
+#include <tandem/human_pose_t.hpp>
+#include <tandem/joint_target_t.hpp>
+#include <tandem/task_belief_t.hpp>
+#include <thread>
+#include <vector>
+
+#include "tandem/transport/message_decode.hpp"
+
+extern char** environ;
+
+namespace tandem::test {
+
+inline const char* kDaemonTestUrl = "udpm://239.255.76.67:7667?ttl=0";
+
+struct DaemonCollector {
+  std::mutex mu;
+  std::vector<tandem::joint_target_t> targets;
+  std::vector<std::chrono::steady_clock::time_point> target_arrivals;  // one per target
+  std::vector<tandem::task_belief_t> beliefs;
+  std::vector<tandem::daemon_status_t> status;
+
+  static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<DaemonCollector*>(self);
+    tandem::joint_target_t t;
+    if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
+    std::lock_guard<std::mutex> l(c->mu);
+    c->targets.push_back(t);
+    c->target_arrivals.push_back(std::chrono::steady_clock::now());
+  }
+  static void on_belief(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<DaemonCollector*>(self);
+    tandem::task_belief_t b;
+    if (b.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
+    std::lock_guard<std::mutex> l(c->mu);
+    c->beliefs.push_back(b);
+  }
+  static void on_status(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<DaemonCollector*>(self);
+    tandem::daemon_status_t s;
+    if (s.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
+    std::lock_guard<std::mutex> l(c->mu);
+    c->status.push_back(s);
+  }
+  std::size_t target_count() {
+    std::lock_guard<std::mutex> l(mu);
+    return targets.size();
+  }
+};
+
+/// Subscribes `col` to the daemon's channels on `lcm` and runs a receiver thread; spawn() starts
+/// tandemd; stop() ends it with SIGTERM; the destructor kills a daemon still running and joins
+/// the thread.
+class DaemonRun {
+ public:
+  DaemonRun(lcm::LCM& lcm, DaemonCollector& col, const std::string& ch_target, const std::string& ch_status,
+            const std::string& ch_belief = "")
+      : lcm_(lcm) {
+    lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &DaemonCollector::on_target, &col);
+    lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &DaemonCollector::on_status, &col);
+    if (!ch_belief.empty())
+      lcm_subscribe(lcm.getUnderlyingLCM(), ch_belief.c_str(), &DaemonCollector::on_belief, &col);
+    rx_ = std::thread([this] {
+      while (!done_.load()) lcm_.handleTimeout(20);
+    });
+  }
+  ~DaemonRun() {
+    if (pid_ > 0 && ::kill(pid_, 0) == 0) {
+      ::kill(pid_, SIGKILL);
+      ::waitpid(pid_, nullptr, 0);
+    }
+    join();
+  }
+  DaemonRun(const DaemonRun&) = delete;
+  DaemonRun& operator=(const DaemonRun&) = delete;
+
+  /// Starts `args` (args[0] the executable); true on success.
+  bool spawn(std::vector<std::string> args) {
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    return posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) == 0;
+  }
+  /// Waits up to 5 s for the first target; true when one came.
+  bool wait_first_target(DaemonCollector& col) {
+    for (int i = 0; i < 200 && col.target_count() == 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    return col.target_count() > 0;
+  }
+  /// SIGTERM, wait for the exit, let the last messages arrive, stop the receiver. Returns the
+  /// wait status (−1 if the daemon was not running).
+  int stop() {
+    int wstatus = -1;
+    if (pid_ > 0) {
+      ::kill(pid_, SIGTERM);
+      if (::waitpid(pid_, &wstatus, 0) != pid_) wstatus = -1;
+      pid_ = 0;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    join();
+    return wstatus;
+  }
+
+ private:
+  void join() {
+    done_.store(true);
+    if (rx_.joinable()) rx_.join();
+  }
+  lcm::LCM& lcm_;
+  std::atomic<bool> done_{false};
+  std::thread rx_;
+  pid_t pid_ = 0;
+};
+
+inline std::int64_t now_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+inline void publish_pose(lcm::LCM& lcm, const std::string& ch, std::int64_t seq, std::int64_t utime, const double* p,
+                         double var) {
+  tandem::human_pose_t m;
+  m.utime = utime;
+  m.seq = seq;
+  m.source_id = 0;
+  for (int i = 0; i < 3; ++i) m.position[i] = p[i];
+  m.orientation[0] = 1;
+  m.orientation[1] = m.orientation[2] = m.orientation[3] = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m.position_cov[r][c] = r == c ? var : 0.0;
+  lcm.publish(ch, &m);
+}
+
+}  // namespace tandem::test
