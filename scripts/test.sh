@@ -13,17 +13,19 @@ bash scripts/loopback-multicast.sh || true
 export MAKEFLAGS="-j2" CMAKE_BUILD_PARALLEL_LEVEL=2
 
 echo "== tandem: Release build and tests"
-bash scripts/build.sh -DTANDEM_WERROR=ON
+bash scripts/build.sh -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF  # benchmarks: scripts/bench-*.sh
 colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+
 
 echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
 # The evaluations on recorded data (seconds in Release, minutes under ASan) ran above; the
 # sanitizer run covers every other C++ test, whose code paths they share.
-asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs|EvaluateCli"
+# The Monte Carlo references (10⁶ samples each) check numbers, not memory: their code paths run
+# under the sanitizers in the GpAdf.* and FilterProperties.* tests.
+asan_skip="SharedDataEval|RecogniseMaeda|RecogniseLetters|GpmpRealData|OnlineHarness.IpprompOnTheLetterPairs|EvaluateCli|VsMonteCarlo|MatchesMonteCarlo"
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
-  --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g1 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
+  --cmake-args -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g0 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g0 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
                -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
   || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
