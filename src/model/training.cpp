@@ -50,6 +50,14 @@ void retrieve_dof(const learn::GpmpDof& prior, const learn::Demonstration& d, in
   }
 }
 
+// Targets that do not vary (a joint that never moves, the increments of a rate or a style):
+// they are trained as a constant (train_outputs) and are static in the filter (no moment
+// matching, filter::GpAdfModel::static_outputs), so the step budget leaves them out.
+bool constant_targets(const Eigen::Ref<const Eigen::VectorXd>& y) {
+  const double ymean = y.mean();
+  return (y.array() - ymean).abs().maxCoeff() <= 1e-12 * (1.0 + std::abs(ymean));
+}
+
 // How one output of f or h is trained: its prior mean and the inputs it ignores.
 struct OutputSpec {
   bool constant_mean = true;
@@ -68,8 +76,7 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
     report(progress, f0 + (f1 - f0) * double(a) / double(E),
            what + " output " + std::to_string(a + 1) + "/" + std::to_string(E));
     const double ymean = Y.col(a).mean();
-    const double yspread = (Y.col(a).array() - ymean).abs().maxCoeff();
-    if (yspread <= 1e-12 * (1.0 + std::abs(ymean))) {
+    if (constant_targets(Y.col(a))) {
       // Constant targets (a joint that never moves): nothing to learn, and the evidence has
       // no optimum (it grows without bound as α, σ_n → 0). Fixed tiny scales instead.
       // The prior mean is the constant itself, so that the centred targets are zero and β = 0:
@@ -381,10 +388,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   // style state the rate and style increments always, the phase advance when every
   // demonstration has the same rate.
   int moving = 0;
-  for (Eigen::Index d = 0; d < D; ++d) {
-    const double lo = Yf.col(d).minCoeff(), hi = Yf.col(d).maxCoeff();
-    moving += hi - lo > 1e-12 * (1.0 + std::abs(hi));
-  }
+  for (Eigen::Index d = 0; d < D; ++d) moving += !constant_targets(Yf.col(d));
   const PointBudget pb = points_for_budget(options.cost, options.budget_us, int(D), int(F), int(nf),
                                            int(nh), options.max_points, options.min_points, std::max(1, moving));
   TaskModel t;
