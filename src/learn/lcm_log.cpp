@@ -58,14 +58,23 @@ bool is_lcm_log(const std::string& path) {
   return b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
 }
 
-HumanLog read_human_log(const std::string& path, const std::string& channel, int source_id, int min_samples) {
+namespace {
+
+// One pass over the log: the human poses on `channel` into a HumanLog, every other event to
+// `other` (read_paired_log collects the robot's states there).
+template <class Other>
+HumanLog scan_log(const std::string& path, const std::string& channel, int source_id, int min_samples,
+                  Other&& other) {
   HumanLog h;
   h.source = path;
   std::vector<std::int64_t> t;  // utime [µs]
   std::vector<Eigen::Vector3d> p;
   tandem::human_pose_t m;
   for_each_event(path, [&](const lcm_eventlog_event_t& e) {
-    if (channel_of(e) != channel) return;
+    if (channel_of(e) != channel) {
+      other(e);
+      return;
+    }
     decode_or_throw(e, m, path);
     if (source_id >= 0 && m.source_id != source_id) return;
     const Eigen::Vector3d x(m.position[0], m.position[1], m.position[2]);
@@ -107,6 +116,12 @@ HumanLog read_human_log(const std::string& path, const std::string& channel, int
   return h;
 }
 
+}  // namespace
+
+HumanLog read_human_log(const std::string& path, const std::string& channel, int source_id, int min_samples) {
+  return scan_log(path, channel, source_id, min_samples, [](const lcm_eventlog_event_t&) {});
+}
+
 std::string LcmLogSchema::validate() const {
   if (human_channel.empty() || robot_channel.empty()) return "LCM log: channel names must not be empty";
   if (robot_indices.empty()) return "LCM log: no robot joint indices";
@@ -123,24 +138,24 @@ std::string LcmLogSchema::validate() const {
 PairedLog read_paired_log(const std::string& path, const LcmLogSchema& s) {
   const std::string bad = s.validate();
   require(bad.empty(), bad);
-  const HumanLog h = read_human_log(path, s.human_channel, s.source_id, 1);
-  // The robot's states on the same (sender) clock, relative to the first human pose.
-  std::vector<double> rt;
+  // The robot's states, collected in the same pass, then put on the human's clock (seconds
+  // from the first kept pose, the same integer-µs rule as the poses).
+  std::vector<std::int64_t> rut;
   std::vector<Eigen::VectorXd> rq;
   tandem::robot_joint_state_t m;
-  const std::int64_t t0 = h.t0_us;
-  for_each_event(path, [&](const lcm_eventlog_event_t& e) {
+  const HumanLog h = scan_log(path, s.human_channel, s.source_id, 1, [&](const lcm_eventlog_event_t& e) {
     if (channel_of(e) != s.robot_channel) return;
     decode_or_throw(e, m, path);
     Eigen::VectorXd q(static_cast<Eigen::Index>(s.robot_indices.size()));
     for (size_t j = 0; j < s.robot_indices.size(); ++j) q(static_cast<Eigen::Index>(j)) = m.position[s.robot_indices[j]];
     require(q.allFinite(), path + ": event " + std::to_string(e.eventnum) + ": non-finite robot joint position");
-    const double ts = static_cast<double>(m.utime - t0) / 1e6;
-    require(rt.empty() || ts > rt.back(),
+    require(rut.empty() || m.utime > rut.back(),
             path + ": event " + std::to_string(e.eventnum) + ": robot states are not strictly increasing in time");
-    rt.push_back(ts);
+    rut.push_back(m.utime);
     rq.push_back(q);
   });
+  std::vector<double> rt;
+  for (const std::int64_t u : rut) rt.push_back(static_cast<double>(u - h.t0_us) / 1e6);
   require(rt.size() >= 2, path + ": fewer than 2 robot states on '" + s.robot_channel + "'");
   PairedLog out;
   std::vector<Eigen::Index> keep;
