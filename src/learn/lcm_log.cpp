@@ -16,6 +16,14 @@
 #include "tandem/transport/message_decode.hpp"
 
 namespace tandem::learn {
+
+bool is_lcm_log(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  unsigned char b[4] = {0, 0, 0, 0};
+  if (!f.read(reinterpret_cast<char*>(b), 4)) return false;
+  return b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
+}
+
 namespace {
 
 struct LogCloser {
@@ -48,17 +56,6 @@ void decode_or_throw(const lcm_eventlog_event_t& e, Msg& m, const std::string& p
   require(s == transport::DecodeStatus::ok, path + ": event " + std::to_string(e.eventnum) + " on '" +
                                                 channel_of(e) + "' does not decode (" + transport::to_string(s) + ")");
 }
-
-}  // namespace
-
-bool is_lcm_log(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  unsigned char b[4] = {0, 0, 0, 0};
-  if (!f.read(reinterpret_cast<char*>(b), 4)) return false;
-  return b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
-}
-
-namespace {
 
 // One pass over the log: the human poses on `channel` into a HumanLog, every other event to
 // `other` (read_paired_log collects the robot's states there).
