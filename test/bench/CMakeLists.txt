@@ -11,3 +11,9 @@ target_compile_options(tandem_bench_filter PRIVATE ${TANDEM_WARNINGS})
 add_executable(tandem_filter_latency filter_latency.cpp)
 target_link_libraries(tandem_filter_latency PRIVATE tandem nlohmann_json::nlohmann_json)
 target_compile_options(tandem_filter_latency PRIVATE ${TANDEM_WARNINGS})
+
+# Validation stage: one validate() of a 14-joint target per branch (pass, clamp, hold).
+add_executable(tandem_bench_validate bench_validate.cpp)
+target_link_libraries(tandem_bench_validate PRIVATE tandem benchmark::benchmark benchmark::benchmark_main)
+target_compile_options(tandem_bench_validate PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_bench_validate PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")

@@ -220,7 +220,7 @@ class ValidatorWorkspace {
 /// Checks `target` (dim n) against the limits with `history` (of dim n) and writes the
 /// target to publish into ws.output, its velocity into ws.velocity and the per-joint flags
 /// into ws.flags; adds to ws.counters. Allocation-free. Does not push to the history.
-/// Cost: one FK per arm plus O(n); about 3.3 µs for the two YuMi arms (docs/validation.md).
+/// Cost: one FK per arm plus O(n); about 1.1 µs for the two YuMi arms (tandem_bench_validate).
 /// @throws tandem::Error if ws does not fit v or target/history have the wrong size.
 ValidationResult validate(const Validator& v, ValidatorWorkspace& ws,
                           const Eigen::Ref<const Eigen::VectorXd>& target,
