@@ -12,23 +12,27 @@ namespace tandem::filter::kernels {
 using simd::V;
 
 // Exponent of Q_ij for j ∈ [j, j+W) (lanes outside `m` read as 0 from ν and g).
-// Two interleaved partial sums (even and odd d) halve the dependency chain.
+// Two interleaved partial sums (even d starting from f_i, odd d from g_j) halve the dependency
+// chain; with f_i and g_j as the sums' starting values the exponent costs D FMAs and one add.
 template <int KD, bool Masked>
-inline V exponent(int N, int D, const double* nu, const V* p, double fi, const double* g, int j,
-                  simd::Mask m) {
+inline V exponent(int N, int D, const double* nu, const V* p, V fi, const double* g, int j, simd::Mask m) {
   auto ld = [&](const double* q) { return Masked ? simd::load(q, m) : simd::load(q); };
-  V e0 = simd::add(ld(g + j), simd::set1(fi));
   const int DD = KD > 0 ? KD : D;
-  if (DD == 1) return simd::fma(p[0], ld(nu + j), e0);
-  V e1 = simd::mul(p[1], ld(nu + static_cast<long>(N) + j));
-  e0 = simd::fma(p[0], ld(nu + j), e0);
+  if (DD == 1) return simd::fma(p[0], ld(nu + j), simd::add(ld(g + j), fi));
+  V e0 = simd::fma(p[0], ld(nu + j), fi);
+  V e1 = simd::fma(p[1], ld(nu + static_cast<long>(N) + j), ld(g + j));
   for (int d = 2; d + 1 < DD; d += 2) {
     e0 = simd::fma(p[d], ld(nu + static_cast<long>(d) * N + j), e0);
     e1 = simd::fma(p[d + 1], ld(nu + static_cast<long>(d + 1) * N + j), e1);
   }
-  if (DD % 2 == 1 && DD > 1) e0 = simd::fma(p[DD - 1], ld(nu + static_cast<long>(DD - 1) * N + j), e0);
+  if (DD % 2 == 1) e0 = simd::fma(p[DD - 1], ld(nu + static_cast<long>(DD - 1) * N + j), e0);
   return simd::add(e0, e1);
 }
+
+// exp(min(e, cap)): the cap (the pair's log-prefactor, an upper bound of every exponent that
+// only rounding can exceed) is first lowered to exp's own upper clamp, so one min does both.
+inline V capped_exp(V e, V vcap) { return simd::exp_le_hi(simd::min(e, vcap)); }
+inline V cap_vector(double cap) { return simd::set1(cap < simd::expc::hi ? cap : simd::expc::hi); }
 
 constexpr int kMaxRuntimeD = 64;  // moments() checks D ≤ this for the kernels' register file
 
@@ -44,21 +48,21 @@ double offdiag(int N, int D, const double* nu, const double* P, const double* f,
                double cap, const double* ba, const double* bb) {
   constexpr int W = simd::kWidth;
   V p[KD > 0 ? KD : kMaxRuntimeD];
-  const V vcap = simd::set1(cap);
+  const V vcap = cap_vector(cap);
   V tot = simd::zero();
   const int full = N - N % W;
   const simd::Mask tail = simd::first(N % W > 0 ? N % W : 1);
   for (int i = 0; i < N; ++i) {
     load_row<KD>(N, D, P, i, p);
-    const double fi = f[i];
+    const V vfi = simd::set1(f[i]);
     V acc = simd::zero();
     int j = 0;
     for (; j < full; j += W) {
-      const V q = simd::exp(simd::min(exponent<KD, false>(N, D, nu, p, fi, g, j, tail), vcap));
+      const V q = capped_exp(exponent<KD, false>(N, D, nu, p, vfi, g, j, tail), vcap);
       acc = simd::fma(q, simd::load(bb + j), acc);
     }
     if (j < N) {
-      const V q = simd::exp(simd::min(exponent<KD, true>(N, D, nu, p, fi, g, j, tail), vcap));
+      const V q = capped_exp(exponent<KD, true>(N, D, nu, p, vfi, g, j, tail), vcap);
       acc = simd::fma(q, simd::load(bb + j, tail), acc);
     }
     tot = simd::fma(simd::set1(ba[i]), acc, tot);
@@ -73,12 +77,12 @@ void diag(int N, int D, const double* nu, const double* P, const double* f, doub
           const double* b, const double* iK, double* bqb, double* tr) {
   constexpr int W = simd::kWidth;
   V p[KD > 0 ? KD : kMaxRuntimeD];
-  const V vcap = simd::set1(cap);
+  const V vcap = cap_vector(cap);
   V tot = simd::zero(), ttot = simd::zero();
   double dsum = 0.0, dtr = 0.0;
   for (int i = 0; i < N; ++i) {
     load_row<KD>(N, D, P, i, p);
-    const double fi = f[i];
+    const V vfi = simd::set1(f[i]);
     const double* iKi = iK + static_cast<long>(i) * N;
     V acc = simd::zero(), tacc = simd::zero();
     int j = i;
@@ -86,8 +90,8 @@ void diag(int N, int D, const double* nu, const double* P, const double* f, doub
       const int left = N - j;
       const simd::Mask m = simd::first(left < W ? left : (W > 1 ? W - 1 : 1));
       const bool masked = left < W;
-      V q = masked ? simd::exp(simd::min(exponent<KD, true>(N, D, nu, p, fi, f, j, m), vcap))
-                   : simd::exp(simd::min(exponent<KD, false>(N, D, nu, p, fi, f, j, m), vcap));
+      V q = masked ? capped_exp(exponent<KD, true>(N, D, nu, p, vfi, f, j, m), vcap)
+                   : capped_exp(exponent<KD, false>(N, D, nu, p, vfi, f, j, m), vcap);
       const double qii = simd::lane0(q);
       dsum += b[i] * b[i] * qii;
       dtr += iKi[i] * qii;
@@ -109,13 +113,13 @@ void diag(int N, int D, const double* nu, const double* P, const double* f, doub
     }
     const int full = j + (N - j > 0 ? (N - j) - (N - j) % W : 0);
     for (; j < full; j += W) {
-      const V q = simd::exp(simd::min(exponent<KD, false>(N, D, nu, p, fi, f, j, simd::first(1)), vcap));
+      const V q = capped_exp(exponent<KD, false>(N, D, nu, p, vfi, f, j, simd::first(1)), vcap);
       acc = simd::fma(q, simd::load(b + j), acc);
       tacc = simd::fma(q, simd::load(iKi + j), tacc);
     }
     if (j < N) {
       const simd::Mask m = simd::first(N - j);
-      const V q = simd::exp(simd::min(exponent<KD, true>(N, D, nu, p, fi, f, j, m), vcap));
+      const V q = capped_exp(exponent<KD, true>(N, D, nu, p, vfi, f, j, m), vcap);
       acc = simd::fma(q, simd::load(b + j, m), acc);
       tacc = simd::fma(q, simd::load(iKi + j, m), tacc);
     }
@@ -133,14 +137,14 @@ void sym_row(int N, int D, const double* nu, const double* P, const double* f, d
   constexpr int W = simd::kWidth;
   V p[KD > 0 ? KD : kMaxRuntimeD];
   load_row<KD>(N, D, P, i, p);
-  const V vcap = simd::set1(cap);
-  const double fi = f[i];
+  const V vcap = cap_vector(cap);
+  const V vfi = simd::set1(f[i]);
   int j = i;
   for (; j + W <= N; j += W)
-    simd::store(qrow + j, simd::exp(simd::min(exponent<KD, false>(N, D, nu, p, fi, f, j, simd::first(1)), vcap)));
+    simd::store(qrow + j, capped_exp(exponent<KD, false>(N, D, nu, p, vfi, f, j, simd::first(1)), vcap));
   if (j < N) {
     const simd::Mask m = simd::first(N - j);
-    simd::store(qrow + j, simd::exp(simd::min(exponent<KD, true>(N, D, nu, p, fi, f, j, m), vcap)), m);
+    simd::store(qrow + j, capped_exp(exponent<KD, true>(N, D, nu, p, vfi, f, j, m), vcap), m);
   }
 }
 

@@ -34,6 +34,30 @@ constexpr double c13 = 1.0 / 6227020800.0, c12 = 1.0 / 479001600.0, c11 = 1.0 / 
                  c6 = 1.0 / 720.0, c5 = 1.0 / 120.0, c4 = 1.0 / 24.0, c3 = 1.0 / 6.0, c2 = 0.5;
 }  // namespace expc
 
+// Tang's method (AVX-512 exp below): 2^(j/16) = t[j]·(1 + c[j]) with t[j]
+// the double nearest to 2^(j/16) and c[j] the relative remainder rounded to double (computed
+// in 60-digit decimal arithmetic).
+namespace tang {
+constexpr double t[16] = {0x1.0000000000000p+0, 0x1.0b5586cf9890fp+0, 0x1.172b83c7d517bp+0,
+                          0x1.2387a6e756238p+0, 0x1.306fe0a31b715p+0, 0x1.3dea64c123422p+0,
+                          0x1.4bfdad5362a27p+0, 0x1.5ab07dd485429p+0, 0x1.6a09e667f3bcdp+0,
+                          0x1.7a11473eb0187p+0, 0x1.8ace5422aa0dbp+0, 0x1.9c49182a3f090p+0,
+                          0x1.ae89f995ad3adp+0, 0x1.c199bdd85529cp+0, 0x1.d5818dcfba487p+0,
+                          0x1.ea4afa2a490dap+0};
+constexpr double c[16] = {0x0.0p+0, 0x1.79aa65d837b6dp-54, -0x1.01b15eaa59348p-55,
+                          0x1.68efde3a8a894p-54, 0x1.34d754db0abb6p-55, 0x1.59f48a72a4c6dp-55,
+                          0x1.690cebb7aafb0p-56, 0x1.063e1e21c5409p-54, -0x1.3b3efbf5e2228p-54,
+                          -0x1.b32dcb94da51dp-56, 0x1.db72fc1f0eab4p-55, 0x1.1affc2b91ce27p-56,
+                          0x1.c1a7792cb3387p-55, 0x1.36eae30af0cb3p-56, 0x1.4a385a63d07a7p-56,
+                          -0x1.ff7128fd391f0p-55};
+// s(r) ≈ (e^r − 1 − r)/r² on |r| ≤ ln2/32·(1 + 10⁻¹⁰), degree 4, fitted (iteratively
+// reweighted least squares to near-minimax, 80-digit decimal arithmetic) to the weighted error
+// r²·|s − (e^r − 1 − r)/r²|: at most 1.17e-17 with the coefficients rounded to double (0.05 ulp
+// of 1; the degree-5 Taylor polynomial would have 4.5e-16).
+constexpr double s[5] = {0x1.0000000000005p-1, 0x1.555555548f483p-3, 0x1.555555546003bp-5,
+                         0x1.11123ad41852bp-7, 0x1.6c185cb507215p-10};
+}  // namespace tang
+
 // e^r for |r| ≤ ½ln2: the terms of degree 4…13 by Estrin's scheme (short dependency chains;
 // they are < 3e-3 of the result, so their rounding does not matter), the last four by Horner.
 template <typename Vec, typename Fma, typename Mul, typename Set>
@@ -82,19 +106,48 @@ inline V poly(V r) {
                    [](V a, V b) { return _mm512_mul_pd(a, b); }, [](double c) { return _mm512_set1_pd(c); });
 }
 
-inline V exp(V x) {
+// Tang's table-driven exp (P. T. P. Tang, "Table-driven implementation of the exponential
+// function in IEEE floating-point arithmetic", ACM TOMS 15(2), 1989), with a 16-entry table
+// that lives in four registers: x = (16m + j)·ln2/16 + r, j = 0…15, |r| ≤ ln2/32, and
+//   e^x = 2^m · 2^(j/16) · e^r.
+// k/16 = round(x·log₂e to a multiple of 1/16) by adding 1.5·2⁴⁸ (the low four mantissa bits
+// of the sum are j = k mod 16, read directly as the permute index); r by the Cody–Waite split
+// ln2 = ln2_hi + ln2_lo (ln2_hi has 21 trailing zero bits, so (k/16)·ln2_hi is exact for
+// |k| < 2²¹). 2^(j/16) = T_j(1 + c_j) with T_j the double nearest to it and c_j the rounded
+// relative remainder (|c_j| < 2⁻⁵³), both read by vpermi2pd; e^r − 1 = r + r²s(r) with s a
+// near-minimax polynomial of degree 4 (error < 1.2e-17, tang::s below), then
+//   e^x = 2^m · (T_j + T_j·(c_j + r + r²s(r)))   (one rounding by the FMA, one by vscalefpd,
+// which scales by 2^⌊k/16⌋ = 2^m and also rounds into the subnormal range).
+// exp_le_hi: for x ≤ hi already (or NaN); exp: any x.
+inline V exp_le_hi(V x) {
   using namespace expc;
-  const V vlo = _mm512_set1_pd(lo), vhi = _mm512_set1_pd(hi);
-  // The mask_ forms with an explicit pass-through avoid _mm512_undefined_pd (GCC 12 warns).
-  x = _mm512_mask_max_pd(x, 0xFF, vlo, x);  // max/min return the 2nd operand for NaN: kept
-  x = _mm512_mask_min_pd(x, 0xFF, vhi, x);
-  const V magic = _mm512_set1_pd(6755399441055744.0);  // 1.5·2⁵²: rounds x·log₂e to an integer
-  const V k = _mm512_sub_pd(_mm512_fmadd_pd(x, _mm512_set1_pd(log2e), magic), magic);
-  V r = _mm512_fnmadd_pd(k, _mm512_set1_pd(ln2_hi), x);
-  r = _mm512_fnmadd_pd(k, _mm512_set1_pd(ln2_lo), r);
-  const V p = poly(r);
-  return _mm512_mask_scalef_pd(p, 0xFF, p, k);
+  x = _mm512_mask_max_pd(x, 0xFF, _mm512_set1_pd(lo), x);  // returns x (2nd operand) for NaN
+  // Adding 1.5·2⁴⁸ (ulp 1/16) rounds x·log₂e to a multiple of 1/16: kq = k/16 exactly.
+  const V magic = _mm512_set1_pd(0x1.8p48);
+  const V z = _mm512_fmadd_pd(x, _mm512_set1_pd(log2e), magic);
+  const V kq = _mm512_sub_pd(z, magic);
+  V r = _mm512_fnmadd_pd(kq, _mm512_set1_pd(ln2_hi), x);  // exact product: kq has ≤ 15 bits
+  r = _mm512_fnmadd_pd(kq, _mm512_set1_pd(ln2_lo), r);
+  const __m512i j = _mm512_castpd_si512(z);  // low 4 bits = k mod 16 (two's complement)
+  const V T = _mm512_permutex2var_pd(
+      _mm512_setr_pd(tang::t[0], tang::t[1], tang::t[2], tang::t[3], tang::t[4], tang::t[5], tang::t[6], tang::t[7]), j,
+      _mm512_setr_pd(tang::t[8], tang::t[9], tang::t[10], tang::t[11], tang::t[12], tang::t[13], tang::t[14],
+                     tang::t[15]));
+  const V c = _mm512_permutex2var_pd(
+      _mm512_setr_pd(tang::c[0], tang::c[1], tang::c[2], tang::c[3], tang::c[4], tang::c[5], tang::c[6], tang::c[7]), j,
+      _mm512_setr_pd(tang::c[8], tang::c[9], tang::c[10], tang::c[11], tang::c[12], tang::c[13], tang::c[14],
+                     tang::c[15]));
+  // e^r − 1 = r + r²s(r), s of degree 4 (Estrin).
+  const V r2 = _mm512_mul_pd(r, r), r4 = _mm512_mul_pd(r2, r2);
+  const V a0 = _mm512_fmadd_pd(_mm512_set1_pd(tang::s[1]), r, _mm512_set1_pd(tang::s[0]));
+  const V a1 = _mm512_fmadd_pd(_mm512_set1_pd(tang::s[3]), r, _mm512_set1_pd(tang::s[2]));
+  const V s = _mm512_fmadd_pd(_mm512_set1_pd(tang::s[4]), r4, _mm512_fmadd_pd(a1, r2, a0));
+  const V p = _mm512_fmadd_pd(s, r2, _mm512_add_pd(r, c));
+  const V y = _mm512_fmadd_pd(T, p, T);
+  return _mm512_mask_scalef_pd(y, 0xFF, y, kq);  // · 2^⌊kq⌋ = 2^m
 }
+
+inline V exp(V x) { return exp_le_hi(_mm512_mask_min_pd(x, 0xFF, _mm512_set1_pd(expc::hi), x)); }
 
 #elif defined(TANDEM_SIMD_AVX2)
 
@@ -146,6 +199,8 @@ inline V exp(V x) {
   return _mm256_mul_pd(p, _mm256_castsi256_pd(e2));
 }
 
+inline V exp_le_hi(V x) { return exp(x); }  // the clamp to hi is part of exp here
+
 #else
 
 constexpr int kWidth = 1;
@@ -169,6 +224,7 @@ inline V zero_lanes(V a, Mask keep) { return keep ? a : 0.0; }
 inline double lane0(V a) { return a; }
 inline double hsum(V a) { return a; }
 inline V exp(V x) { return std::exp(x); }
+inline V exp_le_hi(V x) { return std::exp(x); }
 
 #endif
 

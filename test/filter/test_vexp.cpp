@@ -1,7 +1,7 @@
 // The kernels' vectorised exp against std::exp (glibc, < 1 ulp): over [−746, 710] including
 // the subnormal and overflow ranges, densely near 0 and at the reduction boundaries, plus
-// NaN and ±∞. Normal results must be within 2 ulp (what is measured is printed); subnormal
-// ones within 2 units of the smallest subnormal.
+// NaN and ±∞. Normal results must be within 1 ulp (what is measured is printed); subnormal
+// ones within 1 unit of the smallest subnormal.
 #include <gtest/gtest.h>
 
 #include <cfloat>
@@ -23,7 +23,7 @@ double ulps(double got, double ref) {
 
 }  // namespace
 
-TEST(VectorisedExp, WithinTwoUlpOfStdExpOverTheWholeRange) {
+TEST(VectorisedExp, WithinOneUlpOfStdExpOverTheWholeRange) {
   std::vector<double> x;
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> wide(-746.0, 710.0), small(-1.0, 1.0), deep(-745.2, -700.0);
@@ -51,8 +51,29 @@ TEST(VectorisedExp, WithinTwoUlpOfStdExpOverTheWholeRange) {
   }
   std::printf("vexp (%s): worst %.2f ulp (normal results), %.2f subnormal units, %zu points\n",
               tandem::filter::simd_isa(), worst_normal, worst_sub, x.size());
-  EXPECT_LE(worst_normal, 2.0);
-  EXPECT_LE(worst_sub, 2.0);
+  EXPECT_LE(worst_normal, 1.0);
+  EXPECT_LE(worst_sub, 1.0);
+}
+
+// The table-driven reduction x = (k/16)·ln2 + r (AVX-512) at every table index j = k mod 16
+// for negative and positive k, at and beside the boundaries (k ± ½)·ln2/16 where the rounding
+// of k changes, densely over the exponents the moment-matching kernels produce ([−40, 0]).
+TEST(VectorisedExp, WithinOneUlpAtEveryTableEntryAndReductionBoundary) {
+  std::vector<double> x;
+  const double l16 = 0.69314718055994530942 / 16.0;
+  for (int k = -17216; k <= 16383; ++k)
+    for (double off : {-0.5, 0.0, 0.5})
+      for (double eps : {-1e-13, 0.0, 1e-13}) x.push_back((k + off) * l16 + eps);
+  std::mt19937_64 rng(22);
+  std::uniform_real_distribution<double> kernel_range(-40.0, 0.0);
+  for (int i = 0; i < 200000; ++i) x.push_back(kernel_range(rng));
+  std::vector<double> y(x.size());
+  tandem::filter::vexp(x.data(), y.data(), static_cast<long>(x.size()));
+  double worst = 0.0;
+  for (size_t i = 0; i < x.size(); ++i) worst = std::max(worst, ulps(y[i], std::exp(x[i])));
+  std::printf("vexp (%s): worst %.2f ulp at the %zu table/boundary/kernel-range points\n", tandem::filter::simd_isa(),
+              worst, x.size());
+  EXPECT_LE(worst, 1.0);
 }
 
 TEST(VectorisedExp, SpecialValues) {
