@@ -3,6 +3,7 @@
 #include "tandem/filter/moment_matching.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -161,28 +162,41 @@ void compute_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, PairSc
   });
 }
 
-// Which thread computes pair (a, b): a fixed split by estimated cost (the calling thread also
-// does the mean part). Depends only on (N, D, E), so results never depend on threading.
-inline bool pair_on_worker(int a, int b, int E) {
-  // Off-diagonal pairs (cost N²) alternate by their index; diagonal ones (N²/2) go to the
-  // calling thread, which also does the mean part, only for every other a.
-  if (a == b) return a % 2 == 1;
-  const int idx = a * E - a * (a + 1) / 2 + (b - a - 1);  // 0 … E(E−1)/2 − 1
-  return idx % 2 == 0;
+// The output pairs of the covariance part, in the order they are handed out: the
+// E(E−1)/2 off-diagonal pairs (N² entries each) first, then the E diagonal ones (N(N+1)/2),
+// so that the last pairs claimed are the cheap ones.
+inline void pair_of_index(int p, int E, int* a, int* b) {
+  const int off = E * (E - 1) / 2;
+  if (p >= off) {
+    *a = *b = p - off;
+    return;
+  }
+  int r = 0;
+  while (p >= E - 1 - r) p -= E - 1 - r, ++r;  // row r has E − 1 − r pairs (r, r+1 … E−1)
+  *a = r;
+  *b = r + 1 + p;
 }
 
+// Both threads claim pairs from one counter until none is left (the calling thread joins after
+// the mean part). Which thread computes a pair depends on timing, but each pair is computed
+// by the same code from the same inputs into its own slot (pair_val(a, b), pair_tr(a)), so
+// the results do not depend on the threading; a worker that is late or descheduled only does
+// fewer pairs.
 template <int D_, int E_>
 struct PairJob {
   const gp::GpModel* model;
   MomentWorkspaceT<D_, E_>* ws;
-  bool on_worker;
+  std::atomic<int>* next;
+  PairScratchT<D_>* sc;
   static void run(void* p) {
     auto* job = static_cast<PairJob*>(p);
-    const int E = job->model->e();
-    auto& sc = job->on_worker ? job->ws->pair1 : job->ws->pair0;
-    for (int a = 0; a < E; ++a)
-      for (int b = a; b < E; ++b)
-        if (pair_on_worker(a, b, E) == job->on_worker) compute_pair(*job->model, *job->ws, sc, a, b);
+    const int E = job->model->e(), npairs = E * (E + 1) / 2;
+    for (int k = job->next->fetch_add(1, std::memory_order_relaxed); k < npairs;
+         k = job->next->fetch_add(1, std::memory_order_relaxed)) {
+      int a = 0, b = 0;
+      pair_of_index(k, E, &a, &b);
+      compute_pair(*job->model, *job->ws, *job->sc, a, b);
+    }
   }
 };
 
@@ -254,7 +268,8 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
   const bool shared = ws.use_shared_geometry && model.shared_length_scales();
 
   // The general covariance pairs start on the worker first; they need only Σ and ν.
-  PairJob<D_, E_> worker_job{&model, &ws, true};
+  std::atomic<int> next_pair{0};
+  PairJob<D_, E_> worker_job{&model, &ws, &next_pair, &ws.pair1};
   const bool threaded = !shared && ws.worker != nullptr && E > 1;
   if (threaded) ws.worker->post(&PairJob<D_, E_>::run, &worker_job);
 
@@ -284,14 +299,9 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
         for (int b = a; b < E; ++b) ws.pair_val(a, b) *= sa * model.signal_var(b);
       }
   } else {
-    PairJob<D_, E_> own{&model, &ws, false};
-    if (!threaded) {
-      for (int a = 0; a < E; ++a)
-        for (int b = a; b < E; ++b) compute_pair(model, ws, ws.pair0, a, b);
-    } else {
-      PairJob<D_, E_>::run(&own);
-      ws.worker->wait();
-    }
+    PairJob<D_, E_> own{&model, &ws, &next_pair, &ws.pair0};
+    PairJob<D_, E_>::run(&own);  // all pairs when not threaded
+    if (threaded) ws.worker->wait();
     for (int a = 0; a < E; ++a)
       for (int b = a; b < E; ++b) pairs_ok = pairs_ok && ws.pair_ok(a, b) == 1;
   }

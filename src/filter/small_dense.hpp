@@ -53,10 +53,21 @@ TANDEM_DENSE void solve_lower(int n, const double* L, int m, double* X, int ldx)
 }
 
 /// A⁻¹ (n×n, symmetric, both triangles written) from the factor L of A; M is n×n scratch.
+/// M = L⁻¹ is lower triangular: column c is solved from row c on only (the rows above are 0
+/// and contribute exact zeros), with the reciprocals of diag L formed once.
 TANDEM_DENSE void inverse(int n, const double* L, double* M, double* Ainv) {
-  for (int c = 0; c < n; ++c)
-    for (int i = 0; i < n; ++i) M[c * n + i] = (i == c) ? 1.0 : 0.0;
-  solve_lower(n, L, n, M, n);  // M = L⁻¹ (lower triangular)
+  double rd[64];  // n ≤ kernels::kMaxRuntimeD = 64 (checked by the workspaces)
+  for (int i = 0; i < n; ++i) rd[i] = 1.0 / L[i * n + i];
+  for (int c = 0; c < n; ++c) {
+    double* x = M + c * n;
+    for (int i = 0; i < c; ++i) x[i] = 0.0;
+    x[c] = rd[c];
+    for (int i = c + 1; i < n; ++i) {
+      double s = 0.0;
+      for (int k = c; k < i; ++k) s -= L[k * n + i] * x[k];
+      x[i] = s * rd[i];
+    }
+  }
   for (int c = 0; c < n; ++c)
     for (int r = c; r < n; ++r) {  // (L⁻ᵀL⁻¹)_rc = Σ_{k ≥ r} M_kr M_kc
       double s = 0.0;
