@@ -38,12 +38,12 @@ namespace {
 
 constexpr double kSupportFloor = 1e-12;  // §11.4
 
-// Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D (and for a
+// Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D ≤ 10 (and for a
 // compile-time D_), else KD = 0 (runtime loops). The same D always reaches the same KD.
 template <int D_, typename Fn>
 void with_kd(int D, Fn&& fn) {
   if constexpr (D_ != Eigen::Dynamic) {
-    if constexpr (D_ >= 1 && D_ <= 8) {
+    if constexpr (D_ >= 1 && D_ <= 10) {
       fn(std::integral_constant<int, D_>{});
     } else {
       fn(std::integral_constant<int, 0>{});
@@ -58,6 +58,8 @@ void with_kd(int D, Fn&& fn) {
       case 6: fn(std::integral_constant<int, 6>{}); break;
       case 7: fn(std::integral_constant<int, 7>{}); break;
       case 8: fn(std::integral_constant<int, 8>{}); break;
+      case 9: fn(std::integral_constant<int, 9>{}); break;
+      case 10: fn(std::integral_constant<int, 10>{}); break;  // the YuMi style-state model
       default: fn(std::integral_constant<int, 0>{}); break;
     }
   }
