@@ -3,13 +3,14 @@
 // exp exact to double precision. The widest instruction set the library is compiled for is
 // chosen at compile time (AVX-512F+DQ, else AVX2+FMA, else portable scalar code).
 //
-// exp(x), x = k·ln2 + r with k = round(x·log₂e) (by adding 1.5·2⁵²) and |r| ≤ ½ln2 (Cody–Waite reduction with the
-// fdlibm split ln2 = ln2_hi + ln2_lo, ln2_hi having 21 trailing zero bits so k·ln2_hi is exact
-// for |k| < 2¹¹), e^r by its Taylor polynomial of degree 13 (truncation < 5e-18 relative on the
-// interval; Estrin for the high terms, Horner for the last four), then the scaling by 2^k: AVX-512 `vscalefpd` (one rounding, also
-// into the subnormal range), AVX2 two exact multiplications by 2^⌊k/2⌋ and 2^(k−⌊k/2⌋).
-// Measured error against std::exp: test/filter/test_vexp.cpp. Arguments are clamped to
-// [−746, 710] (exp = 0 resp. +∞ beyond), NaN propagates.
+// exp on AVX-512: Tang's table-driven method with a 16-entry table in registers (see
+// exp_le_hi below). On AVX2: x = k·ln2 + r with k = round(x·log₂e) (by adding 1.5·2⁵²) and
+// |r| ≤ ½ln2 (Cody–Waite reduction with the fdlibm split ln2 = ln2_hi + ln2_lo, ln2_hi having
+// 21 trailing zero bits so k·ln2_hi is exact for |k| < 2¹¹), e^r by its Taylor polynomial of
+// degree 13 (truncation < 5e-18 relative on the interval; Estrin for the high terms, Horner
+// for the last four), then the scaling by two exact multiplications by 2^⌊k/2⌋ and
+// 2^(k−⌊k/2⌋). Measured error against std::exp: test/filter/test_vexp.cpp (≤ 1 ulp).
+// Arguments are clamped to [−746, 710] (exp = 0 resp. +∞ beyond), NaN propagates.
 #include <cmath>
 #include <cstdint>
 
@@ -58,7 +59,7 @@ constexpr double s[5] = {0x1.0000000000005p-1, 0x1.555555548f483p-3, 0x1.5555555
                          0x1.11123ad41852bp-7, 0x1.6c185cb507215p-10};
 }  // namespace tang
 
-// e^r for |r| ≤ ½ln2: the terms of degree 4…13 by Estrin's scheme (short dependency chains;
+// e^r for |r| ≤ ½ln2 (the AVX2 exp): the terms of degree 4…13 by Estrin's scheme (short dependency chains;
 // they are < 3e-3 of the result, so their rounding does not matter), the last four by Horner.
 template <typename Vec, typename Fma, typename Mul, typename Set>
 inline Vec poly_impl(Vec r, Fma fma, Mul mul, Set set) {
@@ -99,11 +100,6 @@ inline double hsum(V a) {  // fixed order (GCC 12 warns inside _mm512_reduce_add
   a = _mm512_add_pd(a, _mm512_mask_shuffle_f64x2(a, 0xFF, a, a, 0xB1));  // + other 128-bit quarter
   a = _mm512_add_pd(a, _mm512_mask_permute_pd(a, 0xFF, a, 0x55));         // + neighbour
   return _mm512_cvtsd_f64(a);
-}
-
-inline V poly(V r) {
-  return poly_impl(r, [](V a, V b, V c) { return _mm512_fmadd_pd(a, b, c); },
-                   [](V a, V b) { return _mm512_mul_pd(a, b); }, [](double c) { return _mm512_set1_pd(c); });
 }
 
 // Tang's table-driven exp (P. T. P. Tang, "Table-driven implementation of the exponential
