@@ -28,8 +28,14 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
           "GP-ADF: " + std::to_string(targets_.size()) + " target conventions for a state of dimension " +
               std::to_string(f_->d()));
   carry_.resize(f_->d());
-  for (size_t i = 0; i < targets_.size(); ++i)
-    carry_(static_cast<Eigen::Index>(i)) = targets_[i] == Targets::delta ? 1.0 : 0.0;
+  for (size_t i = 0; i < targets_.size(); ++i) {
+    carry_(static_cast<Eigen::Index>(i)) = targets_[i] == Targets::absolute ? 0.0 : 1.0;
+    if (targets_[i] == Targets::advance) {
+      require(i + 1 < targets_.size(), "GP-ADF: an advance output needs a rate component after it (output " +
+                                           std::to_string(i) + " is the last)");
+      has_advance_ = true;
+    }
+  }
   for (int a = 0; a < f_->e(); ++a)
     (f_->beta().col(a).cwiseAbs().maxCoeff() == 0.0 ? static_ : dyn_).push_back(a);
   if (static_.empty() || dyn_.empty()) {  // nothing to reduce (or nothing would be left)
@@ -75,6 +81,10 @@ GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
       Lp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()),
       Ls(m.obs_dim(), m.obs_dim()), Cxh(m.state_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()) {
   require(threads == 1 || threads == 2, "GP-ADF workspace: threads must be 1 or 2");
+  if (m.has_advance()) {
+    ma.resize(m.state_dim());
+    AP.resize(m.state_dim(), m.state_dim());
+  }
   if (!m.static_outputs().empty()) {
     const auto E = static_cast<Eigen::Index>(m.moment_outputs().size());
     Md.resize(E);
@@ -85,7 +95,7 @@ GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
 
 template <int D_, int F_>
 bool GpAdfWorkspaceT<D_, F_>::fits(const GpAdfModel& m) const {
-  return wf.fits(m.f_moments()) && wh.fits(m.h()) &&
+  return wf.fits(m.f_moments()) && wh.fits(m.h()) && (!m.has_advance() || ma.size() == m.state_dim()) &&
          (m.static_outputs().empty() || (Md.size() == static_cast<Eigen::Index>(m.moment_outputs().size()) &&
                                          Cd.rows() == m.state_dim()));
 }
@@ -157,6 +167,22 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   } else if (model.all_targets(Targets::absolute)) {
     m_p = ws.Mf;
     P_p = ws.Vf;
+  } else if (model.has_advance()) {
+    // ξ_k = A ξ_{k−1} + g(ξ_{k−1}), A = diag(a) + Σ e_i e_{i+1}ᵀ over the advance outputs i:
+    // Cov = A P Aᵀ + V + A C + (A C)ᵀ. Row i of A has a_i at i and 1 at i + 1 when advance.
+    const Eigen::VectorXd& a = model.carry();
+    const std::vector<Targets>& tg = model.targets();
+    auto adv = [&tg](Eigen::Index i) { return tg[static_cast<size_t>(i)] == Targets::advance; };
+    for (Eigen::Index i = 0; i < D; ++i) ws.ma(i) = a(i) * m(i) + (adv(i) ? m(i + 1) : 0.0) + ws.Mf(i);
+    for (Eigen::Index l = 0; l < D; ++l)  // AP = A P
+      for (Eigen::Index i = 0; i < D; ++i) ws.AP(i, l) = a(i) * P(i, l) + (adv(i) ? P(i + 1, l) : 0.0);
+    for (Eigen::Index j = 0; j < D; ++j)
+      for (Eigen::Index i = 0; i < D; ++i) {
+        const double ac_ij = a(i) * ws.Cf(i, j) + (adv(i) ? ws.Cf(i + 1, j) : 0.0);
+        const double ac_ji = a(j) * ws.Cf(j, i) + (adv(j) ? ws.Cf(j + 1, i) : 0.0);
+        P_p(i, j) = a(j) * ws.AP(i, j) + (adv(j) ? ws.AP(i, j + 1) : 0.0) + ws.Vf(i, j) + ac_ij + ac_ji;
+      }
+    m_p = ws.ma;
   } else {
     // ξ_k = A ξ_{k−1} + g(ξ_{k−1}): Cov = A P A + V + A C + Cᵀ A (C = Cov[ξ_{k−1}, g]).
     const Eigen::VectorXd& a = model.carry();

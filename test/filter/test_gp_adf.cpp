@@ -195,6 +195,61 @@ TEST(GpAdf, MixedTargetsPredictMatchesMonteCarlo) {
   EXPECT_THROW(GpAdfModel(x.f, x.h, std::vector<Targets>{Targets::delta}), tandem::Error);
 }
 
+// Advance outputs (a phase advancing by its rate, s_k = s_{k−1} + ρ_{k−1} + g_s): against a
+// direct Monte Carlo of ξ_k = A ξ_{k−1} + g(ξ_{k−1}) with A's off-diagonal entry (10⁶ samples in
+// 100 batches), against the dense formula A P Aᵀ + V + A C + (A C)ᵀ on f's own moments, and
+// in place (m_p, P_p aliasing m, P) bit-equal to out of place.
+TEST(GpAdf, AdvanceTargetsPredictMatchesMonteCarlo) {
+  const int D = 4, F = 2;
+  const Fixture x = make_fixture(D, F, 710);
+  const std::vector<Targets> conv = {Targets::absolute, Targets::advance, Targets::delta, Targets::delta};
+  const GpAdfModel model(x.f, x.h, conv);
+  EXPECT_TRUE(model.has_advance());
+  EXPECT_EQ(model.carry(), Eigen::Vector4d(0, 1, 1, 1));
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  ASSERT_TRUE(predict(model, ws, x.m, x.P, mp, Pp).ok());
+  Eigen::Matrix4d A = Eigen::Vector4d(0, 1, 1, 1).asDiagonal();
+  A(1, 2) = 1.0;
+  {  // dense reference on the same moments
+    const Eigen::MatrixXd AC = A * ws.Cf;
+    const Eigen::MatrixXd Pref = A * x.P * A.transpose() + ws.Vf + AC + AC.transpose();
+    EXPECT_LT((mp - (A * x.m + ws.Mf)).cwiseAbs().maxCoeff(), 1e-15);
+    EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 1e-14);
+  }
+  {  // in place
+    Eigen::VectorXd m = x.m;
+    Eigen::MatrixXd P = x.P;
+    ASSERT_TRUE(predict(model, ws, m, P, m, P).ok());
+    EXPECT_EQ(m, mp);
+    EXPECT_EQ(P, Pp);
+  }
+  std::mt19937_64 rng(711);
+  const Eigen::MatrixXd L = x.P.llt().matrixL();
+  BatchStat bm, bP;
+  Eigen::MatrixXd mean, var;
+  const int per = 10000;
+  for (int b = 0; b < 100; ++b) {
+    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
+    X.colwise() += x.m;
+    tandem::test::eval_points(*x.f, X, mean, var);
+    Eigen::MatrixXd Xn = A * X;
+    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
+    for (int k = 0; k < per; ++k)
+      for (int i = 0; i < D; ++i) Xn(i, k) += mean(i, k) + std::sqrt(var(i, k) + x.f->noise_var(i)) * eps(i, k);
+    const Eigen::VectorXd mb = Xn.rowwise().mean();
+    const Eigen::MatrixXd c = Xn.colwise() - mb;
+    bm.add(mb);
+    bP.add(c * c.transpose() / (per - 1.0));
+  }
+  expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
+  expect_within(Pp, bP.sum / bP.n, bP.se(), 5.0, "P_p");
+  // An advance output needs the rate after it.
+  EXPECT_THROW(GpAdfModel(x.f, x.h, std::vector<Targets>{Targets::delta, Targets::delta, Targets::delta, Targets::advance}),
+               tandem::Error);
+}
+
 // (U1)–(U5) and log N(π | m_h, S) equal the dense conditioning formulas on the analytic joint.
 TEST(GpAdf, UpdateEqualsDenseConditioning) {
   const int D = 4, F = 3;

@@ -32,6 +32,12 @@ enum class Targets {
   delta,     ///< (P2) targets Δ = ξ_k − ξ_{k−1}: f predicts the increment (default; reverts to
              ///< "stay where you are" away from the data)
   absolute,  ///< (P1) targets ξ_k: f predicts the next state itself
+  /// Targets ξ_i,k − ξ_i,k−1 − ξ_{i+1},k−1: the state component that follows (i + 1) is the
+  /// rate of component i, and ξ_i,k = ξ_i,k−1 + ξ_{i+1},k−1 + g_i(ξ_{k−1}) holds exactly (a phase
+  /// advancing by its rate, s_k = s_{k−1} + ρ_{k−1}). The linear part has exact moments, so the
+  /// advance extrapolates to rates outside the training data (a GP of ρ would revert to its mean
+  /// there). Only in the per-output constructor; output i must not be the last state component.
+  advance,
 };
 
 /// The two GPs of the filter and the target convention of each output of f. Immutable.
@@ -58,8 +64,11 @@ class GpAdfModel {
   const std::vector<Targets>& targets() const { return targets_; }
   /// True when every output uses `t`.
   bool all_targets(Targets t) const;
-  /// a_i = 1 for a delta output, 0 for an absolute one: ξ_k = diag(a) ξ_{k−1} + f(ξ_{k−1}).
+  /// a_i = 1 for a delta or advance output, 0 for an absolute one:
+  /// ξ_k = A ξ_{k−1} + f(ξ_{k−1}), A = diag(a) + Σ_{i advance} e_i e_{i+1}ᵀ.
   const Eigen::VectorXd& carry() const { return carry_; }
+  /// True when some output of f uses Targets::advance (A is then not diagonal).
+  bool has_advance() const { return has_advance_; }
   int state_dim() const { return f_->d(); }  ///< D
   int obs_dim() const { return h_->e(); }    ///< F
 
@@ -79,6 +88,7 @@ class GpAdfModel {
   std::shared_ptr<const gp::GpModel> f_, h_, f_dyn_;
   std::vector<Targets> targets_;
   Eigen::VectorXd carry_;
+  bool has_advance_ = false;
   std::vector<int> static_, dyn_;
   Eigen::VectorXd static_mean_, static_var_;
   friend struct StaticMoments;
@@ -89,8 +99,8 @@ class GpAdfModel {
 /// (useful for diagnostics and smoothing):
 ///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D);
 ///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D); Cov[ξ_{k−1}, ξ_k] is
-///    P_{k−1} diag(a) + Cf with a = model.carry() (P_{k−1} + Cf for delta targets, Cf for
-///    absolute targets);
+///    P_{k−1} Aᵀ + Cf with A = diag(model.carry()) (+ the advance entries, GpAdfModel::carry)
+///    (P_{k−1} + Cf for delta targets, Cf for absolute targets);
 ///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π
 ///    (F×F, including the jitter actually used) and Cov[ξ_k, π_k] (D×F).
 ///
@@ -131,6 +141,10 @@ class GpAdfWorkspaceT {
   MatFF Sh, S, Ls;
   Eigen::Matrix<double, D_, F_> Cxh;
   Eigen::Matrix<double, F_, D_> B;
+  /// Scratch of predict() for models with advance outputs (sized only for them): m_p and A P
+  /// before they are written out (m_p, P_p may alias m, P).
+  Eigen::VectorXd ma;
+  Eigen::MatrixXd AP;
 };
 
 using GpAdfWorkspace = GpAdfWorkspaceT<>;
@@ -164,7 +178,8 @@ struct StepResult {
 /// Predict only, (P1) or (P2): moments of f at N(m, P) (with process noise), then
 ///   delta:    m_p = m + M_Δ,  P_p = P + V_Δ + C_Δ + C_Δᵀ
 ///   absolute: m_p = M,        P_p = V
-///   mixed:    m_p = A m + M,  P_p = A P A + V + A C + Cᵀ A,  A = diag(model.carry())
+///   mixed:    m_p = A m + M,  P_p = A P Aᵀ + V + A C + Cᵀ Aᵀ,  A = diag(model.carry())
+///             (+ e_i e_{i+1}ᵀ for each advance output i, exact: the advance is linear)
 /// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
 /// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
 /// @throws tandem::Error on wrong dimensions.
