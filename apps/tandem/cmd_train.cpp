@@ -118,6 +118,15 @@ Runner add_train_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   c->add_option("--ns-per-exp", a->options.cost.ns_per_exp, "step cost model: ns per exp")
       ->check(CLI::PositiveNumber);
+  c->add_option_function<std::vector<double>>(
+       "--rate-range",
+       [a](const std::vector<double>& v) {
+         a->options.rate_range_lo = v[0];
+         a->options.rate_range_hi = v[1];
+       },
+       "speeds to follow, LO HI x the demonstrations' mean (e.g. 0.5 2): widens the phase rate's "
+       "prior (default: the demonstrations' spread; docs/model.md \"Rate invariance and calibration\")")
+      ->expected(2);
   add_recognizer_flags(c, a->recognizer, "recognizer-");
   c->add_flag("--no-recognizer", a->no_recognizer,
               "do not train the task recognizer (it is trained when the manifest has >= 2 tasks)");
@@ -128,6 +137,8 @@ Runner add_train_command(CLI::App& app) {
                  (a->phase_rate ? " --phase-rate" : "") + " --budget-us " + std::to_string(a->options.budget_us) +
                  " --max-points " + std::to_string(a->options.max_points) + " --stride " +
                  std::to_string(a->options.stride);
+    if (a->options.rate_range_hi > a->options.rate_range_lo)
+      a->command += " --rate-range " + std::to_string(a->options.rate_range_lo) + " " + std::to_string(a->options.rate_range_hi);
     if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);
   };

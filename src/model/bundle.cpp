@@ -24,12 +24,20 @@ std::string to_string(StateKind s) {
   return s == StateKind::positions ? "positions" : "positions+velocities";
 }
 
-// Output names of f: "delta <state>" for an increment, "<state>" for an absolute output.
+// Output names of f: "delta <state>" for an increment, "advance <state>" for an increment beyond
+// the rate (filter::Targets::advance), "<state>" for an absolute output.
 std::vector<std::string> f_output_names(const std::vector<std::string>& s, const std::vector<filter::Targets>& t) {
   std::vector<std::string> o;
-  for (size_t i = 0; i < s.size(); ++i) o.push_back(t[i] == filter::Targets::delta ? "delta " + s[i] : s[i]);
+  for (size_t i = 0; i < s.size(); ++i)
+    o.push_back(t[i] == filter::Targets::delta ? "delta " + s[i] : t[i] == filter::Targets::advance ? "advance " + s[i] : s[i]);
   return o;
 }
+
+namespace {
+const char* target_name(filter::Targets t) {
+  return t == filter::Targets::delta ? "delta" : t == filter::Targets::advance ? "advance" : "absolute";
+}
+}  // namespace
 
 std::vector<std::string> Bundle::state_names() const {
   std::vector<std::string> n = robot_dofs;
@@ -194,15 +202,20 @@ json gpmp_json(const std::vector<learn::GpmpHyper>& h, const std::vector<std::st
 
 const char* type_name(const json& j) { return j.type_name(); }
 
-void only(const json& o, const std::string& where, std::initializer_list<const char*> allowed) {
+// `optional`: fields of `allowed` that may be missing (they have a default).
+void only(const json& o, const std::string& where, std::initializer_list<const char*> allowed,
+          std::initializer_list<const char*> optional = {}) {
   if (!o.is_object()) fail(where, std::string("expected an object, got ") + type_name(o));
   for (auto it = o.begin(); it != o.end(); ++it) {
     bool ok = false;
     for (const char* a : allowed) ok = ok || it.key() == a;
     if (!ok) fail(where, "unknown field '" + it.key() + "'");
   }
-  for (const char* a : allowed)
-    if (!o.contains(a)) fail(where, std::string("missing field '") + a + "'");
+  for (const char* a : allowed) {
+    bool opt = false;
+    for (const char* b : optional) opt = opt || std::strcmp(a, b) == 0;
+    if (!opt && !o.contains(a)) fail(where, std::string("missing field '") + a + "'");
+  }
 }
 
 std::string sub(const std::string& where, const std::string& key) {
@@ -449,8 +462,9 @@ json bundle_to_json(const Bundle& b) {
     tj["mean_duration_s"] = t.mean_duration;
     tj["estimated_step_us"] = t.estimated_step_us;
     json tg = json::array();
-    for (const filter::Targets x : t.filter->targets()) tg.push_back(x == filter::Targets::delta ? "delta" : "absolute");
+    for (const filter::Targets x : t.filter->targets()) tg.push_back(target_name(x));
     tj["targets"] = tg;
+    if (t.noise_inflation != 1.0) tj["noise_inflation"] = t.noise_inflation;  // optional (default 1)
     tj["style_variance_kept"] = t.style_variance_kept;
     tj["initial_mean"] = vec_json(t.initial_mean);
     tj["initial_cov"] = matrix_json(t.initial_cov);
@@ -533,7 +547,8 @@ Bundle bundle_from_json(const json& j) {
     const std::string w = "tasks[" + std::to_string(i) + "]";
     const json& tj = tasks[i];
     only(tj, w, {"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets",
-                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp"});
+                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp", "noise_inflation"},
+         {"noise_inflation"});
     TaskModel t;
     t.label = string(tj["label"], w + ".label");
     if (t.label.empty()) fail(w + ".label", "empty");
@@ -544,13 +559,19 @@ Bundle bundle_from_json(const json& j) {
     t.estimated_step_us = number(tj["estimated_step_us"], w + ".estimated_step_us");
     const json& tg = tj["targets"];
     if (!tg.is_array() || tg.size() != static_cast<size_t>(D))
-      fail(w + ".targets", "expected an array of " + std::to_string(D) + " \"delta\" / \"absolute\" strings");
+      fail(w + ".targets", "expected an array of " + std::to_string(D) + " \"delta\" / \"absolute\" / \"advance\" strings");
     std::vector<filter::Targets> targets;
     for (size_t k = 0; k < tg.size(); ++k) {
       const std::string v = string(tg[k], w + ".targets[" + std::to_string(k) + "]");
-      if (v != "delta" && v != "absolute")
-        fail(w + ".targets[" + std::to_string(k) + "]", "'" + v + "' is neither \"delta\" nor \"absolute\"");
-      targets.push_back(v == "delta" ? filter::Targets::delta : filter::Targets::absolute);
+      if (v != "delta" && v != "absolute" && v != "advance")
+        fail(w + ".targets[" + std::to_string(k) + "]", "'" + v + "' is not \"delta\", \"absolute\" or \"advance\"");
+      if (v == "advance" && (k + 1 >= tg.size() || sn[k + 1] != "phase_rate"))
+        fail(w + ".targets[" + std::to_string(k) + "]", "\"advance\" needs the phase rate as the next state component");
+      targets.push_back(v == "delta" ? filter::Targets::delta : v == "advance" ? filter::Targets::advance : filter::Targets::absolute);
+    }
+    if (tj.contains("noise_inflation")) {
+      t.noise_inflation = number(tj["noise_inflation"], w + ".noise_inflation");
+      if (!(t.noise_inflation >= 1.0)) fail(w + ".noise_inflation", "must be >= 1");
     }
     t.style_variance_kept = number(tj["style_variance_kept"], w + ".style_variance_kept");
     if (!(t.style_variance_kept >= 0 && t.style_variance_kept <= 1 + 1e-12))

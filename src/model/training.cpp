@@ -11,6 +11,7 @@
 
 
 #include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/point_selection.hpp"
 
 namespace tandem::model {
@@ -183,6 +184,20 @@ Eigen::MatrixXd on_phase_grid(const Eigen::MatrixXd& X, int P) {
   return Y;
 }
 
+// A demonstration's recorded positions at the K grid phases k / (K − 1), linearly interpolated.
+Eigen::MatrixXd on_grid(const learn::Demonstration& d, int K) {
+  const Eigen::Index T = d.samples();
+  Eigen::MatrixXd Y(K, d.position.cols());
+  Eigen::Index i = 0;
+  for (int k = 0; k < K; ++k) {
+    const double t = d.time(0) + d.duration() * double(k) / double(K - 1);
+    while (i + 2 < T && d.time(i + 1) <= t) ++i;
+    const double w = T < 2 ? 0.0 : std::clamp((t - d.time(i)) / std::max(1e-300, d.time(i + 1) - d.time(i)), 0.0, 1.0);
+    Y.row(k) = T < 2 ? d.position.row(0) : ((1.0 - w) * d.position.row(i) + w * d.position.row(i + 1)).eval();
+  }
+  return Y;
+}
+
 // Style scores (TrainOptions::style): R×L, unit variance over the demonstrations.
 Eigen::MatrixXd style_scores(const GridSequences& s, int L, int P, double& kept) {
   const auto R = static_cast<Eigen::Index>(s.state.size());
@@ -209,6 +224,139 @@ Eigen::MatrixXd style_scores(const GridSequences& s, int L, int P, double& kept)
   return svd.matrixU().leftCols(L) * std::sqrt(double(R - 1));
 }
 
+// m_0, P_0 from the demonstrations' first states (rows of `first`): their mean and covariance
+// + ε I; the rate's variance widened to the configured speed range (TrainOptions::rate_range_*)
+// and its correlations dropped.
+void initial_belief(const Eigen::MatrixXd& first, const TrainOptions& options, Eigen::Index i_rate,
+                    Eigen::VectorXd& m0, Eigen::MatrixXd& P0) {
+  m0 = first.colwise().mean().transpose();
+  const Eigen::MatrixXd c = first.rowwise() - m0.transpose();
+  P0 = c.transpose() * c / std::max<double>(1.0, double(first.rows() - 1));
+  P0 = 0.5 * (P0 + P0.transpose()).eval();
+  const double floor = std::max(1e-10, options.initial_cov_floor * std::max(1e-12, P0.diagonal().mean()));
+  P0.diagonal().array() += floor;
+  if (i_rate >= 0 && options.rate_range_hi > options.rate_range_lo) {
+    const double sd = (options.rate_range_hi - options.rate_range_lo) * m0(i_rate) / 4.0;
+    const double v = std::max(P0(i_rate, i_rate), sd * sd);
+    P0.row(i_rate).setZero();
+    P0.col(i_rate).setZero();
+    P0(i_rate, i_rate) = v;
+  }
+}
+
+struct Calibration {
+  double kappa = 1.0, nis_before = 0.0, nis_after = 0.0;
+};
+
+// Mean normalised innovation squared (and the joints' 95 % coverage) of `model` on the
+// demonstrations `which`, every step observed from step 1 on, from N(m0, P0).
+double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::MatrixXd>& obs,
+                const std::vector<Eigen::MatrixXd>& truth, const std::vector<int>& which,
+                const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count) {
+  filter::GpAdfWorkspace ws(model);
+  const Eigen::Index F = model.obs_dim();
+  const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(F, F);
+  double sum = 0.0, inside = 0.0;
+  long n = 0, nq = 0;
+  for (int r : which) {
+    const Eigen::MatrixXd& x = truth[static_cast<size_t>(r)];
+    const Eigen::MatrixXd& y = obs[static_cast<size_t>(r)];
+    const Eigen::Index Dq = x.cols();
+    Eigen::VectorXd m = m0;
+    Eigen::MatrixXd P = P0;
+    for (Eigen::Index k = 1; k < y.rows(); ++k) {
+      const Eigen::VectorXd pi = y.row(k).transpose();
+      const filter::StepResult res = filter::step(model, ws, m, P, pi, Z);
+      if (!res.ok()) continue;
+      sum += ws.wr.squaredNorm();
+      ++n;
+      for (Eigen::Index q = 0; q < Dq; ++q, ++nq)
+        inside += std::abs(x(k, q) - m(q)) <= 1.959964 * std::sqrt(std::max(0.0, P(q, q)));
+    }
+  }
+  coverage = nq > 0 ? inside / double(nq) : 0.0;
+  count = n;
+  return n > 0 ? sum / double(n) : 0.0;
+}
+
+// κ for h's noise variance (TrainOptions::calibration_folds): per fold, a filter of the same
+// hyper-parameters on the other folds' training points and initial states runs on the fold's
+// demonstrations; κ by secant steps on log NIS(log κ) until the pooled mean NIS is F (κ ≥ 1).
+Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vector<filter::Targets>& targets,
+                                const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
+                                const Eigen::MatrixXd& first, const TrainOptions& options, Eigen::Index i_rate) {
+  const int R = static_cast<int>(seq.state.size()), K = options.calibration_folds;
+  // Recorded samples in, recorded robot to cover, when known; else the smoothed grid sequences.
+  const bool raw = seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size();
+  std::vector<Eigen::MatrixXd> truth;
+  for (size_t r = 0; r < seq.state.size(); ++r)
+    truth.push_back(raw ? seq.raw_joints[r] : Eigen::MatrixXd(seq.state[r].leftCols(seq.joint_dims)));
+  const std::vector<Eigen::MatrixXd>& obs = raw ? seq.raw_obs : seq.obs;
+  const gp::GpModel& f = full.f();
+  const gp::GpModel& h = full.h();
+  struct Fold {
+    std::shared_ptr<const gp::GpModel> f;
+    Eigen::MatrixXd Xh, Yh;
+    std::vector<int> held;
+    Eigen::VectorXd m0;
+    Eigen::MatrixXd P0;
+  };
+  std::vector<Fold> folds;
+  for (int k = 0; k < K; ++k) {
+    Fold fo;
+    std::vector<int> in_f, in_h, in_r;
+    for (int r = 0; r < R; ++r) (r % K == k ? fo.held : in_r).push_back(r);
+    for (size_t i = 0; i < gf.size(); ++i) if (gf[i] % K != k) in_f.push_back(static_cast<int>(i));
+    for (size_t i = 0; i < gh.size(); ++i) if (gh[i] % K != k) in_h.push_back(static_cast<int>(i));
+    if (fo.held.empty() || in_f.size() < 2 || in_h.size() < 2 || in_r.size() < 2) continue;
+    fo.f = std::make_shared<const gp::GpModel>(rows_of(f.inputs(), in_f), rows_of(f.targets(), in_f), f.hyper(), f.mean());
+    fo.Xh = rows_of(h.inputs(), in_h);
+    fo.Yh = rows_of(h.targets(), in_h);
+    initial_belief(rows_of(first, in_r), options, i_rate, fo.m0, fo.P0);
+    folds.push_back(std::move(fo));
+  }
+  Calibration c;
+  if (folds.empty()) return c;
+  const double F = full.obs_dim();
+  auto pooled = [&](double kappa, double& cov) {
+    double sum = 0.0, csum = 0.0;
+    long n = 0;
+    for (const Fold& fo : folds) {
+      gp::GpHyper hh = h.hyper();
+      hh.log_sn.array() += 0.5 * std::log(kappa);
+      auto hk = std::make_shared<const gp::GpModel>(fo.Xh, fo.Yh, std::move(hh), h.mean());
+      const filter::GpAdfModel m(fo.f, hk, targets);
+      double cv = 0.0;
+      long cnt = 0;
+      const double nis = mean_nis(m, obs, truth, fo.held, fo.m0, fo.P0, cv, cnt);
+      sum += nis * double(cnt);
+      csum += cv * double(cnt);
+      n += cnt;
+    }
+    cov = n > 0 ? csum / double(n) : 0.0;
+    return n > 0 ? sum / double(n) : F;
+  };
+  double cov = 0.0;
+  double nis = pooled(1.0, cov);
+  c.nis_before = nis;
+  // Secant steps on log NIS against log κ (the first step κ = NIS / F), κ ≥ 1.
+  double lk_prev = 0.0, ln_prev = std::log(nis);
+  for (int it = 0; it < options.calibration_iterations && nis > F * (1.0 + 1e-3); ++it) {
+    double lk = std::log(c.kappa) + std::log(nis / F);
+    if (it > 0) {
+      const double slope = (std::log(nis) - ln_prev) / (std::log(c.kappa) - lk_prev);
+      if (std::isfinite(slope) && slope < -1e-3)
+        lk = std::log(c.kappa) + std::clamp((std::log(F) - std::log(nis)) / slope, -2.0, 2.0);
+    }
+    lk_prev = std::log(c.kappa);
+    ln_prev = std::log(nis);
+    c.kappa = std::exp(std::max(0.0, lk));
+    nis = pooled(c.kappa, cov);
+  }
+  c.nis_after = nis;
+  return c;
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -231,6 +379,11 @@ std::string TrainOptions::validate() const {
   if (style != 0 && !(phase && phase_rate)) return "the style state needs the phase and its rate in the state";
   if (!(std::isfinite(style_ell_floor) && style_ell_floor > 0)) return "style_ell_floor must be > 0";
   if (style_phases < 3) return "style_phases must be >= 3";
+  if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
+    return "the rate range must be 0 < lo <= hi";
+  if (!(std::isfinite(rate_noise) && rate_noise >= 0)) return "rate_noise must be >= 0";
+  if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
+  if (calibration_iterations < 1) return "calibration_iterations must be >= 1";
   if (retrieval_points < 3) return "retrieval_points must be >= 3";
   if (!(initial_cov_floor >= 0)) return "initial_cov_floor must be >= 0";
   if (const std::string g = gpmp.validate(); !g.empty()) return "GPMP: " + g;
@@ -285,6 +438,8 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
     }
     s.state.push_back(std::move(xi));
     s.obs.push_back(std::move(pi));
+    s.raw_obs.push_back(on_grid(human[r], K));
+    s.raw_joints.push_back(on_grid(robot[r], K));
   }
   s.mean_duration = total / double(human.size());
   s.joint_dims = Dq;
@@ -327,12 +482,16 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   const bool styled = options.style > 0;
   for (Eigen::Index d = 0; d < Dq; ++d)
     if (options.absolute_targets || styled) targets[static_cast<size_t>(d)] = filter::Targets::absolute;
+  const bool advance = i_phase >= 0 && i_rate == i_phase + 1 && options.exact_phase_advance;
+  if (advance) targets[static_cast<size_t>(i_phase)] = filter::Targets::advance;
   std::vector<OutputSpec> fspec(static_cast<size_t>(D)), hspec(static_cast<size_t>(F));
   for (Eigen::Index a = 0; a < D; ++a) {
     OutputSpec& o = fspec[static_cast<size_t>(a)];
     o.constant_mean = targets[static_cast<size_t>(a)] == filter::Targets::absolute;
-    if (a < Dq && styled)
+    if (a < Dq && styled) {
       for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
+      if (options.rate_invariant_joints && i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
+    }
     if (a == i_phase && i_rate >= 0)  // Δs = ρ: a function of the rate alone
       for (Eigen::Index d = 0; d < D; ++d)
         if (d != i_rate) o.ignored_inputs.push_back(static_cast<int>(d));
@@ -363,8 +522,9 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     Xf.middleRows(i, K - 1) = x.topRows(K - 1);
     Yf.middleRows(i, K - 1) = x.bottomRows(K - 1);
     for (Eigen::Index d = 0; d < D; ++d)
-      if (targets[static_cast<size_t>(d)] == filter::Targets::delta)
+      if (targets[static_cast<size_t>(d)] != filter::Targets::absolute)
         Yf.block(i, d, K - 1, 1) -= x.block(0, d, K - 1, 1);
+    if (advance) Yf.block(i, i_phase, K - 1, 1) -= x.block(0, i_rate, K - 1, 1);  // Δs − ρ
     i += K - 1;
     Xh.middleRows(j, K) = x;
     Yh.middleRows(j, K) = seq.obs[r];
@@ -440,19 +600,49 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     gp::GpHyper hf = f0.hyper(), hh = h0.hyper();
     calibrate_noise(f0.inputs(), f0.targets(), gf, wf, hf, f0.mean());
     calibrate_noise(h0.inputs(), h0.targets(), gh, wh, hh, h0.mean());
+    if (options.recording_noise && seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size()) {
+      // White recording noise on top (TrainOptions::recording_noise): mean square of recorded −
+      // smoothed over every grid point of every demonstration.
+      const Eigen::Index J = seq.raw_joints[0].cols();
+      Eigen::VectorXd vh = Eigen::VectorXd::Zero(F), vq = Eigen::VectorXd::Zero(J);
+      double n = 0;
+      for (size_t r = 0; r < seq.state.size(); ++r) {
+        vh += (seq.raw_obs[r] - seq.obs[r]).colwise().squaredNorm().transpose();
+        vq += (seq.raw_joints[r] - seq.state[r].leftCols(J)).colwise().squaredNorm().transpose();
+        n += double(seq.obs[r].rows());
+      }
+      for (Eigen::Index c = 0; c < F; ++c) hh.log_sn(c) = 0.5 * std::log(std::exp(2.0 * hh.log_sn(c)) + vh(c) / n);
+      for (Eigen::Index q = 0; q < J && q < Dq; ++q) hf.log_sn(q) = 0.5 * std::log(std::exp(2.0 * hf.log_sn(q)) + vq(q) / n);
+    }
     f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
     h0 = gp::GpModel(h0.inputs(), h0.targets(), std::move(hh), h0.mean());
+  }
+  if (i_rate >= 0 && options.rate_noise > 0) {
+    // A random walk of the rate: ρ's (static) output of f gets the noise sd rate_noise · ρ̄.
+    gp::GpHyper hf = f0.hyper();
+    const double rbar = Xf.col(i_rate).mean();
+    hf.log_sn(i_rate) = std::max(hf.log_sn(i_rate), std::log(options.rate_noise * rbar));
+    f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
   }
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
   auto h = std::make_shared<const gp::GpModel>(std::move(h0));
   t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
-
-  t.initial_mean = first.colwise().mean().transpose();
-  const Eigen::MatrixXd c = first.rowwise() - t.initial_mean.transpose();
-  t.initial_cov = c.transpose() * c / std::max<double>(1.0, double(first.rows() - 1));
-  t.initial_cov = 0.5 * (t.initial_cov + t.initial_cov.transpose()).eval();
-  const double floor = std::max(1e-10, options.initial_cov_floor * std::max(1e-12, t.initial_cov.diagonal().mean()));
-  t.initial_cov.diagonal().array() += floor;
+  initial_belief(first, options, i_rate, t.initial_mean, t.initial_cov);
+  if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
+    std::vector<int> gf, gh;
+    for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
+    for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
+    const Calibration c = calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, i_rate);
+    t.noise_inflation = c.kappa;
+    t.calibration_nis_before = c.nis_before;
+    t.calibration_nis_after = c.nis_after;
+    if (c.kappa != 1.0) {
+      gp::GpHyper hh = h->hyper();
+      hh.log_sn.array() += 0.5 * std::log(c.kappa);
+      h = std::make_shared<const gp::GpModel>(h->inputs(), h->targets(), std::move(hh), h->mean());
+      t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
+    }
+  }
   report(progress, 1.0, "done");
   return t;
 }

@@ -167,11 +167,35 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
       {"hyper out of range", [](json& j) { j["tasks"][0]["h"]["log_sn"][0] = 1e3; }, "out of range"},
       {"phase flag type", [](json& j) { j["phase_in_state"] = 1; }, "phase_in_state: expected true or false, got number"},
       {"bad state kind", [](json& j) { j["state"] = "torques"; }, "'torques' is neither"},
+      {"unknown target kind", [](json& j) { j["tasks"][0]["targets"][0] = "jerk"; }, "'jerk' is not \"delta\", \"absolute\" or \"advance\""},
+      {"advance without rate", [](json& j) { j["tasks"][0]["targets"][9] = "advance"; }, "tasks[0].targets[9]: \"advance\" needs the phase rate"},
+      {"noise inflation below 1", [](json& j) { j["tasks"][1]["noise_inflation"] = 0.5; }, "tasks[1].noise_inflation: must be >= 1"},
   };
   for (const Case& c : cases) {
     const std::string msg = load_error(c.damage);
     EXPECT_NE(msg.find(c.reason), std::string::npos) << c.name << ": " << msg;
     EXPECT_NE(msg.find("model file"), std::string::npos) << c.name << ": " << msg;
+  }
+}
+
+// noise_inflation is optional (files written before it load, with κ = 1); it is informative:
+// h's stored noise already holds it, so the filter is the same.
+TEST(ModelBundle, NoiseInflationIsOptionalAndInformative) {
+  const model::Bundle& b = tandem::test::small_bundle();
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(read_all(f.path()));
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    EXPECT_GE(b.tasks[t].noise_inflation, 1.0);
+    EXPECT_EQ(j["tasks"][t].contains("noise_inflation"), b.tasks[t].noise_inflation != 1.0);
+    j["tasks"][t].erase("noise_inflation");
+    EXPECT_EQ(j["tasks"][t]["targets"][7], "advance");  // the phase advances by its rate
+  }
+  TempFile g("old.json", j.dump());
+  const model::Bundle old = model::load_bundle(g.path());
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    EXPECT_EQ(old.tasks[t].noise_inflation, 1.0);
+    EXPECT_EQ(old.tasks[t].filter->h().hyper().log_sn, b.tasks[t].filter->h().hyper().log_sn);
   }
 }
 

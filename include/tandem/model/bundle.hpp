@@ -63,6 +63,11 @@ struct TaskModel {
   GpTrainingRecord f_record, h_record;
   double estimated_step_us = 0.0;
   double style_variance_kept = 0.0;  ///< share of the human's variance the style keeps (0: no style)
+  /// κ: factor h's noise variance was multiplied by in training (TrainOptions::calibration_folds);
+  /// informative (h already holds it). 1: none. Optional in the file (default 1).
+  double noise_inflation = 1.0;
+  /// Mean normalised innovation squared of the calibration runs before and after κ (0: none).
+  double calibration_nis_before = 0.0, calibration_nis_after = 0.0;
 };
 
 struct InputFile {

@@ -65,6 +65,33 @@ struct TrainOptions {
   /// demonstration-out residual. 0: no style (the schema-1 state); kStyleAuto: L = ⌊R / 5⌋
   /// clamped to [1, 8] for the smallest task's R demonstrations. Needs `phase` and `phase_rate`.
   int style = 0;
+  /// With a style state: f's joint outputs ignore the phase rate ρ (they are functions of the
+  /// phase and the style only, so a faster person is the same motion sooner, not a different one).
+  bool rate_invariant_joints = true;
+  /// With the phase rate in the state: the phase advances exactly by its rate, s_k = s_{k−1} +
+  /// ρ_{k−1} (filter::Targets::advance, exact moments), instead of Δs as a GP of ρ (which
+  /// reverts to the demonstrations' mean rate outside their rates).
+  bool exact_phase_advance = true;
+  /// Speeds the filter must follow, as multiples of the demonstrations' mean rate ρ̄: P_0's ρ
+  /// variance is at least ((hi − lo) ρ̄ / 4)² (the range is 4 sd wide around ρ̄), and ρ is
+  /// uncorrelated with the rest of P_0 (a speed is not a style). Default {1, 1}: off, the
+  /// demonstrations' own spread and correlations — a wide range lets the filter follow 0.5–2×
+  /// but costs accuracy at the demonstrations' speeds (docs/evaluation.md "Ablation").
+  double rate_range_lo = 1.0, rate_range_hi = 1.0;
+  /// Random-walk sd of ρ per step, relative to ρ̄ (0: ρ constant, the demonstrations' model).
+  double rate_noise = 0.0;
+  /// With a style state: h's noise variance is multiplied by a factor κ ≥ 1 chosen so that the
+  /// filter's normalised innovation squared averages F on the training demonstrations, each
+  /// filtered (every step observed) by a model of the same hyper-parameters on the other folds'
+  /// points (`calibration_folds` folds by demonstration index). 0 folds: κ = 1.
+  int calibration_folds = 5;
+  int calibration_iterations = 4;  ///< secant iterations on log NIS(log κ), the first κ = NIS / F
+  /// With a style state: the recording noise, the mean square of (recorded − smoothed) over the
+  /// demonstrations' grid points, is added to h's noise variance per human DoF and to f's
+  /// joint-position outputs per joint. f and h are trained on smoothed trajectories, but the
+  /// filter is fed recorded samples (each with its own white noise) and its band is meant to
+  /// cover the recorded robot.
+  bool recording_noise = true;
   int style_phases = 20;          ///< phase grid of the principal component analysis
   double style_ell_floor = 10.0;  ///< floor on the length-scales along z (z has unit variance)
   /// f's joint (and velocity) outputs trained on absolute targets ξ_k (P1) with a constant prior
@@ -96,6 +123,10 @@ using Progress = std::function<void(double fraction, const std::string& stage)>;
 /// and a K_r×F observation sequence.
 struct GridSequences {
   std::vector<Eigen::MatrixXd> state, obs;
+  /// The recorded (not smoothed) human and robot positions at the same grid times, linearly
+  /// interpolated (K_r×F, K_r×J): what a filter is fed and measured against at run time.
+  /// Empty when not known (then the recording noise is not added, TrainOptions::recording_noise).
+  std::vector<Eigen::MatrixXd> raw_obs, raw_joints;
   int joint_dims = 0;  ///< leading state columns that are joint positions (and velocities)
   double style_variance_kept = 0.0;  ///< share of the standardised variance the style keeps
   std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;
