@@ -11,10 +11,16 @@ TANDEM = "#d62728"
 PROMP = "#1f77b4"
 KNOWN = "#2ca02c"
 WIDE = "#9467bd"
+TANDEM_RANGE = "#ff7f0e"
+TANDEM_LIMIT = "#8c564b"
 
 
 def _color(method):
     if method.startswith("tandem"):
+        if "speed range" in method:
+            return TANDEM_RANGE
+        if "step limit" in method:
+            return TANDEM_LIMIT
         return TANDEM
     if "known" in method:
         return KNOWN

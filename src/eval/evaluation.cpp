@@ -184,15 +184,49 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   const model::TaskModel tm =
       model::train_task(set.part, H, R, 1.0, style_options(o.letters_points, o.letters_filter_stride));
   const double train_s = seconds_since(t0);
-  out.timing[set.part + "_train_s"] = {{"tandem", train_s}, {"iProMP", promp_s}};
+  // The speed-range option (TrainOptions::rate_range_lo/hi = 0.5, 2): a second tandem model,
+  // same settings otherwise, in every row of this part beside the default one.
+  model::TrainOptions wide_rate = style_options(o.letters_points, o.letters_filter_stride);
+  wide_rate.rate_range_lo = 0.5;
+  wide_rate.rate_range_hi = 2.0;
+  t0 = Clock::now();
+  const model::TaskModel tm_wide = model::train_task(set.part, H, R, 1.0, wide_rate);
+  const double train_wide_s = seconds_since(t0);
+  out.timing[set.part + "_train_s"] = {{"tandem", train_s}, {"tandem_rate_range", train_wide_s}, {"iProMP", promp_s}};
   {
-    char b[200];
-    std::snprintf(b, sizeof b, "%s: trained tandem (D = %d, N_f = %d, N_h = %d) in %.1f s, iProMP in %.3f s",
-                  set.part.c_str(), tm.filter->state_dim(), tm.filter->f().n(), tm.filter->h().n(), train_s, promp_s);
+    char b[320];
+    std::snprintf(b, sizeof b,
+                  "%s: trained tandem (D = %d, N_f = %d, N_h = %d; h noise x%.3f, calibration NIS %.3f -> %.3f) in %.1f s, "
+                  "iProMP in %.3f s",
+                  set.part.c_str(), tm.filter->state_dim(), tm.filter->f().n(), tm.filter->h().n(), tm.noise_inflation,
+                  tm.calibration_nis_before, tm.calibration_nis_after, train_s, promp_s);
     out.say(b);
   }
   const int Q = static_cast<int>(set.rnames.size());
   FilterPredictor fp(tm, o.letters_filter_stride, Q);
+  FilterPredictor fr(tm_wide, o.letters_filter_stride, Q);
+  fr.set_name("tandem GP-ADF, speed range 0.5-2 (option)");
+  // The step-limiter option (FilterPredictor::set_step_limit), reported beside the raw filter:
+  // the training demonstrations' largest recorded step per filter step at the mean rate.
+  FilterPredictor fl(tm, o.letters_filter_stride, Q);
+  {
+    const int i_rate = Q + 1;  // [q | s | ρ | z]
+    const double rbar = tm.initial_mean(i_rate), dt = o.letters_filter_stride;
+    double lim = 0.0;
+    for (const Episode& e : set.train) {
+      const double rho = 1.0 / std::max(1.0, std::round(e.duration() / dt));
+      for (int k = 1; k < e.samples(); ++k) {
+        const double steps = std::max(1e-9, (e.time(k) - e.time(k - 1)) / dt);
+        lim = std::max(lim, (e.robot.row(k) - e.robot.row(k - 1)).norm() / steps * rbar / rho);
+      }
+    }
+    fl.set_step_limit(lim, i_rate, rbar);
+    out.timing[set.part + "_step_limit"] = lim;
+    char b[160];
+    std::snprintf(b, sizeof b, "%s: step-limiter option: %.4f per step at the mean rate (training demonstrations)",
+                  set.part.c_str(), lim);
+    out.say(b);
+  }
   PrompPredictor pe(promp, {}, false), pk(promp, {}, true);
   learn::PrompOnlineOptions wide;
   wide.grid = 61;
@@ -205,7 +239,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     OnlineProtocol p;
     p.stride = s;
     std::vector<std::pair<std::string, EpisodeTrace>> traces;
-    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &pe, &pk}) {
+    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fl, &pe, &pk}) {
       std::vector<EpisodeTrace> tr;
       out.row(set.part, cond_stride(s), m->name(), run_online(*m, set.test, p, &tr), {{"stride", s}});
       traces.emplace_back(m->name(), tr.front());
@@ -221,7 +255,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       char c[64];
       std::snprintf(c, sizeof c, "%.2fx, every %dth", v, o.warp_stride);
       std::vector<std::pair<std::string, EpisodeTrace>> traces;
-      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &pe, &pw, &pk}) {
+      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fl, &pe, &pw, &pk}) {
         std::vector<EpisodeTrace> tr;
         const std::string name = m == &pw ? wide_name : m->name();
         out.row("warp", c, name, run_online(*m, w, p, &tr), {{"speed", v}, {"stride", o.warp_stride}});
@@ -255,7 +289,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       conds.emplace_back(c, p);
     }
     for (const auto& [c, p] : conds)
-      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &pe})
+      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &pe})
         out.row("degraded", c, m->name(), run_online(*m, set.test, p),
                 {{"drop_fraction", p.drop_fraction},
                  {"noise_sd", std::vector<double>(p.noise_sd.data(), p.noise_sd.data() + p.noise_sd.size())}});

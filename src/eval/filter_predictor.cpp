@@ -23,6 +23,8 @@ FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joint
   P_prev_.resize(D, D);
   pi_.resize(F);
   Sigma_ = Eigen::MatrixXd::Zero(F, F);
+  last_cmd_.resize(Q_);
+  base_cmd_.resize(Q_);
   reset(0.0);
 }
 
@@ -33,6 +35,17 @@ void FilterPredictor::reset(double /*duration: not used, the filter estimates th
   updated_ = true;
   have_prev_ = false;
   updates_ = failed_ = skipped_ = 0;
+  last_cmd_step_ = base_step_ = -1;
+}
+
+void FilterPredictor::set_step_limit(double per_step, int rate_index, double mean_rate) {
+  require(std::isfinite(per_step), "filter predictor: the step limit must be finite");
+  if (per_step > 0)
+    require(rate_index >= 0 && rate_index < task_.filter->state_dim() && std::isfinite(mean_rate) && mean_rate > 0,
+            "filter predictor: the step limit needs the phase rate's index and a positive mean rate");
+  limit_ = per_step > 0 ? per_step : 0.0;
+  rate_index_ = rate_index;
+  mean_rate_ = mean_rate;
 }
 
 long FilterPredictor::step_of(double t) const {
@@ -92,9 +105,25 @@ bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
 void FilterPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) {
   if (mean.size() != Q_ || sd.size() != Q_)
     throw Error("filter predictor: command buffers must have " + std::to_string(Q_) + " entries");
-  advance_to(step_of(t));
+  const long j = step_of(t);
+  advance_to(j);
   mean = m_.head(Q_);
   sd = P_.diagonal().head(Q_).cwiseMax(0.0).cwiseSqrt();
+  if (limit_ > 0) {
+    // Limited against the command of the last earlier step (a second command for the same
+    // step, e.g. after its update, is limited against the same base).
+    if (j > last_cmd_step_) {
+      base_cmd_ = last_cmd_;
+      base_step_ = last_cmd_step_;
+    }
+    if (base_step_ >= 0 && j > base_step_) {
+      const double lim = limit_ * std::max(0.0, m_(rate_index_) / mean_rate_) * double(j - base_step_);
+      const double d = (mean - base_cmd_).norm();
+      if (d > lim) mean = base_cmd_ + (mean - base_cmd_) * (lim / d);
+    }
+    last_cmd_ = mean;
+    last_cmd_step_ = j;
+  }
 }
 
 }  // namespace tandem::eval

@@ -105,6 +105,55 @@ TEST(FilterPredictor, StrideIsPredictThroughTheGapsAndStepOnTheSamples) {
   }
 }
 
+// The step-limiter option: every command moves by at most limit × ρ_k / ρ̄ from the previous
+// step's, also when a step is commanded twice (before and after its update); a limit no step
+// reaches changes nothing; 0 turns it off.
+TEST(FilterPredictor, StepLimitBoundsEveryCommandStep) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), stride = 5, i_rate = Q + 1;
+  const double rbar = task.initial_mean(i_rate), lim = 0.004;
+  const Eigen::Vector3d var = Eigen::Vector3d::Zero();
+  auto run = [&](double limit, Eigen::MatrixXd& mean, Eigen::VectorXd& rho) {
+    eval::FilterPredictor p(task, b.period, Q);
+    p.set_step_limit(limit, i_rate, rbar);
+    EXPECT_NE(p.name().find(limit > 0 ? "step limit" : "phase estimated"), std::string::npos);
+    mean.resize(T, Q);
+    rho.resize(T);
+    Eigen::VectorXd cm(Q), cs(Q);
+    for (int k = 0; k < T; ++k) {
+      const double t = k * b.period;
+      p.command(t, cm, cs);  // before the sample
+      if (k % stride == 0) p.observe(t, obs.row(k).transpose(), var);
+      p.command(t, cm, cs);
+      mean.row(k) = cm.transpose();
+      rho(k) = p.belief_mean()(i_rate);
+    }
+  };
+  Eigen::MatrixXd raw, limited, huge;
+  Eigen::VectorXd rho_raw, rho, rho_huge;
+  run(0.0, raw, rho_raw);
+  run(lim, limited, rho);
+  run(1e6, huge, rho_huge);
+  EXPECT_TRUE(same(huge, raw));
+  EXPECT_TRUE(same(rho, rho_raw));  // the belief itself is not limited
+  double raw_max = 0.0;
+  int limited_steps = 0;
+  for (int k = 1; k < T; ++k) {
+    const double d = (limited.row(k) - limited.row(k - 1)).norm(), bound = lim * rho(k) / rbar;
+    EXPECT_LE(d, bound * (1 + 1e-12)) << k;
+    limited_steps += d > 0.999 * bound;
+    raw_max = std::max(raw_max, (raw.row(k) - raw.row(k - 1)).norm());
+  }
+  EXPECT_GT(raw_max, 2 * lim);  // the limit did bind
+  EXPECT_GT(limited_steps, 0);
+  eval::FilterPredictor p(task, b.period, Q);
+  EXPECT_THROW(p.set_step_limit(0.1, -1, rbar), Error);
+  EXPECT_THROW(p.set_step_limit(0.1, i_rate, 0.0), Error);
+  EXPECT_THROW(p.set_step_limit(std::nan(""), i_rate, rbar), Error);
+}
+
 TEST(FilterPredictor, StaleOrBadSamplesChangeNothing) {
   const model::Bundle& b = test::small_bundle();
   const model::TaskModel& task = b.tasks[0];

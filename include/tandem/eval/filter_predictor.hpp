@@ -44,7 +44,19 @@ class FilterPredictor : public OnlinePredictor {
   /// @param joints  Q: the leading state components commanded (1 ≤ Q ≤ D).
   /// @throws tandem::Error on a task without filter, a bad period or Q.
   FilterPredictor(model::TaskModel task, double period, int joints);
-  std::string name() const override { return "tandem GP-ADF (phase estimated)"; }
+  std::string name() const override {
+    if (!label_.empty()) return label_;
+    return limit_ > 0 ? "tandem GP-ADF + step limit (option)" : "tandem GP-ADF (phase estimated)";
+  }
+  /// A name for the tables instead of the default (e.g. a model trained with other options).
+  void set_name(std::string name) { label_ = std::move(name); }
+  /// Option (off by default): a command step limiter, a robot feature beside the filter. The
+  /// command may move by at most `per_step` × (ρ_k / ρ̄) × (steps since the last command) in
+  /// the Euclidean norm of the Q joints, ρ_k the belief's phase rate (state component
+  /// `rate_index`) and ρ̄ = `mean_rate`; `per_step` is meant to be the training demonstrations'
+  /// largest step at the mean rate (evaluation.cpp). The band (sd) stays the belief's.
+  /// per_step ≤ 0 turns it off. @throws tandem::Error on a bad index or rate.
+  void set_step_limit(double per_step, int rate_index, double mean_rate);
   void reset(double duration) override;
   bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                const Eigen::Ref<const Eigen::VectorXd>& sensor_var) override;
@@ -73,6 +85,11 @@ class FilterPredictor : public OnlinePredictor {
   bool updated_ = true;      // the belief at k_ needs no update (step 0: the initial belief)
   bool have_prev_ = false;   // m_prev_, P_prev_ hold the belief at k_ − 1 (k_ reached by predict)
   int updates_ = 0, failed_ = 0, skipped_ = 0;
+  std::string label_;
+  double limit_ = 0.0, mean_rate_ = 1.0;
+  int rate_index_ = -1;
+  Eigen::VectorXd last_cmd_, base_cmd_;
+  long last_cmd_step_ = -1, base_step_ = -1;
 };
 
 }  // namespace tandem::eval
