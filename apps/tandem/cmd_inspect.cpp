@@ -101,7 +101,7 @@ int run_inspect(const InspectArgs& a) {
     if (b.style > 0)
       std::cout << "    style: " << b.style << " coordinate(s), keeping " << t.style_variance_kept
                 << " of the human's variance\n";
-    print_gp("f (\"delta\": increment, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
+    print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
   }
   return 0;
