@@ -170,28 +170,29 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
 }
 
 template <int D_, int F_>
-StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
-                Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
-                const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                  const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                  const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                  Eigen::Ref<Eigen::MatrixXd> P_out) {
   check_fits(model, ws);
-  check_belief(model, m.size(), P.rows(), P.cols());
+  check_belief(model, m_pred.size(), P_pred.rows(), P_pred.cols());
+  check_belief(model, m_out.size(), P_out.rows(), P_out.cols());
   const Eigen::Index F = model.obs_dim();
   if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
-    throw Error("GP-ADF step: pi must have F entries and Sigma_pi must be F×F");
+    throw Error("GP-ADF update: pi must have F entries and Sigma_pi must be F×F");
 
   StepResult res;
   if (!pi.allFinite() || !Sigma_pi.allFinite()) {
     res.code = StepCode::non_finite_observation;
     return res;
   }
-  res.predict = predict(model, ws, m, P, ws.mp, ws.Pp);
-  if (!res.predict.ok()) {
-    res.code = StepCode::predict_failed;
-    return res;
-  }
+  // The code below reads the predicted belief from the workspace (contiguous, sized there).
+  if (m_pred.data() != ws.mp.data()) ws.mp = m_pred;
+  if (P_pred.data() != ws.Pp.data()) ws.Pp = P_pred;
   // (U1)–(U2)
   res.update = moments(model.h(), ws.wh, ws.mp, ws.Pp, true, ws.mh, ws.Sh, ws.Cxh);
-  res.out_of_support = res.predict.any_out_of_support() || res.update.any_out_of_support();
+  res.out_of_support = res.update.any_out_of_support();
   if (!res.update.ok()) {
     res.code = StepCode::update_failed;
     return res;
@@ -235,8 +236,35 @@ StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref
   }
   constexpr double kLog2Pi = 1.8378770664093454836;
   res.log_likelihood = -0.5 * dense::sumsq(Fi, ws.wr.data()) - dense::half_logdet(Fi, ws.Ls.data()) - 0.5 * F * kLog2Pi;
-  m = ws.mk;
-  P = ws.Pk;
+  m_out = ws.mk;
+  P_out = ws.Pk;
+  return res;
+}
+
+template <int D_, int F_>
+StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
+                Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  check_fits(model, ws);
+  check_belief(model, m.size(), P.rows(), P.cols());
+  const Eigen::Index F = model.obs_dim();
+  if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
+    throw Error("GP-ADF step: pi must have F entries and Sigma_pi must be F×F");
+
+  StepResult res;
+  if (!pi.allFinite() || !Sigma_pi.allFinite()) {  // before the prediction: nothing computed
+    res.code = StepCode::non_finite_observation;
+    return res;
+  }
+  res.predict = predict(model, ws, m, P, ws.mp, ws.Pp);
+  if (!res.predict.ok()) {
+    res.code = StepCode::predict_failed;
+    return res;
+  }
+  const MomentStatus predicted = res.predict;
+  res = update(model, ws, ws.mp, ws.Pp, pi, Sigma_pi, m, P);
+  res.predict = predicted;
+  res.out_of_support = res.out_of_support || predicted.any_out_of_support();
   return res;
 }
 
@@ -273,6 +301,11 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
       Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
       const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
+  template StepResult update<D_, F_>(                                                           \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);                                                             \
   template LookaheadResult lookahead<D_, F_>(                                                   \
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \

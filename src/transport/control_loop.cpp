@@ -60,42 +60,53 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
 void ControlLoop::reset() {
   tracking_.reset();
   has_belief_ = false;
-  preview_ok_ = false;
-  preview_due_ = false;
   started_now_ = false;
   has_held_ = false;
   emits_since_step_ = 0;
   model_clock_s_ = 0.0;
   m_ = model_.initial_mean;
   P_ = model_.initial_cov;
+  ++belief_version_;  // the prediction of the old belief is void
 }
 
 void ControlLoop::prepare() {
-  if (preview_due_) refresh_preview();
+  if (has_belief_ && prediction_version_ != belief_version_) refresh_prediction();
 }
 
-void ControlLoop::refresh_preview() {
-  preview_due_ = false;
-  // m̂_{k+1|k}: the model's own expectation of the next state (predict through f only).
-  preview_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
+void ControlLoop::refresh_prediction() {
+  // N(m̂_{k+1|k}, P̂_{k+1|k}): the model's own expectation of the next state (predict through f
+  // only), the prediction half of the next filter step and the point the hold moves towards.
+  prediction_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
+  prediction_version_ = belief_version_;
 }
 
 void ControlLoop::filter_step(const PoseSample* pose) {
-  if (pose == nullptr) {
-    if (filter::predict(*model_.filter, fws_, m_, P_, m_, P_).ok())
-      ++counters_.predict_steps;
-    else
-      ++counters_.filter_failures;
+  // predict then update is filter::step bit for bit (gp_adf.hpp); the prediction is usually
+  // ready, made by prepare() after the previous target went out.
+  const bool ahead = prediction_version_ == belief_version_;
+  if (!ahead) refresh_prediction();
+  if (!prediction_ok_) {  // filter::step's predict_failed: the belief is kept
+    ++counters_.filter_failures;
+    return;
+  }
+  if (pose == nullptr) {  // predict only: the prediction is the new belief
+    m_ = m_next_;
+    P_ = P_next_;
+    ++belief_version_;
+    ++counters_.predict_steps;
     return;
   }
   for (int i = 0; i < 3; ++i) pi_(i) = pose->position[i];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
-  const filter::StepResult res = filter::step(*model_.filter, fws_, m_, P_, pi_, Spi_);
-  if (res.ok())
+  const filter::StepResult res = filter::update(*model_.filter, fws_, m_next_, P_next_, pi_, Spi_, m_, P_);
+  if (res.ok()) {
+    ++belief_version_;
     ++counters_.filter_steps;
-  else
+    if (ahead) ++counters_.prepared_steps;
+  } else {
     ++counters_.filter_failures;
+  }
 }
 
 void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {
@@ -115,6 +126,7 @@ void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
     has_belief_ = true;
     m_ = model_.initial_mean;
     P_ = model_.initial_cov;
+    ++belief_version_;
     first = 1;
     stepped = true;
     started_now_ = true;
@@ -136,7 +148,6 @@ void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
   if (stepped) {
     last_step_s_ = now_s;
     emits_since_step_ = 0;
-    preview_due_ = true;
   }
 }
 
@@ -168,7 +179,6 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     if (stepped) {
       last_step_s_ = now_s;
       emits_since_step_ = 0;
-      preview_due_ = true;
     }
   }
   started_now_ = false;
@@ -183,8 +193,8 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     double alpha = opt_.clock == StepClock::timer
                        ? model_clock_s_ / period
                        : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
-    if (alpha > 0.0) prepare();
-    alpha = preview_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
+    if (alpha > 0.0) prepare();  // the hold needs m̂_{k+1|k} (usually prepared already)
+    alpha = alpha > 0.0 && prediction_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
     for (std::size_t j = 0; j < joint_index_.size(); ++j) {
       const auto i = static_cast<Eigen::Index>(j);
       // α = 0: m_k itself, whatever m̂ holds (it is computed only when needed).

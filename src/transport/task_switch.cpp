@@ -208,6 +208,7 @@ LoopCounters TaskSwitchingLoop::counters() const {
     s.filter_failures += c.filter_failures;
     s.superseded_poses += c.superseded_poses;
     s.targets_held += c.targets_held;
+    s.prepared_steps += c.prepared_steps;
   }
   return s;
 }

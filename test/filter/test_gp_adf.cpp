@@ -220,6 +220,45 @@ TEST(GpAdf, UpdateEqualsDenseConditioning) {
   EXPECT_NEAR(res.log_likelihood, ll_ref, 1e-10);
 }
 
+// update() alone, at any Gaussian N(m_pred, P_pred) (here not made by predict()), against the
+// same dense conditioning; its failures keep the outputs; its wrong dimensions throw.
+TEST(GpAdf, UpdateAloneEqualsDenseConditioning) {
+  const int D = 4, F = 3;
+  const Fixture x = make_fixture(D, F, 705);
+  const GpAdfModel model(x.f, x.h);
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mk = Eigen::VectorXd::Constant(D, 9.0);
+  Eigen::MatrixXd Pk = Eigen::MatrixXd::Constant(D, D, 9.0);
+  const StepResult res = update(model, ws, x.m, x.P, x.pi, x.Spi, mk, Pk);
+  ASSERT_TRUE(res.ok());
+  EXPECT_TRUE(res.predict.ok());
+  MomentWorkspace wh(*x.h);
+  Eigen::VectorXd mh(F);
+  Eigen::MatrixXd Sh(F, F), C(D, F);
+  ASSERT_TRUE(moments(*x.h, wh, x.m, x.P, true, mh, Sh, C).ok());
+  const Eigen::MatrixXd S = Sh + x.Spi, Si = S.inverse();
+  const Eigen::VectorXd r = x.pi - mh;
+  const double ll_ref = -0.5 * r.dot(Si * r) - 0.5 * std::log(S.determinant()) - 0.5 * F * std::log(2 * M_PI);
+  EXPECT_LE((mk - (x.m + C * Si * r)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LE((Pk - (x.P - C * Si * C.transpose())).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(res.log_likelihood, ll_ref, 1e-10);
+  EXPECT_EQ(ws.mp, x.m);  // the predicted belief it used, as after a step
+  EXPECT_EQ(ws.Pp, x.P);
+
+  const Eigen::VectorXd m_keep = mk;
+  const Eigen::MatrixXd P_keep = Pk;
+  Eigen::VectorXd bad = x.pi;
+  bad(0) = std::nan("");
+  EXPECT_EQ(update(model, ws, x.m, x.P, bad, x.Spi, mk, Pk).code, StepCode::non_finite_observation);
+  EXPECT_EQ(update(model, ws, x.m, x.P, x.pi, -100.0 * Eigen::MatrixXd::Identity(F, F), mk, Pk).code,
+            StepCode::innovation_not_pd);
+  EXPECT_TRUE(mk == m_keep && Pk == P_keep);
+  Eigen::VectorXd short_m(D - 1);
+  EXPECT_THROW(update(model, ws, short_m, x.P, x.pi, x.Spi, mk, Pk), tandem::Error);
+  EXPECT_THROW(update(model, ws, x.m, x.P, x.pi, x.Spi, short_m, Pk), tandem::Error);
+  EXPECT_THROW(update(model, ws, x.m, x.P, x.pi.head(F - 1), x.Spi, mk, Pk), tandem::Error);
+}
+
 TEST(GpAdf, IndefiniteInnovationKeepsTheBelief) {
   const Fixture x = make_fixture(3, 2, 710);
   const GpAdfModel model(x.f, x.h);
@@ -372,4 +411,16 @@ TEST(GpAdf, StaticOutputsOfFMatchTheFullMoments) {
   Pref += V + c.asDiagonal() * C + C.transpose() * c.asDiagonal();
   EXPECT_LT((mp - mref).cwiseAbs().maxCoeff(), 1e-15);
   EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 2e-12);
+  // The split step (as tandemd runs this kind of model: mixed conventions, static outputs) is
+  // the step bit for bit.
+  const Eigen::VectorXd pi = 0.3 * tandem::test::randn(F, 1, rng);
+  const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
+  Eigen::VectorXd ms = m, mu(D);
+  Eigen::MatrixXd Ps = P, Pu(D, D);
+  GpAdfWorkspace ws2(model);
+  const StepResult rs = step(model, ws, ms, Ps, pi, Spi);
+  const StepResult ru = update(model, ws2, mp, Pp, pi, Spi, mu, Pu);
+  ASSERT_TRUE(rs.ok() && ru.ok());
+  EXPECT_TRUE(ms == mu && Ps == Pu);
+  EXPECT_EQ(rs.log_likelihood, ru.log_likelihood);
 }

@@ -113,7 +113,8 @@ TEST(NoAllocation, MomentsScalarInputAndOutput) {
   EXPECT_EQ(count_moment_allocations(g, true, true), 0u);
 }
 
-// 10⁴ filter steps (D = 7, F = 3, delta targets) and 10³ five-step look-aheads: no allocation,
+// 10⁴ filter steps (D = 7, F = 3, delta targets), 10³ five-step look-aheads and 2·10³ split steps
+// (predict, then update): no allocation,
 // for the dynamic and the fixed-size <7,3> workspace, with and without the worker thread (whose
 // allocations the process-wide counter sees).
 template <int D_, int F_>
@@ -155,6 +156,23 @@ void step_and_lookahead_allocate_nothing(int threads) {
       if (!lookahead(model, ws, m, P, means, covs).ok()) ++not_ok;
     n_look = c.count();
   }
+  // The split step as tandemd runs it: predict into the caller's buffers, update from them.
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  std::size_t n_split = 0;
+  {
+    CountAllScope all;
+    for (int k = 0; k < 2000; ++k) {
+      if (k % 100 == 0) {
+        m = m0;
+        P = P0;
+      }
+      if (!predict(model, ws, m, P, mp, Pp).ok() || !update(model, ws, mp, Pp, obs.col(k % 16), Spi, m, P).ok())
+        ++not_ok;
+    }
+    n_split = all.count();
+  }
+  EXPECT_EQ(n_split, 0u);
   EXPECT_EQ(not_ok, 0);
   EXPECT_EQ(n_step, 0u);
   EXPECT_EQ(n_look, 0u);

@@ -105,6 +105,72 @@ TEST(ControlLoop, DropoutPredictsThenHoldsThenResumes) {
   EXPECT_EQ(out.pose_seq, k);
 }
 
+// The split step as tandemd runs it (prepare() after every target: the prediction through f is
+// made before the next pose, which then costs only the update through h): through tracking,
+// predict-only, human lost, resumption, reset() and a restart, the loop's belief is bit for bit
+// that of filter::step and filter::predict applied on the spot in the same order (the reference
+// follows the loop's counters), with one and two filter threads; every step after the first
+// had its prediction ready. Without prepare() the same beliefs, no step prepared.
+TEST(ControlLoop, SplitStepBeliefIsTheFilterStepBitForBit) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator();
+  const filter::GpAdfModel& fm = *b.tasks[0].filter;
+  const Eigen::MatrixXd obs = test::loop_observations(120);
+  for (const int threads : {1, 2})
+    for (const bool prepare : {true, false}) {
+      SCOPED_TRACE("threads " + std::to_string(threads) + (prepare ? " prepared" : " on the spot"));
+      ControlLoopOptions o;
+      o.filter_threads = threads;
+      o.tracking.predict_after_s = 0.02;
+      o.tracking.lost_after_s = 0.1;
+      ControlLoop loop(b, 0, v, o);
+      filter::GpAdfWorkspace ws(fm);
+      Eigen::VectorXd m = b.tasks[0].initial_mean, pi(3);
+      Eigen::MatrixXd P = b.tasks[0].initial_cov, Spi(3, 3);
+      LoopCounters seen;
+      bool started = false;
+      TargetSample out;
+      int mismatches = 0, steps = 0, predicts = 0;
+      double t = 0.0;
+      for (int c = 0; c < 400; ++c, t += 0.004) {
+        if (c == 300) {  // forget the person: back to the prior on the next pose
+          loop.reset();
+          started = false;
+          m = b.tasks[0].initial_mean;
+          P = b.tasks[0].initial_cov;
+        }
+        // Poses in cycles 0–59, a gap (predict-only, then lost), poses again from 150 on.
+        const bool send = c < 60 || c >= 150;
+        const PoseSample p = test::pose_at(obs, c % 120);
+        loop.cycle(t, &p, send ? 1 : 0, out);
+        if (prepare) loop.prepare();
+        // The reference, in the loop's order: the pose's step (ingest), then predict-only steps (emit).
+        const LoopCounters& now = loop.counters();
+        if (send && !started) {
+          started = true;  // the first pose starts the belief at the prior
+        } else if (now.filter_steps > seen.filter_steps) {
+          for (int i = 0; i < 3; ++i) pi(i) = p.position[i];
+          for (int r = 0; r < 3; ++r)
+            for (int q = 0; q < 3; ++q) Spi(r, q) = p.cov[3 * r + q];
+          ASSERT_TRUE(filter::step(fm, ws, m, P, pi, Spi).ok());
+          ++steps;
+        }
+        for (auto k = seen.predict_steps; k < now.predict_steps; ++k, ++predicts)
+          ASSERT_TRUE(filter::predict(fm, ws, m, P, m, P).ok());
+        seen = now;
+        mismatches += !(loop.belief_mean() == m && loop.belief_cov() == P);
+      }
+      EXPECT_EQ(mismatches, 0);
+      EXPECT_EQ(loop.counters().filter_steps, steps);
+      EXPECT_GT(steps, 300);
+      EXPECT_GT(predicts, 2);
+      EXPECT_EQ(loop.counters().filter_failures, 0);
+      // Prepared: every step (the first pose of a person sets the prior without a step, and
+      // prepare() predicts from it; human lost leaves the belief and its prediction alone).
+      EXPECT_EQ(loop.counters().prepared_steps, prepare ? steps : 0);
+    }
+}
+
 TEST(ControlLoop, TimerClockStepsOncePerModelPeriodAndInterpolates) {
   // Model period 20 ms, loop 4 ms: one filter step per 5 cycles, and between steps the target
   // moves towards the one-step prediction instead of jumping every 20 ms.

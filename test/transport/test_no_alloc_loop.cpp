@@ -39,6 +39,7 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
       while (n < 16 && in.pop(batch[static_cast<std::size_t>(n)])) ++n;
       loop.cycle(0.004 * c, batch.data(), n, out);
       out_ring.push(out);
+      if (c % 2 == 0) loop.prepare();  // the prediction ahead (the daemon: after every target)
       out_ring.pop(sink);
       ++modes_seen[static_cast<int>(loop.mode())];
     }
@@ -46,6 +47,8 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
   }
   EXPECT_EQ(allocs, 0u);
   for (int m = 0; m < 4; ++m) EXPECT_GT(modes_seen[m], 0) << "mode " << m << " not exercised";
+  EXPECT_GT(loop.counters().prepared_steps, 0);
+  EXPECT_LT(loop.counters().prepared_steps, loop.counters().filter_steps);  // both kinds of step
 }
 
 TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
@@ -79,7 +82,10 @@ TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
         }
         next_pose += (phase >= 1.0 && phase < 1.3) ? 0.0001 : 0.001;
       }
-      published += d.wake(t, in, out) ? 1 : 0;
+      if (d.wake(t, in, out)) {
+        ++published;
+        loop.prepare();
+      }
       ++wakes;
     }
     allocs = count.count();
@@ -89,6 +95,7 @@ TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
   EXPECT_GT(d.counters().superseded, 1000);
   EXPECT_GT(loop.counters().predict_steps, 0);
   EXPECT_GT(loop.counters().targets_held, 0);
+  EXPECT_GT(loop.counters().prepared_steps, 0);
 }
 
 TEST(NoAllocation, LoopCounterSeesAnAllocation) {
@@ -138,12 +145,16 @@ TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
           PoseSample s = test::pose_at(obs, k);
           s.seq = seq;
           loop.cycle(0.004 * static_cast<double>(c), &s, r == 0 ? 1 : 0, out);
+          loop.prepare();
           seq += r == 0;
           loop.belief(belief);
         }
       }
       decided[p] = loop.task();
-      for (int r = 0; r < 250; ++r, ++c) loop.cycle(0.004 * static_cast<double>(c), nullptr, 0, out);
+      for (int r = 0; r < 250; ++r, ++c) {
+        loop.cycle(0.004 * static_cast<double>(c), nullptr, 0, out);
+        loop.prepare();
+      }
     }
     allocs = count.count();
   }
@@ -153,4 +164,5 @@ TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
   EXPECT_EQ(decided[2], -1);
   EXPECT_EQ(loop.switch_counters().persons, 3);
   EXPECT_GT(loop.switch_counters().replayed_poses, 0);
+  EXPECT_GT(loop.counters().prepared_steps, 0);
 }

@@ -99,8 +99,9 @@ struct Cycle {
 
 // Poses of `obs` one per model period (12.5 loop cycles), starting at cycle `c0`; then `tail`
 // cycles without poses.
+// prepare: call loop.prepare() after every cycle, as tandemd does after every target.
 std::vector<Cycle> drive(TaskSwitchingLoop& loop, const Eigen::MatrixXd& obs, int tail = 0, long c0 = 0,
-                         int pose_offset = 0) {
+                         int pose_offset = 0, bool prepare = false) {
   const double cycles_per_pose = switch_bundle().period / kLoopPeriod;
   const long last = c0 + std::lround(cycles_per_pose * static_cast<double>(obs.rows() - 1)) + tail;
   std::vector<Cycle> rec;
@@ -116,6 +117,7 @@ std::vector<Cycle> drive(TaskSwitchingLoop& loop, const Eigen::MatrixXd& obs, in
       n = 1;
     }
     loop.cycle(kLoopPeriod * static_cast<double>(c), &p, n, r.out);
+    if (prepare) loop.prepare();
     r.task = loop.task();
     r.catching_up = loop.catching_up();
     r.mean = loop.active_loop().belief_mean();
@@ -233,6 +235,60 @@ TEST(TaskSwitch, EachTaskIsRecognisedAndItsFilterDrivesTheTargets) {
                   replay_cycles, max_dev, err_d, err_o, matched, pose_cycles);
     }
   EXPECT_EQ(right, 16);
+}
+
+// The split filter step (the prediction made by prepare() after a target, the update on the
+// next pose) changes nothing: through a decision, the replay, tracking, a human-lost gap, a new
+// person (recognition restarts, the loop resets) and a decision for the other task, every
+// target and the active loop's belief are bit-identical to the same run without prepare()
+// calls (there a prediction is made only when the hold between poses needs it, or on the spot
+// by the step). The prediction is the active task's: after each switch the new task's loop
+// makes its own.
+bool same_target(const TargetSample& a, const TargetSample& b) {
+  bool same = a.seq == b.seq && a.pose_seq == b.pose_seq && a.pose_utime == b.pose_utime &&
+              a.task_id == b.task_id && a.mode == b.mode;
+  for (int i = 0; i < kYumiJoints; ++i)
+    same = same && a.position[i] == b.position[i] && a.velocity[i] == b.velocity[i] &&
+           a.sigma[i] == b.sigma[i] && a.limit_flags[i] == b.limit_flags[i];
+  return same;
+}
+
+bool same_cycles(const std::vector<Cycle>& a, const std::vector<Cycle>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t c = 0; c < a.size(); ++c)
+    if (!same_target(a[c].out, b[c].out) || a[c].mean != b[c].mean || a[c].task != b[c].task) return false;
+  return true;
+}
+
+TEST(TaskSwitch, PreparedPredictionsChangeNoTargetAndBelongToTheActiveTask) {
+  const model::Bundle& b = switch_bundle();
+  TaskSwitchingLoop plain(b, kAutoTask, &switch_recognizer(), validator(), options());
+  TaskSwitchingLoop split(b, kAutoTask, &switch_recognizer(), validator(), options());
+  const Eigen::MatrixXd mid = shipped_human(0), low = shipped_human(1, 3);
+  long c0 = 0;
+  int segment = 0;
+  for (const Eigen::MatrixXd* who : {&mid, &low, &mid}) {
+    const std::vector<Cycle> r0 = drive(plain, *who, 300, c0, 1000 * segment, false);
+    const std::vector<Cycle> r1 = drive(split, *who, 300, c0, 1000 * segment, true);
+    EXPECT_TRUE(same_cycles(r0, r1)) << "person " << segment;
+    EXPECT_EQ(split.task(), who == &low ? 1 : 0) << "person " << segment;
+    c0 += static_cast<long>(r0.size());
+    ++segment;
+  }
+  EXPECT_EQ(split.switch_counters().switches, 3);
+  EXPECT_EQ(split.switch_counters().persons, 3);
+  const LoopCounters cp = plain.counters(), cs = split.counters();
+  EXPECT_EQ(cs.filter_steps, cp.filter_steps);
+  EXPECT_EQ(cs.predict_steps, cp.predict_steps);
+  EXPECT_EQ(cs.filter_failures, 0);
+  EXPECT_LT(cp.prepared_steps, cs.prepared_steps);  // without prepare(): only the hold's
+  // Prepared: every step but some of the replayed poses' (up to 4 per cycle: only the first
+  // of a cycle finds its prediction made; the first replayed pose starts the belief).
+  EXPECT_LT(cs.prepared_steps, cs.filter_steps);
+  EXPECT_GE(cs.prepared_steps + split.switch_counters().replayed_poses, cs.filter_steps);
+  std::printf("task switch, split step: %lld of %lld filter steps had their prediction made ahead, "
+              "targets and beliefs bit-identical to predicting on the spot\n",
+              static_cast<long long>(cs.prepared_steps), static_cast<long long>(cs.filter_steps));
 }
 
 TEST(TaskSwitch, UnseenAndMotionlessPeopleStayUnknownAtRest) {

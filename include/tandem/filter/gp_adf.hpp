@@ -11,7 +11,9 @@
 /// Design (STYLE.md §2): GpAdfModel is immutable (it shares the two GpModels by
 /// shared_ptr<const>); GpAdfWorkspace, built from it, owns every buffer. `step()`, `predict()`
 /// and `lookahead()` allocate nothing on the heap (test/filter/test_no_alloc.cpp) and never
-/// throw on numerical trouble: they return a status and keep the previous belief.
+/// throw on numerical trouble: they return a status and keep the previous belief. `step()` is
+/// `predict()` then `update()`, which a caller may also run apart (the prediction before the
+/// observation arrives).
 ///
 /// Cost per step (§12): one MM of f (N_f, D, E = D) and one of h (N_h, D, E = F), plus
 /// F³/3 + 3DF² + D²F for the Kalman part and D³/3 for the PD check of P_k.
@@ -174,7 +176,24 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
                      Eigen::Ref<Eigen::MatrixXd> P_p);
 
-/// One GP-ADF step: predict as above, then (U1)–(U5):
+/// Update only, (U1)–(U5) below, at a predicted belief N(m_pred, P_pred) that `predict()` made
+/// from the previous posterior: predict(m, P → m_pred, P_pred) followed by
+/// update(m_pred, P_pred, π, Σ_π → m_out, P_out) gives bit for bit what step(m, P, π, Σ_π)
+/// gives (step() is these two calls). The prediction depends only on the previous posterior,
+/// so a real-time caller computes it before the observation arrives and, when it does, pays only
+/// the moments of h and the Kalman part (tandemd: docs/daemon.md, "The split step").
+/// m_pred, P_pred are copied into ws.mp, ws.Pp first (skipped when they are those buffers), so
+/// m_out, P_out may alias them. The result's `predict` status is left ok (the caller holds
+/// predict()'s), `out_of_support` is h's. Unless ok, m_out and P_out are untouched.
+/// @throws tandem::Error on wrong dimensions only. Allocation-free.
+template <int D_, int F_>
+StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                  const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                  const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                  Eigen::Ref<Eigen::MatrixXd> P_out);
+
+/// One GP-ADF step: predict as above, then (U1)–(U5) (`update()`):
 ///   (U1) (m_h, S_h, C_xh) = MM_h(m_p, P_p), S_h with measurement noise
 ///   (U2) S = S_h + Σ_π   (Σ_π symmetrised; jitter ladder if S is not PD)
 ///   (U3)–(U4) m_k = m_p + C_xh S⁻¹ (π − m_h)
@@ -219,6 +238,11 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
       Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
       const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
+  extern template StepResult update<D_, F_>(                                                    \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>);                                                             \
   extern template LookaheadResult lookahead<D_, F_>(                                            \
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \

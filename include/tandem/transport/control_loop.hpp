@@ -87,6 +87,9 @@ struct LoopCounters {
   std::int64_t filter_failures = 0;  ///< steps whose status was not ok (belief kept)
   std::int64_t superseded_poses = 0; ///< accepted poses a timer-clocked step did not use
   std::int64_t targets_held = 0;     ///< cycles whose target was the held one
+  /// Of filter_steps, those whose prediction through f was ready before the pose (made by
+  /// prepare()): only the update through h was on the pose → target path.
+  std::int64_t prepared_steps = 0;
 };
 
 class ControlLoop {
@@ -110,10 +113,13 @@ class ControlLoop {
   /// are due), validated, into `out` (seq and utime are left to the caller). Allocation-free.
   void emit(double now_s, TargetSample& out);
 
-  /// Work a step leaves for later, done here if due: the one-step prediction m̂_{k+1|k} the
-  /// hold moves towards (the first target after a step does not need it, so the daemon calls
-  /// this after handing that target out, off the pose → target path). emit() calls it itself
-  /// when it needs the prediction and it was not done. Allocation-free.
+  /// Work a step leaves for later, done here if due: the one-step prediction
+  /// N(m̂_{k+1|k}, P̂_{k+1|k}) = filter::predict of the current belief. It is both the point the
+  /// hold moves towards and the first half of the next filter step: a pose then costs only
+  /// filter::update (through h), bit-identical to filter::step. The daemon calls this after
+  /// handing each target out, off the pose → target path; a step or a hold that finds no
+  /// prediction of the current belief makes it itself. Any change of the belief (a step,
+  /// predict-only, reset(), continue_from(), the first pose) voids it. Allocation-free.
   void prepare();
 
   /// Forget the person and the belief (task switch, restart): back to waiting.
@@ -144,7 +150,7 @@ class ControlLoop {
 
  private:
   void filter_step(const PoseSample* pose);  // nullptr: predict only
-  void refresh_preview();
+  void refresh_prediction();
 
   const model::Bundle& bundle_;
   const model::TaskModel& model_;
@@ -164,8 +170,10 @@ class ControlLoop {
   double last_step_s_ = 0.0;   ///< time of the last filter step
   double model_clock_s_ = 0.0; ///< timer clock: time owed to the model
   std::int64_t pose_seq_ = -1, pose_utime_ = 0;
-  bool preview_ok_ = false;
-  bool preview_due_ = false;      ///< a step happened since the last refresh_preview()
+  // m_next_, P_next_ = filter::predict(m_, P_) when prediction_version_ == belief_version_
+  // (every write of m_, P_ increments belief_version_); prediction_ok_: that predict's status.
+  std::uint64_t belief_version_ = 1, prediction_version_ = 0;
+  bool prediction_ok_ = false;
   bool started_now_ = false;      ///< the belief was started by the last ingest (timer clock)
   bool has_held_ = false;         ///< timer clock: a pose waits for the next model-period step
   PoseSample held_;
