@@ -6,23 +6,29 @@
 #      logger's time of the first target answering each pose minus the pose's log time;
 #   2. SOAK_S seconds (default 600): poses at 100 Hz; VmRSS of tandemd sampled every second.
 # Writes out/bench-daemon/{latency.lcmlog,latency.json,rss.csv,summary.txt} and prints the summary.
+# SOAK_S=0 skips part 2; BENCH_BUILD=0 skips the build; BENCH_OUT names the output folder
+# (default out/bench-daemon); BENCH_URL the LCM URL; TANDEMD the daemon binary (default: the
+# installed tandemd). The summary has the load average and tandemd's own breakdown of the path.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 LATENCY_S="${LATENCY_S:-60}"
 SOAK_S="${SOAK_S:-600}"
-bash scripts/ensure-deps.sh
-bash scripts/build.sh
+if [ "${BENCH_BUILD:-1}" != 0 ]; then
+  bash scripts/ensure-deps.sh
+  bash scripts/build.sh
+fi
 set +u; . install/setup.sh; set -u
 bash scripts/loopback-multicast.sh
-out=out/bench-daemon
+out="${BENCH_OUT:-out/bench-daemon}"
+TANDEMD="${TANDEMD:-tandemd}"
 mkdir -p "$out"
 # The measuring tools (replay, logger) run SCHED_FIFO when permitted, so that on a busy machine
 # the numbers are tandemd's and not the tools' scheduling delays; TANDEMD_ARGS adds flags.
 rt=""
 if [ "${BENCH_RT:-1}" = 1 ] && chrt -f 70 true 2>/dev/null; then rt="chrt -f 70"; fi
 echo "tools: ${rt:-normal scheduling}; tandemd ${TANDEMD_ARGS:-(defaults)}"
-url="udpm://239.255.76.67:7667?ttl=0"
+url="${BENCH_URL:-udpm://239.255.76.67:7667?ttl=0}"
 tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --no-progress >/dev/null
 
 # A human moving for the whole run: the held-out hand path, back and forth, resampled to the rate.
@@ -44,7 +50,7 @@ PY
 }
 
 run_daemon() {  # seconds
-  tandemd --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
+  "$TANDEMD" --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
     --max-pose-age-s 1 ${TANDEMD_ARGS:-} >/dev/null 2>"$out/tandemd.err" &
   echo $!  # stdout is not inherited: $(run_daemon) returns at once
 }
@@ -53,21 +59,26 @@ echo "== latency: ${LATENCY_S} s, 1 kHz poses, 250 Hz loop"
 make_human "$LATENCY_S" 1000 "$out/human_1khz.csv"
 $rt lcm-logger --lcm-url="$url" --force --quiet "$out/latency.lcmlog" &
 logger=$!
+load_before=$(cut -d' ' -f1-3 /proc/loadavg)
 daemon=$(run_daemon $((LATENCY_S + 15)))
 sleep 1
 $rt tandem replay "$out/human_1khz.csv" --columns hand_x,hand_y,hand_z --period 0.001 --lcm-url "$url" >/dev/null
 sleep 0.5
+load_after=$(cut -d' ' -f1-3 /proc/loadavg)
 kill -INT "$daemon" 2>/dev/null || true; wait "$daemon" || true
 kill -INT "$logger" 2>/dev/null || true; wait "$logger" || true
+cp "$out/tandemd.err" "$out/tandemd-latency.err"
+echo "load average before/after the latency run: $load_before / $load_after" > "$out/load.txt"
 python3 -m tandem_client analyze "$out/latency.lcmlog" --json > "$out/latency.json"
 
+echo "t_s,rss_kb" > "$out/rss.csv"
+if [ "$SOAK_S" -gt 0 ]; then
 echo "== memory: ${SOAK_S} s, 100 Hz poses"
 make_human "$SOAK_S" 100 "$out/human_100hz.csv"
 daemon=$(run_daemon $((SOAK_S + 15)))
 sleep 1
 tandem replay "$out/human_100hz.csv" --columns hand_x,hand_y,hand_z --period 0.01 --lcm-url "$url" >/dev/null &
 replay=$!
-echo "t_s,rss_kb" > "$out/rss.csv"
 for ((t = 0; t < SOAK_S; t++)); do
   rss=$(awk '/VmRSS/ {print $2}' "/proc/$daemon/status" 2>/dev/null || echo "")
   [ -n "$rss" ] && echo "$t,$rss" >> "$out/rss.csv"
@@ -75,6 +86,7 @@ for ((t = 0; t < SOAK_S; t++)); do
 done
 wait "$replay" || true
 kill -INT "$daemon" 2>/dev/null; wait "$daemon" || true
+fi
 
 /usr/bin/python3 - "$out" <<'PY' | tee "$out/summary.txt"
 import csv, json, sys
@@ -88,6 +100,10 @@ print("pose -> target latency over loopback, 1 kHz poses, 250 Hz loop: n=%d p50 
 msg = rep["latency_ms"]["message_utimes"]
 print("  on the messages' own stamps (target utime - pose utime): p50 %.3f ms, p99 %.3f ms, max %.3f ms"
       % (msg["p50"], msg["p99"], msg["max"]))
+print(open(out + "/load.txt").read().strip())
+for line in open(out + "/tandemd-latency.err"):
+    if "pose -> target path" in line or line.startswith("tandemd:   ") or "SCHED_FIFO" in line:
+        print("  " + line.rstrip())
 if rss:
     first = rss[min(5, len(rss) - 1)]
     print("tandemd RSS over %d s at 100 Hz: %d kB after 5 s, %d kB at the end, max %d kB (growth %+d kB)"

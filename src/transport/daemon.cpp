@@ -1,5 +1,6 @@
 #include "tandem/transport/daemon.hpp"
 
+#include <dirent.h>
 #include <poll.h>
 #include <pthread.h>
 #include <sched.h>
@@ -13,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -30,6 +32,7 @@
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/transport/control_loop.hpp"
+#include "tandem/transport/latency_histogram.hpp"
 #include "tandem/transport/latest_box.hpp"
 #include "tandem/transport/loop_driver.hpp"
 #include "tandem/transport/loop_stats.hpp"
@@ -80,6 +83,23 @@ struct LoopReport {
   TimingSummary step, period;
   TaskBelief belief;  // the recogniser's state (task switching)
 };
+
+// Thread ids of this process (/proc/self/task), to find the threads a library starts.
+std::vector<pid_t> thread_ids() {
+  std::vector<pid_t> ids;
+  if (DIR* d = ::opendir("/proc/self/task")) {
+    while (const dirent* e = ::readdir(d))
+      if (e->d_name[0] != '.') ids.push_back(static_cast<pid_t>(std::atol(e->d_name)));
+    ::closedir(d);
+  }
+  return ids;
+}
+
+std::string percentiles(const LatencyHistogram& h) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.0f / %.0f / %.0f", h.quantile(0.5), h.quantile(0.99), h.max());
+  return buf;
+}
 
 std::string default_urdf() {
   // <prefix>/lib/libtandem.so → <prefix>/share/tandem/urdf/yumi.urdf; else the source tree's.
@@ -150,6 +170,12 @@ struct Daemon::Impl {
   std::atomic<bool> loop_done{false};
   std::string rt_note, lock_note;
   bool rt_ok = false, lock_ok = false;
+  std::vector<pid_t> lcm_threads;  // started by LCM on subscribing (udpm: its receive thread)
+
+  // Where the pose → target time goes (µs), for targets made on a pose's arrival; written by
+  // one thread each, printed after both stopped (docs/daemon.md, "Where the time goes").
+  LatencyHistogram h_receive, h_handoff, h_compute;  // loop thread
+  LatencyHistogram h_publish, h_total;               // I/O thread
 
   // I/O-thread state.
   tandem::human_pose_t pose_msg;
@@ -181,8 +207,13 @@ struct Daemon::Impl {
     tx.resize(static_cast<std::size_t>(probe.getEncodedSize()) + 64);
     // Through LCM's C API with a plain callback: the C++ wrapper's member-function
     // subscription trips UBSan's vptr check inside lcm-cpp-impl.hpp.
+    const std::vector<pid_t> before = thread_ids();
     if (lcm_subscribe(lcm.getUnderlyingLCM(), c.channel_pose.c_str(), &Impl::on_pose_c, this) == nullptr)
       throw Error("tandemd: cannot subscribe to '" + c.channel_pose + "'");
+    // udpm receives in a thread of its own (select on the socket, then a pipe to lcm_handle):
+    // it is on the pose path, so run() gives it the I/O thread's priority.
+    for (const pid_t t : thread_ids())
+      if (std::find(before.begin(), before.end(), t) == before.end()) lcm_threads.push_back(t);
   }
   ~Impl() {
     for (int fd : {wake_fd, pose_fd, timer_fd})
@@ -201,10 +232,10 @@ struct Daemon::Impl {
 
   // ---- I/O thread -------------------------------------------------------------------------
   static void on_pose_c(const lcm_recv_buf_t* rb, const char*, void* self) {
-    static_cast<Impl*>(self)->on_pose(rb->data, rb->data_size);
+    static_cast<Impl*>(self)->on_pose(rb->data, rb->data_size, rb->recv_utime);
   }
 
-  void on_pose(const void* data, std::size_t size) {
+  void on_pose(const void* data, std::size_t size, std::int64_t kernel_utime) {
     ++received;
     const DecodeStatus d = decode_into(data, size, pose_msg);
     if (d == DecodeStatus::wrong_fingerprint) {
@@ -243,6 +274,7 @@ struct Daemon::Impl {
     s.utime = pose_msg.utime;
     s.seq = pose_msg.seq;
     s.recv_utime = wall_us();
+    s.kernel_utime = kernel_utime;
     s.recv_s = mono_now();
     s.source_id = pose_msg.source_id;
     for (int i = 0; i < 3; ++i) s.position[i] = pose_msg.position[i];
@@ -274,6 +306,9 @@ struct Daemon::Impl {
     m.valid = 1;
     const int n = m.encode(tx.data(), 0, static_cast<int>(tx.size()));
     if (n > 0 && lcm.publish(cfg.channel_target, tx.data(), static_cast<unsigned>(n)) == 0) ++published;
+    const std::int64_t sent = wall_us();
+    h_publish.add(static_cast<double>(sent - t.utime));
+    if (t.answers_kernel_utime > 0) h_total.add(static_cast<double>(sent - t.answers_kernel_utime));
   }
 
   void publish_status(const LoopReport& r) {
@@ -479,11 +514,19 @@ struct Daemon::Impl {
       const double now = mono_now();
       if (run_for_s > 0.0 && now - start >= run_for_s) break;
       if (driver.wake(now, poses, out)) {
+        const PoseSample* answered = driver.answered();
+        out.answers_kernel_utime = answered != nullptr ? answered->kernel_utime : 0;
         out.utime = wall_us();
         if (!targets.push(out)) ++dropped;
         const std::uint64_t one = 1;
         [[maybe_unused]] const ssize_t w = ::write(wake_fd, &one, sizeof one);
-        step_stats.add(1e6 * (mono_now() - now));  // ingest + emit of the published target
+        const double pushed = mono_now();
+        step_stats.add(1e6 * (pushed - now));  // ingest + emit of the published target
+        if (answered != nullptr) {
+          if (answered->kernel_utime > 0) h_receive.add(static_cast<double>(answered->recv_utime - answered->kernel_utime));
+          h_handoff.add(1e6 * (now - answered->recv_s));
+          h_compute.add(1e6 * (pushed - now));
+        }
         loop.prepare();  // the hold's one-step prediction, after the target is on its way
         if (prev >= 0.0) period_stats.add(1e6 * (now - prev));
         prev = now;
@@ -524,6 +567,13 @@ int Daemon::run(const std::atomic<bool>& stop) {
       sp.sched_priority = d.cfg.priority > 1 ? d.cfg.priority - 1 : 1;
       const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
       if (e != 0) std::fprintf(stderr, "tandemd: I/O thread: SCHED_FIFO refused (%s)\n", std::strerror(e));
+      for (const pid_t t : d.lcm_threads) {
+        const int r = sched_setscheduler(t, SCHED_FIFO, &sp);
+        if (r == 0)
+          std::fprintf(stderr, "tandemd: LCM receive thread at SCHED_FIFO %d\n", sp.sched_priority);
+        else
+          std::fprintf(stderr, "tandemd: LCM receive thread: SCHED_FIFO refused (%s)\n", std::strerror(errno));
+      }
     }
     d.io_thread();
   });
@@ -535,6 +585,17 @@ int Daemon::run(const std::atomic<bool>& stop) {
   rt.join();
   d.loop_done.store(true, std::memory_order_release);
   io.join();
+  if (d.h_compute.count() > 0)
+    std::fprintf(stderr,
+                 "tandemd: pose -> target path, %lld targets made on a pose's arrival, us p50 / p99 / max:\n"
+                 "tandemd:   kernel receive -> I/O thread (LCM's receive thread, pipe, decode, checks)  %s\n"
+                 "tandemd:   I/O thread -> loop thread wakes (eventfd; a pose that waits for its slot too)  %s\n"
+                 "tandemd:   loop: filter step + target + validation, handed to the I/O thread  %s\n"
+                 "tandemd:   hand-off -> published (every target: eventfd, I/O thread, encode, sendmsg)  %s\n"
+                 "tandemd:   kernel receive of the pose -> its target sent  %s\n",
+                 static_cast<long long>(d.h_compute.count()), percentiles(d.h_receive).c_str(),
+                 percentiles(d.h_handoff).c_str(), percentiles(d.h_compute).c_str(),
+                 percentiles(d.h_publish).c_str(), percentiles(d.h_total).c_str());
   return 0;
 }
 

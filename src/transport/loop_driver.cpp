@@ -34,6 +34,7 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
     ++n_;
   }
   if (!clock_.publish_now(now)) return false;
+  answered_ = nullptr;
   // The newest waiting poses are stepped for this target; the older ones are superseded.
   if (n_ > 0) {
     // A tracker no faster than the loop (smoothed pose interval ≥ 0.75 period) has at most one
@@ -48,6 +49,7 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
     for (int i = 0; i < k; ++i)
       scratch_[static_cast<std::size_t>(i)] = batch_[static_cast<std::size_t>((head_ + skip + i) % kMaxPosesPerWake)];
     ingest_(loop_, now, scratch_.data(), k);
+    answered_ = &scratch_[static_cast<std::size_t>(k - 1)];
     head_ = n_ = 0;
   }
   emit_(loop_, now, out);

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <atomic>
 #include <cstdint>
 #include <random>
@@ -13,6 +14,7 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/transport/daemon_config.hpp"
+#include "tandem/transport/latency_histogram.hpp"
 #include "tandem/transport/latest_box.hpp"
 #include "tandem/transport/loop_stats.hpp"
 #include "tandem/transport/spsc_ring.hpp"
@@ -99,6 +101,34 @@ TEST(LoopStats, PercentilesMatchASortedReference) {
   EXPECT_EQ(s.p99, last[989]);
   EXPECT_EQ(s.max, last.back());
   EXPECT_EQ(stats.summarise(false).count, 0u);  // reset
+}
+
+// The whole-run histogram: its quantiles are the sorted reference's rounded up to the 1 µs bin
+// edge (exact beyond the ceiling, where only the max is kept); negative samples count as 0.
+TEST(LatencyHistogram, QuantilesAreTheSortedReferenceToOneMicrosecond) {
+  std::mt19937_64 rng(4);
+  std::lognormal_distribution<double> d(std::log(400.0), 0.6);  // µs, a long tail past 2 ms
+  LatencyHistogram h(2000);
+  std::vector<double> all;
+  for (int i = 0; i < 20000; ++i) {
+    const double v = d(rng);
+    h.add(v);
+    all.push_back(v);
+  }
+  h.add(-5.0);
+  all.push_back(0.0);
+  std::sort(all.begin(), all.end());
+  EXPECT_EQ(h.count(), 20001);
+  EXPECT_EQ(h.max(), all.back());
+  for (const double q : {0.01, 0.5, 0.9, 0.99}) {
+    const double ref = all[static_cast<std::size_t>(std::ceil(q * 20001.0)) - 1];
+    ASSERT_LT(ref, 2000.0);
+    EXPECT_EQ(h.quantile(q), std::floor(ref) + 1.0) << "q " << q;
+  }
+  // The top quantiles fall beyond the ceiling: the max itself.
+  EXPECT_GT(all[19990], 2000.0);
+  EXPECT_EQ(h.quantile(0.9999), all.back());
+  EXPECT_EQ(LatencyHistogram().quantile(0.5), 0.0);
 }
 
 TEST(TrackingState, WaitingTrackingPredictOnlyLostAndBack) {

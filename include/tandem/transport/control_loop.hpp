@@ -50,6 +50,7 @@ struct PoseSample {
   std::int64_t utime = 0;       ///< sender's time of measurement [µs]
   std::int64_t seq = -1;
   std::int64_t recv_utime = 0;  ///< when the daemon received it [µs]
+  std::int64_t kernel_utime = 0;  ///< the kernel's receive stamp (SO_TIMESTAMP through LCM) [µs], 0 unknown
   double recv_s = 0.0;          ///< when the daemon received it [s, the loop's monotonic clock]
   std::int32_t source_id = 0;
   double position[3] = {0, 0, 0};
@@ -65,6 +66,9 @@ struct TargetSample {
   double velocity[kYumiJoints] = {};
   double sigma[kYumiJoints] = {};
   std::int8_t limit_flags[kYumiJoints] = {};
+  /// Daemon book-keeping, not published: the kernel receive stamp [µs] of the pose this target
+  /// was made for on its arrival (LoopDriver::answered()), 0 if none.
+  std::int64_t answers_kernel_utime = 0;
 };
 
 enum class StepClock { per_pose, timer };

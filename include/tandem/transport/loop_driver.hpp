@@ -64,6 +64,9 @@ class LoopDriver {
   const DriverCounters& counters() const { return counters_; }
   /// Poses drained and waiting for the next target.
   int waiting() const { return n_; }
+  /// The newest pose stepped for the target the last wake() published (valid until the next
+  /// wake()), nullptr if that target stepped none (a tick, predict-only, hold).
+  const PoseSample* answered() const { return answered_; }
 
  private:
   using IngestFn = void (*)(void*, double, const PoseSample*, int);
@@ -78,6 +81,7 @@ class LoopDriver {
   int head_ = 0, n_ = 0;           // oldest at head_, n_ held
   std::vector<PoseSample> scratch_;
   int max_steps_;
+  const PoseSample* answered_ = nullptr;
   std::int64_t seq_ = 0;
   DriverCounters counters_;
 };
