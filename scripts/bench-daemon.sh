@@ -28,7 +28,9 @@ mkdir -p "$out"
 rt=""
 if [ "${BENCH_RT:-1}" = 1 ] && chrt -f 70 true 2>/dev/null; then rt="chrt -f 70"; fi
 echo "tools: ${rt:-normal scheduling}; tandemd ${TANDEMD_ARGS:-(defaults)}"
-url="${BENCH_URL:-udpm://239.255.76.67:7667?ttl=0}"
+# A port of its own: other tandem runs on the default group and port (tests, demos) would reach
+# the daemon's socket and mix into the log.
+url="${BENCH_URL:-udpm://239.255.76.67:7681?ttl=0}"
 tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --no-progress >/dev/null
 
 # A human moving for the whole run: the held-out hand path, back and forth, resampled to the rate.
@@ -49,6 +51,11 @@ with open(path, "w") as f:
 PY
 }
 
+stop_daemon() {  # pid: SIGINT, then wait until it has exited (it is not this shell's child)
+  kill -INT "$1" 2>/dev/null || true
+  while kill -0 "$1" 2>/dev/null; do sleep 0.1; done
+}
+
 run_daemon() {  # seconds
   "$TANDEMD" --model "$out/model.json" --task handover_mid --lcm-url "$url" --run-for-s "$1" \
     --max-pose-age-s 1 ${TANDEMD_ARGS:-} >/dev/null 2>"$out/tandemd.err" &
@@ -65,7 +72,7 @@ sleep 1
 $rt tandem replay "$out/human_1khz.csv" --columns hand_x,hand_y,hand_z --period 0.001 --lcm-url "$url" >/dev/null
 sleep 0.5
 load_after=$(cut -d' ' -f1-3 /proc/loadavg)
-kill -INT "$daemon" 2>/dev/null || true; wait "$daemon" || true
+stop_daemon "$daemon"
 kill -INT "$logger" 2>/dev/null || true; wait "$logger" || true
 cp "$out/tandemd.err" "$out/tandemd-latency.err"
 echo "load average before/after the latency run: $load_before / $load_after" > "$out/load.txt"
@@ -85,7 +92,7 @@ for ((t = 0; t < SOAK_S; t++)); do
   sleep 1
 done
 wait "$replay" || true
-kill -INT "$daemon" 2>/dev/null; wait "$daemon" || true
+stop_daemon "$daemon"
 fi
 
 /usr/bin/python3 - "$out" <<'PY' | tee "$out/summary.txt"
@@ -101,6 +108,9 @@ msg = rep["latency_ms"]["message_utimes"]
 print("  on the messages' own stamps (target utime - pose utime): p50 %.3f ms, p99 %.3f ms, max %.3f ms"
       % (msg["p50"], msg["p99"], msg["max"]))
 print(open(out + "/load.txt").read().strip())
+other = sorted(c for c in rep.get("channels", {}) if not c.startswith("TANDEM_") and c != "LCM_SELF_TEST")
+if other:
+    print("  other traffic on the multicast group during the run (someone else's tests?): " + ", ".join(other))
 for line in open(out + "/tandemd-latency.err"):
     if "pose -> target path" in line or line.startswith("tandemd:   ") or "SCHED_FIFO" in line:
         print("  " + line.rstrip())
