@@ -53,6 +53,7 @@ int main(int argc, char** argv) {
   app.add_option("--realtime", f.realtime, "try SCHED_FIFO and mlockall")->capture_default_str();
   app.add_option("--priority", f.priority, "SCHED_FIFO priority")->capture_default_str();
   app.add_option("--filter-threads", f.filter_threads, "threads of a filter step (1 or 2)")->capture_default_str();
+  app.add_option("--spin-us", f.spin_us, "busy-wait window around an expected pose [us] (0: sleep)")->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -91,6 +92,7 @@ int main(int argc, char** argv) {
     if (given("--realtime")) cfg.realtime = f.realtime;
     if (given("--priority")) cfg.priority = f.priority;
     if (given("--filter-threads")) cfg.filter_threads = f.filter_threads;
+    if (given("--spin-us")) cfg.spin_us = f.spin_us;
     cfg.validate();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tandemd: %s\n", e.what());

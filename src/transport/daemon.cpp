@@ -486,6 +486,7 @@ struct Daemon::Impl {
 
   void loop_thread(const std::atomic<bool>& stop, double run_for_s) {
     LoopDriver driver(loop, clock_options(cfg));
+    const double spin_s = 1e-6 * cfg.spin_us;
     const auto window = static_cast<std::size_t>(std::max(1.0, cfg.rate_hz / cfg.status_rate_hz)) + 1;
     LoopStats step_stats(window), period_stats(window);
     const long status_every = std::max(1L, std::lround(cfg.rate_hz / cfg.status_rate_hz));
@@ -537,6 +538,21 @@ struct Daemon::Impl {
           rep.step = step_stats.summarise(true);
           rep.period = period_stats.summarise(true);
           reports.put(rep);
+        }
+      }
+      if (spin_s > 0.0 && !driver.clock().slot_used() && driver.clock().pose_interval() > 0.0) {
+        // --spin-us: the next pose will be answered on arrival; be awake for it (sleep until
+        // spin_us before its expected arrival, then poll the ring until it comes or spin_us
+        // after), instead of being woken by the eventfd.
+        const double expected = driver.clock().last_arrival() + driver.clock().pose_interval();
+        const double deadline = driver.next_wake();
+        double t = mono_now();
+        if (t < expected + spin_s) {
+          if (expected - spin_s > t) wait_until(std::min(deadline, expected - spin_s));
+          t = mono_now();
+          while (poses.empty() && t < expected + spin_s && t < deadline && !stop.load(std::memory_order_relaxed))
+            t = mono_now();
+          continue;
         }
       }
       wait_until(driver.next_wake());

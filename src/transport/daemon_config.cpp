@@ -53,6 +53,7 @@ void DaemonConfig::validate() const {
     if (!std::isfinite(r)) fail("'rest' must be 14 finite joint positions");
   if (priority < 1 || priority > 99) fail("'priority' must be in [1, 99]");
   if (filter_threads != 1 && filter_threads != 2) fail("'filter_threads' must be 1 or 2");
+  if (spin_us < 0 || spin_us > 1000) fail("'spin_us' must be in [0, 1000]");
 }
 
 void load_config_file(const std::string& path, DaemonConfig& cfg) {
@@ -69,7 +70,8 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
       "model", "task", "urdf", "lcm_url", "channel_pose", "channel_target", "channel_belief",
       "channel_status", "rate_hz", "status_rate_hz", "max_pose_age_s", "max_future_s",
       "predict_after_s", "lost_after_s", "run_for_s", "policy", "accel_limit", "limit_margin",
-      "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish", "filter_threads"};
+      "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish", "filter_threads",
+      "spin_us"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKeys) known = known || it.key() == k;
@@ -115,6 +117,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
   read(j, "realtime", c.realtime, path);
   read(j, "priority", c.priority, path);
   read(j, "filter_threads", c.filter_threads, path);
+  read(j, "spin_us", c.spin_us, path);
   c.validate();
   cfg = c;
 }

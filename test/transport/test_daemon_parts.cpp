@@ -173,6 +173,8 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
       R"({"model": "y.json", "policy": "ignore"})",            // bad enum
       R"({"model": "y.json", "publish": "sometimes"})",        // bad enum
       R"({"model": "y.json", "filter_threads": 3})",           // out of range
+      R"({"model": "y.json", "spin_us": 5000})",               // out of range
+      R"({"model": "y.json", "spin_us": -1})",                 // out of range
       R"({"model": "y.json", "lost_after_s": 0.01})",          // below predict_after_s
       R"({"model": "y.json", "rest": [0, 1]})",                // wrong length
       R"({"model": "y.json")",                                  // truncated JSON
@@ -189,13 +191,16 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
 }
 
 TEST(DaemonConfig, PublishModeAndFilterThreadsFromAFile) {
-  tandem::test::TempFile f("tandemd_publish.json", R"({"model": "x.json", "publish": "tick", "filter_threads": 2})");
+  tandem::test::TempFile f("tandemd_publish.json",
+                           R"({"model": "x.json", "publish": "tick", "filter_threads": 2, "spin_us": 150})");
   DaemonConfig c;
   EXPECT_EQ(c.publish, PublishMode::on_pose);  // the default
   EXPECT_EQ(c.filter_threads, 1);
+  EXPECT_EQ(c.spin_us, 0);
   load_config_file(f.path(), c);
   EXPECT_EQ(c.publish, PublishMode::tick);
   EXPECT_EQ(c.filter_threads, 2);
+  EXPECT_EQ(c.spin_us, 150);
 }
 
 TEST(SpscRing, KeepsOrderRefusesWhenFullAndCrossesThreadsIntact) {

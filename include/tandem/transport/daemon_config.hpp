@@ -58,6 +58,10 @@ struct DaemonConfig {
   /// Threads of the filter step: 1, or 2 (a worker thread, real time at priority − 2 when
   /// permitted, takes half the moment matching; identical results, about half the step time).
   int filter_threads = 1;
+  /// Busy-wait window [µs] of the loop thread around the next pose's expected arrival, when
+  /// its target will go out on arrival: awake instead of woken (docs/daemon.md, "Measured");
+  /// 0 (default) sleeps. At most 1000; costs up to 2·spin_us of CPU per loop period.
+  int spin_us = 0;
 
   /// Throws tandem::Error naming the first invalid setting.
   void validate() const;

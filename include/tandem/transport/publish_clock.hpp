@@ -112,6 +112,10 @@ class PublishClock {
   std::int64_t overruns() const { return overruns_; }
   /// Smoothed time between pose arrivals [s] (0 until two poses arrived).
   double pose_interval() const { return interval_; }
+  /// Arrival time of the newest pose (0 before the first).
+  double last_arrival() const { return last_arrival_; }
+  /// True when the current slot's target went out (a pose arriving now waits for the next).
+  bool slot_used() const { return used_; }
   const PublishClockOptions& options() const { return o_; }
 
  private:

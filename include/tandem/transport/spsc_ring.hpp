@@ -41,6 +41,11 @@ class SpscRing {
     return true;
   }
 
+  /// Consumer side: true when nothing is queued (a value being pushed may appear at once after).
+  bool empty() const {
+    return tail_.load(std::memory_order_relaxed) == head_.load(std::memory_order_acquire);
+  }
+
   std::size_t capacity() const { return buf_.size() - 1; }
 
  private:
