@@ -61,7 +61,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
                                    "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
                                    "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
                                    "--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
-                                   "--predict-after-s", "0.1", "--lost-after-s", "0.4", "--max-pose-age-s", "0.5",
+                                   "--predict-after-s", "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5",
                                    "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"};
   ASSERT_TRUE(run.spawn(args));
   // The daemon's first targets (waiting mode, rest configuration).
@@ -90,8 +90,11 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   publish_pose(lcm, ch_pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
   publish_pose(lcm, ch_pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
   publish_pose(lcm, ch_pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
-  // 3. The person vanishes: predict-only after 0.1 s, hold after 0.4 s.
-  std::this_thread::sleep_for(800ms);
+  // 3. The person vanishes: predict-only after 0.3 s, hold after 0.7 s. (The gaps are wide
+  // enough that a loaded machine's scheduling stall of the replay, tens of ms, does not make
+  // the daemon predict between two poses of the stream; that would be a real divergence from
+  // the offline filter, reported below as such.)
+  std::this_thread::sleep_for(1300ms);
   const int wstatus = run.stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
 
@@ -120,6 +123,9 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
     }
     if (t.pose_seq >= 0 && t.pose_seq < T && first[static_cast<std::size_t>(t.pose_seq)] < 0)
       first[static_cast<std::size_t>(t.pose_seq)] = static_cast<int>(i);
+    if (t.mode == 2 && t.pose_seq >= 0 && t.pose_seq < T - 1)
+      ADD_FAILURE() << "predict-only target after pose " << t.pose_seq
+                    << " of the stream: a gap over --predict-after-s between two replayed poses";
     predict_only += t.mode == 2;
     held += t.mode == 3;
   }
