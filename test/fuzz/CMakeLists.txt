@@ -37,6 +37,10 @@ endforeach()
 add_executable(fuzz_make_seeds make_seeds.cpp)
 target_link_libraries(fuzz_make_seeds PRIVATE tandem_fuzz_core)
 target_compile_options(fuzz_make_seeds PRIVATE ${TANDEM_WARNINGS})
+# The committed binary seeds must equal fuzz_make_seeds' output (check_seeds.cmake).
+add_test(NAME fuzz.seeds_match_make_seeds
+  COMMAND ${CMAKE_COMMAND} -DMAKE_SEEDS=$<TARGET_FILE:fuzz_make_seeds> -DSEEDS=${CMAKE_CURRENT_SOURCE_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/made_seeds -P ${CMAKE_CURRENT_SOURCE_DIR}/check_seeds.cmake)
 # Everything scripts/fuzz.sh builds.
 add_custom_target(tandem_fuzz_all)
 foreach(name IN LISTS TANDEM_FUZZ_TARGETS)
