@@ -58,6 +58,11 @@ add_dependencies(tandem_tests tandem_cli tandemd)
 target_compile_definitions(tandem_tests PRIVATE TANDEM_DAEMON="$<TARGET_FILE:tandemd>")
 target_link_libraries(tandem_tests PRIVATE lcm::lcm)
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
+# The sanitizer build runs the heavy tests on a smaller workload (test_util.hpp, kSmallWorkload).
+option(TANDEM_SMALL_TESTS "Heavy tests on a smaller workload (default in the sanitizer build)" ${TANDEM_SANITIZE})
+if(TANDEM_SMALL_TESTS)
+  target_compile_definitions(tandem_tests PRIVATE TANDEM_SMALL_TESTS)
+endif()
 
 if(TANDEM_BUILD_BENCHMARKS)
   add_subdirectory(bench)
@@ -123,4 +128,10 @@ target_compile_options(tandem_alloc_tests_eval PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests_eval PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 gtest_discover_tests(tandem_alloc_tests_eval DISCOVERY_TIMEOUT 60)
+endif()
+
+# Under the sanitizers the C99 programs link through the C++ driver: clang's UBSan keeps the C++
+# half of its runtime (vptr checks inside libtandem) out of C links.
+if(TANDEM_SANITIZE)
+  set_target_properties(tandem_c_api_test tandem_c_api_model_test PROPERTIES LINKER_LANGUAGE CXX)
 endif()

@@ -16,6 +16,25 @@
 
 namespace tandem::test {
 
+/// True in the sanitizer build (compile definition TANDEM_SMALL_TESTS, on with TANDEM_SANITIZE):
+/// the heavy tests (Monte Carlo references, evaluations on recorded data) run the same code paths
+/// on a smaller workload there (fewer Monte Carlo samples, tolerances following the standard
+/// error; fewer folds or letters), so that every C++ test runs under ASan + UBSan within the test
+/// command's budget. Their full-size checks run in the Release build.
+#ifdef TANDEM_SMALL_TESTS
+inline constexpr bool kSmallWorkload = true;
+#else
+inline constexpr bool kSmallWorkload = false;
+#endif
+
+/// Samples per batch of the Monte Carlo references (100 batches): 10⁴, or 10³ in the small
+/// workload.
+inline constexpr int kMcPerBatch = kSmallWorkload ? 1000 : 10000;
+/// How much larger a standard error is with kMcPerBatch than with 10⁴ samples per batch
+/// (√10 in the small workload, 1 otherwise): bounds stated against the 10⁶-sample standard error
+/// scale by it.
+inline const double kMcSeScale = std::sqrt(10000.0 / kMcPerBatch);
+
 /// A file with the given content in a fresh temporary folder; removed with the object.
 class TempFile {
  public:

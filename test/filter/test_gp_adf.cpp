@@ -93,7 +93,7 @@ TEST_P(GpAdfVsMonteCarlo, PredictAndUpdateWithinFiveStandardErrors) {
   };
   BatchStat bm, bP;
   const auto mcf = tandem::test::mc_moments(
-      *x.f, x.m, x.P, true, 100, 10000, 501,
+      *x.f, x.m, x.P, true, 100, tandem::test::kMcPerBatch, 501,
       [&](const Eigen::VectorXd& M, const Eigen::MatrixXd& V, const Eigen::MatrixXd& C) {
         Eigen::VectorXd a;
         Eigen::MatrixXd b;
@@ -119,7 +119,7 @@ TEST_P(GpAdfVsMonteCarlo, PredictAndUpdateWithinFiveStandardErrors) {
   };
   BatchStat bmk, bPk, bll;
   const auto mch = tandem::test::mc_moments(
-      *x.h, mp, Pp, true, 100, 10000, 502,
+      *x.h, mp, Pp, true, 100, tandem::test::kMcPerBatch, 502,
       [&](const Eigen::VectorXd& M, const Eigen::MatrixXd& V, const Eigen::MatrixXd& C) {
         Eigen::VectorXd a;
         Eigen::MatrixXd b;
@@ -136,8 +136,9 @@ TEST_P(GpAdfVsMonteCarlo, PredictAndUpdateWithinFiveStandardErrors) {
   expect_within(mk, mk_mc, bmk.se(), 5.0, "m_k");
   expect_within(Pk, Pk_mc, bPk.se(), 5.0, "P_k");
   EXPECT_LE(std::abs(res.log_likelihood - ll_mc), 5.0 * bll.se()(0, 0));
-  // The update moved the belief by much more than the MC resolution.
-  EXPECT_GT((mk - mp).cwiseAbs().maxCoeff(), 20.0 * bmk.se().maxCoeff());
+  // The update moved the belief by much more than the MC resolution (20 standard errors of 10⁶
+  // samples, scaled to the sample count).
+  EXPECT_GT((mk - mp).cwiseAbs().maxCoeff(), 20.0 / tandem::test::kMcSeScale * bmk.se().maxCoeff());
   EXPECT_EQ(Pk, Pk.transpose());
   EXPECT_GT(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Pk).eigenvalues().minCoeff(), 0.0);
 }
@@ -146,7 +147,8 @@ INSTANTIATE_TEST_SUITE_P(Targets, GpAdfVsMonteCarlo, ::testing::Values(Targets::
 
 // Mixed conventions (a style state: joints absolute, phase and style integrated), against a
 // direct Monte Carlo of ξ_k = A ξ_{k−1} + g(ξ_{k−1}): x ~ N(m, P), then each output of g drawn
-// from f's predictive N(μ_a(x), σ_a²(x) + σ_n,a²), 10⁶ samples in 100 batches.
+// from f's predictive N(μ_a(x), σ_a²(x) + σ_n,a²), 10⁶ samples in 100 batches (10⁵ in the
+// sanitizer build's small workload).
 TEST(GpAdf, MixedTargetsPredictMatchesMonteCarlo) {
   const int D = 3, F = 2;
   const Fixture x = make_fixture(D, F, 700);
@@ -164,7 +166,7 @@ TEST(GpAdf, MixedTargetsPredictMatchesMonteCarlo) {
   const Eigen::Vector3d a(0, 1, 1);
   BatchStat bm, bP;
   Eigen::MatrixXd mean, var;
-  const int per = 10000;
+  const int per = tandem::test::kMcPerBatch;
   for (int b = 0; b < 100; ++b) {
     Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
     X.colwise() += x.m;

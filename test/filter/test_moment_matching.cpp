@@ -67,7 +67,8 @@ constexpr double kEps = 2.220446049250313e-16;
 }  // namespace
 
 // §13.1: every entry of M, V and C within 5 batch-means standard errors of a Rao-Blackwellised
-// Monte Carlo estimate (100 batches × 10⁴ samples), D ∈ {1, 3, 7}, E ∈ {1, 3}, non-diagonal Σ.
+// Monte Carlo estimate (100 batches × 10⁴ samples; × 10³ in the sanitizer build's small
+// workload, test_util.hpp), D ∈ {1, 3, 7}, E ∈ {1, 3}, non-diagonal Σ.
 class MomentsVsMonteCarlo : public ::testing::TestWithParam<std::tuple<int, int>> {};
 
 TEST_P(MomentsVsMonteCarlo, EveryEntryWithinFiveStandardErrors) {
@@ -82,13 +83,14 @@ TEST_P(MomentsVsMonteCarlo, EveryEntryWithinFiveStandardErrors) {
   const Mom m = run(g, mu, S, noise);
   ASSERT_TRUE(m.st.ok());
   EXPECT_EQ(m.st.out_of_support, 0);
-  const auto mc = tandem::test::mc_moments(g, mu, S, noise, 100, 10000, seed + 2);
+  const auto mc = tandem::test::mc_moments(g, mu, S, noise, 100, tandem::test::kMcPerBatch, seed + 2);
   expect_within_se(m.M, mc.M, mc.se_M, "M");
   expect_within_se(m.V, mc.V, mc.se_V, "V");
   expect_within_se(m.C, mc.C, mc.se_C, "C");
-  // The comparison is informative: the standard errors are small against the moments.
-  EXPECT_LT(mc.se_V.maxCoeff(), 0.02 * m.V.diagonal().maxCoeff());
-  EXPECT_GT(m.C.cwiseAbs().maxCoeff(), 20.0 * mc.se_C.maxCoeff());
+  // The comparison is informative: the standard errors are small against the moments (bounds
+  // for 10⁶ samples, scaled to the sample count).
+  EXPECT_LT(mc.se_V.maxCoeff(), 0.02 * tandem::test::kMcSeScale * m.V.diagonal().maxCoeff());
+  EXPECT_GT(m.C.cwiseAbs().maxCoeff(), 20.0 / tandem::test::kMcSeScale * mc.se_C.maxCoeff());
 }
 
 INSTANTIATE_TEST_SUITE_P(Dims, MomentsVsMonteCarlo,

@@ -209,7 +209,9 @@ TEST(Gpmp, RejectsBadInput) {
 // Real pen trajectories (UCI Character Trajectories, shipped in data/): for each of the 20
 // letters, train on samples 1–4 and predict sample 5. The 95 % band of a new demonstration must
 // cover >= 90 % of the held-out positions (pooled over the letters; per letter printed); the
-// RMSE with and without velocity observations is printed (docs/gpmp.md).
+// RMSE with and without velocity observations is printed (docs/gpmp.md). The sanitizer build's
+// small workload (test_util.hpp) takes every second letter and fits with velocities only (the
+// fit without them is only printed), the same bounds scaled to 10 letters.
 TEST(GpmpRealData, HeldOutLetterInsideBand) {
   const std::string dir = tandem::test::data_dir() + "/uci_chartraj/dtwclust_5_per_letter/";
   CsvSchema s;
@@ -221,13 +223,17 @@ TEST(GpmpRealData, HeldOutLetterInsideBand) {
   double sum_rmse[2] = {0, 0};
   const char* letters[] = {"a", "b", "c", "d", "e", "g", "h", "l", "m", "n",
                            "o", "p", "q", "r", "s", "u", "v", "w", "y", "z"};
-  for (const char* letter : letters) {
+  const int stride = tandem::test::kSmallWorkload ? 2 : 1;
+  int n_letters = 0;
+  for (int li = 0; li < 20; li += stride) {
+    const char* letter = letters[li];
+    ++n_letters;
     std::vector<std::string> train;
     for (int r = 1; r <= 4; ++r) train.push_back(dir + letter + "_0" + std::to_string(r) + ".csv");
     const auto demos = load_demonstrations(train, s);
     const Demonstration test = load_demonstration_csv(dir + letter + "_05.csv", s);
     double rmse[2] = {0, 0}, cover = 0;
-    for (int with_vel = 1; with_vel >= 0; --with_vel) {
+    for (int with_vel = 1; with_vel >= (tandem::test::kSmallWorkload ? 1 : 0); --with_vel) {
       GpmpOptions opt;
       opt.use_velocity = with_vel;
       const MovementPrimitive mp = MovementPrimitive::fit(demos, opt);
@@ -255,9 +261,10 @@ TEST(GpmpRealData, HeldOutLetterInsideBand) {
                 rmse[1], rmse[0], cover);
   }
   const double pooled = double(inside_all) / n_all;
-  std::printf("20 letters: mean RMSE with velocities %.4f, without %.4f; pooled coverage %.3f; "
-              "%d of 20 letters at >= 0.90\n",
-              sum_rmse[1] / 20, sum_rmse[0] / 20, pooled, letters_at_90);
+  std::printf("%d letters: mean RMSE with velocities %.4f, without %.4f; pooled coverage %.3f; "
+              "%d of %d letters at >= 0.90\n",
+              n_letters, sum_rmse[1] / n_letters, sum_rmse[0] / n_letters, pooled, letters_at_90, n_letters);
   EXPECT_GE(pooled, 0.90);
-  EXPECT_GE(letters_at_90, 13);  // 14 of 20 at the time of writing (docs/gpmp.md)
+  // 14 of 20 at the time of writing (docs/gpmp.md); at least 13 of 20, 7 of the small workload's 10.
+  EXPECT_GE(20 * letters_at_90, 13 * n_letters);
 }

@@ -86,7 +86,9 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
     const auto R = tandem::learn::load_demonstrations(files, rs);
     double tf = 0, tp = 0;
     long tn = 0;
-    for (size_t out = 0; out < files.size(); ++out) {
+    // The sanitizer build's small workload (test_util.hpp): the first fold of each task only.
+    const size_t folds_run = tandem::test::kSmallWorkload ? 1 : files.size();
+    for (size_t out = 0; out < folds_run; ++out) {
       std::vector<Demonstration> h, r;
       for (size_t i = 0; i < files.size(); ++i)
         if (i != out) {
@@ -107,7 +109,7 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
       ++folds;
     }
     std::printf("[ Maeda task %d, %zu folds, %s ] joint RMSE: filtered %.4f rad, prior mean %.4f rad\n", task,
-                files.size(), cfg, std::sqrt(tf / tn), std::sqrt(tp / tn));
+                folds_run, cfg, std::sqrt(tf / tn), std::sqrt(tp / tn));
     se_f += tf;
     se_p += tp;
     n += tn;
@@ -144,7 +146,9 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     }
     return tandem::learn::load_demonstrations(f, s);
   };
-  const auto Htr = load(1, 40, hs), Rtr = load(1, 40, rs), Hte = load(41, 50, hs), Rte = load(41, 50, rs);
+  // The sanitizer build's small workload (test_util.hpp): the same models, 4 of the 10 test pairs.
+  const int last_test = tandem::test::kSmallWorkload ? 44 : 50;
+  const auto Htr = load(1, 40, hs), Rtr = load(1, 40, rs), Hte = load(41, last_test, hs), Rte = load(41, last_test, rs);
   const int stride = 2;
   for (const bool improved : {false, true}) {
   const char* cfg = improved ? "style state (default)" : "no style";
@@ -177,9 +181,9 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     for (Eigen::Index k = 1; k < g.rows(); ++k) gt_jump = std::max(gt_jump, (g.row(k) - g.row(k - 1)).norm());
   }
   const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n), cover = double(inside) / double(points);
-  std::printf("[ letters b -> a, 40 train / 10 test, %s, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
+  std::printf("[ letters b -> a, 40 train / %zu test, %s, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
               "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f\n",
-              cfg, train_s, rf, rp, jump, gt_jump, cover);
+              Hte.size(), cfg, train_s, rf, rp, jump, gt_jump, cover);
   EXPECT_TRUE(std::isfinite(rf));
   EXPECT_LT(rf, 5.0 * rp) << "the filter diverged";
   EXPECT_GT(cover, 0.0);
