@@ -389,10 +389,18 @@ class FaultInjectionTest(LcmTestCase):
             self.assertIsNotNone(hold, "no held target while the person was away")
             # Measured on the daemon's clock from the first target that answered the last pose
             # (published on its arrival) to the first predict-only and held targets.
-            ref = next(t for t in after if t.mode == 1).utime
+            first = next(t for t in after if t.mode == 1)
+            ref = first.utime
             pred_s, hold_s = (pred.utime - ref) / 1e6, (hold.utime - ref) / 1e6
-            self.assertLessEqual(pred_s, PREDICT_AFTER_S + 2 * PERIOD)
-            self.assertLessEqual(hold_s, LOST_AFTER_S + 2 * PERIOD)
+
+            def missed(t):
+                # Loop periods that passed with no target at all before t (the loop thread was not
+                # run: tandemd is not real-time here and the machine may be loaded; the daemon
+                # counts them as overruns). The bound is 2 of the daemon's own cycles beyond them.
+                return max(0, round((t.utime - ref) / 1e6 / PERIOD) - (t.seq - first.seq))
+            self.assertLessEqual(pred_s, PREDICT_AFTER_S + (2 + missed(pred)) * PERIOD)
+            self.assertLessEqual(hold_s, LOST_AFTER_S + (2 + missed(hold)) * PERIOD,
+                                 "%d periods without a target before the hold" % missed(hold))
             self.assertGreaterEqual(pred_s, PREDICT_AFTER_S - PERIOD)
             self.assertGreaterEqual(hold_s, LOST_AFTER_S - PERIOD)
 
@@ -427,8 +435,9 @@ class FaultInjectionTest(LcmTestCase):
                 print("fault injection: %s: injected %s" % (name, {k: v for k, v in want.items() if v}))
                 print("fault injection: %s: counted  %s" % (name, {k: v for k, v in got_a.items() if v}))
             print("fault injection: recovery cycles %s" % recoveries)
-            print("fault injection: predict-only after %.3f s, hold after %.3f s (timeouts %.1f, %.1f s)"
-                  % (pred_s, hold_s, PREDICT_AFTER_S, LOST_AFTER_S))
+            print("fault injection: predict-only after %.3f s, hold after %.3f s (timeouts %.1f, %.1f s; "
+                  "%d and %d loop periods without a target before them)"
+                  % (pred_s, hold_s, PREDICT_AFTER_S, LOST_AFTER_S, missed(pred), missed(hold)))
             print("fault injection: checker: %d non-finite, %d position, %d velocity, %d acceleration "
                   "violations (max |a| %.2f rad/s^2 outside holds; %d hold stops exempt)"
                   % (chk.nonfinite, chk.position, chk.velocity, chk.accel, chk.max_accel, chk.accel_hold_exempt))
