@@ -171,6 +171,12 @@ add_executable(tandemd apps/tandemd/main.cpp)
 target_link_libraries(tandemd PRIVATE tandem CLI11::CLI11)
 target_compile_options(tandemd PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandemd PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
+if(TANDEM_SANITIZE)
+  # The front ends only parse flags and call the library: in the sanitizer build they are
+  # compiled unoptimised (still instrumented), CLI11's templates taking ~2.7x longer at -O1.
+  target_compile_options(tandem_cli PRIVATE -O0)
+  target_compile_options(tandemd PRIVATE -O0)
+endif()
 
 install(TARGETS tandem tandem_cli tandemd
   LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)
