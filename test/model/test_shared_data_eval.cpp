@@ -124,7 +124,9 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
   // The ProMP number is over all 45 folds: the small workload's 3 folds (filtered 0.129 rad,
   // prior mean 0.147 rad) are held to the prior mean of the same folds only.
   if (improved) {
-    if (!tandem::test::kSmallWorkload) EXPECT_LT(rf, 0.1030);
+    if (!tandem::test::kSmallWorkload) {
+      EXPECT_LT(rf, 0.1030);
+    }
     EXPECT_LT(rf, 0.9 * rp);
   }
   }
