@@ -97,9 +97,19 @@ std::vector<SyntheticDemo> generate_synthetic_handover(const SyntheticHandoverOp
       SyntheticDemo d;
       d.task = synthetic_handover_tasks()[static_cast<size_t>(task)];
       // Meeting point, start point, path bulge, timing.
-      const Eigen::Vector3d meet = ts.meet + ts.spread.cwiseProduct(Eigen::Vector3d(U(rng), U(rng), U(rng)));
-      const Eigen::Vector3d start(0.95 + 0.05 * U(rng), -0.30 + 0.10 * U(rng), 0.10 + 0.08 * U(rng));
-      Eigen::Vector3d side(U(rng), U(rng), U(rng));
+      // Draws in named order: the order of a call's arguments is unspecified (g++ evaluates them
+      // right to left, clang left to right); z, y, x is the order the shipped files were made in.
+      const auto draw3 = [&](Eigen::Vector3d& v) {
+        v.z() = U(rng);
+        v.y() = U(rng);
+        v.x() = U(rng);
+      };
+      Eigen::Vector3d u_meet, u_start, side;
+      draw3(u_meet);
+      const Eigen::Vector3d meet = ts.meet + ts.spread.cwiseProduct(u_meet);
+      draw3(u_start);
+      const Eigen::Vector3d start(0.95 + 0.05 * u_start.x(), -0.30 + 0.10 * u_start.y(), 0.10 + 0.08 * u_start.z());
+      draw3(side);
       const Eigen::Vector3d axis = (meet - start).normalized();
       side -= side.dot(axis) * axis;
       side = side.norm() > 1e-9 ? side.normalized() : Eigen::Vector3d(0, 0, 1);
