@@ -9,8 +9,8 @@
 #   3. tandem_bench_filter (Google Benchmark): predict, update and step at six (D, F, N).
 # Results go to out/bench/ (latency.json, numpy.json, bench_filter.json). The runs use
 # SCHED_FIFO (chrt -f 50) when permitted, as a real-time controller would; TANDEM_BENCH_RT=0
-# turns that off. NumPy is a benchmark-only dependency (python3 with numpy on PATH, else the
-# comparison is skipped with a message).
+# turns that off. NumPy is a benchmark-only dependency (python3 with numpy on PATH, else Debian's
+# python3-numpy, installed when missing; without either the comparison is skipped with a message).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -33,13 +33,20 @@ echo "== latency harness"
 "${rt[@]}" "$bdir/test/bench/tandem_filter_latency" --calls "$calls" --json "$out/latency.json" --dump "$out/case.json"
 
 echo "== NumPy on the same inputs"
-if python3 -c "import numpy" 2>/dev/null; then
+# NumPy: the python3 on PATH if it has it, else Debian's python3-numpy (installed when missing,
+# from scripts/debian-packages-bench.txt) for /usr/bin/python3.
+py=python3
+if ! python3 -c "import numpy" 2>/dev/null; then
+  bash scripts/ensure-deps.sh scripts/debian-packages-bench.txt || true
+  py=/usr/bin/python3
+fi
+if "$py" -c "import numpy" 2>/dev/null; then
   # OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE slow a current NumPy down on this machine: unset for
   # this command only (see the environment notes in docs/filter-performance.md).
-  env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${rt[@]}" python3 test/bench/numpy_step.py "$out/case.json" \
+  env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "${rt[@]}" "$py" test/bench/numpy_step.py "$out/case.json" \
     --repeats "${NUMPY_REPEATS:-2000}" --json "$out/numpy.json"
 else
-  echo "python3 has no numpy: NumPy comparison skipped (pip install numpy to run it)"
+  echo "no python3 with numpy: NumPy comparison skipped"
 fi
 
 echo "== Google Benchmark (predict = MM of f, update = MM of h, step = both + Kalman)"

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
-# Installs whatever of scripts/debian-packages.txt is missing (apt-get, through sudo when not
+# Installs whatever of scripts/debian-packages.txt (or of the package list given as the first
+# argument, e.g. scripts/debian-packages-bench.txt) is missing (apt-get, through sudo when not
 # root). Idempotent: prints nothing and touches nothing when every package is installed.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-mapfile -t wanted < <(grep -v '^\s*#' "$here/debian-packages.txt" | awk 'NF {print $1}')
+list="${1:-$here/debian-packages.txt}"
+[ -f "$list" ] || { echo "tandem: no package list $list" >&2; exit 1; }
+mapfile -t wanted < <(grep -v '^\s*#' "$list" | awk 'NF {print $1}')
 missing=()
 for p in "${wanted[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

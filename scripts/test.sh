@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds with
 # colcon (Release, warnings as errors), runs every C++ and Python test, then builds the C++
-# tests again with clang-14's AddressSanitizer + UndefinedBehaviorSanitizer (-O1, generic x86-64
-# code) and runs them all, two at a time, the heavy ones on a smaller workload (test_util.hpp,
+# tests again with clang-14's AddressSanitizer + UndefinedBehaviorSanitizer (-O1, -march=native
+# as in Release) and runs them all, two at a time, the heavy ones on a smaller workload (test_util.hpp,
 # kSmallWorkload: fewer Monte Carlo samples, folds and letters; their full-size checks ran in the
 # Release stage); last, builds the libFuzzer targets with clang-14, checks the committed seeds and
 # runs each target 10^4 times (scripts/fuzz.sh, about a minute). Exit 0 only when every test passed.
@@ -15,16 +15,19 @@ export MAKEFLAGS="-j2" CMAKE_BUILD_PARALLEL_LEVEL=2
 
 echo "== tandem: Release build and tests"
 bash scripts/build.sh -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF  # benchmarks: scripts/bench-*.sh
-colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+
+colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+ \
+  --ctest-args " -j2"
 
 echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
 # Every C++ test; TANDEM_SANITIZE turns on TANDEM_SMALL_TESTS (the heavy tests' small workload).
 # clang-14 rather than g++: it compiles this build ~10 % faster and its ASan runs the tests
 # ~1.5-2x faster, which is what leaves room for the recorded-data evaluations in the budget.
+# -march=native as in the Release build: the sanitizers then check the AVX-512/AVX2 kernels that
+# ship (generic x86-64 code would run the scalar exp fallback instead, and slower).
 colcon build --paths . --build-base build-asan --install-base install-asan \
   --event-handlers console_cohesion- console_stderr- \
-  --cmake-args -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g0 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g0 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=OFF \
+  --cmake-args -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g0 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g0 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=ON \
                -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
   || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \

@@ -199,36 +199,15 @@ void TaskSwitchingLoop::belief(TaskBelief& out) const {
 
 LoopCounters TaskSwitchingLoop::counters() const {
   LoopCounters s;
-  for (const auto& l : loops_) {
-    if (!l) continue;
-    const LoopCounters& c = l->counters();
-    s.cycles += c.cycles;
-    s.filter_steps += c.filter_steps;
-    s.predict_steps += c.predict_steps;
-    s.filter_failures += c.filter_failures;
-    s.superseded_poses += c.superseded_poses;
-    s.targets_held += c.targets_held;
-    s.prepared_steps += c.prepared_steps;
-  }
+  for (const auto& l : loops_)
+    if (l) s += l->counters();
   return s;
 }
 
 validate::ValidatorCounters TaskSwitchingLoop::limit_counters() const {
   validate::ValidatorCounters s;
-  for (const auto& l : loops_) {
-    if (!l) continue;
-    const validate::ValidatorCounters& c = l->limit_counters();
-    s.targets += c.targets;
-    s.passed += c.passed;
-    s.clamped += c.clamped;
-    s.held += c.held;
-    s.position += c.position;
-    s.velocity += c.velocity;
-    s.acceleration += c.acceleration;
-    s.workspace += c.workspace;
-    s.nonfinite += c.nonfinite;
-    s.acceleration_unmet += c.acceleration_unmet;
-  }
+  for (const auto& l : loops_)
+    if (l) s += l->limit_counters();
   return s;
 }
 

@@ -30,6 +30,26 @@ namespace tandem::test {
 
 inline const char* kDaemonTestUrl = "udpm://239.255.76.67:7667?ttl=0";
 
+/// The channels of one test's daemon, named with a tag and the process id so that tests run in
+/// parallel never share a channel, and the start of tandemd's command line that names them.
+/// Needs the test target's TANDEM_DAEMON and TANDEM_URDF definitions.
+struct DaemonChannels {
+  explicit DaemonChannels(const std::string& tag)
+      : sfx("_" + tag + "_" + std::to_string(::getpid())),
+        pose("POSE" + sfx),
+        target("TARGET" + sfx),
+        status("STATUS" + sfx),
+        belief("BELIEF" + sfx) {}
+  /// tandemd, the model file, the URDF, the LCM URL and the four channels; the test appends
+  /// its own settings.
+  std::vector<std::string> daemon_args(const std::string& model_path, const std::string& url = kDaemonTestUrl) const {
+    return {TANDEM_DAEMON,    "--model",          model_path, "--urdf",           TANDEM_URDF,
+            "--lcm-url",      url,                "--channel-pose", pose,         "--channel-target",
+            target,           "--channel-status", status,     "--channel-belief", belief};
+  }
+  std::string sfx, pose, target, status, belief;
+};
+
 struct DaemonCollector {
   std::mutex mu;
   std::vector<tandem::joint_target_t> targets;

@@ -44,9 +44,7 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   const char* url = "udpm://239.255.76.67:7667?ttl=0";
   lcm::LCM lcm(url);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const std::string sfx = "_AUTO_" + std::to_string(::getpid());
-  const std::string ch_pose = "POSE" + sfx, ch_target = "TARGET" + sfx, ch_status = "STATUS" + sfx,
-                    ch_belief = "BELIEF" + sfx;
+  const test::DaemonChannels ch("AUTO");
 
   model::Bundle b = test::small_bundle();
   b.recognizer = nlohmann::json(
@@ -57,20 +55,18 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   const Eigen::MatrixXd human = model::load_task(man, 1).human[7].position;  // handover_low_08
 
   test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch_target, ch_status, ch_belief);
+  test::DaemonRun run(lcm, col, ch.target, ch.status, ch.belief);
 
-  std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--task", "auto", "--urdf",
-                                   TANDEM_URDF, "--lcm-url", url, "--channel-pose", ch_pose, "--channel-target",
-                                   ch_target, "--channel-status", ch_status, "--channel-belief", ch_belief,
-                                   "--status-rate-hz", "20", "--max-pose-age-s", "0.5", "--max-future-s", "0.5",
-                                   "--realtime", "false", "--run-for-s", "20"};
+  std::vector<std::string> args = ch.daemon_args(model_file.path(), url);
+  args.insert(args.end(), {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5",
+                           "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
   ASSERT_TRUE(run.spawn(args));
   ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
 
   // The person: 76 poses, sent every 25 ms (twice the recorded speed; the window is a path).
   transport::ReplayOptions ro;
   ro.lcm_url = url;
-  ro.channel = ch_pose;
+  ro.channel = ch.pose;
   ro.period = 0.025;
   ro.sigma = 1e-3;
   EXPECT_EQ(transport::replay_poses(human, ro).sent, human.rows());

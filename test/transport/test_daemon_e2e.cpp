@@ -46,8 +46,7 @@ using test::publish_pose;
 TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   lcm::LCM lcm(kUrl);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const std::string sfx = "_E2E_" + std::to_string(::getpid());
-  const std::string ch_pose = "POSE" + sfx, ch_target = "TARGET" + sfx, ch_status = "STATUS" + sfx;
+  const test::DaemonChannels ch("E2E");
 
   // The model file the daemon loads.
   const model::Bundle b = test::loop_bundle();
@@ -55,14 +54,12 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   model::save_bundle(b, model_file.path());
 
   test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch_target, ch_status);
+  test::DaemonRun run(lcm, col, ch.target, ch.status);
 
-  std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
-                                   "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
-                                   "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
-                                   "--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
+  std::vector<std::string> args = ch.daemon_args(model_file.path(), kUrl);
+  args.insert(args.end(), {"--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
                                    "--predict-after-s", "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5",
-                                   "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"};
+                                   "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
   ASSERT_TRUE(run.spawn(args));
   // The daemon's first targets (waiting mode, rest configuration).
   ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
@@ -72,7 +69,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   const Eigen::MatrixXd obs = test::loop_observations(T);
   transport::ReplayOptions ro;
   ro.lcm_url = kUrl;
-  ro.channel = ch_pose;
+  ro.channel = ch.pose;
   ro.period = 0.01;
   ro.sigma = 1e-3;
   const transport::ReplayReport rep = transport::replay_poses(obs, ro);
@@ -82,14 +79,14 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   // 2. Faults on the pose channel, each of a known kind.
   const double p[3] = {0.4, -0.2, 0.3}, nanp[3] = {0.4, std::nan(""), 0.3};
   const std::uint8_t garbage[5] = {1, 2, 3, 4, 5};
-  lcm.publish(ch_pose, garbage, sizeof garbage);                    // undecodable
+  lcm.publish(ch.pose, garbage, sizeof garbage);                    // undecodable
   tandem::joint_target_t other{};
-  lcm.publish(ch_pose, &other);                                     // wrong fingerprint
-  publish_pose(lcm, ch_pose, 1000, now_us(), nanp, 1e-6);           // non-finite
-  publish_pose(lcm, ch_pose, 1001, now_us(), p, -1e-6);             // covariance not PSD
-  publish_pose(lcm, ch_pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
-  publish_pose(lcm, ch_pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
-  publish_pose(lcm, ch_pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
+  lcm.publish(ch.pose, &other);                                     // wrong fingerprint
+  publish_pose(lcm, ch.pose, 1000, now_us(), nanp, 1e-6);           // non-finite
+  publish_pose(lcm, ch.pose, 1001, now_us(), p, -1e-6);             // covariance not PSD
+  publish_pose(lcm, ch.pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
+  publish_pose(lcm, ch.pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
+  publish_pose(lcm, ch.pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
   // 3. The person vanishes: predict-only after 0.3 s, hold after 0.7 s. (The gaps are wide
   // enough that a loaded machine's scheduling stall of the replay, tens of ms, does not make
   // the daemon predict between two poses of the stream; that would be a real divergence from
@@ -174,20 +171,17 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   // counts the rest as superseded (or dropped, if the hand-off ring overflowed).
   lcm::LCM lcm(kUrl);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const std::string sfx = "_FLOOD_" + std::to_string(::getpid());
-  const std::string ch_pose = "POSE" + sfx, ch_target = "TARGET" + sfx, ch_status = "STATUS" + sfx;
+  const test::DaemonChannels ch("FLOOD");
   const model::Bundle b = test::loop_bundle();
   test::TempFile model_file("model.json", "");
   model::save_bundle(b, model_file.path());
 
   test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch_target, ch_status);
+  test::DaemonRun run(lcm, col, ch.target, ch.status);
 
-  std::vector<std::string> args = {TANDEM_DAEMON, "--model", model_file.path(), "--urdf", TANDEM_URDF,
-                                   "--lcm-url", kUrl, "--channel-pose", ch_pose, "--channel-target", ch_target,
-                                   "--channel-status", ch_status, "--channel-belief", "BELIEF" + sfx,
-                                   "--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
-                                   "--max-pose-age-s", "0.5", "--max-future-s", "0.5"};
+  std::vector<std::string> args = ch.daemon_args(model_file.path(), kUrl);
+  args.insert(args.end(), {"--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
+                           "--max-pose-age-s", "0.5", "--max-future-s", "0.5"});
   ASSERT_TRUE(run.spawn(args));
   // The daemon's first targets (waiting mode, rest configuration).
   ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
@@ -204,7 +198,7 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   for (int k = 0; k < N; ++k) {
     std::this_thread::sleep_until(t0 + std::chrono::microseconds(100 * k));
     const double p[3] = {obs(k % 200, 0), obs(k % 200, 1), obs(k % 200, 2)};
-    publish_pose(lcm, ch_pose, k, now_us(), p, 1e-6);
+    publish_pose(lcm, ch.pose, k, now_us(), p, 1e-6);
   }
   const auto t1 = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(300ms);

@@ -94,6 +94,18 @@ struct LoopCounters {
   /// Of filter_steps, those whose prediction through f was ready before the pose (made by
   /// prepare()): only the update through h was on the pose → target path.
   std::int64_t prepared_steps = 0;
+
+  /// Adds another loop's counts (the task-switching loop reports the sum over its tasks).
+  LoopCounters& operator+=(const LoopCounters& o) {
+    cycles += o.cycles;
+    filter_steps += o.filter_steps;
+    predict_steps += o.predict_steps;
+    filter_failures += o.filter_failures;
+    superseded_poses += o.superseded_poses;
+    targets_held += o.targets_held;
+    prepared_steps += o.prepared_steps;
+    return *this;
+  }
 };
 
 class ControlLoop {

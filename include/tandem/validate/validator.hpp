@@ -156,6 +156,21 @@ struct ValidatorCounters {
   std::int64_t held = 0;     ///< replaced by the hold target
   std::int64_t position = 0, velocity = 0, acceleration = 0, workspace = 0, nonfinite = 0;
   std::int64_t acceleration_unmet = 0;  ///< clamped outputs still over an acceleration limit
+
+  /// Adds another workspace's counts (e.g. one per task of the task-switching loop).
+  ValidatorCounters& operator+=(const ValidatorCounters& o) {
+    targets += o.targets;
+    passed += o.passed;
+    clamped += o.clamped;
+    held += o.held;
+    position += o.position;
+    velocity += o.velocity;
+    acceleration += o.acceleration;
+    workspace += o.workspace;
+    nonfinite += o.nonfinite;
+    acceleration_unmet += o.acceleration_unmet;
+    return *this;
+  }
 };
 
 /// The last two published targets, which the velocity and acceleration checks refer to.
