@@ -48,16 +48,6 @@ model::TrainOptions style_options(int max_points, int stride) {
   return o;
 }
 
-std::vector<std::string> pair_files(const std::string& dir, int first, int last) {
-  std::vector<std::string> out;
-  for (int i = first; i <= last; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "/pair_%02d.csv", i);
-    out.push_back(dir + name);
-  }
-  return out;
-}
-
 // Episodes as paired demonstrations for training.
 void to_demos(const std::vector<Episode>& eps, const std::vector<std::string>& hn,
               const std::vector<std::string>& rn, std::vector<learn::Demonstration>& human,
@@ -583,8 +573,8 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
     set.part = "letters";
     set.hnames = {"b_x", "b_y"};
     set.rnames = {"a_x", "a_y"};
-    set.train = load_episodes(pair_files(dir, 1, o.letters_train), set.hnames, set.rnames);
-    set.test = load_episodes(pair_files(dir, o.letters_train + 1, o.letters_train + o.letters_test), set.hnames,
+    set.train = load_episodes(letter_pair_files(dir, 1, o.letters_train), set.hnames, set.rnames);
+    set.test = load_episodes(letter_pair_files(dir, o.letters_train + 1, o.letters_train + o.letters_test), set.hnames,
                              set.rnames);
     EvaluationOptions lo = o;
     if (!o.letters) lo.strides.clear();  // letters rows only when asked

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "tandem/core/error.hpp"
@@ -128,6 +129,16 @@ Episode warp_episode(const Episode& e, double speed) {
     w.robot.row(k) = (1 - a) * e.robot.row(j) + a * e.robot.row(j + 1);
   }
   return w;
+}
+
+std::vector<std::string> letter_pair_files(const std::string& dir, int first, int last) {
+  std::vector<std::string> out;
+  for (int i = first; i <= last; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "/pair_%02d.csv", i);
+    out.push_back(dir + name);
+  }
+  return out;
 }
 
 std::vector<Episode> load_episodes(const std::vector<std::string>& paths,

@@ -53,16 +53,6 @@ Episode ramp_episode(int T) {
   return e;
 }
 
-std::vector<std::string> pair_files(const std::string& dir, int first, int last) {
-  std::vector<std::string> out;
-  for (int i = first; i <= last; ++i) {
-    char name[32];
-    std::snprintf(name, sizeof name, "/pair_%02d.csv", i);
-    out.push_back(dir + name);
-  }
-  return out;
-}
-
 }  // namespace
 
 TEST(OnlineHarness, MetricsMatchHandComputedValues) {
@@ -129,8 +119,8 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
   if (root.empty()) GTEST_SKIP() << "../shared/data is absent: skipping the a/b letter pairs";
   const std::string dir = root + "/thejose5_letters/a_b_pairs";
   // Human = 'b' (observed), robot = 'a' (inferred); time in samples (the rate is undocumented).
-  const std::vector<Episode> train = load_episodes(pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
-  const std::vector<Episode> test = load_episodes(pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
+  const std::vector<Episode> train = load_episodes(letter_pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
+  const std::vector<Episode> test = load_episodes(letter_pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
   std::vector<tandem::learn::Demonstration> human, robot;
   for (const Episode& e : train) {
     tandem::learn::Demonstration h, r;

@@ -100,4 +100,8 @@ std::vector<Episode> load_episodes(const std::vector<std::string>& paths,
                                    const std::vector<std::string>& robot_columns,
                                    const std::string& time_column = "", double period = 1.0);
 
+/// The letter pairs' file names dir/pair_NN.csv for NN = first … last (two digits), as the
+/// letters data set (../shared/data/thejose5_letters/a_b_pairs) names them.
+std::vector<std::string> letter_pair_files(const std::string& dir, int first, int last);
+
 }  // namespace tandem::eval
