@@ -12,11 +12,22 @@ cd "$root"
 bash scripts/ensure-deps.sh
 bash scripts/loopback-multicast.sh || true
 export MAKEFLAGS="-j2" CMAKE_BUILD_PARALLEL_LEVEL=2
+echo "== tandem: on $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2-)," \
+     "$(grep -qw avx512f /proc/cpuinfo && echo AVX-512 || { grep -qw avx2 /proc/cpuinfo && echo AVX2 || echo 'no AVX2'; })"
+
+# When a stage's tests fail: the failed tests' assertion messages once more, at the end of the
+# output (where a CI log's tail shows them), then exit 1.
+failed_tests() {
+  local log="$1/tandem/Testing/Temporary/LastTest.log"
+  echo "== tandem: tests failed; their assertion messages ($log):" >&2
+  [ -f "$log" ] && grep -E -A6 ': Failure$|\[  FAILED  \]|ERROR: (Address|Undefined)|runtime error:' "$log" | head -n 120 >&2
+  exit 1
+}
 
 echo "== tandem: Release build and tests"
 bash scripts/build.sh -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF  # benchmarks: scripts/bench-*.sh
 colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+ \
-  --ctest-args " -j2"
+  --ctest-args " -j2" || failed_tests build
 
 echo "== tandem: Release build and tests done after ${SECONDS} s"
 echo "== tandem: ASan + UBSan build and C++ tests"
@@ -33,7 +44,7 @@ colcon build --paths . --build-base build-asan --install-base install-asan \
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   colcon test --paths . --build-base build-asan --install-base install-asan \
   --return-code-on-test-failure --event-handlers console_direct+ \
-  --ctest-args " -j2"
+  --ctest-args " -j2" || failed_tests build-asan
 echo "== tandem: ASan + UBSan tests done after ${SECONDS} s"
 echo "== tandem: libFuzzer build (clang) and short fuzz runs, 10^4 executions per target"
 bash scripts/fuzz.sh 10000

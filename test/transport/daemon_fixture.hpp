@@ -28,26 +28,30 @@ extern char** environ;
 
 namespace tandem::test {
 
-inline const char* kDaemonTestUrl = "udpm://239.255.76.67:7667?ttl=0";
-
-/// The channels of one test's daemon, named with a tag and the process id so that tests run in
-/// parallel never share a channel, and the start of tandemd's command line that names them.
-/// Needs the test target's TANDEM_DAEMON and TANDEM_URDF definitions.
+/// The channels and the LCM URL of one test's daemon. Channels are named with a tag and the
+/// process id; the URL is the loopback multicast group on the test's own UDP port (7690-7699,
+/// apart from the Python client tests' 7800-7899 and bench-daemon.sh's 7681). Tests that ctest
+/// runs in parallel then share neither a channel nor a socket: every process on a multicast
+/// port receives every datagram sent to it, so the 10 kHz pose flood of one test on a shared
+/// port would fill the other tests' socket buffers and cost them datagrams. Also gives the start
+/// of tandemd's command line that names them. Needs the test target's TANDEM_DAEMON and
+/// TANDEM_URDF definitions.
 struct DaemonChannels {
-  explicit DaemonChannels(const std::string& tag)
+  DaemonChannels(const std::string& tag, int port)
       : sfx("_" + tag + "_" + std::to_string(::getpid())),
         pose("POSE" + sfx),
         target("TARGET" + sfx),
         status("STATUS" + sfx),
-        belief("BELIEF" + sfx) {}
+        belief("BELIEF" + sfx),
+        url("udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0") {}
   /// tandemd, the model file, the URDF, the LCM URL and the four channels; the test appends
   /// its own settings.
-  std::vector<std::string> daemon_args(const std::string& model_path, const std::string& url = kDaemonTestUrl) const {
+  std::vector<std::string> daemon_args(const std::string& model_path) const {
     return {TANDEM_DAEMON,    "--model",          model_path, "--urdf",           TANDEM_URDF,
             "--lcm-url",      url,                "--channel-pose", pose,         "--channel-target",
             target,           "--channel-status", status,     "--channel-belief", belief};
   }
-  std::string sfx, pose, target, status, belief;
+  std::string sfx, pose, target, status, belief, url;
 };
 
 struct DaemonCollector {

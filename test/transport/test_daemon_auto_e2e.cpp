@@ -35,16 +35,10 @@ extern char** environ;
 using namespace tandem;
 using namespace std::chrono_literals;
 
-namespace {
-
-
-}  // namespace
-
 TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
-  const char* url = "udpm://239.255.76.67:7667?ttl=0";
-  lcm::LCM lcm(url);
+  const test::DaemonChannels ch("AUTO", 7693);
+  lcm::LCM lcm(ch.url);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const test::DaemonChannels ch("AUTO");
 
   model::Bundle b = test::small_bundle();
   b.recognizer = nlohmann::json(
@@ -57,7 +51,7 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   test::DaemonCollector col;
   test::DaemonRun run(lcm, col, ch.target, ch.status, ch.belief);
 
-  std::vector<std::string> args = ch.daemon_args(model_file.path(), url);
+  std::vector<std::string> args = ch.daemon_args(model_file.path());
   args.insert(args.end(), {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5",
                            "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
   ASSERT_TRUE(run.spawn(args));
@@ -65,7 +59,7 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
 
   // The person: 76 poses, sent every 25 ms (twice the recorded speed; the window is a path).
   transport::ReplayOptions ro;
-  ro.lcm_url = url;
+  ro.lcm_url = ch.url;
   ro.channel = ch.pose;
   ro.period = 0.025;
   ro.sigma = 1e-3;

@@ -37,16 +37,15 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const char* kUrl = test::kDaemonTestUrl;
 using test::now_us;
 using test::publish_pose;
 
 }  // namespace
 
 TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
-  lcm::LCM lcm(kUrl);
+  const test::DaemonChannels ch("E2E", 7691);
+  lcm::LCM lcm(ch.url);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const test::DaemonChannels ch("E2E");
 
   // The model file the daemon loads.
   const model::Bundle b = test::loop_bundle();
@@ -56,7 +55,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   test::DaemonCollector col;
   test::DaemonRun run(lcm, col, ch.target, ch.status);
 
-  std::vector<std::string> args = ch.daemon_args(model_file.path(), kUrl);
+  std::vector<std::string> args = ch.daemon_args(model_file.path());
   args.insert(args.end(), {"--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
                                    "--predict-after-s", "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5",
                                    "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
@@ -68,7 +67,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   const int T = 80;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   transport::ReplayOptions ro;
-  ro.lcm_url = kUrl;
+  ro.lcm_url = ch.url;
   ro.channel = ch.pose;
   ro.period = 0.01;
   ro.sigma = 1e-3;
@@ -169,9 +168,9 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   // ~10 kHz of valid poses for 1.5 s on the pose channel of a real tandemd: the targets keep
   // coming at the loop rate (one per 4 ms period), each steps at most one pose, and the status
   // counts the rest as superseded (or dropped, if the hand-off ring overflowed).
-  lcm::LCM lcm(kUrl);
+  const test::DaemonChannels ch("FLOOD", 7692);
+  lcm::LCM lcm(ch.url);
   if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const test::DaemonChannels ch("FLOOD");
   const model::Bundle b = test::loop_bundle();
   test::TempFile model_file("model.json", "");
   model::save_bundle(b, model_file.path());
@@ -179,7 +178,7 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   test::DaemonCollector col;
   test::DaemonRun run(lcm, col, ch.target, ch.status);
 
-  std::vector<std::string> args = ch.daemon_args(model_file.path(), kUrl);
+  std::vector<std::string> args = ch.daemon_args(model_file.path());
   args.insert(args.end(), {"--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
                            "--max-pose-age-s", "0.5", "--max-future-s", "0.5"});
   ASSERT_TRUE(run.spawn(args));

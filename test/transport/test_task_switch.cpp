@@ -7,7 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstring>
 #include <limits>
 
 #include "../model/model_fixture.hpp"
@@ -245,8 +244,10 @@ TEST(TaskSwitch, EachTaskIsRecognisedAndItsFilterDrivesTheTargets) {
 // by the step). The prediction is the active task's: after each switch the new task's loop
 // makes its own.
 bool same_target(const TargetSample& a, const TargetSample& b) {
-  bool same = a.seq == b.seq && a.pose_seq == b.pose_seq && a.pose_utime == b.pose_utime &&
-              a.task_id == b.task_id && a.mode == b.mode;
+  // Field by field: memcmp would also compare the struct's padding bytes, which hold whatever
+  // the stack held before (a test run earlier in the same process made that differ).
+  bool same = a.utime == b.utime && a.seq == b.seq && a.pose_seq == b.pose_seq && a.pose_utime == b.pose_utime &&
+              a.task_id == b.task_id && a.mode == b.mode && a.answers_kernel_utime == b.answers_kernel_utime;
   for (int i = 0; i < kYumiJoints; ++i)
     same = same && a.position[i] == b.position[i] && a.velocity[i] == b.velocity[i] &&
            a.sigma[i] == b.sigma[i] && a.limit_flags[i] == b.limit_flags[i];
@@ -398,7 +399,7 @@ TEST(TaskSwitch, FixedTaskIsTheControlLoop) {
     const PoseSample p = test::pose_at(obs, k);
     sw.cycle(0.05 * k, &p, 1, a);
     ref.cycle(0.05 * k, &p, 1, r);
-    ASSERT_EQ(std::memcmp(&a, &r, sizeof a), 0) << "pose " << k;
+    ASSERT_TRUE(same_target(a, r)) << "pose " << k;
   }
   TaskBelief tb;
   sw.belief(tb);
