@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 
+#include "tandem/eval/online_harness.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/model/training.hpp"
 #include "test_util.hpp"
@@ -135,20 +136,14 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
 TEST(SharedDataEval, LettersHumanBToRobotA) {
   const std::string root = tandem::test::shared_data_dir();
   if (root.empty()) GTEST_SKIP() << "../shared/data is absent: letters evaluation skipped";
-  const std::string dir = root + "/thejose5_letters/a_b_pairs/";
+  const std::string dir = root + "/thejose5_letters/a_b_pairs";
   tandem::learn::CsvSchema hs, rs;
   hs.position_columns = {"b_x", "b_y"};
   rs.position_columns = {"a_x", "a_y"};
   const double period = 0.01;  // not documented; the filter runs at one sample per step
   hs.sampling_period = rs.sampling_period = period;
   auto load = [&](int from, int to, const tandem::learn::CsvSchema& s) {
-    std::vector<std::string> f;
-    for (int i = from; i <= to; ++i) {
-      char b[64];
-      std::snprintf(b, sizeof b, "pair_%02d.csv", i);
-      f.push_back(dir + b);
-    }
-    return tandem::learn::load_demonstrations(f, s);
+    return tandem::learn::load_demonstrations(tandem::eval::letter_pair_files(dir, from, to), s);
   };
   // The sanitizer build's small workload (test_util.hpp): the same models, 4 of the 10 test pairs.
   const int last_test = tandem::test::kSmallWorkload ? 44 : 50;
