@@ -14,6 +14,7 @@
 #include <chrono>
 #include <lcm/lcm-cpp.hpp>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/human_pose_t.hpp>
@@ -22,7 +23,9 @@
 #include <thread>
 #include <vector>
 
+#include "tandem/model/bundle.hpp"
 #include "tandem/transport/message_decode.hpp"
+#include "test_util.hpp"
 
 extern char** environ;
 
@@ -150,6 +153,31 @@ class DaemonRun {
   std::atomic<bool> done_{false};
   std::thread rx_;
   pid_t pid_ = 0;
+};
+
+/// One test's tandemd, from the model to its first target: its channels and URL, the test's LCM
+/// instance on them, the model file, the collector and (after start()) the running daemon.
+///   DaemonSession d("TAG", port);
+///   if (!d.lcm.good()) GTEST_SKIP() << kNoMulticast;
+///   ASSERT_TRUE(d.start(bundle, {"--flag", "value", ...})) << "tandemd published nothing";
+inline const char* kNoMulticast = "no multicast route on loopback (run scripts/loopback-multicast.sh)";
+
+struct DaemonSession {
+  DaemonSession(const std::string& tag, int port) : ch(tag, port), lcm(ch.url) {}
+  /// Saves `b` as the model file, spawns tandemd on it with the channels and `flags`, and waits
+  /// for its first target (waiting mode, rest configuration). False if either failed.
+  bool start(const model::Bundle& b, const std::vector<std::string>& flags) {
+    model::save_bundle(b, model_file.path());
+    run.emplace(lcm, col, ch.target, ch.status, ch.belief);
+    std::vector<std::string> args = ch.daemon_args(model_file.path());
+    args.insert(args.end(), flags.begin(), flags.end());
+    return run->spawn(args) && run->wait_first_target(col);
+  }
+  const DaemonChannels ch;
+  lcm::LCM lcm;
+  TempFile model_file{"model.json", ""};
+  DaemonCollector col;
+  std::optional<DaemonRun> run;
 };
 
 inline std::int64_t now_us() {

@@ -36,44 +36,34 @@ using namespace tandem;
 using namespace std::chrono_literals;
 
 TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
-  const test::DaemonChannels ch("AUTO", 7693);
-  lcm::LCM lcm(ch.url);
-  if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-
+  test::DaemonSession d("AUTO", 7693);
+  if (!d.lcm.good()) GTEST_SKIP() << test::kNoMulticast;
   model::Bundle b = test::small_bundle();
   b.recognizer = nlohmann::json(
       recognise::train_task_recognizer(test::generated_handover_humans(), test::handover_recognizer_options()));
-  test::TempFile model_file("model.json", "");
-  model::save_bundle(b, model_file.path());
   const model::Manifest man = model::load_manifest(test::synthetic_manifest());
   const Eigen::MatrixXd human = model::load_task(man, 1).human[7].position;  // handover_low_08
-
-  test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch.target, ch.status, ch.belief);
-
-  std::vector<std::string> args = ch.daemon_args(model_file.path());
-  args.insert(args.end(), {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5",
-                           "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
-  ASSERT_TRUE(run.spawn(args));
-  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
+  ASSERT_TRUE(d.start(b, {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5", "--max-future-s",
+                          "0.5", "--realtime", "false", "--run-for-s", "20"}))
+      << "tandemd published nothing";
 
   // The person: 76 poses, sent every 25 ms (twice the recorded speed; the window is a path).
   transport::ReplayOptions ro;
-  ro.lcm_url = ch.url;
-  ro.channel = ch.pose;
+  ro.lcm_url = d.ch.url;
+  ro.channel = d.ch.pose;
   ro.period = 0.025;
   ro.sigma = 1e-3;
   EXPECT_EQ(transport::replay_poses(human, ro).sent, human.rows());
   std::this_thread::sleep_for(200ms);
-  const int wstatus = run.stop();
+  const int wstatus = d.run->stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
 
-  std::lock_guard<std::mutex> l(col.mu);
+  std::lock_guard<std::mutex> l(d.col.mu);
   // Beliefs: unknown first, handover_low at the end; the one-vs-rest probabilities as published.
-  ASSERT_FALSE(col.beliefs.empty());
-  EXPECT_EQ(col.beliefs.front().decision, -1);
-  EXPECT_EQ(col.beliefs.front().decision_name, "unknown");
-  const auto& last = col.beliefs.back();
+  ASSERT_FALSE(d.col.beliefs.empty());
+  EXPECT_EQ(d.col.beliefs.front().decision, -1);
+  EXPECT_EQ(d.col.beliefs.front().decision_name, "unknown");
+  const auto& last = d.col.beliefs.back();
   ASSERT_EQ(last.num_tasks, 2);
   EXPECT_EQ(last.task_names[0], "handover_mid");
   EXPECT_EQ(last.task_names[1], "handover_low");
@@ -83,10 +73,10 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   EXPECT_GE(last.probability[1], 0.55);
   EXPECT_NEAR(last.normalised[0] + last.normalised[1], 1.0, 1e-12);
   int changes = 0;
-  for (std::size_t i = 1; i < col.beliefs.size(); ++i) changes += col.beliefs[i].decision != col.beliefs[i - 1].decision;
+  for (std::size_t i = 1; i < d.col.beliefs.size(); ++i) changes += d.col.beliefs[i].decision != d.col.beliefs[i - 1].decision;
   EXPECT_EQ(changes, 1);
   bool named = false;
-  for (const auto& s : col.status) named = named || s.message == "task decision: handover_low";
+  for (const auto& s : d.col.status) named = named || s.message == "task decision: handover_low";
   EXPECT_TRUE(named) << "no status message names the decision";
 
   // Targets: at rest and task -1 until the decision, then task 1; all inside the URDF limits.
@@ -94,10 +84,10 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   validate::ValidatorConfig vc;
   vc.rest.assign(dc.rest.begin(), dc.rest.end());
   const validate::Validator v = validate::Validator::from_urdf_file(TANDEM_URDF, vc);
-  std::size_t first = col.targets.size();
+  std::size_t first = d.col.targets.size();
   std::int64_t last_pose_seq = -1;
-  for (std::size_t i = 0; i < col.targets.size(); ++i) {
-    const auto& t = col.targets[i];
+  for (std::size_t i = 0; i < d.col.targets.size(); ++i) {
+    const auto& t = d.col.targets[i];
     ASSERT_TRUE(t.valid);
     ASSERT_GE(t.pose_seq, last_pose_seq) << "target " << i << ": pose_seq went back";
     last_pose_seq = t.pose_seq;
@@ -107,24 +97,24 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
       ASSERT_LE(t.position[j], v.upper()(j));
       ASSERT_LE(std::abs(t.velocity[j]), v.max_velocity()(j) * (1 + 1e-9));
     }
-    if (first == col.targets.size() && t.task_id == 1) first = i;
-    if (first == col.targets.size()) {
+    if (first == d.col.targets.size() && t.task_id == 1) first = i;
+    if (first == d.col.targets.size()) {
       ASSERT_EQ(t.task_id, -1) << "target " << i;
       for (int j = 0; j < 14; ++j) ASSERT_EQ(t.position[j], dc.rest[static_cast<std::size_t>(j)]) << "target " << i;
     } else {
       ASSERT_EQ(t.task_id, 1) << "target " << i;
     }
   }
-  ASSERT_LT(first, col.targets.size()) << "no target from the decided task";
-  EXPECT_EQ(col.targets.back().pose_seq, human.rows() - 1);
+  ASSERT_LT(first, d.col.targets.size()) << "no target from the decided task";
+  EXPECT_EQ(d.col.targets.back().pose_seq, human.rows() - 1);
   double moved = 0.0;
   for (int j = 0; j < 14; ++j)
-    moved = std::max(moved, std::abs(col.targets.back().position[j] - dc.rest[static_cast<std::size_t>(j)]));
+    moved = std::max(moved, std::abs(d.col.targets.back().position[j] - dc.rest[static_cast<std::size_t>(j)]));
   EXPECT_GT(moved, 0.05) << "the decided task's filter must move the arm";
   std::printf("tandemd --task auto: %zu beliefs (last: %s, eta %.3f / %.3f), %zu targets, task 1 from target %zu "
               "(pose %lld), arm moved up to %.2f rad from rest\n",
-              col.beliefs.size(), last.decision_name.c_str(), last.probability[0], last.probability[1],
-              col.targets.size(), first, static_cast<long long>(col.targets[first].pose_seq), moved);
+              d.col.beliefs.size(), last.decision_name.c_str(), last.probability[0], last.probability[1],
+              d.col.targets.size(), first, static_cast<long long>(d.col.targets[first].pose_seq), moved);
 }
 
 // --task auto on a multi-task model without a recognizer is refused with the reason (before LCM

@@ -43,32 +43,20 @@ using test::publish_pose;
 }  // namespace
 
 TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
-  const test::DaemonChannels ch("E2E", 7691);
-  lcm::LCM lcm(ch.url);
-  if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-
-  // The model file the daemon loads.
+  test::DaemonSession d("E2E", 7691);
+  if (!d.lcm.good()) GTEST_SKIP() << test::kNoMulticast;
   const model::Bundle b = test::loop_bundle();
-  test::TempFile model_file("model.json", "");
-  model::save_bundle(b, model_file.path());
-
-  test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch.target, ch.status);
-
-  std::vector<std::string> args = ch.daemon_args(model_file.path());
-  args.insert(args.end(), {"--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9",
-                                   "--predict-after-s", "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5",
-                                   "--max-future-s", "0.5", "--realtime", "false", "--run-for-s", "20"});
-  ASSERT_TRUE(run.spawn(args));
-  // The daemon's first targets (waiting mode, rest configuration).
-  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
+  ASSERT_TRUE(d.start(b, {"--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9", "--predict-after-s",
+                          "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5", "--max-future-s", "0.5",
+                          "--realtime", "false", "--run-for-s", "20"}))
+      << "tandemd published nothing";
 
   // 1. A replayed human: 80 poses at 100 Hz, σ = 1 mm.
   const int T = 80;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   transport::ReplayOptions ro;
-  ro.lcm_url = ch.url;
-  ro.channel = ch.pose;
+  ro.lcm_url = d.ch.url;
+  ro.channel = d.ch.pose;
   ro.period = 0.01;
   ro.sigma = 1e-3;
   const transport::ReplayReport rep = transport::replay_poses(obs, ro);
@@ -78,23 +66,23 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   // 2. Faults on the pose channel, each of a known kind.
   const double p[3] = {0.4, -0.2, 0.3}, nanp[3] = {0.4, std::nan(""), 0.3};
   const std::uint8_t garbage[5] = {1, 2, 3, 4, 5};
-  lcm.publish(ch.pose, garbage, sizeof garbage);                    // undecodable
+  d.lcm.publish(d.ch.pose, garbage, sizeof garbage);                    // undecodable
   tandem::joint_target_t other{};
-  lcm.publish(ch.pose, &other);                                     // wrong fingerprint
-  publish_pose(lcm, ch.pose, 1000, now_us(), nanp, 1e-6);           // non-finite
-  publish_pose(lcm, ch.pose, 1001, now_us(), p, -1e-6);             // covariance not PSD
-  publish_pose(lcm, ch.pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
-  publish_pose(lcm, ch.pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
-  publish_pose(lcm, ch.pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
+  d.lcm.publish(d.ch.pose, &other);                                     // wrong fingerprint
+  publish_pose(d.lcm, d.ch.pose, 1000, now_us(), nanp, 1e-6);           // non-finite
+  publish_pose(d.lcm, d.ch.pose, 1001, now_us(), p, -1e-6);             // covariance not PSD
+  publish_pose(d.lcm, d.ch.pose, 1002, now_us() - 2000000, p, 1e-6);    // stale (2 s old)
+  publish_pose(d.lcm, d.ch.pose, 1003, now_us() + 2000000, p, 1e-6);    // future-dated
+  publish_pose(d.lcm, d.ch.pose, 5, now_us(), p, 1e-6);                 // out of order (seq 5 < 79)
   // 3. The person vanishes: predict-only after 0.3 s, hold after 0.7 s. (The gaps are wide
   // enough that a loaded machine's scheduling stall of the replay, tens of ms, does not make
   // the daemon predict between two poses of the stream; that would be a real divergence from
   // the offline filter, reported below as such.)
   std::this_thread::sleep_for(1300ms);
-  const int wstatus = run.stop();
+  const int wstatus = d.run->stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
 
-  std::lock_guard<std::mutex> l(col.mu);
+  std::lock_guard<std::mutex> l(d.col.mu);
   // The offline reference for exactly the poses sent.
   const model::FilteredSequence ref =
       model::filter_sequence(b.tasks[0], obs, ro.sigma * ro.sigma * Eigen::MatrixXd::Identity(3, 3));
@@ -104,8 +92,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   std::int64_t last_seq = -1, last_pose_seq = -1;
   int predict_only = 0, held = 0;
   double worst = 0.0;
-  for (std::size_t i = 0; i < col.targets.size(); ++i) {
-    const auto& t = col.targets[i];
+  for (std::size_t i = 0; i < d.col.targets.size(); ++i) {
+    const auto& t = d.col.targets[i];
     ASSERT_GT(t.seq, last_seq) << "targets out of order";
     last_seq = t.seq;
     ASSERT_GE(t.pose_seq, last_pose_seq);
@@ -136,7 +124,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
       ASSERT_LT(k, T - 1) << "no target for the last pose";
       continue;
     }
-    const auto& t = col.targets[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
+    const auto& t = d.col.targets[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
     for (int j = 0; j < 7; ++j) {
       worst = std::max(worst, std::abs(t.position[idx[static_cast<std::size_t>(j)]] - ref.mean(k, j)));
       EXPECT_NEAR(t.position[idx[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12) << "pose " << k;
@@ -144,13 +132,13 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   }
   std::printf("tandemd e2e: %zu targets, %d poses matched (worst |diff| %.2e), %d answered by a later "
               "pose's target, %d predict-only, %d held\n",
-              col.targets.size(), T - unanswered, worst, unanswered, predict_only, held);
+              d.col.targets.size(), T - unanswered, worst, unanswered, predict_only, held);
   EXPECT_LE(unanswered, T / 10);
   EXPECT_GT(predict_only, 0);
   EXPECT_GT(held, 0);
 
-  ASSERT_FALSE(col.status.empty());
-  const auto& s = col.status.back();
+  ASSERT_FALSE(d.col.status.empty());
+  const auto& s = d.col.status.back();
   EXPECT_EQ(s.poses_received, T + 7);
   EXPECT_EQ(s.poses_accepted, T);
   EXPECT_EQ(s.rejected_undecodable, 1);
@@ -168,62 +156,51 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   // ~10 kHz of valid poses for 1.5 s on the pose channel of a real tandemd: the targets keep
   // coming at the loop rate (one per 4 ms period), each steps at most one pose, and the status
   // counts the rest as superseded (or dropped, if the hand-off ring overflowed).
-  const test::DaemonChannels ch("FLOOD", 7692);
-  lcm::LCM lcm(ch.url);
-  if (!lcm.good()) GTEST_SKIP() << "no multicast route on loopback (run scripts/loopback-multicast.sh)";
-  const model::Bundle b = test::loop_bundle();
-  test::TempFile model_file("model.json", "");
-  model::save_bundle(b, model_file.path());
-
-  test::DaemonCollector col;
-  test::DaemonRun run(lcm, col, ch.target, ch.status);
-
-  std::vector<std::string> args = ch.daemon_args(model_file.path());
-  args.insert(args.end(), {"--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
-                           "--max-pose-age-s", "0.5", "--max-future-s", "0.5"});
-  ASSERT_TRUE(run.spawn(args));
-  // The daemon's first targets (waiting mode, rest configuration).
-  ASSERT_TRUE(run.wait_first_target(col)) << "tandemd published nothing";
+  test::DaemonSession d("FLOOD", 7692);
+  if (!d.lcm.good()) GTEST_SKIP() << test::kNoMulticast;
+  ASSERT_TRUE(d.start(test::loop_bundle(), {"--status-rate-hz", "50", "--realtime", "false", "--run-for-s", "20",
+                                            "--max-pose-age-s", "0.5", "--max-future-s", "0.5"}))
+      << "tandemd published nothing";
 
   // The flood: 15 000 poses, one every 100 µs (as fast as this machine manages).
   const int N = 15000;
   const Eigen::MatrixXd obs = test::loop_observations(200);
   std::size_t before = 0;
   {
-    std::lock_guard<std::mutex> l(col.mu);
-    before = col.targets.size();
+    std::lock_guard<std::mutex> l(d.col.mu);
+    before = d.col.targets.size();
   }
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < N; ++k) {
     std::this_thread::sleep_until(t0 + std::chrono::microseconds(100 * k));
     const double p[3] = {obs(k % 200, 0), obs(k % 200, 1), obs(k % 200, 2)};
-    publish_pose(lcm, ch.pose, k, now_us(), p, 1e-6);
+    publish_pose(d.lcm, d.ch.pose, k, now_us(), p, 1e-6);
   }
   const auto t1 = std::chrono::steady_clock::now();
   std::this_thread::sleep_for(300ms);
-  const int wstatus = run.stop();
+  const int wstatus = d.run->stop();
   EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
 
-  std::lock_guard<std::mutex> l(col.mu);
+  std::lock_guard<std::mutex> l(d.col.mu);
   const double flood_s = std::chrono::duration<double>(t1 - t0).count();
   // Targets received while the flood ran, and the longest silence between two of them.
   int during = 0;
   double worst_gap_ms = 0.0;
-  for (std::size_t i = before; i < col.target_arrivals.size(); ++i) {
-    if (col.target_arrivals[i] >= t0 && col.target_arrivals[i] <= t1) ++during;
-    if (i > before && col.target_arrivals[i - 1] >= t0 && col.target_arrivals[i] <= t1)
-      worst_gap_ms = std::max(worst_gap_ms, std::chrono::duration<double, std::milli>(col.target_arrivals[i] - col.target_arrivals[i - 1]).count());
+  for (std::size_t i = before; i < d.col.target_arrivals.size(); ++i) {
+    if (d.col.target_arrivals[i] >= t0 && d.col.target_arrivals[i] <= t1) ++during;
+    if (i > before && d.col.target_arrivals[i - 1] >= t0 && d.col.target_arrivals[i] <= t1)
+      worst_gap_ms = std::max(worst_gap_ms, std::chrono::duration<double, std::milli>(d.col.target_arrivals[i] - d.col.target_arrivals[i - 1]).count());
   }
   std::set<std::int64_t> answered;
   std::int64_t last_seq = -1;
-  for (const auto& t : col.targets) {
+  for (const auto& t : d.col.targets) {
     ASSERT_GT(t.seq, last_seq);
     last_seq = t.seq;
     for (int j = 0; j < 14; ++j) ASSERT_TRUE(std::isfinite(t.position[j]));
     if (t.pose_seq >= 0) answered.insert(t.pose_seq);
   }
-  ASSERT_FALSE(col.status.empty());
-  const auto& s = col.status.back();
+  ASSERT_FALSE(d.col.status.empty());
+  const auto& s = d.col.status.back();
   const std::int64_t used = s.poses_accepted - s.poses_superseded - s.poses_dropped;
   std::printf("flood: %d poses in %.2f s (%.0f Hz); %lld received, %lld accepted, %lld superseded, %lld dropped; "
               "%d targets during the flood (%.0f Hz), longest gap %.1f ms; %zu poses answered\n",
