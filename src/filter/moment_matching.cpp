@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -190,6 +191,7 @@ struct PairJob {
   MomentWorkspaceT<D_, E_>* ws;
   std::atomic<int>* next;
   PairScratchT<D_>* sc;
+  int done = 0;  // pairs this thread computed
   static void run(void* p) {
     auto* job = static_cast<PairJob*>(p);
     const int E = job->model->e(), npairs = E * (E + 1) / 2;
@@ -198,6 +200,7 @@ struct PairJob {
       int a = 0, b = 0;
       pair_of_index(k, E, &a, &b);
       compute_pair(*job->model, *job->ws, *job->sc, a, b);
+      ++job->done;
     }
   }
 };
@@ -303,7 +306,20 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
   } else {
     PairJob<D_, E_> own{&model, &ws, &next_pair, &ws.pair0};
     PairJob<D_, E_>::run(&own);  // all pairs when not threaded
-    if (threaded) ws.worker->wait();
+    if (threaded) {
+      if (ws.probe) {
+        const auto t0 = std::chrono::steady_clock::now();
+        ws.worker->wait();
+        ws.probe->finish_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+      } else {
+        ws.worker->wait();
+      }
+    }
+    if (ws.probe) {
+      ws.probe->caller_units = own.done;
+      ws.probe->worker_units = worker_job.done;
+      if (!threaded) ws.probe->finish_us = 0.0;
+    }
     for (int a = 0; a < E; ++a)
       for (int b = a; b < E; ++b) pairs_ok = pairs_ok && ws.pair_ok(a, b) == 1;
   }

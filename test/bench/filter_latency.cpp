@@ -7,7 +7,11 @@
 // for the NumPy comparison (test/bench/numpy_step.py), and the results as JSON.
 //
 // Usage: tandem_filter_latency [--calls 100000] [--D 7 --F 3 --N 100] [--json results.json]
-//                              [--dump case.json] [--variants all|dyn1]
+//                              [--dump case.json] [--variants all|dyn1|thr2] [--probe]
+// --probe: the two-thread variants also record, per step, how the caller and the worker split
+// the output pairs and how long the caller waited for the worker (filter::MomentProbe), and
+// print that for all steps and for the slowest 1 % (measuring adds a few clock reads per step).
+// --variants thr2: only the two-thread variants.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -33,9 +37,61 @@ struct Stats {
   double p50 = 0, p99 = 0, max = 0, mean = 0;  // µs
 };
 
+// Per-step record of the two-thread split (--probe): MomentProbe of the f and the h call.
+struct StepProbe {
+  double us;
+  long k;  // call index (k % 100 == 0: the first timed step after the harness's idle pause)
+  filter::MomentProbe f, h;
+};
+
+// What the slowest 1 % of steps have in common (--probe): the caller's waits for the worker,
+// which thread did the output pairs, in bins of step time.
+void print_probe(const char* name, std::vector<StepProbe> r) {
+  std::sort(r.begin(), r.end(), [](const StepProbe& a, const StepProbe& b) { return a.us < b.us; });
+  const size_t n = r.size(), tail = n / 100;
+  auto summary = [&](const char* label, size_t lo, size_t hi) {
+    if (hi <= lo) return;
+    double wait = 0, wmax = 0, wu = 0, cu = 0, us = 0;
+    long none = 0, waited = 0, after_idle = 0;
+    for (size_t k = lo; k < hi; ++k) {
+      const auto& p = r[k];
+      const double w = p.f.finish_us + p.h.finish_us;
+      wait += w, wmax = std::max(wmax, w), us += p.us;
+      wu += p.f.worker_units + p.h.worker_units, cu += p.f.caller_units + p.h.caller_units;
+      none += p.f.worker_units + p.h.worker_units == 0;
+      waited += w > 5.0;
+      after_idle += p.k % 100 < 2;
+    }
+    const double m = double(hi - lo);
+    std::printf("  %-26s %7zu steps  step %7.1f µs  wait mean %6.1f max %8.1f µs  wait>5µs %5.1f %%  "
+                "pairs caller/worker %5.1f/%5.1f  worker none %5.1f %%  after idle %5.1f %%\n",
+                label, hi - lo, us / m, wait / m, wmax, 100.0 * waited / m, cu / m, wu / m, 100.0 * none / m,
+                100.0 * after_idle / m);
+  };
+  std::printf("probe, %s (pairs per step: f + h):\n", name);
+  summary("all steps", 0, n);
+  summary("fastest 99 %", 0, n - tail);
+  summary("slowest 1 %", n - tail, n);
+  // the slowest 1 % in bins of step time
+  if (tail == 0) return;
+  const double lo = r[n - tail].us;
+  const double edges[] = {0, 10, 20, 40, 80, 160, 320, 1e300};
+  for (int b = 0; b + 1 < int(sizeof edges / sizeof *edges); ++b) {
+    size_t i0 = n - tail, i1 = n - tail;
+    while (i0 < n && r[i0].us < lo + edges[b]) ++i0;
+    i1 = i0;
+    while (i1 < n && r[i1].us < lo + edges[b + 1]) ++i1;
+    char label[64];
+    std::snprintf(label, sizeof label, "  p99 + [%g, %g) µs", edges[b], edges[b + 1] > 1e299 ? 1e9 : edges[b + 1]);
+    summary(label, i0, i1);
+  }
+}
+
 template <int D_, int F_>
-Stats run_variant(const bench::FilterCase& c, int threads, long calls, const char* name) {
+Stats run_variant(const bench::FilterCase& c, int threads, long calls, const char* name, bool probe = false) {
   filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, threads);
+  std::vector<StepProbe> pr(probe ? static_cast<size_t>(calls) : 0);
+  filter::MomentProbe pf, ph;
   Eigen::VectorXd m = c.m0;
   Eigen::MatrixXd P = c.P0;
   std::vector<double> t(static_cast<size_t>(calls));
@@ -54,13 +110,19 @@ Stats run_variant(const bench::FilterCase& c, int threads, long calls, const cha
       for (int w = 0; w < 2; ++w) filter::step(*c.model, ws, m, P, c.pis.col(w), c.Spi);
       m = c.m0, P = c.P0;
     }
+    if (probe) ws.wf.probe = &pf, ws.wh.probe = &ph;
     const auto t0 = clk::now();
     const auto r = filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
     const auto t1 = clk::now();
     t[static_cast<size_t>(k)] = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (probe) {
+      pr[static_cast<size_t>(k)] = {t[static_cast<size_t>(k)], k, pf, ph};
+      ws.wf.probe = ws.wh.probe = nullptr;
+    }
     if (!r.ok()) ++bad;
   }
   if (bad) std::fprintf(stderr, "warning: %ld of %ld steps did not return ok\n", bad, calls);
+  if (probe) print_probe(name, pr);
   Stats s;
   s.name = name;
   double sum = 0;
@@ -145,6 +207,7 @@ int main(int argc, char** argv) {
   long calls = 100000;
   int D = 7, F = 3, N = 100;
   std::string json_out, dump_out, variants = "all";
+  bool probe = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -161,8 +224,9 @@ int main(int argc, char** argv) {
     else if (a == "--json") json_out = next();
     else if (a == "--dump") dump_out = next();
     else if (a == "--variants") variants = next();
+    else if (a == "--probe") probe = true;
     else {
-      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|dyn1]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|dyn1|thr2] [--probe]\n", argv[0]);
       return 2;
     }
   }
@@ -177,12 +241,12 @@ int main(int argc, char** argv) {
 
   // ---- latency ----
   std::vector<Stats> res;
-  res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 1, calls, "dynamic, 1 thread"));
-  if (variants == "all") {
-    res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 2, calls, "dynamic, 2 threads"));
+  if (variants != "thr2") res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 1, calls, "dynamic, 1 thread"));
+  if (variants == "all" || variants == "thr2") {
+    res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 2, calls, "dynamic, 2 threads", probe));
     if (D == 7 && F == 3) {
-      res.push_back(run_variant<7, 3>(c, 1, calls, "fixed <7,3>, 1 thread"));
-      res.push_back(run_variant<7, 3>(c, 2, calls, "fixed <7,3>, 2 threads"));
+      if (variants == "all") res.push_back(run_variant<7, 3>(c, 1, calls, "fixed <7,3>, 1 thread"));
+      res.push_back(run_variant<7, 3>(c, 2, calls, "fixed <7,3>, 2 threads", probe));
     }
   }
 

@@ -63,6 +63,15 @@ struct MomentStatus {
 
 class WorkerThread;
 
+/// Optional record of how one `moments()` call split its output pairs between the calling
+/// thread and the worker (benchmarks and tests: MomentWorkspaceT::probe, null by default; when
+/// null nothing is measured).
+struct MomentProbe {
+  int caller_units = 0;  ///< output pairs computed by the calling thread
+  int worker_units = 0;  ///< output pairs computed by the worker
+  double finish_us = 0.0;  ///< time from the caller finding no pair left to claim to all pairs in
+};
+
 /// Per-pair scratch of the covariance part; one per thread that works on pairs.
 template <int D_ = Eigen::Dynamic>
 struct PairScratchT {
@@ -116,6 +125,8 @@ class MomentWorkspaceT {
   bool use_shared_geometry = true;
   /// Second thread for the output pairs, or null (see the constructor).
   WorkerThread* worker = nullptr;
+  /// When set, each call writes how its pairs were split (see MomentProbe); null by default.
+  MomentProbe* probe = nullptr;
 
   // ---- buffers (public for inspection only; their content is scratch) ----
   MatDD Sig;    ///< D×D symmetrised Σ
