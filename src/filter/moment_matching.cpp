@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
+#include <memory>
 #include <cmath>
 #include <limits>
 #include <type_traits>
@@ -18,13 +20,59 @@ namespace tandem::filter {
 
 using Eigen::Index;
 
+namespace detail {
+
+// The two-thread state of a workspace. A call with a worker copies Σ and ν into one of two
+// input buffers and posts that buffer to the worker; the worker writes its results into
+// val/tr/ok and marks pair k done with the call's generation. A worker descheduled inside a
+// pair may finish it after the call returned (the caller completed that pair itself), so the
+// buffer it reads must not be rewritten: the next call takes the other buffer while the last
+// job this workspace saw started has not finished (the worker runs one job at a time, so at
+// most one buffer is ever in use by it).
+template <int D_, int E_>
+struct PairHandover {
+  struct Inputs {
+    Eigen::Matrix<double, D_, D_> Sig;
+    Eigen::Matrix<double, Eigen::Dynamic, D_> nu;
+    std::atomic<int> next{0};  // the pair counter both threads claim from
+    const gp::GpModel* model = nullptr;
+    std::uint64_t gen = 0;
+    PairHandover* h = nullptr;
+    void (*hook)(void*) = nullptr;  // MomentProbe::worker_hook
+    void* hook_ctx = nullptr;
+  };
+  PairHandover(int n, int d, int units, PairScratchT<D_>* worker_scratch)
+      : val(units), tr(units), ok(units), done(new std::atomic<std::uint64_t>[static_cast<std::size_t>(units)]),
+        sc(worker_scratch) {
+    for (Inputs& b : in) {
+      b.Sig.resize(d, d);
+      b.nu.resize(n, d);
+      b.h = this;
+    }
+    for (int k = 0; k < units; ++k) done[static_cast<std::size_t>(k)].store(0, std::memory_order_relaxed);
+  }
+  Inputs in[2];
+  Eigen::VectorXd val, tr;                         // the worker's result per pair index
+  Eigen::Matrix<signed char, Eigen::Dynamic, 1> ok;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> done;  // generation whose pair k the worker finished
+  PairScratchT<D_>* sc;                            // the worker's scratch (ws.pair1)
+  std::uint64_t gen = 0;                           // calls with a worker so far
+  WorkerThread* started_worker = nullptr;          // the last job the worker started: ticket, buffer
+  std::uint64_t started_ticket = 0;
+  int started_buf = 0;
+};
+
+}  // namespace detail
+
 template <int D_, int E_>
 MomentWorkspaceT<D_, E_>::MomentWorkspaceT(const gp::GpModel& m, WorkerThread* w)
-    : worker(w), Sig(m.d(), m.d()), nu(m.n(), m.d()), A(m.d(), m.d()), Hm(m.d(), m.d()),
+    : worker(w),
+      handover(std::make_unique<detail::PairHandover<D_, E_>>(m.n(), m.d(), m.e() * (m.e() + 1) / 2, &pair1)),
+      Sig(m.d(), m.d()), nu(m.n(), m.d()), A(m.d(), m.d()), Hm(m.d(), m.d()),
       Mx(m.d(), m.d()), q(m.n(), m.e()), R(m.n(), m.e()), g(m.n()), wq(m.n()), s(m.d()), t(m.d()),
       y(m.d()), Mc(m.e()), Vw(m.e(), m.e()), pair_val(m.e(), m.e()), pair_tr(m.e()),
       pair_ok(m.e(), m.e()), Cw(m.d(), m.e()), pair0(m.n(), m.d()), pair1(m.n(), m.d()),
-      n_(m.n()), d_(m.d()), e_(m.e()) {
+      mine(m.e() * (m.e() + 1) / 2), n_(m.n()), d_(m.d()), e_(m.e()) {
   require(D_ == Eigen::Dynamic || D_ == m.d(),
           "moment workspace: fixed input dimension " + std::to_string(D_) + " but the GP has D = " +
               std::to_string(m.d()));
@@ -33,6 +81,17 @@ MomentWorkspaceT<D_, E_>::MomentWorkspaceT(const gp::GpModel& m, WorkerThread* w
               std::to_string(m.e()));
   require(m.d() <= kernels::kMaxRuntimeD,
           "moment workspace: at most " + std::to_string(kernels::kMaxRuntimeD) + " inputs are supported");
+}
+
+template <int D_, int E_>
+MomentWorkspaceT<D_, E_>::~MomentWorkspaceT() {
+  settle();
+}
+
+template <int D_, int E_>
+void MomentWorkspaceT<D_, E_>::settle() {
+  auto& h = *handover;
+  if (h.started_worker != nullptr) h.started_worker->wait_finished(h.started_ticket);
 }
 
 namespace {
@@ -116,9 +175,10 @@ void mean_and_cov(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a)
 //   f_i = −½ ν_iᵀ(h + w_a B⁻¹ w_a)ν_i + lp/2,  g_j = −½ ν_jᵀ(h + w_b B⁻¹ w_b)ν_j + lp/2,
 // i.e. −½ r_ijᵀ(Λ_a+Λ_b)⁻¹r_ij − ½ d_ijᵀ(C_ab+Σ)⁻¹d_ij of (MM4') expanded; lp = log_amp −
 // ½log|B|. Returns lp, or NaN when B is not PD.
-template <int KD, int D_, int E_>
-double pair_geometry(const gp::GpModel& model, const MomentWorkspaceT<D_, E_>& ws, PairScratchT<D_>& sc,
-                     int a, int b, double log_amp) {
+template <int KD, int D_>
+double pair_geometry(const gp::GpModel& model, const Eigen::Matrix<double, D_, D_>& Sig,
+                     const Eigen::Matrix<double, Eigen::Dynamic, D_>& nu, PairScratchT<D_>& sc, int a, int b,
+                     double log_amp) {
   const auto& le = model.hyper().log_ell;
   const int D = model.d(), N = model.n();
   for (int d = 0; d < D; ++d) {
@@ -129,40 +189,45 @@ double pair_geometry(const gp::GpModel& model, const MomentWorkspaceT<D_, E_>& w
     sc.wa(d) = la / st;
     sc.wb(d) = lb / st;
   }
-  if (!factor_scaled(ws.Sig, sc.t, sc.B)) return std::numeric_limits<double>::quiet_NaN();
+  if (!factor_scaled(Sig, sc.t, sc.B)) return std::numeric_limits<double>::quiet_NaN();
   const double lp = log_amp - dense::half_logdet(D, sc.B.data());
   dense::inverse(D, sc.B.data(), sc.G.data(), sc.Binv.data());
   dense::pair_forms(D, sc.h.data(), sc.wa.data(), sc.wb.data(), sc.Binv.data(), sc.G.data(), sc.Ha.data(),
                     sc.Hb.data());
-  kernels::quad_rows<KD>(N, D, ws.nu.data(), sc.Ha.data(), -0.5, 0.5 * lp, sc.f.data());
-  if (a != b) kernels::quad_rows<KD>(N, D, ws.nu.data(), sc.Hb.data(), -0.5, 0.5 * lp, sc.g.data());
-  kernels::times_small<KD>(N, D, ws.nu.data(), sc.G.data(), sc.P.data());
+  kernels::quad_rows<KD>(N, D, nu.data(), sc.Ha.data(), -0.5, 0.5 * lp, sc.f.data());
+  if (a != b) kernels::quad_rows<KD>(N, D, nu.data(), sc.Hb.data(), -0.5, 0.5 * lp, sc.g.data());
+  kernels::times_small<KD>(N, D, nu.data(), sc.G.data(), sc.P.data());
   return lp;
 }
 
-// β_aᵀQ^{ab}β_b (and tr(K̃_a⁻¹Q^{aa}) when a = b) into ws.pair_val / ws.pair_tr.
-template <int D_, int E_>
-void compute_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, PairScratchT<D_>& sc, int a,
-                  int b) {
+// β_aᵀQ^{ab}β_b into *val (and tr(K̃_a⁻¹Q^{aa}) into *tr when a = b), *ok = 1 when B_ab was PD
+// (else 0 and nothing else written). Returns false when `stop()` abandoned the pair (kernels).
+template <int D_, class Stop = kernels::NoStop>
+bool compute_pair(const gp::GpModel& model, const Eigen::Matrix<double, D_, D_>& Sig,
+                  const Eigen::Matrix<double, Eigen::Dynamic, D_>& nu, PairScratchT<D_>& sc, int a, int b,
+                  double* val, double* tr, signed char* ok, Stop stop = {}) {
   const int D = model.d(), N = model.n();
+  bool done = true;
   with_kd<D_>(D, [&](auto kd) {
     constexpr int KD = decltype(kd)::value;
     const double log_amp = 2.0 * (model.hyper().log_sf(a) + model.hyper().log_sf(b));
-    const double lp = pair_geometry<KD>(model, ws, sc, a, b, log_amp);
+    const double lp = pair_geometry<KD>(model, Sig, nu, sc, a, b, log_amp);
     if (std::isnan(lp)) {
-      ws.pair_ok(a, b) = 0;
+      *ok = 0;
       return;
     }
-    ws.pair_ok(a, b) = 1;
-    const double* nu = ws.nu.data();
-    if (a != b) {
-      ws.pair_val(a, b) = kernels::offdiag<KD>(N, D, nu, sc.P.data(), sc.f.data(), sc.g.data(), lp,
-                                               model.beta().col(a).data(), model.beta().col(b).data());
+    *ok = 1;
+    if (stop()) {
+      done = false;
+    } else if (a != b) {
+      done = kernels::offdiag<KD>(N, D, nu.data(), sc.P.data(), sc.f.data(), sc.g.data(), lp,
+                                  model.beta().col(a).data(), model.beta().col(b).data(), val, stop);
     } else {
-      kernels::diag<KD>(N, D, nu, sc.P.data(), sc.f.data(), lp, model.beta().col(a).data(),
-                        model.inv_gram(a).data(), &ws.pair_val(a, a), &ws.pair_tr(a));
+      done = kernels::diag<KD>(N, D, nu.data(), sc.P.data(), sc.f.data(), lp, model.beta().col(a).data(),
+                               model.inv_gram(a).data(), val, tr, stop);
     }
   });
+  return done;
 }
 
 // The output pairs of the covariance part, in the order they are handed out: the
@@ -180,30 +245,40 @@ inline void pair_of_index(int p, int E, int* a, int* b) {
   *b = r + 1 + p;
 }
 
-// Both threads claim pairs from one counter until none is left (the calling thread joins after
-// the mean part). Which thread computes a pair depends on timing, but each pair is computed
-// by the same code from the same inputs into its own slot (pair_val(a, b), pair_tr(a)), so
-// the results do not depend on the threading; a worker that is late or descheduled only does
-// fewer pairs.
+// The worker's part: claim pairs from the buffer's counter until none is left, each into the
+// worker's own slot, marked done with the call's generation. It reads only the buffer, the
+// model and its scratch (see PairHandover).
 template <int D_, int E_>
-struct PairJob {
-  const gp::GpModel* model;
-  MomentWorkspaceT<D_, E_>* ws;
-  std::atomic<int>* next;
-  PairScratchT<D_>* sc;
-  int done = 0;  // pairs this thread computed
-  static void run(void* p) {
-    auto* job = static_cast<PairJob*>(p);
-    const int E = job->model->e(), npairs = E * (E + 1) / 2;
-    for (int k = job->next->fetch_add(1, std::memory_order_relaxed); k < npairs;
-         k = job->next->fetch_add(1, std::memory_order_relaxed)) {
-      int a = 0, b = 0;
-      pair_of_index(k, E, &a, &b);
-      compute_pair(*job->model, *job->ws, *job->sc, a, b);
-      ++job->done;
-    }
+void worker_pairs(void* p) {
+  auto& in = *static_cast<typename detail::PairHandover<D_, E_>::Inputs*>(p);
+  auto& h = *in.h;
+  const gp::GpModel& model = *in.model;
+  const int E = model.e(), npairs = E * (E + 1) / 2;
+  for (int k = in.next.fetch_add(1, std::memory_order_relaxed); k < npairs;
+       k = in.next.fetch_add(1, std::memory_order_relaxed)) {
+    if (in.hook != nullptr) in.hook(in.hook_ctx);
+    int a = 0, b = 0;
+    pair_of_index(k, E, &a, &b);
+    compute_pair<D_>(model, in.Sig, in.nu, *h.sc, a, b, &h.val(k), &h.tr(k), &h.ok(k));
+    h.done[static_cast<std::size_t>(k)].store(in.gen, std::memory_order_release);
   }
-};
+}
+
+// The caller's pair k into the workspace's result slots.
+template <int D_, int E_, class Stop = kernels::NoStop>
+bool caller_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int k, Stop stop = {}) {
+  int a = 0, b = 0;
+  pair_of_index(k, model.e(), &a, &b);
+  double val = 0.0, tr = 0.0;
+  signed char ok = 0;
+  if (!compute_pair<D_>(model, ws.Sig, ws.nu, ws.pair0, a, b, &val, &tr, &ok, stop)) return false;
+  ws.pair_ok(a, b) = ok;
+  if (ok) {
+    ws.pair_val(a, b) = val;
+    if (a == b) ws.pair_tr(a) = tr;
+  }
+  return true;
+}
 
 // Shared length-scales: one symmetric unit-amplitude Q̂; R(i, b) = Σ_{j>i} Q̂_ij β_b,j,
 // pair_tr(a) = tr(K̃_a⁻¹Q̂) and pair_val(a, b) = β_aᵀQ̂β_b from the j ≥ i half.
@@ -215,7 +290,7 @@ bool shared_pairs(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws) {
   bool ok = true;
   with_kd<D_>(D, [&](auto kd) {
     constexpr int KD = decltype(kd)::value;
-    const double lp = pair_geometry<KD>(model, ws, sc, 0, 0, 0.0);
+    const double lp = pair_geometry<KD>(model, ws.Sig, ws.nu, sc, 0, 0, 0.0);
     if (std::isnan(lp)) {
       ok = false;
       return;
@@ -272,11 +347,27 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
 
   const bool shared = ws.use_shared_geometry && model.shared_length_scales();
 
-  // The general covariance pairs start on the worker first; they need only Σ and ν.
-  std::atomic<int> next_pair{0};
-  PairJob<D_, E_> worker_job{&model, &ws, &next_pair, &ws.pair1};
+  // The general covariance pairs start on the worker first; they need only Σ and ν (copied
+  // into an input buffer the worker is not using, see PairHandover).
   const bool threaded = !shared && ws.worker != nullptr && E > 1;
-  if (threaded) ws.worker->post(&PairJob<D_, E_>::run, &worker_job);
+  const int npairs = E * (E + 1) / 2;
+  auto& H = *ws.handover;
+  typename detail::PairHandover<D_, E_>::Inputs* in = nullptr;
+  std::uint64_t ticket = 0;
+  int buf = 0;
+  if (threaded) {
+    if (H.started_worker != nullptr && !H.started_worker->finished(H.started_ticket)) buf = 1 - H.started_buf;
+    in = &H.in[buf];
+    in->Sig = ws.Sig;
+    in->nu = ws.nu;
+    in->model = &model;
+    in->gen = ++H.gen;
+    in->hook = ws.probe != nullptr ? ws.probe->worker_hook : nullptr;
+    in->hook_ctx = ws.probe != nullptr ? ws.probe->worker_hook_ctx : nullptr;
+    in->next.store(0, std::memory_order_relaxed);  // published by post()
+    ws.mine.setZero();
+    ticket = ws.worker->post(&worker_pairs<D_, E_>, in);
+  }
 
   // ---- (MM1)–(MM3) ----
   bool mean_ok = true;
@@ -304,20 +395,55 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
         for (int b = a; b < E; ++b) ws.pair_val(a, b) *= sa * model.signal_var(b);
       }
   } else {
-    PairJob<D_, E_> own{&model, &ws, &next_pair, &ws.pair0};
-    PairJob<D_, E_>::run(&own);  // all pairs when not threaded
-    if (threaded) {
-      if (ws.probe) {
-        const auto t0 = std::chrono::steady_clock::now();
-        ws.worker->wait();
-        ws.probe->finish_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
-      } else {
-        ws.worker->wait();
+    int own = 0, from_worker = 0, redundant = 0;
+    bool revoked = false;
+    if (!threaded) {
+      for (int k = 0; k < npairs; ++k) caller_pair(model, ws, k);
+      own = npairs;
+    } else {
+      for (int k = in->next.fetch_add(1, std::memory_order_relaxed); k < npairs;
+           k = in->next.fetch_add(1, std::memory_order_relaxed)) {
+        caller_pair(model, ws, k);
+        ws.mine(k) = 1;
+        ++own;
       }
+      const auto t0 = ws.probe != nullptr ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+      if (ws.worker->revoke(ticket)) {
+        revoked = true;  // the worker never started: every pair was claimed by the caller
+      } else {
+        H.started_worker = ws.worker;
+        H.started_ticket = ticket;
+        H.started_buf = buf;
+        // Pairs the worker claimed: its result if it is in, else the caller's own, computed
+        // until the worker's result arrives (never waiting for a descheduled worker).
+        const std::uint64_t gen = in->gen;
+        for (int k = 0; k < npairs; ++k) {
+          if (ws.mine(k)) continue;
+          const std::atomic<std::uint64_t>& dk = H.done[static_cast<std::size_t>(k)];
+          if (dk.load(std::memory_order_acquire) != gen &&
+              caller_pair(model, ws, k, [&] { return dk.load(std::memory_order_acquire) == gen; })) {
+            ++own;
+            ++redundant;
+            continue;
+          }
+          int a = 0, b = 0;
+          pair_of_index(k, E, &a, &b);
+          ws.pair_ok(a, b) = H.ok(k);
+          if (H.ok(k)) {
+            ws.pair_val(a, b) = H.val(k);
+            if (a == b) ws.pair_tr(a) = H.tr(k);
+          }
+          ++from_worker;
+        }
+      }
+      if (ws.probe != nullptr)
+        ws.probe->finish_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
     }
-    if (ws.probe) {
-      ws.probe->caller_units = own.done;
-      ws.probe->worker_units = worker_job.done;
+    if (ws.probe != nullptr) {
+      ws.probe->caller_units = own;
+      ws.probe->worker_units = from_worker;
+      ws.probe->redundant_units = redundant;
+      ws.probe->revoked = revoked;
       if (!threaded) ws.probe->finish_us = 0.0;
     }
     for (int a = 0; a < E; ++a)

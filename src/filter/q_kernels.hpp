@@ -42,10 +42,17 @@ inline void load_row(int N, int D, const double* P, int i, V* p) {
   for (int d = 0; d < DD; ++d) p[d] = simd::set1(P[static_cast<long>(d) * N + i]);
 }
 
-/// Σ_ij β_a,i Q_ij β_b,j over all i, j (a ≠ b).
-template <int KD>
-double offdiag(int N, int D, const double* nu, const double* P, const double* f, const double* g,
-               double cap, const double* ba, const double* bb) {
+/// Never abandons a kernel (the default `stop` of offdiag and diag).
+struct NoStop {
+  bool operator()() const { return false; }
+};
+
+/// Σ_ij β_a,i Q_ij β_b,j over all i, j (a ≠ b) into *out. Every 4 rows `stop()` is asked
+/// whether to abandon the pair (returns false, *out untouched); the rows are summed in the same
+/// order whatever `stop` is, so a completed call gives the same bits.
+template <int KD, class Stop = NoStop>
+bool offdiag(int N, int D, const double* nu, const double* P, const double* f, const double* g,
+             double cap, const double* ba, const double* bb, double* out, Stop stop = {}) {
   constexpr int W = simd::kWidth;
   V p[KD > 0 ? KD : kMaxRuntimeD];
   const V vcap = cap_vector(cap);
@@ -53,6 +60,7 @@ double offdiag(int N, int D, const double* nu, const double* P, const double* f,
   const int full = N - N % W;
   const simd::Mask tail = simd::first(N % W > 0 ? N % W : 1);
   for (int i = 0; i < N; ++i) {
+    if ((i & 3) == 3 && stop()) return false;
     load_row<KD>(N, D, P, i, p);
     const V vfi = simd::set1(f[i]);
     V acc = simd::zero();
@@ -67,20 +75,22 @@ double offdiag(int N, int D, const double* nu, const double* P, const double* f,
     }
     tot = simd::fma(simd::set1(ba[i]), acc, tot);
   }
-  return simd::hsum(tot);
+  *out = simd::hsum(tot);
+  return true;
 }
 
 /// Symmetric pair (a = b, g = f): *bqb = βᵀQβ and *tr = Σ_ij K̃⁻¹_ij Q_ij, from j ≥ i only.
-/// `iK` is the symmetric N×N K̃⁻¹ (column i read as row i).
-template <int KD>
-void diag(int N, int D, const double* nu, const double* P, const double* f, double cap,
-          const double* b, const double* iK, double* bqb, double* tr) {
+/// `iK` is the symmetric N×N K̃⁻¹ (column i read as row i). `stop`: as for offdiag.
+template <int KD, class Stop = NoStop>
+bool diag(int N, int D, const double* nu, const double* P, const double* f, double cap,
+          const double* b, const double* iK, double* bqb, double* tr, Stop stop = {}) {
   constexpr int W = simd::kWidth;
   V p[KD > 0 ? KD : kMaxRuntimeD];
   const V vcap = cap_vector(cap);
   V tot = simd::zero(), ttot = simd::zero();
   double dsum = 0.0, dtr = 0.0;
   for (int i = 0; i < N; ++i) {
+    if ((i & 3) == 3 && stop()) return false;
     load_row<KD>(N, D, P, i, p);
     const V vfi = simd::set1(f[i]);
     const double* iKi = iK + static_cast<long>(i) * N;
@@ -128,6 +138,7 @@ void diag(int N, int D, const double* nu, const double* P, const double* f, doub
   }
   *bqb = dsum + 2.0 * simd::hsum(tot);
   *tr = dtr + 2.0 * simd::hsum(ttot);
+  return true;
 }
 
 /// Row i of the symmetric Q (g = f) for j ∈ [i, N) into qrow[j] (shared-geometry path).

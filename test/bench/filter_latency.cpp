@@ -52,7 +52,7 @@ void print_probe(const char* name, std::vector<StepProbe> r) {
   auto summary = [&](const char* label, size_t lo, size_t hi) {
     if (hi <= lo) return;
     double wait = 0, wmax = 0, wu = 0, cu = 0, us = 0;
-    long none = 0, waited = 0, after_idle = 0;
+    long none = 0, waited = 0, after_idle = 0, revoked = 0, redundant = 0;
     for (size_t k = lo; k < hi; ++k) {
       const auto& p = r[k];
       const double w = p.f.finish_us + p.h.finish_us;
@@ -61,14 +61,18 @@ void print_probe(const char* name, std::vector<StepProbe> r) {
       none += p.f.worker_units + p.h.worker_units == 0;
       waited += w > 5.0;
       after_idle += p.k % 100 < 2;
+      revoked += p.f.revoked + p.h.revoked;
+      redundant += p.f.redundant_units + p.h.redundant_units;
     }
     const double m = double(hi - lo);
     std::printf("  %-26s %7zu steps  step %7.1f µs  wait mean %6.1f max %8.1f µs  wait>5µs %5.1f %%  "
-                "pairs caller/worker %5.1f/%5.1f  worker none %5.1f %%  after idle %5.1f %%\n",
+                "pairs caller/worker %5.1f/%5.1f  worker none %5.1f %%  after idle %5.1f %%  revoked %.2f  redundant %.2f\n",
                 label, hi - lo, us / m, wait / m, wmax, 100.0 * waited / m, cu / m, wu / m, 100.0 * none / m,
-                100.0 * after_idle / m);
+                100.0 * after_idle / m, revoked / m, redundant / m);
   };
-  std::printf("probe, %s (pairs per step: f + h):\n", name);
+  std::printf("probe, %s (per step, f + h: 'wait' = time from the caller's last claimed pair to all pairs in,\n"
+              "  'revoked' = jobs the worker never started, 'redundant' = pairs the worker held that the caller completed):\n",
+              name);
   summary("all steps", 0, n);
   summary("fastest 99 %", 0, n - tail);
   summary("slowest 1 %", n - tail, n);

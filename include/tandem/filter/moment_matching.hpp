@@ -34,6 +34,7 @@
 /// trace). With shared length-scales one symmetric Q̂ serves all pairs: N²/2·(D + exp + 2E).
 
 #include <Eigen/Core>
+#include <memory>
 
 #include "tandem/gp/gp_model.hpp"
 
@@ -65,12 +66,22 @@ class WorkerThread;
 
 /// Optional record of how one `moments()` call split its output pairs between the calling
 /// thread and the worker (benchmarks and tests: MomentWorkspaceT::probe, null by default; when
-/// null nothing is measured).
+/// null nothing is measured or called).
 struct MomentProbe {
-  int caller_units = 0;  ///< output pairs computed by the calling thread
-  int worker_units = 0;  ///< output pairs computed by the worker
-  double finish_us = 0.0;  ///< time from the caller finding no pair left to claim to all pairs in
+  int caller_units = 0;     ///< output pairs whose result came from the calling thread
+  int worker_units = 0;     ///< output pairs whose result came from the worker
+  int redundant_units = 0;  ///< of caller_units: pairs the worker held, completed by the caller
+  bool revoked = false;     ///< the worker had not started the call's job: revoked, never run
+  double finish_us = 0.0;   ///< time from the caller finding no pair left to claim to all pairs in
+  /// Tests: called on the worker before each pair it has claimed (e.g. to block it there).
+  void (*worker_hook)(void*) = nullptr;
+  void* worker_hook_ctx = nullptr;
 };
+
+namespace detail {
+template <int D_, int E_>
+struct PairHandover;  // the two-thread hand-over of a workspace (src/filter/moment_matching.cpp)
+}  // namespace detail
 
 /// Per-pair scratch of the covariance part; one per thread that works on pairs.
 template <int D_ = Eigen::Dynamic>
@@ -107,11 +118,21 @@ class MomentWorkspaceT {
   using MatDE = Eigen::Matrix<double, D_, E_>;
 
   /// Allocates for model.n() training points, model.d() inputs and model.e() outputs.
-  /// @param worker  optional second thread (not owned; must outlive the workspace) on which
-  ///                about half of the output pairs of (MM4')–(MM6) are computed. The split is
-  ///                fixed, so the results do not depend on whether a worker is given.
+  /// @param worker  optional second thread (not owned; must outlive the workspace) that
+  ///                computes output pairs of (MM4')–(MM6) alongside the caller. Each pair is
+  ///                computed by the same code from the same inputs whichever thread takes it, so
+  ///                the results do not depend on whether a worker is given.
   /// @throws tandem::Error if a fixed D_ or E_ differs from the model's.
   explicit MomentWorkspaceT(const gp::GpModel& model, WorkerThread* worker = nullptr);
+  /// Calls settle().
+  ~MomentWorkspaceT();
+  /// Returns once no worker is still finishing a pair of an earlier call of this workspace
+  /// (see moments(): a worker descheduled in the middle of a pair may finish it after the call
+  /// returned, reading the model). Call it before destroying or changing a model that was used
+  /// with this workspace while the workspace lives on; the destructor calls it.
+  void settle();
+  MomentWorkspaceT(const MomentWorkspaceT&) = delete;
+  MomentWorkspaceT& operator=(const MomentWorkspaceT&) = delete;
 
   /// True when this workspace was sized for a model with the dimensions of `model`.
   bool fits(const gp::GpModel& model) const {
@@ -127,6 +148,8 @@ class MomentWorkspaceT {
   WorkerThread* worker = nullptr;
   /// When set, each call writes how its pairs were split (see MomentProbe); null by default.
   MomentProbe* probe = nullptr;
+  /// Internal: what a call hands to the worker (double-buffered inputs, the worker's results).
+  std::unique_ptr<detail::PairHandover<D_, E_>> handover;
 
   // ---- buffers (public for inspection only; their content is scratch) ----
   MatDD Sig;    ///< D×D symmetrised Σ
@@ -143,6 +166,7 @@ class MomentWorkspaceT {
   Eigen::Matrix<signed char, E_, E_> pair_ok;  ///< per pair: 1 when B_ab was PD
   MatDE Cw;                       ///< D×E result before it is copied out
   PairScratchT<D_> pair0, pair1;  ///< scratch of the calling thread and of the worker
+  Eigen::Matrix<signed char, Eigen::Dynamic, 1> mine;  ///< per pair: 1 when the caller computed it
 
  private:
   int n_, d_, e_;
@@ -164,6 +188,16 @@ using MomentWorkspace = MomentWorkspaceT<>;
 /// @return status; on a code other than ok the outputs are left untouched.
 /// @throws tandem::Error only on wrong dimensions (a programming error at the boundary).
 /// Allocates nothing on the heap (see file comment). Cost: see file comment.
+///
+/// With a worker (ws.worker set, general path, E > 1) the output pairs are posted to the worker
+/// before the mean part and then claimed by both threads from one counter. The caller never
+/// waits for the worker: when no pair is left to claim it revokes the job if the worker has not
+/// started it (the worker then never runs it), and computes any pair the worker still holds
+/// itself (same code, same inputs, its own slot: the same bits), dropping its copy as soon as the
+/// worker's result is in. A worker descheduled inside a pair can therefore still be running
+/// after the call has returned: it reads only its own copy of Σ and ν (two copies in the
+/// workspace, the next call takes the other one), its own scratch and the model. So the model of
+/// a threaded call must outlive the workspace, or `ws.settle()` must be called before it goes.
 template <int D_, int E_>
 MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& mu,
