@@ -43,18 +43,22 @@ struct PairHandover {
   };
   PairHandover(int n, int d, int units, PairScratchT<D_>* worker_scratch)
       : val(units), tr(units), ok(units), done(new std::atomic<std::uint64_t>[static_cast<std::size_t>(units)]),
-        sc(worker_scratch) {
+        taken(new std::atomic<std::uint64_t>[static_cast<std::size_t>(units)]), sc(worker_scratch) {
     for (Inputs& b : in) {
       b.Sig.resize(d, d);
       b.nu.resize(n, d);
       b.h = this;
     }
-    for (int k = 0; k < units; ++k) done[static_cast<std::size_t>(k)].store(0, std::memory_order_relaxed);
+    for (int k = 0; k < units; ++k) {
+      done[static_cast<std::size_t>(k)].store(0, std::memory_order_relaxed);
+      taken[static_cast<std::size_t>(k)].store(0, std::memory_order_relaxed);
+    }
   }
   Inputs in[2];
   Eigen::VectorXd val, tr;                         // the worker's result per pair index
   Eigen::Matrix<signed char, Eigen::Dynamic, 1> ok;
   std::unique_ptr<std::atomic<std::uint64_t>[]> done;  // generation whose pair k the worker finished
+  std::unique_ptr<std::atomic<std::uint64_t>[]> taken;  // generation whose pair k the caller completed
   PairScratchT<D_>* sc;                            // the worker's scratch (ws.pair1)
   std::uint64_t gen = 0;                           // calls with a worker so far
   WorkerThread* started_worker = nullptr;          // the last job the worker started: ticket, buffer
@@ -246,8 +250,9 @@ inline void pair_of_index(int p, int E, int* a, int* b) {
 }
 
 // The worker's part: claim pairs from the buffer's counter until none is left, each into the
-// worker's own slot, marked done with the call's generation. It reads only the buffer, the
-// model and its scratch (see PairHandover).
+// worker's own slot, marked done with the call's generation; a pair the caller has meanwhile
+// completed itself is dropped. It reads only the buffer, the model and its scratch (see
+// PairHandover).
 template <int D_, int E_>
 void worker_pairs(void* p) {
   auto& in = *static_cast<typename detail::PairHandover<D_, E_>::Inputs*>(p);
@@ -259,8 +264,11 @@ void worker_pairs(void* p) {
     if (in.hook != nullptr) in.hook(in.hook_ctx);
     int a = 0, b = 0;
     pair_of_index(k, E, &a, &b);
-    compute_pair<D_>(model, in.Sig, in.nu, *h.sc, a, b, &h.val(k), &h.tr(k), &h.ok(k));
-    h.done[static_cast<std::size_t>(k)].store(in.gen, std::memory_order_release);
+    // Dropped as soon as the caller has completed this pair itself (it no longer needs it).
+    const std::atomic<std::uint64_t>& tk = h.taken[static_cast<std::size_t>(k)];
+    if (compute_pair<D_>(model, in.Sig, in.nu, *h.sc, a, b, &h.val(k), &h.tr(k), &h.ok(k),
+                         [&] { return tk.load(std::memory_order_relaxed) == in.gen; }))
+      h.done[static_cast<std::size_t>(k)].store(in.gen, std::memory_order_release);
   }
 }
 
@@ -422,6 +430,7 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
           const std::atomic<std::uint64_t>& dk = H.done[static_cast<std::size_t>(k)];
           if (dk.load(std::memory_order_acquire) != gen &&
               caller_pair(model, ws, k, [&] { return dk.load(std::memory_order_acquire) == gen; })) {
+            H.taken[static_cast<std::size_t>(k)].store(gen, std::memory_order_relaxed);  // the worker may drop it
             ++own;
             ++redundant;
             continue;

@@ -172,24 +172,27 @@ inline double dot(int N, int j0, const double* x, const double* y) {
   return simd::hsum(acc);
 }
 
-/// out_i = add + scale · ν_iᵀ H ν_i for i < N (H D×D column-major, symmetric or not).
+/// out_i = add + scale · ν_iᵀ H ν_i for i < N, H D×D column-major and symmetric: only its upper
+/// triangle is read, ν_iᵀHν_i = 2 Σ_c ν_c (½H_cc ν_c + Σ_{d>c} H_cd ν_d), D(D+3)/2 FMAs per
+/// point instead of D(D+1).
 template <int KD>
 void quad_rows(int N, int D, const double* nu, const double* H, double scale, double add, double* out) {
   constexpr int W = simd::kWidth;
   const int DD = KD > 0 ? KD : D;
   int i = 0;
   auto block = [&](int i0, bool masked, simd::Mask m) {
+    auto ld = [&](int d) {
+      const double* col = nu + static_cast<long>(d) * N + i0;
+      return masked ? simd::load(col, m) : simd::load(col);
+    };
     V acc = simd::zero();
     for (int c = 0; c < DD; ++c) {
-      V y = simd::zero();
-      for (int d = 0; d < DD; ++d) {
-        const double* col = nu + static_cast<long>(d) * N + i0;
-        y = simd::fma(simd::set1(H[c * DD + d]), masked ? simd::load(col, m) : simd::load(col), y);
-      }
-      const double* colc = nu + static_cast<long>(c) * N + i0;
-      acc = simd::fma(masked ? simd::load(colc, m) : simd::load(colc), y, acc);
+      const V vc = ld(c);
+      V y = simd::mul(simd::set1(0.5 * H[c * DD + c]), vc);
+      for (int d = c + 1; d < DD; ++d) y = simd::fma(simd::set1(H[d * DD + c]), ld(d), y);
+      acc = simd::fma(vc, y, acc);
     }
-    const V r = simd::fma(simd::set1(scale), acc, simd::set1(add));
+    const V r = simd::fma(simd::set1(2.0 * scale), acc, simd::set1(add));
     if (masked)
       simd::store(out + i0, r, m);
     else
