@@ -102,6 +102,7 @@ add_library(tandem SHARED
   src/eval/online_harness.cpp
   src/eval/promp_predictor.cpp
   src/eval/filter_predictor.cpp
+  src/eval/filter_bank_predictor.cpp
   src/eval/evaluation.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp

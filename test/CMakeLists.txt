@@ -20,6 +20,7 @@ add_executable(tandem_tests
   filter/test_filter_properties.cpp
   filter/test_vexp.cpp
   filter/test_fixed_size.cpp
+  filter/test_progressive_update.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
   transport/test_control_loop.cpp

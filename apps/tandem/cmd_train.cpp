@@ -127,6 +127,13 @@ Runner add_train_command(CLI::App& app) {
        "speeds to follow, LO HI x the demonstrations' mean (e.g. 0.5 2): widens the phase rate's "
        "prior (default: the demonstrations' spread; docs/model.md \"Rate invariance and calibration\")")
       ->expected(2);
+  c->add_option("--progressive", a->options.progressive.max_steps,
+                "progressive measurement update: at most N sub-updates when the belief is wide (1: the plain "
+                "update; docs/filter.md \"Progressive update\"; stored in the model)")
+      ->check(CLI::Range(1, 64));
+  c->add_option("--progressive-ratio", a->options.progressive.ratio,
+                "largest innovation / noise ratio one progressive sub-update takes (default 4)")
+      ->check(CLI::PositiveNumber);
   add_recognizer_flags(c, a->recognizer, "recognizer-");
   c->add_flag("--no-recognizer", a->no_recognizer,
               "do not train the task recognizer (it is trained when the manifest has >= 2 tasks)");
@@ -139,6 +146,9 @@ Runner add_train_command(CLI::App& app) {
                  std::to_string(a->options.stride);
     if (a->options.rate_range_hi > a->options.rate_range_lo)
       a->command += " --rate-range " + std::to_string(a->options.rate_range_lo) + " " + std::to_string(a->options.rate_range_hi);
+    if (a->options.progressive.on())
+      a->command += " --progressive " + std::to_string(a->options.progressive.max_steps) + " --progressive-ratio " +
+                    std::to_string(a->options.progressive.ratio);
     if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);
   };

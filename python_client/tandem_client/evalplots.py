@@ -13,6 +13,7 @@ KNOWN = "#2ca02c"
 WIDE = "#9467bd"
 TANDEM_RANGE = "#ff7f0e"
 TANDEM_LIMIT = "#8c564b"
+TANDEM_BANK = "#e377c2"
 
 
 def _color(method):
@@ -21,6 +22,8 @@ def _color(method):
             return TANDEM_RANGE
         if "step limit" in method:
             return TANDEM_LIMIT
+        if "speed bank" in method:
+            return TANDEM_BANK
         return TANDEM
     if "known" in method:
         return KNOWN

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "tandem/core/error.hpp"
+#include "tandem/eval/filter_bank_predictor.hpp"
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/eval/promp_predictor.hpp"
@@ -195,7 +196,14 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   const int Q = static_cast<int>(set.rnames.size());
   FilterPredictor fp(tm, o.letters_filter_stride, Q);
   FilterPredictor fr(tm_wide, o.letters_filter_stride, Q);
-  fr.set_name("tandem GP-ADF, speed range 0.5-2 (option)");
+  // With the progressive update (filter::ProgressiveUpdate, at most 4 sub-updates, ratio 4):
+  // the wide rate prior makes the early beliefs wide, where it pays (docs/evaluation.md).
+  fr.set_progressive(filter::ProgressiveUpdate{4, 4.0});
+  fr.set_name("tandem GP-ADF, speed range 0.5-2 + progressive (option)");
+  // The speed-bank option (FilterBankPredictor): five copies of the default filter with the
+  // initial rate at 0.5, 0.71, 1, 1.41, 2 x (log-spaced over the warps' range), equal prior.
+  FilterBankPredictor fb(tm, o.letters_filter_stride, Q, Q + 1, {0.5, std::sqrt(0.5), 1.0, std::sqrt(2.0), 2.0},
+                         {1.0, 1.0, 1.0, 1.0, 1.0});
   // The step-limiter option (FilterPredictor::set_step_limit), reported beside the raw filter:
   // the training demonstrations' largest recorded step per filter step at the mean rate.
   FilterPredictor fl(tm, o.letters_filter_stride, Q);
@@ -229,7 +237,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     OnlineProtocol p;
     p.stride = s;
     std::vector<std::pair<std::string, EpisodeTrace>> traces;
-    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fl, &pe, &pk}) {
+    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &pe, &pk}) {
       std::vector<EpisodeTrace> tr;
       out.row(set.part, cond_stride(s), m->name(), run_online(*m, set.test, p, &tr), {{"stride", s}});
       traces.emplace_back(m->name(), tr.front());
@@ -245,7 +253,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       char c[64];
       std::snprintf(c, sizeof c, "%.2fx, every %dth", v, o.warp_stride);
       std::vector<std::pair<std::string, EpisodeTrace>> traces;
-      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fl, &pe, &pw, &pk}) {
+      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &pe, &pw, &pk}) {
         std::vector<EpisodeTrace> tr;
         const std::string name = m == &pw ? wide_name : m->name();
         out.row("warp", c, name, run_online(*m, w, p, &tr), {{"speed", v}, {"stride", o.warp_stride}});

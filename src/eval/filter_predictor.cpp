@@ -35,6 +35,8 @@ void FilterPredictor::reset(double /*duration: not used, the filter estimates th
   updated_ = true;
   have_prev_ = false;
   updates_ = failed_ = skipped_ = 0;
+  sub_updates_ = 0;
+  log_evidence_ = 0.0;
   last_cmd_step_ = base_step_ = -1;
 }
 
@@ -46,6 +48,12 @@ void FilterPredictor::set_step_limit(double per_step, int rate_index, double mea
   limit_ = per_step > 0 ? per_step : 0.0;
   rate_index_ = rate_index;
   mean_rate_ = mean_rate;
+}
+
+void FilterPredictor::set_progressive(const filter::ProgressiveUpdate& p) {
+  auto copy = std::make_shared<filter::GpAdfModel>(*task_.filter);
+  copy->set_progressive(p);
+  task_.filter = std::move(copy);
 }
 
 long FilterPredictor::step_of(double t) const {
@@ -99,6 +107,8 @@ bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
   k_ = j;
   updated_ = true;
   ++updates_;
+  sub_updates_ += ws_->sub_updates;
+  log_evidence_ += r.log_likelihood;
   return true;
 }
 

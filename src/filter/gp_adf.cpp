@@ -1,11 +1,13 @@
 // GP-ADF predict / update (math-spec §6). Contract: the header.
 #include "tandem/filter/gp_adf.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
 
 #include "small_dense.hpp"
+#include "update_core.hpp"
 #include "tandem/core/error.hpp"
 
 namespace tandem::filter {
@@ -71,6 +73,12 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
                                   " inputs, not " + std::to_string(h_->d()));
 }
 
+void GpAdfModel::set_progressive(const ProgressiveUpdate& p) {
+  require(p.max_steps >= 1 && p.max_steps <= 64, "GP-ADF: the progressive update's max_steps must be in [1, 64]");
+  require(std::isfinite(p.ratio) && p.ratio > 0.0, "GP-ADF: the progressive update's ratio must be positive");
+  progressive_ = p;
+}
+
 template <int D_, int F_>
 GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
     : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
@@ -79,7 +87,9 @@ GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
       Vf(m.state_dim(), m.state_dim()), Cf(m.state_dim(), m.state_dim()),
       Pp(m.state_dim(), m.state_dim()), Pk(m.state_dim(), m.state_dim()),
       Lp(m.state_dim(), m.state_dim()), Sh(m.obs_dim(), m.obs_dim()), S(m.obs_dim(), m.obs_dim()),
-      Ls(m.obs_dim(), m.obs_dim()), Cxh(m.state_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()) {
+      Ls(m.obs_dim(), m.obs_dim()), Cxh(m.state_dim(), m.obs_dim()), B(m.obs_dim(), m.state_dim()),
+      mi(m.state_dim()), Pi(m.state_dim(), m.state_dim()), mh0(m.obs_dim()), wr0(m.obs_dim()),
+      S0(m.obs_dim(), m.obs_dim()), Ls0(m.obs_dim(), m.obs_dim()), Cxh0(m.state_dim(), m.obs_dim()) {
   require(threads == 1 || threads == 2, "GP-ADF workspace: threads must be 1 or 2");
   if (m.has_advance()) {
     ma.resize(m.state_dim());
@@ -195,12 +205,14 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   return st;
 }
 
+namespace {
+
 template <int D_, int F_>
-StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
-                  const Eigen::Ref<const Eigen::VectorXd>& m_pred,
-                  const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
-                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out) {
+StepResult update_impl(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                       const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                       const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                       const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                       Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt) {
   check_fits(model, ws);
   check_belief(model, m_pred.size(), P_pred.rows(), P_pred.cols());
   check_belief(model, m_out.size(), P_out.rows(), P_out.cols());
@@ -208,63 +220,47 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
     throw Error("GP-ADF update: pi must have F entries and Sigma_pi must be F×F");
 
-  StepResult res;
   if (!pi.allFinite() || !Sigma_pi.allFinite()) {
+    StepResult res;
     res.code = StepCode::non_finite_observation;
     return res;
   }
   // The code below reads the predicted belief from the workspace (contiguous, sized there).
   if (m_pred.data() != ws.mp.data()) ws.mp = m_pred;
   if (P_pred.data() != ws.Pp.data()) ws.Pp = P_pred;
-  // (U1)–(U2)
-  res.update = moments(model.h(), ws.wh, ws.mp, ws.Pp, true, ws.mh, ws.Sh, ws.Cxh);
-  res.out_of_support = res.update.any_out_of_support();
-  if (!res.update.ok()) {
-    res.code = StepCode::update_failed;
-    return res;
-  }
-  const Eigen::Index D = model.state_dim();
-  for (Eigen::Index j = 0; j < F; ++j)
-    for (Eigen::Index i = 0; i < F; ++i)
-      ws.S(i, j) = ws.Sh(i, j) + Sigma_pi(i, j);
-  symmetrise(ws.S);
-  ws.Ls = ws.S;
-  bool s_ok = dense::chol(static_cast<int>(F), ws.Ls.data());
-  if (!s_ok) {  // jitter ladder of §11.1 / §11.6
-    const double base = std::abs(ws.S.diagonal().mean()) > 0.0 ? std::abs(ws.S.diagonal().mean()) : 1.0;
-    for (double eps = 1e-10; eps < 2e-6 && !s_ok; eps *= 10.0) {
-      ws.S.diagonal().array() += eps * base - res.jitter;
-      res.jitter = eps * base;
-      ws.Ls = ws.S;
-      s_ok = dense::chol(static_cast<int>(F), ws.Ls.data());
-    }
-    if (!s_ok) {
-      res.code = StepCode::innovation_not_pd;
-      return res;
-    }
-  }
-  // (U3)–(U5) in the gpf.m form: wr = L⁻¹(π − m_h), B = L⁻¹C_xhᵀ, m_k = m_p + Bᵀwr,
-  // P_k = P_p − BᵀB.
-  const int Fi = static_cast<int>(F), Di = static_cast<int>(D);
-  for (int i = 0; i < Fi; ++i) ws.r(i) = pi(i) - ws.mh(i);
-  ws.wr = ws.r;
-  dense::solve_lower(Fi, ws.Ls.data(), 1, ws.wr.data(), Fi);
-  for (int j = 0; j < Di; ++j)
-    for (int i = 0; i < Fi; ++i) ws.B(i, j) = ws.Cxh(j, i);
-  dense::solve_lower(Fi, ws.Ls.data(), Di, ws.B.data(), Fi);
-  dense::add_atx(Fi, Di, ws.B.data(), ws.wr.data(), ws.mp.data(), ws.mk.data());
-  dense::sub_ata(Fi, Di, ws.B.data(), ws.Pp.data(), ws.Pk.data());
-  symmetrise(ws.Pk);
-  ws.Lp = ws.Pk;
-  if (!dense::chol(Di, ws.Lp.data()) || !ws.mk.allFinite()) {
-    res.code = StepCode::posterior_not_pd;
-    return res;
-  }
-  constexpr double kLog2Pi = 1.8378770664093454836;
-  res.log_likelihood = -0.5 * dense::sumsq(Fi, ws.wr.data()) - dense::half_logdet(Fi, ws.Ls.data()) - 0.5 * F * kLog2Pi;
-  m_out = ws.mk;
-  P_out = ws.Pk;
-  return res;
+  const gp::GpModel& h = model.h();
+  auto mm = [&h, &ws](const auto& m, const auto& P) {
+    return moments(h, ws.wh, m, P, true, ws.mh, ws.Sh, ws.Cxh);
+  };
+  // The part of S_h a sub-update tempers: E_x[var_i(x)] + σ_n,i² at the belief of the last
+  // moments() call (the GP's own uncertainty and its noise; moment_matching.hpp: pair_tr(i) =
+  // tr(K̃_i⁻¹Q^{ii}), clamped at 0 as there).
+  auto noise = [&h, &ws](int i) { return std::max(0.0, h.signal_var(i) - ws.wh.pair_tr(i)) + h.noise_var(i); };
+  return detail::update_core(ws, static_cast<int>(F), model.state_dim(), mm, noise, pi, Sigma_pi, opt, m_out,
+                             P_out);
+}
+
+}  // namespace
+
+template <int D_, int F_>
+StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                  const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                  const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                  Eigen::Ref<Eigen::MatrixXd> P_out) {
+  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive());
+}
+
+template <int D_, int F_>
+StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                              const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                              const Eigen::Ref<const Eigen::MatrixXd>& P_pred,
+                              const Eigen::Ref<const Eigen::VectorXd>& pi,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                              Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt) {
+  if (opt.max_steps < 1 || opt.max_steps > 64 || !std::isfinite(opt.ratio) || !(opt.ratio > 0.0))
+    throw Error("GP-ADF update_progressive: max_steps must be in [1, 64] and ratio positive");
+  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, opt);
 }
 
 template <int D_, int F_>
@@ -332,6 +328,11 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
       const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
       Eigen::Ref<Eigen::MatrixXd>);                                                             \
+  template StepResult update_progressive<D_, F_>(                                               \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>, const ProgressiveUpdate&);                                   \
   template LookaheadResult lookahead<D_, F_>(                                                   \
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \

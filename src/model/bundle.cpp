@@ -465,6 +465,9 @@ json bundle_to_json(const Bundle& b) {
     for (const filter::Targets x : t.filter->targets()) tg.push_back(target_name(x));
     tj["targets"] = tg;
     if (t.noise_inflation != 1.0) tj["noise_inflation"] = t.noise_inflation;  // optional (default 1)
+    if (t.filter->progressive().on())  // optional (default: the plain update)
+      tj["progressive_update"] = {{"max_steps", t.filter->progressive().max_steps},
+                                  {"ratio", t.filter->progressive().ratio}};
     tj["style_variance_kept"] = t.style_variance_kept;
     tj["initial_mean"] = vec_json(t.initial_mean);
     tj["initial_cov"] = matrix_json(t.initial_cov);
@@ -547,8 +550,9 @@ Bundle bundle_from_json(const json& j) {
     const std::string w = "tasks[" + std::to_string(i) + "]";
     const json& tj = tasks[i];
     only(tj, w, {"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets",
-                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp", "noise_inflation"},
-         {"noise_inflation"});
+                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp", "noise_inflation",
+          "progressive_update"},
+         {"noise_inflation", "progressive_update"});
     TaskModel t;
     t.label = string(tj["label"], w + ".label");
     if (t.label.empty()) fail(w + ".label", "empty");
@@ -581,7 +585,19 @@ Bundle bundle_from_json(const json& j) {
     check_cov(t.initial_cov, w + ".initial_cov");
     auto f = read_gp(tj["f"], w + ".f", sn, f_output_names(sn, targets), t.f_record);
     auto h = read_gp(tj["h"], w + ".h", sn, b.human_dofs, t.h_record);
-    t.filter = std::make_shared<const filter::GpAdfModel>(f, h, std::move(targets));
+    {
+      auto fm = std::make_shared<filter::GpAdfModel>(f, h, std::move(targets));
+      if (tj.contains("progressive_update")) {  // optional (old files: the plain update)
+        const json& pu = tj["progressive_update"];
+        only(pu, w + ".progressive_update", {"max_steps", "ratio"});
+        filter::ProgressiveUpdate p;
+        p.max_steps = integer(pu["max_steps"], w + ".progressive_update.max_steps", 1, 64);
+        p.ratio = number(pu["ratio"], w + ".progressive_update.ratio");
+        if (!(p.ratio > 0.0)) fail(w + ".progressive_update.ratio", "must be > 0");
+        fm->set_progressive(p);
+      }
+      t.filter = std::move(fm);
+    }
     const json& gm = tj["gpmp"];
     only(gm, w + ".gpmp", {"human", "robot"});
     t.human_gpmp = read_gpmp(gm["human"], w + ".gpmp.human", b.human_dofs);

@@ -382,6 +382,8 @@ std::string TrainOptions::validate() const {
   if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
     return "the rate range must be 0 < lo <= hi";
   if (!(std::isfinite(rate_noise) && rate_noise >= 0)) return "rate_noise must be >= 0";
+  if (progressive.max_steps < 1 || progressive.max_steps > 64) return "progressive.max_steps must be in [1, 64]";
+  if (!(std::isfinite(progressive.ratio) && progressive.ratio > 0)) return "progressive.ratio must be > 0";
   if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
   if (calibration_iterations < 1) return "calibration_iterations must be >= 1";
   if (retrieval_points < 3) return "retrieval_points must be >= 3";
@@ -642,6 +644,11 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       h = std::make_shared<const gp::GpModel>(h->inputs(), h->targets(), std::move(hh), h->mean());
       t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
     }
+  }
+  if (options.progressive.on()) {
+    auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
+    fm->set_progressive(options.progressive);
+    t.filter = std::move(fm);
   }
   report(progress, 1.0, "done");
   return t;

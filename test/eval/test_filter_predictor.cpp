@@ -8,6 +8,7 @@
 
 #include "model/model_fixture.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/eval/filter_bank_predictor.hpp"
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/sequence_filter.hpp"
@@ -184,4 +185,112 @@ TEST(FilterPredictor, StaleOrBadSamplesChangeNothing) {
   EXPECT_THROW(eval::FilterPredictor(task, b.period, task.filter->state_dim() + 1), Error);
   model::TaskModel empty;
   EXPECT_THROW(eval::FilterPredictor(empty, b.period, Q), Error);
+}
+
+// The progressive-update option of the predictor: the task's filter with the option, the same
+// sequence as filter::step with that model; the original task is not changed.
+TEST(FilterPredictor, ProgressiveOptionRunsTheModelWithTheOption) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), stride = 5;
+  const filter::ProgressiveUpdate opt{4, 1.0};
+  filter::GpAdfModel prog(*task.filter);
+  prog.set_progressive(opt);
+  filter::GpAdfWorkspace ws(prog);
+  Eigen::VectorXd m = task.initial_mean;
+  Eigen::MatrixXd P = task.initial_cov;
+  const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(3, 3);
+  Eigen::MatrixXd hand(T, Q);
+  long subs = 0;
+  for (int k = 0; k < T; ++k) {
+    if (k > 0) {
+      if (k % stride == 0) {
+        ASSERT_TRUE(filter::step(prog, ws, m, P, obs.row(k).transpose(), Z).ok());
+        subs += ws.sub_updates;
+      } else {
+        ASSERT_TRUE(filter::predict(prog, ws, m, P, m, P).ok());
+      }
+    }
+    hand.row(k) = m.head(Q).transpose();
+  }
+  eval::FilterPredictor p(task, b.period, Q);
+  p.set_progressive(opt);
+  eval::Episode e;
+  e.source = "handover_mid_03";
+  e.time = Eigen::VectorXd::LinSpaced(T, 0.0, b.period * (T - 1));
+  e.human = obs;
+  e.robot = hand;
+  eval::OnlineProtocol pr;
+  pr.stride = stride;
+  std::vector<eval::EpisodeTrace> tr;
+  eval::run_online(p, {e}, pr, &tr);
+  EXPECT_TRUE(same(tr[0].mean, hand));
+  EXPECT_EQ(p.sub_updates(), subs);
+  EXPECT_GT(p.sub_updates(), p.updates());  // some updates were split
+  EXPECT_FALSE(task.filter->progressive().on());
+  EXPECT_THROW(p.set_progressive(filter::ProgressiveUpdate{0, 1.0}), Error);
+}
+
+// The speed bank: one speed 1 is the plain filter; in general its members are the task with the
+// initial rate (row and column of P_0) scaled by c_k, its weights the normalised prior times the
+// members' evidence, its command the mixture's mean and sd.
+TEST(FilterBankPredictor, MixtureOfSpeedHypothesesByTheirEvidence) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd obs = human_obs(b.period);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), i_rate = Q + 1;
+  eval::Episode e;
+  e.source = "handover_mid_03";
+  e.time = Eigen::VectorXd::LinSpaced(T, 0.0, b.period * (T - 1));
+  e.human = obs;
+  e.robot = Eigen::MatrixXd::Zero(T, Q);
+  eval::OnlineProtocol pr;
+  pr.stride = 3;
+
+  eval::FilterPredictor single(task, b.period, Q);
+  eval::FilterBankPredictor one(task, b.period, Q, i_rate, {1.0}, {5.0});
+  std::vector<eval::EpisodeTrace> ts, to;
+  eval::run_online(single, {e}, pr, &ts);
+  eval::run_online(one, {e}, pr, &to);
+  EXPECT_TRUE(same(ts[0].mean, to[0].mean));
+  EXPECT_LE((ts[0].sd - to[0].sd).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_NEAR(single.log_evidence(), one.member(0).log_evidence(), 0.0);
+
+  const std::vector<double> c{0.8, 1.0, 1.25}, prior{1.0, 2.0, 1.0};
+  eval::FilterBankPredictor bank(task, b.period, Q, i_rate, c, prior);
+  ASSERT_EQ(bank.members(), 3);
+  for (int k = 0; k < 3; ++k) {
+    const model::TaskModel& t = bank.member(k).task();
+    EXPECT_DOUBLE_EQ(t.initial_mean(i_rate), c[k] * task.initial_mean(i_rate));
+    EXPECT_DOUBLE_EQ(t.initial_cov(i_rate, i_rate), c[k] * c[k] * task.initial_cov(i_rate, i_rate));
+    EXPECT_DOUBLE_EQ(t.initial_cov(0, i_rate), c[k] * task.initial_cov(0, i_rate));
+    EXPECT_TRUE(same(t.initial_cov.topLeftCorner(i_rate, i_rate), task.initial_cov.topLeftCorner(i_rate, i_rate)));
+  }
+  std::vector<eval::EpisodeTrace> tb;
+  eval::run_online(bank, {e}, pr, &tb);
+  Eigen::VectorXd cm(Q), cs(Q);
+  const double t_end = b.period * (T - 1);
+  bank.command(t_end, cm, cs);
+  Eigen::Vector3d w;
+  for (int k = 0; k < 3; ++k) w(k) = prior[k] / 4.0 * std::exp(bank.member(k).log_evidence() - bank.member(1).log_evidence());
+  w /= w.sum();
+  EXPECT_LE((bank.weights() - w).cwiseAbs().maxCoeff(), 1e-12);
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(Q), m2 = Eigen::VectorXd::Zero(Q);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::VectorXd mu = bank.member(k).belief_mean().head(Q);
+    const Eigen::VectorXd v = bank.member(k).belief_cov().diagonal().head(Q);
+    mean += w(k) * mu;
+    m2 += w(k) * (v + mu.cwiseAbs2());
+  }
+  EXPECT_LE((cm - mean).cwiseAbs().maxCoeff(), 1e-12);
+  for (int q = 0; q < Q; ++q) EXPECT_NEAR(cs(q), std::sqrt(m2(q) - mean(q) * mean(q)), 1e-9) << q;
+  EXPECT_TRUE(same(tb[0].mean.bottomRows(1), cm.transpose()));
+
+  EXPECT_THROW(eval::FilterBankPredictor(task, b.period, Q, i_rate, {}, {}), Error);
+  EXPECT_THROW(eval::FilterBankPredictor(task, b.period, Q, i_rate, {1.0, 2.0}, {1.0}), Error);
+  EXPECT_THROW(eval::FilterBankPredictor(task, b.period, Q, i_rate, {0.0}, {1.0}), Error);
+  EXPECT_THROW(eval::FilterBankPredictor(task, b.period, Q, i_rate, {1.0}, {-1.0}), Error);
+  EXPECT_THROW(eval::FilterBankPredictor(task, b.period, Q, 99, {1.0}, {1.0}), Error);
+  EXPECT_THROW(one.command(0.0, cm.head(1), cs), Error);
 }

@@ -186,6 +186,51 @@ TEST(NoAllocation, GpAdfStepAndLookaheadWorkerThread) { step_and_lookahead_alloc
 TEST(NoAllocation, GpAdfStepAndLookaheadFixedSizeWorkerThread) { step_and_lookahead_allocate_nothing<7, 3>(2); }
 
 // The process-wide counter sees an allocation made on another thread.
+// The progressive update (several sub-updates, each re-doing the moments of h) through the
+// model's setting (step) and explicitly (update_progressive), dynamic and fixed size.
+template <int D_, int F_>
+void progressive_update_allocates_nothing() {
+  using namespace tandem::filter;
+  const int D = 7, F = 3;
+  auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 21));
+  auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 22));
+  GpAdfModel model(f, h);
+  model.set_progressive(ProgressiveUpdate{4, 0.5});
+  GpAdfWorkspaceT<D_, F_> ws(model);
+  std::mt19937_64 rng(23);
+  const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
+  const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
+  const Eigen::VectorXd m0 = 0.2 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P0 = tandem::test::random_cov(D, 0.5, rng);
+  Eigen::VectorXd m = m0, mp(D);
+  Eigen::MatrixXd P = P0, Pp(D, D);
+  EXPECT_TRUE(step(model, ws, m, P, obs.col(0), Spi).ok());  // warm-up
+  int not_ok = 0, multi = 0;
+  std::size_t n_all = 0;
+  {
+    CountAllScope all;
+    for (int k = 0; k < 2000; ++k) {
+      if (k % 20 == 0) {
+        m = m0;
+        P = P0;
+      }
+      if (!step(model, ws, m, P, obs.col(k % 16), Spi).ok()) ++not_ok;
+      multi += ws.sub_updates > 1;
+      if (!predict(model, ws, m, P, mp, Pp).ok() ||
+          !update_progressive(model, ws, mp, Pp, obs.col(k % 16), Spi, m, P, ProgressiveUpdate{3, 0.25}).ok())
+        ++not_ok;
+    }
+    n_all = all.count();
+  }
+  EXPECT_EQ(n_all, 0u);
+  EXPECT_EQ(not_ok, 0);
+  EXPECT_GT(multi, 0);  // the sub-update path was taken
+  EXPECT_TRUE(m.allFinite() && P.allFinite());
+}
+
+TEST(NoAllocation, GpAdfProgressiveUpdate) { progressive_update_allocates_nothing<Eigen::Dynamic, Eigen::Dynamic>(); }
+TEST(NoAllocation, GpAdfProgressiveUpdateFixedSize) { progressive_update_allocates_nothing<7, 3>(); }
+
 TEST(AllocationCounter, SeesAnotherThreadsAllocation) {
   tandem::filter::WorkerThread w;
   std::size_t n = 0;

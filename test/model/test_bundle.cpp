@@ -199,6 +199,43 @@ TEST(ModelBundle, NoiseInflationIsOptionalAndInformative) {
   }
 }
 
+// The progressive update is optional in the file: absent = the plain update (older files);
+// saved and loaded when set; bad values are refused with their field.
+TEST(ModelBundle, ProgressiveUpdateIsOptionalAndRoundTrips) {
+  model::Bundle b = tandem::test::small_bundle();
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(read_all(f.path()));
+  EXPECT_FALSE(j["tasks"][0].contains("progressive_update"));
+  EXPECT_FALSE(model::load_bundle(f.path()).tasks[0].filter->progressive().on());
+  auto fm = std::make_shared<tandem::filter::GpAdfModel>(*b.tasks[0].filter);
+  fm->set_progressive(tandem::filter::ProgressiveUpdate{4, 2.5});
+  b.tasks[0].filter = fm;
+  TempFile g("p.json", "");
+  model::save_bundle(b, g.path());
+  const model::Bundle back = model::load_bundle(g.path());
+  EXPECT_EQ(back.tasks[0].filter->progressive().max_steps, 4);
+  EXPECT_EQ(back.tasks[0].filter->progressive().ratio, 2.5);
+  EXPECT_FALSE(back.tasks[1].filter->progressive().on());
+  json k = json::parse(read_all(g.path()));
+  for (const auto& [field, value] : std::vector<std::pair<std::string, json>>{
+           {"max_steps", 0}, {"max_steps", 65}, {"max_steps", 2.5}, {"ratio", 0.0}, {"ratio", "x"}}) {
+    json d = k;
+    d["tasks"][0]["progressive_update"][field] = value;
+    TempFile h("d.json", d.dump());
+    try {
+      model::load_bundle(h.path());
+      ADD_FAILURE() << field << " = " << value.dump() << " loaded";
+    } catch (const tandem::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("progressive_update." + field), std::string::npos) << e.what();
+    }
+  }
+  json u = k;
+  u["tasks"][0]["progressive_update"]["extra"] = 1;
+  TempFile h("u.json", u.dump());
+  EXPECT_THROW(model::load_bundle(h.path()), tandem::Error);
+}
+
 TEST(ModelBundle, TruncatedAndEmptyFilesAreRejected) {
   TempFile f("m.json", "");
   model::save_bundle(tandem::test::small_bundle(), f.path());

@@ -57,6 +57,15 @@ class FilterPredictor : public OnlinePredictor {
   /// largest step at the mean rate (evaluation.cpp). The band (sd) stays the belief's.
   /// per_step ≤ 0 turns it off. @throws tandem::Error on a bad index or rate.
   void set_step_limit(double per_step, int rate_index, double mean_rate);
+  /// Runs the filter with this progressive update (filter::ProgressiveUpdate) instead of the
+  /// task model's own setting (a copy of the filter model with the option; the GPs are shared).
+  /// @throws tandem::Error on bad options.
+  void set_progressive(const filter::ProgressiveUpdate& p);
+  /// Sub-updates the filter took since reset (equals updates() for the plain update).
+  long sub_updates() const { return sub_updates_; }
+  /// Sum of the successful updates' log N(π | m_h, S) since reset (the observations' log
+  /// evidence under this model, as the filter approximates it).
+  double log_evidence() const { return log_evidence_; }
   void reset(double duration) override;
   bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                const Eigen::Ref<const Eigen::VectorXd>& sensor_var) override;
@@ -85,6 +94,8 @@ class FilterPredictor : public OnlinePredictor {
   bool updated_ = true;      // the belief at k_ needs no update (step 0: the initial belief)
   bool have_prev_ = false;   // m_prev_, P_prev_ hold the belief at k_ − 1 (k_ reached by predict)
   int updates_ = 0, failed_ = 0, skipped_ = 0;
+  long sub_updates_ = 0;
+  double log_evidence_ = 0.0;
   std::string label_;
   double limit_ = 0.0, mean_rate_ = 1.0;
   int rate_index_ = -1;

@@ -42,6 +42,26 @@ enum class Targets {
   advance,
 };
 
+/// Progressive (tempered) measurement update (docs/filter.md "Progressive update"). One
+/// update with observation noise R = diag(E_x[var_h(x)] + σ_n,h²) + Σ_π (the GP's own
+/// uncertainty at the belief, its noise and the observation's extra uncertainty: everything in
+/// S but the spread of h's mean) is split into n sub-updates, each with noise n·R (the GP part
+/// evaluated at each sub-update's belief), and each re-does the moment
+/// matching of h at the belief the previous sub-update left (an iterated, progressive-
+/// correction GP-ADF update). For a linear h the n sub-updates give exactly the single update
+/// (the product of n likelihoods N(π; Hξ, nR) is N(π; Hξ, R)); for a nonlinear h each
+/// sub-update re-linearises at a narrower belief, so a wide belief no longer overshoots.
+/// n is chosen per update from the predicted innovation S = S_h + Σ_π against R: the smallest
+/// n with S_ii / (n R_ii) ≤ `ratio` for every i, capped at `max_steps`:
+///   n = min(max_steps, max(1, ⌈max_i (S_ii / R_ii) / ratio⌉)),
+/// so a converged belief (S ≈ R) costs one sub-update, as the plain update. max_steps = 1 (the
+/// default) is the plain update bit for bit.
+struct ProgressiveUpdate {
+  int max_steps = 1;   ///< cap on n (1 … 64); 1: off
+  double ratio = 4.0;  ///< largest S_ii / (n R_ii) one sub-update may take (> 0)
+  bool on() const { return max_steps > 1; }
+};
+
 /// The two GPs of the filter and the target convention of each output of f. Immutable.
 class GpAdfModel {
  public:
@@ -85,6 +105,11 @@ class GpAdfModel {
   const gp::GpModel& f_moments() const { return *f_dyn_; }
   /// State index of output i of f_moments().
   const std::vector<int>& moment_outputs() const { return dyn_; }
+  /// How update() corrects (default: the plain single update).
+  const ProgressiveUpdate& progressive() const { return progressive_; }
+  /// Sets the progressive update (before the model is shared; it is immutable afterwards).
+  /// @throws tandem::Error if max_steps ∉ [1, 64] or ratio is not finite and > 0.
+  void set_progressive(const ProgressiveUpdate& p);
 
  private:
   std::shared_ptr<const gp::GpModel> f_, h_, f_dyn_;
@@ -93,6 +118,7 @@ class GpAdfModel {
   bool has_advance_ = false;
   std::vector<int> static_, dyn_;
   Eigen::VectorXd static_mean_, static_var_;
+  ProgressiveUpdate progressive_;
   friend struct StaticMoments;
 };
 
@@ -143,6 +169,15 @@ class GpAdfWorkspaceT {
   MatFF Sh, S, Ls;
   Eigen::Matrix<double, D_, F_> Cxh;
   Eigen::Matrix<double, F_, D_> B;
+  /// Scratch of the progressive update (update_progressive): the current sub-update belief
+  /// and the plain update's innovation (restored into mh, S, Ls, wr, Cxh at the end).
+  VecD mi;
+  MatDD Pi;
+  VecF mh0, wr0;
+  MatFF S0, Ls0;
+  Eigen::Matrix<double, D_, F_> Cxh0;
+  /// Sub-updates the last update() took (1 for the plain update).
+  int sub_updates = 1;
   /// Scratch of predict() for models with advance outputs (sized only for them): m_p and A P
   /// before they are written out (m_p, P_p may alias m, P).
   Eigen::VectorXd ma;
@@ -208,6 +243,23 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
                   Eigen::Ref<Eigen::MatrixXd> P_out);
 
+/// The progressive update (ProgressiveUpdate) with the options `opt` instead of the model's:
+/// n sub-updates (n by opt's rule, ws.sub_updates), sub-update i at the belief N(m_i, P_i)
+/// (m_0, P_0 = the prediction): (m_h, S_h, C_xh) = MM_h(m_i, P_i), S = S_h + (n − 1)·diag(E[var_h]
+/// + σ_n,h²) + n·Σ_π, then (U3)–(U5). With n = 1 it is update() bit for bit. The result's
+/// log_likelihood and ws.mh, ws.S, ws.Ls, ws.wr, ws.Cxh are those of the plain update's
+/// predicted innovation (at the prediction, S = S_h + Σ_π), so gating and NIS mean the same;
+/// ws.mp, ws.Pp stay the prediction. Any sub-update failing keeps m_out, P_out untouched.
+/// update() calls this with model.progressive() when that is on. Allocation-free.
+/// @throws tandem::Error on wrong dimensions or bad options.
+template <int D_, int F_>
+StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+                              const Eigen::Ref<const Eigen::VectorXd>& m_pred,
+                              const Eigen::Ref<const Eigen::MatrixXd>& P_pred,
+                              const Eigen::Ref<const Eigen::VectorXd>& pi,
+                              const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
+                              Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt);
+
 /// One GP-ADF step: predict as above, then (U1)–(U5) (`update()`):
 ///   (U1) (m_h, S_h, C_xh) = MM_h(m_p, P_p), S_h with measurement noise
 ///   (U2) S = S_h + Σ_π   (Σ_π symmetrised; jitter ladder if S is not PD)
@@ -258,6 +310,11 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
       const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
       Eigen::Ref<Eigen::MatrixXd>);                                                             \
+  extern template StepResult update_progressive<D_, F_>(                                        \
+      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
+      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
+      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
+      Eigen::Ref<Eigen::MatrixXd>, const ProgressiveUpdate&);                                   \
   extern template LookaheadResult lookahead<D_, F_>(                                            \
       const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
       const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \

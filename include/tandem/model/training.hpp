@@ -80,6 +80,10 @@ struct TrainOptions {
   double rate_range_lo = 1.0, rate_range_hi = 1.0;
   /// Random-walk sd of ρ per step, relative to ρ̄ (0: ρ constant, the demonstrations' model).
   double rate_noise = 0.0;
+  /// The filter's measurement update (filter::ProgressiveUpdate), stored in the model file
+  /// (`progressive_update`, optional) so every caller of filter::update follows it. Default: the
+  /// plain single update. The NIS calibration (calibration_folds) runs the plain update.
+  filter::ProgressiveUpdate progressive;
   /// With a style state: h's noise variance is multiplied by a factor κ ≥ 1 chosen so that the
   /// filter's normalised innovation squared averages F on the training demonstrations, each
   /// filtered (every step observed) by a model of the same hyper-parameters on the other folds'

@@ -1,0 +1,158 @@
+// The GP-ADF measurement update (U1)–(U5) and its progressive form (gp_adf.hpp,
+// ProgressiveUpdate), written over a moments callable so that the same code serves the GP h
+// (gp_adf.cpp) and, in test/filter/test_progressive_update.cpp, an exactly linear h whose
+// progressive update must equal the single one. Internal header (not installed).
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+
+#include "small_dense.hpp"
+#include "tandem/filter/gp_adf.hpp"
+
+namespace tandem::filter::detail {
+
+template <typename Mat>
+void symmetrise(Mat& A) {
+  for (Eigen::Index j = 0; j < A.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
+}
+
+// Cholesky factor of ws.S into ws.Ls, with the jitter ladder of §11.1 / §11.6 (the jitter used
+// goes to `jitter`). False when S is not PD even with the largest jitter.
+template <class WS>
+bool factor_innovation(WS& ws, int F, double& jitter) {
+  jitter = 0.0;
+  ws.Ls = ws.S;
+  bool s_ok = dense::chol(F, ws.Ls.data());
+  if (!s_ok) {
+    const double base = std::abs(ws.S.diagonal().mean()) > 0.0 ? std::abs(ws.S.diagonal().mean()) : 1.0;
+    for (double eps = 1e-10; eps < 2e-6 && !s_ok; eps *= 10.0) {
+      ws.S.diagonal().array() += eps * base - jitter;
+      jitter = eps * base;
+      ws.Ls = ws.S;
+      s_ok = dense::chol(F, ws.Ls.data());
+    }
+  }
+  return s_ok;
+}
+
+// (U3)–(U5) in the gpf.m form at the belief (m_in, P_in) with ws.mh, ws.Cxh and the factor
+// ws.Ls of S: wr = L⁻¹(π − m_h), B = L⁻¹C_xhᵀ, m_k = m_in + Bᵀwr, P_k = P_in − BᵀB into ws.mk,
+// ws.Pk. False when P_k fails its Cholesky check or m_k is not finite.
+template <class WS, class Pi>
+bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const double* P_in) {
+  for (int i = 0; i < F; ++i) ws.r(i) = pi(i) - ws.mh(i);
+  ws.wr = ws.r;
+  dense::solve_lower(F, ws.Ls.data(), 1, ws.wr.data(), F);
+  for (int j = 0; j < D; ++j)
+    for (int i = 0; i < F; ++i) ws.B(i, j) = ws.Cxh(j, i);
+  dense::solve_lower(F, ws.Ls.data(), D, ws.B.data(), F);
+  dense::add_atx(F, D, ws.B.data(), ws.wr.data(), m_in, ws.mk.data());
+  dense::sub_ata(F, D, ws.B.data(), P_in, ws.Pk.data());
+  symmetrise(ws.Pk);
+  ws.Lp = ws.Pk;
+  return dense::chol(D, ws.Lp.data()) && ws.mk.allFinite();
+}
+
+// The update from the prediction in ws.mp, ws.Pp (π, Σ_π already checked finite, sizes
+// checked). `mm(m, P)` computes (ws.mh, ws.Sh with h's noise, ws.Cxh) at N(m, P) and returns
+// its MomentStatus; `noise(i)` is h's noise variance σ_n,i² (the part of S_h that a sub-update
+// scales with Σ_π). opt off (or n = 1 by its rule): the plain update, the arithmetic of the
+// original filter::update unchanged.
+template <class WS, class Moments, class Noise, class Pi, class Sig, class MOut, class POut>
+StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const Pi& pi, const Sig& Sigma_pi,
+                       const ProgressiveUpdate& opt, MOut& m_out, POut& P_out) {
+  StepResult res;
+  ws.sub_updates = 1;
+  // (U1)–(U2)
+  res.update = mm(ws.mp, ws.Pp);
+  res.out_of_support = res.update.any_out_of_support();
+  if (!res.update.ok()) {
+    res.code = StepCode::update_failed;
+    return res;
+  }
+  for (Eigen::Index j = 0; j < F; ++j)
+    for (Eigen::Index i = 0; i < F; ++i) ws.S(i, j) = ws.Sh(i, j) + Sigma_pi(i, j);
+  symmetrise(ws.S);
+  if (!factor_innovation(ws, F, res.jitter)) {
+    res.code = StepCode::innovation_not_pd;
+    return res;
+  }
+  int n = 1;
+  if (opt.on()) {
+    double q = 0.0;
+    for (int i = 0; i < F; ++i) {
+      const double R = noise(i) + Sigma_pi(i, i);
+      if (R > 0.0) q = std::max(q, ws.S(i, i) / R);
+    }
+    const double want = std::ceil(q / opt.ratio);
+    n = want >= double(opt.max_steps) ? opt.max_steps : std::max(1, static_cast<int>(want));
+  }
+  constexpr double kLog2Pi = 1.8378770664093454836;
+  if (n == 1) {
+    if (!correct(ws, F, D, pi, ws.mp.data(), ws.Pp.data())) {
+      res.code = StepCode::posterior_not_pd;
+      return res;
+    }
+    res.log_likelihood =
+        -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
+    m_out = ws.mk;
+    P_out = ws.Pk;
+    return res;
+  }
+  // The plain update's predicted innovation, kept for the caller (gating, NIS, diagnostics).
+  for (int i = 0; i < F; ++i) ws.r(i) = pi(i) - ws.mh(i);
+  ws.wr = ws.r;
+  dense::solve_lower(F, ws.Ls.data(), 1, ws.wr.data(), F);
+  res.log_likelihood =
+      -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
+  const double jitter0 = res.jitter;
+  ws.mh0 = ws.mh;
+  ws.S0 = ws.S;
+  ws.Ls0 = ws.Ls;
+  ws.wr0 = ws.wr;
+  ws.Cxh0 = ws.Cxh;
+  ws.mi = ws.mp;
+  ws.Pi = ws.Pp;
+  const double dn = double(n);
+  for (int s = 0; s < n; ++s) {
+    if (s > 0) {
+      const MomentStatus st = mm(ws.mi, ws.Pi);
+      res.out_of_support = res.out_of_support || st.any_out_of_support();
+      if (!st.ok()) {
+        res.update = st;
+        res.code = StepCode::update_failed;
+        return res;
+      }
+    }
+    for (Eigen::Index j = 0; j < F; ++j)
+      for (Eigen::Index i = 0; i < F; ++i)
+        ws.S(i, j) = ws.Sh(i, j) + dn * Sigma_pi(i, j) + (i == j ? (dn - 1.0) * noise(static_cast<int>(i)) : 0.0);
+    symmetrise(ws.S);
+    double jit = 0.0;
+    if (!factor_innovation(ws, F, jit)) {
+      res.code = StepCode::innovation_not_pd;
+      return res;
+    }
+    if (!correct(ws, F, D, pi, ws.mi.data(), ws.Pi.data())) {
+      res.code = StepCode::posterior_not_pd;
+      return res;
+    }
+    ws.mi = ws.mk;
+    ws.Pi = ws.Pk;
+  }
+  ws.sub_updates = n;
+  ws.mh = ws.mh0;
+  ws.S = ws.S0;
+  ws.Ls = ws.Ls0;
+  ws.wr = ws.wr0;
+  ws.Cxh = ws.Cxh0;
+  res.jitter = jitter0;
+  m_out = ws.mk;
+  P_out = ws.Pk;
+  return res;
+}
+
+}  // namespace tandem::filter::detail
