@@ -104,3 +104,27 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("too small"), std::string::npos) << r.output;
 }
+
+// `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
+// task of the model (docs/filter.md), `predict` runs it; a bad N is a usage error.
+TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
+  tandem::model::Manifest m = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  m.tasks.resize(1);
+  TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
+  tandem::model::save_manifest(m, man.path());
+  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
+  Result r = run("train " + man.path() + " -o " + model.path() + cheap + " --progressive 3 --progressive-ratio 2.5");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const tandem::model::Bundle b = tandem::model::load_bundle(model.path());
+  ASSERT_EQ(b.tasks.size(), 1u);
+  EXPECT_EQ(b.tasks[0].filter->progressive().max_steps, 3);
+  EXPECT_EQ(b.tasks[0].filter->progressive().ratio, 2.5);
+  EXPECT_NE(b.provenance.command.find("--progressive 3"), std::string::npos) << b.provenance.command;
+  r = run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
+          b.tasks[0].label + " --time-column t_s -o " + out.path());
+  EXPECT_EQ(r.code, 0) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + cheap + " --progressive 0");
+  EXPECT_EQ(r.code, 2) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + cheap + " --progressive-ratio -1");
+  EXPECT_EQ(r.code, 2) << r.output;
+}
