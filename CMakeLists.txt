@@ -143,11 +143,17 @@ target_link_libraries(tandem PRIVATE lcm::lcm)
 target_compile_definitions(tandem PRIVATE TANDEM_SOURCE_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
-# The filter's scalar code is compiled without FMA contraction, so that code inlined into a
-# fixed-size (compile-time D, F) and into the dynamic-size path rounds identically: the two give
-# bit-identical results (test/filter/test_fixed_size.cpp). The kernels use FMA explicitly.
-set_source_files_properties(src/filter/moment_matching.cpp src/filter/gp_adf.cpp
-  PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+# The library is compiled without FMA contraction, so that code inlined into a fixed-size
+# (compile-time D, F) and into the dynamic-size path rounds identically: the two give
+# bit-identical results (test/filter/test_fixed_size.cpp). The filter kernels and Eigen's
+# products use FMA explicitly. It must be the whole library, not only the filter's files: the
+# dynamic path calls out-of-line Eigen template functions (LLT, matrix-vector products), and the
+# linker keeps one copy of each from whichever object file comes first. -Bsymbolic-functions
+# binds those calls to the library's own copies, so a program linking libtandem that happens to
+# instantiate the same Eigen functions (compiled with contraction, as g++ does by default) does
+# not change the library's rounding: the tests' executable did exactly that.
+target_compile_options(tandem PRIVATE -ffp-contract=off)
+target_link_options(tandem PRIVATE -Wl,-Bsymbolic-functions)
 if(TANDEM_NATIVE)
   # Eigen's alignment and fixed-size layouts in tandem's C++ headers depend on the instruction
   # set: whoever compiles against them must use the same -march (the C API does not care).
