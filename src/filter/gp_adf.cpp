@@ -73,9 +73,14 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
                                   " inputs, not " + std::to_string(h_->d()));
 }
 
+std::string ProgressiveUpdate::validate() const {
+  if (max_steps < 1 || max_steps > 64) return "max_steps must be in [1, 64]";
+  if (!(std::isfinite(ratio) && ratio > 0.0)) return "ratio must be > 0";
+  return "";
+}
+
 void GpAdfModel::set_progressive(const ProgressiveUpdate& p) {
-  require(p.max_steps >= 1 && p.max_steps <= 64, "GP-ADF: the progressive update's max_steps must be in [1, 64]");
-  require(std::isfinite(p.ratio) && p.ratio > 0.0, "GP-ADF: the progressive update's ratio must be positive");
+  if (const std::string e = p.validate(); !e.empty()) throw Error("GP-ADF: the progressive update's " + e);
   progressive_ = p;
 }
 
@@ -133,12 +138,6 @@ struct StaticMoments {
 };
 
 namespace {
-
-template <typename Mat>
-void symmetrise(Mat& A) {
-  for (Eigen::Index j = 0; j < A.cols(); ++j)
-    for (Eigen::Index i = 0; i < j; ++i) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
-}
 
 template <typename WS>
 void check_fits(const GpAdfModel& model, const WS& ws) {
@@ -201,7 +200,7 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
       for (Eigen::Index i = 0; i < D; ++i)
         P_p(i, j) = a(i) * a(j) * P(i, j) + ws.Vf(i, j) + a(i) * ws.Cf(i, j) + a(j) * ws.Cf(j, i);
   }
-  symmetrise(P_p);
+  detail::symmetrise(P_p);
   return st;
 }
 
@@ -258,8 +257,7 @@ StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& 
                               const Eigen::Ref<const Eigen::VectorXd>& pi,
                               const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
                               Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt) {
-  if (opt.max_steps < 1 || opt.max_steps > 64 || !std::isfinite(opt.ratio) || !(opt.ratio > 0.0))
-    throw Error("GP-ADF update_progressive: max_steps must be in [1, 64] and ratio positive");
+  if (const std::string e = opt.validate(); !e.empty()) throw Error("GP-ADF update_progressive: " + e);
   return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, opt);
 }
 

@@ -272,6 +272,17 @@ void worker_pairs(void* p) {
   }
 }
 
+// Pair (a, b)'s result into the workspace's result slots (pair_ok; pair_val and, for a = b,
+// pair_tr when B_ab was PD), whichever thread computed it.
+template <int D_, int E_>
+void store_pair(MomentWorkspaceT<D_, E_>& ws, int a, int b, double val, double tr, signed char ok) {
+  ws.pair_ok(a, b) = ok;
+  if (ok) {
+    ws.pair_val(a, b) = val;
+    if (a == b) ws.pair_tr(a) = tr;
+  }
+}
+
 // The caller's pair k into the workspace's result slots.
 template <int D_, int E_, class Stop = kernels::NoStop>
 bool caller_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int k, Stop stop = {}) {
@@ -280,11 +291,7 @@ bool caller_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int k, 
   double val = 0.0, tr = 0.0;
   signed char ok = 0;
   if (!compute_pair<D_>(model, ws.Sig, ws.nu, ws.pair0, a, b, &val, &tr, &ok, stop)) return false;
-  ws.pair_ok(a, b) = ok;
-  if (ok) {
-    ws.pair_val(a, b) = val;
-    if (a == b) ws.pair_tr(a) = tr;
-  }
+  store_pair(ws, a, b, val, tr, ok);
   return true;
 }
 
@@ -437,11 +444,7 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
           }
           int a = 0, b = 0;
           pair_of_index(k, E, &a, &b);
-          ws.pair_ok(a, b) = H.ok(k);
-          if (H.ok(k)) {
-            ws.pair_val(a, b) = H.val(k);
-            if (a == b) ws.pair_tr(a) = H.tr(k);
-          }
+          store_pair(ws, a, b, H.val(k), H.tr(k), H.ok(k));
           ++from_worker;
         }
       }

@@ -38,14 +38,27 @@ bool factor_innovation(WS& ws, int F, double& jitter) {
   return s_ok;
 }
 
-// (U3)–(U5) in the gpf.m form at the belief (m_in, P_in) with ws.mh, ws.Cxh and the factor
-// ws.Ls of S: wr = L⁻¹(π − m_h), B = L⁻¹C_xhᵀ, m_k = m_in + Bᵀwr, P_k = P_in − BᵀB into ws.mk,
-// ws.Pk. False when P_k fails its Cholesky check or m_k is not finite.
+// (U3) at the current ws.mh and the factor ws.Ls of S: r = π − m_h, wr = L⁻¹r.
 template <class WS, class Pi>
-bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const double* P_in) {
+void innovation(WS& ws, int F, const Pi& pi) {
   for (int i = 0; i < F; ++i) ws.r(i) = pi(i) - ws.mh(i);
   ws.wr = ws.r;
   dense::solve_lower(F, ws.Ls.data(), 1, ws.wr.data(), F);
+}
+
+// log N(π; m_h, S) from wr and the factor ws.Ls.
+template <class WS>
+double innovation_log_likelihood(const WS& ws, int F) {
+  constexpr double kLog2Pi = 1.8378770664093454836;
+  return -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
+}
+
+// (U3)–(U5) in the gpf.m form at the belief (m_in, P_in) with ws.mh, ws.Cxh and the factor
+// ws.Ls of S: innovation(), B = L⁻¹C_xhᵀ, m_k = m_in + Bᵀwr, P_k = P_in − BᵀB into ws.mk,
+// ws.Pk. False when P_k fails its Cholesky check or m_k is not finite.
+template <class WS, class Pi>
+bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const double* P_in) {
+  innovation(ws, F, pi);
   for (int j = 0; j < D; ++j)
     for (int i = 0; i < F; ++i) ws.B(i, j) = ws.Cxh(j, i);
   dense::solve_lower(F, ws.Ls.data(), D, ws.B.data(), F);
@@ -90,24 +103,19 @@ StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const 
     const double want = std::ceil(q / opt.ratio);
     n = want >= double(opt.max_steps) ? opt.max_steps : std::max(1, static_cast<int>(want));
   }
-  constexpr double kLog2Pi = 1.8378770664093454836;
   if (n == 1) {
     if (!correct(ws, F, D, pi, ws.mp.data(), ws.Pp.data())) {
       res.code = StepCode::posterior_not_pd;
       return res;
     }
-    res.log_likelihood =
-        -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
+    res.log_likelihood = innovation_log_likelihood(ws, F);
     m_out = ws.mk;
     P_out = ws.Pk;
     return res;
   }
   // The plain update's predicted innovation, kept for the caller (gating, NIS, diagnostics).
-  for (int i = 0; i < F; ++i) ws.r(i) = pi(i) - ws.mh(i);
-  ws.wr = ws.r;
-  dense::solve_lower(F, ws.Ls.data(), 1, ws.wr.data(), F);
-  res.log_likelihood =
-      -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
+  innovation(ws, F, pi);
+  res.log_likelihood = innovation_log_likelihood(ws, F);
   const double jitter0 = res.jitter;
   ws.mh0 = ws.mh;
   ws.S0 = ws.S;

@@ -382,8 +382,7 @@ std::string TrainOptions::validate() const {
   if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
     return "the rate range must be 0 < lo <= hi";
   if (!(std::isfinite(rate_noise) && rate_noise >= 0)) return "rate_noise must be >= 0";
-  if (progressive.max_steps < 1 || progressive.max_steps > 64) return "progressive.max_steps must be in [1, 64]";
-  if (!(std::isfinite(progressive.ratio) && progressive.ratio > 0)) return "progressive.ratio must be > 0";
+  if (const std::string e = progressive.validate(); !e.empty()) return "progressive." + e;
   if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
   if (calibration_iterations < 1) return "calibration_iterations must be >= 1";
   if (retrieval_points < 3) return "retrieval_points must be >= 3";

@@ -21,6 +21,7 @@
 #include <Eigen/Core>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "tandem/filter/moment_matching.hpp"
@@ -60,6 +61,8 @@ struct ProgressiveUpdate {
   int max_steps = 1;   ///< cap on n (1 … 64); 1: off
   double ratio = 4.0;  ///< largest S_ii / (n R_ii) one sub-update may take (> 0)
   bool on() const { return max_steps > 1; }
+  /// "" when the fields are in range, else what is wrong ("max_steps must be in [1, 64]", …).
+  std::string validate() const;
 };
 
 /// The two GPs of the filter and the target convention of each output of f. Immutable.
