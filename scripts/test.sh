@@ -19,8 +19,14 @@ echo "== tandem: on $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut 
 # output (where a CI log's tail shows them), then exit 1.
 failed_tests() {
   local log="$1/tandem/Testing/Temporary/LastTest.log"
-  echo "== tandem: tests failed; their assertion messages ($log):" >&2
-  [ -f "$log" ] && grep -E -A6 ': Failure$|\[  FAILED  \]|ERROR: (Address|Undefined)|runtime error:' "$log" | head -n 120 >&2
+  echo "== tandem: tests failed; their assertion messages ($log):"
+  if [ -f "$log" ]; then
+    grep -a -E -A4 ': Failure$|ERROR: (Address|Undefined)|runtime error:' "$log" | head -n 60 || true
+    grep -a -E '^\[  FAILED  \] [A-Za-z]' "$log" | sort -u || true
+  else
+    echo "(no $log)"
+  fi
+  echo "== tandem: tests failed (above: the first assertion messages, then the failed tests)"
   exit 1
 }
 

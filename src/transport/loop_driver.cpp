@@ -16,6 +16,8 @@ LoopDriver::LoopDriver(void* loop, IngestFn ingest, EmitFn emit, PublishClockOpt
 void LoopDriver::start(double t0) {
   clock_.start(t0);
   head_ = n_ = 0;
+  has_src_ = has_interval_ = false;
+  src_interval_s_ = 0.0;
 }
 
 bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
@@ -25,6 +27,13 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
   PoseSample p;
   while (in.pop(p)) {
     clock_.on_arrival(p.recv_s);
+    if (has_src_) {
+      const double d = 1e-6 * static_cast<double>(std::max<std::int64_t>(0, p.utime - last_src_utime_));
+      src_interval_s_ = has_interval_ ? src_interval_s_ + (d - src_interval_s_) / 8.0 : d;
+      has_interval_ = true;
+    }
+    last_src_utime_ = p.utime;
+    has_src_ = true;
     if (n_ == kMaxPosesPerWake) {
       head_ = (head_ + 1) % kMaxPosesPerWake;
       --n_;
@@ -37,12 +46,12 @@ bool LoopDriver::wake(double now, SpscRing<PoseSample>& in, TargetSample& out) {
   answered_ = nullptr;
   // The newest waiting poses are stepped for this target; the older ones are superseded.
   if (n_ > 0) {
-    // A tracker no faster than the loop (smoothed pose interval ≥ 0.75 period) has at most one
-    // pose per period but for scheduling jitter: then every waiting pose is stepped (up to
+    // A tracker no faster than the loop (smoothed source interval ≥ 0.75 period) has at most
+    // one pose per period but for scheduling jitter: then every waiting pose is stepped (up to
     // kMaxStepsWhenSlow), so the filter sees the whole stream; a faster tracker's older poses
-    // are superseded by design (max_steps, default 1).
-    const double iv = clock_.pose_interval();
-    const bool slow = iv >= 0.75 * period_s_;
+    // are superseded by design (max_steps, default 1). Before the first interval is known the
+    // tracker counts as slow: a burst of the first poses is stepped, not thinned.
+    const bool slow = !has_interval_ || src_interval_s_ >= 0.75 * period_s_;
     const int cap = slow ? std::max(max_steps_, kMaxStepsWhenSlow) : max_steps_;
     const int k = std::min(n_, cap), skip = n_ - k;
     counters_.superseded += skip;

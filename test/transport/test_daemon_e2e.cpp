@@ -150,6 +150,9 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   EXPECT_EQ(s.rejected_out_of_order, 1);
   EXPECT_EQ(s.filter_failures, 0);
   EXPECT_EQ(s.poses_dropped, 0);
+  // A superseded pose was not stepped, so the targets after it cannot equal the offline filter:
+  // the loop thread was late by more than LoopDriver::kMaxStepsWhenSlow poses of the stream.
+  EXPECT_EQ(s.poses_superseded, 0) << "tandemd's loop thread stalled for over 40 ms";
 }
 
 TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {

@@ -28,36 +28,41 @@ struct Published {
 };
 
 // Runs the driver over poses (recv_s set, sorted) until t_end, waking it at every arrival and at
-// every next_wake(), as Daemon's loop thread does.
-std::vector<Published> simulate(LoopDriver& d, const std::vector<PoseSample>& poses, double t_end) {
+// every next_wake(), as Daemon's loop thread does. A pose is in the ring from its recv_s on, or
+// from `visible_at[i]` when given (a loop thread woken late, after several arrivals).
+std::vector<Published> simulate(LoopDriver& d, const std::vector<PoseSample>& poses, double t_end,
+                                const std::vector<double>& visible_at = {}) {
   SpscRing<PoseSample> ring(4096);
   std::vector<Published> pubs;
   d.start(kT0);
   std::size_t i = 0;
   double last = -1.0;
   int same = 0;
+  const auto visible = [&](std::size_t k) { return visible_at.empty() ? poses[k].recv_s : visible_at[k]; };
   for (int guard = 0; guard < 10000000; ++guard) {
-    const double ta = i < poses.size() ? poses[i].recv_s : std::numeric_limits<double>::infinity();
+    const double ta = i < poses.size() ? visible(i) : std::numeric_limits<double>::infinity();
     const double t = std::min(d.next_wake(), ta);
     if (t > t_end) break;
     same = t == last ? same + 1 : 0;
     EXPECT_LT(same, 3) << "the driver asks to be woken again and again at " << t;
     if (same >= 3) break;
     last = t;
-    while (i < poses.size() && poses[i].recv_s <= t) ring.push(poses[i++]);
+    while (i < poses.size() && visible(i) <= t) ring.push(poses[i++]);
     TargetSample out;
     if (d.wake(t, ring, out)) pubs.push_back({t, out});
   }
   return pubs;
 }
 
-// Poses at the given arrival times, positions along the fixture's observation path.
+// Poses at the given arrival times, positions along the fixture's observation path; each is
+// time-stamped by its sender when it arrives (utime = recv_s, in µs).
 std::vector<PoseSample> poses_at(const std::vector<double>& times, const Eigen::MatrixXd& obs) {
   std::vector<PoseSample> p;
   for (std::size_t k = 0; k < times.size(); ++k) {
     PoseSample s = test::pose_at(obs, static_cast<int>(k % static_cast<std::size_t>(obs.rows())));
     s.seq = static_cast<std::int64_t>(k);
     s.recv_s = times[k];
+    s.utime = std::llround(1e6 * times[k]);
     p.push_back(s);
   }
   return p;
@@ -280,6 +285,43 @@ TEST(LoopDriver, TwoPosesOfASlowTrackerInOnePeriodAreBothStepped) {
   EXPECT_EQ(first[40], -1);
   for (int k = 0; k < T; ++k) {
     if (k == 20 || k == 40) continue;
+    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
+    const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(p.target.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
+          << "pose " << k;
+  }
+  EXPECT_EQ(d.counters().superseded, 0);
+  EXPECT_EQ(loop.counters().filter_steps, T - 1);
+}
+
+TEST(LoopDriver, ASlowTrackersFirstPosesReadInOneBurstAreAllStepped) {
+  // A 100 Hz tracker whose first three poses the loop thread drains in one wake-up (it was late:
+  // they arrived 10 ms apart but the I/O thread read them back to back, 20 µs apart). The
+  // tracker's rate is judged on the poses' own time stamps, so all three are stepped (judged on
+  // the arrivals, the 20 µs would make it a flood and the belief would start at the third pose)
+  // and every answered target equals the offline filter of every pose.
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
+  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  LoopDriver d(loop, PublishClockOptions{});
+  const int T = 40;
+  const Eigen::MatrixXd obs = test::loop_observations(T);
+  auto poses = poses_at(stream(kT0 + 0.0113, 0.01, kT0 + 0.0113 + 0.01 * T - 1e-9), obs);
+  std::vector<double> visible(poses.size());
+  for (std::size_t k = 0; k < poses.size(); ++k) visible[k] = poses[k].recv_s;
+  for (int k = 0; k < 3; ++k) {
+    poses[static_cast<std::size_t>(k)].recv_s = poses[2].recv_s + 2e-5 * (k - 2);  // read in a burst
+    visible[static_cast<std::size_t>(k)] = poses[2].recv_s;
+  }
+  const auto pubs = simulate(d, poses, kT0 + 0.44, visible);
+  EXPECT_NEAR(d.source_interval(), 0.01, 1e-9);
+  const model::FilteredSequence ref =
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+  const std::vector<int> first = first_target_of_each_pose(pubs, T);
+  EXPECT_EQ(first[0], -1);
+  EXPECT_EQ(first[1], -1);
+  for (int k = 2; k < T; ++k) {
     ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
     const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
     for (int j = 0; j < 7; ++j)

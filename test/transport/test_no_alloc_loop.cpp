@@ -78,6 +78,7 @@ TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
           PoseSample p = test::pose_at(obs, k % 500);
           p.seq = k++;
           p.recv_s = t;
+          p.utime = std::llround(1e6 * t);
           in.push(p);
         }
         next_pose += (phase >= 1.0 && phase < 1.3) ? 0.0001 : 0.001;

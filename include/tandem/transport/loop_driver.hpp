@@ -7,8 +7,9 @@
 /// so the whole wake-up path is checked deterministically.
 ///
 /// Poses are stepped when their target is made, `max_steps` (default 1) newest at a time; the
-/// older ones waiting are superseded (counted). A tracker no faster than the loop (smoothed pose
-/// interval ≥ 0.75 period) has every pose stepped: one per target, or, when scheduling jitter
+/// older ones waiting are superseded (counted). A tracker no faster than the loop (its smoothed
+/// pose interval ≥ 0.75 period, measured on the poses' own time stamps, and any tracker before
+/// its second pose) has every pose stepped: one per target, or, when scheduling jitter
 /// puts two in one period, all waiting ones (up to kMaxStepsWhenSlow) for that period's target,
 /// so the filter never loses a pose of a slow stream; a faster tracker's poses that a newer one overtakes within the
 /// period are not stepped: a step of the trained YuMi model costs ≈ 0.4 ms, and stepping poses
@@ -67,6 +68,11 @@ class LoopDriver {
   /// The newest pose stepped for the target the last wake() published (valid until the next
   /// wake()), nullptr if that target stepped none (a tick, predict-only, hold).
   const PoseSample* answered() const { return answered_; }
+  /// The tracker's smoothed pose interval [s] from the poses' own time stamps (utime), which
+  /// decides whether every pose is stepped; 0 until two poses were drained. Arrival times
+  /// would not do: poses that a stalled I/O thread reads in one burst arrive microseconds
+  /// apart, and a burst of the first two poses would make a 100 Hz tracker look like a flood.
+  double source_interval() const { return src_interval_s_; }
 
  private:
   using IngestFn = void (*)(void*, double, const PoseSample*, int);
@@ -84,6 +90,10 @@ class LoopDriver {
   const PoseSample* answered_ = nullptr;
   std::int64_t seq_ = 0;
   DriverCounters counters_;
+  std::int64_t last_src_utime_ = 0;  // source interval: the last drained pose's utime
+  bool has_src_ = false;             // a pose was drained since start()
+  bool has_interval_ = false;        // an interval was seen (the first sets the estimate)
+  double src_interval_s_ = 0.0;
 };
 
 }  // namespace tandem::transport
