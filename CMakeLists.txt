@@ -103,6 +103,7 @@ add_library(tandem SHARED
   src/eval/promp_predictor.cpp
   src/eval/filter_predictor.cpp
   src/eval/filter_bank_predictor.cpp
+  src/eval/command_smoother.cpp
   src/eval/evaluation.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp

@@ -13,6 +13,7 @@ add_executable(tandem_tests
   learn/test_lcm_log.cpp
   eval/test_online_harness.cpp
   eval/test_filter_predictor.cpp
+  eval/test_command_smoother.cpp
   eval/test_evaluate_cli.cpp
   apps/test_cli.cpp
   filter/test_moment_matching.cpp

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "tandem/core/error.hpp"
+#include "tandem/eval/command_smoother.hpp"
 #include "tandem/eval/filter_bank_predictor.hpp"
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/eval/online_harness.hpp"
@@ -226,6 +227,9 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     out.say(b);
   }
   PrompPredictor pe(promp, {}, false), pk(promp, {}, true);
+  // The command-smoother option (CommandSmoother) over both methods alike: each correction an
+  // observation makes reaches the command over the next steps, half of it at once.
+  CommandSmoother fs(fp, Q, o.smoother_decay), ps(pe, Q, o.smoother_decay);
   learn::PrompOnlineOptions wide;
   wide.grid = 61;
   wide.min_scaling = 0.4;
@@ -237,10 +241,10 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     OnlineProtocol p;
     p.stride = s;
     std::vector<std::pair<std::string, EpisodeTrace>> traces;
-    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &pe, &pk}) {
+    for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &fs, &pe, &ps, &pk}) {
       std::vector<EpisodeTrace> tr;
       out.row(set.part, cond_stride(s), m->name(), run_online(*m, set.test, p, &tr), {{"stride", s}});
-      traces.emplace_back(m->name(), tr.front());
+      if (m != &fs && m != &ps) traces.emplace_back(m->name(), tr.front());  // figures: the methods
     }
     out.figures[set.part + "_stride" + std::to_string(s)] = trace_json(set.test.front(), traces, s);
   }
@@ -253,11 +257,11 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       char c[64];
       std::snprintf(c, sizeof c, "%.2fx, every %dth", v, o.warp_stride);
       std::vector<std::pair<std::string, EpisodeTrace>> traces;
-      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &pe, &pw, &pk}) {
+      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &fs, &pe, &ps, &pw, &pk}) {
         std::vector<EpisodeTrace> tr;
         const std::string name = m == &pw ? wide_name : m->name();
         out.row("warp", c, name, run_online(*m, w, p, &tr), {{"speed", v}, {"stride", o.warp_stride}});
-        traces.emplace_back(name, tr.front());
+        if (m != &fs && m != &ps) traces.emplace_back(name, tr.front());
       }
       if (v == 2.0 || v == 0.5) {
         char key[32];
@@ -565,6 +569,7 @@ std::string EvaluationOptions::validate() const {
   if (letters_points < 10 || maeda_points < 10) return "points must be ≥ 10";
   if (letters_filter_stride < 1 || maeda_filter_stride < 1) return "filter strides must be ≥ 1";
   if (strides.empty()) return "need at least one stride";
+  if (!(smoother_decay >= 0 && smoother_decay < 1)) return "smoother decay must be in [0, 1)";
   return {};
 }
 

@@ -43,6 +43,9 @@ struct EvaluationOptions {
   int maeda_points = 100;
   int letters_filter_stride = 1;  ///< filter step in samples (letters, UCI)
   int maeda_filter_stride = 10;   ///< filter step in samples (Maeda, 0.01 s each)
+  /// γ of the command-smoother rows (CommandSmoother over tandem's filter and over iProMP,
+  /// letters and warp): 0.5, a half-life of one step.
+  double smoother_decay = 0.5;
   unsigned long long seed = 1;
   std::string validate() const;  ///< empty when valid
 };
