@@ -25,18 +25,8 @@
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::eval {
-namespace {
 
-using json = nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-// The settings of `tandem train`'s default model (style state), with the cheap GPMP/GP
-// settings of test/model/test_shared_data_eval.cpp; sizes set by max_points.
-model::TrainOptions style_options(int max_points, int stride) {
+model::TrainOptions evaluation_train_options(int max_points, int stride) {
   model::TrainOptions o;
   o.max_points = max_points;
   o.budget_us = 1e6;
@@ -50,10 +40,9 @@ model::TrainOptions style_options(int max_points, int stride) {
   return o;
 }
 
-// Episodes as paired demonstrations for training.
-void to_demos(const std::vector<Episode>& eps, const std::vector<std::string>& hn,
-              const std::vector<std::string>& rn, std::vector<learn::Demonstration>& human,
-              std::vector<learn::Demonstration>& robot) {
+void episodes_to_demonstrations(const std::vector<Episode>& eps, const std::vector<std::string>& hn,
+                                const std::vector<std::string>& rn, std::vector<learn::Demonstration>& human,
+                                std::vector<learn::Demonstration>& robot) {
   human.clear();
   robot.clear();
   for (const Episode& e : eps) {
@@ -69,6 +58,15 @@ void to_demos(const std::vector<Episode>& eps, const std::vector<std::string>& h
     human.push_back(std::move(h));
     robot.push_back(std::move(r));
   }
+}
+
+namespace {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
 json metrics_json(const OnlineMetrics& m) {
@@ -168,17 +166,17 @@ struct PairedSet {
 
 void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out) {
   std::vector<learn::Demonstration> H, R;
-  to_demos(set.train, set.hnames, set.rnames, H, R);
+  episodes_to_demonstrations(set.train, set.hnames, set.rnames, H, R);
   auto t0 = Clock::now();
   auto promp = std::make_shared<const learn::Promp>(learn::Promp::fit(H, R));
   const double promp_s = seconds_since(t0);
   t0 = Clock::now();
   const model::TaskModel tm =
-      model::train_task(set.part, H, R, 1.0, style_options(o.letters_points, o.letters_filter_stride));
+      model::train_task(set.part, H, R, 1.0, evaluation_train_options(o.letters_points, o.letters_filter_stride));
   const double train_s = seconds_since(t0);
   // The speed-range option (TrainOptions::rate_range_lo/hi = 0.5, 2): a second tandem model,
   // same settings otherwise, in every row of this part beside the default one.
-  model::TrainOptions wide_rate = style_options(o.letters_points, o.letters_filter_stride);
+  model::TrainOptions wide_rate = evaluation_train_options(o.letters_points, o.letters_filter_stride);
   wide_rate.rate_range_lo = 0.5;
   wide_rate.rate_range_hi = 2.0;
   t0 = Clock::now();
@@ -373,7 +371,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
         r.push_back(Rall[j]);
       }
     const model::TaskModel tm =
-        model::train_task("task", h, r, dt, style_options(o.maeda_points, o.maeda_filter_stride));
+        model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride));
     auto promp = std::make_shared<const learn::Promp>(learn::Promp::fit(h, r));
     FilterPredictor fp(tm, period, 7);
     PrompPredictor pe(promp, {}, false);

@@ -17,3 +17,8 @@ add_executable(tandem_bench_validate bench_validate.cpp)
 target_link_libraries(tandem_bench_validate PRIVATE tandem benchmark::benchmark benchmark::benchmark_main)
 target_compile_options(tandem_bench_validate PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_bench_validate PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
+
+# Evaluation: the letters ablation of docs/evaluation.md, one filter variant per run.
+add_executable(tandem_eval_ablation eval_ablation.cpp)
+target_link_libraries(tandem_eval_ablation PRIVATE tandem CLI11::CLI11)
+target_compile_options(tandem_eval_ablation PRIVATE ${TANDEM_WARNINGS})

@@ -24,6 +24,10 @@
 #include <string>
 #include <vector>
 
+#include "tandem/eval/online_harness.hpp"
+#include "tandem/learn/demonstration.hpp"
+#include "tandem/model/training.hpp"
+
 namespace tandem::eval {
 
 struct EvaluationOptions {
@@ -49,6 +53,18 @@ struct EvaluationOptions {
   unsigned long long seed = 1;
   std::string validate() const;  ///< empty when valid
 };
+
+/// The training settings of every tandem model `tandem evaluate` trains: `tandem train`'s
+/// default model (style state, phase rate) with cheap GPMP/GP settings (one restart, a 50-point
+/// grid; those of test/model/test_shared_data_eval.cpp); N ≤ max_points, filter step `stride`
+/// samples.
+model::TrainOptions evaluation_train_options(int max_points, int stride);
+
+/// Episodes as paired demonstrations for training (DoF names `human_dofs`, `robot_dofs`;
+/// velocities estimated as load_demonstration_csv does). Replaces `human` and `robot`.
+void episodes_to_demonstrations(const std::vector<Episode>& episodes, const std::vector<std::string>& human_dofs,
+                                const std::vector<std::string>& robot_dofs, std::vector<learn::Demonstration>& human,
+                                std::vector<learn::Demonstration>& robot);
 
 /// Runs the enabled parts; `log` receives one line per finished piece (may be empty).
 /// The result holds "rows" (one per part, condition and method with every OnlineMetrics

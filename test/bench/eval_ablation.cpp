@@ -1,0 +1,183 @@
+// The letters ablation of docs/evaluation.md ("Ablation"): one variant of tandem's filter per
+// run, online on the a/b letter pairs (train 1–40, test 41–50, human 'b' → robot 'a') and on the
+// test humans warped in speed, through the same run_online harness and the same model settings
+// as `tandem evaluate` (eval::evaluation_train_options), so its default row reproduces that
+// command's "tandem GP-ADF (phase estimated)" rows. Prints one line per variant:
+//   <variant> s<stride> RMSE/largest jump/coverage ... w<speed> RMSE ... 2x/1x <ratio>
+// (warps at every 5th sample; 2x/1x = the 2x RMSE over the 1x one).
+//
+// Usage: tandem_eval_ablation [--shared-data ../shared/data] [--model FILE] [--rate-range LO HI]
+//          [--progressive N:R] [--bank C,C,...] [--bank-prior P,P,...] [--smoother G]
+//          [--h-noise-scale K] [--style-var-scale Z] [--rate-sd X] [--strides 5] [--speeds 0.5,1,2]
+//          [--where]
+//  --model FILE        cache of the trained model (trained and saved when missing; ~10 s)
+//  --rate-range LO HI  train with TrainOptions::rate_range_lo/hi (NIS recalibrated)
+//  --progressive N:R   the progressive update, at most N sub-updates at ratio R
+//  --bank C,...        a speed bank (eval::FilterBankPredictor) of these speeds, prior --bank-prior
+//  --smoother G        eval::CommandSmoother with decay G over the filter (or the bank)
+//  --h-noise-scale K   h's noise variance × K (not a trainable option: what damping would give)
+//  --style-var-scale Z P_0's style block × Z
+//  --rate-sd X         P_0's rate variance widened to (X ρ̄)², its correlations dropped, without
+//                      recalibration
+//  --where             per test pair, the step of the largest commanded step (every 5th)
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "tandem/core/error.hpp"
+#include "tandem/eval/command_smoother.hpp"
+#include "tandem/eval/evaluation.hpp"
+#include "tandem/eval/filter_bank_predictor.hpp"
+#include "tandem/eval/filter_predictor.hpp"
+#include "tandem/eval/online_harness.hpp"
+#include "tandem/model/bundle.hpp"
+
+using namespace tandem;
+using namespace tandem::eval;
+
+namespace {
+
+std::vector<double> numbers(const std::string& csv) {
+  std::vector<double> v;
+  std::stringstream in(csv);
+  for (std::string x; std::getline(in, x, ',');) v.push_back(std::stod(x));
+  return v;
+}
+
+// The letters model with `tandem evaluate`'s settings (and the rate range, if asked), cached.
+model::TaskModel letters_model(const std::vector<Episode>& train, const std::string& cache, double lo, double hi) {
+  if (!cache.empty() && std::filesystem::exists(cache)) return model::load_bundle(cache).tasks.at(0);
+  const std::vector<std::string> hn{"b_x", "b_y"}, rn{"a_x", "a_y"};
+  std::vector<learn::Demonstration> H, R;
+  episodes_to_demonstrations(train, hn, rn, H, R);
+  model::TrainOptions o = evaluation_train_options(300, 1);
+  o.rate_range_lo = lo;
+  o.rate_range_hi = hi;
+  model::TaskModel tm = model::train_task("letters", H, R, 1.0, o);
+  if (!cache.empty()) {
+    model::Bundle b;
+    b.human_dofs = hn;
+    b.robot_dofs = rn;
+    b.human_unit = b.robot_unit = "1";
+    b.phase = b.phase_rate = true;
+    b.style = tm.filter->state_dim() - 4;
+    b.period = 1.0;
+    b.tasks.push_back(tm);
+    b.provenance.tool = "tandem_eval_ablation";
+    b.provenance.command = "tandem_eval_ablation";
+    b.provenance.created_utc = "1970-01-01T00:00:00Z";
+    model::save_bundle(b, cache);
+  }
+  return tm;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"tandem letters ablation (docs/evaluation.md)"};
+  std::string shared = "../shared/data", cache, progressive, bank, bank_prior, strides = "5", speeds = "0.5,1,2";
+  std::vector<double> range;
+  double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0;
+  bool where = false;
+  app.add_option("--shared-data", shared, "folder of the letters data set");
+  app.add_option("--model", cache, "model cache file");
+  app.add_option("--rate-range", range, "train with this speed range (LO HI)")->expected(2);
+  app.add_option("--progressive", progressive, "N:R, the progressive update");
+  app.add_option("--bank", bank, "speed bank: speeds C,C,...");
+  app.add_option("--bank-prior", bank_prior, "speed bank: prior weights (default equal)");
+  app.add_option("--smoother", smoother, "command smoother decay in [0, 1)");
+  app.add_option("--h-noise-scale", h_scale, "h's noise variance x K")->check(CLI::PositiveNumber);
+  app.add_option("--style-var-scale", z_scale, "P_0's style block x Z")->check(CLI::PositiveNumber);
+  app.add_option("--rate-sd", rate_sd, "P_0's rate sd as a multiple of the mean rate")->check(CLI::NonNegativeNumber);
+  app.add_option("--strides", strides, "observe every k-th sample (comma-separated)");
+  app.add_option("--speeds", speeds, "warp speeds at every 5th sample (comma-separated; empty: none)");
+  app.add_flag("--where", where, "per pair, the step of the largest commanded step");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    const std::string dir = shared + "/thejose5_letters/a_b_pairs";
+    const auto train = load_episodes(letter_pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
+    const auto test = load_episodes(letter_pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
+    model::TaskModel tm = letters_model(train, cache, range.empty() ? 1.0 : range[0], range.empty() ? 1.0 : range[1]);
+    const int D = tm.filter->state_dim(), ir = 3;  // [a_x a_y | s | ρ | z]
+    if (rate_sd > 0) {
+      const double sd = rate_sd * tm.initial_mean(ir), v = std::max(tm.initial_cov(ir, ir), sd * sd);
+      tm.initial_cov.row(ir).setZero();
+      tm.initial_cov.col(ir).setZero();
+      tm.initial_cov(ir, ir) = v;
+    }
+    if (h_scale != 1) {
+      gp::GpHyper hh = tm.filter->h().hyper();
+      hh.log_sn.array() += 0.5 * std::log(h_scale);
+      auto h = std::make_shared<const gp::GpModel>(tm.filter->h().inputs(), tm.filter->h().targets(), hh,
+                                                   tm.filter->h().mean());
+      tm.filter = std::make_shared<const filter::GpAdfModel>(std::make_shared<const gp::GpModel>(tm.filter->f()), h,
+                                                             tm.filter->targets());
+    }
+    for (int i = ir + 1; i < D && z_scale != 1; ++i) {
+      tm.initial_cov.row(i) *= std::sqrt(z_scale);
+      tm.initial_cov.col(i) *= std::sqrt(z_scale);
+    }
+    filter::ProgressiveUpdate pu;
+    if (!progressive.empty() && std::sscanf(progressive.c_str(), "%d:%lf", &pu.max_steps, &pu.ratio) != 2)
+      throw Error("--progressive wants N:R");
+    FilterPredictor fp(tm, 1.0, 2);
+    if (pu.max_steps > 1) fp.set_progressive(pu);
+    std::unique_ptr<FilterBankPredictor> fb;
+    if (!bank.empty()) {
+      const std::vector<double> c = numbers(bank);
+      fb = std::make_unique<FilterBankPredictor>(tm, 1.0, 2, ir, c,
+                                                 bank_prior.empty() ? std::vector<double>(c.size(), 1.0) : numbers(bank_prior));
+      if (pu.max_steps > 1) throw Error("--progressive with --bank: not wired here");
+    }
+    OnlinePredictor& base = fb ? static_cast<OnlinePredictor&>(*fb) : fp;
+    std::unique_ptr<CommandSmoother> sm;
+    if (smoother >= 0) sm = std::make_unique<CommandSmoother>(base, 2, smoother);
+    OnlinePredictor& m = sm ? static_cast<OnlinePredictor&>(*sm) : base;
+
+    std::string line = m.name();
+    char b[128];
+    for (double s : numbers(strides)) {
+      OnlineProtocol p;
+      p.stride = static_cast<int>(s);
+      std::vector<EpisodeTrace> tr;
+      const OnlineMetrics r = run_online(m, test, p, &tr);
+      std::snprintf(b, sizeof b, " | s%d %.4f/%.4f/%.3f", p.stride, r.rmse, r.max_jump, r.coverage);
+      line += b;
+      for (std::size_t e = 0; where && p.stride == 5 && e < tr.size(); ++e) {
+        double best = 0;
+        int kb = 0;
+        for (Eigen::Index k = 1; k < tr[e].mean.rows(); ++k) {
+          const double d = (tr[e].mean.row(k) - tr[e].mean.row(k - 1)).norm();
+          if (d > best) best = d, kb = static_cast<int>(k);
+        }
+        std::printf("  %s: largest step %.4f at k = %d\n", test[e].source.c_str(), best, kb);
+      }
+    }
+    double r1 = 0, r2 = 0;
+    for (double v : speeds.empty() ? std::vector<double>{} : numbers(speeds)) {
+      std::vector<Episode> w;
+      for (const Episode& e : test) w.push_back(warp_episode(e, v));
+      OnlineProtocol p;
+      p.stride = 5;
+      const OnlineMetrics r = run_online(m, w, p);
+      if (v == 1.0) r1 = r.rmse;
+      if (v == 2.0) r2 = r.rmse;
+      std::snprintf(b, sizeof b, " | w%.2f %.4f", v, r.rmse);
+      line += b;
+    }
+    if (r1 > 0 && r2 > 0) {
+      std::snprintf(b, sizeof b, " | 2x/1x %.2f", r2 / r1);
+      line += b;
+    }
+    std::printf("%s\n", line.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tandem_eval_ablation: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
