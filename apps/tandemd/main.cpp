@@ -54,6 +54,10 @@ int main(int argc, char** argv) {
   app.add_option("--priority", f.priority, "SCHED_FIFO priority")->capture_default_str();
   app.add_option("--filter-threads", f.filter_threads, "threads of a filter step (1 or 2)")->capture_default_str();
   app.add_option("--spin-us", f.spin_us, "busy-wait window around an expected pose [us] (0: sleep)")->capture_default_str();
+  app.add_option("--smooth-corrections", f.correction_decay,
+                 "command smoother decay in [0, 1): each correction reaches the targets (1 - g) at once, the rest over "
+                 "the next filter steps (0: off)")
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -93,6 +97,7 @@ int main(int argc, char** argv) {
     if (given("--priority")) cfg.priority = f.priority;
     if (given("--filter-threads")) cfg.filter_threads = f.filter_threads;
     if (given("--spin-us")) cfg.spin_us = f.spin_us;
+    if (given("--smooth-corrections")) cfg.correction_decay = f.correction_decay;
     cfg.validate();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "tandemd: %s\n", e.what());

@@ -45,7 +45,10 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
       std::abs(opt_.loop_period_s - validator.period()) > 1e-12)
     throw Error("control loop: the loop period must be > 0 and equal the validator's period");
   if (!(bundle.period > 0.0)) throw Error("control loop: the model's period must be > 0");
+  if (!(opt_.correction_decay >= 0.0 && opt_.correction_decay < 1.0))
+    throw Error("control loop: the correction decay must be in [0, 1)");
   joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
+  offset_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_index_.size()));
   const int D = model_.filter->state_dim();
   m_ = model_.initial_mean;
   P_ = model_.initial_cov;
@@ -66,6 +69,7 @@ void ControlLoop::reset() {
   model_clock_s_ = 0.0;
   m_ = model_.initial_mean;
   P_ = model_.initial_cov;
+  offset_.setZero();
   ++belief_version_;  // the prediction of the old belief is void
 }
 
@@ -92,6 +96,7 @@ void ControlLoop::filter_step(const PoseSample* pose) {
   if (pose == nullptr) {  // predict only: the prediction is the new belief
     m_ = m_next_;
     P_ = P_next_;
+    offset_ *= opt_.correction_decay;
     ++belief_version_;
     ++counters_.predict_steps;
     return;
@@ -101,6 +106,10 @@ void ControlLoop::filter_step(const PoseSample* pose) {
     for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
   const filter::StepResult res = filter::update(*model_.filter, fws_, m_next_, P_next_, pi_, Spi_, m_, P_);
   if (res.ok()) {
+    if (opt_.correction_decay > 0.0) {
+      const auto Q = offset_.size();
+      offset_ = opt_.correction_decay * (offset_ + m_next_.head(Q) - m_.head(Q));
+    }
     ++belief_version_;
     ++counters_.filter_steps;
     if (ahead) ++counters_.prepared_steps;
@@ -195,10 +204,11 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
                        : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
     if (alpha > 0.0) prepare();  // the hold needs m̂_{k+1|k} (usually prepared already)
     alpha = alpha > 0.0 && prediction_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
+    const double owed = opt_.correction_decay > 0.0 && alpha > 0.0 ? std::pow(opt_.correction_decay, alpha) : 1.0;
     for (std::size_t j = 0; j < joint_index_.size(); ++j) {
       const auto i = static_cast<Eigen::Index>(j);
       // α = 0: m_k itself, whatever m̂ holds (it is computed only when needed).
-      target_(joint_index_[j]) = alpha > 0.0 ? m_(i) + alpha * (m_next_(i) - m_(i)) : m_(i);
+      target_(joint_index_[j]) = (alpha > 0.0 ? m_(i) + alpha * (m_next_(i) - m_(i)) : m_(i)) + owed * offset_(i);
     }
   } else {
     target_ = rest;
@@ -220,7 +230,7 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
   if (has_belief_ && mode != Mode::human_lost)
     for (std::size_t j = 0; j < joint_index_.size(); ++j) {
       const auto i = static_cast<Eigen::Index>(j);
-      out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0));
+      out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0) + offset_(i) * offset_(i));
     }
   ++emits_since_step_;
 }

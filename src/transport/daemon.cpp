@@ -227,6 +227,7 @@ struct Daemon::Impl {
     o.policy = c.policy == LimitPolicy::clamp ? validate::Policy::clamp : validate::Policy::hold;
     o.clock = StepClock::per_pose;
     o.filter_threads = c.filter_threads;
+    o.correction_decay = c.correction_decay;
     return o;
   }
 
@@ -627,6 +628,8 @@ std::string Daemon::startup_report() const {
      << " YuMi joints, validated against " << (d.cfg.urdf.empty() ? default_urdf() : d.cfg.urdf) << "\n"
      << "tandemd: LCM " << d.cfg.lcm_url << ", poses on " << d.cfg.channel_pose << ", targets on "
      << d.cfg.channel_target << " at " << d.cfg.rate_hz << " Hz\n";
+  if (d.cfg.correction_decay > 0.0)
+    os << "tandemd: corrections smoothed (decay " << d.cfg.correction_decay << " per filter step)\n";
   return os.str();
 }
 

@@ -54,6 +54,7 @@ void DaemonConfig::validate() const {
   if (priority < 1 || priority > 99) fail("'priority' must be in [1, 99]");
   if (filter_threads != 1 && filter_threads != 2) fail("'filter_threads' must be 1 or 2");
   if (spin_us < 0 || spin_us > 1000) fail("'spin_us' must be in [0, 1000]");
+  if (!(correction_decay >= 0.0 && correction_decay < 1.0)) fail("'correction_decay' must be in [0, 1)");
 }
 
 void load_config_file(const std::string& path, DaemonConfig& cfg) {
@@ -71,7 +72,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
       "channel_status", "rate_hz", "status_rate_hz", "max_pose_age_s", "max_future_s",
       "predict_after_s", "lost_after_s", "run_for_s", "policy", "accel_limit", "limit_margin",
       "workspace_min", "workspace_max", "rest", "realtime", "priority", "publish", "filter_threads",
-      "spin_us"};
+      "spin_us", "correction_decay"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = false;
     for (const char* k : kKeys) known = known || it.key() == k;
@@ -118,6 +119,7 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
   read(j, "priority", c.priority, path);
   read(j, "filter_threads", c.filter_threads, path);
   read(j, "spin_us", c.spin_us, path);
+  read(j, "correction_decay", c.correction_decay, path);
   c.validate();
   cfg = c;
 }

@@ -16,7 +16,8 @@ bool same(const tandem::transport::DaemonConfig& a, const tandem::transport::Dae
          a.tracking.lost_after_s == b.tracking.lost_after_s && a.run_for_s == b.run_for_s &&
          a.policy == b.policy && a.accel_limit == b.accel_limit && a.limit_margin == b.limit_margin &&
          a.workspace_min == b.workspace_min && a.workspace_max == b.workspace_max && a.rest == b.rest &&
-         a.realtime == b.realtime && a.priority == b.priority && a.filter_threads == b.filter_threads;
+         a.realtime == b.realtime && a.priority == b.priority && a.filter_threads == b.filter_threads &&
+         a.correction_decay == b.correction_decay;
 }
 }  // namespace
 

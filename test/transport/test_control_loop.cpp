@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "tandem/core/error.hpp"
+#include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "transport/loop_fixture.hpp"
 
@@ -53,6 +55,75 @@ TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
   }
   EXPECT_EQ(loop.counters().filter_steps, T - 1);
   EXPECT_EQ(loop.counters().filter_failures, 0);
+}
+
+// The command smoother (ControlLoopOptions::correction_decay): the targets are the filter's
+// posterior means plus the closed-form offset r_k = γ (r_{k−1} + m̂_{k|k−1} − m_k) of the same
+// filter run by hand, σ = sqrt(P_ii + r_i²); predict-only steps decay r by γ; the belief itself
+// is the unsmoothed filter's; a decay outside [0, 1) is refused.
+TEST(ControlLoop, SmoothedCorrectionsAreTheFilterPlusTheClosedFormOffset) {
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
+  const filter::GpAdfModel& fm = *b.tasks[0].filter;
+  const double g = 0.5;
+  ControlLoopOptions o;
+  o.correction_decay = g;
+  o.tracking.predict_after_s = 0.02;
+  o.tracking.lost_after_s = 10.0;
+  ControlLoop loop(b, 0, v, o);
+  const int T = 40;
+  const Eigen::MatrixXd obs = test::loop_observations(T);
+  filter::GpAdfWorkspace ws(fm);
+  Eigen::VectorXd m = b.tasks[0].initial_mean, mp(m.size()), r = Eigen::VectorXd::Zero(7), pi(3);
+  Eigen::MatrixXd P = b.tasks[0].initial_cov, Pp(P.rows(), P.cols());
+  const Eigen::MatrixXd Spi = 1e-6 * Eigen::MatrixXd::Identity(3, 3);
+  TargetSample out;
+  double worst = 0.0, largest_offset = 0.0;
+  const auto expect_target = [&](int k) {
+    for (int j = 0; j < 7; ++j) {
+      const int i = loop.driven_joints()[static_cast<std::size_t>(j)];
+      worst = std::max(worst, std::abs(out.position[i] - (m(j) + r(j))));
+      EXPECT_NEAR(out.position[i], m(j) + r(j), 1e-12) << "step " << k << " joint " << j;
+      EXPECT_NEAR(out.sigma[i], std::sqrt(P(j, j) + r(j) * r(j)), 1e-12) << "step " << k << " joint " << j;
+    }
+  };
+  double t = 0.0;
+  for (int k = 0; k < T; ++k, t += 0.004) {
+    const PoseSample p = test::pose_at(obs, k);
+    loop.cycle(t, &p, 1, out);
+    if (k > 0) {
+      ASSERT_TRUE(filter::predict(fm, ws, m, P, mp, Pp).ok());
+      pi = obs.row(k).transpose();
+      ASSERT_TRUE(filter::update(fm, ws, mp, Pp, pi, Spi, m, P).ok());
+      r = g * (r + mp.head(7) - m.head(7));
+      largest_offset = std::max(largest_offset, r.norm());
+    }
+    expect_target(k);
+    EXPECT_NEAR((loop.belief_mean() - m).norm(), 0.0, 1e-12) << "the belief is the filter's";
+  }
+  EXPECT_GT(largest_offset, 1e-4) << "the corrections were too small to test anything";
+  // No pose: the first predict-only step comes 0.02 s after the last pose, on a cycle boundary.
+  int predicts = 0;
+  for (int c = 0; c < 200 && predicts < 3; ++c) {
+    t += 0.004;
+    const auto before = loop.counters().predict_steps;
+    loop.emit(t, out);
+    if (loop.counters().predict_steps > before) {
+      ASSERT_TRUE(filter::predict(fm, ws, m, P, mp, Pp).ok());
+      m = mp;
+      P = Pp;
+      r *= g;
+      ++predicts;
+      expect_target(T + predicts);
+    }
+  }
+  EXPECT_EQ(predicts, 3);
+  std::printf("smoothed corrections: %d steps, largest offset %.2e, worst |target − closed form| %.1e\n", T - 1,
+              largest_offset, worst);
+  o.correction_decay = 1.0;
+  EXPECT_THROW(ControlLoop(b, 0, v, o), Error);
+  o.correction_decay = -0.1;
+  EXPECT_THROW(ControlLoop(b, 0, v, o), Error);
 }
 
 TEST(ControlLoop, DropoutPredictsThenHoldsThenResumes) {

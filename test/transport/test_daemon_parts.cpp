@@ -175,6 +175,8 @@ TEST(DaemonConfig, FileSettingsApplyAndBadFilesChangeNothing) {
       R"({"model": "y.json", "filter_threads": 3})",           // out of range
       R"({"model": "y.json", "spin_us": 5000})",               // out of range
       R"({"model": "y.json", "spin_us": -1})",                 // out of range
+      R"({"model": "y.json", "correction_decay": 1.0})",       // out of range: [0, 1)
+      R"({"model": "y.json", "correction_decay": -0.5})",      // out of range
       R"({"model": "y.json", "lost_after_s": 0.01})",          // below predict_after_s
       R"({"model": "y.json", "rest": [0, 1]})",                // wrong length
       R"({"model": "y.json")",                                  // truncated JSON

@@ -5,6 +5,7 @@
 // otherwise, equal to the offline filter for every pose of a tracker no faster than the loop.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -95,6 +96,27 @@ std::vector<int> first_target_of_each_pose(const std::vector<Published>& pubs, i
     if (s >= 0 && s < T && first[static_cast<std::size_t>(s)] < 0) first[static_cast<std::size_t>(s)] = static_cast<int>(j);
   }
   return first;
+}
+
+// The first target answering each pose of `obs` equals the offline filter of every pose (to
+// 1e-12), and the poses in `unanswered` (read in one wake-up with a newer one) have none.
+void expect_answers_equal_offline(const std::vector<Published>& pubs, const ControlLoop& loop, const model::Bundle& b,
+                                  const Eigen::MatrixXd& obs, const std::vector<int>& unanswered) {
+  const int T = static_cast<int>(obs.rows());
+  const model::FilteredSequence ref =
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+  const std::vector<int> first = first_target_of_each_pose(pubs, T);
+  for (int k = 0; k < T; ++k) {
+    if (std::find(unanswered.begin(), unanswered.end(), k) != unanswered.end()) {
+      EXPECT_EQ(first[static_cast<std::size_t>(k)], -1) << "pose " << k;
+      continue;
+    }
+    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
+    const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
+    for (int j = 0; j < 7; ++j)
+      EXPECT_NEAR(p.target.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
+          << "pose " << k;
+  }
 }
 
 }  // namespace
@@ -278,19 +300,7 @@ TEST(LoopDriver, TwoPosesOfASlowTrackerInOnePeriodAreBothStepped) {
   times[40] = times[41];
   const auto poses = poses_at(times, obs);
   const auto pubs = simulate(d, poses, kT0 + 0.64);
-  const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
-  const std::vector<int> first = first_target_of_each_pose(pubs, T);
-  EXPECT_EQ(first[20], -1);
-  EXPECT_EQ(first[40], -1);
-  for (int k = 0; k < T; ++k) {
-    if (k == 20 || k == 40) continue;
-    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
-    const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
-    for (int j = 0; j < 7; ++j)
-      EXPECT_NEAR(p.target.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
-          << "pose " << k;
-  }
+  expect_answers_equal_offline(pubs, loop, b, obs, {20, 40});
   EXPECT_EQ(d.counters().superseded, 0);
   EXPECT_EQ(loop.counters().filter_steps, T - 1);
 }
@@ -316,18 +326,7 @@ TEST(LoopDriver, ASlowTrackersFirstPosesReadInOneBurstAreAllStepped) {
   }
   const auto pubs = simulate(d, poses, kT0 + 0.44, visible);
   EXPECT_NEAR(d.source_interval(), 0.01, 1e-9);
-  const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
-  const std::vector<int> first = first_target_of_each_pose(pubs, T);
-  EXPECT_EQ(first[0], -1);
-  EXPECT_EQ(first[1], -1);
-  for (int k = 2; k < T; ++k) {
-    ASSERT_GE(first[static_cast<std::size_t>(k)], 0) << "no target for pose " << k;
-    const Published& p = pubs[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
-    for (int j = 0; j < 7; ++j)
-      EXPECT_NEAR(p.target.position[loop.driven_joints()[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12)
-          << "pose " << k;
-  }
+  expect_answers_equal_offline(pubs, loop, b, obs, {0, 1});
   EXPECT_EQ(d.counters().superseded, 0);
   EXPECT_EQ(loop.counters().filter_steps, T - 1);
 }

@@ -81,6 +81,13 @@ struct ControlLoopOptions {
   /// 1, or 2: the filter's moment matching shares its work with a persistent worker thread
   /// (filter::GpAdfWorkspace; results identical), which halves a step's time on two free cores.
   int filter_threads = 1;
+  /// Command smoother (docs/daemon.md "Smoothed corrections"), γ in [0, 1); 0 (default) off.
+  /// Each update's correction of the driven joints (predicted − posterior mean) is carried as an
+  /// offset r ← γ (r + m̂_{k|k−1} − m_k), r ← γ r at a predict-only step, and the target is the
+  /// belief's point plus r γ^α between steps (α the hold's fraction of the model period), its σ
+  /// sqrt(P_ii + r_i²): a correction reaches the robot (1 − γ) at once and the rest over the next
+  /// steps. The belief itself is not changed. As eval::CommandSmoother, per filter step.
+  double correction_decay = 0.0;
 };
 
 /// Counters of the loop (read by the status publisher; written only by the loop thread).
@@ -182,6 +189,7 @@ class ControlLoop {
 
   bool has_belief_ = false;
   Eigen::VectorXd m_, m_next_, pi_, target_;
+  Eigen::VectorXd offset_;  ///< command smoother: the correction still owed (driven joints)
   Eigen::MatrixXd P_, P_next_, Spi_;
   double last_step_s_ = 0.0;   ///< time of the last filter step
   double model_clock_s_ = 0.0; ///< timer clock: time owed to the model

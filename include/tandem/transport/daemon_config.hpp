@@ -62,6 +62,10 @@ struct DaemonConfig {
   /// its target will go out on arrival: awake instead of woken (docs/daemon.md, "Measured");
   /// 0 (default) sleeps. At most 1000; costs up to 2·spin_us of CPU per loop period.
   int spin_us = 0;
+  /// Command smoother γ in [0, 1) (ControlLoopOptions::correction_decay, docs/daemon.md
+  /// "Smoothed corrections"): each update's correction reaches the targets (1 − γ) at once and
+  /// the rest over the next filter steps. 0 (default): the filter's mean.
+  double correction_decay = 0.0;
 
   /// Throws tandem::Error naming the first invalid setting.
   void validate() const;
