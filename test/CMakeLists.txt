@@ -60,6 +60,9 @@ target_compile_definitions(tandem_tests PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DI
 add_dependencies(tandem_tests tandem_cli tandemd)
 target_compile_definitions(tandem_tests PRIVATE TANDEM_DAEMON="$<TARGET_FILE:tandemd>")
 target_link_libraries(tandem_tests PRIVATE lcm::lcm)
+# gtest and Eigen parsed once for the ~45 test files: a precompiled header (the test build takes
+# 121 s instead of 138 s in Release on the 2-vCPU machine; json in it too gained nothing).
+target_precompile_headers(tandem_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string> <memory> <cmath>)
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
 # The sanitizer build runs the heavy tests on a smaller workload (test_util.hpp, kSmallWorkload).
 option(TANDEM_SMALL_TESTS "Heavy tests on a smaller workload (default in the sanitizer build)" ${TANDEM_SANITIZE})
