@@ -20,6 +20,7 @@
 //  --rate-sd X         P_0's rate variance widened to (X ρ̄)², its correlations dropped, without
 //                      recalibration
 //  --where             per test pair, the step of the largest commanded step (every 5th)
+//  --profile           per run, the RMSE over each fifth of the motion (pooled over the pairs)
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -76,6 +77,27 @@ model::TaskModel letters_model(const std::vector<Episode>& train, const std::str
   return tm;
 }
 
+// RMSE over each fifth of the motion, pooled over the episodes: " [a b c d e]".
+std::string profile(const std::vector<Episode>& eps, const std::vector<EpisodeTrace>& tr) {
+  double se[5] = {0, 0, 0, 0, 0};
+  long n[5] = {0, 0, 0, 0, 0};
+  for (std::size_t e = 0; e < eps.size(); ++e) {
+    const Eigen::Index T = eps[e].robot.rows();
+    for (Eigen::Index k = 0; k < T; ++k) {
+      const auto bin = static_cast<std::size_t>(std::min<Eigen::Index>(4, 5 * k / T));
+      se[bin] += (tr[e].mean.row(k) - eps[e].robot.row(k)).squaredNorm();
+      n[bin] += eps[e].robot.cols();
+    }
+  }
+  std::string out = " [";
+  char b[32];
+  for (int i = 0; i < 5; ++i) {
+    std::snprintf(b, sizeof b, i ? " %.4f" : "%.4f", std::sqrt(se[i] / std::max(1L, n[i])));
+    out += b;
+  }
+  return out + "]";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -83,7 +105,7 @@ int main(int argc, char** argv) {
   std::string shared = "../shared/data", cache, progressive, bank, bank_prior, strides = "5", speeds = "0.5,1,2";
   std::vector<double> range;
   double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0;
-  bool where = false;
+  bool where = false, by_fifth = false;
   app.add_option("--shared-data", shared, "folder of the letters data set");
   app.add_option("--model", cache, "model cache file");
   app.add_option("--rate-range", range, "train with this speed range (LO HI)")->expected(2);
@@ -97,6 +119,7 @@ int main(int argc, char** argv) {
   app.add_option("--strides", strides, "observe every k-th sample (comma-separated)");
   app.add_option("--speeds", speeds, "warp speeds at every 5th sample (comma-separated; empty: none)");
   app.add_flag("--where", where, "per pair, the step of the largest commanded step");
+  app.add_flag("--profile", by_fifth, "per run, the RMSE over each fifth of the motion");
   CLI11_PARSE(app, argc, argv);
   try {
     const std::string dir = shared + "/thejose5_letters/a_b_pairs";
@@ -148,6 +171,7 @@ int main(int argc, char** argv) {
       const OnlineMetrics r = run_online(m, test, p, &tr);
       std::snprintf(b, sizeof b, " | s%d %.4f/%.4f/%.3f", p.stride, r.rmse, r.max_jump, r.coverage);
       line += b;
+      if (by_fifth) line += profile(test, tr);
       for (std::size_t e = 0; where && p.stride == 5 && e < tr.size(); ++e) {
         double best = 0;
         int kb = 0;
@@ -164,11 +188,13 @@ int main(int argc, char** argv) {
       for (const Episode& e : test) w.push_back(warp_episode(e, v));
       OnlineProtocol p;
       p.stride = 5;
-      const OnlineMetrics r = run_online(m, w, p);
+      std::vector<EpisodeTrace> tr;
+      const OnlineMetrics r = run_online(m, w, p, &tr);
       if (v == 1.0) r1 = r.rmse;
       if (v == 2.0) r2 = r.rmse;
       std::snprintf(b, sizeof b, " | w%.2f %.4f", v, r.rmse);
       line += b;
+      if (by_fifth) line += profile(w, tr);
     }
     if (r1 > 0 && r2 > 0) {
       std::snprintf(b, sizeof b, " | 2x/1x %.2f", r2 / r1);
