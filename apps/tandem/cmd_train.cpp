@@ -134,6 +134,9 @@ Runner add_train_command(CLI::App& app) {
   c->add_option("--progressive-ratio", a->options.progressive.ratio,
                 "largest innovation / noise ratio one progressive sub-update takes (default 4)")
       ->check(CLI::PositiveNumber);
+  c->add_flag("--advanced-phase", a->options.joints_at_advanced_phase,
+              "f reads the phase already advanced by its rate: the joints answer for their own step's phase at "
+              "any speed (docs/model.md \"Joints at the advanced phase\"; stored in the model)");
   add_recognizer_flags(c, a->recognizer, "recognizer-");
   c->add_flag("--no-recognizer", a->no_recognizer,
               "do not train the task recognizer (it is trained when the manifest has >= 2 tasks)");
@@ -149,6 +152,7 @@ Runner add_train_command(CLI::App& app) {
     if (a->options.progressive.on())
       a->command += " --progressive " + std::to_string(a->options.progressive.max_steps) + " --progressive-ratio " +
                     std::to_string(a->options.progressive.ratio);
+    if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);
   };

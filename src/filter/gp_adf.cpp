@@ -23,6 +23,13 @@ bool GpAdfModel::all_targets(Targets t) const {
 }
 
 GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+                       std::vector<Targets> per_output, bool advanced_inputs)
+    : GpAdfModel(std::move(f), std::move(h), std::move(per_output)) {
+  require(!advanced_inputs || has_advance_, "GP-ADF: advanced inputs need an advance output (a phase and its rate)");
+  advanced_inputs_ = advanced_inputs;
+}
+
+GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
                        std::vector<Targets> per_output)
     : f_(std::move(f)), h_(std::move(h)), targets_(std::move(per_output)) {
   require(f_ != nullptr && h_ != nullptr, "GP-ADF: the dynamics and measurement GPs must be set");
@@ -160,12 +167,27 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   check_belief(model, m.size(), P.rows(), P.cols());
   check_belief(model, m_p.size(), P_p.rows(), P_p.cols());
   const Eigen::Index D = model.state_dim();
+  const bool adv_in = model.advanced_inputs();
+  if (adv_in) {
+    // f's input belief N(B m, B P Bᵀ), in the advance scratch (ma, AP are rewritten below from
+    // m and P, which are not touched before): row/column i gains row/column i + 1 when i advances.
+    const std::vector<Targets>& tg = model.targets();
+    for (Eigen::Index i = 0; i < D; ++i)
+      ws.ma(i) = m(i) + (tg[static_cast<size_t>(i)] == Targets::advance ? m(i + 1) : 0.0);
+    ws.AP = P;
+    for (Eigen::Index i = 0; i + 1 < D; ++i)
+      if (tg[static_cast<size_t>(i)] == Targets::advance) ws.AP.row(i) += ws.AP.row(i + 1);
+    for (Eigen::Index i = 0; i + 1 < D; ++i)
+      if (tg[static_cast<size_t>(i)] == Targets::advance) ws.AP.col(i) += ws.AP.col(i + 1);
+  }
+  const Eigen::Ref<const Eigen::VectorXd> mx = adv_in ? Eigen::Ref<const Eigen::VectorXd>(ws.ma) : m;
+  const Eigen::Ref<const Eigen::MatrixXd> Px = adv_in ? Eigen::Ref<const Eigen::MatrixXd>(ws.AP) : P;
   MomentStatus st;
   if (model.static_outputs().empty()) {
-    st = moments(model.f(), ws.wf, m, P, true, ws.Mf, ws.Vf, ws.Cf);
+    st = moments(model.f(), ws.wf, mx, Px, true, ws.Mf, ws.Vf, ws.Cf);
     if (!st.ok()) return st;
   } else {
-    st = moments(model.f_moments(), ws.wf, m, P, true, ws.Md, ws.Vd, ws.Cd);
+    st = moments(model.f_moments(), ws.wf, mx, Px, true, ws.Md, ws.Vd, ws.Cd);
     if (!st.ok()) return st;
     StaticMoments::scatter(model, ws.Md, ws.Vd, ws.Cd, ws.Mf, ws.Vf, ws.Cf);
   }
@@ -185,10 +207,12 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
     for (Eigen::Index i = 0; i < D; ++i) ws.ma(i) = a(i) * m(i) + (adv(i) ? m(i + 1) : 0.0) + ws.Mf(i);
     for (Eigen::Index l = 0; l < D; ++l)  // AP = A P
       for (Eigen::Index i = 0; i < D; ++i) ws.AP(i, l) = a(i) * P(i, l) + (adv(i) ? P(i + 1, l) : 0.0);
+    // Cov[A ξ, g]: A C for inputs ξ; A₀ C for the advanced inputs B ξ (A = A₀ B).
+    const bool cross_adv = !adv_in;
     for (Eigen::Index j = 0; j < D; ++j)
       for (Eigen::Index i = 0; i < D; ++i) {
-        const double ac_ij = a(i) * ws.Cf(i, j) + (adv(i) ? ws.Cf(i + 1, j) : 0.0);
-        const double ac_ji = a(j) * ws.Cf(j, i) + (adv(j) ? ws.Cf(j + 1, i) : 0.0);
+        const double ac_ij = a(i) * ws.Cf(i, j) + (cross_adv && adv(i) ? ws.Cf(i + 1, j) : 0.0);
+        const double ac_ji = a(j) * ws.Cf(j, i) + (cross_adv && adv(j) ? ws.Cf(j + 1, i) : 0.0);
         P_p(i, j) = a(j) * ws.AP(i, j) + (adv(j) ? ws.AP(i, j + 1) : 0.0) + ws.Vf(i, j) + ac_ij + ac_ji;
       }
     m_p = ws.ma;

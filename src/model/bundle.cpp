@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <array>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -465,6 +466,7 @@ json bundle_to_json(const Bundle& b) {
     for (const filter::Targets x : t.filter->targets()) tg.push_back(target_name(x));
     tj["targets"] = tg;
     if (t.noise_inflation != 1.0) tj["noise_inflation"] = t.noise_inflation;  // optional (default 1)
+    if (t.filter->advanced_inputs()) tj["f_advanced_inputs"] = true;  // optional (default false)
     if (t.filter->progressive().on())  // optional (default: the plain update)
       tj["progressive_update"] = {{"max_steps", t.filter->progressive().max_steps},
                                   {"ratio", t.filter->progressive().ratio}};
@@ -551,8 +553,8 @@ Bundle bundle_from_json(const json& j) {
     const json& tj = tasks[i];
     only(tj, w, {"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets",
                  "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp", "noise_inflation",
-          "progressive_update"},
-         {"noise_inflation", "progressive_update"});
+          "progressive_update", "f_advanced_inputs"},
+         {"noise_inflation", "progressive_update", "f_advanced_inputs"});
     TaskModel t;
     t.label = string(tj["label"], w + ".label");
     if (t.label.empty()) fail(w + ".label", "empty");
@@ -586,7 +588,14 @@ Bundle bundle_from_json(const json& j) {
     auto f = read_gp(tj["f"], w + ".f", sn, f_output_names(sn, targets), t.f_record);
     auto h = read_gp(tj["h"], w + ".h", sn, b.human_dofs, t.h_record);
     {
-      auto fm = std::make_shared<filter::GpAdfModel>(f, h, std::move(targets));
+      bool advanced = false;  // optional (old files: f reads ξ_{k−1})
+      if (tj.contains("f_advanced_inputs")) {
+        if (!tj["f_advanced_inputs"].is_boolean()) fail(w + ".f_advanced_inputs", "expected true or false");
+        advanced = tj["f_advanced_inputs"].get<bool>();
+        if (advanced && std::find(targets.begin(), targets.end(), filter::Targets::advance) == targets.end())
+          fail(w + ".f_advanced_inputs", "needs an \"advance\" target (a phase and its rate)");
+      }
+      auto fm = std::make_shared<filter::GpAdfModel>(f, h, std::move(targets), advanced);
       if (tj.contains("progressive_update")) {  // optional (old files: the plain update)
         const json& pu = tj["progressive_update"];
         only(pu, w + ".progressive_update", {"max_steps", "ratio"});

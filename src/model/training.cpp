@@ -325,7 +325,7 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
       gp::GpHyper hh = h.hyper();
       hh.log_sn.array() += 0.5 * std::log(kappa);
       auto hk = std::make_shared<const gp::GpModel>(fo.Xh, fo.Yh, std::move(hh), h.mean());
-      const filter::GpAdfModel m(fo.f, hk, targets);
+      const filter::GpAdfModel m(fo.f, hk, targets, full.advanced_inputs());
       double cv = 0.0;
       long cnt = 0;
       const double nis = mean_nis(m, obs, truth, fo.held, fo.m0, fo.P0, cv, cnt);
@@ -485,6 +485,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     if (options.absolute_targets || styled) targets[static_cast<size_t>(d)] = filter::Targets::absolute;
   const bool advance = i_phase >= 0 && i_rate == i_phase + 1 && options.exact_phase_advance;
   if (advance) targets[static_cast<size_t>(i_phase)] = filter::Targets::advance;
+  const bool adv_in = advance && options.joints_at_advanced_phase;
   std::vector<OutputSpec> fspec(static_cast<size_t>(D)), hspec(static_cast<size_t>(F));
   for (Eigen::Index a = 0; a < D; ++a) {
     OutputSpec& o = fspec[static_cast<size_t>(a)];
@@ -526,6 +527,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       if (targets[static_cast<size_t>(d)] != filter::Targets::absolute)
         Yf.block(i, d, K - 1, 1) -= x.block(0, d, K - 1, 1);
     if (advance) Yf.block(i, i_phase, K - 1, 1) -= x.block(0, i_rate, K - 1, 1);  // Δs − ρ
+    if (adv_in) Xf.block(i, i_phase, K - 1, 1) += x.block(0, i_rate, K - 1, 1);   // inputs B ξ: s + ρ
     i += K - 1;
     Xh.middleRows(j, K) = x;
     Yh.middleRows(j, K) = seq.obs[r];
@@ -627,7 +629,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   }
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
   auto h = std::make_shared<const gp::GpModel>(std::move(h0));
-  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
+  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
   initial_belief(first, options, i_rate, t.initial_mean, t.initial_cov);
   if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
     std::vector<int> gf, gh;
@@ -641,7 +643,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       gp::GpHyper hh = h->hyper();
       hh.log_sn.array() += 0.5 * std::log(c.kappa);
       h = std::make_shared<const gp::GpModel>(h->inputs(), h->targets(), std::move(hh), h->mean());
-      t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets);
+      t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
     }
   }
   if (options.progressive.on()) {

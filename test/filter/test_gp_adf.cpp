@@ -252,6 +252,74 @@ TEST(GpAdf, AdvanceTargetsPredictMatchesMonteCarlo) {
                tandem::Error);
 }
 
+// Advanced inputs (GpAdfModel::advanced_inputs): ξ_k = A ξ_{k−1} + g(B ξ_{k−1}), B = I + e_1 e_2ᵀ
+// (the phase moved on by its rate before f reads it). Against an independent moment call at
+// N(B m, B P Bᵀ) with the dense formula A m + M, A P Aᵀ + V + A₀ C + (A₀ C)ᵀ, and against a
+// direct Monte Carlo of the recursion (3·10⁵ samples; 10⁵ in the sanitizer build); in place
+// bit-equal to out of place; refused without an advance output.
+TEST(GpAdf, AdvancedInputsPredictMatchesMonteCarlo) {
+  const int D = 4, F = 2;
+  const Fixture x = make_fixture(D, F, 720);
+  const std::vector<Targets> conv = {Targets::absolute, Targets::advance, Targets::delta, Targets::delta};
+  const GpAdfModel model(x.f, x.h, conv, true);
+  EXPECT_TRUE(model.advanced_inputs());
+  GpAdfWorkspace ws(model);
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd Pp(D, D);
+  ASSERT_TRUE(predict(model, ws, x.m, x.P, mp, Pp).ok());
+  Eigen::Matrix4d A0 = Eigen::Vector4d(0, 1, 1, 1).asDiagonal(), B = Eigen::Matrix4d::Identity();
+  B(1, 2) = 1.0;
+  const Eigen::Matrix4d A = A0 * B;
+  {  // dense reference on independently computed moments at the advanced belief
+    MomentWorkspace wf(*x.f);
+    Eigen::VectorXd M(D);
+    Eigen::MatrixXd V(D, D), C(D, D);
+    const Eigen::VectorXd mx = B * x.m;
+    const Eigen::MatrixXd Px = B * x.P * B.transpose();
+    ASSERT_TRUE(moments(*x.f, wf, mx, Px, true, M, V, C).ok());
+    const Eigen::MatrixXd AC = A0 * C;
+    const Eigen::MatrixXd Pref = A * x.P * A.transpose() + V + AC + AC.transpose();
+    EXPECT_LT((mp - (A * x.m + M)).cwiseAbs().maxCoeff(), 1e-14);
+    EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 1e-13);
+  }
+  {  // in place
+    Eigen::VectorXd m = x.m;
+    Eigen::MatrixXd P = x.P;
+    ASSERT_TRUE(predict(model, ws, m, P, m, P).ok());
+    EXPECT_EQ(m, mp);
+    EXPECT_EQ(P, Pp);
+  }
+  {  // not the plain advance model's prediction
+    const GpAdfModel plain(x.f, x.h, conv);
+    GpAdfWorkspace wp(plain);
+    Eigen::VectorXd mq(D);
+    Eigen::MatrixXd Pq(D, D);
+    ASSERT_TRUE(predict(plain, wp, x.m, x.P, mq, Pq).ok());
+    EXPECT_GT((mq - mp).cwiseAbs().maxCoeff(), 1e-6);
+  }
+  std::mt19937_64 rng(721);
+  const Eigen::MatrixXd L = x.P.llt().matrixL();
+  BatchStat bm, bP;
+  Eigen::MatrixXd mean, var;
+  const int per = 10000, batches = tandem::test::kSmallWorkload ? 10 : 30;
+  for (int b = 0; b < batches; ++b) {
+    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
+    X.colwise() += x.m;
+    tandem::test::eval_points(*x.f, B * X, mean, var);
+    Eigen::MatrixXd Xn = A * X;
+    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
+    for (int k = 0; k < per; ++k)
+      for (int i = 0; i < D; ++i) Xn(i, k) += mean(i, k) + std::sqrt(var(i, k) + x.f->noise_var(i)) * eps(i, k);
+    const Eigen::VectorXd mb = Xn.rowwise().mean();
+    const Eigen::MatrixXd c = Xn.colwise() - mb;
+    bm.add(mb);
+    bP.add(c * c.transpose() / (per - 1.0));
+  }
+  expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
+  expect_within(Pp, bP.sum / bP.n, bP.se(), 5.0, "P_p");
+  EXPECT_THROW(GpAdfModel(x.f, x.h, std::vector<Targets>(D, Targets::delta), true), tandem::Error);
+}
+
 // (U1)–(U5) and log N(π | m_h, S) equal the dense conditioning formulas on the analytic joint.
 TEST(GpAdf, UpdateEqualsDenseConditioning) {
   const int D = 4, F = 3;

@@ -236,6 +236,47 @@ TEST(ModelBundle, ProgressiveUpdateIsOptionalAndRoundTrips) {
   EXPECT_THROW(model::load_bundle(h.path()), tandem::Error);
 }
 
+// f's advanced inputs are optional in the file: absent = f reads ξ_{k−1} (older files); saved
+// and loaded as set (training sets them by default), with bit-identical predictions either way;
+// a non-boolean value is refused.
+TEST(ModelBundle, AdvancedInputsAreOptionalAndRoundTrip) {
+  model::Bundle b = tandem::test::small_bundle();
+  const tandem::filter::GpAdfModel& fm = *b.tasks[0].filter;
+  ASSERT_TRUE(fm.has_advance());
+  EXPECT_TRUE(fm.advanced_inputs());  // TrainOptions::joints_at_advanced_phase (default)
+  b.tasks[0].filter = std::make_shared<const tandem::filter::GpAdfModel>(
+      std::make_shared<const tandem::gp::GpModel>(fm.f()), std::make_shared<const tandem::gp::GpModel>(fm.h()),
+      fm.targets(), false);
+  TempFile g("a.json", "");
+  model::save_bundle(b, g.path());
+  const model::Bundle back = model::load_bundle(g.path());
+  EXPECT_FALSE(back.tasks[0].filter->advanced_inputs());
+  EXPECT_TRUE(back.tasks[1].filter->advanced_inputs());
+  for (int t = 0; t < 2; ++t) {
+    const model::TaskModel& x = b.tasks[static_cast<size_t>(t)];
+    const model::TaskModel& y = back.tasks[static_cast<size_t>(t)];
+    const int D = x.filter->state_dim();
+    tandem::filter::GpAdfWorkspace w1(*x.filter), w2(*y.filter);
+    Eigen::VectorXd m1(D), m2(D);
+    Eigen::MatrixXd P1(D, D), P2(D, D);
+    ASSERT_TRUE(tandem::filter::predict(*x.filter, w1, x.initial_mean, x.initial_cov, m1, P1).ok());
+    ASSERT_TRUE(tandem::filter::predict(*y.filter, w2, y.initial_mean, y.initial_cov, m2, P2).ok());
+    EXPECT_EQ(m1, m2) << "task " << t;
+    EXPECT_EQ(P1, P2) << "task " << t;
+  }
+  json k = json::parse(read_all(g.path()));
+  EXPECT_FALSE(k["tasks"][0].contains("f_advanced_inputs"));
+  EXPECT_EQ(k["tasks"][1]["f_advanced_inputs"], true);
+  k["tasks"][1]["f_advanced_inputs"] = "yes";
+  TempFile h("d.json", k.dump());
+  try {
+    model::load_bundle(h.path());
+    ADD_FAILURE() << "a string f_advanced_inputs loaded";
+  } catch (const tandem::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("f_advanced_inputs"), std::string::npos) << e.what();
+  }
+}
+
 TEST(ModelBundle, TruncatedAndEmptyFilesAreRejected) {
   TempFile f("m.json", "");
   model::save_bundle(tandem::test::small_bundle(), f.path());

@@ -81,6 +81,10 @@ class GpAdfModel {
   /// @throws tandem::Error as above, or if per_output.size() ≠ D.
   GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
              std::vector<Targets> per_output);
+  /// As above; with `advanced_inputs` f is evaluated at the advanced state (see advanced_inputs()).
+  /// @throws tandem::Error as above, or if advanced_inputs is set without an advance output.
+  GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<const gp::GpModel> h,
+             std::vector<Targets> per_output, bool advanced_inputs);
 
   const gp::GpModel& f() const { return *f_; }
   const gp::GpModel& h() const { return *h_; }
@@ -94,6 +98,14 @@ class GpAdfModel {
   const Eigen::VectorXd& carry() const { return carry_; }
   /// True when some output of f uses Targets::advance (A is then not diagonal).
   bool has_advance() const { return has_advance_; }
+  /// f reads the *advanced* state x = B ξ_{k−1}, B = I + Σ_{i advance} e_i e_{i+1}ᵀ (the phase
+  /// already moved on by its rate: x_s = s_{k−1} + ρ_{k−1} = s_k), instead of ξ_{k−1}:
+  /// ξ_k = A ξ_{k−1} + g(B ξ_{k−1}). Outputs that are functions of the phase (a style state's
+  /// joints) then answer for the phase of step k at any rate, where g(s_{k−1}) answers for
+  /// s_{k−1} + ρ̄ of the demonstrations (docs/model.md "Joints at the advanced phase"). B is
+  /// linear, so the moments stay exact: MM of g at N(B m, B P Bᵀ), m_p = A m + M,
+  /// P_p = A P Aᵀ + V + A₀ C + (A₀ C)ᵀ with A₀ = diag(carry) and C = Cov[B ξ, g] (A = A₀ B).
+  bool advanced_inputs() const { return advanced_inputs_; }
   int state_dim() const { return f_->d(); }  ///< D
   int obs_dim() const { return h_->e(); }    ///< F
 
@@ -119,6 +131,7 @@ class GpAdfModel {
   std::vector<Targets> targets_;
   Eigen::VectorXd carry_;
   bool has_advance_ = false;
+  bool advanced_inputs_ = false;
   std::vector<int> static_, dyn_;
   Eigen::VectorXd static_mean_, static_var_;
   ProgressiveUpdate progressive_;
@@ -129,7 +142,8 @@ class GpAdfModel {
 /// except that after a successful `step()` the intermediate results below describe that step
 /// (useful for diagnostics and smoothing):
 ///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D);
-///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D); Cov[ξ_{k−1}, ξ_k] is
+///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D; with advanced inputs at
+///    the advanced belief N(B m, B P Bᵀ), Cf = Cov[B ξ_{k−1}, g]); otherwise Cov[ξ_{k−1}, ξ_k] is
 ///    P_{k−1} Aᵀ + Cf with A = diag(model.carry()) (+ the advance entries, GpAdfModel::carry)
 ///    (P_{k−1} + Cf for delta targets, Cf for absolute targets);
 ///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π

@@ -72,6 +72,13 @@ struct TrainOptions {
   /// ρ_{k−1} (filter::Targets::advance, exact moments), instead of Δs as a GP of ρ (which
   /// reverts to the demonstrations' mean rate outside their rates).
   bool exact_phase_advance = true;
+  /// With the exact phase advance: f reads the advanced state, the phase already moved on by its
+  /// rate (filter::GpAdfModel::advanced_inputs), so the joints are trained and predicted as
+  /// functions of the phase of their own step, q_k = g(s_k, z), instead of g(s_{k−1}, z), which
+  /// answers for s_{k−1} + ρ̄ of the demonstrations and lags (at 2 ×) or leads (at 0.5 ×) a person
+  /// of another speed by half a step (docs/model.md "Joints at the advanced phase"). Stored in
+  /// the model file (`f_advanced_inputs`, optional).
+  bool joints_at_advanced_phase = true;
   /// Speeds the filter must follow, as multiples of the demonstrations' mean rate ρ̄: P_0's ρ
   /// variance is at least ((hi − lo) ρ̄ / 4)² (the range is 4 sd wide around ρ̄), and ρ is
   /// uncorrelated with the rest of P_0 (a speed is not a style). Default {1, 1}: off, the
