@@ -55,6 +55,30 @@ struct BatchStat {
   }
 };
 
+// Monte Carlo of ξ_k = A ξ + g(B ξ) + ε with ξ ~ N(m, P), g = f's latent function and ε its
+// predictive spread plus noise: the batch means of the mean and the covariance of ξ_k.
+void mc_recursion(const GpModel& f, const Eigen::VectorXd& m, const Eigen::MatrixXd& P, const Eigen::MatrixXd& A,
+                  const Eigen::MatrixXd& B, int batches, std::uint64_t seed, BatchStat& bm, BatchStat& bP) {
+  std::mt19937_64 rng(seed);
+  const Eigen::Index D = m.size();
+  const Eigen::MatrixXd L = P.llt().matrixL();
+  Eigen::MatrixXd mean, var;
+  const int per = 10000;
+  for (int b = 0; b < batches; ++b) {
+    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
+    X.colwise() += m;
+    tandem::test::eval_points(f, B * X, mean, var);
+    Eigen::MatrixXd Xn = A * X;
+    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
+    for (int k = 0; k < per; ++k)
+      for (Eigen::Index i = 0; i < D; ++i) Xn(i, k) += mean(i, k) + std::sqrt(var(i, k) + f.noise_var(i)) * eps(i, k);
+    const Eigen::VectorXd mb = Xn.rowwise().mean();
+    const Eigen::MatrixXd c = Xn.colwise() - mb;
+    bm.add(mb);
+    bP.add(c * c.transpose() / (per - 1.0));
+  }
+}
+
 void expect_within(const Eigen::MatrixXd& got, const Eigen::MatrixXd& ref, const Eigen::MatrixXd& se,
                    double k, const char* what) {
   for (Eigen::Index j = 0; j < got.cols(); ++j)
@@ -227,24 +251,8 @@ TEST(GpAdf, AdvanceTargetsPredictMatchesMonteCarlo) {
     EXPECT_EQ(m, mp);
     EXPECT_EQ(P, Pp);
   }
-  std::mt19937_64 rng(711);
-  const Eigen::MatrixXd L = x.P.llt().matrixL();
   BatchStat bm, bP;
-  Eigen::MatrixXd mean, var;
-  const int per = 10000;
-  for (int b = 0; b < 100; ++b) {
-    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
-    X.colwise() += x.m;
-    tandem::test::eval_points(*x.f, X, mean, var);
-    Eigen::MatrixXd Xn = A * X;
-    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
-    for (int k = 0; k < per; ++k)
-      for (int i = 0; i < D; ++i) Xn(i, k) += mean(i, k) + std::sqrt(var(i, k) + x.f->noise_var(i)) * eps(i, k);
-    const Eigen::VectorXd mb = Xn.rowwise().mean();
-    const Eigen::MatrixXd c = Xn.colwise() - mb;
-    bm.add(mb);
-    bP.add(c * c.transpose() / (per - 1.0));
-  }
+  mc_recursion(*x.f, x.m, x.P, A, Eigen::MatrixXd::Identity(D, D), 100, 711, bm, bP);
   expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
   expect_within(Pp, bP.sum / bP.n, bP.se(), 5.0, "P_p");
   // An advance output needs the rate after it.
@@ -297,24 +305,8 @@ TEST(GpAdf, AdvancedInputsPredictMatchesMonteCarlo) {
     ASSERT_TRUE(predict(plain, wp, x.m, x.P, mq, Pq).ok());
     EXPECT_GT((mq - mp).cwiseAbs().maxCoeff(), 1e-6);
   }
-  std::mt19937_64 rng(721);
-  const Eigen::MatrixXd L = x.P.llt().matrixL();
   BatchStat bm, bP;
-  Eigen::MatrixXd mean, var;
-  const int per = 10000, batches = tandem::test::kSmallWorkload ? 10 : 30;
-  for (int b = 0; b < batches; ++b) {
-    Eigen::MatrixXd X = L * tandem::test::randn(D, per, rng);
-    X.colwise() += x.m;
-    tandem::test::eval_points(*x.f, B * X, mean, var);
-    Eigen::MatrixXd Xn = A * X;
-    const Eigen::MatrixXd eps = tandem::test::randn(D, per, rng);
-    for (int k = 0; k < per; ++k)
-      for (int i = 0; i < D; ++i) Xn(i, k) += mean(i, k) + std::sqrt(var(i, k) + x.f->noise_var(i)) * eps(i, k);
-    const Eigen::VectorXd mb = Xn.rowwise().mean();
-    const Eigen::MatrixXd c = Xn.colwise() - mb;
-    bm.add(mb);
-    bP.add(c * c.transpose() / (per - 1.0));
-  }
+  mc_recursion(*x.f, x.m, x.P, A, B, tandem::test::kSmallWorkload ? 10 : 30, 721, bm, bP);
   expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
   expect_within(Pp, bP.sum / bP.n, bP.se(), 5.0, "P_p");
   EXPECT_THROW(GpAdfModel(x.f, x.h, std::vector<Targets>(D, Targets::delta), true), tandem::Error);
