@@ -79,6 +79,16 @@ void mc_recursion(const GpModel& f, const Eigen::VectorXd& m, const Eigen::Matri
   }
 }
 
+// predict() with m_p, P_p aliasing m, P gives (bit for bit) the out-of-place result mp, Pp.
+void expect_in_place_predict(const GpAdfModel& model, GpAdfWorkspace& ws, const Eigen::VectorXd& m0,
+                             const Eigen::MatrixXd& P0, const Eigen::VectorXd& mp, const Eigen::MatrixXd& Pp) {
+  Eigen::VectorXd m = m0;
+  Eigen::MatrixXd P = P0;
+  ASSERT_TRUE(predict(model, ws, m, P, m, P).ok());
+  EXPECT_EQ(m, mp);
+  EXPECT_EQ(P, Pp);
+}
+
 void expect_within(const Eigen::MatrixXd& got, const Eigen::MatrixXd& ref, const Eigen::MatrixXd& se,
                    double k, const char* what) {
   for (Eigen::Index j = 0; j < got.cols(); ++j)
@@ -244,13 +254,7 @@ TEST(GpAdf, AdvanceTargetsPredictMatchesMonteCarlo) {
     EXPECT_LT((mp - (A * x.m + ws.Mf)).cwiseAbs().maxCoeff(), 1e-15);
     EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 1e-14);
   }
-  {  // in place
-    Eigen::VectorXd m = x.m;
-    Eigen::MatrixXd P = x.P;
-    ASSERT_TRUE(predict(model, ws, m, P, m, P).ok());
-    EXPECT_EQ(m, mp);
-    EXPECT_EQ(P, Pp);
-  }
+  expect_in_place_predict(model, ws, x.m, x.P, mp, Pp);
   BatchStat bm, bP;
   mc_recursion(*x.f, x.m, x.P, A, Eigen::MatrixXd::Identity(D, D), 100, 711, bm, bP);
   expect_within(mp, bm.sum / bm.n, bm.se(), 5.0, "m_p");
@@ -290,13 +294,7 @@ TEST(GpAdf, AdvancedInputsPredictMatchesMonteCarlo) {
     EXPECT_LT((mp - (A * x.m + M)).cwiseAbs().maxCoeff(), 1e-14);
     EXPECT_LT((Pp - 0.5 * (Pref + Pref.transpose())).cwiseAbs().maxCoeff(), 1e-13);
   }
-  {  // in place
-    Eigen::VectorXd m = x.m;
-    Eigen::MatrixXd P = x.P;
-    ASSERT_TRUE(predict(model, ws, m, P, m, P).ok());
-    EXPECT_EQ(m, mp);
-    EXPECT_EQ(P, Pp);
-  }
+  expect_in_place_predict(model, ws, x.m, x.P, mp, Pp);
   {  // not the plain advance model's prediction
     const GpAdfModel plain(x.f, x.h, conv);
     GpAdfWorkspace wp(plain);
