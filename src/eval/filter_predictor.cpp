@@ -16,11 +16,7 @@ FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joint
           "filter predictor: the initial belief does not match the state dimension");
   ws_ = std::make_unique<filter::GpAdfWorkspace>(*task_.filter);
   m_.resize(D);
-  m_prev_.resize(D);
-  m_next_.resize(D);
-  P_next_.resize(D, D);
   P_.resize(D, D);
-  P_prev_.resize(D, D);
   pi_.resize(F);
   Sigma_ = Eigen::MatrixXd::Zero(F, F);
   last_cmd_.resize(Q_);
@@ -33,7 +29,6 @@ void FilterPredictor::reset(double /*duration: not used, the filter estimates th
   P_ = task_.initial_cov;
   k_ = 0;
   updated_ = true;
-  have_prev_ = false;
   updates_ = failed_ = skipped_ = 0;
   sub_updates_ = 0;
   log_evidence_ = 0.0;
@@ -62,18 +57,13 @@ long FilterPredictor::step_of(double t) const {
 
 void FilterPredictor::advance_to(long j) {
   while (k_ < j) {
-    const filter::MomentStatus st = filter::predict(*task_.filter, *ws_, m_, P_, m_next_, P_next_);
-    if (!st.ok()) {  // belief kept; hold it
+    // In place (bit-equal to out of place); on failure the belief is kept: hold it.
+    if (!filter::predict(*task_.filter, *ws_, m_, P_, m_, P_).ok()) {
       ++failed_;
       return;
     }
-    m_prev_.swap(m_);  // pointer swaps: no allocation
-    m_.swap(m_next_);
-    P_prev_.swap(P_);
-    P_.swap(P_next_);
     ++k_;
     updated_ = false;
-    have_prev_ = true;
   }
 }
 
@@ -85,21 +75,18 @@ bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
   if (!std::isfinite(t) || !human.allFinite() || !sensor_var.allFinite() || (sensor_var.array() < 0.0).any())
     return false;
   const long j = step_of(t);
-  if (j < k_ || (j == k_ && (updated_ || !have_prev_))) {
+  if (j < k_ || (j == k_ && updated_)) {
     ++skipped_;
     return false;
   }
-  if (j == k_) {  // the chain was predicted to j by a command: update from the belief at j − 1
-    m_ = m_prev_;
-    P_ = P_prev_;
-    --k_;
-  } else {
-    advance_to(j - 1);
-  }
   pi_ = human;
   Sigma_.diagonal() = sensor_var;
-  const filter::StepResult r = filter::step(*task_.filter, *ws_, m_, P_, pi_, Sigma_);
-  have_prev_ = false;
+  // A command predicted the chain to j already: only the update is left (predict then update
+  // is filter::step bit for bit). Else predict to j − 1 and step.
+  const bool predicted = j == k_;
+  if (!predicted) advance_to(j - 1);
+  const filter::StepResult r = predicted ? filter::update(*task_.filter, *ws_, m_, P_, pi_, Sigma_, m_, P_)
+                                         : filter::step(*task_.filter, *ws_, m_, P_, pi_, Sigma_);
   if (!r.ok()) {
     ++failed_;
     return false;

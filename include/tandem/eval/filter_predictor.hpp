@@ -11,8 +11,8 @@
 ///    sample of step 0 does not update it; m_0 is already the training's belief at step 0);
 ///  - observe(t, π, var) for a step j > 0: predict (filter::predict) through the unobserved
 ///    steps up to j − 1, then one filter::step() with π and Σ_π = diag(var) — predict to j and
-///    update. If a command had already predicted the chain to j, the update starts from the
-///    kept belief at j − 1, so it is the same step. At most one update per step: a sample for
+///    update. If a command had already predicted the chain to j, only filter::update is left
+///    (predict then update is filter::step bit for bit), so it is the same step. At most one update per step: a sample for
 ///    a step already updated, or for an earlier step, is skipped (observe returns false).
 ///  - command(t): the belief at step j = round(t / Δt), predicted ahead from the last belief
 ///    if needed (the predictions are kept: the chain only moves forward); mean and sd of the
@@ -88,11 +88,10 @@ class FilterPredictor : public OnlinePredictor {
   double period_;
   int Q_;
   std::unique_ptr<filter::GpAdfWorkspace> ws_;
-  Eigen::VectorXd m_, m_prev_, m_next_, pi_;
-  Eigen::MatrixXd P_, P_prev_, P_next_, Sigma_;
+  Eigen::VectorXd m_, pi_;
+  Eigen::MatrixXd P_, Sigma_;
   long k_ = 0;
-  bool updated_ = true;      // the belief at k_ needs no update (step 0: the initial belief)
-  bool have_prev_ = false;   // m_prev_, P_prev_ hold the belief at k_ − 1 (k_ reached by predict)
+  bool updated_ = true;  // the belief at k_ needs no update (step 0: the initial belief); else it is a prediction
   int updates_ = 0, failed_ = 0, skipped_ = 0;
   long sub_updates_ = 0;
   double log_evidence_ = 0.0;
