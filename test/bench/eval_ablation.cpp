@@ -10,7 +10,8 @@
 //          [--progressive N:R] [--bank C,C,...] [--bank-prior P,P,...] [--smoother G]
 //          [--h-noise-scale K] [--style-var-scale Z] [--rate-sd X] [--strides 5] [--speeds 0.5,1,2]
 //          [--where]
-//  --model FILE        cache of the trained model (trained and saved when missing; ~10 s)
+//  --model FILE        cache of the trained model (trained and saved when missing; ~10 s; it is
+//                      reused whatever the training flags: one file per set of them)
 //  --rate-range LO HI  train with TrainOptions::rate_range_lo/hi (NIS recalibrated)
 //  --progressive N:R   the progressive update, at most N sub-updates at ratio R
 //  --bank C,...        a speed bank (eval::FilterBankPredictor) of these speeds, prior --bank-prior
@@ -21,6 +22,8 @@
 //                      recalibration
 //  --where             per test pair, the step of the largest commanded step (every 5th)
 //  --profile           per run, the RMSE over each fifth of the motion (pooled over the pairs)
+//  --no-advanced-phase train f on ξ_{k−1} instead of the advanced state (the model before
+//                      TrainOptions::joints_at_advanced_phase became the default)
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
@@ -52,7 +55,7 @@ std::vector<double> numbers(const std::string& csv) {
 
 // The letters model with `tandem evaluate`'s settings (and the rate range, if asked), cached.
 model::TaskModel letters_model(const std::vector<Episode>& train, const std::string& cache, double lo, double hi,
-                               bool advanced) {
+                               bool not_advanced) {
   if (!cache.empty() && std::filesystem::exists(cache)) return model::load_bundle(cache).tasks.at(0);
   const std::vector<std::string> hn{"b_x", "b_y"}, rn{"a_x", "a_y"};
   std::vector<learn::Demonstration> H, R;
@@ -60,7 +63,7 @@ model::TaskModel letters_model(const std::vector<Episode>& train, const std::str
   model::TrainOptions o = evaluation_train_options(300, 1);
   o.rate_range_lo = lo;
   o.rate_range_hi = hi;
-  o.joints_at_advanced_phase = advanced;
+  if (not_advanced) o.joints_at_advanced_phase = false;  // else tandem evaluate's setting
   model::TaskModel tm = model::train_task("letters", H, R, 1.0, o);
   if (!cache.empty()) {
     model::Bundle b;
@@ -107,7 +110,7 @@ int main(int argc, char** argv) {
   std::string shared = "../shared/data", cache, progressive, bank, bank_prior, strides = "5", speeds = "0.5,1,2";
   std::vector<double> range;
   double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0;
-  bool where = false, by_fifth = false, advanced = false;
+  bool where = false, by_fifth = false, not_advanced = false;
   app.add_option("--shared-data", shared, "folder of the letters data set");
   app.add_option("--model", cache, "model cache file");
   app.add_option("--rate-range", range, "train with this speed range (LO HI)")->expected(2);
@@ -122,14 +125,14 @@ int main(int argc, char** argv) {
   app.add_option("--speeds", speeds, "warp speeds at every 5th sample (comma-separated; empty: none)");
   app.add_flag("--where", where, "per pair, the step of the largest commanded step");
   app.add_flag("--profile", by_fifth, "per run, the RMSE over each fifth of the motion");
-  app.add_flag("--advanced-phase", advanced, "train the joints at the advanced phase (TrainOptions)");
+  app.add_flag("--no-advanced-phase", not_advanced, "train f on the previous state, not the advanced one");
   CLI11_PARSE(app, argc, argv);
   try {
     const std::string dir = shared + "/thejose5_letters/a_b_pairs";
     const auto train = load_episodes(letter_pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
     const auto test = load_episodes(letter_pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
     model::TaskModel tm =
-        letters_model(train, cache, range.empty() ? 1.0 : range[0], range.empty() ? 1.0 : range[1], advanced);
+        letters_model(train, cache, range.empty() ? 1.0 : range[0], range.empty() ? 1.0 : range[1], not_advanced);
     const int D = tm.filter->state_dim(), ir = 3;  // [a_x a_y | s | ρ | z]
     if (rate_sd > 0) {
       const double sd = rate_sd * tm.initial_mean(ir), v = std::max(tm.initial_cov(ir, ir), sd * sd);
