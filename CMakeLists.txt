@@ -141,7 +141,10 @@ target_link_libraries(tandem PUBLIC ${orocos_kdl_LIBRARIES} tandem_lcmtypes PRIV
 target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE lbfgspp::lbfgspp)
 # transport/daemon.cpp, pose_replay.cpp: LCM I/O.
 target_link_libraries(tandem PRIVATE lcm::lcm)
-target_compile_definitions(tandem PRIVATE TANDEM_SOURCE_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
+# Only the daemon's URDF lookup needs the source tree's path: the other files' compile lines
+# stay free of it (the same in any checkout, so a compiler cache can share them).
+set_source_files_properties(src/transport/daemon.cpp PROPERTIES
+  COMPILE_DEFINITIONS TANDEM_SOURCE_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 # The library is compiled without FMA contraction, so that code inlined into a fixed-size
