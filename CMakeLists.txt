@@ -89,48 +89,53 @@ target_include_directories(tandem_lcmtypes SYSTEM INTERFACE
   $<BUILD_INTERFACE:${TANDEM_LCMGEN_DIR}> $<BUILD_INTERFACE:${LCM_INCLUDE_DIR}>)
 
 # ---- the library -------------------------------------------------------------------------------
+# The source list runs by layer, lowest first; a file includes only its own layer and the layers
+# above it in this list (scripts/check-layers.py, the test "layers.includes", holds the table).
 add_library(tandem SHARED
+  # core: errors, small numerics shared by every layer
   src/core/student_t.cpp
+  # gp: SE-ARD kernel, GP regression, jittered Cholesky, type-II ML
   src/gp/jitter_cholesky.cpp
   src/gp/gp_model.cpp
   src/gp/gp_training.cpp
   src/gp/hyper_optimizer.cpp
-  src/learn/demonstration.cpp
-  src/learn/lcm_log.cpp
+  # learn: GP movement primitives (GPMP)
   src/learn/gpmp.cpp
-  src/learn/promp.cpp
-  src/eval/online_harness.cpp
-  src/eval/promp_predictor.cpp
-  src/eval/filter_predictor.cpp
-  src/eval/filter_bank_predictor.cpp
-  src/eval/command_smoother.cpp
-  src/eval/evaluation.cpp
+  # io: demonstration CSV, LCM logs, the training manifest, LCM message decode and pose checks
+  src/io/demonstration.cpp
+  src/io/lcm_log.cpp
+  src/io/manifest.cpp
+  src/io/pose_check.cpp
+  # filter: moment matching and GP-ADF predict/update
+  src/filter/vexp.cpp
+  src/filter/worker_thread.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
-  src/transport/daemon_config.cpp
-  src/transport/control_loop.cpp
-  src/transport/daemon.cpp
-  src/transport/loop_driver.cpp
-  src/transport/pose_replay.cpp
+  # model: training, the model file, the offline filter driver
   src/model/step_cost.cpp
   src/model/point_selection.cpp
-  src/model/manifest.cpp
   src/model/bundle.cpp
   src/model/training.cpp
   src/model/sequence_filter.cpp
-  src/model/synthetic_handover.cpp
+  # recognise: Laplace GP classification and the task recognizer
   src/recognise/laplace_gpc.cpp
   src/recognise/features.cpp
   src/recognise/task_recognizer.cpp
   src/recognise/recognizer_json.cpp
   src/recognise/bundle_recognizer.cpp
-  src/transport/task_switch.cpp
-  src/filter/vexp.cpp
-  src/filter/worker_thread.cpp
-  src/tandem_c_api.cpp
-  src/transport/pose_check.cpp
+  # validate: URDF chains and the joint/TCP limits
   src/validate/urdf_chain.cpp
   src/validate/validator.cpp
+  # runtime: the I/O-free real-time core (control loop, task switch, loop driver)
+  src/runtime/control_loop.cpp
+  src/runtime/task_switch.cpp
+  src/runtime/loop_driver.cpp
+  # transport: LCM I/O (the daemon, its settings, pose replay)
+  src/transport/daemon_config.cpp
+  src/transport/daemon.cpp
+  src/transport/pose_replay.cpp
+  # c_api: the C facade of include/tandem/tandem.h
+  src/c_api/tandem_c_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
@@ -165,6 +170,31 @@ if(TANDEM_NATIVE)
 endif()
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
+# ---- research harnesses (not shipped) ----------------------------------------------------------
+# The online evaluation protocol (eval/), the ProMP baseline (eval/promp) and the synthetic
+# hand-over generator (eval/synthetic_handover): a static library that only the CLI
+# (tandem evaluate, tandem synthetic), the tests and the benchmarks link, neither installed nor
+# part of libtandem.so (the test "layers.no_eval_in_shared_library" checks its exports).
+add_library(tandem_eval STATIC
+  src/eval/promp.cpp
+  src/eval/synthetic_handover.cpp
+  src/eval/online_harness.cpp
+  src/eval/promp_predictor.cpp
+  src/eval/filter_predictor.cpp
+  src/eval/filter_bank_predictor.cpp
+  src/eval/command_smoother.cpp
+  src/eval/evaluation.cpp
+)
+target_link_libraries(tandem_eval PUBLIC tandem)
+target_compile_options(tandem_eval PRIVATE ${TANDEM_WARNINGS})
+# The evaluation ran inside libtandem, without FMA contraction and bound to the library's own
+# copies of the out-of-line Eigen functions. In a static library its objects are linked into the
+# program, where the linker keeps the first copy of each such function it meets, the program's
+# own objects' coming first. So the flag is PUBLIC: every program linking tandem_eval is compiled
+# without contraction too, and the evaluation rounds exactly as it did in the shared library
+# (the numbers of docs/evaluation.md, checked by test/eval and test/model/test_shared_data_eval.cpp).
+target_compile_options(tandem_eval PUBLIC -ffp-contract=off)
+
 # ---- command-line front end --------------------------------------------------------------------
 add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
   apps/tandem/cmd_train.cpp apps/tandem/cmd_predict.cpp apps/tandem/cmd_inspect.cpp
@@ -173,7 +203,7 @@ set_target_properties(tandem_cli PROPERTIES OUTPUT_NAME tandem)
 target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp apps/tandem/cmd_replay.cpp)
 target_sources(tandem_cli PRIVATE apps/tandem/cmd_evaluate.cpp)
 target_compile_definitions(tandem_cli PRIVATE TANDEM_PYTHON_CLIENT_DIR="${PROJECT_SOURCE_DIR}/python_client")
-target_link_libraries(tandem_cli PRIVATE tandem CLI11::CLI11)
+target_link_libraries(tandem_cli PRIVATE tandem tandem_eval CLI11::CLI11)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 
@@ -191,7 +221,7 @@ endif()
 
 install(TARGETS tandem tandem_cli tandemd
   LIBRARY DESTINATION lib ARCHIVE DESTINATION lib RUNTIME DESTINATION bin)
-install(DIRECTORY include/ DESTINATION include)
+install(DIRECTORY include/ DESTINATION include PATTERN eval EXCLUDE)
 install(DIRECTORY data/ DESTINATION share/tandem/data)
 install(FILES ${tandem_lcm_files} DESTINATION share/tandem/lcmtypes)
 install(FILES ${tandem_lcm_headers} DESTINATION include/tandem)

@@ -3,19 +3,16 @@ include(GoogleTest)
 
 # One test binary for the library (fast to link, one discovery step).
 add_executable(tandem_tests
+  # by layer, as the library (test/ mirrors src/)
   core/test_student_t.cpp
   gp/test_se_ard_kernel.cpp
   gp/test_gp_model.cpp
   gp/test_gp_training.cpp
-  learn/test_demonstration.cpp
   learn/test_gpmp.cpp
-  learn/test_promp.cpp
-  learn/test_lcm_log.cpp
-  eval/test_online_harness.cpp
-  eval/test_filter_predictor.cpp
-  eval/test_command_smoother.cpp
-  eval/test_evaluate_cli.cpp
-  apps/test_cli.cpp
+  io/test_demonstration.cpp
+  io/test_lcm_log.cpp
+  io/test_pose_check.cpp
+  io/test_message_decode.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
@@ -23,33 +20,39 @@ add_executable(tandem_tests
   filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
-  c_api/test_c_api_matches_cpp.cpp
-  transport/test_daemon_parts.cpp
-  transport/test_control_loop.cpp
-  transport/test_loop_driver.cpp
-  transport/test_daemon_e2e.cpp
-  transport/test_pose_check.cpp
-  transport/test_message_decode.cpp
-  validate/test_urdf_chain.cpp
-  validate/test_validator.cpp
   model/test_bundle.cpp
   model/test_point_selection.cpp
-  model/test_synthetic_handover.cpp
   model/test_model_cli.cpp
   model/test_shared_data_eval.cpp
   model/test_style_state.cpp
-  c_api/test_c_api_model_matches_cpp.cpp
+  model/test_json_overflow.cpp
   recognise/test_laplace_gpc.cpp
   recognise/test_features.cpp
   recognise/test_task_recognizer.cpp
   recognise/test_cli_recognize.cpp
   recognise/test_bundle_recognizer.cpp
-  transport/test_task_switch.cpp
+  validate/test_urdf_chain.cpp
+  validate/test_validator.cpp
+  runtime/test_runtime_parts.cpp
+  runtime/test_control_loop.cpp
+  runtime/test_loop_driver.cpp
+  runtime/test_task_switch.cpp
+  transport/test_daemon_parts.cpp
+  transport/test_daemon_e2e.cpp
   transport/test_daemon_auto_e2e.cpp
-  model/test_json_overflow.cpp
+  c_api/test_c_api_matches_cpp.cpp
+  c_api/test_c_api_model_matches_cpp.cpp
+  # the research harnesses (tandem_eval)
+  eval/test_promp.cpp
+  eval/test_synthetic_handover.cpp
+  eval/test_online_harness.cpp
+  eval/test_filter_predictor.cpp
+  eval/test_command_smoother.cpp
+  eval/test_evaluate_cli.cpp
+  apps/test_cli.cpp
 )
 target_include_directories(tandem_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tandem_tests PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_link_libraries(tandem_tests PRIVATE tandem tandem_eval GTest::gtest GTest::gtest_main)
 target_link_libraries(tandem_tests PRIVATE lbfgspp::lbfgspp)  # recognise: a generic optimiser as reference
 target_compile_options(tandem_tests PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_tests PRIVATE
@@ -103,7 +106,7 @@ target_compile_definitions(tandem_alloc_tests_validate PRIVATE TANDEM_URDF="${PR
 gtest_discover_tests(tandem_alloc_tests_validate DISCOVERY_TIMEOUT 60)
 
 # The same proof for the daemon's control loop.
-add_executable(tandem_alloc_tests_loop transport/test_no_alloc_loop.cpp)
+add_executable(tandem_alloc_tests_loop runtime/test_no_alloc_loop.cpp)
 target_include_directories(tandem_alloc_tests_loop PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tandem_alloc_tests_loop PRIVATE tandem GTest::gtest GTest::gtest_main)
 target_compile_options(tandem_alloc_tests_loop PRIVATE ${TANDEM_WARNINGS})
@@ -129,7 +132,7 @@ set_tests_properties(c_api.model_from_c99 PROPERTIES FIXTURES_REQUIRED c_api_mod
 if(NOT TANDEM_SANITIZE)
 add_executable(tandem_alloc_tests_eval eval/test_no_alloc_filter_predictor.cpp)
 target_include_directories(tandem_alloc_tests_eval PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tandem_alloc_tests_eval PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_link_libraries(tandem_alloc_tests_eval PRIVATE tandem tandem_eval GTest::gtest GTest::gtest_main)
 target_compile_options(tandem_alloc_tests_eval PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests_eval PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
@@ -141,3 +144,4 @@ endif()
 if(TANDEM_SANITIZE)
   set_target_properties(tandem_c_api_test tandem_c_api_model_test PROPERTIES LINKER_LANGUAGE CXX)
 endif()
+

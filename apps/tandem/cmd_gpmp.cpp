@@ -8,7 +8,7 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/learn/gpmp.hpp"
 
 namespace tandem::cli {
@@ -16,14 +16,14 @@ namespace {
 
 struct GpmpArgs {
   std::vector<std::string> files;
-  learn::CsvSchema schema;
+  io::CsvSchema schema;
   learn::GpmpOptions options;
   int points = 100;
   std::string out;
 };
 
 int run_gpmp(const GpmpArgs& a) {
-  const auto demos = learn::load_demonstrations(a.files, a.schema);
+  const auto demos = io::load_demonstrations(a.files, a.schema);
   learn::GpmpReport report;
   const auto mp = learn::MovementPrimitive::fit(demos, a.options, &report);
   const learn::Retrieval r = mp.retrieve(a.points);

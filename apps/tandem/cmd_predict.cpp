@@ -7,7 +7,7 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/learn/lcm_log.hpp"
+#include "tandem/io/lcm_log.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -16,7 +16,7 @@ namespace tandem::cli {
 namespace {
 
 struct PredictArgs {
-  std::string model, input, out, task, time_column, channel = learn::kDefaultHumanChannel;
+  std::string model, input, out, task, time_column, channel = io::kDefaultHumanChannel;
   int source_id = -1;
   std::vector<std::string> columns;
   double period = 0.0, obs_sd = 0.0;
@@ -53,12 +53,12 @@ const model::TaskModel& recognised_task(const model::Bundle& b, const Eigen::Mat
 
 int run_predict(const PredictArgs& a) {
   const model::Bundle b = model::load_bundle(a.model);
-  learn::Demonstration d;
+  io::Demonstration d;
   std::vector<Eigen::Matrix3d> pose_cov;  // per sample of d: the pose's own covariance (log input)
-  if (learn::is_lcm_log(a.input)) {
+  if (io::is_lcm_log(a.input)) {
     require(b.obs_dim() == 3, "an LCM log's human is a 3-D position; the model observes " +
                                   std::to_string(b.obs_dim()) + " DoFs");
-    learn::HumanLog h = learn::read_human_log(a.input, a.channel, a.source_id, 3);
+    io::HumanLog h = io::read_human_log(a.input, a.channel, a.source_id, 3);
     std::cout << "predict: " << h.time.size() << " poses from '" << a.channel << "' (skipped: "
               << h.skipped_nonfinite << " non-finite, " << h.skipped_not_psd << " non-PSD covariance, "
               << h.skipped_not_after << " not after the previous)\n";
@@ -66,17 +66,17 @@ int run_predict(const PredictArgs& a) {
     d.dofs = b.human_dofs;
     d.time = h.time;
     d.position = h.position;
-    d.velocity = learn::estimate_velocity(d.time, d.position);
+    d.velocity = io::estimate_velocity(d.time, d.position);
     pose_cov = std::move(h.cov);
   } else {
-    learn::CsvSchema schema;
+    io::CsvSchema schema;
     schema.position_columns = a.columns.empty() ? b.human_dofs : a.columns;
     require(static_cast<int>(schema.position_columns.size()) == b.obs_dim(),
             "--columns must name " + std::to_string(b.obs_dim()) + " human columns");
     schema.time_column = a.time_column;
     schema.sampling_period = a.period > 0 ? a.period : b.period;
     schema.min_samples = 3;
-    d = learn::load_demonstration_csv(a.input, schema);
+    d = io::load_demonstration_csv(a.input, schema);
   }
   const model::TaskModel& task = a.task.empty()      ? b.tasks.front()
                                  : a.task == "auto" ? recognised_task(b, d.position)

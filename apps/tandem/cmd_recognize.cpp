@@ -13,7 +13,7 @@
 #include "commands.hpp"
 #include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
@@ -24,7 +24,7 @@ namespace {
 
 using namespace tandem::recognise;
 
-void add_schema_options(CLI::App* c, learn::CsvSchema& s) {
+void add_schema_options(CLI::App* c, io::CsvSchema& s) {
   c->add_option("--columns", s.position_columns, "observation (human) columns, e.g. human_x,human_y,human_z")
       ->required()
       ->delimiter(',');
@@ -34,7 +34,7 @@ void add_schema_options(CLI::App* c, learn::CsvSchema& s) {
 }
 
 struct TrainArgs {
-  learn::CsvSchema schema;
+  io::CsvSchema schema;
   std::vector<std::string> tasks;  // NAME=file,file,...
   RecognizerFlags flags;
   std::string out;
@@ -52,7 +52,7 @@ int run_train(TrainArgs& a) {
     std::stringstream ss(rest);
     while (std::getline(ss, f, ','))
       if (!f.empty()) files.push_back(f);
-    t.demos = learn::load_demonstrations(files, a.schema);
+    t.demos = io::load_demonstrations(files, a.schema);
     tasks.push_back(std::move(t));
   }
   RecognizerTrainReport rep;
@@ -74,7 +74,7 @@ int run_train(TrainArgs& a) {
 }
 
 struct RecognizeArgs {
-  learn::CsvSchema schema;
+  io::CsvSchema schema;
   std::string recognizer, file, out;
   double threshold = -1.0, release = -1.0, min_progress = -1.0;
 };
@@ -101,9 +101,9 @@ int run_recognize(const RecognizeArgs& a) {
   if (a.release >= 0.0) rule.release = a.release;
   if (a.min_progress >= 0.0) rule.min_progress = a.min_progress;
   m = m.with_rule(rule);
-  learn::CsvSchema schema = a.schema;
+  io::CsvSchema schema = a.schema;
   schema.min_samples = 3;  // the loader's minimum; the recognizer itself needs 2
-  const learn::Demonstration d = learn::load_demonstration_csv(a.file, schema);
+  const io::Demonstration d = io::load_demonstration_csv(a.file, schema);
   require(d.n_dof() == m.window().channels,
           "'" + a.file + "' gives " + std::to_string(d.n_dof()) + " columns, the recognizer expects " +
               std::to_string(m.window().channels));

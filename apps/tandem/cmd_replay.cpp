@@ -4,7 +4,7 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/transport/pose_replay.hpp"
 
@@ -20,12 +20,12 @@ struct ReplayArgs {
 
 int run_replay(ReplayArgs& a) {
   require(a.columns.size() == 3, "--columns must name 3 position columns (x, y, z in metres)");
-  learn::CsvSchema schema;
+  io::CsvSchema schema;
   schema.position_columns = a.columns;
   schema.time_column = a.time_column;
   schema.sampling_period = a.period > 0 ? a.period : 0.01;
   schema.min_samples = 3;
-  const learn::Demonstration d = learn::load_demonstration_csv(a.input, schema);
+  const io::Demonstration d = io::load_demonstration_csv(a.input, schema);
   // Resampled to a uniform grid (a time column may be uneven); rows are then opt.period apart.
   a.opt.period = schema.sampling_period;
   if (!a.time_column.empty() && d.time.size() > 1)

@@ -4,13 +4,13 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/model/synthetic_handover.hpp"
+#include "tandem/eval/synthetic_handover.hpp"
 
 namespace tandem::cli {
 
 Runner add_synthetic_command(CLI::App& app) {
   struct Args {
-    model::SyntheticHandoverOptions o;
+    eval::SyntheticHandoverOptions o;
     std::string out;
   };
   auto a = std::make_shared<Args>();
@@ -22,8 +22,8 @@ Runner add_synthetic_command(CLI::App& app) {
   c->add_option("--seed", a->o.seed, "random seed");
   c->add_option("--period", a->o.period, "sampling period [s]")->check(CLI::Range(0.001, 0.5));
   return [a] {
-    const auto demos = model::generate_synthetic_handover(a->o);
-    const std::string m = model::write_synthetic_handover(demos, a->o, a->out);
+    const auto demos = eval::generate_synthetic_handover(a->o);
+    const std::string m = eval::write_synthetic_handover(demos, a->o, a->out);
     std::cout << "synth-handover: " << demos.size() << " demonstrations -> " << m << "\n";
     return 0;
   };

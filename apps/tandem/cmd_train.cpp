@@ -45,7 +45,7 @@ int run_train(TrainArgs& a) {
   const recognise::RecognizerOptions rec_options = a.recognizer.resolved();
   for (const std::string& why : {rec_options.features.validate(), rec_options.decision.validate()})
     require(why.empty(), "recognizer options: " + why);  // before the long f/h training
-  const model::Manifest m = model::load_manifest(a.manifest);
+  const io::Manifest m = io::load_manifest(a.manifest);
   const auto t0 = std::chrono::steady_clock::now();
   model::Bundle b;
   {

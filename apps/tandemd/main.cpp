@@ -80,7 +80,7 @@ int main(int argc, char** argv) {
     if (given("--rate-hz")) cfg.rate_hz = f.rate_hz;
     if (given("--status-rate-hz")) cfg.status_rate_hz = f.status_rate_hz;
     if (given("--publish"))
-      cfg.publish = publish == "tick" ? tandem::transport::PublishMode::tick : tandem::transport::PublishMode::on_pose;
+      cfg.publish = publish == "tick" ? tandem::runtime::PublishMode::tick : tandem::runtime::PublishMode::on_pose;
     if (given("--max-pose-age-s")) cfg.max_pose_age_s = f.max_pose_age_s;
     if (given("--max-future-s")) cfg.max_future_s = f.max_future_s;
     if (given("--predict-after-s")) cfg.tracking.predict_after_s = f.tracking.predict_after_s;

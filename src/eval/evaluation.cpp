@@ -17,9 +17,9 @@
 #include "tandem/eval/filter_bank_predictor.hpp"
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/eval/online_harness.hpp"
+#include "tandem/eval/promp.hpp"
 #include "tandem/eval/promp_predictor.hpp"
-#include "tandem/learn/demonstration.hpp"
-#include "tandem/learn/promp.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/model/training.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
@@ -41,20 +41,20 @@ model::TrainOptions evaluation_train_options(int max_points, int stride) {
 }
 
 void episodes_to_demonstrations(const std::vector<Episode>& eps, const std::vector<std::string>& hn,
-                                const std::vector<std::string>& rn, std::vector<learn::Demonstration>& human,
-                                std::vector<learn::Demonstration>& robot) {
+                                const std::vector<std::string>& rn, std::vector<io::Demonstration>& human,
+                                std::vector<io::Demonstration>& robot) {
   human.clear();
   robot.clear();
   for (const Episode& e : eps) {
-    learn::Demonstration h, r;
+    io::Demonstration h, r;
     h.source = r.source = e.source;
     h.dofs = hn;
     r.dofs = rn;
     h.time = r.time = e.time;
     h.position = e.human;
     r.position = e.robot;
-    h.velocity = learn::estimate_velocity(e.time, e.human);  // as load_demonstration_csv does
-    r.velocity = learn::estimate_velocity(e.time, e.robot);
+    h.velocity = io::estimate_velocity(e.time, e.human);  // as load_demonstration_csv does
+    r.velocity = io::estimate_velocity(e.time, e.robot);
     human.push_back(std::move(h));
     robot.push_back(std::move(r));
   }
@@ -165,10 +165,10 @@ struct PairedSet {
 };
 
 void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out) {
-  std::vector<learn::Demonstration> H, R;
+  std::vector<io::Demonstration> H, R;
   episodes_to_demonstrations(set.train, set.hnames, set.rnames, H, R);
   auto t0 = Clock::now();
-  auto promp = std::make_shared<const learn::Promp>(learn::Promp::fit(H, R));
+  auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(H, R));
   const double promp_s = seconds_since(t0);
   t0 = Clock::now();
   const model::TaskModel tm =
@@ -228,7 +228,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   // The command-smoother option (CommandSmoother) over both methods alike: each correction an
   // observation makes reaches the command over the next steps, half of it at once.
   CommandSmoother fs(fp, Q, o.smoother_decay), ps(pe, Q, o.smoother_decay);
-  learn::PrompOnlineOptions wide;
+  eval::PrompOnlineOptions wide;
   wide.grid = 61;
   wide.min_scaling = 0.4;
   wide.max_scaling = 2.5;
@@ -334,13 +334,13 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
   }
   require(!files.empty(), "evaluate: " + dir + "/index.csv lists no demonstrations");
   const int C = *std::max_element(task_of.begin(), task_of.end()) + 1;
-  learn::CsvSchema hs, rs;
+  io::CsvSchema hs, rs;
   hs.position_columns = {"human_x", "human_y", "human_z"};
   rs.position_columns = {"q1", "q2", "q3", "q4", "q5", "q6", "q7"};
   const double dt = 0.01;  // not stated by the data set; every quantity here is relative to it
   hs.sampling_period = rs.sampling_period = dt;
-  const auto Hall = learn::load_demonstrations(files, hs);
-  const auto Rall = learn::load_demonstrations(files, rs);
+  const auto Hall = io::load_demonstrations(files, hs);
+  const auto Rall = io::load_demonstrations(files, rs);
   const double period = dt * o.maeda_filter_stride;
   auto episode = [&](size_t i) {
     Episode e;
@@ -364,7 +364,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     const int c = task_of[i];
     if (o.maeda_folds > 0 && folds_done[static_cast<size_t>(c)] >= o.maeda_folds) continue;
     ++folds_done[static_cast<size_t>(c)];
-    std::vector<learn::Demonstration> h, r;
+    std::vector<io::Demonstration> h, r;
     for (size_t j = 0; j < files.size(); ++j)
       if (j != i && task_of[j] == c) {
         h.push_back(Hall[j]);
@@ -372,7 +372,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
       }
     const model::TaskModel tm =
         model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride));
-    auto promp = std::make_shared<const learn::Promp>(learn::Promp::fit(h, r));
+    auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(h, r));
     FilterPredictor fp(tm, period, 7);
     PrompPredictor pe(promp, {}, false);
     const Episode e = episode(i);
@@ -431,7 +431,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     if (o.maeda_folds > 0 && per_task[static_cast<size_t>(truth)] >= o.maeda_folds) continue;
     ++per_task[static_cast<size_t>(truth)];
     std::vector<recognise::TaskData> tasks(static_cast<size_t>(C));
-    std::vector<std::vector<learn::Demonstration>> th(static_cast<size_t>(C)), tr(static_cast<size_t>(C));
+    std::vector<std::vector<io::Demonstration>> th(static_cast<size_t>(C)), tr(static_cast<size_t>(C));
     for (int c = 0; c < C; ++c) tasks[static_cast<size_t>(c)].name = "task" + std::to_string(c + 1);
     for (size_t j = 0; j < files.size(); ++j) {
       if (j == i) continue;
@@ -441,11 +441,11 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
       tr[c].push_back(Rall[j]);
     }
     const recognise::TaskRecognizer rec = recognise::train_task_recognizer(tasks);
-    std::vector<std::unique_ptr<learn::Promp>> pm;
-    std::vector<std::unique_ptr<learn::PrompOnline>> po;
+    std::vector<std::unique_ptr<eval::Promp>> pm;
+    std::vector<std::unique_ptr<eval::PrompOnline>> po;
     for (int c = 0; c < C; ++c) {
-      pm.push_back(std::make_unique<learn::Promp>(learn::Promp::fit(th[static_cast<size_t>(c)], tr[static_cast<size_t>(c)])));
-      po.push_back(std::make_unique<learn::PrompOnline>(*pm.back()));
+      pm.push_back(std::make_unique<eval::Promp>(eval::Promp::fit(th[static_cast<size_t>(c)], tr[static_cast<size_t>(c)])));
+      po.push_back(std::make_unique<eval::PrompOnline>(*pm.back()));
     }
     const Episode e = episode(i);  // iProMP sees the human on the filter's 0.1 s grid
     const Eigen::VectorXd zero = Eigen::VectorXd::Zero(3);

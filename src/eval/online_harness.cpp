@@ -7,7 +7,7 @@
 #include <random>
 
 #include "tandem/core/error.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 
 namespace tandem::eval {
 
@@ -147,17 +147,17 @@ std::vector<Episode> load_episodes(const std::vector<std::string>& paths,
                                    const std::string& time_column, double period) {
   require(!human_columns.empty() && !robot_columns.empty(),
           "episodes: need at least one human and one robot column");
-  learn::CsvSchema hs;
+  io::CsvSchema hs;
   hs.position_columns = human_columns;
   hs.time_column = time_column;
   hs.sampling_period = period;
-  learn::CsvSchema rs = hs;
+  io::CsvSchema rs = hs;
   rs.position_columns = robot_columns;
   std::vector<Episode> out;
   out.reserve(paths.size());
   for (const std::string& p : paths) {
-    const learn::Demonstration h = learn::load_demonstration_csv(p, hs);
-    const learn::Demonstration r = learn::load_demonstration_csv(p, rs);
+    const io::Demonstration h = io::load_demonstration_csv(p, hs);
+    const io::Demonstration r = io::load_demonstration_csv(p, rs);
     out.push_back(Episode{p, h.time, h.position, r.position});
   }
   return out;

@@ -4,12 +4,12 @@
 
 namespace tandem::eval {
 
-PrompPredictor::PrompPredictor(std::shared_ptr<const learn::Promp> model,
-                               learn::PrompOnlineOptions options, bool phase_known)
+PrompPredictor::PrompPredictor(std::shared_ptr<const eval::Promp> model,
+                               eval::PrompOnlineOptions options, bool phase_known)
     : model_(std::move(model)), options_(options), phase_known_(phase_known) {
   require(model_ != nullptr, "ProMP predictor: no model");
   options_.known_duration = 0.0;
-  online_ = std::make_unique<learn::PrompOnline>(*model_, options_);
+  online_ = std::make_unique<eval::PrompOnline>(*model_, options_);
 }
 
 std::string PrompPredictor::name() const {
@@ -18,9 +18,9 @@ std::string PrompPredictor::name() const {
 
 void PrompPredictor::reset(double duration) {
   if (phase_known_) {
-    learn::PrompOnlineOptions o = options_;
+    eval::PrompOnlineOptions o = options_;
     o.known_duration = duration;
-    online_ = std::make_unique<learn::PrompOnline>(*model_, o);
+    online_ = std::make_unique<eval::PrompOnline>(*model_, o);
   } else {
     online_->reset();
   }

@@ -186,7 +186,7 @@ std::string GpmpOptions::validate() const {
   return "";
 }
 
-MovementPrimitive MovementPrimitive::fit(const std::vector<Demonstration>& demos,
+MovementPrimitive MovementPrimitive::fit(const std::vector<io::Demonstration>& demos,
                                          const GpmpOptions& options, GpmpReport* report) {
   const std::string bad = options.validate();
   require(bad.empty(), "GPMP options: " + bad);
@@ -296,7 +296,7 @@ MovementPrimitive MovementPrimitive::fit(const std::vector<Demonstration>& demos
   return mp;
 }
 
-MovementPrimitive MovementPrimitive::condition_on(const Demonstration& demo) const {
+MovementPrimitive MovementPrimitive::condition_on(const io::Demonstration& demo) const {
   require(demo.dofs == names_, "GPMP: " + demo.source + " has other degrees of freedom");
   require(demo.samples() >= 3 && demo.duration() > 0.0 && demo.position.allFinite() &&
               demo.velocity.allFinite(),

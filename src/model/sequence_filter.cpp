@@ -94,7 +94,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   return out;
 }
 
-Eigen::MatrixXd resample(const learn::Demonstration& d, double period) {
+Eigen::MatrixXd resample(const io::Demonstration& d, double period) {
   require(period > 0 && std::isfinite(period), "resample: period must be > 0");
   require(d.samples() >= 1, "resample: empty demonstration");
   const int K = static_cast<int>(std::floor(d.duration() / period + 1e-9)) + 1;

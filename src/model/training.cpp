@@ -23,7 +23,7 @@ void report(const Progress& p, double f, const std::string& s) {
 
 // A primitive's DoF conditioned on one demonstration (at most `max_points` samples, evenly
 // spaced, with velocities when the primitive was fitted with them), evaluated at K phases.
-void retrieve_dof(const learn::GpmpDof& prior, const learn::Demonstration& d, int c, int K,
+void retrieve_dof(const learn::GpmpDof& prior, const io::Demonstration& d, int c, int K,
                   int max_points, Eigen::Ref<Eigen::VectorXd> pos, Eigen::Ref<Eigen::VectorXd> vel) {
   const int T = d.samples();
   const int n = std::min(T, max_points);
@@ -185,7 +185,7 @@ Eigen::MatrixXd on_phase_grid(const Eigen::MatrixXd& X, int P) {
 }
 
 // A demonstration's recorded positions at the K grid phases k / (K − 1), linearly interpolated.
-Eigen::MatrixXd on_grid(const learn::Demonstration& d, int K) {
+Eigen::MatrixXd on_grid(const io::Demonstration& d, int K) {
   const Eigen::Index T = d.samples();
   Eigen::MatrixXd Y(K, d.position.cols());
   Eigen::Index i = 0;
@@ -392,8 +392,8 @@ std::string TrainOptions::validate() const {
   return cost.validate();
 }
 
-GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& human,
-                                    const std::vector<learn::Demonstration>& robot, double period,
+GridSequences encode_demonstrations(const std::vector<io::Demonstration>& human,
+                                    const std::vector<io::Demonstration>& robot, double period,
                                     const TrainOptions& options, const Progress& progress) {
   require(options.validate().empty(), "training options: " + options.validate());
   require(human.size() == robot.size() && human.size() >= 2,
@@ -655,8 +655,8 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   return t;
 }
 
-TaskModel train_task(const std::string& label, const std::vector<learn::Demonstration>& human,
-                     const std::vector<learn::Demonstration>& robot, double period,
+TaskModel train_task(const std::string& label, const std::vector<io::Demonstration>& human,
+                     const std::vector<io::Demonstration>& robot, double period,
                      const TrainOptions& options, const Progress& progress) {
   auto sub = [&](double a, double b) -> Progress {
     if (!progress) return {};
@@ -668,7 +668,7 @@ TaskModel train_task(const std::string& label, const std::vector<learn::Demonstr
   return fit_task(label, seq, o, sub(0.4, 1.0));
 }
 
-Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::string& command,
+Bundle train_bundle(const io::Manifest& m, const TrainOptions& options, const std::string& command,
                     const Progress& progress) {
   require(options.validate().empty(), "training options: " + options.validate());
   TrainOptions o = options;
@@ -690,7 +690,7 @@ Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::s
   b.recognizer = nullptr;
   const size_t T = m.tasks.size();
   for (size_t t = 0; t < T; ++t) {
-    const PairedDemonstrations p = load_task(m, static_cast<int>(t));
+    const io::PairedDemonstrations p = io::load_task(m, static_cast<int>(t));
     const std::string label = m.tasks[t].label;
     Progress sub;
     if (progress)

@@ -20,14 +20,14 @@ std::vector<std::string> task_labels(const model::Bundle& bundle) {
   return labels;
 }
 
-std::vector<TaskData> manifest_task_data(const model::Manifest& manifest) {
+std::vector<TaskData> manifest_task_data(const io::Manifest& manifest) {
   std::vector<TaskData> tasks;
   for (size_t t = 0; t < manifest.tasks.size(); ++t)
-    tasks.push_back({manifest.tasks[t].label, model::load_task(manifest, static_cast<int>(t)).human});
+    tasks.push_back({manifest.tasks[t].label, io::load_task(manifest, static_cast<int>(t)).human});
   return tasks;
 }
 
-bool train_recognizer(const model::Manifest& manifest, model::Bundle& bundle,
+bool train_recognizer(const io::Manifest& manifest, model::Bundle& bundle,
                       const RecognizerOptions& options, RecognizerTrainReport* report) {
   std::vector<std::string> labels;
   for (const auto& t : manifest.tasks) labels.push_back(t.label);

@@ -32,7 +32,7 @@ std::string FeatureWindow::validate() const {
   return "";
 }
 
-double path_length_within(const learn::Demonstration& demo, double seconds, double min_step) {
+double path_length_within(const io::Demonstration& demo, double seconds, double min_step) {
   const int T = demo.samples();
   if (T == 0) return 0.0;
   double s = 0.0;
@@ -56,7 +56,7 @@ double path_length_within(const learn::Demonstration& demo, double seconds, doub
   return s;
 }
 
-FeatureWindow calibrate_window(const std::vector<learn::Demonstration>& demos,
+FeatureWindow calibrate_window(const std::vector<io::Demonstration>& demos,
                                const FeatureOptions& options) {
   const std::string why = options.validate();
   require(why.empty(), "feature options: " + why);

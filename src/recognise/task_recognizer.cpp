@@ -98,7 +98,7 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
   std::string why = options.decision.validate();
   require(why.empty(), "task recognizer training: " + why);
   std::vector<std::string> names;
-  std::vector<learn::Demonstration> all;
+  std::vector<io::Demonstration> all;
   std::vector<int> task_of;
   for (size_t c = 0; c < tasks.size(); ++c) {
     require(!tasks[c].demos.empty(),

@@ -31,18 +31,25 @@
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
-#include "tandem/transport/control_loop.hpp"
-#include "tandem/transport/latency_histogram.hpp"
-#include "tandem/transport/latest_box.hpp"
-#include "tandem/transport/loop_driver.hpp"
-#include "tandem/transport/loop_stats.hpp"
-#include "tandem/transport/message_decode.hpp"
-#include "tandem/transport/pose_check.hpp"
-#include "tandem/transport/spsc_ring.hpp"
-#include "tandem/transport/task_switch.hpp"
+#include "tandem/runtime/control_loop.hpp"
+#include "tandem/runtime/latency_histogram.hpp"
+#include "tandem/runtime/latest_box.hpp"
+#include "tandem/runtime/loop_driver.hpp"
+#include "tandem/runtime/loop_stats.hpp"
+#include "tandem/io/message_decode.hpp"
+#include "tandem/io/pose_check.hpp"
+#include "tandem/runtime/spsc_ring.hpp"
+#include "tandem/runtime/task_switch.hpp"
 #include "tandem/validate/validator.hpp"
 
 namespace tandem::transport {
+// The real-time core (runtime/) this I/O shell drives, and the message checks (io/).
+using runtime::ControlLoopOptions, runtime::kAutoTask, runtime::kYumiJoints, runtime::LatencyHistogram,
+    runtime::LatestBox, runtime::LoopCounters, runtime::LoopDriver, runtime::LoopStats, runtime::Mode,
+    runtime::PoseSample, runtime::PublishClockOptions, runtime::SpscRing, runtime::StepClock,
+    runtime::TargetSample, runtime::TaskBelief, runtime::TaskSwitchingLoop, runtime::TimingSummary;
+using io::accept, io::decode_into, io::DecodeStatus, io::PoseCheck, io::PoseCheckConfig, io::SourceOrder,
+    io::SourceTable, io::validate_pose;
 namespace {
 
 constexpr std::size_t kPoseRing = 1024;    // accepted poses waiting for the loop

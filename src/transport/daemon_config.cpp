@@ -102,12 +102,12 @@ void load_config_file(const std::string& path, DaemonConfig& cfg) {
     c.policy = LimitPolicy::hold;
   else
     fail("'" + path + "': 'policy' must be \"clamp\" or \"hold\", not \"" + policy + "\"");
-  std::string publish = c.publish == PublishMode::on_pose ? "pose" : "tick";
+  std::string publish = c.publish == runtime::PublishMode::on_pose ? "pose" : "tick";
   read(j, "publish", publish, path);
   if (publish == "pose")
-    c.publish = PublishMode::on_pose;
+    c.publish = runtime::PublishMode::on_pose;
   else if (publish == "tick")
-    c.publish = PublishMode::tick;
+    c.publish = runtime::PublishMode::tick;
   else
     fail("'" + path + "': 'publish' must be \"pose\" or \"tick\", not \"" + publish + "\"");
   read(j, "accel_limit", c.accel_limit, path);

@@ -20,5 +20,5 @@ target_compile_definitions(tandem_bench_validate PRIVATE TANDEM_URDF="${PROJECT_
 
 # Evaluation: the letters ablation of docs/evaluation.md, one filter variant per run.
 add_executable(tandem_eval_ablation eval_ablation.cpp)
-target_link_libraries(tandem_eval_ablation PRIVATE tandem CLI11::CLI11)
+target_link_libraries(tandem_eval_ablation PRIVATE tandem tandem_eval CLI11::CLI11)
 target_compile_options(tandem_eval_ablation PRIVATE ${TANDEM_WARNINGS})

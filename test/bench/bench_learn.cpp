@@ -10,12 +10,12 @@
 
 namespace {
 
-std::vector<tandem::learn::Demonstration> demos(int R, int T) {
+std::vector<tandem::io::Demonstration> demos(int R, int T) {
   std::mt19937_64 rng(42);
   std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<tandem::learn::Demonstration> out;
+  std::vector<tandem::io::Demonstration> out;
   for (int r = 0; r < R; ++r) {
-    tandem::learn::Demonstration d;
+    tandem::io::Demonstration d;
     d.dofs = {"q"};
     const double dur = 1.0 + 0.2 * n(rng), amp = 1.0 + 0.1 * n(rng);
     d.time = Eigen::VectorXd::LinSpaced(T, 0.0, dur);

@@ -58,7 +58,7 @@ model::TaskModel letters_model(const std::vector<Episode>& train, const std::str
                                bool not_advanced) {
   if (!cache.empty() && std::filesystem::exists(cache)) return model::load_bundle(cache).tasks.at(0);
   const std::vector<std::string> hn{"b_x", "b_y"}, rn{"a_x", "a_y"};
-  std::vector<learn::Demonstration> H, R;
+  std::vector<io::Demonstration> H, R;
   episodes_to_demonstrations(train, hn, rn, H, R);
   model::TrainOptions o = evaluation_train_options(300, 1);
   o.rate_range_lo = lo;

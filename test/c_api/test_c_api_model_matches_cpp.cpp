@@ -46,7 +46,7 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
 #include "tandem/recognise/bundle_recognizer.hpp"
 
 TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
-  const tandem::model::Manifest man = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   tandem::model::Bundle b = tandem::test::small_bundle();
   ASSERT_TRUE(tandem::recognise::train_recognizer(man, b, tandem::test::handover_recognizer_options()));
   tandem::test::TempFile f("m.json", "");
@@ -58,7 +58,7 @@ TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
   ASSERT_EQ(tandem_model_has_recognizer(model, &has), TANDEM_OK);
   EXPECT_EQ(has, 1);
   for (int t = 0; t < 2; ++t)
-    for (const auto& d : tandem::model::load_task(man, t).human)
+    for (const auto& d : tandem::io::load_task(man, t).human)
       for (const double part : {1.0, 0.3}) {
         const Eigen::Index n = std::max<Eigen::Index>(2, static_cast<Eigen::Index>(part * static_cast<double>(d.samples())));
         const Eigen::MatrixXd Y = d.position.topRows(n);

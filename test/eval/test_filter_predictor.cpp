@@ -19,11 +19,11 @@ namespace {
 
 // A shipped synthetic hand-over's human, resampled onto the bundle's step grid.
 Eigen::MatrixXd human_obs(double period) {
-  learn::CsvSchema s;
+  io::CsvSchema s;
   s.position_columns = {"hand_x", "hand_y", "hand_z"};
   s.time_column = "t_s";
-  const learn::Demonstration d =
-      learn::load_demonstration_csv(test::data_dir() + "/synthetic_handover/handover_mid_03.csv", s);
+  const io::Demonstration d =
+      io::load_demonstration_csv(test::data_dir() + "/synthetic_handover/handover_mid_03.csv", s);
   return model::resample(d, period);
 }
 

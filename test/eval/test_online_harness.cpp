@@ -121,9 +121,9 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
   // Human = 'b' (observed), robot = 'a' (inferred); time in samples (the rate is undocumented).
   const std::vector<Episode> train = load_episodes(letter_pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
   const std::vector<Episode> test = load_episodes(letter_pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
-  std::vector<tandem::learn::Demonstration> human, robot;
+  std::vector<tandem::io::Demonstration> human, robot;
   for (const Episode& e : train) {
-    tandem::learn::Demonstration h, r;
+    tandem::io::Demonstration h, r;
     h.source = r.source = e.source;
     h.dofs = {"b_x", "b_y"};
     r.dofs = {"a_x", "a_y"};
@@ -133,7 +133,7 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
     human.push_back(h);
     robot.push_back(r);
   }
-  auto model = std::make_shared<const tandem::learn::Promp>(tandem::learn::Promp::fit(human, robot));
+  auto model = std::make_shared<const tandem::eval::Promp>(tandem::eval::Promp::fit(human, robot));
   // Issue 8's reference: a phase-known iProMP-style ProMP (15 basis functions per DoF).
   const double ref_rmse[3] = {0.039, 0.049, 0.079};
   const int strides[3] = {1, 5, 25};
@@ -162,7 +162,7 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
   // Time warp (issue 8 b), human seen at every 5th sample: errors against the equally warped
   // ground truth. The default scaling grid spans the demonstrations' range (± 10 %) as in Maeda
   // 2017, which 0.5× and 2× leave; a grid over 0.4 … 2.5 is run beside it.
-  tandem::learn::PrompOnlineOptions wide;
+  tandem::eval::PrompOnlineOptions wide;
   wide.grid = 61;
   wide.min_scaling = 0.4;
   wide.max_scaling = 2.5;

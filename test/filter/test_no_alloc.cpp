@@ -254,7 +254,7 @@ TEST(NoAllocation, TaskRecognizerObserve) {
   for (int c = 0; c < 2; ++c)
     for (int r = 0; r < 6; ++r) {
       const int T = 50 + 7 * r;
-      tandem::learn::Demonstration d;
+      tandem::io::Demonstration d;
       d.time = Eigen::VectorXd::LinSpaced(T, 0.0, 0.01 * (T - 1));
       d.position.resize(T, 2);
       for (int k = 0; k < T; ++k) {

@@ -1,4 +1,4 @@
-// libFuzzer target: learn::load_demonstration_csv on arbitrary bytes (an in-memory file).
+// libFuzzer target: io::load_demonstration_csv on arbitrary bytes (an in-memory file).
 // Byte 0 picks one of four schemas (with or without a time column and velocity columns); the
 // rest is the file. Properties: no crash; a rejection is a tandem::Error; an accepted
 // demonstration has ≥ min_samples rows, time(0) = 0 and strictly increasing finite times, and
@@ -7,11 +7,11 @@
 
 #include "fuzz_util.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;
-  tandem::learn::CsvSchema schema;
+  tandem::io::CsvSchema schema;
   schema.position_columns = {"x", "y"};
   switch (data[0] % 4) {
     case 0: schema.time_column = "t"; break;
@@ -21,9 +21,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
              schema.velocity_scale = 1000.0; break;
   }
   tandem::fuzz::MemFile file(data + 1, size - 1);
-  tandem::learn::Demonstration d;
+  tandem::io::Demonstration d;
   try {
-    d = tandem::learn::load_demonstration_csv(file.path(), schema);
+    d = tandem::io::load_demonstration_csv(file.path(), schema);
   } catch (const tandem::Error&) {
     return 0;
   }

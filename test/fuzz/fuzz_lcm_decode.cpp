@@ -1,4 +1,4 @@
-// libFuzzer target: transport::decode_into() for every tandem LCM type.
+// libFuzzer target: io::decode_into() for every tandem LCM type.
 // Input: byte 0 picks the type (mod 5), the rest is the LCM payload.
 // Properties: no crash and no exception; a payload decoded ok re-encodes to exactly its own
 // size (shorter only when a string holds a NUL), and that encoding decodes ok again to the
@@ -13,16 +13,16 @@
 #include <vector>
 
 #include "fuzz_util.hpp"
-#include "tandem/transport/message_decode.hpp"
+#include "tandem/io/message_decode.hpp"
 
 namespace {
 
 template <class Msg>
 void check(const std::uint8_t* data, std::size_t size) {
-  using tandem::transport::DecodeStatus;
+  using tandem::io::DecodeStatus;
   Msg m;
-  const DecodeStatus s = tandem::transport::decode_into(data, size, m);
-  if (size >= 8 && tandem::transport::payload_fingerprint(data) != Msg::getHash())
+  const DecodeStatus s = tandem::io::decode_into(data, size, m);
+  if (size >= 8 && tandem::io::payload_fingerprint(data) != Msg::getHash())
     TANDEM_FUZZ_CHECK(s != DecodeStatus::ok);
   if (s != DecodeStatus::ok) return;
   const int n = m.getEncodedSize();
@@ -36,7 +36,7 @@ void check(const std::uint8_t* data, std::size_t size) {
   if (written < n) TANDEM_FUZZ_CHECK(std::memchr(data, 0, size) != nullptr);
   buf.resize(static_cast<std::size_t>(written));
   Msg again;
-  TANDEM_FUZZ_CHECK(tandem::transport::decode_into(buf.data(), buf.size(), again) == DecodeStatus::ok);
+  TANDEM_FUZZ_CHECK(tandem::io::decode_into(buf.data(), buf.size(), again) == DecodeStatus::ok);
   std::vector<std::uint8_t> buf2(buf.size());
   TANDEM_FUZZ_CHECK(again.encode(buf2.data(), 0, written) == written);
   TANDEM_FUZZ_CHECK(buf == buf2);

@@ -13,6 +13,7 @@
 #include "test_util.hpp"
 
 using namespace tandem::learn;
+using namespace tandem::io;
 
 namespace {
 

@@ -25,7 +25,7 @@ inline std::string synthetic_manifest() { return data_dir() + "/synthetic_handov
 
 /// Trained once per process.
 inline const model::Bundle& small_bundle() {
-  static const model::Bundle b = model::train_bundle(model::load_manifest(synthetic_manifest()),
+  static const model::Bundle b = model::train_bundle(io::load_manifest(synthetic_manifest()),
                                                      small_train_options(), "test");
   return b;
 }

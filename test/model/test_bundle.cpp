@@ -17,6 +17,7 @@
 
 using nlohmann::json;
 using tandem::test::TempFile;
+namespace io = tandem::io;
 namespace model = tandem::model;
 
 namespace {
@@ -33,8 +34,8 @@ bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
 
 // A human observation sequence: the hand of one shipped demonstration.
 Eigen::MatrixXd observations(const model::Bundle& b) {
-  const model::Manifest m = model::load_manifest(tandem::test::synthetic_manifest());
-  const model::PairedDemonstrations p = model::load_task(m, 0);
+  const io::Manifest m = io::load_manifest(tandem::test::synthetic_manifest());
+  const io::PairedDemonstrations p = io::load_task(m, 0);
   return model::resample(p.human[0], b.period);
 }
 
@@ -123,7 +124,7 @@ TEST(ModelBundle, SaveLoadGivesBitIdenticalPredictions) {
 TEST(ModelBundle, RecognizerSlotRoundTrips) {
   model::Bundle b = tandem::test::small_bundle();
   // The slot holds the recognise stage's recognizer, checked on load (test_bundle_recognizer.cpp).
-  ASSERT_TRUE(tandem::recognise::train_recognizer(model::load_manifest(tandem::test::synthetic_manifest()), b));
+  ASSERT_TRUE(tandem::recognise::train_recognizer(io::load_manifest(tandem::test::synthetic_manifest()), b));
   TempFile f("m.json", "");
   model::save_bundle(b, f.path());
   EXPECT_EQ(model::load_bundle(f.path()).recognizer, b.recognizer);

@@ -7,8 +7,8 @@
 #include <string>
 
 #include "tandem/core/error.hpp"
+#include "tandem/io/manifest.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/model/manifest.hpp"
 #include "test_util.hpp"
 
 namespace {
@@ -30,6 +30,6 @@ TEST(JsonNumberOverflow, ModelFileAndManifestAnswerWithTandemErrors) {
   EXPECT_NE(e1.find("not valid JSON"), std::string::npos) << e1;
   EXPECT_NE(e1.find(model.path()), std::string::npos) << e1;
   tandem::test::TempFile manifest("manifest.json", "{\"sampling_period\": -1e400}");
-  const std::string e2 = error_of([](const std::string& p) { (void)tandem::model::load_manifest(p); }, manifest.path());
+  const std::string e2 = error_of([](const std::string& p) { (void)tandem::io::load_manifest(p); }, manifest.path());
   EXPECT_NE(e2.find("not valid JSON"), std::string::npos) << e2;
 }

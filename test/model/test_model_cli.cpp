@@ -61,10 +61,10 @@ TEST(ModelCli, TrainPredictInspect) {
 // A one-task manifest gives a model without a recognizer, and both train and inspect say so;
 // --no-recognizer leaves it out of a two-task model.
 TEST(ModelCli, RecognizerOnlyForTwoOrMoreTasks) {
-  tandem::model::Manifest m = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   m.tasks.resize(1);
   TempFile man("manifest.json", ""), model("m.json", "");
-  tandem::model::save_manifest(m, man.path());
+  tandem::io::save_manifest(m, man.path());
   const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
   Result r = run("train " + man.path() + " -o " + model.path() + cheap);
   ASSERT_EQ(r.code, 0) << r.output;
@@ -108,10 +108,10 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
 // `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
 // task of the model (docs/filter.md), `predict` runs it; a bad N is a usage error.
 TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
-  tandem::model::Manifest m = tandem::model::load_manifest(tandem::test::synthetic_manifest());
+  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   m.tasks.resize(1);
   TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
-  tandem::model::save_manifest(m, man.path());
+  tandem::io::save_manifest(m, man.path());
   const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
   Result r = run("train " + man.path() + " -o " + model.path() + cheap + " --progressive 3 --progressive-ratio 2.5");
   ASSERT_EQ(r.code, 0) << r.output;

@@ -15,7 +15,7 @@
 #include "test_util.hpp"
 
 namespace model = tandem::model;
-using tandem::learn::Demonstration;
+using tandem::io::Demonstration;
 
 namespace {
 
@@ -64,7 +64,7 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
   if (root.empty()) GTEST_SKIP() << "../shared/data is absent: Maeda hand-over evaluation skipped";
   const std::string dir = root + "/maeda_handover_3task/";
   const int counts[3] = {14, 19, 12};
-  tandem::learn::CsvSchema hs, rs;
+  tandem::io::CsvSchema hs, rs;
   hs.position_columns = {"human_x", "human_y", "human_z"};
   rs.position_columns = {"q1", "q2", "q3", "q4", "q5", "q6", "q7"};
   hs.sampling_period = rs.sampling_period = 0.01;  // not stated; any value (time is normalised)
@@ -83,8 +83,8 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
       std::snprintf(b, sizeof b, "task%d_demo%02d.csv", task, i);
       files.push_back(dir + b);
     }
-    const auto H = tandem::learn::load_demonstrations(files, hs);
-    const auto R = tandem::learn::load_demonstrations(files, rs);
+    const auto H = tandem::io::load_demonstrations(files, hs);
+    const auto R = tandem::io::load_demonstrations(files, rs);
     double tf = 0, tp = 0;
     long tn = 0;
     // The sanitizer build's small workload (test_util.hpp): the first fold of each task only.
@@ -137,13 +137,13 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
   const std::string root = tandem::test::shared_data_dir();
   if (root.empty()) GTEST_SKIP() << "../shared/data is absent: letters evaluation skipped";
   const std::string dir = root + "/thejose5_letters/a_b_pairs";
-  tandem::learn::CsvSchema hs, rs;
+  tandem::io::CsvSchema hs, rs;
   hs.position_columns = {"b_x", "b_y"};
   rs.position_columns = {"a_x", "a_y"};
   const double period = 0.01;  // not documented; the filter runs at one sample per step
   hs.sampling_period = rs.sampling_period = period;
-  auto load = [&](int from, int to, const tandem::learn::CsvSchema& s) {
-    return tandem::learn::load_demonstrations(tandem::eval::letter_pair_files(dir, from, to), s);
+  auto load = [&](int from, int to, const tandem::io::CsvSchema& s) {
+    return tandem::io::load_demonstrations(tandem::eval::letter_pair_files(dir, from, to), s);
   };
   // The sanitizer build's small workload (test_util.hpp): the same models, 4 of the 10 test pairs.
   const int last_test = tandem::test::kSmallWorkload ? 44 : 50;

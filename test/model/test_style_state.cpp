@@ -14,7 +14,7 @@
 
 namespace model = tandem::model;
 using tandem::filter::Targets;
-using tandem::learn::Demonstration;
+using tandem::io::Demonstration;
 
 TEST(StyleState, LayoutTargetsAndInitialBelief) {
   const model::Bundle& b = tandem::test::small_bundle();  // 8 demonstrations per task
@@ -80,7 +80,7 @@ TEST(StyleState, LearnsTheAmplitudeFromTheHuman) {
     }
     d.source = "analytic";
     d.dofs = {human ? "hand" : "joint"};
-    d.velocity = tandem::learn::estimate_velocity(d.time, d.position);
+    d.velocity = tandem::io::estimate_velocity(d.time, d.position);
     return d;
   };
   std::vector<Demonstration> H, Rb;
@@ -141,8 +141,8 @@ TEST(StyleState, NoiseCalibrationChangesOnlyHsNoiseByKappa) {
     h.source = q.source = "analytic";
     h.dofs = {"hand"};
     q.dofs = {"joint"};
-    h.velocity = tandem::learn::estimate_velocity(h.time, h.position);
-    q.velocity = tandem::learn::estimate_velocity(q.time, q.position);
+    h.velocity = tandem::io::estimate_velocity(h.time, h.position);
+    q.velocity = tandem::io::estimate_velocity(q.time, q.position);
     H.push_back(h);
     Rb.push_back(q);
   }

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "tandem/model/synthetic_handover.hpp"
+#include "tandem/eval/synthetic_handover.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::test {
@@ -28,13 +28,13 @@ inline recognise::RecognizerOptions handover_recognizer_options() {
 
 /// Human streams of `per_task` generated hand-overs per task (seed 7; the shipped set is seed 1).
 inline std::vector<recognise::TaskData> generated_handover_humans(int per_task = 30, std::uint64_t seed = 7) {
-  model::SyntheticHandoverOptions so;
+  eval::SyntheticHandoverOptions so;
   so.demos_per_task = per_task;
   so.seed = seed;
   std::vector<recognise::TaskData> tasks;
-  for (const auto& name : model::synthetic_handover_tasks()) tasks.push_back({name, {}});
-  for (const model::SyntheticDemo& d : model::generate_synthetic_handover(so)) {
-    learn::Demonstration h;
+  for (const auto& name : eval::synthetic_handover_tasks()) tasks.push_back({name, {}});
+  for (const eval::SyntheticDemo& d : eval::generate_synthetic_handover(so)) {
+    io::Demonstration h;
     h.source = "generated " + d.task;
     h.dofs = {"hand_x", "hand_y", "hand_z"};
     h.time = d.time;

@@ -22,7 +22,7 @@ namespace {
 const model::Bundle& bundle_with_recognizer() {
   static const model::Bundle b = [] {
     model::Bundle c = test::small_bundle();
-    EXPECT_TRUE(train_recognizer(model::load_manifest(test::synthetic_manifest()), c,
+    EXPECT_TRUE(train_recognizer(io::load_manifest(test::synthetic_manifest()), c,
                                  test::handover_recognizer_options()));
     return c;
   }();
@@ -44,7 +44,7 @@ TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
   const model::Bundle& b = bundle_with_recognizer();
   ASSERT_TRUE(b.recognizer.is_object());
   // The same recognizer as one trained directly on the manifest's human streams.
-  const model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  const io::Manifest m = io::load_manifest(test::synthetic_manifest());
   const std::vector<TaskData> data = manifest_task_data(m);
   ASSERT_EQ(data.size(), 2u);
   EXPECT_EQ(data[0].name, "handover_mid");
@@ -71,7 +71,7 @@ TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
 }
 
 TEST(BundleRecognizer, OneTaskBundleHasNone) {
-  model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  io::Manifest m = io::load_manifest(test::synthetic_manifest());
   model::Bundle b = test::small_bundle();
   m.tasks.resize(1);
   b.tasks.resize(1);
@@ -82,7 +82,7 @@ TEST(BundleRecognizer, OneTaskBundleHasNone) {
 }
 
 TEST(BundleRecognizer, ManifestOfOtherTasksIsRefusedAndChangesNothing) {
-  model::Manifest m = model::load_manifest(test::synthetic_manifest());
+  io::Manifest m = io::load_manifest(test::synthetic_manifest());
   std::swap(m.tasks[0], m.tasks[1]);
   model::Bundle b = bundle_with_recognizer();
   try {

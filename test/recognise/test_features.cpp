@@ -41,8 +41,8 @@ Eigen::MatrixXd curve(int n) {
 
 Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) { return tandem::test::resample_rows(P, m); }
 
-tandem::learn::Demonstration demo_of(const Eigen::MatrixXd& P, double dt) {
-  tandem::learn::Demonstration d;
+tandem::io::Demonstration demo_of(const Eigen::MatrixXd& P, double dt) {
+  tandem::io::Demonstration d;
   d.source = "synthetic";
   d.dofs = {"x", "y"};
   d.position = P;
@@ -138,7 +138,7 @@ TEST(RecogniseFeatures, DeadBandIgnoresJitterAtRest) {
 
 TEST(RecogniseFeatures, CalibrationUsesAQuantileOfThePathWithinTheNominalWindow) {
   // Three straight-line demos at speeds 1, 2, 3 units/s, 2 s long, sampled at 100 Hz.
-  std::vector<tandem::learn::Demonstration> demos;
+  std::vector<tandem::io::Demonstration> demos;
   for (double v : {1.0, 2.0, 3.0}) {
     Eigen::MatrixXd P(201, 2);
     for (int k = 0; k <= 200; ++k) P.row(k) << v * k * 0.01, 0.0;
@@ -160,7 +160,7 @@ TEST(RecogniseFeatures, CalibrationUsesAQuantileOfThePathWithinTheNominalWindow)
 }
 
 TEST(RecogniseFeatures, BadInputsGiveAClearError) {
-  std::vector<tandem::learn::Demonstration> demos{demo_of(curve(50), 0.01)};
+  std::vector<tandem::io::Demonstration> demos{demo_of(curve(50), 0.01)};
   FeatureOptions o;
   o.unit = WindowUnit::seconds;
   o.length = 0.001;  // shorter than one sampling period
@@ -178,7 +178,7 @@ TEST(RecogniseFeatures, BadInputsGiveAClearError) {
   EXPECT_THROW(calibrate_window(demos, o), tandem::Error);
   EXPECT_THROW(calibrate_window({}, FeatureOptions{}), tandem::Error);
   // Nobody moves: L_w would be 0.
-  std::vector<tandem::learn::Demonstration> still{demo_of(Eigen::MatrixXd::Zero(50, 2), 0.01)};
+  std::vector<tandem::io::Demonstration> still{demo_of(Eigen::MatrixXd::Zero(50, 2), 0.01)};
   EXPECT_THROW(calibrate_window(still, FeatureOptions{}), tandem::Error);
 
   const FeatureWindow w = window2d(1.0, 4);

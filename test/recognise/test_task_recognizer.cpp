@@ -21,8 +21,8 @@
 namespace {
 
 using namespace tandem::recognise;
-using tandem::learn::CsvSchema;
-using tandem::learn::Demonstration;
+using tandem::io::CsvSchema;
+using tandem::io::Demonstration;
 
 // file → column value of an index.csv (first column = file name).
 std::vector<std::pair<std::string, std::string>> read_index(const std::string& path, int column) {
@@ -51,7 +51,7 @@ std::vector<Labelled> load_maeda(const std::string& dir) {
   s.sampling_period = 0.01;  // not stated by the data set; the fraction window does not use it
   std::vector<Labelled> out;
   for (const auto& [file, task] : read_index(dir + "/index.csv", 1))
-    out.push_back({"task" + task, tandem::learn::load_demonstration_csv(dir + "/" + file, s)});
+    out.push_back({"task" + task, tandem::io::load_demonstration_csv(dir + "/" + file, s)});
   return out;
 }
 
@@ -232,7 +232,7 @@ TEST(RecogniseLetters, UnseenLettersComeOutUnknownMoreOftenThanSeenOnes) {
   s.time_column = "t_s";
   std::map<std::string, std::vector<Demonstration>> letters;
   for (const auto& [file, letter] : read_index(dir + "/index.csv", 1))
-    letters[letter].push_back(tandem::learn::load_demonstration_csv(dir + "/" + file, s));
+    letters[letter].push_back(tandem::io::load_demonstration_csv(dir + "/" + file, s));
   const std::string seen = "abcde";
   RecognizerOptions opt;
   opt.features.length = 0.9;        // most of a letter (letters are short, 0.4–0.8 s)
@@ -304,7 +304,7 @@ TEST(RecogniseLetters, TwoTaskHandwritingPairsAbCd) {
   for (const auto& [file, task] : read_index(dir + "/index.csv", 1)) {
     ++idx;  // pairs 1..100
     const int c = task == "1" ? 0 : 1;
-    Demonstration d = tandem::learn::load_demonstration_csv(dir + "/" + file, s);
+    Demonstration d = tandem::io::load_demonstration_csv(dir + "/" + file, s);
     const int in_task = c == 0 ? idx : idx - 50;
     if (in_task <= 40) tasks[static_cast<size_t>(c)].demos.push_back(d);
     else test.emplace_back(c, d);

@@ -24,7 +24,7 @@
 #include <vector>
 
 #include "tandem/model/bundle.hpp"
-#include "tandem/transport/message_decode.hpp"
+#include "tandem/io/message_decode.hpp"
 #include "test_util.hpp"
 
 extern char** environ;
@@ -67,7 +67,7 @@ struct DaemonCollector {
   static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
     auto* c = static_cast<DaemonCollector*>(self);
     tandem::joint_target_t t;
-    if (transport::decode_into(rb->data, rb->data_size, t) != transport::DecodeStatus::ok) return;
+    if (io::decode_into(rb->data, rb->data_size, t) != io::DecodeStatus::ok) return;
     std::lock_guard<std::mutex> l(c->mu);
     c->targets.push_back(t);
     c->target_arrivals.push_back(std::chrono::steady_clock::now());

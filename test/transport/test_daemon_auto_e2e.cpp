@@ -25,7 +25,7 @@
 #include "../recognise/handover_recognizer_fixture.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/transport/daemon_config.hpp"
-#include "tandem/transport/message_decode.hpp"
+#include "tandem/io/message_decode.hpp"
 #include "tandem/transport/pose_replay.hpp"
 #include "tandem/validate/validator.hpp"
 #include "transport/daemon_fixture.hpp"
@@ -41,8 +41,8 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   model::Bundle b = test::small_bundle();
   b.recognizer = nlohmann::json(
       recognise::train_task_recognizer(test::generated_handover_humans(), test::handover_recognizer_options()));
-  const model::Manifest man = model::load_manifest(test::synthetic_manifest());
-  const Eigen::MatrixXd human = model::load_task(man, 1).human[7].position;  // handover_low_08
+  const io::Manifest man = io::load_manifest(test::synthetic_manifest());
+  const Eigen::MatrixXd human = io::load_task(man, 1).human[7].position;  // handover_low_08
   ASSERT_TRUE(d.start(b, {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5", "--max-future-s",
                           "0.5", "--realtime", "false", "--run-for-s", "20"}))
       << "tandemd published nothing";

@@ -24,11 +24,11 @@
 #include <thread>
 #include <vector>
 
+#include "tandem/io/message_decode.hpp"
 #include "tandem/model/sequence_filter.hpp"
-#include "tandem/transport/message_decode.hpp"
 #include "tandem/transport/pose_replay.hpp"
 #include "transport/daemon_fixture.hpp"
-#include "transport/loop_fixture.hpp"
+#include "runtime/loop_fixture.hpp"
 
 extern char** environ;
 

@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "tandem/transport/message_decode.hpp"
-#include "tandem/transport/pose_check.hpp"
+#include "tandem/io/message_decode.hpp"
+#include "tandem/io/pose_check.hpp"
 #include "tandem/validate/validator.hpp"
 
 namespace tv = tandem::validate;
-namespace tt = tandem::transport;
+namespace tt = tandem::io;
 using tandem::test::alloc_sink;
 using tandem::test::CountScope;
 

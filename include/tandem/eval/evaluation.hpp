@@ -25,7 +25,7 @@
 #include <vector>
 
 #include "tandem/eval/online_harness.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/model/training.hpp"
 
 namespace tandem::eval {
@@ -63,8 +63,8 @@ model::TrainOptions evaluation_train_options(int max_points, int stride);
 /// Episodes as paired demonstrations for training (DoF names `human_dofs`, `robot_dofs`;
 /// velocities estimated as load_demonstration_csv does). Replaces `human` and `robot`.
 void episodes_to_demonstrations(const std::vector<Episode>& episodes, const std::vector<std::string>& human_dofs,
-                                const std::vector<std::string>& robot_dofs, std::vector<learn::Demonstration>& human,
-                                std::vector<learn::Demonstration>& robot);
+                                const std::vector<std::string>& robot_dofs, std::vector<io::Demonstration>& human,
+                                std::vector<io::Demonstration>& robot);
 
 /// Runs the enabled parts; `log` receives one line per finished piece (may be empty).
 /// The result holds "rows" (one per part, condition and method with every OnlineMetrics

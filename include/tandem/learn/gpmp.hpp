@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 
 namespace tandem::learn {
 
@@ -128,11 +128,11 @@ class MovementPrimitive {
  public:
   /// Learns hyper-parameters per DoF and conditions on all demonstrations. Demonstrations must
   /// share DoF names. Throws tandem::Error on bad input.
-  static MovementPrimitive fit(const std::vector<Demonstration>& demos, const GpmpOptions& options = {},
+  static MovementPrimitive fit(const std::vector<io::Demonstration>& demos, const GpmpOptions& options = {},
                                GpmpReport* report = nullptr);
   /// The same hyper-parameters, conditioned on one demonstration only (smoothing and retrieval
   /// of that demonstration; at most options.max_condition_points per type, evenly spaced).
-  MovementPrimitive condition_on(const Demonstration& demo) const;
+  MovementPrimitive condition_on(const io::Demonstration& demo) const;
 
   int n_dof() const { return static_cast<int>(dofs_.size()); }
   const std::vector<std::string>& dofs() const { return names_; }

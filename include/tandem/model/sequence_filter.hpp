@@ -13,7 +13,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
 
 namespace tandem::model {
@@ -40,6 +40,6 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
 
 /// A demonstration resampled by linear interpolation onto t_k = k·period, k = 0 … ⌊duration /
 /// period⌋ (positions only): the observation rows a filter at that period sees.
-Eigen::MatrixXd resample(const learn::Demonstration& d, double period);
+Eigen::MatrixXd resample(const io::Demonstration& d, double period);
 
 }  // namespace tandem::model

@@ -25,10 +25,10 @@
 #include <vector>
 
 #include "tandem/gp/gp_training.hpp"
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
+#include "tandem/io/manifest.hpp"
 #include "tandem/learn/gpmp.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/model/manifest.hpp"
 #include "tandem/model/step_cost.hpp"
 
 namespace tandem::model {
@@ -145,8 +145,8 @@ struct GridSequences {
 };
 
 /// Steps 1–2. Human and robot demonstrations must pair up (same count, same time stamps).
-GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& human,
-                                    const std::vector<learn::Demonstration>& robot, double period,
+GridSequences encode_demonstrations(const std::vector<io::Demonstration>& human,
+                                    const std::vector<io::Demonstration>& robot, double period,
                                     const TrainOptions& options, const Progress& progress = {});
 
 /// Steps 3–6 from grid sequences.
@@ -154,12 +154,12 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
                    const Progress& progress = {});
 
 /// Steps 1–6: one task.
-TaskModel train_task(const std::string& label, const std::vector<learn::Demonstration>& human,
-                     const std::vector<learn::Demonstration>& robot, double period,
+TaskModel train_task(const std::string& label, const std::vector<io::Demonstration>& human,
+                     const std::vector<io::Demonstration>& robot, double period,
                      const TrainOptions& options, const Progress& progress = {});
 
 /// Every task of a manifest into one bundle, with provenance (`command` is recorded).
-Bundle train_bundle(const Manifest& manifest, const TrainOptions& options,
+Bundle train_bundle(const io::Manifest& manifest, const TrainOptions& options,
                     const std::string& command, const Progress& progress = {});
 
 }  // namespace tandem::model

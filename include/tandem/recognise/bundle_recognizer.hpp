@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "tandem/model/bundle.hpp"
-#include "tandem/model/manifest.hpp"
+#include "tandem/io/manifest.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::recognise {
@@ -24,7 +24,7 @@ namespace tandem::recognise {
 /// The human observation streams of every task of a manifest (the columns of its "human"
 /// part), one TaskData per task in manifest order, named by the task labels. Throws
 /// tandem::Error naming the file when a demonstration cannot be loaded.
-std::vector<TaskData> manifest_task_data(const model::Manifest& manifest);
+std::vector<TaskData> manifest_task_data(const io::Manifest& manifest);
 
 /// Trains the one-vs-rest recognizer (train_task_recognizer) over the manifest's tasks, with
 /// the human observations as the features' input, and stores its JSON in `bundle.recognizer`.
@@ -33,7 +33,7 @@ std::vector<TaskData> manifest_task_data(const model::Manifest& manifest);
 /// Throws tandem::Error, leaving `bundle` unchanged, when the manifest's task labels (in order)
 /// or human DoF count are not the bundle's, the options are invalid, or training fails.
 /// Cost: that of train_task_recognizer (O(C·N³) per evidence evaluation, N = all streams).
-bool train_recognizer(const model::Manifest& manifest, model::Bundle& bundle,
+bool train_recognizer(const io::Manifest& manifest, model::Bundle& bundle,
                       const RecognizerOptions& options = {},
                       RecognizerTrainReport* report = nullptr);
 

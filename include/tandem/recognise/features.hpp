@@ -28,7 +28,7 @@
 #include <string>
 #include <vector>
 
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 
 namespace tandem::recognise {
 
@@ -74,7 +74,7 @@ struct FeatureWindow {
 /// the options are invalid, there are no demonstrations, their DoF counts differ, a value is not
 /// finite, the nominal window holds fewer than 2 samples of the shortest demonstration ("window
 /// too short"), or L_w comes out 0 (nobody moved within the window).
-FeatureWindow calibrate_window(const std::vector<learn::Demonstration>& demos,
+FeatureWindow calibrate_window(const std::vector<io::Demonstration>& demos,
                                const FeatureOptions& options);
 
 /// Online feature extraction for one stream: the workspace side of FeatureWindow.
@@ -113,6 +113,6 @@ Eigen::VectorXd stream_features(const FeatureWindow& window, const Eigen::Matrix
 
 /// Path length travelled by a stream within its first `seconds` (linear interpolation at the
 /// end), with the dead band `min_step`. O(T·F).
-double path_length_within(const learn::Demonstration& demo, double seconds, double min_step);
+double path_length_within(const io::Demonstration& demo, double seconds, double min_step);
 
 }  // namespace tandem::recognise

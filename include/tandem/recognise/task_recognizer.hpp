@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "tandem/learn/demonstration.hpp"
+#include "tandem/io/demonstration.hpp"
 #include "tandem/recognise/features.hpp"
 #include "tandem/recognise/laplace_gpc.hpp"
 
@@ -62,7 +62,7 @@ struct RecognizerOptions {
 /// The human demonstrations of one task.
 struct TaskData {
   std::string name;
-  std::vector<learn::Demonstration> demos;  ///< human observation streams (positions used)
+  std::vector<io::Demonstration> demos;  ///< human observation streams (positions used)
 };
 
 /// What training found (per task c, in task order).

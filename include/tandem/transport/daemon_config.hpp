@@ -8,8 +8,8 @@
 #include <array>
 #include <string>
 
-#include "tandem/transport/publish_clock.hpp"
-#include "tandem/transport/tracking_state.hpp"
+#include "tandem/runtime/publish_clock.hpp"
+#include "tandem/runtime/tracking_state.hpp"
 
 namespace tandem::transport {
 
@@ -31,11 +31,11 @@ struct DaemonConfig {
   double rate_hz = 250.0;           ///< control loop rate (EGM cycle 4 ms)
   /// When in its period a target is published: on pose arrival ("pose", JSON and flag), or at
   /// the period's end ("tick"). One target per period either way (publish_clock.hpp).
-  PublishMode publish = PublishMode::on_pose;
+  runtime::PublishMode publish = runtime::PublishMode::on_pose;
   double status_rate_hz = 10.0;     ///< status and task-belief publication rate
   double max_pose_age_s = 0.2;      ///< a pose older than this on arrival is stale
   double max_future_s = 0.02;       ///< a pose dated further in the future is rejected
-  TrackingPolicy tracking;          ///< predict-only and human-lost timeouts
+  runtime::TrackingPolicy tracking; ///< predict-only and human-lost timeouts
   double run_for_s = 0.0;           ///< stop by itself after this long (0 = until a signal)
   // ---- validation
   LimitPolicy policy = LimitPolicy::clamp;

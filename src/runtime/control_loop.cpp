@@ -1,0 +1,264 @@
+#include "tandem/runtime/control_loop.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::runtime {
+namespace {
+
+// At most this many filter steps in one cycle (per-pose clock with a burst of poses): the rest
+// of the burst is superseded by its newest pose, so a flood cannot stall the loop.
+constexpr int kMaxStepsPerCycle = 4;
+
+int find_task(const model::Bundle& b, int task) {
+  if (task < 0 || task >= static_cast<int>(b.tasks.size()))
+    throw Error("control loop: task index " + std::to_string(task) + " does not exist (the model has " +
+                std::to_string(b.tasks.size()) + " tasks)");
+  if (!b.tasks[static_cast<std::size_t>(task)].filter)
+    throw Error("control loop: task '" + b.tasks[static_cast<std::size_t>(task)].label + "' has no filter model");
+  return task;
+}
+
+}  // namespace
+
+ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::Validator& validator,
+                         ControlLoopOptions options)
+    : bundle_(bundle),
+      model_(bundle.tasks[static_cast<std::size_t>(find_task(bundle, task))]),
+      validator_(validator),
+      opt_(options),
+      task_(task),
+      fws_(*model_.filter, options.filter_threads),
+      vws_(validator),
+      history_(validator.dof()),
+      tracking_(options.tracking) {
+  if (validator.dof() != kYumiJoints)
+    throw Error("control loop: the URDF must describe the 14 YuMi arm joints (validator has " +
+                std::to_string(validator.dof()) + ")");
+  if (bundle.obs_dim() != 3)
+    throw Error("control loop: the model observes " + std::to_string(bundle.obs_dim()) +
+                " human coordinates; tandemd's pose message carries a 3-D position");
+  if (!(std::isfinite(opt_.loop_period_s) && opt_.loop_period_s > 0.0) ||
+      std::abs(opt_.loop_period_s - validator.period()) > 1e-12)
+    throw Error("control loop: the loop period must be > 0 and equal the validator's period");
+  if (!(bundle.period > 0.0)) throw Error("control loop: the model's period must be > 0");
+  if (!(opt_.correction_decay >= 0.0 && opt_.correction_decay < 1.0))
+    throw Error("control loop: the correction decay must be in [0, 1)");
+  joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
+  offset_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_index_.size()));
+  const int D = model_.filter->state_dim();
+  m_ = model_.initial_mean;
+  P_ = model_.initial_cov;
+  m_next_ = m_;
+  P_next_.resize(D, D);
+  pi_.resize(3);
+  Spi_.resize(3, 3);
+  target_ = validator.rest();
+  history_.reset_at_rest(validator.rest());
+}
+
+void ControlLoop::reset() {
+  tracking_.reset();
+  has_belief_ = false;
+  started_now_ = false;
+  has_held_ = false;
+  emits_since_step_ = 0;
+  model_clock_s_ = 0.0;
+  m_ = model_.initial_mean;
+  P_ = model_.initial_cov;
+  offset_.setZero();
+  ++belief_version_;  // the prediction of the old belief is void
+}
+
+void ControlLoop::prepare() {
+  if (has_belief_ && prediction_version_ != belief_version_) refresh_prediction();
+}
+
+void ControlLoop::refresh_prediction() {
+  // N(m̂_{k+1|k}, P̂_{k+1|k}): the model's own expectation of the next state (predict through f
+  // only), the prediction half of the next filter step and the point the hold moves towards.
+  prediction_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
+  prediction_version_ = belief_version_;
+}
+
+void ControlLoop::filter_step(const PoseSample* pose) {
+  // predict then update is filter::step bit for bit (gp_adf.hpp); the prediction is usually
+  // ready, made by prepare() after the previous target went out.
+  const bool ahead = prediction_version_ == belief_version_;
+  if (!ahead) refresh_prediction();
+  if (!prediction_ok_) {  // filter::step's predict_failed: the belief is kept
+    ++counters_.filter_failures;
+    return;
+  }
+  if (pose == nullptr) {  // predict only: the prediction is the new belief
+    m_ = m_next_;
+    P_ = P_next_;
+    offset_ *= opt_.correction_decay;
+    ++belief_version_;
+    ++counters_.predict_steps;
+    return;
+  }
+  for (int i = 0; i < 3; ++i) pi_(i) = pose->position[i];
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
+  const filter::StepResult res = filter::update(*model_.filter, fws_, m_next_, P_next_, pi_, Spi_, m_, P_);
+  if (res.ok()) {
+    if (opt_.correction_decay > 0.0) {
+      const auto Q = offset_.size();
+      offset_ = opt_.correction_decay * (offset_ + m_next_.head(Q) - m_.head(Q));
+    }
+    ++belief_version_;
+    ++counters_.filter_steps;
+    if (ahead) ++counters_.prepared_steps;
+  } else {
+    ++counters_.filter_failures;
+  }
+}
+
+void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {
+  ingest(now_s, poses, n);
+  emit(now_s, out);
+}
+
+void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
+  if (poses == nullptr || n <= 0) return;
+  tracking_.update(now_s, true);
+  pose_seq_ = poses[n - 1].seq;
+  pose_utime_ = poses[n - 1].utime;
+  int first = 0;
+  bool stepped = false;
+  if (!has_belief_) {
+    // The first pose starts the belief at the prior (no update), as `tandem predict` does.
+    has_belief_ = true;
+    m_ = model_.initial_mean;
+    P_ = model_.initial_cov;
+    ++belief_version_;
+    first = 1;
+    stepped = true;
+    started_now_ = true;
+    model_clock_s_ = 0.0;
+  }
+  if (opt_.clock == StepClock::per_pose) {
+    const int todo = n - first;
+    const int start = todo > kMaxStepsPerCycle ? n - kMaxStepsPerCycle : first;
+    counters_.superseded_poses += start - first;
+    for (int i = start; i < n; ++i) filter_step(&poses[i]);
+    stepped = stepped || todo > 0;
+  } else if (n > first) {
+    // Timer clock: the newest pose waits for the next model-period step; older ones (and a
+    // pose still waiting) are superseded.
+    counters_.superseded_poses += (n - first - 1) + (has_held_ ? 1 : 0);
+    held_ = poses[n - 1];
+    has_held_ = true;
+  }
+  if (stepped) {
+    last_step_s_ = now_s;
+    emits_since_step_ = 0;
+  }
+}
+
+void ControlLoop::emit(double now_s, TargetSample& out) {
+  ++counters_.cycles;
+  const Mode mode = tracking_.update(now_s, false);  // right after ingest(now_s): tracking
+  const double period = bundle_.period;
+  bool stepped = false;
+  if ((mode == Mode::tracking || mode == Mode::predict_only) && has_belief_) {
+    if (opt_.clock == StepClock::per_pose) {
+      // In predict-only mode the model's clock runs on: one prediction per model period.
+      if (mode == Mode::predict_only && now_s - last_step_s_ >= period) {
+        filter_step(nullptr);
+        stepped = true;
+      }
+    } else if (!started_now_) {
+      model_clock_s_ += opt_.loop_period_s;
+      int steps = 0;
+      while (model_clock_s_ >= period - 1e-12 && steps < kMaxStepsPerCycle) {
+        model_clock_s_ -= period;
+        const bool use = has_held_ && mode == Mode::tracking;
+        filter_step(use ? &held_ : nullptr);
+        has_held_ = has_held_ && !use;
+        ++steps;
+        stepped = true;
+      }
+      if (model_clock_s_ >= period) model_clock_s_ = 0.0;  // overrun: drop the debt
+    }
+    if (stepped) {
+      last_step_s_ = now_s;
+      emits_since_step_ = 0;
+    }
+  }
+  started_now_ = false;
+
+  // The joint target before validation.
+  const Eigen::Ref<const Eigen::VectorXd> rest = validator_.rest();
+  if (mode == Mode::human_lost && history_.size() > 0) {
+    target_ = history_.last();
+    ++counters_.targets_held;
+  } else if (has_belief_) {
+    target_ = rest;
+    double alpha = opt_.clock == StepClock::timer
+                       ? model_clock_s_ / period
+                       : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
+    if (alpha > 0.0) prepare();  // the hold needs m̂_{k+1|k} (usually prepared already)
+    alpha = alpha > 0.0 && prediction_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
+    const double owed = opt_.correction_decay > 0.0 && alpha > 0.0 ? std::pow(opt_.correction_decay, alpha) : 1.0;
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      // α = 0: m_k itself, whatever m̂ holds (it is computed only when needed).
+      target_(joint_index_[j]) = (alpha > 0.0 ? m_(i) + alpha * (m_next_(i) - m_(i)) : m_(i)) + owed * offset_(i);
+    }
+  } else {
+    target_ = rest;
+  }
+
+  validate::validate(validator_, vws_, target_, history_, opt_.policy);
+  history_.push(vws_.output);
+
+  out.pose_seq = pose_seq_;
+  out.pose_utime = pose_utime_;
+  out.task_id = has_belief_ ? task_ : -1;
+  out.mode = static_cast<std::int8_t>(mode);
+  for (int i = 0; i < kYumiJoints; ++i) {
+    out.position[i] = vws_.output(i);
+    out.velocity[i] = vws_.velocity(i);
+    out.sigma[i] = 0.0;
+    out.limit_flags[i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
+  }
+  if (has_belief_ && mode != Mode::human_lost)
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
+      const auto i = static_cast<Eigen::Index>(j);
+      out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0) + offset_(i) * offset_(i));
+    }
+  ++emits_since_step_;
+}
+
+void ControlLoop::hold(double /*now_s*/, TargetSample& out) {
+  ++counters_.cycles;
+  ++counters_.targets_held;
+  if (history_.size() > 0)
+    target_ = history_.last();
+  else
+    target_ = validator_.rest();
+  validate::validate(validator_, vws_, target_, history_, opt_.policy);
+  history_.push(vws_.output);
+  out.pose_seq = pose_seq_;
+  out.pose_utime = pose_utime_;
+  out.task_id = -1;
+  out.mode = static_cast<std::int8_t>(Mode::human_lost);
+  for (int i = 0; i < kYumiJoints; ++i) {
+    out.position[i] = vws_.output(i);
+    out.velocity[i] = vws_.velocity(i);
+    out.sigma[i] = 0.0;
+    out.limit_flags[i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
+  }
+}
+
+void ControlLoop::continue_from(const ControlLoop& previous) {
+  if (&previous != this) history_ = previous.history_;  // same sizes: no allocation
+  reset();
+}
+
+}  // namespace tandem::runtime
