@@ -117,12 +117,13 @@ add_library(tandem SHARED
   src/model/bundle.cpp
   src/model/training.cpp
   src/model/sequence_filter.cpp
-  # recognise: Laplace GP classification and the task recognizer
+  # recognise: Laplace GP classification, the task recognizer, the model file that holds it
   src/recognise/laplace_gpc.cpp
   src/recognise/features.cpp
   src/recognise/task_recognizer.cpp
   src/recognise/recognizer_json.cpp
   src/recognise/bundle_recognizer.cpp
+  src/recognise/model_file.cpp
   # validate: URDF chains and the joint/TCP limits
   src/validate/urdf_chain.cpp
   src/validate/validator.cpp

@@ -11,7 +11,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -50,8 +50,7 @@ void print_gp(const char* name, const gp::GpModel& g, const std::vector<std::str
   }
 }
 
-void print_recognizer(const model::Bundle& b) {
-  const auto r = recognise::bundle_recognizer(b);  // checked at load already
+void print_recognizer(const model::Bundle& b, const recognise::TaskRecognizer* r) {
   if (!r) {
     std::cout << "  recognizer: none ("
               << (b.tasks.size() < 2 ? "one task: nothing to recognise, tandemd --task auto runs it"
@@ -75,7 +74,8 @@ void print_recognizer(const model::Bundle& b) {
 
 int run_inspect(const InspectArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
-  const model::Bundle b = model::load_bundle(a.model);
+  const recognise::ModelFile file = recognise::load_model(a.model);
+  const model::Bundle& b = file.bundle;
   const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   std::cout << std::setprecision(4);
   std::cout << a.model << ": " << std::filesystem::file_size(a.model) << " bytes, schema version "
@@ -88,7 +88,7 @@ int run_inspect(const InspectArgs& a) {
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
             << b.training.budget_us << " us per step\n";
-  print_recognizer(b);
+  print_recognizer(b, file.recognizer.get());
   std::cout << "  tasks: " << b.tasks.size() << "\n";
   const auto sn = b.state_names();
   for (const auto& t : b.tasks) {

@@ -10,7 +10,7 @@
 #include "tandem/io/lcm_log.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -31,10 +31,10 @@ std::string num(double v) {
 
 // --task auto: the task the model's recognizer decides on the whole stream (as tandemd would
 // end up with, its replay filtering the stream from the start with that task).
-const model::TaskModel& recognised_task(const model::Bundle& b, const Eigen::MatrixXd& human) {
+const model::TaskModel& recognised_task(const model::Bundle& b, const recognise::TaskRecognizer* rec,
+                                        const Eigen::MatrixXd& human) {
   if (b.tasks.size() == 1) return b.tasks.front();
-  const auto rec = recognise::bundle_recognizer(b);
-  require(rec.has_value(), "--task auto: the model has " + std::to_string(b.tasks.size()) +
+  require(rec != nullptr, "--task auto: the model has " + std::to_string(b.tasks.size()) +
                                " tasks and no recognizer; choose one with --task");
   Eigen::VectorXi dec;
   const recognise::RecognizerWorkspace ws = recognise::recognise_stream(*rec, human, nullptr, &dec);
@@ -52,7 +52,8 @@ const model::TaskModel& recognised_task(const model::Bundle& b, const Eigen::Mat
 }
 
 int run_predict(const PredictArgs& a) {
-  const model::Bundle b = model::load_bundle(a.model);
+  const recognise::ModelFile file = recognise::load_model(a.model);
+  const model::Bundle& b = file.bundle;
   io::Demonstration d;
   std::vector<Eigen::Matrix3d> pose_cov;  // per sample of d: the pose's own covariance (log input)
   if (io::is_lcm_log(a.input)) {
@@ -79,7 +80,7 @@ int run_predict(const PredictArgs& a) {
     d = io::load_demonstration_csv(a.input, schema);
   }
   const model::TaskModel& task = a.task.empty()      ? b.tasks.front()
-                                 : a.task == "auto" ? recognised_task(b, d.position)
+                                 : a.task == "auto" ? recognised_task(b, file.recognizer.get(), d.position)
                                                     : b.task(a.task);
   const Eigen::MatrixXd obs = model::resample(d, b.period);
   const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());

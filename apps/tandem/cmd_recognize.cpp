@@ -15,7 +15,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/io/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -90,10 +90,10 @@ int run_recognize(const RecognizeArgs& a) {
   }
   // A model bundle (tandem train) carries its recognizer; a plain recognizer file is one.
   const bool bundle = j.is_object() && j.value("format", std::string()) == "tandem-model";
-  std::optional<TaskRecognizer> from_bundle;
+  std::shared_ptr<const TaskRecognizer> from_bundle;
   if (bundle) {
-    from_bundle = bundle_recognizer(model::bundle_from_json(j));
-    require(from_bundle.has_value(), "'" + a.recognizer + "' is a model without a task recognizer");
+    from_bundle = model_from_json(j).recognizer;
+    require(from_bundle != nullptr, "'" + a.recognizer + "' is a model without a task recognizer");
   }
   TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(j);
   DecisionRule rule = m.rule();

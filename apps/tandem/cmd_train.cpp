@@ -12,6 +12,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/model/training.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -47,17 +48,17 @@ int run_train(TrainArgs& a) {
     require(why.empty(), "recognizer options: " + why);  // before the long f/h training
   const io::Manifest m = io::load_manifest(a.manifest);
   const auto t0 = std::chrono::steady_clock::now();
-  model::Bundle b;
+  recognise::ModelFile file;
   {
     ProgressBar bar(!a.no_progress);
-    b = model::train_bundle(m, a.options, a.command,
-                            [&](double f, const std::string& s) { bar.update(f, s); });
+    file.bundle = model::train_bundle(m, a.options, a.command,
+                                      [&](double f, const std::string& s) { bar.update(f, s); });
   }
+  const model::Bundle& b = file.bundle;
   recognise::RecognizerTrainReport rec;
-  const bool has_recognizer =
-      !a.no_recognizer && recognise::train_recognizer(m, b, rec_options, &rec);
+  if (!a.no_recognizer) file.recognizer = recognise::train_recognizer(m, b, rec_options, &rec);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  model::save_bundle(b, a.out);
+  recognise::save_model(file, a.out);
   std::cout << "train: " << b.tasks.size() << " task(s), state " << model::to_string(b.state)
             << (b.phase ? "+phase" : "") << (b.phase_rate ? "+rate" : "")
             << (b.style ? "+" + std::to_string(b.style) + " style" : std::string()) << " (D = " << b.state_dim() << ", F = " << b.obs_dim()
@@ -67,8 +68,7 @@ int run_train(TrainArgs& a) {
     std::cout << "  " << t.label << ": " << t.demonstrations << " demonstrations, N_f = "
               << t.filter->f().n() << " of " << t.f_record.pool << ", N_h = " << t.filter->h().n()
               << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us\n";
-  if (has_recognizer) {
-    const auto r = recognise::bundle_recognizer(b);
+  if (const auto& r = file.recognizer) {
     std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest, " << r->classifier(0).n()
               << " human streams, window " << r->window().nominal_seconds << " s nominal = path "
               << r->window().path_length << " " << b.human_unit << ", " << r->window().points

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <memory>
 #include <new>
-#include <optional>
 #include <string>
 
 #include "tandem/core/error.hpp"
@@ -15,7 +14,7 @@
 #include "tandem/filter/moment_matching.hpp"
 #include "tandem/gp/gp_model.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 struct tandem_gp {
   explicit tandem_gp(tandem::gp::GpModel m)
@@ -45,7 +44,7 @@ struct tandem_filter {
 
 struct tandem_model {
   tandem::model::Bundle bundle;
-  std::optional<tandem::recognise::TaskRecognizer> recognizer;  // parsed once at load
+  std::shared_ptr<const tandem::recognise::TaskRecognizer> recognizer;  // parsed once at load
 };
 
 namespace {
@@ -226,8 +225,9 @@ int tandem_model_load(const char* path, tandem_model** out) {
     if (!path) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_load: path is NULL");
     auto m = std::make_unique<tandem_model>();
     try {
-      m->bundle = tandem::model::load_bundle(path);
-      m->recognizer = tandem::recognise::bundle_recognizer(m->bundle);
+      tandem::recognise::ModelFile file = tandem::recognise::load_model(path);
+      m->bundle = std::move(file.bundle);
+      m->recognizer = std::move(file.recognizer);
     } catch (const tandem::Error& e) {
       return fail(TANDEM_E_IO, e.what());
     }

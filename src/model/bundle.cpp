@@ -14,7 +14,7 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/gp/gp_model.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/model/bundle_json.hpp"
 
 namespace tandem::model {
 using nlohmann::json;
@@ -440,8 +440,9 @@ void Bundle::check() const {
   }
 }
 
-json bundle_to_json(const Bundle& b) {
+json bundle_to_json(const Bundle& b, const json& recognizer) {
   b.check();
+  require(recognizer.is_null() || recognizer.is_object(), "model file: recognizer: expected null or an object");
   const auto sn = b.state_names();
   json j;
   j["format"] = "tandem-model";
@@ -492,11 +493,11 @@ json bundle_to_json(const Bundle& b) {
                      {"command", b.provenance.command},
                      {"created_utc", b.provenance.created_utc},
                      {"inputs", inputs}};
-  j["recognizer"] = b.recognizer;
+  j["recognizer"] = recognizer;
   return j;
 }
 
-Bundle bundle_from_json(const json& j) {
+Bundle bundle_from_json(const json& j, json* recognizer) {
   if (!j.is_object()) fail("(top level)", std::string("expected an object, got ") + type_name(j));
   if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "tandem-model")
     fail("format", "not a tandem model file (expected \"format\": \"tandem-model\")");
@@ -645,15 +646,8 @@ Bundle bundle_from_json(const json& j) {
   const json& rec = j["recognizer"];
   if (!rec.is_null() && !rec.is_object())
     fail("recognizer", std::string("expected null or an object, got ") + type_name(rec));
-  b.recognizer = rec;
-  if (rec.is_object()) {
-    // The recognizer's tasks must be the bundle's, in order (recognise/bundle_recognizer.hpp).
-    try {
-      recognise::checked_recognizer(rec, recognise::task_labels(b), F);
-    } catch (const Error& e) {
-      fail("recognizer", e.what());
-    }
-  }
+  // Parsed and checked against the bundle by the recognise stage (recognise/model_file.hpp).
+  if (recognizer) *recognizer = rec;
   try {
     b.check();
   } catch (const Error& e) {
@@ -662,8 +656,19 @@ Bundle bundle_from_json(const json& j) {
   return b;
 }
 
-void save_bundle(const Bundle& b, const std::string& path) {
-  const std::string text = bundle_to_json(b).dump(1) + "\n";
+void save_bundle(const Bundle& b, const std::string& path) { write_model_json(bundle_to_json(b), path); }
+
+Bundle load_bundle(const std::string& path) {
+  const json j = read_model_json(path);
+  try {
+    return bundle_from_json(j);
+  } catch (const Error& e) {
+    throw Error(path + ": " + e.what());
+  }
+}
+
+void write_model_json(const json& j, const std::string& path) {
+  const std::string text = j.dump(1) + "\n";
   const std::string tmp = path + ".tmp";
   {
     std::ofstream out(tmp, std::ios::binary);
@@ -676,7 +681,7 @@ void save_bundle(const Bundle& b, const std::string& path) {
   require(!ec, "cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
 }
 
-Bundle load_bundle(const std::string& path) {
+json read_model_json(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   require(static_cast<bool>(in), path + ": cannot open the model file");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -686,11 +691,7 @@ Bundle load_bundle(const std::string& path) {
   } catch (const json::exception& e) {  // parse_error, and out_of_range for a number that overflows (1E999)
     throw Error(path + ": model file: not valid JSON (truncated or damaged?): " + e.what());
   }
-  try {
-    return bundle_from_json(j);
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
-  }
+  return j;
 }
 
 InputFile describe_input(const std::string& path) {

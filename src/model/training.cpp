@@ -687,7 +687,6 @@ Bundle train_bundle(const io::Manifest& m, const TrainOptions& options, const st
   b.phase_rate = o.phase && o.phase_rate;
   b.style = o.style;
   b.period = m.sampling_period * options.stride;
-  b.recognizer = nullptr;
   const size_t T = m.tasks.size();
   for (size_t t = 0; t < T; ++t) {
     const io::PairedDemonstrations p = io::load_task(m, static_cast<int>(t));

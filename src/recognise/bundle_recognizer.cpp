@@ -27,8 +27,10 @@ std::vector<TaskData> manifest_task_data(const io::Manifest& manifest) {
   return tasks;
 }
 
-bool train_recognizer(const io::Manifest& manifest, model::Bundle& bundle,
-                      const RecognizerOptions& options, RecognizerTrainReport* report) {
+std::shared_ptr<const TaskRecognizer> train_recognizer(const io::Manifest& manifest,
+                                                       const model::Bundle& bundle,
+                                                       const RecognizerOptions& options,
+                                                       RecognizerTrainReport* report) {
   std::vector<std::string> labels;
   for (const auto& t : manifest.tasks) labels.push_back(t.label);
   require(labels == task_labels(bundle),
@@ -38,30 +40,27 @@ bool train_recognizer(const io::Manifest& manifest, model::Bundle& bundle,
           "recognizer training: the manifest has " + std::to_string(manifest.human_columns.size()) +
               " human columns, the model observes " + std::to_string(bundle.obs_dim()));
   if (labels.size() < 2) {
-    bundle.recognizer = nullptr;
     if (report) *report = RecognizerTrainReport{};
-    return false;
+    return nullptr;
   }
-  const TaskRecognizer r = train_task_recognizer(manifest_task_data(manifest), options, report);
-  bundle.recognizer = nlohmann::json(r);
-  return true;
+  return std::make_shared<const TaskRecognizer>(
+      train_task_recognizer(manifest_task_data(manifest), options, report));
 }
 
-TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
-                                  int obs_dim) {
-  TaskRecognizer r = recognizer_from_json(j);
+void check_fits(const TaskRecognizer& r, const std::vector<std::string>& labels, int obs_dim) {
   require(r.task_names() == labels, "the recognizer's tasks " + joined(r.task_names()) +
                                         " are not the model's tasks " + joined(labels) +
                                         " (same names, same order)");
   require(r.window().channels == obs_dim,
           "the recognizer reads " + std::to_string(r.window().channels) +
               " observation channels, the model observes " + std::to_string(obs_dim));
-  return r;
 }
 
-std::optional<TaskRecognizer> bundle_recognizer(const model::Bundle& bundle) {
-  if (bundle.recognizer.is_null()) return std::nullopt;
-  return checked_recognizer(bundle.recognizer, task_labels(bundle), bundle.obs_dim());
+TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
+                                  int obs_dim) {
+  TaskRecognizer r = recognizer_from_json(j);
+  check_fits(r, labels, obs_dim);
+  return r;
 }
 
 }  // namespace tandem::recognise

@@ -19,7 +19,6 @@
 #include <ctime>
 #include <filesystem>
 #include <lcm/lcm-cpp.hpp>
-#include <optional>
 #include <sstream>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/human_pose_t.hpp>
@@ -29,15 +28,15 @@
 #include <vector>
 
 #include "tandem/core/error.hpp"
+#include "tandem/io/message_decode.hpp"
+#include "tandem/io/pose_check.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 #include "tandem/runtime/control_loop.hpp"
 #include "tandem/runtime/latency_histogram.hpp"
 #include "tandem/runtime/latest_box.hpp"
 #include "tandem/runtime/loop_driver.hpp"
 #include "tandem/runtime/loop_stats.hpp"
-#include "tandem/io/message_decode.hpp"
-#include "tandem/io/pose_check.hpp"
 #include "tandem/runtime/spsc_ring.hpp"
 #include "tandem/runtime/task_switch.hpp"
 #include "tandem/validate/validator.hpp"
@@ -140,11 +139,11 @@ validate::Validator make_validator(const DaemonConfig& cfg) {
   return validate::Validator::from_urdf_file(cfg.urdf.empty() ? default_urdf() : cfg.urdf, vc);
 }
 
-int pick_task(const model::Bundle& b, const std::string& name) {
+int pick_task(const model::Bundle& b, const recognise::TaskRecognizer* recognizer, const std::string& name) {
   if (b.tasks.empty()) throw Error("tandemd: the model has no tasks");
   if (name == "auto") {
     if (b.tasks.size() == 1) return 0;
-    if (b.recognizer.is_null())
+    if (!recognizer)
       throw Error("tandemd: the model has " + std::to_string(b.tasks.size()) +
                   " tasks and no task recognizer (trained with --no-recognizer?): choose one with --task");
     return kAutoTask;
@@ -163,7 +162,7 @@ struct Daemon::Impl {
   model::Bundle bundle;
   validate::Validator validator;
   int task;
-  std::optional<recognise::TaskRecognizer> recognizer;  // --task auto with >= 2 tasks
+  std::shared_ptr<const recognise::TaskRecognizer> recognizer;  // --task auto with >= 2 tasks
   TaskSwitchingLoop loop;
   lcm::LCM lcm;
   PoseCheckConfig pose_cfg;
@@ -192,13 +191,13 @@ struct Daemon::Impl {
                ring_full = 0, published = 0, status_seq = 0, belief_changes = 0;
   std::string last_event = "started";
 
-  Impl(const DaemonConfig& c, model::Bundle b)
+  Impl(const DaemonConfig& c, recognise::ModelFile m)
       : cfg(c),
-        bundle(std::move(b)),
+        bundle(std::move(m.bundle)),
         validator(make_validator(c)),
-        task(pick_task(bundle, c.task)),
-        recognizer(task == kAutoTask ? recognise::bundle_recognizer(bundle) : std::nullopt),
-        loop(bundle, task, recognizer ? &*recognizer : nullptr, validator, options(c)),
+        task(pick_task(bundle, m.recognizer.get(), c.task)),
+        recognizer(task == kAutoTask ? std::move(m.recognizer) : nullptr),
+        loop(bundle, task, recognizer.get(), validator, options(c)),
         lcm(c.lcm_url) {
     if (!lcm.good()) throw Error("tandemd: cannot open LCM at '" + c.lcm_url + "' (no multicast route?)");
     pose_cfg.max_age_us = static_cast<std::int64_t>(c.max_pose_age_s * 1e6);
@@ -574,8 +573,7 @@ struct Daemon::Impl {
 
 Daemon::Daemon(const DaemonConfig& config) {
   config.validate();
-  model::Bundle b = model::load_bundle(config.model);
-  impl_ = std::make_unique<Impl>(config, std::move(b));
+  impl_ = std::make_unique<Impl>(config, recognise::load_model(config.model));
 }
 
 Daemon::~Daemon() = default;

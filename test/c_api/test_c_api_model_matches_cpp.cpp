@@ -44,14 +44,17 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
 // first 30 %; a one-task model has no recognizer and says so.
 #include "../recognise/handover_recognizer_fixture.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
   const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  tandem::model::Bundle b = tandem::test::small_bundle();
-  ASSERT_TRUE(tandem::recognise::train_recognizer(man, b, tandem::test::handover_recognizer_options()));
+  tandem::recognise::ModelFile file{tandem::test::small_bundle(), nullptr};
+  file.recognizer = tandem::recognise::train_recognizer(man, file.bundle, tandem::test::handover_recognizer_options());
+  ASSERT_TRUE(file.recognizer);
   tandem::test::TempFile f("m.json", "");
-  tandem::model::save_bundle(b, f.path());
-  const tandem::recognise::TaskRecognizer rec = *tandem::recognise::bundle_recognizer(b);
+  tandem::recognise::save_model(file, f.path());
+  // The C++ recognizer as the C API has it: read from the file.
+  const tandem::recognise::TaskRecognizer rec = *tandem::recognise::load_model(f.path()).recognizer;
   tandem_model* model = nullptr;
   ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
   int has = 0, compared = 0, decided_right = 0;
@@ -90,7 +93,6 @@ TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
   // One task: no recognizer.
   tandem::model::Bundle one = tandem::test::small_bundle();
   one.tasks.resize(1);
-  one.recognizer = nullptr;
   tandem::test::TempFile g("one.json", "");
   tandem::model::save_bundle(one, g.path());
   ASSERT_EQ(tandem_model_load(g.path().c_str(), &model), TANDEM_OK) << tandem_last_error();

@@ -13,7 +13,7 @@ add_library(tandem_fuzz_core STATIC
   ${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
   ${src}/filter/worker_thread.cpp ${src}/io/demonstration.cpp ${src}/io/lcm_log.cpp ${src}/model/bundle.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp
-  ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp
+  ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp ${src}/recognise/model_file.cpp
   ${src}/transport/daemon_config.cpp ${src}/io/manifest.cpp ${src}/gp/hyper_optimizer.cpp)
 target_include_directories(tandem_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(tandem_fuzz_core PUBLIC tandem_lcmtypes Eigen3::Eigen nlohmann_json::nlohmann_json

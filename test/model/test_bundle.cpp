@@ -12,8 +12,8 @@
 #include "model_fixture.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/model/bundle_json.hpp"
 #include "tandem/model/sequence_filter.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
 
 using nlohmann::json;
 using tandem::test::TempFile;
@@ -121,13 +121,27 @@ TEST(ModelBundle, SaveLoadGivesBitIdenticalPredictions) {
   EXPECT_EQ(read_all(f.path()), read_all(g.path()));
 }
 
-TEST(ModelBundle, RecognizerSlotRoundTrips) {
-  model::Bundle b = tandem::test::small_bundle();
-  // The slot holds the recognise stage's recognizer, checked on load (test_bundle_recognizer.cpp).
-  ASSERT_TRUE(tandem::recognise::train_recognizer(io::load_manifest(tandem::test::synthetic_manifest()), b));
+TEST(ModelBundle, RecognizerSectionIsHandedOutUnparsed) {
+  // The "recognizer" section is the recognise stage's (parsed and checked there:
+  // test/recognise/test_bundle_recognizer.cpp); the model's reader checks only that it is null or
+  // an object, and hands it out as written.
+  const model::Bundle& b = tandem::test::small_bundle();
+  const json section = {{"any", "object"}, {"n", 3}};
+  const json j = model::bundle_to_json(b, section);
+  EXPECT_EQ(j["recognizer"], section);
+  json out = 5;
+  const model::Bundle back = model::bundle_from_json(j, &out);
+  EXPECT_EQ(out, section);
+  EXPECT_EQ(model::bundle_to_json(back), model::bundle_to_json(b));
+  EXPECT_TRUE(model::bundle_to_json(b)["recognizer"].is_null());  // the default: none
+  model::bundle_from_json(model::bundle_to_json(b), &out);
+  EXPECT_TRUE(out.is_null());
+  // load_bundle reads the bundle of a file with a recognizer; save_bundle writes none.
   TempFile f("m.json", "");
-  model::save_bundle(b, f.path());
-  EXPECT_EQ(model::load_bundle(f.path()).recognizer, b.recognizer);
+  model::write_model_json(j, f.path());
+  const model::Bundle loaded = model::load_bundle(f.path());
+  EXPECT_EQ(model::bundle_to_json(loaded), model::bundle_to_json(b));
+  EXPECT_THROW(model::bundle_to_json(b, json::array()), tandem::Error);
 }
 
 TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {

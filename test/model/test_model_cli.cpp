@@ -9,6 +9,7 @@
 
 #include "model_fixture.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/recognise/model_file.hpp"
 
 namespace {
 using Result = tandem::test::CliResult;
@@ -72,7 +73,7 @@ TEST(ModelCli, RecognizerOnlyForTwoOrMoreTasks) {
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognizer: none (one task: nothing to recognise"), std::string::npos) << r.output;
-  EXPECT_TRUE(tandem::model::load_bundle(model.path()).recognizer.is_null());
+  EXPECT_EQ(tandem::recognise::load_model(model.path()).recognizer, nullptr);
   r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + cheap + " --no-recognizer");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognizer: none (--no-recognizer)"), std::string::npos) << r.output;

@@ -1,16 +1,21 @@
-// The task recognizer inside the model bundle: trained from the manifest's human demonstrations
-// (the same recognizer as train_task_recognizer on those streams), saved and loaded with the
-// bundle, checked on load against the bundle's tasks (names and order), unknown fields
+// The task recognizer of the model file: trained from the manifest's human demonstrations (the
+// same recognizer as train_task_recognizer on those streams), saved and loaded with the bundle
+// (recognise::ModelFile, the file's "recognizer" section its JSON form, as before the ModelFile),
+// parsed once and checked on load against the bundle's tasks (names and order), unknown fields
 // rejected; a one-task bundle has none.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "../model/model_fixture.hpp"
 #include "handover_recognizer_fixture.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/model/bundle_json.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 
 using namespace tandem;
@@ -19,19 +24,21 @@ using namespace tandem::recognise;
 namespace {
 
 // The small two-task bundle with a recognizer trained from its manifest (once per process).
-const model::Bundle& bundle_with_recognizer() {
-  static const model::Bundle b = [] {
-    model::Bundle c = test::small_bundle();
-    EXPECT_TRUE(train_recognizer(io::load_manifest(test::synthetic_manifest()), c,
-                                 test::handover_recognizer_options()));
-    return c;
-  }();
-  return b;
+const ModelFile& model_with_recognizer() {
+  static const ModelFile m{test::small_bundle(),
+                           train_recognizer(io::load_manifest(test::synthetic_manifest()), test::small_bundle(),
+                                            test::handover_recognizer_options())};
+  return m;
+}
+
+std::string read_all(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 std::string load_error(const nlohmann::json& j) {
   try {
-    model::bundle_from_json(j);
+    model_from_json(j);
   } catch (const Error& e) {
     return e.what();
   }
@@ -41,8 +48,8 @@ std::string load_error(const nlohmann::json& j) {
 }  // namespace
 
 TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
-  const model::Bundle& b = bundle_with_recognizer();
-  ASSERT_TRUE(b.recognizer.is_object());
+  const ModelFile& b = model_with_recognizer();
+  ASSERT_TRUE(b.recognizer);
   // The same recognizer as one trained directly on the manifest's human streams.
   const io::Manifest m = io::load_manifest(test::synthetic_manifest());
   const std::vector<TaskData> data = manifest_task_data(m);
@@ -51,19 +58,27 @@ TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
   EXPECT_EQ(data[0].demos.size(), 8u);
   EXPECT_EQ(data[0].demos[0].n_dof(), 3);
   const TaskRecognizer direct = train_task_recognizer(data, test::handover_recognizer_options());
-  EXPECT_EQ(nlohmann::json(direct), b.recognizer);
+  EXPECT_EQ(nlohmann::json(direct), nlohmann::json(*b.recognizer));
+  // The file's "recognizer" section is the recognizer's JSON form (the format old files have).
+  EXPECT_EQ(model_to_json(b)["recognizer"], nlohmann::json(direct));
 
   test::TempFile f("m.json", "");
-  model::save_bundle(b, f.path());
-  const model::Bundle loaded = model::load_bundle(f.path());
-  const std::optional<TaskRecognizer> r = bundle_recognizer(loaded);
-  ASSERT_TRUE(r.has_value());
+  save_model(b, f.path());
+  const ModelFile loaded = load_model(f.path());
+  const std::shared_ptr<const TaskRecognizer> r = loaded.recognizer;
+  ASSERT_TRUE(r);
   EXPECT_EQ(r->task_names(), (std::vector<std::string>{"handover_mid", "handover_low"}));
   // Same probabilities from the loaded recognizer as from the trained one, on a training stream.
   const Eigen::MatrixXd& y = data[1].demos[3].position;
   const RecognizerWorkspace a = recognise_stream(direct, y), c = recognise_stream(*r, y);
   for (int t = 0; t < 2; ++t) EXPECT_NEAR(a.probability(t), c.probability(t), 1e-12);
   EXPECT_EQ(c.decision, 1);
+  // The file is a fixed point: save(load(file)) == file, byte for byte; its bundle is the one
+  // model::load_bundle reads.
+  test::TempFile g("m2.json", "");
+  save_model(loaded, g.path());
+  EXPECT_EQ(read_all(f.path()), read_all(g.path()));
+  EXPECT_EQ(model::bundle_to_json(model::load_bundle(f.path())), model::bundle_to_json(b.bundle));
   std::printf("bundle recognizer: %d streams, window %.3f s nominal = path %.4f m; eta on "
               "handover_low_04 = (%.3f, %.3f), decision %d\n",
               r->classifier(0).n(), r->window().nominal_seconds, r->window().path_length,
@@ -75,27 +90,39 @@ TEST(BundleRecognizer, OneTaskBundleHasNone) {
   model::Bundle b = test::small_bundle();
   m.tasks.resize(1);
   b.tasks.resize(1);
-  b.recognizer = nlohmann::json::object();  // replaced by null
-  EXPECT_FALSE(train_recognizer(m, b));
-  EXPECT_TRUE(b.recognizer.is_null());
-  EXPECT_FALSE(bundle_recognizer(b).has_value());
+  RecognizerTrainReport report;
+  report.incomplete_windows = 7;  // reset
+  EXPECT_EQ(train_recognizer(m, b, {}, &report), nullptr);
+  EXPECT_EQ(report.incomplete_windows, 0);
+  test::TempFile f("one.json", "");
+  save_model({b, nullptr}, f.path());
+  EXPECT_TRUE(model::read_model_json(f.path())["recognizer"].is_null());
+  EXPECT_EQ(load_model(f.path()).recognizer, nullptr);
 }
 
 TEST(BundleRecognizer, ManifestOfOtherTasksIsRefusedAndChangesNothing) {
   io::Manifest m = io::load_manifest(test::synthetic_manifest());
   std::swap(m.tasks[0], m.tasks[1]);
-  model::Bundle b = bundle_with_recognizer();
   try {
-    train_recognizer(m, b);
+    train_recognizer(m, test::small_bundle());
     FAIL() << "expected an error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("not the model's tasks"), std::string::npos) << e.what();
   }
-  EXPECT_EQ(b.recognizer, bundle_with_recognizer().recognizer);
+  // Nor is a recognizer of other tasks saved with the bundle.
+  ModelFile other = model_with_recognizer();
+  other.bundle.tasks.resize(1);
+  test::TempFile f("other.json", "");
+  try {
+    save_model(other, f.path());
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not the model's tasks [handover_mid]"), std::string::npos) << e.what();
+  }
 }
 
 TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
-  const nlohmann::json good = model::bundle_to_json(bundle_with_recognizer());
+  const nlohmann::json good = model_to_json(model_with_recognizer());
   EXPECT_EQ(load_error(good), "");
   // The two tasks in the other order (a valid recognizer by itself).
   nlohmann::json j = good;

@@ -116,13 +116,17 @@ TEST(NoAllocation, LoopCounterSeesAnAllocation) {
 #include "model/model_fixture.hpp"
 #include "recognise/handover_recognizer_fixture.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
 #include "tandem/runtime/task_switch.hpp"
 
 TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
-  model::Bundle b = test::small_bundle();
+  const model::Bundle b = test::small_bundle();
   const io::Manifest m = io::load_manifest(test::synthetic_manifest());
-  ASSERT_TRUE(recognise::train_recognizer(m, b, test::handover_recognizer_options()));
-  const recognise::TaskRecognizer rec = *recognise::bundle_recognizer(b);
+  // The recognizer as the daemon has it, read back from the model file's JSON.
+  const recognise::ModelFile file = recognise::model_from_json(
+      recognise::model_to_json({b, recognise::train_recognizer(m, b, test::handover_recognizer_options())}));
+  ASSERT_TRUE(file.recognizer);
+  const recognise::TaskRecognizer& rec = *file.recognizer;
   const validate::Validator v = test::loop_validator();
   ControlLoopOptions o;
   o.tracking.predict_after_s = 0.2;

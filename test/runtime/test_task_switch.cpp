@@ -32,20 +32,16 @@ const io::Manifest& manifest() {
   return m;
 }
 
-// The small two-task bundle with a recognizer trained on 30 generated hand-overs per task
-// (recognise/handover_recognizer_fixture.hpp): the shipped demonstrations are unseen by it.
-const model::Bundle& switch_bundle() {
-  static const model::Bundle b = [] {
-    model::Bundle c = test::small_bundle();
-    c.recognizer = nlohmann::json(
-        recognise::train_task_recognizer(test::generated_handover_humans(), test::handover_recognizer_options()));
-    return c;
-  }();
-  return b;
-}
+// The small two-task bundle, and its recognizer trained on 30 generated hand-overs per task
+// (recognise/handover_recognizer_fixture.hpp): the shipped demonstrations are unseen by it. The
+// recognizer is read back from its JSON form, as the daemon has it from the model file.
+const model::Bundle& switch_bundle() { return test::small_bundle(); }
 
 const recognise::TaskRecognizer& switch_recognizer() {
-  static const recognise::TaskRecognizer r = *recognise::bundle_recognizer(switch_bundle());
+  static const recognise::TaskRecognizer r = recognise::checked_recognizer(
+      nlohmann::json(
+          recognise::train_task_recognizer(test::generated_handover_humans(), test::handover_recognizer_options())),
+      recognise::task_labels(switch_bundle()), switch_bundle().obs_dim());
   return r;
 }
 

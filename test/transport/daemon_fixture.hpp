@@ -23,8 +23,9 @@
 #include <thread>
 #include <vector>
 
-#include "tandem/model/bundle.hpp"
 #include "tandem/io/message_decode.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/recognise/model_file.hpp"
 #include "test_util.hpp"
 
 extern char** environ;
@@ -164,15 +165,17 @@ inline const char* kNoMulticast = "no multicast route on loopback (run scripts/l
 
 struct DaemonSession {
   DaemonSession(const std::string& tag, int port) : ch(tag, port), lcm(ch.url) {}
-  /// Saves `b` as the model file, spawns tandemd on it with the channels and `flags`, and waits
+  /// Saves `m` as the model file, spawns tandemd on it with the channels and `flags`, and waits
   /// for its first target (waiting mode, rest configuration). False if either failed.
-  bool start(const model::Bundle& b, const std::vector<std::string>& flags) {
-    model::save_bundle(b, model_file.path());
+  bool start(const recognise::ModelFile& m, const std::vector<std::string>& flags) {
+    recognise::save_model(m, model_file.path());
     run.emplace(lcm, col, ch.target, ch.status, ch.belief);
     std::vector<std::string> args = ch.daemon_args(model_file.path());
     args.insert(args.end(), flags.begin(), flags.end());
     return run->spawn(args) && run->wait_first_target(col);
   }
+  /// The same with a model file of `b` alone (no task recognizer).
+  bool start(const model::Bundle& b, const std::vector<std::string>& flags) { return start({b, nullptr}, flags); }
   const DaemonChannels ch;
   lcm::LCM lcm;
   TempFile model_file{"model.json", ""};

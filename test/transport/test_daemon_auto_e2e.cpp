@@ -23,9 +23,9 @@
 
 #include "../model/model_fixture.hpp"
 #include "../recognise/handover_recognizer_fixture.hpp"
+#include "tandem/io/message_decode.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/transport/daemon_config.hpp"
-#include "tandem/io/message_decode.hpp"
 #include "tandem/transport/pose_replay.hpp"
 #include "tandem/validate/validator.hpp"
 #include "transport/daemon_fixture.hpp"
@@ -38,9 +38,9 @@ using namespace std::chrono_literals;
 TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
   test::DaemonSession d("AUTO", 7693);
   if (!d.lcm.good()) GTEST_SKIP() << test::kNoMulticast;
-  model::Bundle b = test::small_bundle();
-  b.recognizer = nlohmann::json(
-      recognise::train_task_recognizer(test::generated_handover_humans(), test::handover_recognizer_options()));
+  const recognise::ModelFile b{test::small_bundle(),
+                               std::make_shared<const recognise::TaskRecognizer>(recognise::train_task_recognizer(
+                                   test::generated_handover_humans(), test::handover_recognizer_options()))};
   const io::Manifest man = io::load_manifest(test::synthetic_manifest());
   const Eigen::MatrixXd human = io::load_task(man, 1).human[7].position;  // handover_low_08
   ASSERT_TRUE(d.start(b, {"--task", "auto", "--status-rate-hz", "20", "--max-pose-age-s", "0.5", "--max-future-s",
@@ -123,8 +123,7 @@ TEST(DaemonEndToEnd, TaskAutoRecognisesTheTaskThenTracksIt) {
 #include "tandem/transport/daemon.hpp"
 
 TEST(DaemonConfigAuto, MultiTaskModelWithoutRecognizerIsRefused) {
-  model::Bundle b = test::small_bundle();
-  b.recognizer = nullptr;
+  const model::Bundle b = test::small_bundle();  // saved without a recognizer
   test::TempFile f("model.json", "");
   model::save_bundle(b, f.path());
   transport::DaemonConfig cfg;

@@ -10,10 +10,11 @@
 /// in the URDF), units, the step period, per task the hyper-parameters, the training data and
 /// every precomputed factor (Cholesky factors, K̃⁻¹ and β of each output), the initial belief,
 /// the GPMP hyper-parameters and training report, the provenance and an optional
-/// "recognizer" slot (JSON, written by the recognise stage). Scalars are JSON numbers
-/// (printed as the shortest decimal that reads back to the same double); matrices are
-/// base64-encoded little-endian IEEE-754 doubles, so that save → load is bit-exact and large
-/// models load fast.
+/// "recognizer" section (the recognise stage's, parsed there: recognise/model_file.hpp).
+/// Scalars are JSON numbers (printed as the shortest decimal that reads back to the same
+/// double); matrices are base64-encoded little-endian IEEE-754 doubles, so that save → load is
+/// bit-exact and large models load fast. The JSON form's functions are in bundle_json.hpp: this
+/// header (included by the real-time core) needs no JSON parser.
 ///
 /// Loading checks everything: the JSON parses, format and schema version, every field's
 /// presence and type (unknown fields are rejected), dimensions agree, all numbers are finite,
@@ -25,7 +26,6 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -105,8 +105,6 @@ class Bundle {
   std::vector<TaskModel> tasks;
   TrainingSettings training;
   Provenance provenance;
-  /// Optional task classifier (recognise stage, its own to_json/from_json); null when absent.
-  nlohmann::json recognizer;
 
   int obs_dim() const { return static_cast<int>(human_dofs.size()); }
   int joints() const { return static_cast<int>(robot_dofs.size()); }
@@ -123,14 +121,12 @@ class Bundle {
   void check() const;
 };
 
-/// JSON form of a bundle (the file content).
-nlohmann::json bundle_to_json(const Bundle& b);
-/// Parses and checks a bundle; throws tandem::Error("model file: <field>: <reason>").
-Bundle bundle_from_json(const nlohmann::json& j);
-
-/// Writes the file (atomically: to "<path>.tmp", then renamed). Throws on I/O failure.
+/// Writes the file (atomically: to "<path>.tmp", then renamed) with no recognizer (the
+/// "recognizer" section null; recognise::save_model writes one). Throws on I/O failure.
 void save_bundle(const Bundle& b, const std::string& path);
-/// Reads and checks a file; throws tandem::Error naming the file and the reason.
+/// Reads and checks a file; throws tandem::Error naming the file and the reason. The
+/// "recognizer" section is only checked to be null or an object: recognise::load_model reads
+/// the whole file, the recognizer parsed and checked against the bundle.
 Bundle load_bundle(const std::string& path);
 
 /// FNV-1a 64-bit hash of a file's content, 16 hex digits, and its size.

@@ -1,22 +1,22 @@
 #pragma once
 /// @file
-/// The task recognizer inside a model bundle (docs/recognition.md, "In the model bundle"):
-/// training it from a training manifest's human demonstrations into the bundle's "recognizer"
-/// slot, and reading that slot back, checked against the bundle's tasks.
+/// The task recognizer of a model bundle (docs/recognition.md, "In the model bundle"): training
+/// it from a training manifest's human demonstrations, and checking one against the bundle's
+/// tasks. A model file holds it in its "recognizer" section (recognise/model_file.hpp).
 ///
 /// Rule: a bundle with two or more tasks may carry a recognizer whose tasks are exactly the
 /// bundle's task labels, in the bundle's order (so a task index means the same task in the
 /// recognizer, the filter models, joint_target_t.task_id and task_belief_t), and whose
 /// observation channels are the bundle's human DoFs. A one-task bundle has nothing to tell
-/// apart and carries none (the slot is null).
+/// apart and carries none (the section is null).
 
+#include <memory>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
 #include <vector>
 
-#include "tandem/model/bundle.hpp"
 #include "tandem/io/manifest.hpp"
+#include "tandem/model/bundle.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::recognise {
@@ -27,26 +27,26 @@ namespace tandem::recognise {
 std::vector<TaskData> manifest_task_data(const io::Manifest& manifest);
 
 /// Trains the one-vs-rest recognizer (train_task_recognizer) over the manifest's tasks, with
-/// the human observations as the features' input, and stores its JSON in `bundle.recognizer`.
-/// With one task there is nothing to recognise: `bundle.recognizer` becomes null and the
-/// function returns false. Returns true when a recognizer was stored.
-/// Throws tandem::Error, leaving `bundle` unchanged, when the manifest's task labels (in order)
-/// or human DoF count are not the bundle's, the options are invalid, or training fails.
+/// the human observations as the features' input, for `bundle` (ModelFile::recognizer). With
+/// one task there is nothing to recognise: returns null (and a default report).
+/// Throws tandem::Error when the manifest's task labels (in order) or human DoF count are not
+/// the bundle's, the options are invalid, or training fails.
 /// Cost: that of train_task_recognizer (O(C·N³) per evidence evaluation, N = all streams).
-bool train_recognizer(const io::Manifest& manifest, model::Bundle& bundle,
-                      const RecognizerOptions& options = {},
-                      RecognizerTrainReport* report = nullptr);
+std::shared_ptr<const TaskRecognizer> train_recognizer(const io::Manifest& manifest,
+                                                       const model::Bundle& bundle,
+                                                       const RecognizerOptions& options = {},
+                                                       RecognizerTrainReport* report = nullptr);
 
-/// Reads a bundle's recognizer slot `j` (an object) and checks it against the bundle: it
-/// parses and validates (recognizer_from_json: every field, no unknown ones, the stored
-/// posterior), its task names equal `labels` in order, and its channel count equals
-/// `obs_dim`. Throws tandem::Error with the first reason.
+/// Checks that `r` is a recognizer of the bundle with these task labels and observation
+/// channels: its task names equal `labels` in order and its channel count equals `obs_dim`.
+/// Throws tandem::Error with the first reason.
+void check_fits(const TaskRecognizer& r, const std::vector<std::string>& labels, int obs_dim);
+
+/// Reads a model file's recognizer section `j` (an object) and checks it against the bundle:
+/// it parses and validates (recognizer_from_json: every field, no unknown ones, the stored
+/// posterior), then check_fits(). Throws tandem::Error with the first reason.
 TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
                                   int obs_dim);
-
-/// The bundle's recognizer, or std::nullopt when its slot is null (one task, or trained
-/// without one). Throws as checked_recognizer.
-std::optional<TaskRecognizer> bundle_recognizer(const model::Bundle& bundle);
 
 /// The bundle's task labels in order.
 std::vector<std::string> task_labels(const model::Bundle& bundle);
