@@ -145,3 +145,14 @@ if(TANDEM_SANITIZE)
   set_target_properties(tandem_c_api_test tandem_c_api_model_test PROPERTIES LINKER_LANGUAGE CXX)
 endif()
 
+# The layers: every #include of include/ and src/ runs down the layers (scripts/check-layers.py
+# holds the table of allowed edges), the check itself finds planted back-edges, and the shipped
+# library exports nothing of the research harnesses (tandem_eval).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME layers.includes COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py ${PROJECT_SOURCE_DIR})
+  add_test(NAME layers.check_finds_back_edges COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py --self-test)
+endif()
+add_test(NAME layers.no_eval_in_shared_library
+  COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIB=$<TARGET_FILE:tandem> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
+set_tests_properties(layers.no_eval_in_shared_library PROPERTIES SKIP_REGULAR_EXPRESSION "SKIPPED")
