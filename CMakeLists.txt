@@ -107,6 +107,8 @@ add_library(tandem SHARED
   src/eval/evaluation.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
+  src/filter/tracker.cpp
+  src/filter/correction_smoother.cpp
   src/transport/daemon_config.cpp
   src/transport/control_loop.cpp
   src/transport/daemon.cpp

@@ -13,6 +13,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/moment_matching.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/gp/gp_model.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -29,16 +30,12 @@ struct tandem_gp {
   Eigen::MatrixXd V, C;
 };
 
+// The filter handle is the daemon's belief holder, filter::Tracker, on its own copy of the model.
 struct tandem_filter {
   explicit tandem_filter(tandem::filter::GpAdfModel m)
-      : model(std::move(m)), ws(model),
-        m(Eigen::VectorXd::Zero(model.state_dim())),
-        P(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
-        pi(model.obs_dim()), Sigma_pi(model.obs_dim(), model.obs_dim()) {}
+      : model(std::move(m)), tracker(model), pi(model.obs_dim()), Sigma_pi(model.obs_dim(), model.obs_dim()) {}
   tandem::filter::GpAdfModel model;
-  tandem::filter::GpAdfWorkspace ws;
-  Eigen::VectorXd m;
-  Eigen::MatrixXd P;
+  tandem::filter::Tracker tracker;  // after model: it refers to it
   Eigen::VectorXd pi;
   Eigen::MatrixXd Sigma_pi;
 };
@@ -189,8 +186,7 @@ int tandem_filter_reset(tandem_filter* flt, const double* m0, const double* P0) 
     if (Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(P).eigenvalues().minCoeff() <
         -1e-12 * (1.0 + P.cwiseAbs().maxCoeff()))
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_reset: P0 is not positive semi-definite");
-    flt->m = m;
-    flt->P = P;
+    flt->tracker.reset(m, P);
     return static_cast<int>(TANDEM_OK);
   });
 }
@@ -205,14 +201,13 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
     flt->Sigma_pi = Eigen::Map<const RowMajor>(Sigma_pi, F, F);
     if (!flt->pi.allFinite() || !flt->Sigma_pi.allFinite())
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_step: pi or Sigma_pi contains NaN or Inf");
-    const tandem::filter::StepResult r =
-        tandem::filter::step(flt->model, flt->ws, flt->m, flt->P, flt->pi, flt->Sigma_pi);
+    const tandem::filter::StepResult r = flt->tracker.update(flt->pi, flt->Sigma_pi);
     if (!r.ok())
       return fail(TANDEM_E_NUMERICAL, "tandem_filter_step: step failed (code " +
                                           std::to_string(static_cast<int>(r.code)) +
                                           "); the belief is kept");
-    Eigen::Map<Eigen::VectorXd>(m_out, D) = flt->m;
-    Eigen::Map<RowMajor>(P_out, D, D) = flt->P;
+    Eigen::Map<Eigen::VectorXd>(m_out, D) = flt->tracker.mean();
+    Eigen::Map<RowMajor>(P_out, D, D) = flt->tracker.cov();
     return static_cast<int>(TANDEM_OK);
   });
 }
@@ -262,8 +257,7 @@ int tandem_model_filter(const tandem_model* model, const char* task, tandem_filt
     const tandem::model::TaskModel& t =
         task ? model->bundle.task(task) : model->bundle.tasks.front();
     auto flt = std::make_unique<tandem_filter>(*t.filter);
-    flt->m = t.initial_mean;
-    flt->P = t.initial_cov;
+    flt->tracker.reset(t.initial_mean, t.initial_cov);
     *out = flt.release();
     return static_cast<int>(TANDEM_OK);
   });

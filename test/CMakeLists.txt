@@ -23,6 +23,8 @@ add_executable(tandem_tests
   filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
+  filter/test_tracker.cpp
+  filter/test_tracker_users.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
   transport/test_control_loop.cpp

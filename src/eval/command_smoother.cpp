@@ -7,17 +7,14 @@
 namespace tandem::eval {
 
 CommandSmoother::CommandSmoother(OnlinePredictor& method, int joints, double decay)
-    : method_(method), decay_(decay) {
-  require(joints >= 1, "command smoother: the command needs at least one DoF");
-  require(std::isfinite(decay) && decay >= 0.0 && decay < 1.0, "command smoother: the decay must be in [0, 1)");
-  r_ = Eigen::VectorXd::Zero(joints);
+    : method_(method), smoother_((require(joints >= 1, "command smoother: the command needs at least one DoF"), joints), decay) {
   before_ = Eigen::VectorXd::Zero(joints);
   before_sd_ = Eigen::VectorXd::Zero(joints);
 }
 
 void CommandSmoother::reset(double duration) {
   method_.reset(duration);
-  r_.setZero();
+  smoother_.reset();
   corrected_ = false;
 }
 
@@ -31,11 +28,12 @@ bool CommandSmoother::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
 
 void CommandSmoother::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) {
   method_.command(t, mean, sd);
-  if (corrected_) r_ += before_ - mean;
-  r_ *= decay_;
+  if (corrected_)
+    smoother_.correct(before_, mean);
+  else
+    smoother_.decay();
   corrected_ = false;
-  mean += r_;
-  sd = (sd.array().square() + r_.array().square()).sqrt().matrix();
+  smoother_.apply(0.0, mean, sd);
 }
 
 }  // namespace tandem::eval

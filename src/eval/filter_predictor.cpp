@@ -14,9 +14,7 @@ FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joint
   require(Q_ >= 1 && Q_ <= D, "filter predictor: joints must be in [1, state dimension]");
   require(task_.initial_mean.size() == D && task_.initial_cov.rows() == D && task_.initial_cov.cols() == D,
           "filter predictor: the initial belief does not match the state dimension");
-  ws_ = std::make_unique<filter::GpAdfWorkspace>(*task_.filter);
-  m_.resize(D);
-  P_.resize(D, D);
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter);
   pi_.resize(F);
   Sigma_ = Eigen::MatrixXd::Zero(F, F);
   last_cmd_.resize(Q_);
@@ -25,10 +23,7 @@ FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joint
 }
 
 void FilterPredictor::reset(double /*duration: not used, the filter estimates the phase*/) {
-  m_ = task_.initial_mean;
-  P_ = task_.initial_cov;
-  k_ = 0;
-  updated_ = true;
+  tracker_->reset(task_.initial_mean, task_.initial_cov, 0);
   updates_ = failed_ = skipped_ = 0;
   sub_updates_ = 0;
   log_evidence_ = 0.0;
@@ -49,22 +44,12 @@ void FilterPredictor::set_progressive(const filter::ProgressiveUpdate& p) {
   auto copy = std::make_shared<filter::GpAdfModel>(*task_.filter);
   copy->set_progressive(p);
   task_.filter = std::move(copy);
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter);
+  reset(0.0);
 }
 
 long FilterPredictor::step_of(double t) const {
   return t <= 0.0 ? 0L : std::lround(t / period_);
-}
-
-void FilterPredictor::advance_to(long j) {
-  while (k_ < j) {
-    // In place (bit-equal to out of place); on failure the belief is kept: hold it.
-    if (!filter::predict(*task_.filter, *ws_, m_, P_, m_, P_).ok()) {
-      ++failed_;
-      return;
-    }
-    ++k_;
-    updated_ = false;
-  }
 }
 
 bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
@@ -75,26 +60,21 @@ bool FilterPredictor::observe(double t, const Eigen::Ref<const Eigen::VectorXd>&
   if (!std::isfinite(t) || !human.allFinite() || !sensor_var.allFinite() || (sensor_var.array() < 0.0).any())
     return false;
   const long j = step_of(t);
-  if (j < k_ || (j == k_ && updated_)) {
+  if (!tracker_->can_observe(j)) {  // a step already updated, or an earlier one
     ++skipped_;
     return false;
   }
   pi_ = human;
   Sigma_.diagonal() = sensor_var;
-  // A command predicted the chain to j already: only the update is left (predict then update
-  // is filter::step bit for bit). Else predict to j − 1 and step.
-  const bool predicted = j == k_;
-  if (!predicted) advance_to(j - 1);
-  const filter::StepResult r = predicted ? filter::update(*task_.filter, *ws_, m_, P_, pi_, Sigma_, m_, P_)
-                                         : filter::step(*task_.filter, *ws_, m_, P_, pi_, Sigma_);
+  // A command predicted the chain to j already: only the update is left. Else predict to j − 1
+  // and step (the tracker: filter::step bit for bit either way).
+  const filter::StepResult r = tracker_->observe(j, pi_, Sigma_);
   if (!r.ok()) {
     ++failed_;
     return false;
   }
-  k_ = j;
-  updated_ = true;
   ++updates_;
-  sub_updates_ += ws_->sub_updates;
+  sub_updates_ += tracker_->workspace().sub_updates;
   log_evidence_ += r.log_likelihood;
   return true;
 }
@@ -103,9 +83,7 @@ void FilterPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen:
   if (mean.size() != Q_ || sd.size() != Q_)
     throw Error("filter predictor: command buffers must have " + std::to_string(Q_) + " entries");
   const long j = step_of(t);
-  advance_to(j);
-  mean = m_.head(Q_);
-  sd = P_.diagonal().head(Q_).cwiseMax(0.0).cwiseSqrt();
+  if (!tracker_->command(j, mean, sd).ok()) ++failed_;  // the belief held where predictions reached
   if (limit_ > 0) {
     // Limited against the command of the last earlier step (a second command for the same
     // step, e.g. after its update, is limited against the same base).
@@ -114,7 +92,7 @@ void FilterPredictor::command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen:
       base_step_ = last_cmd_step_;
     }
     if (base_step_ >= 0 && j > base_step_) {
-      const double lim = limit_ * std::max(0.0, m_(rate_index_) / mean_rate_) * double(j - base_step_);
+      const double lim = limit_ * std::max(0.0, tracker_->mean()(rate_index_) / mean_rate_) * double(j - base_step_);
       const double d = (mean - base_cmd_).norm();
       if (d > lim) mean = base_cmd_ + (mean - base_cmd_) * (lim / d);
     }

@@ -9,6 +9,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/moment_matching.hpp"
+#include "tandem/filter/tracker.hpp"
 
 namespace tandem::model {
 
@@ -41,13 +42,16 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   out.out_of_support.assign(static_cast<size_t>(T), 0);
   out.jitter.assign(static_cast<size_t>(T), 0.0);
 
-  filter::GpAdfWorkspace ws(model);
-  Eigen::VectorXd m = task.initial_mean;
-  Eigen::MatrixXd P = task.initial_cov;
+  filter::Tracker tracker(model);
+  tracker.reset(task.initial_mean, task.initial_cov);
+  const Eigen::VectorXd& m = tracker.mean();
+  const Eigen::MatrixXd& P = tracker.cov();
   constexpr double kLog2Pi = 1.8378770664093454836;
 
-  // Row 0: the prior, with the predictive density of π_0 under h at it.
+  // Row 0: the prior, with the predictive density of π_0 under h at it (diagnostics only: the
+  // belief is not updated, so a workspace of its own).
   {
+    filter::GpAdfWorkspace ws(model);
     const filter::MomentStatus st =
         filter::moments(model.h(), ws.wh, m, P, true, ws.mh, ws.Sh, ws.Cxh);
     out.mean.row(0) = m.transpose();
@@ -73,7 +77,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   for (Eigen::Index k = 1; k < T; ++k) {
     pi = obs.row(k).transpose();
     const auto t0 = std::chrono::steady_clock::now();
-    const filter::StepResult r = filter::step(model, ws, m, P, pi, Sigma_pis[static_cast<size_t>(k)]);
+    const filter::StepResult r = tracker.update(pi, Sigma_pis[static_cast<size_t>(k)]);
     const auto t1 = std::chrono::steady_clock::now();
     times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
     const auto ks = static_cast<size_t>(k);
@@ -81,7 +85,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
     out.out_of_support[ks] = r.out_of_support ? 1 : 0;
     out.jitter[ks] = r.jitter;
     if (r.ok()) {
-      out.innovation.row(k) = (pi - ws.mh).transpose();
+      out.innovation.row(k) = (pi - tracker.workspace().mh).transpose();
       out.log_lik(k) = r.log_likelihood;
     }
     out.mean.row(k) = m.transpose();

@@ -31,7 +31,8 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
       validator_(validator),
       opt_(options),
       task_(task),
-      fws_(*model_.filter, options.filter_threads),
+      tracker_(*model_.filter, options.filter_threads),
+      smoother_(0, 0.0),
       vws_(validator),
       history_(validator.dof()),
       tracking_(options.tracking) {
@@ -48,12 +49,12 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   if (!(opt_.correction_decay >= 0.0 && opt_.correction_decay < 1.0))
     throw Error("control loop: the correction decay must be in [0, 1)");
   joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
-  offset_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(joint_index_.size()));
-  const int D = model_.filter->state_dim();
-  m_ = model_.initial_mean;
-  P_ = model_.initial_cov;
-  m_next_ = m_;
-  P_next_.resize(D, D);
+  const int Q = static_cast<int>(joint_index_.size());
+  smoother_ = filter::CorrectionSmoother(Q, opt_.correction_decay);
+  tracker_.reset(model_.initial_mean, model_.initial_cov);
+  joints_.resize(Q);
+  joints_sd_.resize(Q);
+  before_.resize(Q);
   pi_.resize(3);
   Spi_.resize(3, 3);
   target_ = validator.rest();
@@ -67,50 +68,37 @@ void ControlLoop::reset() {
   has_held_ = false;
   emits_since_step_ = 0;
   model_clock_s_ = 0.0;
-  m_ = model_.initial_mean;
-  P_ = model_.initial_cov;
-  offset_.setZero();
-  ++belief_version_;  // the prediction of the old belief is void
+  tracker_.reset(model_.initial_mean, model_.initial_cov);  // voids the old belief's prediction
+  smoother_.reset();
 }
 
 void ControlLoop::prepare() {
-  if (has_belief_ && prediction_version_ != belief_version_) refresh_prediction();
-}
-
-void ControlLoop::refresh_prediction() {
   // N(m̂_{k+1|k}, P̂_{k+1|k}): the model's own expectation of the next state (predict through f
   // only), the prediction half of the next filter step and the point the hold moves towards.
-  prediction_ok_ = filter::predict(*model_.filter, fws_, m_, P_, m_next_, P_next_).ok();
-  prediction_version_ = belief_version_;
+  if (has_belief_) tracker_.prepare();
 }
 
 void ControlLoop::filter_step(const PoseSample* pose) {
-  // predict then update is filter::step bit for bit (gp_adf.hpp); the prediction is usually
-  // ready, made by prepare() after the previous target went out.
-  const bool ahead = prediction_version_ == belief_version_;
-  if (!ahead) refresh_prediction();
-  if (!prediction_ok_) {  // filter::step's predict_failed: the belief is kept
+  // The prediction is usually ready, made by prepare() after the previous target went out;
+  // the tracker's update is then only the update through h (filter::step bit for bit).
+  const bool ahead = tracker_.prepared();
+  if (!tracker_.prepare().ok()) {  // filter::step's predict_failed: the belief is kept
     ++counters_.filter_failures;
     return;
   }
   if (pose == nullptr) {  // predict only: the prediction is the new belief
-    m_ = m_next_;
-    P_ = P_next_;
-    offset_ *= opt_.correction_decay;
-    ++belief_version_;
+    tracker_.predict_to(tracker_.step() + 1);
+    if (smoother_.on()) smoother_.decay();
     ++counters_.predict_steps;
     return;
   }
   for (int i = 0; i < 3; ++i) pi_(i) = pose->position[i];
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
-  const filter::StepResult res = filter::update(*model_.filter, fws_, m_next_, P_next_, pi_, Spi_, m_, P_);
+  if (smoother_.on()) before_ = tracker_.prediction_mean().head(before_.size());
+  const filter::StepResult res = tracker_.update(pi_, Spi_);
   if (res.ok()) {
-    if (opt_.correction_decay > 0.0) {
-      const auto Q = offset_.size();
-      offset_ = opt_.correction_decay * (offset_ + m_next_.head(Q) - m_.head(Q));
-    }
-    ++belief_version_;
+    if (smoother_.on()) smoother_.correct(before_, tracker_.mean().head(before_.size()));
     ++counters_.filter_steps;
     if (ahead) ++counters_.prepared_steps;
   } else {
@@ -133,9 +121,7 @@ void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
   if (!has_belief_) {
     // The first pose starts the belief at the prior (no update), as `tandem predict` does.
     has_belief_ = true;
-    m_ = model_.initial_mean;
-    P_ = model_.initial_cov;
-    ++belief_version_;
+    tracker_.reset(model_.initial_mean, model_.initial_cov);
     first = 1;
     stepped = true;
     started_now_ = true;
@@ -199,17 +185,16 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     ++counters_.targets_held;
   } else if (has_belief_) {
     target_ = rest;
-    double alpha = opt_.clock == StepClock::timer
-                       ? model_clock_s_ / period
-                       : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
-    if (alpha > 0.0) prepare();  // the hold needs m̂_{k+1|k} (usually prepared already)
-    alpha = alpha > 0.0 && prediction_ok_ ? std::clamp(alpha, 0.0, 1.0) : 0.0;
-    const double owed = opt_.correction_decay > 0.0 && alpha > 0.0 ? std::pow(opt_.correction_decay, alpha) : 1.0;
-    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
-      const auto i = static_cast<Eigen::Index>(j);
-      // α = 0: m_k itself, whatever m̂ holds (it is computed only when needed).
-      target_(joint_index_[j]) = (alpha > 0.0 ? m_(i) + alpha * (m_next_(i) - m_(i)) : m_(i)) + owed * offset_(i);
-    }
+    const double alpha = opt_.clock == StepClock::timer
+                             ? model_clock_s_ / period
+                             : static_cast<double>(emits_since_step_) * opt_.loop_period_s / period;
+    // m_k + α (m̂_{k+1|k} − m_k) (α = 0: m_k itself; m̂ is prepared only when needed), then the
+    // correction still owed.
+    const double used = tracker_.hold(alpha, joints_);
+    const Eigen::Index Q = joints_.size();
+    joints_sd_ = tracker_.cov().diagonal().head(Q).cwiseMax(0.0).cwiseSqrt();
+    if (smoother_.on()) smoother_.apply(used, joints_, joints_sd_);
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) target_(joint_index_[j]) = joints_(static_cast<Eigen::Index>(j));
   } else {
     target_ = rest;
   }
@@ -228,10 +213,7 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     out.limit_flags[i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
   }
   if (has_belief_ && mode != Mode::human_lost)
-    for (std::size_t j = 0; j < joint_index_.size(); ++j) {
-      const auto i = static_cast<Eigen::Index>(j);
-      out.sigma[joint_index_[j]] = std::sqrt(std::max(P_(i, i), 0.0) + offset_(i) * offset_(i));
-    }
+    for (std::size_t j = 0; j < joint_index_.size(); ++j) out.sigma[joint_index_[j]] = joints_sd_(static_cast<Eigen::Index>(j));
   ++emits_since_step_;
 }
 

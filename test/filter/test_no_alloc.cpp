@@ -7,7 +7,9 @@
 
 #include "alloc_counter.hpp"
 #include "filter/gp_reference.hpp"
+#include "tandem/filter/correction_smoother.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/filter/moment_matching.hpp"
 
 using tandem::test::CountAllScope;
@@ -287,3 +289,70 @@ TEST(NoAllocation, TaskRecognizerObserve) {
   EXPECT_EQ(n, 0u);
   EXPECT_EQ(decided, 20);
 }
+
+namespace {
+
+// filter::Tracker (the one belief holder of the daemon, predict, the evaluation and the C API):
+// 5000 steps mixing updates (prepared and not), dropouts, look-ahead commands, in-place
+// observations of a looked-ahead step, stale observations, holds and resets.
+void tracker_allocates_nothing(int threads) {
+  using namespace tandem::filter;
+  const int D = 7, F = 3;
+  auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 31));
+  auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 32));
+  const GpAdfModel model(f, h);
+  Tracker tr(model, threads);
+  CorrectionSmoother smoother(4, 0.5);
+  std::mt19937_64 rng(33);
+  const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
+  const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
+  const Eigen::VectorXd m0 = 0.2 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P0 = tandem::test::random_cov(D, 0.3, rng);
+  Eigen::VectorXd mean(4), sd(4), before(4);
+  tr.reset(m0, P0);
+  EXPECT_TRUE(tr.update(obs.col(0), Spi).ok());  // warm-up
+  int not_ok = 0, stale = 0;
+  std::size_t n = 0;
+  {
+    CountAllScope all;
+    for (int k = 0; k < 5000; ++k) {
+      if (k % 100 == 0) tr.reset(m0, P0, 0);
+      const auto pi = obs.col(k % 16);
+      switch (k % 5) {
+        case 0:
+          tr.prepare();
+          before = tr.prediction_mean().head(4);
+          if (!tr.update(pi, Spi).ok()) ++not_ok;
+          smoother.correct(before, tr.mean().head(4));
+          break;
+        case 1:
+          if (!tr.predict_to(tr.step() + 1).ok()) ++not_ok;
+          smoother.decay();
+          break;
+        case 2:
+          if (!tr.command(tr.step() + 2, mean, sd).ok()) ++not_ok;
+          if (!tr.observe(tr.step(), pi, Spi).ok()) ++not_ok;  // the looked-ahead step
+          break;
+        case 3:
+          if (tr.observe(tr.step(), pi, Spi).code == StepCode::stale_step) ++stale;
+          if (!tr.observe(tr.step() + 3, pi, Spi).ok()) ++not_ok;
+          break;
+        default:
+          tr.hold(0.4, mean);
+          sd.setConstant(0.1);
+          smoother.apply(0.4, mean, sd);
+          break;
+      }
+    }
+    n = all.count();
+  }
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(not_ok, 0);
+  EXPECT_EQ(stale, 1000);
+  EXPECT_TRUE(tr.mean().allFinite() && tr.cov().allFinite() && mean.allFinite());
+}
+
+}  // namespace
+
+TEST(NoAllocation, TrackerEveryOperation) { tracker_allocates_nothing(1); }
+TEST(NoAllocation, TrackerEveryOperationWorkerThread) { tracker_allocates_nothing(2); }

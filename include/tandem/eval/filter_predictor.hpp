@@ -1,8 +1,9 @@
 #pragma once
 /// @file
-/// tandem's GP-ADF filter (tandem/filter/gp_adf.hpp) behind the OnlinePredictor interface of the
-/// online comparison protocol (online_harness.hpp), so that it runs on the same episodes as the
-/// iProMP baseline.
+/// tandem's GP-ADF filter behind the OnlinePredictor interface of the online comparison protocol
+/// (online_harness.hpp), so that it runs on the same episodes as the iProMP baseline. The belief
+/// is moved by filter::Tracker, the daemon's own (tandem/filter/tracker.hpp): this class maps
+/// times to steps and counts.
 ///
 /// Time. The filter steps at the model's period Δt (TaskModel trained with stride × sampling
 /// period); a human sample or command at time t belongs to step j = round(t / Δt). The belief
@@ -33,6 +34,7 @@
 
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/model/bundle.hpp"
 
 namespace tandem::eval {
@@ -73,25 +75,23 @@ class FilterPredictor : public OnlinePredictor {
 
   /// The step a time maps to: round(t / Δt) (t < 0 maps to 0).
   long step_of(double t) const;
-  long belief_step() const { return k_; }        ///< step of the current belief
-  bool belief_updated() const { return updated_; } ///< the current belief had an update
+  long belief_step() const { return tracker_->step(); }          ///< step of the current belief
+  bool belief_updated() const { return !tracker_->predicted(); } ///< the current belief had an update
   int updates() const { return updates_; }       ///< successful filter steps since reset
   int failed_steps() const { return failed_; }   ///< filter steps that failed since reset
   int skipped() const { return skipped_; }       ///< samples skipped (stale step) since reset
-  const Eigen::VectorXd& belief_mean() const { return m_; }
-  const Eigen::MatrixXd& belief_cov() const { return P_; }
+  const Eigen::VectorXd& belief_mean() const { return tracker_->mean(); }
+  const Eigen::MatrixXd& belief_cov() const { return tracker_->cov(); }
+  const filter::Tracker& tracker() const { return *tracker_; }
   const model::TaskModel& task() const { return task_; }
 
  private:
-  void advance_to(long j);  // predict the chain forward to step j (≥ k_)
   model::TaskModel task_;
   double period_;
   int Q_;
-  std::unique_ptr<filter::GpAdfWorkspace> ws_;
-  Eigen::VectorXd m_, pi_;
-  Eigen::MatrixXd P_, Sigma_;
-  long k_ = 0;
-  bool updated_ = true;  // the belief at k_ needs no update (step 0: the initial belief); else it is a prediction
+  std::unique_ptr<filter::Tracker> tracker_;  // on *task_.filter (rebuilt when that changes)
+  Eigen::VectorXd pi_;
+  Eigen::MatrixXd Sigma_;
   int updates_ = 0, failed_ = 0, skipped_ = 0;
   long sub_updates_ = 0;
   double log_evidence_ = 0.0;

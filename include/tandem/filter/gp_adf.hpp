@@ -211,6 +211,7 @@ enum class StepCode {
   update_failed,           ///< moments of h failed (see StepResult::update); belief kept
   innovation_not_pd,       ///< S = S_h + Σ_π not PD even after the jitter ladder; belief kept
   posterior_not_pd,        ///< P_k = P_p − C S⁻¹ Cᵀ failed its Cholesky check; belief kept
+  stale_step,              ///< Tracker::observe: that step can no longer be observed; nothing changed
 };
 
 /// Diagnostics of one filter step.

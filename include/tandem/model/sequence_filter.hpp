@@ -6,8 +6,9 @@
 ///
 /// Row 0 is the initial belief N(m_0, P_0) of the task (math-spec §6 "Initialisation"); its
 /// innovation and log-likelihood are those of π_0 under the moments of h at that belief (no
-/// update). Every later row k is one `filter::step()` with π_k: predict through f, update with
-/// π_k. Only the next state is estimated each step; past rows are never revised. A failed step
+/// update). Every later row k is one update of filter::Tracker (the daemon's own belief holder,
+/// tandem/filter/tracker.hpp) with π_k: predict through f, update with π_k (filter::step bit for
+/// bit). Only the next state is estimated each step; past rows are never revised. A failed step
 /// keeps the previous belief and records its code, so no NaN is ever written as a target.
 
 #include <Eigen/Core>

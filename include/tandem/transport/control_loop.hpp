@@ -36,7 +36,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "tandem/filter/correction_smoother.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/transport/tracking_state.hpp"
 #include "tandem/validate/validator.hpp"
@@ -86,7 +88,8 @@ struct ControlLoopOptions {
   /// offset r ← γ (r + m̂_{k|k−1} − m_k), r ← γ r at a predict-only step, and the target is the
   /// belief's point plus r γ^α between steps (α the hold's fraction of the model period), its σ
   /// sqrt(P_ii + r_i²): a correction reaches the robot (1 − γ) at once and the rest over the next
-  /// steps. The belief itself is not changed. As eval::CommandSmoother, per filter step.
+  /// steps. The belief itself is not changed. The same filter::CorrectionSmoother as the
+  /// evaluation's, per filter step.
   double correction_decay = 0.0;
 };
 
@@ -162,18 +165,19 @@ class ControlLoop {
   Mode mode() const { return tracking_.mode(); }
   const LoopCounters& counters() const { return counters_; }
   const validate::ValidatorCounters& limit_counters() const { return vws_.counters; }
-  const Eigen::VectorXd& belief_mean() const { return m_; }
-  const Eigen::MatrixXd& belief_cov() const { return P_; }
+  const Eigen::VectorXd& belief_mean() const { return tracker_.mean(); }
+  const Eigen::MatrixXd& belief_cov() const { return tracker_.cov(); }
+  /// The filter's belief over time (the one filter::Tracker every path runs).
+  const filter::Tracker& tracker() const { return tracker_; }
   int task() const { return task_; }
   /// The filter's worker thread (filter_threads = 2), e.g. to give it a real-time priority
   /// through WorkerThread::post; nullptr with one thread.
-  filter::WorkerThread* filter_worker() { return fws_.wf.worker; }
+  filter::WorkerThread* filter_worker() { return tracker_.worker(); }
   /// Index in the 14 YuMi joints of each joint the model drives.
   const std::vector<int>& driven_joints() const { return joint_index_; }
 
  private:
   void filter_step(const PoseSample* pose);  // nullptr: predict only
-  void refresh_prediction();
 
   const model::Bundle& bundle_;
   const model::TaskModel& model_;
@@ -181,23 +185,20 @@ class ControlLoop {
   ControlLoopOptions opt_;
   int task_;
   std::vector<int> joint_index_;
-  filter::GpAdfWorkspace fws_;
+  filter::Tracker tracker_;
+  filter::CorrectionSmoother smoother_;  ///< the correction still owed (driven joints)
   validate::ValidatorWorkspace vws_;
   validate::TargetHistory history_;
   TrackingState tracking_;
   LoopCounters counters_;
 
   bool has_belief_ = false;
-  Eigen::VectorXd m_, m_next_, pi_, target_;
-  Eigen::VectorXd offset_;  ///< command smoother: the correction still owed (driven joints)
-  Eigen::MatrixXd P_, P_next_, Spi_;
+  Eigen::VectorXd pi_, target_;
+  Eigen::VectorXd joints_, joints_sd_, before_;  ///< driven joints' command, its sd, the prediction's
+  Eigen::MatrixXd Spi_;
   double last_step_s_ = 0.0;   ///< time of the last filter step
   double model_clock_s_ = 0.0; ///< timer clock: time owed to the model
   std::int64_t pose_seq_ = -1, pose_utime_ = 0;
-  // m_next_, P_next_ = filter::predict(m_, P_) when prediction_version_ == belief_version_
-  // (every write of m_, P_ increments belief_version_); prediction_ok_: that predict's status.
-  std::uint64_t belief_version_ = 1, prediction_version_ = 0;
-  bool prediction_ok_ = false;
   bool started_now_ = false;      ///< the belief was started by the last ingest (timer clock)
   bool has_held_ = false;         ///< timer clock: a pose waits for the next model-period step
   PoseSample held_;

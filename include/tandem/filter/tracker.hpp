@@ -1,0 +1,115 @@
+#pragma once
+/// @file
+/// The one place where tandem's belief moves over time: a GP-ADF filter object that owns its
+/// state (in the spirit of a Kalman filter object that holds x and P), on the Model/Workspace
+/// rule. The daemon's control loop (runtime::ControlLoop), `tandem predict`
+/// (model::filter_sequence), the evaluation (eval::FilterPredictor, FilterBankPredictor) and the
+/// C API's filter handle are thin users of it, so what is evaluated is what the robot runs.
+///
+/// State. The belief N(m, P) of step k = step(), and whether it is still a *prediction* (no
+/// observation of step k was taken: a dropout, or a command looked ahead), plus the prepared
+/// one-step prediction N(m̂_{k+1|k}, P̂_{k+1|k}) of the current belief and its validity.
+///
+/// Operations (each allocation-free after construction; none throws on numerical trouble, and
+/// a failing one keeps the belief):
+///  - reset(m0, P0, k): the belief N(m0, P0) at step k, taken as observed (no update of step k).
+///  - prepare(): the one-step prediction filter::predict(m, P) of the current belief, if not
+///    prepared yet. A real-time caller runs it off the pose → target path; every change of the
+///    belief voids it.
+///  - predict_to(k): predictions up to step k (the steps in between have no observation).
+///  - update(π, Σ_π): the observation of the step after the current one (step() + 1): the
+///    prepared prediction (made now if needed) updated through h (filter::update). predict then
+///    update is filter::step bit for bit, so it is the same step whether or not it was prepared.
+///  - observe(k, π, Σ_π): the observation of step k ≥ step(): k = step() updates a belief that
+///    is still a prediction (a command looked ahead to it), k > step() predicts to k − 1 and
+///    updates; a stale step (k < step(), or k = step() already observed) changes nothing.
+///  - command(k, mean, sd): the leading joints' mean and sd at step k (predicted ahead when
+///    needed); hold(α, mean): the first-order hold m + α (m̂_{k+1|k} − m) between two steps.
+///
+/// Cost: update() and observe() one MM of h (and one of f if not prepared); prepare() and each
+/// predicted step one MM of f. Wrong dimensions throw tandem::Error (before anything changes).
+
+#include <Eigen/Core>
+
+#include "tandem/filter/gp_adf.hpp"
+
+namespace tandem::filter {
+
+class Tracker {
+ public:
+  /// @param model    the filter's model; must outlive the tracker (not copied).
+  /// @param threads  1 or 2 (GpAdfWorkspace: a persistent worker thread shares the moment
+  ///                 matching; results identical).
+  /// The belief starts at N(0, I) at step 0; call reset() with the task's initial belief.
+  /// @throws tandem::Error on threads ∉ {1, 2}.
+  explicit Tracker(const GpAdfModel& model, int threads = 1);
+
+  /// The belief N(m0, P0) at step `step`, as observed. Dimensions checked (throws before any
+  /// change); values are the caller's responsibility (the C API and file loaders check them).
+  void reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Ref<const Eigen::MatrixXd>& P0,
+             long step = 0);
+
+  /// The one-step prediction of the current belief (filter::predict), computed once per belief.
+  /// Returns its status; unless ok, prediction_mean()/prediction_cov() are not meaningful.
+  MomentStatus prepare();
+  /// True when the prediction of the current belief is computed (prepare() was called since
+  /// the last change of the belief).
+  bool prepared() const { return prepared_; }
+  const Eigen::VectorXd& prediction_mean() const { return mn_; }
+  const Eigen::MatrixXd& prediction_cov() const { return Pn_; }
+
+  /// Predicts up to step k (no-op when k ≤ step()). Each step moves the belief to the
+  /// prediction (which is then not yet observed). On a failing prediction the belief stays at
+  /// the last step reached and that status is returned.
+  MomentStatus predict_to(long k);
+
+  /// The observation π (dim F) with its extra covariance Σ_π (F×F) for step() + 1. On success
+  /// the belief is that step's posterior; otherwise the belief is kept (at step()) and the
+  /// result says why (predict_failed with `predict` set, or the update's code).
+  /// @throws tandem::Error on wrong dimensions only.
+  StepResult update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
+
+  /// The observation of step k (see the file comment): StepCode::stale_step (nothing changed)
+  /// for a step that can no longer be observed (can_observe(k) false); otherwise the step's
+  /// result, with the belief at step k on success. On a failed prediction on the way, the belief
+  /// stays where the predictions reached. @throws tandem::Error on wrong dimensions only.
+  StepResult observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                     const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
+
+  /// True when an observation of step k can still be taken (k > step(), or k = step() while the
+  /// belief is a prediction).
+  bool can_observe(long k) const { return k > step_ || (k == step_ && predicted_); }
+
+  /// predict_to(k), then the first mean.size() state components' mean and sd (√max(P_ii, 0)).
+  /// @throws tandem::Error if mean and sd differ in size or exceed D.
+  MomentStatus command(long k, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd);
+
+  /// The first-order hold between the current step and the next: the first mean.size()
+  /// components of m + α (m̂_{k+1|k} − m) for α ∈ (0, 1] (prepared if needed), m itself for
+  /// α ≤ 0 or when the prediction failed. α is clamped to [0, 1]. Returns the α used.
+  double hold(double alpha, Eigen::Ref<Eigen::VectorXd> mean);
+
+  long step() const { return step_; }
+  /// True when the belief at step() is a prediction (no observation of that step taken).
+  bool predicted() const { return predicted_; }
+  const Eigen::VectorXd& mean() const { return m_; }
+  const Eigen::MatrixXd& cov() const { return P_; }
+  const GpAdfModel& model() const { return model_; }
+  /// The filter's buffers: after a successful update they describe it (gp_adf.hpp: mh, S,
+  /// Cxh, sub_updates, …).
+  const GpAdfWorkspace& workspace() const { return ws_; }
+  /// The filter's worker thread (threads = 2), e.g. to give it a real-time priority; else null.
+  WorkerThread* worker() { return ws_.wf.worker; }
+
+ private:
+  const GpAdfModel& model_;
+  GpAdfWorkspace ws_;
+  Eigen::VectorXd m_, mn_;
+  Eigen::MatrixXd P_, Pn_;
+  long step_ = 0;
+  bool predicted_ = false;
+  bool prepared_ = false;
+  MomentStatus prepared_status_;
+};
+
+}  // namespace tandem::filter

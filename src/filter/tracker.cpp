@@ -1,0 +1,140 @@
+#include "tandem/filter/tracker.hpp"
+
+#include <algorithm>
+#include <string>
+#include <utility>
+
+#include "tandem/core/error.hpp"
+
+namespace tandem::filter {
+
+Tracker::Tracker(const GpAdfModel& model, int threads)
+    : model_(model),
+      ws_(model, threads),
+      m_(Eigen::VectorXd::Zero(model.state_dim())),
+      mn_(Eigen::VectorXd::Zero(model.state_dim())),
+      P_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
+      Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())) {}
+
+void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Ref<const Eigen::MatrixXd>& P0,
+                    long step) {
+  const Eigen::Index D = model_.state_dim();
+  if (m0.size() != D || P0.rows() != D || P0.cols() != D)
+    throw Error("tracker: the belief must be m (" + std::to_string(D) + ") and P (" + std::to_string(D) + "×" +
+                std::to_string(D) + ")");
+  m_ = m0;
+  P_ = P0;
+  step_ = step;
+  predicted_ = false;
+  prepared_ = false;
+}
+
+MomentStatus Tracker::prepare() {
+  if (!prepared_) {
+    prepared_status_ = filter::predict(model_, ws_, m_, P_, mn_, Pn_);
+    prepared_ = true;
+  }
+  return prepared_status_;
+}
+
+MomentStatus Tracker::predict_to(long k) {
+  MomentStatus st;
+  while (step_ < k) {
+    st = prepare();
+    if (!st.ok()) return st;  // the belief stays at the last step reached
+    // The prediction becomes the belief: swapping the buffers moves no data and allocates nothing.
+    m_.swap(mn_);
+    P_.swap(Pn_);
+    ++step_;
+    predicted_ = true;
+    prepared_ = false;
+  }
+  return st;
+}
+
+StepResult Tracker::update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  const Eigen::Index F = model_.obs_dim();
+  if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
+    throw Error("tracker: pi must have " + std::to_string(F) + " entries and Sigma_pi must be " + std::to_string(F) +
+                "×" + std::to_string(F));
+  StepResult res;
+  if (!pi.allFinite() || !Sigma_pi.allFinite()) {  // as filter::step: nothing computed, belief kept
+    res.code = StepCode::non_finite_observation;
+    return res;
+  }
+  const MomentStatus predicted = prepare();
+  if (!predicted.ok()) {
+    res.code = StepCode::predict_failed;
+    res.predict = predicted;
+    return res;
+  }
+  // predict (above, or prepared earlier) then update: filter::step bit for bit.
+  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_);
+  res.predict = predicted;
+  res.out_of_support = res.out_of_support || predicted.any_out_of_support();
+  if (res.ok()) {
+    ++step_;
+    predicted_ = false;
+    prepared_ = false;
+  }
+  return res;
+}
+
+StepResult Tracker::observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                            const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  const Eigen::Index F = model_.obs_dim();
+  if (pi.size() != F || Sigma_pi.rows() != F || Sigma_pi.cols() != F)
+    throw Error("tracker: pi must have " + std::to_string(F) + " entries and Sigma_pi must be " + std::to_string(F) +
+                "×" + std::to_string(F));
+  StepResult res;
+  if (!can_observe(k)) {
+    res.code = StepCode::stale_step;
+    return res;
+  }
+  if (!pi.allFinite() || !Sigma_pi.allFinite()) {
+    res.code = StepCode::non_finite_observation;
+    return res;
+  }
+  if (k > step_) {
+    const MomentStatus st = predict_to(k - 1);
+    if (!st.ok()) {
+      res.code = StepCode::predict_failed;
+      res.predict = st;
+      return res;
+    }
+    if (k > step_) return update(pi, Sigma_pi);
+  }
+  // k == step_ and the belief is that step's prediction: update it in place.
+  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_);
+  if (res.ok()) {
+    predicted_ = false;
+    prepared_ = false;
+  }
+  return res;
+}
+
+MomentStatus Tracker::command(long k, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) {
+  const Eigen::Index Q = mean.size();
+  if (sd.size() != Q || Q > m_.size())
+    throw Error("tracker: the command's mean and sd must have the same size, at most the state's (" +
+                std::to_string(m_.size()) + ")");
+  const MomentStatus st = predict_to(k);
+  mean = m_.head(Q);
+  sd = P_.diagonal().head(Q).cwiseMax(0.0).cwiseSqrt();
+  return st;
+}
+
+double Tracker::hold(double alpha, Eigen::Ref<Eigen::VectorXd> mean) {
+  const Eigen::Index Q = mean.size();
+  if (Q > m_.size())
+    throw Error("tracker: the hold's mean has more entries than the state (" + std::to_string(m_.size()) + ")");
+  if (alpha > 0.0 && !prepare().ok()) alpha = 0.0;
+  alpha = alpha > 0.0 ? std::min(alpha, 1.0) : 0.0;
+  if (alpha > 0.0)
+    for (Eigen::Index i = 0; i < Q; ++i) mean(i) = m_(i) + alpha * (mn_(i) - m_(i));
+  else
+    mean = m_.head(Q);
+  return alpha;
+}
+
+}  // namespace tandem::filter

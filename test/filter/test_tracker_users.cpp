@@ -1,0 +1,149 @@
+// One battery for every user of filter::Tracker: the daemon's control loop, `tandem predict`'s
+// filter_sequence, the evaluation's FilterPredictor (and its command smoother) and the C API's
+// filter handle, each run on the same samples and compared bit for bit with a reference run of
+// the tracker itself — so the evaluation measures the code the robot runs.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+#include <vector>
+
+#include "tandem/eval/command_smoother.hpp"
+#include "tandem/eval/filter_predictor.hpp"
+#include "tandem/filter/correction_smoother.hpp"
+#include "tandem/filter/tracker.hpp"
+#include "tandem/model/sequence_filter.hpp"
+#include "tandem/tandem.h"
+#include "transport/loop_fixture.hpp"
+
+using namespace tandem;
+namespace rt = tandem::transport;  // the I/O-free real-time core
+
+namespace {
+
+constexpr int kT = 50;
+constexpr double kVar = 1e-6;
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+
+struct Battery : ::testing::Test {
+  model::Bundle bundle = test::loop_bundle(0.004, 30);
+  const model::TaskModel& task = bundle.tasks[0];
+  Eigen::MatrixXd obs = test::loop_observations(kT);
+  Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
+  /// Reference: the tracker's belief mean after each row (row 0: the initial belief).
+  Eigen::MatrixXd ref_mean, ref_sd;
+
+  void SetUp() override {
+    filter::Tracker tr(*task.filter);
+    tr.reset(task.initial_mean, task.initial_cov);
+    const int D = task.filter->state_dim();
+    ref_mean.resize(kT, D);
+    ref_sd.resize(kT, D);
+    for (int k = 0; k < kT; ++k) {
+      if (k > 0) {
+        ASSERT_TRUE(tr.update(obs.row(k).transpose(), Spi).ok()) << k;
+      }
+      ref_mean.row(k) = tr.mean().transpose();
+      ref_sd.row(k) = tr.cov().diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
+    }
+  }
+};
+
+}  // namespace
+
+TEST_F(Battery, TandemPredictsFilterSequence) {
+  const model::FilteredSequence s = model::filter_sequence(task, obs, Spi);
+  for (int k = 0; k < kT; ++k)
+    for (int d = 0; d < ref_mean.cols(); ++d) {
+      ASSERT_TRUE(same_bits(s.mean(k, d), ref_mean(k, d))) << "row " << k << " component " << d;
+      ASSERT_TRUE(same_bits(s.sd(k, d), ref_sd(k, d))) << "row " << k << " component " << d;
+    }
+}
+
+TEST_F(Battery, TheEvaluationsFilterPredictor) {
+  eval::FilterPredictor p(task, 0.004, 7);
+  p.reset(kT * 0.004);
+  Eigen::VectorXd mean(7), sd(7);
+  const Eigen::VectorXd var = Eigen::VectorXd::Constant(3, kVar);
+  for (int k = 0; k < kT; ++k) {
+    if (k > 0) {
+      ASSERT_TRUE(p.observe(0.004 * k, obs.row(k).transpose(), var));
+    }
+    p.command(0.004 * k, mean, sd);
+    for (int j = 0; j < 7; ++j) {
+      ASSERT_TRUE(same_bits(mean(j), ref_mean(k, j))) << "step " << k << " joint " << j;
+      ASSERT_TRUE(same_bits(sd(j), ref_sd(k, j))) << "step " << k << " joint " << j;
+    }
+  }
+}
+
+TEST_F(Battery, TheDaemonsControlLoop) {
+  const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
+  rt::ControlLoop loop(bundle, 0, v, rt::ControlLoopOptions{});
+  rt::TargetSample out;
+  for (int k = 0; k < kT; ++k) {
+    const rt::PoseSample p = test::pose_at(obs, k, kVar);
+    loop.cycle(0.004 * k, &p, 1, out);
+    for (int d = 0; d < ref_mean.cols(); ++d)
+      ASSERT_TRUE(same_bits(loop.belief_mean()(d), ref_mean(k, d))) << "step " << k << " component " << d;
+    for (int j = 0; j < 7; ++j) {
+      const int i = loop.driven_joints()[static_cast<std::size_t>(j)];
+      ASSERT_EQ(out.limit_flags[i], 0);
+      ASSERT_TRUE(same_bits(out.position[i], ref_mean(k, j))) << "target, step " << k << " joint " << j;
+      ASSERT_TRUE(same_bits(out.sigma[i], ref_sd(k, j))) << "sigma, step " << k << " joint " << j;
+    }
+  }
+}
+
+TEST_F(Battery, TheCApisFilterHandle) {
+  test::TempFile f("loop.json", "");
+  model::save_bundle(bundle, f.path());
+  tandem_model* m = nullptr;
+  ASSERT_EQ(tandem_model_load(f.path().c_str(), &m), TANDEM_OK) << tandem_last_error();
+  tandem_filter* flt = nullptr;
+  ASSERT_EQ(tandem_model_filter(m, task.label.c_str(), &flt), TANDEM_OK) << tandem_last_error();
+  const int D = static_cast<int>(ref_mean.cols());
+  Eigen::VectorXd mean(D);
+  Eigen::MatrixXd P(D, D);  // symmetric: row- and column-major alike
+  for (int k = 1; k < kT; ++k) {
+    const Eigen::VectorXd pi = obs.row(k).transpose();
+    ASSERT_EQ(tandem_filter_step(flt, pi.data(), Spi.data(), mean.data(), P.data()), TANDEM_OK) << tandem_last_error();
+    for (int d = 0; d < D; ++d) ASSERT_TRUE(same_bits(mean(d), ref_mean(k, d))) << "step " << k << " component " << d;
+  }
+  tandem_filter_destroy(flt);
+  tandem_model_destroy(m);
+}
+
+// The command smoother: the daemon's targets with correction_decay γ equal the evaluation's
+// CommandSmoother over its FilterPredictor, command for command (one command per step, the
+// daemon's first target after each pose), bit for bit — one filter::CorrectionSmoother.
+TEST_F(Battery, TheDaemonsAndTheEvaluationsCommandSmootherAreOne) {
+  const double g = 0.5;
+  const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
+  rt::ControlLoopOptions o;
+  o.correction_decay = g;
+  rt::ControlLoop loop(bundle, 0, v, o);
+  eval::FilterPredictor p(task, 0.004, 7);
+  eval::CommandSmoother s(p, 7, g);
+  s.reset(kT * 0.004);
+  Eigen::VectorXd mean(7), sd(7);
+  const Eigen::VectorXd var = Eigen::VectorXd::Constant(3, kVar);
+  rt::TargetSample out;
+  double largest = 0.0;
+  for (int k = 0; k < kT; ++k) {
+    const rt::PoseSample pose = test::pose_at(obs, k, kVar);
+    loop.cycle(0.004 * k, &pose, 1, out);
+    if (k > 0) {
+      ASSERT_TRUE(s.observe(0.004 * k, obs.row(k).transpose(), var));
+    }
+    s.command(0.004 * k, mean, sd);
+    largest = std::max(largest, s.offset().norm());
+    for (int j = 0; j < 7; ++j) {
+      const int i = loop.driven_joints()[static_cast<std::size_t>(j)];
+      ASSERT_TRUE(same_bits(out.position[i], mean(j))) << "step " << k << " joint " << j;
+      ASSERT_TRUE(same_bits(out.sigma[i], sd(j))) << "step " << k << " joint " << j;
+    }
+  }
+  EXPECT_GT(largest, 1e-5) << "the corrections were too small to test the smoother";
+}
