@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
 
@@ -24,15 +25,14 @@ struct InspectArgs {
 // Median wall time of one filter step from the task's initial belief, observation = the mean
 // human training target (a representative step).
 double measure_step_us(const model::TaskModel& t, int repeats) {
-  filter::GpAdfWorkspace ws(*t.filter);
+  filter::Tracker tracker(*t.filter);  // the daemon's own belief holder
   const Eigen::VectorXd pi = t.filter->h().targets().colwise().mean().transpose();
   const Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(pi.size(), pi.size());
   std::vector<double> us;
   for (int i = 0; i < repeats; ++i) {
-    Eigen::VectorXd m = t.initial_mean;
-    Eigen::MatrixXd P = t.initial_cov;
+    tracker.reset(t.initial_mean, t.initial_cov);
     const auto t0 = std::chrono::steady_clock::now();
-    filter::step(*t.filter, ws, m, P, pi, Sp);
+    tracker.update(pi, Sp);  // predict through f and update through h: one whole step
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   std::nth_element(us.begin(), us.begin() + static_cast<long>(us.size() / 2), us.end());

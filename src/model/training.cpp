@@ -12,6 +12,7 @@
 
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/model/point_selection.hpp"
 
 namespace tandem::model {
@@ -253,22 +254,23 @@ struct Calibration {
 double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::MatrixXd>& obs,
                 const std::vector<Eigen::MatrixXd>& truth, const std::vector<int>& which,
                 const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count) {
-  filter::GpAdfWorkspace ws(model);
+  filter::Tracker tracker(model);  // the daemon's own belief holder
   const Eigen::Index F = model.obs_dim();
   const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(F, F);
   double sum = 0.0, inside = 0.0;
   long n = 0, nq = 0;
+  const Eigen::VectorXd& m = tracker.mean();
+  const Eigen::MatrixXd& P = tracker.cov();
   for (int r : which) {
     const Eigen::MatrixXd& x = truth[static_cast<size_t>(r)];
     const Eigen::MatrixXd& y = obs[static_cast<size_t>(r)];
     const Eigen::Index Dq = x.cols();
-    Eigen::VectorXd m = m0;
-    Eigen::MatrixXd P = P0;
+    tracker.reset(m0, P0);
     for (Eigen::Index k = 1; k < y.rows(); ++k) {
       const Eigen::VectorXd pi = y.row(k).transpose();
-      const filter::StepResult res = filter::step(model, ws, m, P, pi, Z);
+      const filter::StepResult res = tracker.update(pi, Z);
       if (!res.ok()) continue;
-      sum += ws.wr.squaredNorm();
+      sum += tracker.workspace().wr.squaredNorm();
       ++n;
       for (Eigen::Index q = 0; q < Dq; ++q, ++nq)
         inside += std::abs(x(k, q) - m(q)) <= 1.959964 * std::sqrt(std::max(0.0, P(q, q)));
