@@ -115,6 +115,7 @@ add_library(tandem SHARED
   src/model/step_cost.cpp
   src/model/point_selection.cpp
   src/model/manifest.cpp
+  src/model/state_layout.cpp
   src/model/bundle.cpp
   src/model/training.cpp
   src/model/sequence_filter.cpp
