@@ -238,7 +238,7 @@ int tandem_model_load(const char* path, tandem_model** out) {
 
 int tandem_model_dims(const tandem_model* model, int* state_dim, int* obs_dim, int* tasks) {
   if (!model) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_dims: model is NULL");
-  if (state_dim) *state_dim = model->bundle.state_dim();
+  if (state_dim) *state_dim = model->bundle.layout.dim();
   if (obs_dim) *obs_dim = model->bundle.obs_dim();
   if (tasks) *tasks = static_cast<int>(model->bundle.tasks.size());
   g_last_error.clear();

@@ -82,15 +82,15 @@ int run_inspect(const InspectArgs& a) {
             << model::kBundleSchemaVersion << ", loaded and checked in " << load_ms << " ms\n";
   std::cout << "  made by " << b.provenance.tool << " on " << b.provenance.created_utc << ": "
             << b.provenance.command << " (" << b.provenance.inputs.size() << " input files)\n";
-  std::cout << "  state " << model::to_string(b.state) << ", D = " << b.state_dim() << ":";
-  for (const auto& n : b.state_names()) std::cout << " " << n;
+  const auto sn = b.layout.names(b.robot_dofs);
+  std::cout << "  state " << b.layout.describe() << ", D = " << b.layout.dim() << ":";
+  for (const auto& n : sn) std::cout << " " << n;
   std::cout << " [" << b.robot_unit << ", " << b.robot_unit << "/s]\n  observation F = " << b.obs_dim() << ":";
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
             << b.training.budget_us << " us per step\n";
   print_recognizer(b);
   std::cout << "  tasks: " << b.tasks.size() << "\n";
-  const auto sn = b.state_names();
   for (const auto& t : b.tasks) {
     std::cout << "  task '" << t.label << "': " << t.demonstrations << " demonstrations, mean duration "
               << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
@@ -98,8 +98,8 @@ int run_inspect(const InspectArgs& a) {
               << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
               << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (median of "
               << a.repeats << ")\n";
-    if (b.style > 0)
-      std::cout << "    style: " << b.style << " coordinate(s), keeping " << t.style_variance_kept
+    if (b.layout.style > 0)
+      std::cout << "    style: " << b.layout.style << " coordinate(s), keeping " << t.style_variance_kept
                 << " of the human's variance\n";
     print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);

@@ -94,7 +94,7 @@ int run_predict(const PredictArgs& a) {
 
   std::ofstream out(a.out);
   require(static_cast<bool>(out), "cannot write '" + a.out + "'");
-  const auto names = b.state_names();
+  const auto names = b.layout.names(b.robot_dofs);
   out << "step,time_s";
   for (const auto& n : names) out << "," << n << "_mean," << n << "_sd";
   for (const auto& n : b.human_dofs) out << ",innovation_" << n;

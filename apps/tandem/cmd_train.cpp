@@ -26,8 +26,7 @@ struct TrainArgs {
 };
 
 int run_train(TrainArgs& a) {
-  a.options.state = a.state == "positions" ? model::StateKind::positions
-                                           : model::StateKind::positions_velocities;
+  a.options.velocities = a.state == "positions+velocities";
   a.options.phase = a.phase;
   if (a.style == "auto") {
     a.options.style = a.phase ? model::kStyleAuto : 0;  // no phase: no style
@@ -58,9 +57,8 @@ int run_train(TrainArgs& a) {
       !a.no_recognizer && recognise::train_recognizer(m, b, rec_options, &rec);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   model::save_bundle(b, a.out);
-  std::cout << "train: " << b.tasks.size() << " task(s), state " << model::to_string(b.state)
-            << (b.phase ? "+phase" : "") << (b.phase_rate ? "+rate" : "")
-            << (b.style ? "+" + std::to_string(b.style) + " style" : std::string()) << " (D = " << b.state_dim() << ", F = " << b.obs_dim()
+  std::cout << "train: " << b.tasks.size() << " task(s), state " << b.layout.describe()
+            << " (D = " << b.layout.dim() << ", F = " << b.obs_dim()
             << "), step " << b.period << " s, trained in " << secs << " s -> " << a.out << " ("
             << std::filesystem::file_size(a.out) << " bytes)\n";
   for (const auto& t : b.tasks)

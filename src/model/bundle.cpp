@@ -21,10 +21,6 @@ using nlohmann::json;
 
 // ---- small helpers ---------------------------------------------------------------------------
 
-std::string to_string(StateKind s) {
-  return s == StateKind::positions ? "positions" : "positions+velocities";
-}
-
 // Output names of f: "delta <state>" for an increment, "advance <state>" for an increment beyond
 // the rate (filter::Targets::advance), "<state>" for an absolute output.
 std::vector<std::string> f_output_names(const std::vector<std::string>& s, const std::vector<filter::Targets>& t) {
@@ -39,16 +35,6 @@ const char* target_name(filter::Targets t) {
   return t == filter::Targets::delta ? "delta" : t == filter::Targets::advance ? "advance" : "absolute";
 }
 }  // namespace
-
-std::vector<std::string> Bundle::state_names() const {
-  std::vector<std::string> n = robot_dofs;
-  if (state == StateKind::positions_velocities)
-    for (const auto& r : robot_dofs) n.push_back(r + "/velocity");
-  if (phase) n.push_back("phase");
-  if (phase_rate) n.push_back("phase_rate");
-  for (int l = 1; l <= style; ++l) n.push_back("style_" + std::to_string(l));
-  return n;
-}
 
 const TaskModel& Bundle::task(const std::string& label) const {
   std::string all;
@@ -417,13 +403,61 @@ void check_cov(const Eigen::MatrixXd& P, const std::string& where) {
   if (llt.info() != Eigen::Success) fail(where, "not positive definite");
 }
 
+bool boolean(const json& j, const std::string& where) {
+  if (!j.is_boolean()) fail(where, std::string("expected true or false, got ") + type_name(j));
+  return j.get<bool>();
+}
+
+// The state layout: the "state_layout" object or, in files written before it (schema 2 too),
+// the separate keys "state", "phase_in_state", "phase_rate_in_state" and "style_dims" with the
+// joint count of dims.joints; one form or the other, not both.
+StateLayout read_layout(const json& j, int joints) {
+  static constexpr const char* kOld[] = {"state", "phase_in_state", "phase_rate_in_state", "style_dims"};
+  StateLayout L;
+  if (j.contains("state_layout")) {
+    for (const char* k : kOld)
+      if (j.contains(k)) fail(k, "not with \"state_layout\" (it replaces the separate state keys)");
+    const json& o = j["state_layout"];
+    only(o, "state_layout", {"joints", "velocities", "phase", "rate", "style"});
+    L.joints = integer(o["joints"], "state_layout.joints", 1, 10000);
+    if (L.joints != joints)
+      fail("state_layout.joints", std::to_string(L.joints) + ", but dims.joints is " + std::to_string(joints));
+    L.velocities = boolean(o["velocities"], "state_layout.velocities");
+    L.phase = boolean(o["phase"], "state_layout.phase");
+    L.rate = boolean(o["rate"], "state_layout.rate");
+    L.style = integer(o["style"], "state_layout.style", 0, StateLayout::kMaxStyle);
+    if (const std::string e = L.validate(); !e.empty()) fail("state_layout", e);
+    return L;
+  }
+  bool any = false;
+  for (const char* k : kOld) any = any || j.contains(k);
+  if (!any) fail("state_layout", "missing");
+  for (const char* k : kOld)
+    if (!j.contains(k)) fail("", std::string("missing field '") + k + "' (or \"state_layout\" instead)");
+  L.joints = joints;
+  const std::string st = string(j["state"], "state");
+  if (st == "positions") L.velocities = false;
+  else if (st == "positions+velocities") L.velocities = true;
+  else fail("state", "'" + st + "' is neither \"positions\" nor \"positions+velocities\"");
+  L.phase = boolean(j["phase_in_state"], "phase_in_state");
+  L.rate = boolean(j["phase_rate_in_state"], "phase_rate_in_state");
+  if (L.rate && !L.phase) fail("phase_rate_in_state", "a phase rate needs the phase in the state");
+  L.style = integer(j["style_dims"], "style_dims", 0, StateLayout::kMaxStyle);
+  if (L.style > 0 && !L.rate) fail("style_dims", "a style state needs the phase and its rate in the state");
+  return L;
+}
+
 }  // namespace
 
 void Bundle::check() const {
   require(!human_dofs.empty() && !robot_dofs.empty(), "model: no human or robot degrees of freedom");
   require(period > 0 && std::isfinite(period), "model: the step period must be > 0");
   require(!tasks.empty(), "model: no task");
-  const int D = state_dim(), F = obs_dim();
+  const std::string bad_layout = layout.validate();
+  require(bad_layout.empty(), "model: state layout: " + bad_layout);
+  require(layout.joints == joints(), "model: the state layout has " + std::to_string(layout.joints) +
+                                         " joints, the robot " + std::to_string(joints()));
+  const int D = layout.dim(), F = obs_dim();
   std::set<std::string> labels;
   for (const auto& t : tasks) {
     require(!t.label.empty() && labels.insert(t.label).second, "model: task labels must be non-empty and unique");
@@ -442,15 +476,14 @@ void Bundle::check() const {
 
 json bundle_to_json(const Bundle& b) {
   b.check();
-  const auto sn = b.state_names();
+  const StateLayout& L = b.layout;
+  const auto sn = L.names(b.robot_dofs);
   json j;
   j["format"] = "tandem-model";
   j["schema_version"] = kBundleSchemaVersion;
-  j["dims"] = {{"state", b.state_dim()}, {"observation", b.obs_dim()}, {"joints", b.joints()}};
-  j["state"] = to_string(b.state);
-  j["phase_in_state"] = b.phase;
-  j["phase_rate_in_state"] = b.phase_rate;
-  j["style_dims"] = b.style;
+  j["dims"] = {{"state", L.dim()}, {"observation", b.obs_dim()}, {"joints", b.joints()}};
+  j["state_layout"] = {{"joints", L.joints}, {"velocities", L.velocities}, {"phase", L.phase},
+                       {"rate", L.rate}, {"style", L.style}};
   j["state_names"] = sn;
   j["human"] = {{"dofs", b.human_dofs}, {"unit", b.human_unit}};
   j["robot"] = {{"joints", b.robot_dofs}, {"unit", b.robot_unit}, {"velocity_unit", b.robot_unit + "/s"}};
@@ -505,32 +538,20 @@ Bundle bundle_from_json(const json& j) {
   if (version != kBundleSchemaVersion)
     fail("schema_version", "version " + std::to_string(version) + " is not supported (this tandem reads version " +
                                std::to_string(kBundleSchemaVersion) + ")");
-  only(j, "", {"format", "schema_version", "dims", "state", "phase_in_state", "phase_rate_in_state",
+  only(j, "", {"format", "schema_version", "dims", "state_layout", "state", "phase_in_state", "phase_rate_in_state",
                "style_dims", "state_names", "human", "robot", "period_s", "tasks", "training", "provenance",
-               "recognizer"});
+               "recognizer"},
+       {"state_layout", "state", "phase_in_state", "phase_rate_in_state", "style_dims"});  // read_layout
   Bundle b;
   const json& dims = j["dims"];
   only(dims, "dims", {"state", "observation", "joints"});
   const int D = integer(dims["state"], "dims.state", 1, 10000);
   const int F = integer(dims["observation"], "dims.observation", 1, 10000);
   const int J = integer(dims["joints"], "dims.joints", 1, 10000);
-  const std::string st = string(j["state"], "state");
-  if (st == "positions") b.state = StateKind::positions;
-  else if (st == "positions+velocities") b.state = StateKind::positions_velocities;
-  else fail("state", "'" + st + "' is neither \"positions\" nor \"positions+velocities\"");
-  if (!j["phase_in_state"].is_boolean())
-    fail("phase_in_state", std::string("expected true or false, got ") + type_name(j["phase_in_state"]));
-  b.phase = j["phase_in_state"].get<bool>();
-  if (!j["phase_rate_in_state"].is_boolean())
-    fail("phase_rate_in_state", std::string("expected true or false, got ") + type_name(j["phase_rate_in_state"]));
-  b.phase_rate = j["phase_rate_in_state"].get<bool>();
-  if (b.phase_rate && !b.phase) fail("phase_rate_in_state", "a phase rate needs the phase in the state");
-  b.style = integer(j["style_dims"], "style_dims", 0, 16);
-  if (b.style > 0 && !b.phase_rate) fail("style_dims", "a style state needs the phase and its rate in the state");
-  if (D != (b.state == StateKind::positions ? J : 2 * J) + (b.phase ? 1 : 0) + (b.phase_rate ? 1 : 0) + b.style)
-    fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st +
-                           (b.phase ? "+phase" : "") + (b.phase_rate ? "+rate" : "") +
-                           (b.style ? "+" + std::to_string(b.style) + " style" : "") + " state");
+  b.layout = read_layout(j, J);
+  if (D != b.layout.dim())
+    fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " +
+                           b.layout.describe() + " state");
   const json& hu = j["human"];
   only(hu, "human", {"dofs", "unit"});
   b.human_dofs = names(hu["dofs"], "human.dofs", static_cast<size_t>(F));
@@ -540,7 +561,7 @@ Bundle bundle_from_json(const json& j) {
   b.robot_dofs = names(ro["joints"], "robot.joints", static_cast<size_t>(J));
   b.robot_unit = string(ro["unit"], "robot.unit");
   string(ro["velocity_unit"], "robot.velocity_unit");
-  const auto sn = b.state_names();
+  const auto sn = b.layout.names(b.robot_dofs);
   if (names(j["state_names"], "state_names", static_cast<size_t>(D)) != sn)
     fail("state_names", "do not match the robot joints and the state kind");
   b.period = number(j["period_s"], "period_s");
@@ -571,7 +592,7 @@ Bundle bundle_from_json(const json& j) {
       const std::string v = string(tg[k], w + ".targets[" + std::to_string(k) + "]");
       if (v != "delta" && v != "absolute" && v != "advance")
         fail(w + ".targets[" + std::to_string(k) + "]", "'" + v + "' is not \"delta\", \"absolute\" or \"advance\"");
-      if (v == "advance" && (k + 1 >= tg.size() || sn[k + 1] != "phase_rate"))
+      if (v == "advance" && (static_cast<int>(k) != b.layout.phase_index() || b.layout.rate_index() < 0))
         fail(w + ".targets[" + std::to_string(k) + "]", "\"advance\" needs the phase rate as the next state component");
       targets.push_back(v == "delta" ? filter::Targets::delta : v == "advance" ? filter::Targets::advance : filter::Targets::absolute);
     }

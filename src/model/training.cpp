@@ -227,8 +227,9 @@ Eigen::MatrixXd style_scores(const GridSequences& s, int L, int P, double& kept)
 // m_0, P_0 from the demonstrations' first states (rows of `first`): their mean and covariance
 // + ε I; the rate's variance widened to the configured speed range (TrainOptions::rate_range_*)
 // and its correlations dropped.
-void initial_belief(const Eigen::MatrixXd& first, const TrainOptions& options, Eigen::Index i_rate,
+void initial_belief(const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
                     Eigen::VectorXd& m0, Eigen::MatrixXd& P0) {
+  const int i_rate = layout.rate_index();
   m0 = first.colwise().mean().transpose();
   const Eigen::MatrixXd c = first.rowwise() - m0.transpose();
   P0 = c.transpose() * c / std::max<double>(1.0, double(first.rows() - 1));
@@ -284,13 +285,13 @@ double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::Matrix
 // demonstrations; κ by secant steps on log NIS(log κ) until the pooled mean NIS is F (κ ≥ 1).
 Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vector<filter::Targets>& targets,
                                 const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
-                                const Eigen::MatrixXd& first, const TrainOptions& options, Eigen::Index i_rate) {
+                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout) {
   const int R = static_cast<int>(seq.state.size()), K = options.calibration_folds;
   // Recorded samples in, recorded robot to cover, when known; else the smoothed grid sequences.
   const bool raw = seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size();
   std::vector<Eigen::MatrixXd> truth;
   for (size_t r = 0; r < seq.state.size(); ++r)
-    truth.push_back(raw ? seq.raw_joints[r] : Eigen::MatrixXd(seq.state[r].leftCols(seq.joint_dims)));
+    truth.push_back(raw ? seq.raw_joints[r] : Eigen::MatrixXd(seq.state[r].leftCols(layout.joint_dims())));
   const std::vector<Eigen::MatrixXd>& obs = raw ? seq.raw_obs : seq.obs;
   const gp::GpModel& f = full.f();
   const gp::GpModel& h = full.h();
@@ -312,7 +313,7 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
     fo.f = std::make_shared<const gp::GpModel>(rows_of(f.inputs(), in_f), rows_of(f.targets(), in_f), f.hyper(), f.mean());
     fo.Xh = rows_of(h.inputs(), in_h);
     fo.Yh = rows_of(h.targets(), in_h);
-    initial_belief(rows_of(first, in_r), options, i_rate, fo.m0, fo.P0);
+    initial_belief(rows_of(first, in_r), options, layout, fo.m0, fo.P0);
     folds.push_back(std::move(fo));
   }
   Calibration c;
@@ -392,6 +393,16 @@ std::string TrainOptions::validate() const {
   return cost.validate();
 }
 
+StateLayout TrainOptions::layout(int joints, int demonstrations) const {
+  StateLayout l;
+  l.joints = joints;
+  l.velocities = velocities;
+  l.phase = phase;
+  l.rate = phase && phase_rate;
+  l.style = style == kStyleAuto ? auto_style_dims(demonstrations) : style;
+  return l;
+}
+
 GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& human,
                                     const std::vector<learn::Demonstration>& robot, double period,
                                     const TrainOptions& options, const Progress& progress) {
@@ -414,8 +425,9 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
   for (int c = 0; c < hmp.n_dof(); ++c) s.human_gpmp.push_back(hmp.dof(c).hyper());
   for (int c = 0; c < rmp.n_dof(); ++c) s.robot_gpmp.push_back(rmp.dof(c).hyper());
   const int J = rmp.n_dof(), F = hmp.n_dof();
-  const int Dq = options.state == StateKind::positions ? J : 2 * J;
-  const int D = Dq + (options.phase ? 1 : 0) + (options.phase && options.phase_rate ? 1 : 0);
+  require(options.style != kStyleAuto, "training: resolve --style auto (auto_style_dims) before encoding");
+  const StateLayout L = options.layout(J, static_cast<int>(human.size()));
+  const int D = L.dim() - L.style;  // the style columns come after the retrieval
   double total = 0;
   for (size_t r = 0; r < human.size(); ++r) {
     report(progress, 0.7 + 0.3 * double(r) / double(human.size()),
@@ -428,11 +440,11 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
     Eigen::VectorXd pos(K), vel(K);
     for (int c = 0; c < J; ++c) {
       retrieve_dof(rmp.dof(c), robot[r], c, K, options.retrieval_points, pos, vel);
-      xi.col(c) = pos;
-      if (Dq > J) xi.col(J + c) = vel;
+      xi.col(L.joint_index(c)) = pos;
+      if (L.velocities) xi.col(L.velocity_index(c)) = vel;
     }
-    if (options.phase) xi.col(Dq) = Eigen::VectorXd::LinSpaced(K, 0.0, 1.0);
-    if (options.phase && options.phase_rate) xi.col(Dq + 1).setConstant(1.0 / double(K - 1));
+    if (L.phase) xi.col(L.phase_index()) = Eigen::VectorXd::LinSpaced(K, 0.0, 1.0);
+    if (L.rate) xi.col(L.rate_index()).setConstant(1.0 / double(K - 1));
     for (int c = 0; c < F; ++c) {
       retrieve_dof(hmp.dof(c), human[r], c, K, options.retrieval_points, pos, vel);
       pi.col(c) = pos;
@@ -443,15 +455,14 @@ GridSequences encode_demonstrations(const std::vector<learn::Demonstration>& hum
     s.raw_joints.push_back(on_grid(robot[r], K));
   }
   s.mean_duration = total / double(human.size());
-  s.joint_dims = Dq;
-  require(options.style != kStyleAuto, "training: resolve --style auto (auto_style_dims) before encoding");
-  if (options.style > 0) {
-    require(static_cast<int>(human.size()) > options.style,
-            "training: --style " + std::to_string(options.style) + " needs more than " +
-                std::to_string(options.style) + " demonstrations per task");
-    const Eigen::MatrixXd z = style_scores(s, options.style, options.style_phases, s.style_variance_kept);
+  s.layout = L;
+  if (L.style > 0) {
+    require(static_cast<int>(human.size()) > L.style,
+            "training: --style " + std::to_string(L.style) + " needs more than " +
+                std::to_string(L.style) + " demonstrations per task");
+    const Eigen::MatrixXd z = style_scores(s, L.style, options.style_phases, s.style_variance_kept);
     for (size_t r = 0; r < s.state.size(); ++r) {
-      Eigen::MatrixXd x(s.state[r].rows(), D + options.style);
+      Eigen::MatrixXd x(s.state[r].rows(), L.dim());
       x << s.state[r], z.row(static_cast<Eigen::Index>(r)).replicate(s.state[r].rows(), 1);
       s.state[r] = std::move(x);
     }
@@ -475,15 +486,16 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   }
   // State layout: [joints (and velocities) | phase | phase rate | style]. Per output of f: the
   // joints follow `absolute_targets`; the phase, its rate and the style are integrated (delta).
-  const Eigen::Index Dq = seq.joint_dims > 0 ? seq.joint_dims : D - (options.phase ? 1 : 0) - (options.phase_rate ? 1 : 0) - options.style;
-  require(Dq >= 1 && Dq + (options.phase ? 1 : 0) + (options.phase_rate ? 1 : 0) + options.style == D,
+  const StateLayout& L = seq.layout;
+  require(L.validate().empty() && L.dim() == D && L == options.layout(L.joints, static_cast<int>(seq.state.size())),
           "training: the grid sequences do not match the state options");
-  const Eigen::Index i_phase = options.phase ? Dq : -1, i_rate = options.phase_rate ? Dq + 1 : -1;
+  const Eigen::Index Dq = L.joint_dims(), i_phase = L.phase_index(), i_rate = L.rate_index();
+  const auto [style_begin, style_count] = L.style_range();
   std::vector<filter::Targets> targets(static_cast<size_t>(D), filter::Targets::delta);
-  const bool styled = options.style > 0;
+  const bool styled = style_count > 0;
   for (Eigen::Index d = 0; d < Dq; ++d)
     if (options.absolute_targets || styled) targets[static_cast<size_t>(d)] = filter::Targets::absolute;
-  const bool advance = i_phase >= 0 && i_rate == i_phase + 1 && options.exact_phase_advance;
+  const bool advance = i_phase >= 0 && i_rate >= 0 && options.exact_phase_advance;  // ρ right after s
   if (advance) targets[static_cast<size_t>(i_phase)] = filter::Targets::advance;
   const bool adv_in = advance && options.joints_at_advanced_phase;
   std::vector<OutputSpec> fspec(static_cast<size_t>(D)), hspec(static_cast<size_t>(F));
@@ -499,12 +511,12 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
         if (d != i_rate) o.ignored_inputs.push_back(static_cast<int>(d));
   }
   std::vector<double> style_floor(static_cast<size_t>(D), 0.0);
-  for (Eigen::Index d = D - options.style; d < D; ++d)
+  for (int d = style_begin; d < style_begin + style_count; ++d)
     style_floor[static_cast<size_t>(d)] = options.style_ell_floor;
-  if (options.style > 0)
+  if (styled)
     for (Eigen::Index a = 0; a < Dq; ++a) fspec[static_cast<size_t>(a)].ell_floor = style_floor;
   for (OutputSpec& o : hspec) {
-    if (options.style > 0) o.ell_floor = style_floor;
+    if (styled) o.ell_floor = style_floor;
     o.constant_mean = options.gp.constant_mean;
     if (styled) {
       for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
@@ -630,12 +642,12 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
   auto h = std::make_shared<const gp::GpModel>(std::move(h0));
   t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
-  initial_belief(first, options, i_rate, t.initial_mean, t.initial_cov);
+  initial_belief(first, options, L, t.initial_mean, t.initial_cov);
   if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
     std::vector<int> gf, gh;
     for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
     for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
-    const Calibration c = calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, i_rate);
+    const Calibration c = calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, L);
     t.noise_inflation = c.kappa;
     t.calibration_nis_before = c.nis_before;
     t.calibration_nis_after = c.nis_after;
@@ -682,10 +694,7 @@ Bundle train_bundle(const Manifest& m, const TrainOptions& options, const std::s
   b.robot_dofs = m.robot_names;
   b.human_unit = m.human_unit;
   b.robot_unit = m.robot_unit;
-  b.state = options.state;
-  b.phase = o.phase;
-  b.phase_rate = o.phase && o.phase_rate;
-  b.style = o.style;
+  b.layout = o.layout(static_cast<int>(m.robot_names.size()), 0);  // the style is resolved above
   b.period = m.sampling_period * options.stride;
   b.recognizer = nullptr;
   const size_t T = m.tasks.size();

@@ -53,10 +53,15 @@ std::vector<double> numbers(const std::string& csv) {
   return v;
 }
 
-// The letters model with `tandem evaluate`'s settings (and the rate range, if asked), cached.
+// The letters model with `tandem evaluate`'s settings (and the rate range, if asked), cached, and
+// its state layout.
 model::TaskModel letters_model(const std::vector<Episode>& train, const std::string& cache, double lo, double hi,
-                               bool not_advanced) {
-  if (!cache.empty() && std::filesystem::exists(cache)) return model::load_bundle(cache).tasks.at(0);
+                               bool not_advanced, model::StateLayout& layout) {
+  if (!cache.empty() && std::filesystem::exists(cache)) {
+    model::Bundle b = model::load_bundle(cache);
+    layout = b.layout;
+    return b.tasks.at(0);
+  }
   const std::vector<std::string> hn{"b_x", "b_y"}, rn{"a_x", "a_y"};
   std::vector<learn::Demonstration> H, R;
   episodes_to_demonstrations(train, hn, rn, H, R);
@@ -65,13 +70,13 @@ model::TaskModel letters_model(const std::vector<Episode>& train, const std::str
   o.rate_range_hi = hi;
   if (not_advanced) o.joints_at_advanced_phase = false;  // else tandem evaluate's setting
   model::TaskModel tm = model::train_task("letters", H, R, 1.0, o);
+  layout = o.layout(2, static_cast<int>(H.size()));  // [a_x a_y | s | ρ | z], as train_task builds it
   if (!cache.empty()) {
     model::Bundle b;
     b.human_dofs = hn;
     b.robot_dofs = rn;
     b.human_unit = b.robot_unit = "1";
-    b.phase = b.phase_rate = true;
-    b.style = tm.filter->state_dim() - 4;
+    b.layout = layout;
     b.period = 1.0;
     b.tasks.push_back(tm);
     b.provenance.tool = "tandem_eval_ablation";
@@ -131,9 +136,12 @@ int main(int argc, char** argv) {
     const std::string dir = shared + "/thejose5_letters/a_b_pairs";
     const auto train = load_episodes(letter_pair_files(dir, 1, 40), {"b_x", "b_y"}, {"a_x", "a_y"});
     const auto test = load_episodes(letter_pair_files(dir, 41, 50), {"b_x", "b_y"}, {"a_x", "a_y"});
-    model::TaskModel tm =
-        letters_model(train, cache, range.empty() ? 1.0 : range[0], range.empty() ? 1.0 : range[1], not_advanced);
-    const int D = tm.filter->state_dim(), ir = 3;  // [a_x a_y | s | ρ | z]
+    model::StateLayout layout;
+    model::TaskModel tm = letters_model(train, cache, range.empty() ? 1.0 : range[0], range.empty() ? 1.0 : range[1],
+                                        not_advanced, layout);
+    if (layout.dim() != tm.filter->state_dim() || layout.rate_index() < 0) throw Error("the model has no phase rate");
+    const int ir = layout.rate_index();
+    const auto [style_begin, style_count] = layout.style_range();
     if (rate_sd > 0) {
       const double sd = rate_sd * tm.initial_mean(ir), v = std::max(tm.initial_cov(ir, ir), sd * sd);
       tm.initial_cov.row(ir).setZero();
@@ -148,7 +156,7 @@ int main(int argc, char** argv) {
       tm.filter = std::make_shared<const filter::GpAdfModel>(std::make_shared<const gp::GpModel>(tm.filter->f()), h,
                                                              tm.filter->targets(), tm.filter->advanced_inputs());
     }
-    for (int i = ir + 1; i < D && z_scale != 1; ++i) {
+    for (int i = style_begin; i < style_begin + style_count && z_scale != 1; ++i) {
       tm.initial_cov.row(i) *= std::sqrt(z_scale);
       tm.initial_cov.col(i) *= std::sqrt(z_scale);
     }

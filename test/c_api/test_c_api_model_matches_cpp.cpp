@@ -20,7 +20,7 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
   for (const auto& task : b.tasks) {
     tandem_filter* flt = nullptr;
     ASSERT_EQ(tandem_model_filter(model, task.label.c_str(), &flt), TANDEM_OK) << tandem_last_error();
-    const int D = b.state_dim(), F = b.obs_dim();
+    const int D = b.layout.dim(), F = b.obs_dim();
     Eigen::MatrixXd obs(12, F);
     for (int k = 0; k < 12; ++k) obs.row(k) << 0.95 - 0.04 * k, -0.3 + 0.005 * k, 0.1 + 0.01 * k;
     const RowMajor Sp = 1e-6 * RowMajor::Identity(F, F);

@@ -11,7 +11,7 @@ set(src ${PROJECT_SOURCE_DIR}/src)
 add_library(tandem_fuzz_core STATIC
   ${src}/core/student_t.cpp ${src}/gp/jitter_cholesky.cpp ${src}/gp/gp_model.cpp
   ${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
-  ${src}/filter/worker_thread.cpp ${src}/learn/demonstration.cpp ${src}/learn/lcm_log.cpp ${src}/model/bundle.cpp
+  ${src}/filter/worker_thread.cpp ${src}/learn/demonstration.cpp ${src}/learn/lcm_log.cpp ${src}/model/state_layout.cpp ${src}/model/bundle.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp
   ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp
   ${src}/transport/daemon_config.cpp ${src}/model/manifest.cpp ${src}/gp/hyper_optimizer.cpp)

@@ -80,6 +80,7 @@ int main(int argc, char** argv) {
   tandem::model::Bundle b;
   b.human_dofs = {"hand_x"};
   b.robot_dofs = {"yumi_joint_1_r"};
+  b.layout.joints = 1;  // ξ = q
   b.period = 0.004;
   tandem::model::TaskModel t;
   t.label = "reach";

@@ -1,13 +1,27 @@
 // The state layout [q | q̇ | s | ρ | z] (model::StateLayout): every index and name for every
-// combination against an enumeration of the components in order, and validate()'s reasons.
+// combination against an enumeration of the components in order, validate()'s reasons, and the
+// model file's "state_layout" object: saved and loaded for every layout, and files with the
+// former separate keys loading to the same layout and the same filter, bit for bit.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
+#include "model_fixture.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/model/bundle.hpp"
+#include "tandem/model/sequence_filter.hpp"
 #include "tandem/model/state_layout.hpp"
+#include "tandem/model/training.hpp"
 
+using nlohmann::json;
+using tandem::test::TempFile;
 namespace model = tandem::model;
 using model::StateLayout;
 
@@ -53,6 +67,81 @@ int position(const std::vector<Component>& c, const std::string& kind, int i) {
   for (size_t k = 0; k < c.size(); ++k)
     if (c[k].kind == kind && c[k].i == i) return static_cast<int>(k);
   return -1;
+}
+
+std::string read_all(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+}
+
+// A GP of D inputs and E outputs on 4 fixed points (not trained: fixed hyper-parameters).
+std::shared_ptr<const tandem::gp::GpModel> tiny_gp(int D, int E, double slope) {
+  Eigen::MatrixXd X(4, D);
+  for (int i = 0; i < 4; ++i)
+    for (int d = 0; d < D; ++d) X(i, d) = std::sin(1.0 + 3.0 * i + 0.7 * d);
+  const Eigen::MatrixXd Y = slope * X.leftCols(1).replicate(1, E);
+  tandem::gp::GpHyper h{Eigen::MatrixXd::Constant(E, D, 0.0), Eigen::VectorXd::Constant(E, -1.0),
+                        Eigen::VectorXd::Constant(E, -3.0)};
+  return std::make_shared<const tandem::gp::GpModel>(X, Y, h, Eigen::VectorXd::Zero(E));
+}
+
+// A one-task bundle with this layout: two joints, one human coordinate.
+model::Bundle tiny_bundle(const StateLayout& l) {
+  model::Bundle b;
+  b.human_dofs = {"hand_x"};
+  b.robot_dofs.clear();
+  for (int j = 0; j < l.joints; ++j) b.robot_dofs.push_back("joint_" + std::to_string(j + 1));
+  b.layout = l;
+  b.period = 0.01;
+  const int D = l.dim();
+  model::TaskModel t;
+  t.label = "reach";
+  t.filter = std::make_shared<const tandem::filter::GpAdfModel>(tiny_gp(D, D, 0.01), tiny_gp(D, 1, 0.5));
+  t.initial_mean = Eigen::VectorXd::LinSpaced(D, 0.0, 0.5);
+  t.initial_cov = 0.01 * Eigen::MatrixXd::Identity(D, D);
+  t.demonstrations = 2;
+  t.mean_duration = 1.0;
+  t.human_gpmp.resize(1);
+  t.robot_gpmp.resize(static_cast<size_t>(l.joints));
+  t.f_record.pool = t.h_record.pool = 4;
+  t.f_record.selection = t.h_record.selection = "all";
+  t.f_record.nlml.assign(static_cast<size_t>(D), 0.0);
+  t.h_record.nlml = {0.0};
+  b.tasks.push_back(t);
+  b.provenance.tool = "tandem test";
+  return b;
+}
+
+// The file as tandem wrote it before the "state_layout" object: the four separate keys.
+void to_old_keys(json& j) {
+  const json o = j.at("state_layout");
+  j.erase("state_layout");
+  j["state"] = o.at("velocities").get<bool>() ? "positions+velocities" : "positions";
+  j["phase_in_state"] = o.at("phase");
+  j["phase_rate_in_state"] = o.at("rate");
+  j["style_dims"] = o.at("style");
+}
+
+model::Bundle load_json(const json& j) {
+  TempFile f("m.json", j.dump());
+  return model::load_bundle(f.path());
+}
+
+template <typename F>
+std::string load_error(const model::Bundle& b, F&& damage) {
+  json j = model::bundle_to_json(b);
+  damage(j);
+  try {
+    load_json(j);
+  } catch (const tandem::Error& e) {
+    return e.what();
+  }
+  return "(loaded without error)";
 }
 
 }  // namespace
@@ -144,4 +233,102 @@ TEST(StateLayout, OutOfRangeJointsAndNameCountsThrow) {
   EXPECT_THROW(l.velocity_index(3), tandem::Error);
   EXPECT_THROW(l.names({"a", "b"}), tandem::Error);
   EXPECT_NO_THROW(l.names({"a", "b", "c"}));
+}
+
+TEST(StateLayout, FileObjectRoundTripsForEveryLayout) {
+  for (const StateLayout& l : all_layouts(2, 3)) {
+    if (!l.validate().empty()) continue;
+    const model::Bundle b = tiny_bundle(l);
+    const json j = model::bundle_to_json(b);
+    const std::string what = l.describe();
+    EXPECT_EQ(j.at("state_layout"), (json{{"joints", 2}, {"velocities", l.velocities}, {"phase", l.phase},
+                                           {"rate", l.rate}, {"style", l.style}}))
+        << what;
+    for (const char* old : {"state", "phase_in_state", "phase_rate_in_state", "style_dims"})
+      EXPECT_FALSE(j.contains(old)) << what << ": " << old;
+    EXPECT_EQ(j.at("dims").at("state"), l.dim()) << what;
+    EXPECT_EQ(j.at("state_names").get<std::vector<std::string>>(), l.names(b.robot_dofs)) << what;
+    const model::Bundle back = load_json(j);
+    EXPECT_EQ(back.layout, l) << what;
+    EXPECT_EQ(model::bundle_to_json(back), j) << what;
+    // The same file with the former keys: the same layout, and saved again in the new form.
+    json old = j;
+    to_old_keys(old);
+    const model::Bundle from_old = load_json(old);
+    EXPECT_EQ(from_old.layout, l) << what;
+    EXPECT_EQ(model::bundle_to_json(from_old), j) << what;
+  }
+}
+
+TEST(StateLayout, FormerKeysLoadToTheSameFilterBitForBit) {
+  const model::Bundle& b = tandem::test::small_bundle();  // [q | s | ρ | z], two tasks
+  TempFile f("new.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(read_all(f.path()));
+  to_old_keys(j);
+  EXPECT_EQ(j["state"], "positions");
+  EXPECT_EQ(j["phase_in_state"], true);
+  EXPECT_EQ(j["phase_rate_in_state"], true);
+  EXPECT_EQ(j["style_dims"], 1);
+  TempFile g("old.json", j.dump(1));
+  const model::Bundle old = model::load_bundle(g.path());
+  EXPECT_EQ(old.layout, b.layout);
+  const model::Manifest m = model::load_manifest(tandem::test::synthetic_manifest());
+  const Eigen::MatrixXd obs = model::resample(model::load_task(m, 0).human[0], b.period);
+  const Eigen::MatrixXd Sp = 1e-6 * Eigen::MatrixXd::Identity(3, 3);
+  ASSERT_EQ(old.tasks.size(), b.tasks.size());
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    const model::FilteredSequence r1 = model::filter_sequence(b.tasks[t], obs, Sp);
+    const model::FilteredSequence r2 = model::filter_sequence(old.tasks[t], obs, Sp);
+    EXPECT_TRUE(same_bits(r1.mean, r2.mean)) << "task " << t;
+    EXPECT_TRUE(same_bits(r1.sd, r2.sd)) << "task " << t;
+    EXPECT_TRUE(same_bits(r1.log_lik, r2.log_lik)) << "task " << t;
+    EXPECT_EQ(r1.status, r2.status);
+  }
+  // Saved again, an old file becomes the new file, byte for byte.
+  TempFile h("again.json", "");
+  model::save_bundle(old, h.path());
+  EXPECT_EQ(read_all(h.path()), read_all(f.path()));
+}
+
+TEST(StateLayout, BadLayoutsInTheFileAreRejectedWithTheirField) {
+  const model::Bundle b = tiny_bundle(StateLayout{2, true, true, true, 1});
+  struct Case {
+    const char* name;
+    std::function<void(json&)> damage;
+    const char* reason;
+  };
+  const std::vector<Case> cases = {
+      {"both forms", [](json& j) { j["style_dims"] = 1; }, "style_dims: not with \"state_layout\""},
+      {"neither form", [](json& j) { j.erase("state_layout"); }, "state_layout: missing"},
+      {"part of the old form", [](json& j) { to_old_keys(j); j.erase("style_dims"); }, "missing field 'style_dims'"},
+      {"not an object", [](json& j) { j["state_layout"] = 3; }, "state_layout: expected an object, got number"},
+      {"unknown field", [](json& j) { j["state_layout"]["torques"] = true; }, "state_layout: unknown field 'torques'"},
+      {"missing field", [](json& j) { j["state_layout"].erase("rate"); }, "state_layout: missing field 'rate'"},
+      {"joints differ", [](json& j) { j["state_layout"]["joints"] = 3; }, "state_layout.joints: 3, but dims.joints is 2"},
+      {"flag type", [](json& j) { j["state_layout"]["phase"] = 1; }, "state_layout.phase: expected true or false, got number"},
+      {"style range", [](json& j) { j["state_layout"]["style"] = 17; }, "state_layout.style: 17 is out of range [0, 16]"},
+      {"rate without phase", [](json& j) { j["state_layout"]["phase"] = false; }, "state_layout: a phase rate needs the phase"},
+      {"style without rate", [](json& j) { j["state_layout"]["rate"] = false; }, "state_layout: a style state needs the phase and its rate"},
+      {"dimension", [](json& j) { j["state_layout"]["velocities"] = false; }, "dims.state: 7 does not fit 2 joints with a positions+phase+rate+1 style state"},
+      {"old kind", [](json& j) { to_old_keys(j); j["state"] = "torques"; }, "state: 'torques' is neither"},
+      {"old flag type", [](json& j) { to_old_keys(j); j["phase_in_state"] = 1; }, "phase_in_state: expected true or false, got number"},
+      {"old rate without phase", [](json& j) { to_old_keys(j); j["phase_in_state"] = false; }, "phase_rate_in_state: a phase rate needs the phase"},
+      {"old style range", [](json& j) { to_old_keys(j); j["style_dims"] = 17; }, "style_dims: 17 is out of range [0, 16]"},
+  };
+  for (const Case& c : cases) {
+    const std::string msg = load_error(b, c.damage);
+    EXPECT_NE(msg.find(c.reason), std::string::npos) << c.name << ": " << msg;
+    EXPECT_NE(msg.find("model file"), std::string::npos) << c.name << ": " << msg;
+  }
+  EXPECT_NO_THROW(load_json(model::bundle_to_json(b)));
+}
+
+TEST(StateLayout, BundleCheckRefusesALayoutThatDoesNotFitTheRobot) {
+  model::Bundle b = tiny_bundle(StateLayout{2, false, true, true, 0});
+  EXPECT_NO_THROW(b.check());
+  b.layout.joints = 3;
+  EXPECT_THROW(b.check(), tandem::Error);
+  b.layout = StateLayout{2, false, false, true, 0};
+  EXPECT_THROW(b.check(), tandem::Error);
 }

@@ -18,14 +18,15 @@ using tandem::learn::Demonstration;
 
 TEST(StyleState, LayoutTargetsAndInitialBelief) {
   const model::Bundle& b = tandem::test::small_bundle();  // 8 demonstrations per task
-  EXPECT_EQ(b.style, model::auto_style_dims(8));
-  EXPECT_EQ(b.style, 1);
-  EXPECT_TRUE(b.phase && b.phase_rate);
-  const int J = b.joints(), D = b.state_dim();
-  ASSERT_EQ(D, J + 2 + b.style);
-  EXPECT_EQ(b.state_names()[J], "phase");
-  EXPECT_EQ(b.state_names()[J + 1], "phase_rate");
-  EXPECT_EQ(b.state_names()[J + 2], "style_1");
+  EXPECT_EQ(b.layout.style, model::auto_style_dims(8));
+  EXPECT_EQ(b.layout.style, 1);
+  EXPECT_TRUE(b.layout.phase && b.layout.rate && !b.layout.velocities);
+  const int J = b.joints(), D = b.layout.dim();
+  ASSERT_EQ(D, J + 2 + b.layout.style);
+  const auto names = b.layout.names(b.robot_dofs);
+  EXPECT_EQ(names[J], "phase");
+  EXPECT_EQ(names[J + 1], "phase_rate");
+  EXPECT_EQ(names[J + 2], "style_1");
   for (const auto& t : b.tasks) {
     for (int i = 0; i < J; ++i) EXPECT_EQ(t.filter->target(i), Targets::absolute);
     EXPECT_EQ(t.filter->target(J), Targets::advance);  // s_k = s_{k−1} + ρ_{k−1} exactly

@@ -64,6 +64,7 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
   model::Bundle b;
   b.human_dofs = {"hand_x", "hand_y", "hand_z"};
   b.robot_dofs = right_arm_joints();
+  b.layout.joints = D;  // ξ = q
   b.period = period;
   model::TaskModel t;
   t.label = "handover";

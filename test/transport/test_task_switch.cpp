@@ -196,7 +196,7 @@ TEST(TaskSwitch, EachTaskIsRecognisedAndItsFilterDrivesTheTargets) {
         // Caught up: the belief is the offline filter of task d from the stream's first pose.
         const int k = rec[c].pose;
         ++pose_cycles;
-        for (int j = 0; j < b.state_dim(); ++j) {
+        for (int j = 0; j < b.layout.dim(); ++j) {
           max_dev = std::max(max_dev, std::abs(rec[c].mean(j) - ref.mean(k, j)));
           other_gap = std::max(other_gap, std::abs(ref.mean(k, j) - other.mean(k, j)));
         }

@@ -6,7 +6,8 @@
 /// A Bundle is immutable once trained or loaded (it shares its GP models by
 /// shared_ptr<const>); a filter takes a TaskModel's `filter` and builds its own workspace.
 ///
-/// File. One JSON object with the schema version, dimensions, DoF names (robot joint names as
+/// File. One JSON object with the schema version, dimensions, the state layout (one object;
+/// files with the former separate keys still load), DoF names (robot joint names as
 /// in the URDF), units, the step period, per task the hyper-parameters, the training data and
 /// every precomputed factor (Cholesky factors, K̃⁻¹ and β of each output), the initial belief,
 /// the GPMP hyper-parameters and training report, the provenance and an optional
@@ -31,17 +32,12 @@
 
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/learn/gpmp.hpp"
+#include "tandem/model/state_layout.hpp"
 
 namespace tandem::model {
 
 /// The version of the bundle schema this tandem writes and reads.
 inline constexpr int kBundleSchemaVersion = 2;
-
-/// What the hidden state ξ holds.
-enum class StateKind {
-  positions,             ///< ξ = q (D = number of joints)
-  positions_velocities,  ///< ξ = [q; q̇] (D = 2 × number of joints), q̇ in unit/s
-};
 
 /// How one GP's training set was built.
 struct GpTrainingRecord {
@@ -97,10 +93,8 @@ class Bundle {
   std::vector<std::string> human_dofs;  ///< observation names (F)
   std::vector<std::string> robot_dofs;  ///< joint names (URDF), n_joints
   std::string human_unit = "m", robot_unit = "rad";
-  StateKind state = StateKind::positions;
-  bool phase = false;       ///< the state holds the normalised phase s ∈ [0, 1] after the joints
-  bool phase_rate = false;  ///< … then the phase rate ρ (phase advance per step)
-  int style = 0;            ///< … then L latent style coordinates (docs/model.md "Style state")
+  /// What the hidden state ξ holds and where (state_layout.hpp); `layout.joints` = joints().
+  StateLayout layout;
   double period = 0.0;  ///< filter step period [s]
   std::vector<TaskModel> tasks;
   TrainingSettings training;
@@ -110,13 +104,6 @@ class Bundle {
 
   int obs_dim() const { return static_cast<int>(human_dofs.size()); }
   int joints() const { return static_cast<int>(robot_dofs.size()); }
-  int state_dim() const {
-    return (state == StateKind::positions ? joints() : 2 * joints()) + (phase ? 1 : 0) + (phase_rate ? 1 : 0) +
-           style;
-  }
-  /// State names: the joint names, then "<joint>/velocity" for a velocity state, then "phase",
-  /// "phase_rate", "style_1" … "style_L".
-  std::vector<std::string> state_names() const;
   /// The task with this label; throws tandem::Error listing the labels when absent.
   const TaskModel& task(const std::string& label) const;
   /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness).
@@ -135,8 +122,6 @@ Bundle load_bundle(const std::string& path);
 
 /// FNV-1a 64-bit hash of a file's content, 16 hex digits, and its size.
 InputFile describe_input(const std::string& path);
-
-std::string to_string(StateKind s);
 
 /// Output names of f: "delta <state name>" for an increment output, "<state name>" for an
 /// absolute one (as in the model file).

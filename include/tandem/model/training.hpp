@@ -29,6 +29,7 @@
 #include "tandem/learn/gpmp.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/manifest.hpp"
+#include "tandem/model/state_layout.hpp"
 #include "tandem/model/step_cost.hpp"
 
 namespace tandem::model {
@@ -45,7 +46,9 @@ inline constexpr int kStyleAuto = -1;  ///< TrainOptions::style: chosen from the
 int auto_style_dims(int demonstrations);
 
 struct TrainOptions {
-  StateKind state = StateKind::positions;
+  /// Append the joint velocities q̇ (from the GPMP retrieval, per second) after the positions:
+  /// the "positions+velocities" state.
+  bool velocities = false;
   /// Append the normalised phase s = t / duration ∈ [0, 1] of each demonstration to the
   /// state (f learns its advance, h its effect on the observation; the filter estimates it).
   bool phase = true;
@@ -125,6 +128,9 @@ struct TrainOptions {
     gp.restarts = 2;
   }
   std::string validate() const;  ///< empty when valid
+  /// The state training builds for `joints` robot joints: [q (q̇) | s | ρ | z] as set above, the
+  /// style resolved for `demonstrations` per task when it is kStyleAuto (auto_style_dims).
+  StateLayout layout(int joints, int demonstrations) const;
 };
 
 /// fraction ∈ [0, 1] of the whole job, and what is being done.
@@ -138,7 +144,7 @@ struct GridSequences {
   /// interpolated (K_r×F, K_r×J): what a filter is fed and measured against at run time.
   /// Empty when not known (then the recording noise is not added, TrainOptions::recording_noise).
   std::vector<Eigen::MatrixXd> raw_obs, raw_joints;
-  int joint_dims = 0;  ///< leading state columns that are joint positions (and velocities)
+  StateLayout layout;  ///< of the state sequences' columns
   double style_variance_kept = 0.0;  ///< share of the standardised variance the style keeps
   std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;
   double mean_duration = 0.0;
