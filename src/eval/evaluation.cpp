@@ -171,8 +171,8 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   auto promp = std::make_shared<const learn::Promp>(learn::Promp::fit(H, R));
   const double promp_s = seconds_since(t0);
   t0 = Clock::now();
-  const model::TaskModel tm =
-      model::train_task(set.part, H, R, 1.0, evaluation_train_options(o.letters_points, o.letters_filter_stride));
+  const model::TrainOptions train_options = evaluation_train_options(o.letters_points, o.letters_filter_stride);
+  const model::TaskModel tm = model::train_task(set.part, H, R, 1.0, train_options);
   const double train_s = seconds_since(t0);
   // The speed-range option (TrainOptions::rate_range_lo/hi = 0.5, 2): a second tandem model,
   // same settings otherwise, in every row of this part beside the default one.
@@ -193,6 +193,11 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     out.say(b);
   }
   const int Q = static_cast<int>(set.rnames.size());
+  // The state train_task built: [q | s | ρ | z] with these options (the rate after the phase).
+  const model::StateLayout layout = train_options.layout(Q, static_cast<int>(H.size()));
+  require(layout.dim() == tm.filter->state_dim() && layout.rate_index() >= 0,
+          "evaluation: the letters model's state is not the trained layout");
+  const int i_rate = layout.rate_index();
   FilterPredictor fp(tm, o.letters_filter_stride, Q);
   FilterPredictor fr(tm_wide, o.letters_filter_stride, Q);
   // With the progressive update (filter::ProgressiveUpdate, at most 4 sub-updates, ratio 4):
@@ -201,13 +206,12 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   fr.set_name("tandem GP-ADF, speed range 0.5-2 + progressive (option)");
   // The speed-bank option (FilterBankPredictor): five copies of the default filter with the
   // initial rate at 0.5, 0.71, 1, 1.41, 2 x (log-spaced over the warps' range), equal prior.
-  FilterBankPredictor fb(tm, o.letters_filter_stride, Q, Q + 1, {0.5, std::sqrt(0.5), 1.0, std::sqrt(2.0), 2.0},
+  FilterBankPredictor fb(tm, o.letters_filter_stride, Q, i_rate, {0.5, std::sqrt(0.5), 1.0, std::sqrt(2.0), 2.0},
                          {1.0, 1.0, 1.0, 1.0, 1.0});
   // The step-limiter option (FilterPredictor::set_step_limit), reported beside the raw filter:
   // the training demonstrations' largest recorded step per filter step at the mean rate.
   FilterPredictor fl(tm, o.letters_filter_stride, Q);
   {
-    const int i_rate = Q + 1;  // [q | s | ρ | z]
     const double rbar = tm.initial_mean(i_rate), dt = o.letters_filter_stride;
     double lim = 0.0;
     for (const Episode& e : set.train) {

@@ -113,7 +113,7 @@ TEST(FilterPredictor, StepLimitBoundsEveryCommandStep) {
   const model::Bundle& b = test::small_bundle();
   const model::TaskModel& task = b.tasks[0];
   const Eigen::MatrixXd obs = human_obs(b.period);
-  const int T = static_cast<int>(obs.rows()), Q = b.joints(), stride = 5, i_rate = Q + 1;
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), stride = 5, i_rate = b.layout.rate_index();
   const double rbar = task.initial_mean(i_rate), lim = 0.004;
   const Eigen::Vector3d var = Eigen::Vector3d::Zero();
   auto run = [&](double limit, Eigen::MatrixXd& mean, Eigen::VectorXd& rho) {
@@ -239,7 +239,7 @@ TEST(FilterBankPredictor, MixtureOfSpeedHypothesesByTheirEvidence) {
   const model::Bundle& b = test::small_bundle();
   const model::TaskModel& task = b.tasks[0];
   const Eigen::MatrixXd obs = human_obs(b.period);
-  const int T = static_cast<int>(obs.rows()), Q = b.joints(), i_rate = Q + 1;
+  const int T = static_cast<int>(obs.rows()), Q = b.joints(), i_rate = b.layout.rate_index();
   eval::Episode e;
   e.source = "handover_mid_03";
   e.time = Eigen::VectorXd::LinSpaced(T, 0.0, b.period * (T - 1));

@@ -45,7 +45,7 @@ TEST(NoAllocation, FilterPredictorObserveAndCommand) {
 TEST(NoAllocation, FilterBankProgressiveAndSmootherObserveAndCommand) {
   const tandem::model::Bundle& b = tandem::test::small_bundle();
   const int Q = b.joints();
-  tandem::eval::FilterBankPredictor p(b.tasks[0], b.period, Q, Q + 1, {0.5, 1.0, 2.0}, {1.0, 1.0, 1.0});
+  tandem::eval::FilterBankPredictor p(b.tasks[0], b.period, Q, b.layout.rate_index(), {0.5, 1.0, 2.0}, {1.0, 1.0, 1.0});
   tandem::eval::FilterPredictor g(b.tasks[0], b.period, Q);
   g.set_progressive(tandem::filter::ProgressiveUpdate{4, 0.5});
   tandem::eval::FilterPredictor h(b.tasks[0], b.period, Q);

@@ -1,7 +1,8 @@
 // The state layout [q | q̇ | s | ρ | z] (model::StateLayout): every index and name for every
-// combination against an enumeration of the components in order, validate()'s reasons, and the
-// model file's "state_layout" object: saved and loaded for every layout, and files with the
-// former separate keys loading to the same layout and the same filter, bit for bit.
+// combination against an enumeration of the components in order, validate()'s reasons, the
+// rate index of a positions+velocities state on a trained model, and the model file's
+// "state_layout" object: saved and loaded for every layout, and files with the former separate
+// keys loading to the same layout and the same filter, bit for bit.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -233,6 +234,50 @@ TEST(StateLayout, OutOfRangeJointsAndNameCountsThrow) {
   EXPECT_THROW(l.velocity_index(3), tandem::Error);
   EXPECT_THROW(l.names({"a", "b"}), tandem::Error);
   EXPECT_NO_THROW(l.names({"a", "b", "c"}));
+}
+
+// What the evaluation relies on (eval/evaluation.cpp, the step limiter and the speed bank):
+// TrainOptions::layout gives the state train_task builds, so its rate index holds ρ = 1/(K − 1)
+// also in a positions+velocities state, where the former rule J + 1 points at another component
+// (here the phase; with 7 joints the second joint's velocity).
+TEST(StateLayout, TrainedVelocityStateHasTheRateAtItsLayoutIndex) {
+  const int R = 6;
+  const double period = 0.05;
+  std::vector<tandem::learn::Demonstration> H, Q;
+  double mean_rate = 0.0;
+  for (int r = 0; r < R; ++r) {
+    const double a = 0.2 + 0.1 * r;
+    const int n = 31 + 4 * r;  // durations 1.5 … 2.5 s: K = n steps, ρ = 1/(n − 1)
+    mean_rate += 1.0 / double(n - 1) / R;
+    for (bool human : {true, false}) {
+      tandem::learn::Demonstration d;
+      d.time = Eigen::VectorXd::LinSpaced(n, 0.0, (n - 1) * period);
+      d.position.resize(n, 1);
+      for (int k = 0; k < n; ++k) {
+        const double s = double(k) / (n - 1);
+        d.position(k, 0) = human ? 0.3 + a * std::sin(M_PI * s) : a * (1.0 - std::cos(M_PI * s));
+      }
+      d.source = "analytic";
+      d.dofs = {human ? "hand" : "joint"};
+      d.velocity = tandem::learn::estimate_velocity(d.time, d.position);
+      (human ? H : Q).push_back(d);
+    }
+  }
+  model::TrainOptions o = tandem::test::small_train_options();
+  o.velocities = true;
+  o.style = 1;
+  const StateLayout l = o.layout(1, R);
+  EXPECT_EQ(l, (StateLayout{1, true, true, true, 1}));
+  const model::TaskModel tm = model::train_task("amp", H, Q, period, o);
+  ASSERT_EQ(tm.filter->state_dim(), l.dim());
+  EXPECT_EQ(tm.filter->target(l.phase_index()), tandem::filter::Targets::advance);  // s advances by ρ
+  EXPECT_NEAR(tm.initial_mean(l.rate_index()), mean_rate, 1e-14);
+  EXPECT_EQ(tm.filter->target(l.rate_index()), tandem::filter::Targets::delta);  // Δρ = 0
+  EXPECT_EQ(tm.filter->target(l.velocity_index(0)), tandem::filter::Targets::absolute);  // a joint output
+  // [q | q̇ | s | ρ | z] = indices 0 | 1 | 2 | 3 | 4: the former rule J + 1 = 2 is the phase, 0 at the start.
+  EXPECT_EQ(l.rate_index(), 3);
+  EXPECT_EQ(l.joints + 1, l.phase_index());
+  EXPECT_EQ(tm.initial_mean(l.joints + 1), 0.0);
 }
 
 TEST(StateLayout, FileObjectRoundTripsForEveryLayout) {
