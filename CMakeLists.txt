@@ -106,12 +106,15 @@ add_library(tandem SHARED
   src/io/lcm_log.cpp
   src/io/manifest.cpp
   src/io/pose_check.cpp
-  # filter: moment matching and GP-ADF predict/update
+  # filter: moment matching, GP-ADF predict/update, the tracker (the belief over time), the command smoother
   src/filter/vexp.cpp
   src/filter/worker_thread.cpp
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
-  # model: training, the model file, the offline filter driver
+  src/filter/tracker.cpp
+  src/filter/correction_smoother.cpp
+  # model: the state layout, training, the model file, the offline filter driver
+  src/model/state_layout.cpp
   src/model/step_cost.cpp
   src/model/point_selection.cpp
   src/model/bundle.cpp

@@ -20,7 +20,10 @@ add_executable(tandem_tests
   filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
+  filter/test_tracker.cpp
+  filter/test_tracker_users.cpp
   model/test_bundle.cpp
+  model/test_state_layout.cpp
   model/test_point_selection.cpp
   model/test_model_cli.cpp
   model/test_shared_data_eval.cpp

@@ -10,6 +10,7 @@
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/model_file.hpp"
 
@@ -24,15 +25,14 @@ struct InspectArgs {
 // Median wall time of one filter step from the task's initial belief, observation = the mean
 // human training target (a representative step).
 double measure_step_us(const model::TaskModel& t, int repeats) {
-  filter::GpAdfWorkspace ws(*t.filter);
+  filter::Tracker tracker(*t.filter);  // the daemon's own belief holder
   const Eigen::VectorXd pi = t.filter->h().targets().colwise().mean().transpose();
   const Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(pi.size(), pi.size());
   std::vector<double> us;
   for (int i = 0; i < repeats; ++i) {
-    Eigen::VectorXd m = t.initial_mean;
-    Eigen::MatrixXd P = t.initial_cov;
+    tracker.reset(t.initial_mean, t.initial_cov);
     const auto t0 = std::chrono::steady_clock::now();
-    filter::step(*t.filter, ws, m, P, pi, Sp);
+    tracker.update(pi, Sp);  // predict through f and update through h: one whole step
     us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
   }
   std::nth_element(us.begin(), us.begin() + static_cast<long>(us.size() / 2), us.end());
@@ -82,15 +82,15 @@ int run_inspect(const InspectArgs& a) {
             << model::kBundleSchemaVersion << ", loaded and checked in " << load_ms << " ms\n";
   std::cout << "  made by " << b.provenance.tool << " on " << b.provenance.created_utc << ": "
             << b.provenance.command << " (" << b.provenance.inputs.size() << " input files)\n";
-  std::cout << "  state " << model::to_string(b.state) << ", D = " << b.state_dim() << ":";
-  for (const auto& n : b.state_names()) std::cout << " " << n;
+  const auto sn = b.layout.names(b.robot_dofs);
+  std::cout << "  state " << b.layout.describe() << ", D = " << b.layout.dim() << ":";
+  for (const auto& n : sn) std::cout << " " << n;
   std::cout << " [" << b.robot_unit << ", " << b.robot_unit << "/s]\n  observation F = " << b.obs_dim() << ":";
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
             << b.training.budget_us << " us per step\n";
   print_recognizer(b, file.recognizer.get());
   std::cout << "  tasks: " << b.tasks.size() << "\n";
-  const auto sn = b.state_names();
   for (const auto& t : b.tasks) {
     std::cout << "  task '" << t.label << "': " << t.demonstrations << " demonstrations, mean duration "
               << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
@@ -98,8 +98,8 @@ int run_inspect(const InspectArgs& a) {
               << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
               << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (median of "
               << a.repeats << ")\n";
-    if (b.style > 0)
-      std::cout << "    style: " << b.style << " coordinate(s), keeping " << t.style_variance_kept
+    if (b.layout.style > 0)
+      std::cout << "    style: " << b.layout.style << " coordinate(s), keeping " << t.style_variance_kept
                 << " of the human's variance\n";
     print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
