@@ -2,7 +2,7 @@
 # Filter-stage benchmarks (docs/filter-performance.md): builds tandem in Release into
 # build-bench/ (plain CMake, 2 jobs) and runs, in one go,
 #   1. tandem_filter_latency: the GP-ADF step at (7,3,100) over CALLS calls (default 10⁵) per
-#      variant (dynamic / fixed <7,3>, 1 / 2 threads): p50, p99, max, and the step's floor
+#      variant (1 / 2 threads): p50, p99, max, and the step's floor
 #      measured on this machine in the same run;
 #   2. test/bench/numpy_step.py: the same step in vectorised NumPy on the same inputs (written by
 #      the harness), checked against tandem's outputs, timed, with the ratio;

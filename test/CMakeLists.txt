@@ -20,7 +20,6 @@ add_executable(tandem_tests
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
   filter/test_vexp.cpp
-  filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
   c_api/test_c_api_matches_cpp.cpp

@@ -91,8 +91,7 @@ void GpAdfModel::set_progressive(const ProgressiveUpdate& p) {
   progressive_ = p;
 }
 
-template <int D_, int F_>
-GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
+GpAdfWorkspace::GpAdfWorkspace(const GpAdfModel& m, int threads)
     : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
       wf(m.f_moments(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),
       mk(m.state_dim()), mh(m.obs_dim()), r(m.obs_dim()), wr(m.obs_dim()),
@@ -115,8 +114,7 @@ GpAdfWorkspaceT<D_, F_>::GpAdfWorkspaceT(const GpAdfModel& m, int threads)
   }
 }
 
-template <int D_, int F_>
-bool GpAdfWorkspaceT<D_, F_>::fits(const GpAdfModel& m) const {
+bool GpAdfWorkspace::fits(const GpAdfModel& m) const {
   return wf.fits(m.f_moments()) && wh.fits(m.h()) && (!m.has_advance() || ma.size() == m.state_dim()) &&
          (m.static_outputs().empty() || (Md.size() == static_cast<Eigen::Index>(m.moment_outputs().size()) &&
                                          Cd.rows() == m.state_dim()));
@@ -146,8 +144,7 @@ struct StaticMoments {
 
 namespace {
 
-template <typename WS>
-void check_fits(const GpAdfModel& model, const WS& ws) {
+void check_fits(const GpAdfModel& model, const GpAdfWorkspace& ws) {
   if (!ws.fits(model)) throw Error("GP-ADF: workspace was built for a model of other dimensions");
 }
 
@@ -158,8 +155,7 @@ void check_belief(const GpAdfModel& model, Eigen::Index m, Eigen::Index pr, Eige
 
 }  // namespace
 
-template <int D_, int F_>
-MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& m,
                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
                      Eigen::Ref<Eigen::MatrixXd> P_p) {
@@ -230,8 +226,7 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
 
 namespace {
 
-template <int D_, int F_>
-StepResult update_impl(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
                        const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                        const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                        const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
@@ -265,8 +260,7 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
 
 }  // namespace
 
-template <int D_, int F_>
-StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
@@ -274,8 +268,7 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive());
 }
 
-template <int D_, int F_>
-StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspace& ws,
                               const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                               const Eigen::Ref<const Eigen::MatrixXd>& P_pred,
                               const Eigen::Ref<const Eigen::VectorXd>& pi,
@@ -285,8 +278,7 @@ StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& 
   return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, opt);
 }
 
-template <int D_, int F_>
-StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
+StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
                 Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
   check_fits(model, ws);
@@ -312,8 +304,7 @@ StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref
   return res;
 }
 
-template <int D_, int F_>
-LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
                           const Eigen::Ref<const Eigen::VectorXd>& m,
                           const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
                           Eigen::Ref<Eigen::MatrixXd> covs) {
@@ -334,33 +325,5 @@ LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
   }
   return res;
 }
-
-#define TANDEM_ADF_INSTANTIATE(D_, F_)                                                          \
-  template class GpAdfWorkspaceT<D_, F_>;                                                       \
-  template MomentStatus predict<D_, F_>(                                                        \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);                                                             \
-  template StepResult step<D_, F_>(                                                             \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
-      Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
-      const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
-  template StepResult update<D_, F_>(                                                           \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);                                                             \
-  template StepResult update_progressive<D_, F_>(                                               \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>, const ProgressiveUpdate&);                                   \
-  template LookaheadResult lookahead<D_, F_>(                                                   \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);
-TANDEM_ADF_INSTANTIATE(Eigen::Dynamic, Eigen::Dynamic)
-TANDEM_ADF_INSTANTIATE(7, 3)
-#undef TANDEM_ADF_INSTANTIATE
 
 }  // namespace tandem::filter

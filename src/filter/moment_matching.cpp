@@ -29,11 +29,10 @@ namespace detail {
 // buffer it reads must not be rewritten: the next call takes the other buffer while the last
 // job this workspace saw started has not finished (the worker runs one job at a time, so at
 // most one buffer is ever in use by it).
-template <int D_, int E_>
 struct PairHandover {
   struct Inputs {
-    Eigen::Matrix<double, D_, D_> Sig;
-    Eigen::Matrix<double, Eigen::Dynamic, D_> nu;
+    Eigen::MatrixXd Sig;
+    Eigen::MatrixXd nu;
     std::atomic<int> next{0};  // the pair counter both threads claim from
     const gp::GpModel* model = nullptr;
     std::uint64_t gen = 0;
@@ -41,7 +40,7 @@ struct PairHandover {
     void (*hook)(void*) = nullptr;  // MomentProbe::worker_hook
     void* hook_ctx = nullptr;
   };
-  PairHandover(int n, int d, int units, PairScratchT<D_>* worker_scratch)
+  PairHandover(int n, int d, int units, PairScratch* worker_scratch)
       : val(units), tr(units), ok(units), done(new std::atomic<std::uint64_t>[static_cast<std::size_t>(units)]),
         taken(new std::atomic<std::uint64_t>[static_cast<std::size_t>(units)]), sc(worker_scratch) {
     for (Inputs& b : in) {
@@ -59,7 +58,7 @@ struct PairHandover {
   Eigen::Matrix<signed char, Eigen::Dynamic, 1> ok;
   std::unique_ptr<std::atomic<std::uint64_t>[]> done;  // generation whose pair k the worker finished
   std::unique_ptr<std::atomic<std::uint64_t>[]> taken;  // generation whose pair k the caller completed
-  PairScratchT<D_>* sc;                            // the worker's scratch (ws.pair1)
+  PairScratch* sc;                                 // the worker's scratch (ws.pair1)
   std::uint64_t gen = 0;                           // calls with a worker so far
   WorkerThread* started_worker = nullptr;          // the last job the worker started: ticket, buffer
   std::uint64_t started_ticket = 0;
@@ -68,32 +67,23 @@ struct PairHandover {
 
 }  // namespace detail
 
-template <int D_, int E_>
-MomentWorkspaceT<D_, E_>::MomentWorkspaceT(const gp::GpModel& m, WorkerThread* w)
+MomentWorkspace::MomentWorkspace(const gp::GpModel& m, WorkerThread* w)
     : worker(w),
-      handover(std::make_unique<detail::PairHandover<D_, E_>>(m.n(), m.d(), m.e() * (m.e() + 1) / 2, &pair1)),
+      handover(std::make_unique<detail::PairHandover>(m.n(), m.d(), m.e() * (m.e() + 1) / 2, &pair1)),
       Sig(m.d(), m.d()), nu(m.n(), m.d()), A(m.d(), m.d()), Hm(m.d(), m.d()),
       Mx(m.d(), m.d()), q(m.n(), m.e()), R(m.n(), m.e()), g(m.n()), wq(m.n()), s(m.d()), t(m.d()),
       y(m.d()), Mc(m.e()), Vw(m.e(), m.e()), pair_val(m.e(), m.e()), pair_tr(m.e()),
       pair_ok(m.e(), m.e()), Cw(m.d(), m.e()), pair0(m.n(), m.d()), pair1(m.n(), m.d()),
       mine(m.e() * (m.e() + 1) / 2), n_(m.n()), d_(m.d()), e_(m.e()) {
-  require(D_ == Eigen::Dynamic || D_ == m.d(),
-          "moment workspace: fixed input dimension " + std::to_string(D_) + " but the GP has D = " +
-              std::to_string(m.d()));
-  require(E_ == Eigen::Dynamic || E_ == m.e(),
-          "moment workspace: fixed output dimension " + std::to_string(E_) + " but the GP has E = " +
-              std::to_string(m.e()));
   require(m.d() <= kernels::kMaxRuntimeD,
           "moment workspace: at most " + std::to_string(kernels::kMaxRuntimeD) + " inputs are supported");
 }
 
-template <int D_, int E_>
-MomentWorkspaceT<D_, E_>::~MomentWorkspaceT() {
+MomentWorkspace::~MomentWorkspace() {
   settle();
 }
 
-template <int D_, int E_>
-void MomentWorkspaceT<D_, E_>::settle() {
+void MomentWorkspace::settle() {
   auto& h = *handover;
   if (h.started_worker != nullptr) h.started_worker->wait_finished(h.started_ticket);
 }
@@ -102,30 +92,22 @@ namespace {
 
 constexpr double kSupportFloor = 1e-12;  // §11.4
 
-// Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D ≤ 10 (and for a
-// compile-time D_), else KD = 0 (runtime loops). The same D always reaches the same KD.
-template <int D_, typename Fn>
+// Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D ≤ 10, else
+// KD = 0 (runtime loops). The same D always reaches the same KD.
+template <typename Fn>
 void with_kd(int D, Fn&& fn) {
-  if constexpr (D_ != Eigen::Dynamic) {
-    if constexpr (D_ >= 1 && D_ <= 10) {
-      fn(std::integral_constant<int, D_>{});
-    } else {
-      fn(std::integral_constant<int, 0>{});
-    }
-  } else {
-    switch (D) {
-      case 1: fn(std::integral_constant<int, 1>{}); break;
-      case 2: fn(std::integral_constant<int, 2>{}); break;
-      case 3: fn(std::integral_constant<int, 3>{}); break;
-      case 4: fn(std::integral_constant<int, 4>{}); break;
-      case 5: fn(std::integral_constant<int, 5>{}); break;
-      case 6: fn(std::integral_constant<int, 6>{}); break;
-      case 7: fn(std::integral_constant<int, 7>{}); break;
-      case 8: fn(std::integral_constant<int, 8>{}); break;
-      case 9: fn(std::integral_constant<int, 9>{}); break;
-      case 10: fn(std::integral_constant<int, 10>{}); break;  // the YuMi style-state model
-      default: fn(std::integral_constant<int, 0>{}); break;
-    }
+  switch (D) {
+    case 1: fn(std::integral_constant<int, 1>{}); break;
+    case 2: fn(std::integral_constant<int, 2>{}); break;
+    case 3: fn(std::integral_constant<int, 3>{}); break;
+    case 4: fn(std::integral_constant<int, 4>{}); break;
+    case 5: fn(std::integral_constant<int, 5>{}); break;
+    case 6: fn(std::integral_constant<int, 6>{}); break;
+    case 7: fn(std::integral_constant<int, 7>{}); break;
+    case 8: fn(std::integral_constant<int, 8>{}); break;
+    case 9: fn(std::integral_constant<int, 9>{}); break;
+    case 10: fn(std::integral_constant<int, 10>{}); break;  // the YuMi style-state model
+    default: fn(std::integral_constant<int, 0>{}); break;
   }
 }
 
@@ -139,8 +121,7 @@ bool factor_scaled(const Mat& Sig, const Vec& s, Mat& out) {
 
 // (MM1) with unit amplitude into ws.g: q̂_i = |I+Λ^{-½}ΣΛ^{-½}|^{-½} exp(−½ ν_iᵀ(Σ+Λ_a)⁻¹ν_i),
 // and ws.Hm = (Σ+Λ_a)⁻¹ = Λ^{-½}(I+Λ^{-½}ΣΛ^{-½})⁻¹Λ^{-½} for the C part.
-template <int D_, int E_>
-bool mean_geometry(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a) {
+bool mean_geometry(const gp::GpModel& model, MomentWorkspace& ws, int a) {
   const int D = model.d(), N = model.n();
   for (int d = 0; d < D; ++d) ws.s(d) = std::exp(-model.hyper().log_ell(a, d));
   if (!factor_scaled(ws.Sig, ws.s, ws.A)) return false;
@@ -148,7 +129,7 @@ bool mean_geometry(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a
   dense::inverse(D, ws.A.data(), ws.Mx.data(), ws.Hm.data());
   for (int j = 0; j < D; ++j)
     for (int i = 0; i < D; ++i) ws.Hm(i, j) *= ws.s(i) * ws.s(j);
-  with_kd<D_>(D, [&](auto kd) {
+  with_kd(D, [&](auto kd) {
     kernels::quad_rows<decltype(kd)::value>(N, D, ws.nu.data(), ws.Hm.data(), -0.5, -half_ld, ws.g.data());
   });
   simd::exp_array(ws.g.data(), ws.g.data(), N);
@@ -156,8 +137,7 @@ bool mean_geometry(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a
 }
 
 // (MM2)–(MM3) for output a with ws.q.col(a) set: C_a = Σ (Σ+Λ_a)⁻¹ Σ_i β_i q_i ν_i.
-template <int D_, int E_>
-void mean_and_cov(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a) {
+void mean_and_cov(const gp::GpModel& model, MomentWorkspace& ws, int a) {
   const int D = model.d(), N = model.n();
   const double* beta = model.beta().col(a).data();
   const double* qa = ws.q.col(a).data();
@@ -179,10 +159,9 @@ void mean_and_cov(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int a)
 //   f_i = −½ ν_iᵀ(h + w_a B⁻¹ w_a)ν_i + lp/2,  g_j = −½ ν_jᵀ(h + w_b B⁻¹ w_b)ν_j + lp/2,
 // i.e. −½ r_ijᵀ(Λ_a+Λ_b)⁻¹r_ij − ½ d_ijᵀ(C_ab+Σ)⁻¹d_ij of (MM4') expanded; lp = log_amp −
 // ½log|B|. Returns lp, or NaN when B is not PD.
-template <int KD, int D_>
-double pair_geometry(const gp::GpModel& model, const Eigen::Matrix<double, D_, D_>& Sig,
-                     const Eigen::Matrix<double, Eigen::Dynamic, D_>& nu, PairScratchT<D_>& sc, int a, int b,
-                     double log_amp) {
+template <int KD>
+double pair_geometry(const gp::GpModel& model, const Eigen::MatrixXd& Sig, const Eigen::MatrixXd& nu,
+                     PairScratch& sc, int a, int b, double log_amp) {
   const auto& le = model.hyper().log_ell;
   const int D = model.d(), N = model.n();
   for (int d = 0; d < D; ++d) {
@@ -206,13 +185,12 @@ double pair_geometry(const gp::GpModel& model, const Eigen::Matrix<double, D_, D
 
 // β_aᵀQ^{ab}β_b into *val (and tr(K̃_a⁻¹Q^{aa}) into *tr when a = b), *ok = 1 when B_ab was PD
 // (else 0 and nothing else written). Returns false when `stop()` abandoned the pair (kernels).
-template <int D_, class Stop = kernels::NoStop>
-bool compute_pair(const gp::GpModel& model, const Eigen::Matrix<double, D_, D_>& Sig,
-                  const Eigen::Matrix<double, Eigen::Dynamic, D_>& nu, PairScratchT<D_>& sc, int a, int b,
-                  double* val, double* tr, signed char* ok, Stop stop = {}) {
+template <class Stop = kernels::NoStop>
+bool compute_pair(const gp::GpModel& model, const Eigen::MatrixXd& Sig, const Eigen::MatrixXd& nu,
+                  PairScratch& sc, int a, int b, double* val, double* tr, signed char* ok, Stop stop = {}) {
   const int D = model.d(), N = model.n();
   bool done = true;
-  with_kd<D_>(D, [&](auto kd) {
+  with_kd(D, [&](auto kd) {
     constexpr int KD = decltype(kd)::value;
     const double log_amp = 2.0 * (model.hyper().log_sf(a) + model.hyper().log_sf(b));
     const double lp = pair_geometry<KD>(model, Sig, nu, sc, a, b, log_amp);
@@ -253,9 +231,8 @@ inline void pair_of_index(int p, int E, int* a, int* b) {
 // worker's own slot, marked done with the call's generation; a pair the caller has meanwhile
 // completed itself is dropped. It reads only the buffer, the model and its scratch (see
 // PairHandover).
-template <int D_, int E_>
 void worker_pairs(void* p) {
-  auto& in = *static_cast<typename detail::PairHandover<D_, E_>::Inputs*>(p);
+  auto& in = *static_cast<detail::PairHandover::Inputs*>(p);
   auto& h = *in.h;
   const gp::GpModel& model = *in.model;
   const int E = model.e(), npairs = E * (E + 1) / 2;
@@ -266,7 +243,7 @@ void worker_pairs(void* p) {
     pair_of_index(k, E, &a, &b);
     // Dropped as soon as the caller has completed this pair itself (it no longer needs it).
     const std::atomic<std::uint64_t>& tk = h.taken[static_cast<std::size_t>(k)];
-    if (compute_pair<D_>(model, in.Sig, in.nu, *h.sc, a, b, &h.val(k), &h.tr(k), &h.ok(k),
+    if (compute_pair(model, in.Sig, in.nu, *h.sc, a, b, &h.val(k), &h.tr(k), &h.ok(k),
                          [&] { return tk.load(std::memory_order_relaxed) == in.gen; }))
       h.done[static_cast<std::size_t>(k)].store(in.gen, std::memory_order_release);
   }
@@ -274,8 +251,7 @@ void worker_pairs(void* p) {
 
 // Pair (a, b)'s result into the workspace's result slots (pair_ok; pair_val and, for a = b,
 // pair_tr when B_ab was PD), whichever thread computed it.
-template <int D_, int E_>
-void store_pair(MomentWorkspaceT<D_, E_>& ws, int a, int b, double val, double tr, signed char ok) {
+void store_pair(MomentWorkspace& ws, int a, int b, double val, double tr, signed char ok) {
   ws.pair_ok(a, b) = ok;
   if (ok) {
     ws.pair_val(a, b) = val;
@@ -284,26 +260,25 @@ void store_pair(MomentWorkspaceT<D_, E_>& ws, int a, int b, double val, double t
 }
 
 // The caller's pair k into the workspace's result slots.
-template <int D_, int E_, class Stop = kernels::NoStop>
-bool caller_pair(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws, int k, Stop stop = {}) {
+template <class Stop = kernels::NoStop>
+bool caller_pair(const gp::GpModel& model, MomentWorkspace& ws, int k, Stop stop = {}) {
   int a = 0, b = 0;
   pair_of_index(k, model.e(), &a, &b);
   double val = 0.0, tr = 0.0;
   signed char ok = 0;
-  if (!compute_pair<D_>(model, ws.Sig, ws.nu, ws.pair0, a, b, &val, &tr, &ok, stop)) return false;
+  if (!compute_pair(model, ws.Sig, ws.nu, ws.pair0, a, b, &val, &tr, &ok, stop)) return false;
   store_pair(ws, a, b, val, tr, ok);
   return true;
 }
 
 // Shared length-scales: one symmetric unit-amplitude Q̂; R(i, b) = Σ_{j>i} Q̂_ij β_b,j,
 // pair_tr(a) = tr(K̃_a⁻¹Q̂) and pair_val(a, b) = β_aᵀQ̂β_b from the j ≥ i half.
-template <int D_, int E_>
-bool shared_pairs(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws) {
+bool shared_pairs(const gp::GpModel& model, MomentWorkspace& ws) {
   const int D = model.d(), N = model.n(), E = model.e();
   auto& sc = ws.pair0;
   const auto& beta = model.beta();
   bool ok = true;
-  with_kd<D_>(D, [&](auto kd) {
+  with_kd(D, [&](auto kd) {
     constexpr int KD = decltype(kd)::value;
     const double lp = pair_geometry<KD>(model, ws.Sig, ws.nu, sc, 0, 0, 0.0);
     if (std::isnan(lp)) {
@@ -335,8 +310,7 @@ bool shared_pairs(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws) {
 
 }  // namespace
 
-template <int D_, int E_>
-MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
+MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& mu,
                      const Eigen::Ref<const Eigen::MatrixXd>& Sigma, bool with_noise,
                      Eigen::Ref<Eigen::VectorXd> M, Eigen::Ref<Eigen::MatrixXd> V,
@@ -367,7 +341,7 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
   const bool threaded = !shared && ws.worker != nullptr && E > 1;
   const int npairs = E * (E + 1) / 2;
   auto& H = *ws.handover;
-  typename detail::PairHandover<D_, E_>::Inputs* in = nullptr;
+  detail::PairHandover::Inputs* in = nullptr;
   std::uint64_t ticket = 0;
   int buf = 0;
   if (threaded) {
@@ -381,7 +355,7 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
     in->hook_ctx = ws.probe != nullptr ? ws.probe->worker_hook_ctx : nullptr;
     in->next.store(0, std::memory_order_relaxed);  // published by post()
     ws.mine.setZero();
-    ticket = ws.worker->post(&worker_pairs<D_, E_>, in);
+    ticket = ws.worker->post(&worker_pairs, in);
   }
 
   // ---- (MM1)–(MM3) ----
@@ -480,16 +454,5 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
   C = ws.Cw;
   return st;
 }
-
-#define TANDEM_MM_INSTANTIATE(D_, E_)                                                          \
-  template class MomentWorkspaceT<D_, E_>;                                                     \
-  template MomentStatus moments<D_, E_>(                                                       \
-      const gp::GpModel&, MomentWorkspaceT<D_, E_>&, const Eigen::Ref<const Eigen::VectorXd>&, \
-      const Eigen::Ref<const Eigen::MatrixXd>&, bool, Eigen::Ref<Eigen::VectorXd>,             \
-      Eigen::Ref<Eigen::MatrixXd>, Eigen::Ref<Eigen::MatrixXd>);
-TANDEM_MM_INSTANTIATE(Eigen::Dynamic, Eigen::Dynamic)
-TANDEM_MM_INSTANTIATE(7, 7)
-TANDEM_MM_INSTANTIATE(7, 3)
-#undef TANDEM_MM_INSTANTIATE
 
 }  // namespace tandem::filter

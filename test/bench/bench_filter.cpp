@@ -1,7 +1,7 @@
 // Filter-stage benchmarks (issue 3): predict (MM of f at the belief), update (MM of h at the
 // predicted belief plus the Kalman algebra, timed as step − predict is not separable, so the
 // MM of h alone is reported) and the full step, at (D, F, N) ∈ {(3,3,200), (7,3,50), (7,3,100),
-// (7,3,200), (7,3,400), (14,3,100)}, with 1 and 2 threads, and the fixed-size <7,3> path.
+// (7,3,200), (7,3,400), (14,3,100)}, with 1 and 2 threads.
 // Random models: test/bench/bench_models.hpp. p99 / max per call: tandem_filter_latency.
 #include <benchmark/benchmark.h>
 
@@ -12,10 +12,9 @@ namespace {
 
 using namespace tandem;
 
-template <int D_, int F_>
 void BM_Step(benchmark::State& state) {
   const auto c = bench::make_case(int(state.range(0)), int(state.range(1)), int(state.range(2)));
-  filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, int(state.range(3)));
+  filter::GpAdfWorkspace ws(*c.model, int(state.range(3)));
   Eigen::VectorXd m = c.m0;
   Eigen::MatrixXd P = c.P0;
   long k = 0;
@@ -27,20 +26,18 @@ void BM_Step(benchmark::State& state) {
   }
 }
 
-template <int D_, int F_>
 void BM_Predict(benchmark::State& state) {
   const auto c = bench::make_case(int(state.range(0)), int(state.range(1)), int(state.range(2)));
-  filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, int(state.range(3)));
+  filter::GpAdfWorkspace ws(*c.model, int(state.range(3)));
   for (auto _ : state) {
     auto st = filter::predict(*c.model, ws, c.m0, c.P0, ws.mp, ws.Pp);
     benchmark::DoNotOptimize(st);
   }
 }
 
-template <int D_, int F_>
 void BM_Update(benchmark::State& state) {  // MM of h at the predicted belief
   const auto c = bench::make_case(int(state.range(0)), int(state.range(1)), int(state.range(2)));
-  filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, int(state.range(3)));
+  filter::GpAdfWorkspace ws(*c.model, int(state.range(3)));
   filter::predict(*c.model, ws, c.m0, c.P0, ws.mp, ws.Pp);
   for (auto _ : state) {
     auto st = filter::moments(c.model->h(), ws.wh, ws.mp, ws.Pp, true, ws.mh, ws.Sh, ws.Cxh);
@@ -55,18 +52,9 @@ void sizes(benchmark::internal::Benchmark* b) {
       b->Args({dfn[0], dfn[1], dfn[2], t});
   b->Unit(benchmark::kMicrosecond);
 }
-void yumi(benchmark::internal::Benchmark* b) {
-  b->ArgNames({"D", "F", "N", "threads"});
-  for (int t : {1, 2})
-    for (int n : {50, 100, 200, 400}) b->Args({7, 3, n, t});
-  b->Unit(benchmark::kMicrosecond);
-}
 
-BENCHMARK_TEMPLATE(BM_Predict, Eigen::Dynamic, Eigen::Dynamic)->Apply(sizes);
-BENCHMARK_TEMPLATE(BM_Update, Eigen::Dynamic, Eigen::Dynamic)->Apply(sizes);
-BENCHMARK_TEMPLATE(BM_Step, Eigen::Dynamic, Eigen::Dynamic)->Apply(sizes);
-BENCHMARK_TEMPLATE(BM_Predict, 7, 3)->Apply(yumi);
-BENCHMARK_TEMPLATE(BM_Update, 7, 3)->Apply(yumi);
-BENCHMARK_TEMPLATE(BM_Step, 7, 3)->Apply(yumi);
+BENCHMARK(BM_Predict)->Apply(sizes);
+BENCHMARK(BM_Update)->Apply(sizes);
+BENCHMARK(BM_Step)->Apply(sizes);
 
 }  // namespace

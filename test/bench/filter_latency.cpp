@@ -7,11 +7,12 @@
 // for the NumPy comparison (test/bench/numpy_step.py), and the results as JSON.
 //
 // Usage: tandem_filter_latency [--calls 100000] [--D 7 --F 3 --N 100] [--json results.json]
-//                              [--dump case.json] [--variants all|dyn1|thr2] [--probe]
+//                              [--dump case.json] [--variants all|thr1|thr2] [--probe]
 // --probe: the two-thread variants also record, per step, how the caller and the worker split
 // the output pairs and how long the caller waited for the worker (filter::MomentProbe), and
 // print that for all steps and for the slowest 1 % (measuring adds a few clock reads per step).
-// --variants thr2: only the two-thread variants.
+// --variants thr1 / thr2: only the one-thread / the two-thread run (any value but all and thr2
+// means thr1, as the former name dyn1 does).
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -91,9 +92,8 @@ void print_probe(const char* name, std::vector<StepProbe> r) {
   }
 }
 
-template <int D_, int F_>
 Stats run_variant(const bench::FilterCase& c, int threads, long calls, const char* name, bool probe = false) {
-  filter::GpAdfWorkspaceT<D_, F_> ws(*c.model, threads);
+  filter::GpAdfWorkspace ws(*c.model, threads);
   std::vector<StepProbe> pr(probe ? static_cast<size_t>(calls) : 0);
   filter::MomentProbe pf, ph;
   Eigen::VectorXd m = c.m0;
@@ -230,7 +230,7 @@ int main(int argc, char** argv) {
     else if (a == "--variants") variants = next();
     else if (a == "--probe") probe = true;
     else {
-      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|dyn1|thr2] [--probe]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|thr1|thr2] [--probe]\n", argv[0]);
       return 2;
     }
   }
@@ -245,14 +245,8 @@ int main(int argc, char** argv) {
 
   // ---- latency ----
   std::vector<Stats> res;
-  if (variants != "thr2") res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 1, calls, "dynamic, 1 thread"));
-  if (variants == "all" || variants == "thr2") {
-    res.push_back(run_variant<Eigen::Dynamic, Eigen::Dynamic>(c, 2, calls, "dynamic, 2 threads", probe));
-    if (D == 7 && F == 3) {
-      if (variants == "all") res.push_back(run_variant<7, 3>(c, 1, calls, "fixed <7,3>, 1 thread"));
-      res.push_back(run_variant<7, 3>(c, 2, calls, "fixed <7,3>, 2 threads", probe));
-    }
-  }
+  if (variants != "thr2") res.push_back(run_variant(c, 1, calls, "1 thread"));
+  if (variants == "all" || variants == "thr2") res.push_back(run_variant(c, 2, calls, "2 threads", probe));
 
   std::printf("GP-ADF step latency, (D, F, N) = (%d, %d, %d), %ld calls each, SIMD %s\n", D, F, N, calls,
               filter::simd_isa());

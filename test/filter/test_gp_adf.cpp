@@ -480,6 +480,77 @@ TEST(GpAdf, ModelRejectsMismatchedGps) {
   EXPECT_THROW(GpAdfModel(nullptr, f), tandem::Error);
 }
 
+// predict() into the caller's buffers, then update() from them, is step() bit for bit, with and
+// without the worker thread; also when the update runs in another workspace than the prediction
+// (no state is carried between the two halves but the predicted belief), from a strided block,
+// and with the output aliasing the input.
+TEST(GpAdf, PredictThenUpdateIsStepBitForBit) {
+  const int D = 7, F = 3;
+  auto f = std::make_shared<const GpModel>(tandem::test::make_gp(41, D, D, 43));
+  auto h = std::make_shared<const GpModel>(tandem::test::make_gp(29, D, F, 44));
+  const GpAdfModel model(f, h);
+  std::mt19937_64 rng(45);
+  const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 8, rng);
+  const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
+  const Eigen::VectorXd m0 = 0.2 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P0 = tandem::test::random_cov(D, 0.3, rng);
+  GpAdfWorkspace ref_ws(model), wd(model), wd2(model, 2), other(model);
+  Eigen::VectorXd m_ref = m0;
+  Eigen::MatrixXd P_ref = P0;
+  Eigen::VectorXd m[3] = {m0, m0, m0};
+  Eigen::MatrixXd P[3] = {P0, P0, P0};
+  Eigen::VectorXd mp(D);
+  Eigen::MatrixXd big = Eigen::MatrixXd::Constant(D + 3, D + 2, 7.0);  // P_pred as a strided block
+  int out_of_support = 0;
+  for (int k = 0; k < 8; ++k) {
+    const StepResult r = step(model, ref_ws, m_ref, P_ref, obs.col(k), Spi);
+    ASSERT_TRUE(r.ok());
+    out_of_support += r.out_of_support;
+    StepResult u[3];
+    auto split = [&](GpAdfWorkspace& ws_pred, GpAdfWorkspace& ws_upd, int v) {
+      auto Pp = big.block(1, 2, D, D);
+      ASSERT_TRUE(predict(model, ws_pred, m[v], P[v], mp, Pp).ok());
+      u[v] = update(model, ws_upd, mp, Pp, obs.col(k), Spi, m[v], P[v]);
+    };
+    split(wd, wd, 0);
+    split(wd2, wd2, 1);
+    split(wd, other, 2);
+    for (int v = 0; v < 3; ++v) {
+      ASSERT_TRUE(u[v].ok()) << "variant " << v;
+      EXPECT_TRUE(m[v] == m_ref && P[v] == P_ref) << "variant " << v << " step " << k << "\n"
+                                                  << (m[v] - m_ref).transpose() << "\n" << P[v] - P_ref;
+      EXPECT_EQ(u[v].log_likelihood, r.log_likelihood);
+      EXPECT_EQ(u[v].jitter, r.jitter);
+      EXPECT_EQ(u[v].update.clamped_variances, r.update.clamped_variances);
+      EXPECT_EQ(u[v].update.out_of_support, r.update.out_of_support);
+    }
+  }
+  // The predicted belief may also be the output (m_out, P_out aliasing m_pred, P_pred).
+  Eigen::VectorXd ma = m0, ms = m0;
+  Eigen::MatrixXd Pa = P0, Ps = P0;
+  ASSERT_TRUE(step(model, ref_ws, ms, Ps, obs.col(0), Spi).ok());
+  ASSERT_TRUE(predict(model, wd2, ma, Pa, ma, Pa).ok());
+  ASSERT_TRUE(update(model, wd2, ma, Pa, obs.col(0), Spi, ma, Pa).ok());
+  EXPECT_TRUE(ma == ms && Pa == Ps);
+  EXPECT_EQ(out_of_support, 0);
+}
+
+// A workspace serves models of its own dimensions only, and takes 1 or 2 threads.
+TEST(GpAdf, WorkspaceRejectsOtherDimensionsAndThreadCounts) {
+  auto f = std::make_shared<const GpModel>(tandem::test::make_gp(10, 3, 3, 36));
+  auto h = std::make_shared<const GpModel>(tandem::test::make_gp(10, 3, 2, 37));
+  auto h1 = std::make_shared<const GpModel>(tandem::test::make_gp(10, 3, 1, 38));
+  const GpAdfModel model(f, h), other(f, h1);
+  EXPECT_THROW((GpAdfWorkspace(model, 0)), tandem::Error);
+  EXPECT_THROW((GpAdfWorkspace(model, 3)), tandem::Error);
+  GpAdfWorkspace ws(other);
+  EXPECT_FALSE(ws.fits(model));
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(3), pi = Eigen::VectorXd::Zero(2);
+  Eigen::MatrixXd P = Eigen::MatrixXd::Identity(3, 3), Spi = Eigen::MatrixXd::Zero(2, 2);
+  EXPECT_THROW(step(model, ws, m, P, pi, Spi), tandem::Error);
+  EXPECT_THROW(predict(model, ws, m, P, m, P), tandem::Error);
+}
+
 // Static outputs of f (β ≡ 0: constant targets, like a phase rate's or a style coordinate's
 // increments) are left out of moment matching and filled in analytically; against the full
 // moments of the same f: M and C exactly, V to α² (the documented upper bound), and a step

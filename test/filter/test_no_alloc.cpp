@@ -114,17 +114,15 @@ TEST(NoAllocation, MomentsScalarInputAndOutput) {
 }
 
 // 10⁴ filter steps (D = 7, F = 3, delta targets), 10³ five-step look-aheads and 2·10³ split steps
-// (predict, then update): no allocation,
-// for the dynamic and the fixed-size <7,3> workspace, with and without the worker thread (whose
-// allocations the process-wide counter sees).
-template <int D_, int F_>
+// (predict, then update): no allocation, with and without the worker thread (whose allocations
+// the process-wide counter sees).
 void step_and_lookahead_allocate_nothing(int threads) {
   using namespace tandem::filter;
   const int D = 7, F = 3;
   auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 11));
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 12));
   const GpAdfModel model(f, h);
-  GpAdfWorkspaceT<D_, F_> ws(model, threads);
+  GpAdfWorkspace ws(model, threads);
   std::mt19937_64 rng(13);
   const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
   const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
@@ -180,15 +178,12 @@ void step_and_lookahead_allocate_nothing(int threads) {
   EXPECT_TRUE(m.allFinite() && P.allFinite() && means.allFinite() && covs.allFinite());
 }
 
-TEST(NoAllocation, GpAdfStepAndLookahead) { step_and_lookahead_allocate_nothing<Eigen::Dynamic, Eigen::Dynamic>(1); }
-TEST(NoAllocation, GpAdfStepAndLookaheadFixedSize) { step_and_lookahead_allocate_nothing<7, 3>(1); }
-TEST(NoAllocation, GpAdfStepAndLookaheadWorkerThread) { step_and_lookahead_allocate_nothing<Eigen::Dynamic, Eigen::Dynamic>(2); }
-TEST(NoAllocation, GpAdfStepAndLookaheadFixedSizeWorkerThread) { step_and_lookahead_allocate_nothing<7, 3>(2); }
+TEST(NoAllocation, GpAdfStepAndLookahead) { step_and_lookahead_allocate_nothing(1); }
+TEST(NoAllocation, GpAdfStepAndLookaheadWorkerThread) { step_and_lookahead_allocate_nothing(2); }
 
 // The process-wide counter sees an allocation made on another thread.
 // The progressive update (several sub-updates, each re-doing the moments of h) through the
-// model's setting (step) and explicitly (update_progressive), dynamic and fixed size.
-template <int D_, int F_>
+// model's setting (step) and explicitly (update_progressive).
 void progressive_update_allocates_nothing() {
   using namespace tandem::filter;
   const int D = 7, F = 3;
@@ -196,7 +191,7 @@ void progressive_update_allocates_nothing() {
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 22));
   GpAdfModel model(f, h);
   model.set_progressive(ProgressiveUpdate{4, 0.5});
-  GpAdfWorkspaceT<D_, F_> ws(model);
+  GpAdfWorkspace ws(model);
   std::mt19937_64 rng(23);
   const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
   const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
@@ -228,8 +223,7 @@ void progressive_update_allocates_nothing() {
   EXPECT_TRUE(m.allFinite() && P.allFinite());
 }
 
-TEST(NoAllocation, GpAdfProgressiveUpdate) { progressive_update_allocates_nothing<Eigen::Dynamic, Eigen::Dynamic>(); }
-TEST(NoAllocation, GpAdfProgressiveUpdateFixedSize) { progressive_update_allocates_nothing<7, 3>(); }
+TEST(NoAllocation, GpAdfProgressiveUpdate) { progressive_update_allocates_nothing(); }
 
 TEST(AllocationCounter, SeesAnotherThreadsAllocation) {
   tandem::filter::WorkerThread w;

@@ -62,8 +62,7 @@ struct Case {
 };
 
 // One step in the reference (one thread) and in `ws` from the same belief: bit-identical.
-template <typename WS>
-void expect_same_step(const Case& c, GpAdfWorkspace& ref, WS& ws, Eigen::VectorXd& m_ref, Eigen::MatrixXd& P_ref,
+void expect_same_step(const Case& c, GpAdfWorkspace& ref, GpAdfWorkspace& ws, Eigen::VectorXd& m_ref, Eigen::MatrixXd& P_ref,
                       Eigen::VectorXd& m, Eigen::MatrixXd& P, int k) {
   const StepResult r0 = step(*c.model, ref, m_ref, P_ref, c.obs.col(k % 16), c.Spi);
   const StepResult r1 = step(*c.model, ws, m, P, c.obs.col(k % 16), c.Spi);
@@ -72,7 +71,52 @@ void expect_same_step(const Case& c, GpAdfWorkspace& ref, WS& ws, Eigen::VectorX
   EXPECT_EQ(r0.log_likelihood, r1.log_likelihood);
 }
 
+void run_moments(const tandem::gp::GpModel& g, MomentWorkspace& ws, const Eigen::VectorXd& mu, const Eigen::MatrixXd& S,
+                 Eigen::VectorXd& M, Eigen::MatrixXd& V, Eigen::MatrixXd& C) {
+  M.resize(g.e());
+  V.resize(g.e(), g.e());
+  C.resize(g.d(), g.e());
+  ASSERT_TRUE(moments(g, ws, mu, S, true, M, V, C).ok());
+}
+
 }  // namespace
+
+// With a worker the output pairs are split between two threads, each pair computed by the same
+// code from the same inputs into its own slot: M, V and C are bit-identical to one thread, on the
+// general path (f-sized and h-sized GPs) and with shared length-scales (where the worker is not
+// used at all).
+TEST(WorkerThreadHandover, MomentsBitIdenticalToOneThread) {
+  for (int E : {3, 7})
+    for (bool shared : {false, true}) {
+      const auto g = tandem::test::make_gp(37, 7, E, 31 + E, shared);  // N odd: masked tails
+      std::mt19937_64 rng(32);
+      const Eigen::VectorXd mu = 0.4 * tandem::test::randn(7, 1, rng);
+      const Eigen::MatrixXd S = tandem::test::random_cov(7, 0.5, rng);
+      WorkerThread worker;
+      MomentWorkspace one(g), two(g, &worker);
+      Eigen::VectorXd M1, M2;
+      Eigen::MatrixXd V1, V2, C1, C2;
+      run_moments(g, one, mu, S, M1, V1, C1);
+      run_moments(g, two, mu, S, M2, V2, C2);
+      EXPECT_TRUE(M1 == M2 && V1 == V2 && C1 == C2) << "E " << E << " shared " << shared << "\n" << V1 - V2;
+    }
+}
+
+// Filter steps and a look-ahead with the worker thread equal those on one thread, bit for bit.
+TEST(WorkerThreadHandover, StepsBitIdenticalToOneThread) {
+  const Case c(33);
+  GpAdfWorkspace one(*c.model), two(*c.model, 2);
+  EXPECT_EQ(one.threads(), 1);
+  EXPECT_EQ(two.threads(), 2);
+  Eigen::VectorXd m_ref = c.m0, m = c.m0;
+  Eigen::MatrixXd P_ref = c.P0, P = c.P0;
+  for (int k = 0; k < 8; ++k) expect_same_step(c, one, two, m_ref, P_ref, m, P, k);
+  const int D = 7;
+  Eigen::MatrixXd means0(D, 4), covs0(D, 4 * D), means1(D, 4), covs1(D, 4 * D);
+  ASSERT_TRUE(lookahead(*c.model, one, m_ref, P_ref, means0, covs0).ok());
+  ASSERT_TRUE(lookahead(*c.model, two, m_ref, P_ref, means1, covs1).ok());
+  EXPECT_TRUE(means0 == means1 && covs0 == covs1);
+}
 
 TEST(WorkerThread, RevokedJobNeverRunsAndLaterJobsDo) {
   WorkerThread w;
@@ -122,11 +166,11 @@ TEST(WorkerThreadHandover, BlockedWorkerNeitherStallsNorCorruptsSteps) {
 
 // The worker stops inside the first pair it claims (until released): the caller completes that
 // pair itself; the following calls, which the stuck worker cannot start, are revoked, and their
-// inputs go to the other buffer while the stuck worker still reads its own. Fixed <7,3>.
+// inputs go to the other buffer while the stuck worker still reads its own.
 TEST(WorkerThreadHandover, WorkerStuckInsideAPairNeitherStallsNorCorruptsSteps) {
   const Case c(71);
   GpAdfWorkspace ref(*c.model);
-  GpAdfWorkspaceT<7, 3> ws(*c.model, 2);
+  GpAdfWorkspace ws(*c.model, 2);
   Gate gate;
   MomentProbe pf, ph;
   pf.worker_hook = &Gate::block_first;

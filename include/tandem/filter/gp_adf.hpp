@@ -149,23 +149,15 @@ class GpAdfModel {
 ///  - `mh`, `S`, `Cxh`: predicted observation mean (F), innovation covariance S = S_h + Σ_π
 ///    (F×F, including the jitter actually used) and Cov[ξ_k, π_k] (D×F).
 ///
-/// D_ and F_ fix the state and observation dimensions at compile time (`GpAdfWorkspace` is the
-/// dynamic one; `GpAdfWorkspaceT<7, 3>` the YuMi default). Both run the same code and give
-/// bit-identical results.
-template <int D_ = Eigen::Dynamic, int F_ = Eigen::Dynamic>
-class GpAdfWorkspaceT {
+/// The sizes are the model's, taken at construction (the moment-matching kernels are compiled
+/// for each small D all the same: MomentWorkspace).
+class GpAdfWorkspace {
  public:
-  using VecD = Eigen::Matrix<double, D_, 1>;
-  using VecF = Eigen::Matrix<double, F_, 1>;
-  using MatDD = Eigen::Matrix<double, D_, D_>;
-  using MatFF = Eigen::Matrix<double, F_, F_>;
-
   /// @param threads 1 (default): everything on the calling thread; 2: a persistent worker
   ///                thread, created here, computes about half of the output pairs of each
   ///                moment-matching call (results identical to threads = 1).
-  /// @throws tandem::Error if a fixed D_ or F_ differs from the model's (a fixed D_ also needs a
-  ///         model without static outputs of f), or threads ∉ {1, 2}.
-  explicit GpAdfWorkspaceT(const GpAdfModel& model, int threads = 1);
+  /// @throws tandem::Error if threads ∉ {1, 2}.
+  explicit GpAdfWorkspace(const GpAdfModel& model, int threads = 1);
   /// True when this workspace was sized for a model of the same dimensions.
   bool fits(const GpAdfModel& model) const;
   int threads() const { return worker_ ? 2 : 1; }
@@ -174,25 +166,25 @@ class GpAdfWorkspaceT {
   std::unique_ptr<WorkerThread> worker_;  // before wf, wh (they keep a pointer to it)
 
  public:
-  MomentWorkspaceT<D_, D_> wf;  ///< moment-matching workspace of f (its non-static outputs)
-  MomentWorkspaceT<D_, F_> wh;  ///< moment-matching workspace of h
+  MomentWorkspace wf;  ///< moment-matching workspace of f (its non-static outputs)
+  MomentWorkspace wh;  ///< moment-matching workspace of h
   /// Moments of f's non-static outputs before they are scattered into Mf, Vf, Cf (sized only
   /// when f has static outputs).
   Eigen::VectorXd Md;
   Eigen::MatrixXd Vd, Cd;
-  VecD Mf, mp, mk;
-  VecF mh, r, wr;
-  MatDD Vf, Cf, Pp, Pk, Lp;
-  MatFF Sh, S, Ls;
-  Eigen::Matrix<double, D_, F_> Cxh;
-  Eigen::Matrix<double, F_, D_> B;
+  Eigen::VectorXd Mf, mp, mk;         ///< D
+  Eigen::VectorXd mh, r, wr;          ///< F
+  Eigen::MatrixXd Vf, Cf, Pp, Pk, Lp;  ///< D×D
+  Eigen::MatrixXd Sh, S, Ls;          ///< F×F
+  Eigen::MatrixXd Cxh;                ///< D×F
+  Eigen::MatrixXd B;                  ///< F×D
   /// Scratch of the progressive update (update_progressive): the current sub-update belief
   /// and the plain update's innovation (restored into mh, S, Ls, wr, Cxh at the end).
-  VecD mi;
-  MatDD Pi;
-  VecF mh0, wr0;
-  MatFF S0, Ls0;
-  Eigen::Matrix<double, D_, F_> Cxh0;
+  Eigen::VectorXd mi;
+  Eigen::MatrixXd Pi;
+  Eigen::VectorXd mh0, wr0;
+  Eigen::MatrixXd S0, Ls0;
+  Eigen::MatrixXd Cxh0;
   /// Sub-updates the last update() took (1 for the plain update).
   int sub_updates = 1;
   /// Scratch of predict() for models with advance outputs (sized only for them): m_p and A P
@@ -200,8 +192,6 @@ class GpAdfWorkspaceT {
   Eigen::VectorXd ma;
   Eigen::MatrixXd AP;
 };
-
-using GpAdfWorkspace = GpAdfWorkspaceT<>;
 
 /// Outcome of `step()`.
 enum class StepCode {
@@ -237,8 +227,7 @@ struct StepResult {
 /// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
 /// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
 /// @throws tandem::Error on wrong dimensions.
-template <int D_, int F_>
-MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& m,
                      const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::VectorXd> m_p,
                      Eigen::Ref<Eigen::MatrixXd> P_p);
@@ -253,8 +242,7 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
 /// m_out, P_out may alias them. The result's `predict` status is left ok (the caller holds
 /// predict()'s), `out_of_support` is h's. Unless ok, m_out and P_out are untouched.
 /// @throws tandem::Error on wrong dimensions only. Allocation-free.
-template <int D_, int F_>
-StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
@@ -269,8 +257,7 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
 /// ws.mp, ws.Pp stay the prediction. Any sub-update failing keeps m_out, P_out untouched.
 /// update() calls this with model.progressive() when that is on. Allocation-free.
 /// @throws tandem::Error on wrong dimensions or bad options.
-template <int D_, int F_>
-StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspace& ws,
                               const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                               const Eigen::Ref<const Eigen::MatrixXd>& P_pred,
                               const Eigen::Ref<const Eigen::VectorXd>& pi,
@@ -288,8 +275,7 @@ StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& 
 /// @param Sigma_pi  its extra uncertainty Σ_π^k, F×F PSD (zero allowed).
 /// @return diagnostics; unless ok, m and P are unchanged (no throw, no abort).
 /// @throws tandem::Error on wrong dimensions only. Allocation-free.
-template <int D_, int F_>
-StepResult step(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws, Eigen::Ref<Eigen::VectorXd> m,
+StepResult step(const GpAdfModel& model, GpAdfWorkspace& ws, Eigen::Ref<Eigen::VectorXd> m,
                 Eigen::Ref<Eigen::MatrixXd> P, const Eigen::Ref<const Eigen::VectorXd>& pi,
                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
 
@@ -305,39 +291,9 @@ struct LookaheadResult {
 /// receive the belief after j+1 predictions. Stops at the first failing prediction; columns
 /// from there on are untouched. Allocation-free. Cost: k MMs of f.
 /// @throws tandem::Error on wrong dimensions.
-template <int D_, int F_>
-LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspaceT<D_, F_>& ws,
+LookaheadResult lookahead(const GpAdfModel& model, GpAdfWorkspace& ws,
                           const Eigen::Ref<const Eigen::VectorXd>& m,
                           const Eigen::Ref<const Eigen::MatrixXd>& P, Eigen::Ref<Eigen::MatrixXd> means,
                           Eigen::Ref<Eigen::MatrixXd> covs);
-
-// Instantiated in src/filter/gp_adf.cpp for (Dynamic, Dynamic) and (7, 3).
-#define TANDEM_ADF_EXTERN(D_, F_)                                                               \
-  extern template class GpAdfWorkspaceT<D_, F_>;                                                \
-  extern template MomentStatus predict<D_, F_>(                                                 \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);                                                             \
-  extern template StepResult step<D_, F_>(                                                      \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, Eigen::Ref<Eigen::VectorXd>,                 \
-      Eigen::Ref<Eigen::MatrixXd>, const Eigen::Ref<const Eigen::VectorXd>&,                    \
-      const Eigen::Ref<const Eigen::MatrixXd>&);                                                \
-  extern template StepResult update<D_, F_>(                                                    \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);                                                             \
-  extern template StepResult update_progressive<D_, F_>(                                        \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, const Eigen::Ref<const Eigen::VectorXd>&,       \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::VectorXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>, const ProgressiveUpdate&);                                   \
-  extern template LookaheadResult lookahead<D_, F_>(                                            \
-      const GpAdfModel&, GpAdfWorkspaceT<D_, F_>&, const Eigen::Ref<const Eigen::VectorXd>&,    \
-      const Eigen::Ref<const Eigen::MatrixXd>&, Eigen::Ref<Eigen::MatrixXd>,                    \
-      Eigen::Ref<Eigen::MatrixXd>);
-TANDEM_ADF_EXTERN(Eigen::Dynamic, Eigen::Dynamic)
-TANDEM_ADF_EXTERN(7, 3)
-#undef TANDEM_ADF_EXTERN
 
 }  // namespace tandem::filter

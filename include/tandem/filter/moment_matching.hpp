@@ -65,7 +65,7 @@ struct MomentStatus {
 class WorkerThread;
 
 /// Optional record of how one `moments()` call split its output pairs between the calling
-/// thread and the worker (benchmarks and tests: MomentWorkspaceT::probe, null by default; when
+/// thread and the worker (benchmarks and tests: MomentWorkspace::probe, null by default; when
 /// null nothing is measured or called).
 struct MomentProbe {
   int caller_units = 0;     ///< output pairs whose result came from the calling thread
@@ -79,23 +79,19 @@ struct MomentProbe {
 };
 
 namespace detail {
-template <int D_, int E_>
 struct PairHandover;  // the two-thread hand-over of a workspace (src/filter/moment_matching.cpp)
 }  // namespace detail
 
 /// Per-pair scratch of the covariance part; one per thread that works on pairs.
-template <int D_ = Eigen::Dynamic>
-struct PairScratchT {
-  using MatDD = Eigen::Matrix<double, D_, D_>;
-  using VecD = Eigen::Matrix<double, D_, 1>;
-  explicit PairScratchT(int n, int d)
+struct PairScratch {
+  explicit PairScratch(int n, int d)
       : P(n, d), f(n), g(n), qrow(n), B(d, d), Binv(d, d), G(d, d), Ha(d, d), Hb(d, d), t(d),
         wa(d), wb(d), h(d) {}
-  Eigen::Matrix<double, Eigen::Dynamic, D_> P;  ///< N×D, ν G
+  Eigen::MatrixXd P;     ///< N×D, ν G
   Eigen::VectorXd f, g;  ///< N: per-point parts of the (MM4') exponent (half log-prefactor in)
   Eigen::VectorXd qrow;  ///< N: one row of Q̂ (shared path)
-  MatDD B, Binv, G, Ha, Hb;  ///< chol(I + T^½ΣT^½), its inverse, cross and per-point forms
-  VecD t, wa, wb, h;
+  Eigen::MatrixXd B, Binv, G, Ha, Hb;  ///< D×D: chol(I + T^½ΣT^½), its inverse, cross and per-point forms
+  Eigen::VectorXd t, wa, wb, h;        ///< D
 };
 
 /// Every buffer `moments()` needs, sized once from a model of dimensions (N, D, E).
@@ -103,36 +99,27 @@ struct PairScratchT {
 /// between calls (no hidden cache). Memory: O(N·(D+E) + E² + D²) doubles (the N×N matrices
 /// Q^{ab} are never stored: each is reduced as it is computed).
 ///
-/// D_ and E_ fix the input and output dimensions at compile time (Eigen::Dynamic: taken from
-/// the model); `MomentWorkspace` is the dynamic one, `MomentWorkspaceT<7, 7>` and
-/// `MomentWorkspaceT<7, 3>` the YuMi filter's f and h. All are instantiated in libtandem; the
-/// results of a fixed and the dynamic workspace are identical (test/filter/test_fixed_size.cpp).
-template <int D_ = Eigen::Dynamic, int E_ = Eigen::Dynamic>
-class MomentWorkspaceT {
+/// Sizes are taken from the model at run time; the kernels are nevertheless compiled for the
+/// input dimension D when D ≤ 10 (src/filter/moment_matching.cpp, `with_kd`), so the small D of
+/// the filters cost what a compile-time size would.
+class MomentWorkspace {
  public:
-  static constexpr int kD = D_, kE = E_;
-  using MatDD = Eigen::Matrix<double, D_, D_>;
-  using VecD = Eigen::Matrix<double, D_, 1>;
-  using VecE = Eigen::Matrix<double, E_, 1>;
-  using MatEE = Eigen::Matrix<double, E_, E_>;
-  using MatDE = Eigen::Matrix<double, D_, E_>;
-
   /// Allocates for model.n() training points, model.d() inputs and model.e() outputs.
   /// @param worker  optional second thread (not owned; must outlive the workspace) that
   ///                computes output pairs of (MM4')–(MM6) alongside the caller. Each pair is
   ///                computed by the same code from the same inputs whichever thread takes it, so
   ///                the results do not depend on whether a worker is given.
-  /// @throws tandem::Error if a fixed D_ or E_ differs from the model's.
-  explicit MomentWorkspaceT(const gp::GpModel& model, WorkerThread* worker = nullptr);
+  /// @throws tandem::Error if model.d() exceeds the kernels' limit (64 inputs).
+  explicit MomentWorkspace(const gp::GpModel& model, WorkerThread* worker = nullptr);
   /// Calls settle().
-  ~MomentWorkspaceT();
+  ~MomentWorkspace();
   /// Returns once no worker is still finishing a pair of an earlier call of this workspace
   /// (see moments(): a worker descheduled in the middle of a pair may finish it after the call
   /// returned, reading the model). Call it before destroying or changing a model that was used
   /// with this workspace while the workspace lives on; the destructor calls it.
   void settle();
-  MomentWorkspaceT(const MomentWorkspaceT&) = delete;
-  MomentWorkspaceT& operator=(const MomentWorkspaceT&) = delete;
+  MomentWorkspace(const MomentWorkspace&) = delete;
+  MomentWorkspace& operator=(const MomentWorkspace&) = delete;
 
   /// True when this workspace was sized for a model with the dimensions of `model`.
   bool fits(const gp::GpModel& model) const {
@@ -149,30 +136,28 @@ class MomentWorkspaceT {
   /// When set, each call writes how its pairs were split (see MomentProbe); null by default.
   MomentProbe* probe = nullptr;
   /// Internal: what a call hands to the worker (double-buffered inputs, the worker's results).
-  std::unique_ptr<detail::PairHandover<D_, E_>> handover;
+  std::unique_ptr<detail::PairHandover> handover;
 
   // ---- buffers (public for inspection only; their content is scratch) ----
-  MatDD Sig;    ///< D×D symmetrised Σ
-  Eigen::Matrix<double, Eigen::Dynamic, D_> nu;  ///< N×D, row i = ν_iᵀ = (x_i − μ)ᵀ
-  MatDD A, Hm, Mx;  ///< D×D: factor of I + Λ^{-½}ΣΛ^{-½}, (Σ + Λ_a)⁻¹ and scratch
-  Eigen::Matrix<double, Eigen::Dynamic, E_> q;   ///< N×E, q_a of (MM1)
-  Eigen::Matrix<double, Eigen::Dynamic, E_> R;   ///< N×E row sums of Q̂ β (shared path)
+  Eigen::MatrixXd Sig;            ///< D×D symmetrised Σ
+  Eigen::MatrixXd nu;             ///< N×D, row i = ν_iᵀ = (x_i − μ)ᵀ
+  Eigen::MatrixXd A, Hm, Mx;      ///< D×D: factor of I + Λ^{-½}ΣΛ^{-½}, (Σ + Λ_a)⁻¹ and scratch
+  Eigen::MatrixXd q;              ///< N×E, q_a of (MM1)
+  Eigen::MatrixXd R;              ///< N×E row sums of Q̂ β (shared path)
   Eigen::VectorXd g, wq;          ///< N-vectors of the mean part
-  VecD s, t, y;                   ///< D-vectors
-  VecE Mc;                        ///< E, M − m0
-  MatEE Vw;                       ///< E×E result before it is copied out
-  MatEE pair_val;                 ///< E×E, β_aᵀ Q^{ab} β_b per computed pair (a ≤ b)
-  VecE pair_tr;                   ///< E, tr(K̃_a⁻¹ Q^{aa})
-  Eigen::Matrix<signed char, E_, E_> pair_ok;  ///< per pair: 1 when B_ab was PD
-  MatDE Cw;                       ///< D×E result before it is copied out
-  PairScratchT<D_> pair0, pair1;  ///< scratch of the calling thread and of the worker
+  Eigen::VectorXd s, t, y;        ///< D-vectors
+  Eigen::VectorXd Mc;             ///< E, M − m0
+  Eigen::MatrixXd Vw;             ///< E×E result before it is copied out
+  Eigen::MatrixXd pair_val;       ///< E×E, β_aᵀ Q^{ab} β_b per computed pair (a ≤ b)
+  Eigen::VectorXd pair_tr;        ///< E, tr(K̃_a⁻¹ Q^{aa})
+  Eigen::Matrix<signed char, Eigen::Dynamic, Eigen::Dynamic> pair_ok;  ///< per pair: 1 when B_ab was PD
+  Eigen::MatrixXd Cw;             ///< D×E result before it is copied out
+  PairScratch pair0, pair1;       ///< scratch of the calling thread and of the worker
   Eigen::Matrix<signed char, Eigen::Dynamic, 1> mine;  ///< per pair: 1 when the caller computed it
 
  private:
   int n_, d_, e_;
 };
-
-using MomentWorkspace = MomentWorkspaceT<>;
 
 /// Exact moments (MM1)–(MM6) of the GP `model` at x ~ N(μ, Σ).
 ///
@@ -198,23 +183,10 @@ using MomentWorkspace = MomentWorkspaceT<>;
 /// after the call has returned: it reads only its own copy of Σ and ν (two copies in the
 /// workspace, the next call takes the other one), its own scratch and the model. So the model of
 /// a threaded call must outlive the workspace, or `ws.settle()` must be called before it goes.
-template <int D_, int E_>
-MomentStatus moments(const gp::GpModel& model, MomentWorkspaceT<D_, E_>& ws,
+MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& mu,
                      const Eigen::Ref<const Eigen::MatrixXd>& Sigma, bool with_noise,
                      Eigen::Ref<Eigen::VectorXd> M, Eigen::Ref<Eigen::MatrixXd> V,
                      Eigen::Ref<Eigen::MatrixXd> C);
-
-// Instantiated in src/filter/moment_matching.cpp (and nowhere else).
-#define TANDEM_MM_EXTERN(D_, E_)                                                              \
-  extern template class MomentWorkspaceT<D_, E_>;                                             \
-  extern template MomentStatus moments<D_, E_>(                                               \
-      const gp::GpModel&, MomentWorkspaceT<D_, E_>&, const Eigen::Ref<const Eigen::VectorXd>&, \
-      const Eigen::Ref<const Eigen::MatrixXd>&, bool, Eigen::Ref<Eigen::VectorXd>,             \
-      Eigen::Ref<Eigen::MatrixXd>, Eigen::Ref<Eigen::MatrixXd>);
-TANDEM_MM_EXTERN(Eigen::Dynamic, Eigen::Dynamic)
-TANDEM_MM_EXTERN(7, 7)
-TANDEM_MM_EXTERN(7, 3)
-#undef TANDEM_MM_EXTERN
 
 }  // namespace tandem::filter
