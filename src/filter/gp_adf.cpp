@@ -8,6 +8,7 @@
 
 #include "small_dense.hpp"
 #include "update_core.hpp"
+#include "tandem/core/assert.hpp"
 #include "tandem/core/error.hpp"
 
 namespace tandem::filter {
@@ -126,6 +127,9 @@ struct StaticMoments {
   static void scatter(const GpAdfModel& model, const Eigen::VectorXd& Md, const Eigen::MatrixXd& Vd,
                       const Eigen::MatrixXd& Cd, VM& M, MV& V, MC& C) {
     const std::vector<int>& dyn = model.dyn_;
+    TANDEM_ASSERT(Md.size() == static_cast<Eigen::Index>(dyn.size()) && Cd.rows() == M.size() &&
+                      dyn.size() + model.static_.size() == static_cast<size_t>(M.size()),
+                  "StaticMoments: moving and static outputs do not add up to f's outputs");
     V.setZero();
     C.setZero();
     for (size_t i = 0; i < dyn.size(); ++i) {
@@ -221,6 +225,7 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
         P_p(i, j) = a(i) * a(j) * P(i, j) + ws.Vf(i, j) + a(i) * ws.Cf(i, j) + a(j) * ws.Cf(j, i);
   }
   detail::symmetrise(P_p);
+  TANDEM_ASSERT(detail::exactly_symmetric(P_p), "predict: P_p not symmetric after symmetrise");
   return st;
 }
 

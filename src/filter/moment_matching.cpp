@@ -13,6 +13,7 @@
 
 #include "q_kernels.hpp"
 #include "small_dense.hpp"
+#include "tandem/core/assert.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/worker_thread.hpp"
 
@@ -93,9 +94,10 @@ namespace {
 constexpr double kSupportFloor = 1e-12;  // §11.4
 
 // Calls fn(std::integral_constant<int, KD>) with KD = D for the common small D ≤ 10, else
-// KD = 0 (runtime loops). The same D always reaches the same KD.
+// KD = 0 (runtime loops, D ≤ kernels::kMaxRuntimeD). The same D always reaches the same KD.
 template <typename Fn>
 void with_kd(int D, Fn&& fn) {
+  TANDEM_ASSERT(D >= 1 && D <= kernels::kMaxRuntimeD, "with_kd: the workspace's D is outside the kernels' range");
   switch (D) {
     case 1: fn(std::integral_constant<int, 1>{}); break;
     case 2: fn(std::integral_constant<int, 2>{}); break;
@@ -225,6 +227,7 @@ inline void pair_of_index(int p, int E, int* a, int* b) {
   while (p >= E - 1 - r) p -= E - 1 - r, ++r;  // row r has E − 1 − r pairs (r, r+1 … E−1)
   *a = r;
   *b = r + 1 + p;
+  TANDEM_ASSERT(0 <= *a && *a < *b && *b < E, "pair_of_index: pair index outside [0, E(E+1)/2)");
 }
 
 // The worker's part: claim pairs from the buffer's counter until none is left, each into the
@@ -340,6 +343,9 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
   // into an input buffer the worker is not using, see PairHandover).
   const bool threaded = !shared && ws.worker != nullptr && E > 1;
   const int npairs = E * (E + 1) / 2;
+  TANDEM_ASSERT(ws.handover != nullptr && ws.mine.size() == npairs && ws.pair_ok.rows() == E &&
+                    ws.pair0.P.rows() == N && ws.pair1.P.rows() == N,
+                "moments: the workspace's pair buffers were not sized for (N, E) (fits() passed)");
   auto& H = *ws.handover;
   detail::PairHandover::Inputs* in = nullptr;
   std::uint64_t ticket = 0;

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "small_dense.hpp"
+#include "tandem/core/assert.hpp"
 #include "tandem/filter/gp_adf.hpp"
 
 namespace tandem::filter::detail {
@@ -17,6 +18,17 @@ template <typename Mat>
 void symmetrise(Mat& A) {
   for (Eigen::Index j = 0; j < A.cols(); ++j)
     for (Eigen::Index i = 0; i < j; ++i) A(i, j) = A(j, i) = 0.5 * (A(i, j) + A(j, i));
+}
+
+// A square and exactly symmetric (a NaN entry matching a NaN: symmetrise copies one value to
+// both places). For TANDEM_ASSERT after symmetrise().
+template <typename Mat>
+bool exactly_symmetric(const Mat& A) {
+  if (A.rows() != A.cols()) return false;
+  for (Eigen::Index j = 0; j < A.cols(); ++j)
+    for (Eigen::Index i = 0; i < j; ++i)
+      if (!(A(i, j) == A(j, i) || (std::isnan(A(i, j)) && std::isnan(A(j, i))))) return false;
+  return true;
 }
 
 // Cholesky factor of ws.S into ws.Ls, with the jitter ladder of §11.1 / §11.6 (the jitter used
@@ -65,6 +77,7 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
   dense::add_atx(F, D, ws.B.data(), ws.wr.data(), m_in, ws.mk.data());
   dense::sub_ata(F, D, ws.B.data(), P_in, ws.Pk.data());
   symmetrise(ws.Pk);
+  TANDEM_ASSERT(exactly_symmetric(ws.Pk), "correct: P_k not symmetric after symmetrise");
   ws.Lp = ws.Pk;
   return dense::chol(D, ws.Lp.data()) && ws.mk.allFinite();
 }
@@ -77,6 +90,10 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
 template <class WS, class Moments, class Noise, class Pi, class Sig, class MOut, class POut>
 StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const Pi& pi, const Sig& Sigma_pi,
                        const ProgressiveUpdate& opt, MOut& m_out, POut& P_out) {
+  TANDEM_ASSERT(ws.mp.size() == D && ws.Pp.rows() == D && ws.Pp.cols() == D && ws.mk.size() == D &&
+                    ws.Pk.rows() == D && ws.S.rows() == F && ws.S.cols() == F && ws.Cxh.rows() == D &&
+                    ws.Cxh.cols() == F && ws.B.rows() == F && ws.B.cols() == D,
+                "update_core: the workspace was not sized for (D, F) (the boundary's fits() check passed)");
   StepResult res;
   ws.sub_updates = 1;
   // (U1)–(U2)
@@ -103,6 +120,7 @@ StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const 
     const double want = std::ceil(q / opt.ratio);
     n = want >= double(opt.max_steps) ? opt.max_steps : std::max(1, static_cast<int>(want));
   }
+  TANDEM_ASSERT(n >= 1 && n <= 64, "update_core: sub-updates outside [1, 64] (ProgressiveUpdate::validate)");
   if (n == 1) {
     if (!correct(ws, F, D, pi, ws.mp.data(), ws.Pp.data())) {
       res.code = StepCode::posterior_not_pd;
