@@ -4,6 +4,7 @@ include(GoogleTest)
 # One test binary for the library (fast to link, one discovery step).
 add_executable(tandem_tests
   core/test_student_t.cpp
+  core/test_assert.cpp
   gp/test_se_ard_kernel.cpp
   gp/test_gp_model.cpp
   gp/test_gp_training.cpp
@@ -20,7 +21,6 @@ add_executable(tandem_tests
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
   filter/test_vexp.cpp
-  filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
   filter/test_tracker.cpp
