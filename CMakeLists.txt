@@ -91,6 +91,8 @@ target_include_directories(tandem_lcmtypes SYSTEM INTERFACE
 # ---- the library -------------------------------------------------------------------------------
 add_library(tandem SHARED
   src/core/student_t.cpp
+  src/core/base64.cpp
+  src/core/json_reader.cpp
   src/gp/jitter_cholesky.cpp
   src/gp/gp_model.cpp
   src/gp/gp_training.cpp

@@ -4,6 +4,7 @@ include(GoogleTest)
 # One test binary for the library (fast to link, one discovery step).
 add_executable(tandem_tests
   core/test_student_t.cpp
+  core/test_json_reader.cpp
   gp/test_se_ard_kernel.cpp
   gp/test_gp_model.cpp
   gp/test_gp_training.cpp
