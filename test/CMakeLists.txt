@@ -34,6 +34,7 @@ add_executable(tandem_tests
   validate/test_urdf_chain.cpp
   validate/test_validator.cpp
   model/test_bundle.cpp
+  model/test_manifest.cpp
   model/test_point_selection.cpp
   model/test_synthetic_handover.cpp
   model/test_model_cli.cpp

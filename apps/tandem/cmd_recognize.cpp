@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "recognizer_flags.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/core/json_reader.hpp"
 #include "tandem/learn/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -80,22 +81,15 @@ struct RecognizeArgs {
 };
 
 int run_recognize(const RecognizeArgs& a) {
-  std::ifstream in(a.recognizer);
-  require(static_cast<bool>(in), "cannot read '" + a.recognizer + "'");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error("'" + a.recognizer + "' is not valid JSON: " + e.what());
-  }
+  const nlohmann::json j = read_json_file(a.recognizer, "recognizer");
   // A model bundle (tandem train) carries its recognizer; a plain recognizer file is one.
   const bool bundle = j.is_object() && j.value("format", std::string()) == "tandem-model";
   std::optional<TaskRecognizer> from_bundle;
   if (bundle) {
-    from_bundle = bundle_recognizer(model::bundle_from_json(j));
+    from_bundle = bundle_recognizer(model::bundle_from_json(JsonReader(j, "model file", a.recognizer)));
     require(from_bundle.has_value(), "'" + a.recognizer + "' is a model without a task recognizer");
   }
-  TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(j);
+  TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(JsonReader(j, "recognizer", a.recognizer));
   DecisionRule rule = m.rule();
   if (a.threshold >= 0.0) rule.threshold = a.threshold;
   if (a.release >= 0.0) rule.release = a.release;

@@ -1,18 +1,18 @@
 #include "tandem/model/bundle.hpp"
 
 #include <Eigen/Cholesky>
-#include <array>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <set>
 #include <sstream>
 
+#include "tandem/core/base64.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/core/json_reader.hpp"
 #include "tandem/gp/gp_model.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
 
@@ -60,63 +60,6 @@ const TaskModel& Bundle::task(const std::string& label) const {
 }
 
 namespace {
-
-constexpr char kB64[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-
-std::string to_base64(const std::vector<unsigned char>& in) {
-  std::string out;
-  out.reserve((in.size() + 2) / 3 * 4);
-  size_t i = 0;
-  for (; i + 2 < in.size(); i += 3) {
-    const unsigned v = (unsigned(in[i]) << 16) | (unsigned(in[i + 1]) << 8) | in[i + 2];
-    out += kB64[(v >> 18) & 63];
-    out += kB64[(v >> 12) & 63];
-    out += kB64[(v >> 6) & 63];
-    out += kB64[v & 63];
-  }
-  if (i < in.size()) {
-    unsigned v = unsigned(in[i]) << 16;
-    if (i + 1 < in.size()) v |= unsigned(in[i + 1]) << 8;
-    out += kB64[(v >> 18) & 63];
-    out += kB64[(v >> 12) & 63];
-    out += i + 1 < in.size() ? kB64[(v >> 6) & 63] : '=';
-    out += '=';
-  }
-  return out;
-}
-
-// false on any character outside the alphabet or a bad length.
-bool from_base64(const std::string& s, std::vector<unsigned char>& out) {
-  static const auto table = [] {
-    std::array<int, 256> t{};
-    t.fill(-1);
-    for (int i = 0; i < 64; ++i) t[static_cast<unsigned char>(kB64[i])] = i;
-    return t;
-  }();
-  if (s.size() % 4 != 0) return false;
-  out.clear();
-  out.reserve(s.size() / 4 * 3);
-  for (size_t i = 0; i < s.size(); i += 4) {
-    int v[4];
-    int pad = 0;
-    for (int k = 0; k < 4; ++k) {
-      const char c = s[i + static_cast<size_t>(k)];
-      if (c == '=' && i + 4 == s.size() && k >= 2) {
-        v[k] = 0;
-        ++pad;
-        continue;
-      }
-      if (pad) return false;
-      v[k] = table[static_cast<unsigned char>(c)];
-      if (v[k] < 0) return false;
-    }
-    const unsigned w = (unsigned(v[0]) << 18) | (unsigned(v[1]) << 12) | (unsigned(v[2]) << 6) | unsigned(v[3]);
-    out.push_back(static_cast<unsigned char>(w >> 16));
-    if (pad < 2) out.push_back(static_cast<unsigned char>(w >> 8));
-    if (pad < 1) out.push_back(static_cast<unsigned char>(w));
-  }
-  return true;
-}
 
 void put_f64(std::vector<unsigned char>& bytes, double v) {
   std::uint64_t u;
@@ -195,117 +138,48 @@ json gpmp_json(const std::vector<learn::GpmpHyper>& h, const std::vector<std::st
   return a;
 }
 
-// ---- the strict reader -----------------------------------------------------------------------
+// ---- the strict reader (core/json_reader.hpp: "model file: <field>: <reason>") --------------------
 
-[[noreturn]] void fail(const std::string& where, const std::string& why) {
-  throw Error("model file: " + where + ": " + why);
-}
-
-const char* type_name(const json& j) { return j.type_name(); }
-
-// `optional`: fields of `allowed` that may be missing (they have a default).
-void only(const json& o, const std::string& where, std::initializer_list<const char*> allowed,
-          std::initializer_list<const char*> optional = {}) {
-  if (!o.is_object()) fail(where, std::string("expected an object, got ") + type_name(o));
-  for (auto it = o.begin(); it != o.end(); ++it) {
-    bool ok = false;
-    for (const char* a : allowed) ok = ok || it.key() == a;
-    if (!ok) fail(where, "unknown field '" + it.key() + "'");
-  }
-  for (const char* a : allowed) {
-    bool opt = false;
-    for (const char* b : optional) opt = opt || std::strcmp(a, b) == 0;
-    if (!opt && !o.contains(a)) fail(where, std::string("missing field '") + a + "'");
-  }
-}
-
-std::string sub(const std::string& where, const std::string& key) {
-  return where.empty() ? key : where + "." + key;
-}
-
-double number(const json& j, const std::string& where) {
-  if (!j.is_number()) fail(where, std::string("expected a number, got ") + type_name(j));
-  const double v = j.get<double>();
-  if (!std::isfinite(v)) fail(where, "not a finite number");
-  return v;
-}
-
-int integer(const json& j, const std::string& where, int lo, int hi) {
-  if (!j.is_number_integer()) fail(where, std::string("expected an integer, got ") + type_name(j));
-  const auto v = j.get<long long>();
-  if (v < lo || v > hi)
-    fail(where, std::to_string(v) + " is out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  return static_cast<int>(v);
-}
-
-std::string string(const json& j, const std::string& where) {
-  if (!j.is_string()) fail(where, std::string("expected a string, got ") + type_name(j));
-  return j.get<std::string>();
-}
-
-std::vector<std::string> names(const json& j, const std::string& where, size_t n) {
-  if (!j.is_array()) fail(where, std::string("expected an array of names, got ") + type_name(j));
-  if (j.size() != n) fail(where, std::to_string(j.size()) + " names, expected " + std::to_string(n));
-  std::vector<std::string> out;
-  std::set<std::string> seen;
-  for (size_t i = 0; i < j.size(); ++i) {
-    out.push_back(string(j[i], where + "[" + std::to_string(i) + "]"));
-    if (out.back().empty()) fail(where, "empty name");
-    if (!seen.insert(out.back()).second) fail(where, "name '" + out.back() + "' appears twice");
-  }
-  return out;
-}
-
-Eigen::VectorXd numbers(const json& j, const std::string& where, Eigen::Index n) {
-  if (!j.is_array()) fail(where, std::string("expected an array of numbers, got ") + type_name(j));
-  if (static_cast<Eigen::Index>(j.size()) != n)
-    fail(where, std::to_string(j.size()) + " entries, expected " + std::to_string(n));
-  Eigen::VectorXd v(n);
-  for (Eigen::Index i = 0; i < n; ++i) v(i) = number(j[static_cast<size_t>(i)], where + "[" + std::to_string(i) + "]");
-  return v;
-}
-
-std::vector<unsigned char> blob(const json& j, const std::string& where, size_t values) {
-  const std::string s = string(j, where);
+std::vector<unsigned char> blob(const JsonReader& r, size_t values) {
   std::vector<unsigned char> bytes;
-  if (!from_base64(s, bytes)) fail(where, "not valid base64");
+  if (!from_base64(r.string(), bytes)) r.fail("not valid base64");
   if (bytes.size() != values * 8)
-    fail(where, std::to_string(bytes.size() / 8) + " doubles, expected " + std::to_string(values));
+    r.fail("holds " + std::to_string(bytes.size() / 8) + " doubles, expected " + std::to_string(values));
   return bytes;
 }
 
-Eigen::MatrixXd matrix(const json& j, const std::string& where, Eigen::Index rows, Eigen::Index cols) {
-  only(j, where, {"rows", "cols", "f64le_base64"});
-  const int r = integer(j["rows"], where + ".rows", 0, 1 << 24);
-  const int c = integer(j["cols"], where + ".cols", 0, 1 << 24);
-  if (r != rows || c != cols)
-    fail(where, "is " + std::to_string(r) + "×" + std::to_string(c) + ", expected " +
-                    std::to_string(rows) + "×" + std::to_string(cols));
-  const auto bytes = blob(j["f64le_base64"], where + ".f64le_base64", static_cast<size_t>(r) * static_cast<size_t>(c));
-  Eigen::MatrixXd A(r, c);
+Eigen::MatrixXd matrix(const JsonReader& r, Eigen::Index rows, Eigen::Index cols) {
+  r.only({"rows", "cols", "f64le_base64"});
+  const auto nr = static_cast<Eigen::Index>(r.integer("rows", 0, 1 << 24));
+  const auto nc = static_cast<Eigen::Index>(r.integer("cols", 0, 1 << 24));
+  if (nr != rows || nc != cols)
+    r.fail("is " + std::to_string(nr) + "×" + std::to_string(nc) + ", expected " + std::to_string(rows) + "×" +
+           std::to_string(cols));
+  const auto bytes = blob(r["f64le_base64"], static_cast<size_t>(nr) * static_cast<size_t>(nc));
+  Eigen::MatrixXd A(nr, nc);
   size_t k = 0;
-  for (Eigen::Index i = 0; i < r; ++i)
-    for (Eigen::Index jj = 0; jj < c; ++jj, k += 8) A(i, jj) = get_f64(&bytes[k]);
-  if (!A.allFinite()) fail(where, "contains NaN or Inf");
+  for (Eigen::Index i = 0; i < nr; ++i)
+    for (Eigen::Index jj = 0; jj < nc; ++jj, k += 8) A(i, jj) = get_f64(&bytes[k]);
+  if (!A.allFinite()) r.fail("contains NaN or Inf");
   return A;
 }
 
-Eigen::MatrixXd packed(const json& j, const std::string& where, Eigen::Index n) {
-  only(j, where, {"order", "lower_f64le_base64"});
-  const int o = integer(j["order"], where + ".order", 0, 1 << 24);
-  if (o != n) fail(where, "order " + std::to_string(o) + ", expected " + std::to_string(n));
+Eigen::MatrixXd packed(const JsonReader& r, Eigen::Index n) {
+  r.only({"order", "lower_f64le_base64"});
+  const auto o = static_cast<Eigen::Index>(r.integer("order", 0, 1 << 24));
+  if (o != n) r.fail("order " + std::to_string(o) + ", expected " + std::to_string(n));
   const size_t count = static_cast<size_t>(n) * static_cast<size_t>(n + 1) / 2;
-  const auto bytes = blob(j["lower_f64le_base64"], where + ".lower_f64le_base64", count);
+  const auto bytes = blob(r["lower_f64le_base64"], count);
   Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);
   size_t k = 0;
   for (Eigen::Index i = 0; i < n; ++i)
     for (Eigen::Index jj = 0; jj <= i; ++jj, k += 8) L(i, jj) = get_f64(&bytes[k]);
-  if (!L.allFinite()) fail(where, "contains NaN or Inf");
+  if (!L.allFinite()) r.fail("contains NaN or Inf");
   return L;
 }
 
 // Stored and rebuilt factors must agree (rounding allowed across machines).
-void same(const Eigen::MatrixXd& stored, const Eigen::MatrixXd& rebuilt, const std::string& where,
+void same(const Eigen::MatrixXd& stored, const Eigen::MatrixXd& rebuilt, const JsonReader& r,
           const std::string& what) {
   const double scale = std::max(1.0, rebuilt.cwiseAbs().maxCoeff());
   const double diff = (stored - rebuilt).cwiseAbs().maxCoeff();
@@ -313,108 +187,93 @@ void same(const Eigen::MatrixXd& stored, const Eigen::MatrixXd& rebuilt, const s
     std::ostringstream m;
     m << "the stored " << what << " does not match the one rebuilt from the stored training data "
       << "and hyper-parameters (largest difference " << diff << "): the file is corrupt";
-    fail(where, m.str());
+    r.fail(m.str());
   }
 }
 
-std::shared_ptr<const gp::GpModel> read_gp(const json& j, const std::string& where,
-                                            const std::vector<std::string>& inputs,
-                                            const std::vector<std::string>& outputs,
-                                            GpTrainingRecord& rec) {
-  only(j, where, {"inputs", "outputs", "n", "d", "e", "X", "Y", "mean", "log_ell", "log_sf",
-                  "log_sn", "jitter", "chol", "inv_gram", "beta", "training"});
+std::shared_ptr<const gp::GpModel> read_gp(const JsonReader& r, const std::vector<std::string>& inputs,
+                                            const std::vector<std::string>& outputs, GpTrainingRecord& rec) {
+  r.only({"inputs", "outputs", "n", "d", "e", "X", "Y", "mean", "log_ell", "log_sf", "log_sn", "jitter", "chol",
+          "inv_gram", "beta", "training"});
   const int D = static_cast<int>(inputs.size()), E = static_cast<int>(outputs.size());
-  const int n = integer(j["n"], sub(where, "n"), 1, 100000);
-  const int d = integer(j["d"], sub(where, "d"), 1, 100000);
-  const int e = integer(j["e"], sub(where, "e"), 1, 100000);
-  if (d != D) fail(sub(where, "d"), std::to_string(d) + " inputs, but the model's state has " + std::to_string(D));
-  if (e != E) fail(sub(where, "e"), std::to_string(e) + " outputs, expected " + std::to_string(E));
-  if (names(j["inputs"], sub(where, "inputs"), static_cast<size_t>(D)) != inputs)
-    fail(sub(where, "inputs"), "names do not match the model's state names");
-  if (names(j["outputs"], sub(where, "outputs"), static_cast<size_t>(E)) != outputs)
-    fail(sub(where, "outputs"), "names do not match the expected outputs");
-  Eigen::MatrixXd X = matrix(j["X"], sub(where, "X"), n, D);
-  Eigen::MatrixXd Y = matrix(j["Y"], sub(where, "Y"), n, E);
-  Eigen::VectorXd mean = numbers(j["mean"], sub(where, "mean"), E);
-  gp::GpHyper h{Eigen::MatrixXd(E, D), numbers(j["log_sf"], sub(where, "log_sf"), E),
-                numbers(j["log_sn"], sub(where, "log_sn"), E)};
-  const json& le = j["log_ell"];
-  if (!le.is_array() || static_cast<int>(le.size()) != E)
-    fail(sub(where, "log_ell"), "expected an array of " + std::to_string(E) + " arrays");
-  for (int a = 0; a < E; ++a)
-    h.log_ell.row(a) = numbers(le[static_cast<size_t>(a)], sub(where, "log_ell[" + std::to_string(a) + "]"), D).transpose();
+  const auto n = static_cast<int>(r.integer("n", 1, 100000));
+  const auto d = static_cast<int>(r.integer("d", 1, 100000));
+  const auto e = static_cast<int>(r.integer("e", 1, 100000));
+  if (d != D) r["d"].fail(std::to_string(d) + " inputs, but the model's state has " + std::to_string(D));
+  if (e != E) r["e"].fail(std::to_string(e) + " outputs, expected " + std::to_string(E));
+  if (r.names("inputs", D) != inputs) r["inputs"].fail("names do not match the model's state names");
+  if (r.names("outputs", E) != outputs) r["outputs"].fail("names do not match the expected outputs");
+  Eigen::MatrixXd X = matrix(r["X"], n, D);
+  Eigen::MatrixXd Y = matrix(r["Y"], n, E);
+  Eigen::VectorXd mean = r.numbers("mean", E);
+  gp::GpHyper h{Eigen::MatrixXd(E, D), r.numbers("log_sf", E), r.numbers("log_sn", E)};
+  const JsonReader le = r.array("log_ell", E);
+  for (int a = 0; a < E; ++a) h.log_ell.row(a) = le.at(static_cast<size_t>(a)).numbers(D).transpose();
   auto bad_range = [](const Eigen::VectorXd& v) { return (v.array().abs() >= 300).any(); };
   if (bad_range(h.log_sf) || bad_range(h.log_sn) || (h.log_ell.array().abs() >= 300).any())
-    fail(where, "log hyper-parameters out of range (|log| must be < 300)");
-  const Eigen::VectorXd jitter = numbers(j["jitter"], sub(where, "jitter"), E);
-  if ((jitter.array() < 0).any()) fail(sub(where, "jitter"), "negative jitter");
-  const json& jc = j["chol"];
-  const json& ji = j["inv_gram"];
-  if (!jc.is_array() || static_cast<int>(jc.size()) != E) fail(sub(where, "chol"), "expected " + std::to_string(E) + " factors");
-  if (!ji.is_array() || static_cast<int>(ji.size()) != E) fail(sub(where, "inv_gram"), "expected " + std::to_string(E) + " matrices");
+    r.fail("log hyper-parameters out of range (|log| must be < 300)");
+  const Eigen::VectorXd jitter = r.numbers("jitter", E);
+  if ((jitter.array() < 0).any()) r["jitter"].fail("negative jitter");
+  const JsonReader jc = r.array("chol", E), ji = r.array("inv_gram", E);
   std::vector<Eigen::MatrixXd> L(static_cast<size_t>(E)), Ki(static_cast<size_t>(E));
-  for (int a = 0; a < E; ++a) {
-    const std::string wa = sub(where, "chol[" + std::to_string(a) + "]");
-    L[static_cast<size_t>(a)] = packed(jc[static_cast<size_t>(a)], wa, n);
-    if (!(L[static_cast<size_t>(a)].diagonal().array() > 0).all())
-      fail(wa, "not a Cholesky factor of a positive definite matrix (a diagonal entry is <= 0)");
-    Ki[static_cast<size_t>(a)] = packed(ji[static_cast<size_t>(a)], sub(where, "inv_gram[" + std::to_string(a) + "]"), n);
+  for (size_t a = 0; a < static_cast<size_t>(E); ++a) {
+    L[a] = packed(jc.at(a), n);
+    if (!(L[a].diagonal().array() > 0).all())
+      jc.at(a).fail("not a Cholesky factor of a positive definite matrix (a diagonal entry is <= 0)");
+    Ki[a] = packed(ji.at(a), n);
   }
-  const Eigen::MatrixXd beta = matrix(j["beta"], sub(where, "beta"), n, E);
-  const json& t = j["training"];
-  only(t, sub(where, "training"), {"pool", "selection", "covering_radius", "nlml"});
-  rec.pool = integer(t["pool"], sub(where, "training.pool"), 0, 1 << 30);
-  rec.selection = string(t["selection"], sub(where, "training.selection"));
-  rec.covering_radius = number(t["covering_radius"], sub(where, "training.covering_radius"));
-  const Eigen::VectorXd nl = numbers(t["nlml"], sub(where, "training.nlml"), E);
+  const Eigen::MatrixXd beta = matrix(r["beta"], n, E);
+  const JsonReader t = r["training"];
+  t.only({"pool", "selection", "covering_radius", "nlml"});
+  rec.pool = static_cast<int>(t.integer("pool", 0, 1 << 30));
+  rec.selection = t.string("selection");
+  rec.covering_radius = t.number("covering_radius");
+  const Eigen::VectorXd nl = t.numbers("nlml", E);
   rec.nlml.assign(nl.data(), nl.data() + nl.size());
 
   std::shared_ptr<const gp::GpModel> g;
   try {
     g = std::make_shared<const gp::GpModel>(std::move(X), std::move(Y), std::move(h), std::move(mean));
-  } catch (const Error& e) {
-    fail(where, e.what());
+  } catch (const Error& err) {
+    r.fail(err.what());
   }
   for (int a = 0; a < E; ++a) {
-    const std::string s = std::to_string(a);
+    const auto sa = static_cast<size_t>(a);
     if (std::abs(g->jitter(a) - jitter(a)) > 1e-8 * std::max(1.0, jitter(a)))
-      fail(sub(where, "jitter[" + s + "]"), "does not match the jitter the stored data need: the file is corrupt");
+      r["jitter"].at(sa).fail("does not match the jitter the stored data need: the file is corrupt");
     Eigen::MatrixXd Lr = g->chol(a);
     Lr.triangularView<Eigen::StrictlyUpper>().setZero();
-    same(L[static_cast<size_t>(a)], Lr, sub(where, "chol[" + s + "]"), "Cholesky factor");
+    same(L[sa], Lr, jc.at(sa), "Cholesky factor");
     Eigen::MatrixXd Kr = g->inv_gram(a);
     Kr.triangularView<Eigen::StrictlyUpper>().setZero();
-    same(Ki[static_cast<size_t>(a)], Kr, sub(where, "inv_gram[" + s + "]"), "inverse Gram matrix");
+    same(Ki[sa], Kr, ji.at(sa), "inverse Gram matrix");
   }
-  same(beta, g->beta(), sub(where, "beta"), "weight matrix beta");
+  same(beta, g->beta(), r["beta"], "weight matrix beta");
   return g;
 }
 
-std::vector<learn::GpmpHyper> read_gpmp(const json& j, const std::string& where,
-                                        const std::vector<std::string>& dofs) {
-  if (!j.is_array() || j.size() != dofs.size())
-    fail(where, "expected an array of " + std::to_string(dofs.size()) + " entries");
+std::vector<learn::GpmpHyper> read_gpmp(const JsonReader& r, const std::vector<std::string>& dofs) {
+  r.expect_array(static_cast<long long>(dofs.size()));
   std::vector<learn::GpmpHyper> out;
   for (size_t i = 0; i < dofs.size(); ++i) {
-    const std::string w = where + "[" + std::to_string(i) + "]";
-    only(j[i], w, {"dof", "log_ell", "log_sf", "log_sn_pos", "log_sn_vel"});
-    if (string(j[i]["dof"], w + ".dof") != dofs[i]) fail(w + ".dof", "does not name '" + dofs[i] + "'");
+    const JsonReader e = r.at(i);
+    e.only({"dof", "log_ell", "log_sf", "log_sn_pos", "log_sn_vel"});
+    if (e.string("dof") != dofs[i]) e["dof"].fail("does not name '" + dofs[i] + "'");
     learn::GpmpHyper h;
-    h.log_ell = number(j[i]["log_ell"], w + ".log_ell");
-    h.log_sf = number(j[i]["log_sf"], w + ".log_sf");
-    h.log_sn_pos = number(j[i]["log_sn_pos"], w + ".log_sn_pos");
-    h.log_sn_vel = number(j[i]["log_sn_vel"], w + ".log_sn_vel");
+    h.log_ell = e.number("log_ell");
+    h.log_sf = e.number("log_sf");
+    h.log_sn_pos = e.number("log_sn_pos");
+    h.log_sn_vel = e.number("log_sn_vel");
     out.push_back(h);
   }
   return out;
 }
 
-
-void check_cov(const Eigen::MatrixXd& P, const std::string& where) {
+void check_cov(const Eigen::MatrixXd& P, const JsonReader& r) {
   if ((P - P.transpose()).cwiseAbs().maxCoeff() > 1e-12 * std::max(1.0, P.cwiseAbs().maxCoeff()))
-    fail(where, "not symmetric");
+    r.fail("not symmetric");
   Eigen::LLT<Eigen::MatrixXd> llt(P);
-  if (llt.info() != Eigen::Success) fail(where, "not positive definite");
+  if (llt.info() != Eigen::Success) r.fail("not positive definite");
 }
 
 }  // namespace
@@ -496,171 +355,153 @@ json bundle_to_json(const Bundle& b) {
   return j;
 }
 
-Bundle bundle_from_json(const json& j) {
-  if (!j.is_object()) fail("(top level)", std::string("expected an object, got ") + type_name(j));
+Bundle bundle_from_json(const JsonReader& r) {
+  const json& j = r.json();
+  if (!j.is_object()) r.fail(std::string("expected an object, got ") + j.type_name());
   if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != "tandem-model")
-    fail("format", "not a tandem model file (expected \"format\": \"tandem-model\")");
-  if (!j.contains("schema_version")) fail("schema_version", "missing");
-  const int version = integer(j["schema_version"], "schema_version", -1000000, 1000000);
+    (r.has("format") ? r["format"] : r).fail("not a tandem model file (expected \"format\": \"tandem-model\")");
+  const auto version = r.integer("schema_version", -1000000, 1000000);
   if (version != kBundleSchemaVersion)
-    fail("schema_version", "version " + std::to_string(version) + " is not supported (this tandem reads version " +
-                               std::to_string(kBundleSchemaVersion) + ")");
-  only(j, "", {"format", "schema_version", "dims", "state", "phase_in_state", "phase_rate_in_state",
-               "style_dims", "state_names", "human", "robot", "period_s", "tasks", "training", "provenance",
-               "recognizer"});
+    r["schema_version"].fail("version " + std::to_string(version) + " is not supported (this tandem reads version " +
+                             std::to_string(kBundleSchemaVersion) + ")");
+  r.only({"format", "schema_version", "dims", "state", "phase_in_state", "phase_rate_in_state", "style_dims",
+          "state_names", "human", "robot", "period_s", "tasks", "training", "provenance", "recognizer"});
   Bundle b;
-  const json& dims = j["dims"];
-  only(dims, "dims", {"state", "observation", "joints"});
-  const int D = integer(dims["state"], "dims.state", 1, 10000);
-  const int F = integer(dims["observation"], "dims.observation", 1, 10000);
-  const int J = integer(dims["joints"], "dims.joints", 1, 10000);
-  const std::string st = string(j["state"], "state");
-  if (st == "positions") b.state = StateKind::positions;
-  else if (st == "positions+velocities") b.state = StateKind::positions_velocities;
-  else fail("state", "'" + st + "' is neither \"positions\" nor \"positions+velocities\"");
-  if (!j["phase_in_state"].is_boolean())
-    fail("phase_in_state", std::string("expected true or false, got ") + type_name(j["phase_in_state"]));
-  b.phase = j["phase_in_state"].get<bool>();
-  if (!j["phase_rate_in_state"].is_boolean())
-    fail("phase_rate_in_state", std::string("expected true or false, got ") + type_name(j["phase_rate_in_state"]));
-  b.phase_rate = j["phase_rate_in_state"].get<bool>();
-  if (b.phase_rate && !b.phase) fail("phase_rate_in_state", "a phase rate needs the phase in the state");
-  b.style = integer(j["style_dims"], "style_dims", 0, 16);
-  if (b.style > 0 && !b.phase_rate) fail("style_dims", "a style state needs the phase and its rate in the state");
+  const JsonReader dims = r["dims"];
+  dims.only({"state", "observation", "joints"});
+  const auto D = static_cast<int>(dims.integer("state", 1, 10000));
+  const auto F = static_cast<int>(dims.integer("observation", 1, 10000));
+  const auto J = static_cast<int>(dims.integer("joints", 1, 10000));
+  b.state = r.choice("state", {"positions", "positions+velocities"}) == 0 ? StateKind::positions
+                                                                          : StateKind::positions_velocities;
+  const std::string st = to_string(b.state);
+  b.phase = r.boolean("phase_in_state");
+  b.phase_rate = r.boolean("phase_rate_in_state");
+  if (b.phase_rate && !b.phase) r["phase_rate_in_state"].fail("a phase rate needs the phase in the state");
+  b.style = static_cast<int>(r.integer("style_dims", 0, 16));
+  if (b.style > 0 && !b.phase_rate) r["style_dims"].fail("a style state needs the phase and its rate in the state");
   if (D != (b.state == StateKind::positions ? J : 2 * J) + (b.phase ? 1 : 0) + (b.phase_rate ? 1 : 0) + b.style)
-    fail("dims.state", std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st +
-                           (b.phase ? "+phase" : "") + (b.phase_rate ? "+rate" : "") +
-                           (b.style ? "+" + std::to_string(b.style) + " style" : "") + " state");
-  const json& hu = j["human"];
-  only(hu, "human", {"dofs", "unit"});
-  b.human_dofs = names(hu["dofs"], "human.dofs", static_cast<size_t>(F));
-  b.human_unit = string(hu["unit"], "human.unit");
-  const json& ro = j["robot"];
-  only(ro, "robot", {"joints", "unit", "velocity_unit"});
-  b.robot_dofs = names(ro["joints"], "robot.joints", static_cast<size_t>(J));
-  b.robot_unit = string(ro["unit"], "robot.unit");
-  string(ro["velocity_unit"], "robot.velocity_unit");
+    dims["state"].fail(std::to_string(D) + " does not fit " + std::to_string(J) + " joints with a " + st +
+                       (b.phase ? "+phase" : "") + (b.phase_rate ? "+rate" : "") +
+                       (b.style ? "+" + std::to_string(b.style) + " style" : "") + " state");
+  const JsonReader hu = r["human"];
+  hu.only({"dofs", "unit"});
+  b.human_dofs = hu.names("dofs", F);
+  b.human_unit = hu.string("unit");
+  const JsonReader ro = r["robot"];
+  ro.only({"joints", "unit", "velocity_unit"});
+  b.robot_dofs = ro.names("joints", J);
+  b.robot_unit = ro.string("unit");
+  ro.string("velocity_unit");
   const auto sn = b.state_names();
-  if (names(j["state_names"], "state_names", static_cast<size_t>(D)) != sn)
-    fail("state_names", "do not match the robot joints and the state kind");
-  b.period = number(j["period_s"], "period_s");
-  if (!(b.period > 0)) fail("period_s", "must be > 0");
+  if (r.names("state_names", D) != sn) r["state_names"].fail("do not match the robot joints and the state kind");
+  b.period = r.number("period_s");
+  if (!(b.period > 0)) r["period_s"].fail("must be > 0");
 
-  const json& tasks = j["tasks"];
-  if (!tasks.is_array() || tasks.empty()) fail("tasks", "expected a non-empty array");
+  const JsonReader tasks = r.array("tasks");
+  if (tasks.size() == 0) tasks.fail("expected a non-empty array");
   for (size_t i = 0; i < tasks.size(); ++i) {
-    const std::string w = "tasks[" + std::to_string(i) + "]";
-    const json& tj = tasks[i];
-    only(tj, w, {"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets",
-                 "style_variance_kept", "initial_mean", "initial_cov", "f", "h", "gpmp", "noise_inflation",
-          "progressive_update", "f_advanced_inputs"},
-         {"noise_inflation", "progressive_update", "f_advanced_inputs"});
+    const JsonReader tj = tasks.at(i);
+    tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
+             "initial_mean", "initial_cov", "f", "h", "gpmp"},
+            {"noise_inflation", "progressive_update", "f_advanced_inputs"});
     TaskModel t;
-    t.label = string(tj["label"], w + ".label");
-    if (t.label.empty()) fail(w + ".label", "empty");
+    t.label = tj.string("label");
+    if (t.label.empty()) tj["label"].fail("empty");
     for (const auto& o : b.tasks)
-      if (o.label == t.label) fail(w + ".label", "'" + t.label + "' appears twice");
-    t.demonstrations = integer(tj["demonstrations"], w + ".demonstrations", 1, 1 << 30);
-    t.mean_duration = number(tj["mean_duration_s"], w + ".mean_duration_s");
-    t.estimated_step_us = number(tj["estimated_step_us"], w + ".estimated_step_us");
-    const json& tg = tj["targets"];
-    if (!tg.is_array() || tg.size() != static_cast<size_t>(D))
-      fail(w + ".targets", "expected an array of " + std::to_string(D) + " \"delta\" / \"absolute\" / \"advance\" strings");
+      if (o.label == t.label) tj["label"].fail("'" + t.label + "' appears twice");
+    t.demonstrations = static_cast<int>(tj.integer("demonstrations", 1, 1 << 30));
+    t.mean_duration = tj.number("mean_duration_s");
+    t.estimated_step_us = tj.number("estimated_step_us");
+    const JsonReader tg = tj.array("targets", D);
     std::vector<filter::Targets> targets;
     for (size_t k = 0; k < tg.size(); ++k) {
-      const std::string v = string(tg[k], w + ".targets[" + std::to_string(k) + "]");
-      if (v != "delta" && v != "absolute" && v != "advance")
-        fail(w + ".targets[" + std::to_string(k) + "]", "'" + v + "' is not \"delta\", \"absolute\" or \"advance\"");
-      if (v == "advance" && (k + 1 >= tg.size() || sn[k + 1] != "phase_rate"))
-        fail(w + ".targets[" + std::to_string(k) + "]", "\"advance\" needs the phase rate as the next state component");
-      targets.push_back(v == "delta" ? filter::Targets::delta : v == "advance" ? filter::Targets::advance : filter::Targets::absolute);
+      const size_t v = tg.at(k).choice({"delta", "absolute", "advance"});
+      if (v == 2 && (k + 1 >= tg.size() || sn[k + 1] != "phase_rate"))
+        tg.at(k).fail("\"advance\" needs the phase rate as the next state component");
+      targets.push_back(v == 0 ? filter::Targets::delta : v == 2 ? filter::Targets::advance : filter::Targets::absolute);
     }
-    if (tj.contains("noise_inflation")) {
-      t.noise_inflation = number(tj["noise_inflation"], w + ".noise_inflation");
-      if (!(t.noise_inflation >= 1.0)) fail(w + ".noise_inflation", "must be >= 1");
+    if (tj.has("noise_inflation")) {
+      t.noise_inflation = tj.number("noise_inflation");
+      if (!(t.noise_inflation >= 1.0)) tj["noise_inflation"].fail("must be >= 1");
     }
-    t.style_variance_kept = number(tj["style_variance_kept"], w + ".style_variance_kept");
+    t.style_variance_kept = tj.number("style_variance_kept");
     if (!(t.style_variance_kept >= 0 && t.style_variance_kept <= 1 + 1e-12))
-      fail(w + ".style_variance_kept", "must be in [0, 1]");
-    t.initial_mean = numbers(tj["initial_mean"], w + ".initial_mean", D);
-    t.initial_cov = matrix(tj["initial_cov"], w + ".initial_cov", D, D);
-    check_cov(t.initial_cov, w + ".initial_cov");
-    auto f = read_gp(tj["f"], w + ".f", sn, f_output_names(sn, targets), t.f_record);
-    auto h = read_gp(tj["h"], w + ".h", sn, b.human_dofs, t.h_record);
+      tj["style_variance_kept"].fail("must be in [0, 1]");
+    t.initial_mean = tj.numbers("initial_mean", D);
+    t.initial_cov = matrix(tj["initial_cov"], D, D);
+    check_cov(t.initial_cov, tj["initial_cov"]);
+    auto f = read_gp(tj["f"], sn, f_output_names(sn, targets), t.f_record);
+    auto h = read_gp(tj["h"], sn, b.human_dofs, t.h_record);
     {
       bool advanced = false;  // optional (old files: f reads ξ_{k−1})
-      if (tj.contains("f_advanced_inputs")) {
-        if (!tj["f_advanced_inputs"].is_boolean()) fail(w + ".f_advanced_inputs", "expected true or false");
-        advanced = tj["f_advanced_inputs"].get<bool>();
+      if (tj.has("f_advanced_inputs")) {
+        advanced = tj.boolean("f_advanced_inputs");
         if (advanced && std::find(targets.begin(), targets.end(), filter::Targets::advance) == targets.end())
-          fail(w + ".f_advanced_inputs", "needs an \"advance\" target (a phase and its rate)");
+          tj["f_advanced_inputs"].fail("needs an \"advance\" target (a phase and its rate)");
       }
       auto fm = std::make_shared<filter::GpAdfModel>(f, h, std::move(targets), advanced);
-      if (tj.contains("progressive_update")) {  // optional (old files: the plain update)
-        const json& pu = tj["progressive_update"];
-        only(pu, w + ".progressive_update", {"max_steps", "ratio"});
+      if (tj.has("progressive_update")) {  // optional (old files: the plain update)
+        const JsonReader pu = tj["progressive_update"];
+        pu.only({"max_steps", "ratio"});
         filter::ProgressiveUpdate p;
-        p.max_steps = integer(pu["max_steps"], w + ".progressive_update.max_steps", 1, 64);
-        p.ratio = number(pu["ratio"], w + ".progressive_update.ratio");
-        if (!(p.ratio > 0.0)) fail(w + ".progressive_update.ratio", "must be > 0");
+        p.max_steps = static_cast<int>(pu.integer("max_steps", 1, 64));
+        p.ratio = pu.number("ratio");
+        if (!(p.ratio > 0.0)) pu["ratio"].fail("must be > 0");
         fm->set_progressive(p);
       }
       t.filter = std::move(fm);
     }
-    const json& gm = tj["gpmp"];
-    only(gm, w + ".gpmp", {"human", "robot"});
-    t.human_gpmp = read_gpmp(gm["human"], w + ".gpmp.human", b.human_dofs);
-    t.robot_gpmp = read_gpmp(gm["robot"], w + ".gpmp.robot", b.robot_dofs);
+    const JsonReader gm = tj["gpmp"];
+    gm.only({"human", "robot"});
+    t.human_gpmp = read_gpmp(gm["human"], b.human_dofs);
+    t.robot_gpmp = read_gpmp(gm["robot"], b.robot_dofs);
     b.tasks.push_back(std::move(t));
   }
-  const json& tr = j["training"];
-  only(tr, "training", {"budget_us", "max_points", "stride", "ns_per_flop", "ns_per_exp",
-                        "overhead_us", "gpmp_grid", "gpmp_restarts", "gp_restarts"});
-  b.training.budget_us = number(tr["budget_us"], "training.budget_us");
-  b.training.max_points = integer(tr["max_points"], "training.max_points", 0, 1 << 30);
-  b.training.stride = integer(tr["stride"], "training.stride", 1, 1 << 20);
-  b.training.ns_per_flop = number(tr["ns_per_flop"], "training.ns_per_flop");
-  b.training.ns_per_exp = number(tr["ns_per_exp"], "training.ns_per_exp");
-  b.training.overhead_us = number(tr["overhead_us"], "training.overhead_us");
-  b.training.gpmp_grid = integer(tr["gpmp_grid"], "training.gpmp_grid", 0, 1 << 20);
-  b.training.gpmp_restarts = integer(tr["gpmp_restarts"], "training.gpmp_restarts", 0, 1000);
-  b.training.gp_restarts = integer(tr["gp_restarts"], "training.gp_restarts", 0, 1000);
-  const json& pv = j["provenance"];
-  only(pv, "provenance", {"tool", "command", "created_utc", "inputs"});
-  b.provenance.tool = string(pv["tool"], "provenance.tool");
-  b.provenance.command = string(pv["command"], "provenance.command");
-  b.provenance.created_utc = string(pv["created_utc"], "provenance.created_utc");
-  if (!pv["inputs"].is_array()) fail("provenance.inputs", "expected an array");
-  for (size_t i = 0; i < pv["inputs"].size(); ++i) {
-    const std::string w = "provenance.inputs[" + std::to_string(i) + "]";
-    const json& f = pv["inputs"][i];
-    only(f, w, {"path", "bytes", "fnv1a64"});
+  const JsonReader tr = r["training"];
+  tr.only({"budget_us", "max_points", "stride", "ns_per_flop", "ns_per_exp", "overhead_us", "gpmp_grid",
+           "gpmp_restarts", "gp_restarts"});
+  b.training.budget_us = tr.number("budget_us");
+  b.training.max_points = static_cast<int>(tr.integer("max_points", 0, 1 << 30));
+  b.training.stride = static_cast<int>(tr.integer("stride", 1, 1 << 20));
+  b.training.ns_per_flop = tr.number("ns_per_flop");
+  b.training.ns_per_exp = tr.number("ns_per_exp");
+  b.training.overhead_us = tr.number("overhead_us");
+  b.training.gpmp_grid = static_cast<int>(tr.integer("gpmp_grid", 0, 1 << 20));
+  b.training.gpmp_restarts = static_cast<int>(tr.integer("gpmp_restarts", 0, 1000));
+  b.training.gp_restarts = static_cast<int>(tr.integer("gp_restarts", 0, 1000));
+  const JsonReader pv = r["provenance"];
+  pv.only({"tool", "command", "created_utc", "inputs"});
+  b.provenance.tool = pv.string("tool");
+  b.provenance.command = pv.string("command");
+  b.provenance.created_utc = pv.string("created_utc");
+  const JsonReader inputs = pv.array("inputs");
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const JsonReader f = inputs.at(i);
+    f.only({"path", "bytes", "fnv1a64"});
     InputFile in;
-    in.path = string(f["path"], w + ".path");
-    if (!f["bytes"].is_number_unsigned()) fail(w + ".bytes", "expected a non-negative integer");
-    in.bytes = f["bytes"].get<std::uint64_t>();
-    in.fnv1a64 = string(f["fnv1a64"], w + ".fnv1a64");
+    in.path = f.string("path");
+    in.bytes = f["bytes"].count();
+    in.fnv1a64 = f.string("fnv1a64");
     b.provenance.inputs.push_back(in);
   }
-  const json& rec = j["recognizer"];
-  if (!rec.is_null() && !rec.is_object())
-    fail("recognizer", std::string("expected null or an object, got ") + type_name(rec));
-  b.recognizer = rec;
-  if (rec.is_object()) {
+  const JsonReader rec = r["recognizer"];
+  if (!rec.is_null() && !rec.json().is_object())
+    rec.fail(std::string("expected null or an object, got ") + rec.json().type_name());
+  b.recognizer = rec.json();
+  if (!rec.is_null()) {
     // The recognizer's tasks must be the bundle's, in order (recognise/bundle_recognizer.hpp).
-    try {
-      recognise::checked_recognizer(rec, recognise::task_labels(b), F);
-    } catch (const Error& e) {
-      fail("recognizer", e.what());
-    }
+    recognise::checked_recognizer(rec, recognise::task_labels(b), F);
   }
   try {
     b.check();
   } catch (const Error& e) {
-    fail("(model)", e.what());
+    r.fail(e.what());
   }
   return b;
 }
+
+Bundle bundle_from_json(const json& j) { return bundle_from_json(JsonReader(j, "model file")); }
 
 void save_bundle(const Bundle& b, const std::string& path) {
   const std::string text = bundle_to_json(b).dump(1) + "\n";
@@ -677,20 +518,8 @@ void save_bundle(const Bundle& b, const std::string& path) {
 }
 
 Bundle load_bundle(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  require(static_cast<bool>(in), path + ": cannot open the model file");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number that overflows (1E999)
-    throw Error(path + ": model file: not valid JSON (truncated or damaged?): " + e.what());
-  }
-  try {
-    return bundle_from_json(j);
-  } catch (const Error& e) {
-    throw Error(path + ": " + e.what());
-  }
+  const json j = read_json_file(path, "model file");
+  return bundle_from_json(JsonReader(j, "model file", path));
 }
 
 InputFile describe_input(const std::string& path) {

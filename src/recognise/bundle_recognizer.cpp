@@ -49,13 +49,17 @@ bool train_recognizer(const model::Manifest& manifest, model::Bundle& bundle,
 
 TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
                                   int obs_dim) {
-  TaskRecognizer r = recognizer_from_json(j);
-  require(r.task_names() == labels, "the recognizer's tasks " + joined(r.task_names()) +
-                                        " are not the model's tasks " + joined(labels) +
-                                        " (same names, same order)");
-  require(r.window().channels == obs_dim,
-          "the recognizer reads " + std::to_string(r.window().channels) +
-              " observation channels, the model observes " + std::to_string(obs_dim));
+  return checked_recognizer(JsonReader(j, "recognizer"), labels, obs_dim);
+}
+
+TaskRecognizer checked_recognizer(const JsonReader& at, const std::vector<std::string>& labels, int obs_dim) {
+  TaskRecognizer r = recognizer_from_json(at);
+  if (r.task_names() != labels)
+    at.fail("the recognizer's tasks " + joined(r.task_names()) + " are not the model's tasks " + joined(labels) +
+            " (same names, same order)");
+  if (r.window().channels != obs_dim)
+    at.fail("the recognizer reads " + std::to_string(r.window().channels) +
+            " observation channels, the model observes " + std::to_string(obs_dim));
   return r;
 }
 

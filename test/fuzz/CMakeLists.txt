@@ -9,7 +9,7 @@ set(TANDEM_FUZZ_TARGETS lcm_decode model_file demonstration_csv daemon_config fi
 # stage of scripts/test.sh compiles in a fraction of the time of the whole library.
 set(src ${PROJECT_SOURCE_DIR}/src)
 add_library(tandem_fuzz_core STATIC
-  ${src}/core/student_t.cpp ${src}/gp/jitter_cholesky.cpp ${src}/gp/gp_model.cpp
+  ${src}/core/student_t.cpp ${src}/core/base64.cpp ${src}/core/json_reader.cpp ${src}/gp/jitter_cholesky.cpp ${src}/gp/gp_model.cpp
   ${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
   ${src}/filter/worker_thread.cpp ${src}/learn/demonstration.cpp ${src}/learn/lcm_log.cpp ${src}/model/bundle.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp

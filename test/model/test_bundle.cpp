@@ -38,7 +38,8 @@ Eigen::MatrixXd observations(const model::Bundle& b) {
   return model::resample(p.human[0], b.period);
 }
 
-// Saves the bundle, lets `damage` edit its JSON, and returns the loader's message.
+// Saves the bundle, lets `damage` edit its JSON, and returns the loader's message after the
+// "<file>: model file: " that starts every one (core/json_reader.hpp).
 template <typename F>
 std::string load_error(F&& damage) {
   TempFile f("m.json", "");
@@ -49,7 +50,8 @@ std::string load_error(F&& damage) {
   try {
     model::load_bundle(f.path());
   } catch (const tandem::Error& e) {
-    return e.what();
+    const std::string m = e.what(), head = f.path() + ": model file: ";
+    return m.rfind(head, 0) == 0 ? m.substr(head.size()) : "(not in the one format) " + m;
   }
   return "(loaded without error)";
 }
@@ -136,10 +138,10 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
     const char* reason;
   };
   const std::vector<Case> cases = {
-      {"wrong format", [](json& j) { j["format"] = "other"; }, "not a tandem model file"},
-      {"wrong version", [](json& j) { j["schema_version"] = 1; }, "version 1 is not supported"},
+      {"wrong format", [](json& j) { j["format"] = "other"; }, "format: not a tandem model file"},
+      {"wrong version", [](json& j) { j["schema_version"] = 1; }, "schema_version: version 1 is not supported"},
       {"state dims", [](json& j) { j["dims"]["state"] = 7; }, "dims.state: 7 does not fit 7 joints with a positions+phase+rate+1 style state"},
-      {"obs dims", [](json& j) { j["dims"]["observation"] = 2; }, "human.dofs: 3 names, expected 2"},
+      {"obs dims", [](json& j) { j["dims"]["observation"] = 2; }, "human.dofs: has 3 entries, expected 2"},
       {"matrix dims", [](json& j) { j["tasks"][0]["f"]["X"]["cols"] = 6; }, "tasks[0].f.X: is"},
       {"gp input dims", [](json& j) { j["tasks"][1]["h"]["d"] = 9; }, "tasks[1].h.d: 9 inputs, but the model's state has 10"},
       {"short blob", [](json& j) { j["tasks"][0]["h"]["beta"]["f64le_base64"] = "AAAAAAAAAAA="; }, "doubles, expected"},
@@ -153,28 +155,37 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
       {"altered data", [](json& j) { poke(j["tasks"][0]["f"]["Y"]["f64le_base64"], 0, 0.3); }, "does not match"},
       {"non-PD initial covariance", [](json& j) { poke(j["tasks"][0]["initial_cov"]["f64le_base64"], 0, -1.0); }, "tasks[0].initial_cov: not positive definite"},
       {"string for number", [](json& j) { j["period_s"] = "0.05"; }, "period_s: expected a number, got string"},
-      {"object for array", [](json& j) { j["tasks"] = json::object(); }, "tasks: expected a non-empty array"},
+      {"object for array", [](json& j) { j["tasks"] = json::object(); }, "tasks: expected an array, got object"},
       {"number for string", [](json& j) { j["tasks"][0]["label"] = 3; }, "tasks[0].label: expected a string, got number"},
       {"float for integer", [](json& j) { j["tasks"][0]["f"]["n"] = 30.5; }, "tasks[0].f.n: expected an integer, got number"},
       {"array for object", [](json& j) { j["dims"] = json::array(); }, "dims: expected an object, got array"},
       {"number for recognizer", [](json& j) { j["recognizer"] = 7; }, "recognizer: expected null or an object, got number"},
-      {"unknown field", [](json& j) { j["tasks"][0]["f"]["colour"] = "red"; }, "tasks[0].f: unknown field 'colour'"},
-      {"missing field", [](json& j) { j["tasks"][0].erase("h"); }, "tasks[0]: missing field 'h'"},
-      {"duplicate joint", [](json& j) { j["robot"]["joints"][1] = j["robot"]["joints"][0]; }, "robot.joints: name 'yumi_joint_1_r' appears twice"},
+      {"unknown field", [](json& j) { j["tasks"][0]["f"]["colour"] = "red"; }, "tasks[0].f.colour: unknown field"},
+      {"missing field", [](json& j) { j["tasks"][0].erase("h"); }, "tasks[0].h: required field missing"},
+      {"duplicate joint", [](json& j) { j["robot"]["joints"][1] = j["robot"]["joints"][0]; }, "robot.joints[1]: \"yumi_joint_1_r\" appears twice"},
       {"names mismatch", [](json& j) { j["tasks"][0]["h"]["outputs"][0] = "hand_w"; }, "tasks[0].h.outputs: names do not match"},
       {"state names", [](json& j) { j["state_names"][0] = "q1"; }, "state_names: do not match"},
       {"duplicate task", [](json& j) { j["tasks"][1]["label"] = j["tasks"][0]["label"]; }, "appears twice"},
       {"hyper out of range", [](json& j) { j["tasks"][0]["h"]["log_sn"][0] = 1e3; }, "out of range"},
       {"phase flag type", [](json& j) { j["phase_in_state"] = 1; }, "phase_in_state: expected true or false, got number"},
-      {"bad state kind", [](json& j) { j["state"] = "torques"; }, "'torques' is neither"},
-      {"unknown target kind", [](json& j) { j["tasks"][0]["targets"][0] = "jerk"; }, "'jerk' is not \"delta\", \"absolute\" or \"advance\""},
+      {"bad state kind", [](json& j) { j["state"] = "torques"; }, "state: must be \"positions\" or \"positions+velocities\", got \"torques\""},
+      {"unknown target kind", [](json& j) { j["tasks"][0]["targets"][0] = "jerk"; }, "tasks[0].targets[0]: must be \"delta\", \"absolute\" or \"advance\", got \"jerk\""},
       {"advance without rate", [](json& j) { j["tasks"][0]["targets"][9] = "advance"; }, "tasks[0].targets[9]: \"advance\" needs the phase rate"},
       {"noise inflation below 1", [](json& j) { j["tasks"][1]["noise_inflation"] = 0.5; }, "tasks[1].noise_inflation: must be >= 1"},
+      {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour: unknown field"},
+      {"missing version", [](json& j) { j.erase("schema_version"); }, "schema_version: required field missing"},
+      {"integer beyond 64 bits signed", [](json& j) { j["tasks"][0]["f"]["n"] = 18446744073709551615ULL; },
+       "tasks[0].f.n: must be in [1, 100000], got 18446744073709551615"},
+      {"negative integer", [](json& j) { j["dims"]["joints"] = -7; }, "dims.joints: must be in [1, 10000], got -7"},
+      {"negative byte count", [](json& j) { j["provenance"]["inputs"][0]["bytes"] = -1; },
+       "provenance.inputs[0].bytes: must be >= 0, got -1"},
+      {"text in a vector", [](json& j) { j["tasks"][1]["initial_mean"][2] = "0.1"; },
+       "tasks[1].initial_mean[2]: expected a number, got string"},
+      {"empty name", [](json& j) { j["human"]["dofs"][1] = ""; }, "human.dofs[1]: must be a non-empty name"},
   };
   for (const Case& c : cases) {
     const std::string msg = load_error(c.damage);
     EXPECT_NE(msg.find(c.reason), std::string::npos) << c.name << ": " << msg;
-    EXPECT_NE(msg.find("model file"), std::string::npos) << c.name << ": " << msg;
   }
 }
 

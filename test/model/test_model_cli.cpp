@@ -91,7 +91,8 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
   TempFile bad_manifest("m.json", "{\"tandem_manifest\": 1, \"tasks\": []}");
   Result r = run("train " + bad_manifest.path() + " -o /dev/null");
   EXPECT_EQ(r.code, 1) << r.output;
-  EXPECT_NE(r.output.find("'human' and 'robot' are required"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(bad_manifest.path() + ": manifest: sampling_period: required field missing"), std::string::npos)
+      << r.output;
   TempFile not_model("x.json", "{\"format\": \"tandem-model\", \"schema_version\": 9}");
   r = run("inspect " + not_model.path());
   EXPECT_EQ(r.code, 1);

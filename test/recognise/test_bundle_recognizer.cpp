@@ -119,16 +119,16 @@ TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
   j = good;
   j["recognizer"]["tasks"].erase(1);
   e = load_error(j);
-  EXPECT_NE(e.find("model file: recognizer:"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer."), std::string::npos) << e;  // a field inside it
   // Unknown fields are rejected inside the recognizer too.
   j = good;
   j["recognizer"]["features"]["windoow"] = 3;
   e = load_error(j);
-  EXPECT_NE(e.find("$.features: unknown field 'windoow'"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer.features.windoow: unknown field"), std::string::npos) << e;
   j = good;
   j["recognizer"]["classifiers"][0]["note"] = "x";
   e = load_error(j);
-  EXPECT_NE(e.find("$.classifiers[0]: unknown field 'note'"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer.classifiers[0].note: unknown field"), std::string::npos) << e;
   j = good;
   j["recognizer"] = 5;
   e = load_error(j);

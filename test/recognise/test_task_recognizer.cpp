@@ -396,22 +396,22 @@ TEST(RecogniseJson, LoadingRejectsBadContentWithOneClearReason) {
   };
   nlohmann::json j = good;
   j["tasks"] = nlohmann::json::array();
-  expect_error(j, "no tasks");
+  expect_error(j, "recognizer: tasks: the model has no tasks");
   j = good;
   j["training"]["features"][3][2] = std::nan("");
-  expect_error(j, "$.training.features[3][2]: must be finite");
+  expect_error(j, "recognizer: training.features[3][2]: must be finite");
   j = good;
   j["classifiers"][1]["mode"][0] = j["classifiers"][1]["mode"][0].get<double>() + 0.1;
-  expect_error(j, "$.classifiers[1].mode: disagrees");
+  expect_error(j, "recognizer: classifiers[1].mode: disagrees");
   j = good;
   j["classifiers"][0]["log_ell"].erase(0);
-  expect_error(j, "$.classifiers[0].log_ell: must have");
+  expect_error(j, "recognizer: classifiers[0].log_ell: has ");
   j = good;
   j["features"]["points"] = 3;
-  expect_error(j, "must have");
+  expect_error(j, "entries, expected");
   j = good;
   j.erase("decision");
-  expect_error(j, "missing field 'decision'");
+  expect_error(j, "recognizer: decision: required field missing");
   j = good;
   j["decision"]["threshold"] = 0.4;
   expect_error(j, "threshold");
@@ -420,11 +420,23 @@ TEST(RecogniseJson, LoadingRejectsBadContentWithOneClearReason) {
   expect_error(j, "unsupported version");
   j = good;
   j["training"]["task"][0] = 5;
-  expect_error(j, "$.training.task[0]");
+  expect_error(j, "recognizer: training.task[0]: must be in [0, 1], got 5");
   j = good;
   j["tasks"][1] = j["tasks"][0];
-  expect_error(j, "must be \"x\"");  // classifier/task order check fires first
-  expect_error(nlohmann::json::array(), "must be an object");
+  expect_error(j, "recognizer: classifiers[1].task: must be \"x\"");  // classifier/task order check fires first
+  expect_error(nlohmann::json::array(), "recognizer: (top level): expected an object, got array");
+  j = good;
+  j["colour"] = "red";
+  expect_error(j, "recognizer: colour: unknown field");
+  j = good;
+  j["features"]["points"] = 4294967299.0;  // a float is not an integer
+  expect_error(j, "recognizer: features.points: expected an integer, got number");
+  j = good;
+  j["features"]["points"] = 18446744073709551615ULL;  // never wrapped to -1
+  expect_error(j, "recognizer: features.points: must be in");
+  j = good;
+  j["probability_approx"] = "exact";
+  expect_error(j, "recognizer: probability_approx: must be \"mackay\" or \"probit\", got \"exact\"");
 }
 
 // ------------------------------------------------------------------------------- bad inputs --

@@ -20,7 +20,8 @@
 /// names are non-empty and unique, the initial covariance is symmetric PD, every stored
 /// Cholesky factor is lower-triangular with a positive diagonal, and the GP rebuilt from the
 /// stored data and hyper-parameters reproduces the stored factors, K̃⁻¹ and β. A bad file is
-/// rejected with one tandem::Error that names the field and the reason.
+/// rejected with one tandem::Error that names the field and the reason, in the one format of
+/// tandem's JSON files (core/json_reader.hpp): "<path>: model file: <field>: <reason>".
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -29,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/learn/gpmp.hpp"
 
@@ -127,10 +129,12 @@ class Bundle {
 nlohmann::json bundle_to_json(const Bundle& b);
 /// Parses and checks a bundle; throws tandem::Error("model file: <field>: <reason>").
 Bundle bundle_from_json(const nlohmann::json& j);
+/// The same through a reader (core/json_reader.hpp) of a model file: errors carry its file name.
+Bundle bundle_from_json(const JsonReader& r);
 
 /// Writes the file (atomically: to "<path>.tmp", then renamed). Throws on I/O failure.
 void save_bundle(const Bundle& b, const std::string& path);
-/// Reads and checks a file; throws tandem::Error naming the file and the reason.
+/// Reads and checks a file; throws tandem::Error("<path>: model file: <field>: <reason>").
 Bundle load_bundle(const std::string& path);
 
 /// FNV-1a 64-bit hash of a file's content, 16 hex digits, and its size.

@@ -7,14 +7,16 @@
 /// Format: a JSON object
 ///   {
 ///     "tandem_manifest": 1,
-///     "sampling_period": 0.04,          // [s] between rows; or "time_column": "t_s"
+///     "sampling_period": 0.04,          // [s], the model's step; rows this far apart, unless
+///     "time_column": "t_s",             //   a time column (optional) gives their times
 ///     "human": {"columns": ["hand_x", "hand_y", "hand_z"], "unit": "m"},
 ///     "robot": {"columns": ["q1", ...], "names": ["yumi_joint_1_r", ...], "unit": "rad"},
 ///     "tasks": [{"label": "handover", "files": ["demo01.csv", ...]}, ...]
 ///   }
 /// "names" (optional) renames the robot columns to the joint names the model file carries
 /// (URDF joint names); "unit" defaults to "m" (human) and "rad" (robot). File paths are
-/// relative to the manifest's folder. Every field is checked; an unknown field is an error.
+/// relative to the manifest's folder. Every field is checked; an unknown field is an error
+/// ("comment" is allowed at the top level), read by the strict reader (core/json_reader.hpp).
 ///
 /// A task file may also be an LCM log recorded with lcm-logger (detected by its magic, not its
 /// name) holding tandem's human_pose_t and robot_joint_state_t messages; then an optional
@@ -44,13 +46,13 @@ struct Manifest {
   std::vector<std::string> robot_columns, robot_names;
   std::string human_unit = "m", robot_unit = "rad";
   std::string time_column;       ///< empty: rows are sampling_period apart
-  double sampling_period = 0.0;  ///< [s]; required unless time_column is given
+  double sampling_period = 0.0;  ///< [s], required: the model's step (with a time column too)
   std::vector<ManifestTask> tasks;
   learn::LcmLogSchema lcm;       ///< for task files that are LCM logs (names filled from above)
   bool lcm_given = false;        ///< the manifest had an "lcm" block
 };
 
-/// Reads and checks a manifest. Throws tandem::Error naming the file and the reason.
+/// Reads and checks a manifest. Throws tandem::Error "<path>: manifest: <field>: <reason>".
 Manifest load_manifest(const std::string& path);
 
 /// Writes a manifest (paths written relative to the manifest's folder when they lie inside it).

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/manifest.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
@@ -43,6 +44,9 @@ bool train_recognizer(const model::Manifest& manifest, model::Bundle& bundle,
 /// `obs_dim`. Throws tandem::Error with the first reason.
 TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
                                   int obs_dim);
+/// The same at a reader's position (bundle_from_json's "recognizer" slot): errors read
+/// "model file: recognizer[.<field>]: <reason>".
+TaskRecognizer checked_recognizer(const JsonReader& r, const std::vector<std::string>& labels, int obs_dim);
 
 /// The bundle's recognizer, or std::nullopt when its slot is null (one task, or trained
 /// without one). Throws as checked_recognizer.

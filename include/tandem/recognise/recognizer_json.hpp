@@ -14,14 +14,16 @@
 ///                  "mode": [N] (φ̂), "chol_b": N rows, row i holding L_i0..L_ii (the lower
 ///                  Cholesky factor of B = I + W^½KW^½), "log_evidence"}.
 ///
-/// Loading validates everything and throws tandem::Error with one clear reason: a missing or
-/// mistyped field (named by its JSON path), a non-finite number, sizes that disagree, an
-/// unknown format/version/enum, or a stored mode / factor that disagrees with the one
-/// recomputed from the stored training data and hyper-parameters (so a bundle cannot carry a
-/// posterior that its own data do not give).
+/// Loading validates everything (core/json_reader.hpp: no unknown field, every type, finite
+/// numbers) and throws tandem::Error with one clear reason, "recognizer: <field>: <reason>"
+/// (inside a model file "model file: recognizer.<field>: <reason>"): a missing or mistyped
+/// field, a non-finite number, sizes that disagree, an unknown format/version/enum, or a stored
+/// mode / factor that disagrees with the one recomputed from the stored training data and
+/// hyper-parameters (so a bundle cannot carry a posterior that its own data do not give).
 
 #include <nlohmann/json.hpp>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::recognise {
@@ -32,8 +34,11 @@ inline constexpr int kRecognizerVersion = 1;
 /// Writes the recognizer (ADL hook: `nlohmann::json j = recognizer;`).
 void to_json(nlohmann::json& j, const TaskRecognizer& model);
 
-/// Reads and validates a recognizer. Throws tandem::Error.
+/// Reads and validates a recognizer. Throws tandem::Error ("recognizer: <field>: <reason>").
 TaskRecognizer recognizer_from_json(const nlohmann::json& j);
+/// The same at a reader's position (the "recognizer" slot of a model file): errors carry the
+/// reader's document and path.
+TaskRecognizer recognizer_from_json(const JsonReader& r);
 
 }  // namespace tandem::recognise
 
