@@ -110,6 +110,7 @@ add_library(tandem SHARED
   src/filter/moment_matching.cpp
   src/filter/gp_adf.cpp
   src/transport/daemon_config.cpp
+  src/transport/daemon_settings.cpp
   src/transport/control_loop.cpp
   src/transport/daemon.cpp
   src/transport/loop_driver.cpp

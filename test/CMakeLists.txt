@@ -26,6 +26,7 @@ add_executable(tandem_tests
   filter/test_progressive_update.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
+  transport/test_daemon_settings.cpp
   transport/test_control_loop.cpp
   transport/test_loop_driver.cpp
   transport/test_daemon_e2e.cpp

@@ -566,7 +566,7 @@ struct Daemon::Impl {
 };
 
 Daemon::Daemon(const DaemonConfig& config) {
-  config.validate();
+  if (const std::string why = config.validate(); !why.empty()) throw Error("tandemd: settings: " + why);
   model::Bundle b = model::load_bundle(config.model);
   impl_ = std::make_unique<Impl>(config, std::move(b));
 }

@@ -14,7 +14,7 @@ add_library(tandem_fuzz_core STATIC
   ${src}/filter/worker_thread.cpp ${src}/learn/demonstration.cpp ${src}/learn/lcm_log.cpp ${src}/model/bundle.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp
   ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp
-  ${src}/transport/daemon_config.cpp ${src}/model/manifest.cpp ${src}/gp/hyper_optimizer.cpp)
+  ${src}/transport/daemon_config.cpp ${src}/transport/daemon_settings.cpp ${src}/model/manifest.cpp ${src}/gp/hyper_optimizer.cpp)
 target_include_directories(tandem_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include)
 target_link_libraries(tandem_fuzz_core PUBLIC tandem_lcmtypes Eigen3::Eigen nlohmann_json::nlohmann_json
   Threads::Threads lbfgspp::lbfgspp lcm::lcm)

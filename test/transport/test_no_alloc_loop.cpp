@@ -21,7 +21,7 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
   ControlLoopOptions o;
   o.tracking.predict_after_s = 0.02;
   o.tracking.lost_after_s = 0.1;
-  o.correction_decay = 0.5;  // the command smoother's path too (--smooth-corrections)
+  o.correction_decay = 0.5;  // the command smoother's path too (--correction-decay)
   ControlLoop loop(b, 0, v, o);
   SpscRing<PoseSample> in(64);
   SpscRing<TargetSample> out_ring(64);

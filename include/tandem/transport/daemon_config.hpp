@@ -1,9 +1,11 @@
 #pragma once
 /// @file
-/// Every setting of tandemd, with its default, its check and its JSON form. The daemon reads an
-/// optional JSON config file, then applies command-line flags on top (apps/tandemd): each field
-/// here is also a flag of the same name with '-' for '_'. `validate()` runs once at start-up and
-/// names the first bad setting; nothing is checked again in the loop.
+/// Every setting of tandemd, with its default. The daemon reads an optional JSON config file,
+/// then applies command-line flags on top (apps/tandemd). Each field has one entry in the
+/// settings table (daemon_settings.hpp): its JSON key is the field's name, its flag the same
+/// with '-' for '_', and the table holds its help and its valid values, from which come the
+/// file reader, the flags, validate() and docs/daemon.md's table. `validate()` runs once at
+/// start-up and names the first bad setting; nothing is checked again in the loop.
 
 #include <array>
 #include <string>
@@ -67,13 +69,15 @@ struct DaemonConfig {
   /// the rest over the next filter steps. 0 (default): the filter's mean.
   double correction_decay = 0.0;
 
-  /// Throws tandem::Error naming the first invalid setting.
-  void validate() const;
+  /// "" when every setting is valid, else the first invalid one: "<key>: must be <rule>".
+  std::string validate() const;
 };
 
-/// Reads a JSON object of the fields above (unknown keys are an error, so is a wrong type).
-/// Fields absent from the file keep the values already in `cfg`.
-/// @throws tandem::Error with the file name and the offending key.
+/// Reads a JSON object of the settings (daemon_settings.hpp; the strict reader of
+/// core/json_reader.hpp: an unknown key, a wrong type or a non-finite number is an error), then
+/// validates the result. Keys absent from the file keep the values already in `cfg`; on any
+/// error `cfg` is unchanged.
+/// @throws tandem::Error "<path>: tandemd config: <key>: <reason>".
 void load_config_file(const std::string& path, DaemonConfig& cfg);
 
 }  // namespace tandem::transport
