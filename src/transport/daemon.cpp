@@ -196,8 +196,7 @@ struct Daemon::Impl {
     if (!lcm.good()) throw Error("tandemd: cannot open LCM at '" + c.lcm_url + "' (no multicast route?)");
     pose_cfg.max_age_us = static_cast<std::int64_t>(c.max_pose_age_s * 1e6);
     pose_cfg.max_future_us = static_cast<std::int64_t>(c.max_future_s * 1e6);
-    std::string why;
-    if (!pose_cfg.is_valid(&why)) throw Error("tandemd: " + why);
+    if (const std::string why = pose_cfg.validate(); !why.empty()) throw Error("tandemd: " + why);
     wake_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     pose_fd = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
     if (wake_fd < 0 || pose_fd < 0) throw Error(std::string("tandemd: eventfd failed: ") + std::strerror(errno));

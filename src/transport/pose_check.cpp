@@ -15,11 +15,6 @@ std::int64_t sat_add(std::int64_t a, std::int64_t b) noexcept {
   return r;
 }
 
-bool fail(std::string* why, const char* msg) {
-  if (why != nullptr) *why = msg;
-  return false;
-}
-
 }  // namespace
 
 const char* to_string(PoseCheck c) noexcept {
@@ -36,15 +31,15 @@ const char* to_string(PoseCheck c) noexcept {
   return "unknown";
 }
 
-bool PoseCheckConfig::is_valid(std::string* why) const {
+std::string PoseCheckConfig::validate() const {
   constexpr std::int64_t kMax = 1000000000000LL;  // 10^12 µs ≈ 11.6 days
-  if (!(max_age_us > 0 && max_age_us <= kMax)) return fail(why, "pose check: max_age_us must be in (0, 1e12]");
-  if (!(max_future_us >= 0 && max_future_us <= kMax)) return fail(why, "pose check: max_future_us must be in [0, 1e12]");
-  if (!(std::isfinite(symmetry_tol) && symmetry_tol >= 0)) return fail(why, "pose check: symmetry_tol must be finite and >= 0");
-  if (!(std::isfinite(psd_tol) && psd_tol >= 0)) return fail(why, "pose check: psd_tol must be finite and >= 0");
+  if (!(max_age_us > 0 && max_age_us <= kMax)) return "pose check: max_age_us must be in (0, 1e12]";
+  if (!(max_future_us >= 0 && max_future_us <= kMax)) return "pose check: max_future_us must be in [0, 1e12]";
+  if (!(std::isfinite(symmetry_tol) && symmetry_tol >= 0)) return "pose check: symmetry_tol must be finite and >= 0";
+  if (!(std::isfinite(psd_tol) && psd_tol >= 0)) return "pose check: psd_tol must be finite and >= 0";
   if (!(std::isfinite(quaternion_tol) && quaternion_tol > 0 && quaternion_tol < 1))
-    return fail(why, "pose check: quaternion_tol must be in (0, 1)");
-  return true;
+    return "pose check: quaternion_tol must be in (0, 1)";
+  return "";
 }
 
 SourceOrder* SourceTable::find(std::int32_t source_id) noexcept {

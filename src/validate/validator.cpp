@@ -11,11 +11,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-bool fail(std::string* why, const std::string& msg) {
-  if (why != nullptr) *why = msg;
-  return false;
-}
-
 double clamp(double x, double lo, double hi) { return x < lo ? lo : (x > hi ? hi : x); }
 
 std::string vec3(const Eigen::Vector3d& p) {
@@ -56,39 +51,39 @@ std::vector<ArmConfig> ValidatorConfig::yumi_arms() {
   return {r, l};
 }
 
-bool ValidatorConfig::is_valid(std::string* why) const {
-  if (arms.empty()) return fail(why, "validator config: no arms");
+std::string ValidatorConfig::validate() const {
+  if (arms.empty()) return "validator config: no arms";
   for (const ArmConfig& a : arms) {
     const std::string arm = "validator config, arm " + a.chain.base + " -> " + a.chain.tip + ": ";
-    if (a.chain.base.empty() || a.chain.tip.empty()) return fail(why, arm + "empty link name");
-    if (!a.tcp_offset.allFinite()) return fail(why, arm + "tcp_offset must be finite");
+    if (a.chain.base.empty() || a.chain.tip.empty()) return std::string(arm + "empty link name");
+    if (!a.tcp_offset.allFinite()) return std::string(arm + "tcp_offset must be finite");
     if (a.box_lower.hasNaN() || a.box_upper.hasNaN() || !(a.box_lower.array() <= a.box_upper.array()).all())
-      return fail(why, arm + "workspace box needs lower <= upper on every axis (no NaN)");
+      return std::string(arm + "workspace box needs lower <= upper on every axis (no NaN)");
   }
-  if (!(std::isfinite(period) && period > 0)) return fail(why, "validator config: period must be finite and > 0 s");
+  if (!(std::isfinite(period) && period > 0)) return "validator config: period must be finite and > 0 s";
   if (!(std::isfinite(position_margin) && position_margin >= 0))
-    return fail(why, "validator config: position_margin must be finite and >= 0 rad");
-  if (!(velocity_scale > 0 && velocity_scale <= 1)) return fail(why, "validator config: velocity_scale must be in (0, 1]");
-  if (!(acceleration_limit > 0)) return fail(why, "validator config: acceleration_limit must be > 0 rad/s^2 (Inf disables)");
+    return "validator config: position_margin must be finite and >= 0 rad";
+  if (!(velocity_scale > 0 && velocity_scale <= 1)) return "validator config: velocity_scale must be in (0, 1]";
+  if (!(acceleration_limit > 0)) return "validator config: acceleration_limit must be > 0 rad/s^2 (Inf disables)";
   for (const JointOverride& o : overrides) {
     const std::string j = "validator config, override of '" + o.joint + "': ";
-    if (o.joint.empty()) return fail(why, "validator config: override without a joint name");
-    if (std::isinf(o.lower) || std::isinf(o.upper)) return fail(why, j + "limits must be finite (NaN keeps)");
+    if (o.joint.empty()) return "validator config: override without a joint name";
+    if (std::isinf(o.lower) || std::isinf(o.upper)) return std::string(j + "limits must be finite (NaN keeps)");
     if (!std::isnan(o.velocity) && !(std::isfinite(o.velocity) && o.velocity > 0))
-      return fail(why, j + "velocity must be finite and > 0 (NaN keeps)");
-    if (!std::isnan(o.acceleration) && !(o.acceleration > 0)) return fail(why, j + "acceleration must be > 0 (NaN keeps)");
+      return std::string(j + "velocity must be finite and > 0 (NaN keeps)");
+    if (!std::isnan(o.acceleration) && !(o.acceleration > 0)) return std::string(j + "acceleration must be > 0 (NaN keeps)");
   }
   for (double r : rest)
-    if (!std::isfinite(r)) return fail(why, "validator config: rest configuration must be finite");
-  return true;
+    if (!std::isfinite(r)) return "validator config: rest configuration must be finite";
+  return "";
 }
 
 // ---- Validator ---------------------------------------------------------------------------------
 
 Validator::Validator(std::vector<UrdfChain> chains, ValidatorConfig config)
     : config_(std::move(config)), chains_(std::move(chains)) {
-  std::string why;
-  require(config_.is_valid(&why), why);
+  const std::string why = config_.validate();
+  require(why.empty(), why);
   require(chains_.size() == config_.arms.size(), "validator: one chain per configured arm expected");
   for (std::size_t a = 0; a < chains_.size(); ++a) {
     const UrdfChain& c = chains_[a];

@@ -162,13 +162,10 @@ TEST(PoseCheck, OutOfOrderPerSourceIsRejected) {
 
 TEST(PoseCheck, ConfigIsValidated) {
   tt::PoseCheckConfig c;
-  std::string why;
-  EXPECT_TRUE(c.is_valid(&why));
+  EXPECT_EQ(c.validate(), "");
   c.max_age_us = 0;
-  EXPECT_FALSE(c.is_valid(&why));
-  EXPECT_NE(why.find("max_age_us"), std::string::npos);
+  EXPECT_NE(c.validate().find("max_age_us"), std::string::npos) << c.validate();
   c = {};
   c.quaternion_tol = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_FALSE(c.is_valid(&why));
-  EXPECT_NE(why.find("quaternion_tol"), std::string::npos);
+  EXPECT_NE(c.validate().find("quaternion_tol"), std::string::npos) << c.validate();
 }

@@ -121,7 +121,10 @@ class Bundle {
   std::vector<std::string> state_names() const;
   /// The task with this label; throws tandem::Error listing the labels when absent.
   const TaskModel& task(const std::string& label) const;
-  /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness).
+  /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness). Not an
+  /// options check (those are `std::string validate() const`, "" when valid): it guards the
+  /// invariants of a model object at its two boundaries, before a save and after a load, where
+  /// an inconsistent model is an error to raise, not a choice to report back.
   void check() const;
 };
 

@@ -38,7 +38,7 @@ enum class PoseCheck {
 /// Short name of a PoseCheck ("ok", "non_finite", ...), for logs and status text.
 const char* to_string(PoseCheck c) noexcept;
 
-/// Tolerances and ages; validated once with is_valid().
+/// Tolerances and ages; validated once with validate().
 struct PoseCheckConfig {
   bool check_time = true;          ///< apply the future/stale tests (needs synchronised clocks)
   std::int64_t max_age_us = 100000;  ///< 100 ms: 25 loop periods at 250 Hz
@@ -46,7 +46,7 @@ struct PoseCheckConfig {
   double symmetry_tol = 1e-9;      ///< relative to the largest |entry|
   double psd_tol = 1e-9;           ///< relative to the largest |eigenvalue|
   double quaternion_tol = 1e-3;    ///< on the norm
-  bool is_valid(std::string* why = nullptr) const;
+  std::string validate() const;  ///< "" when valid, else the reason
 };
 
 /// The last accepted pose of one source (for the order test).

@@ -79,7 +79,7 @@ struct ArmConfig {
   Eigen::Vector3d box_upper = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
 };
 
-/// Everything a Validator is built from besides the URDF. Checked once by is_valid().
+/// Everything a Validator is built from besides the URDF. Checked once by validate().
 struct ValidatorConfig {
   /// The arms; default: the YuMi's right then left arm, yumi_body → yumi_link_7_{r,l}, with
   /// the default box of docs/validation.md.
@@ -95,16 +95,16 @@ struct ValidatorConfig {
 
   /// The YuMi's two arms with tandem's default boxes (docs/validation.md).
   static std::vector<ArmConfig> yumi_arms();
-  /// True when usable; otherwise false and, if why ≠ nullptr, the reason. Checks what can be
-  /// checked without the URDF (the Validator constructor checks the rest).
-  bool is_valid(std::string* why = nullptr) const;
+  /// "" when usable, else the reason. Checks what can be checked without the URDF (the
+  /// Validator constructor checks the rest).
+  std::string validate() const;
 };
 
 /// Immutable limits and chains of the robot (see file comment).
 class Validator {
  public:
   /// @param chains  one chain per arm, in the order of config.arms (urdf_chain.hpp).
-  /// @throws tandem::Error if the config is invalid (is_valid), a chain does not match its
+  /// @throws tandem::Error if the config is invalid (validate()), a chain does not match its
   ///         arm, an override names an unknown joint, widens a URDF limit or leaves
   ///         lower ≥ upper, or the rest configuration is outside the limits or a box.
   Validator(std::vector<UrdfChain> chains, ValidatorConfig config);
