@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(tandem_tests
   core/test_student_t.cpp
   core/test_assert.cpp
+  core/test_json_reader.cpp
   gp/test_se_ard_kernel.cpp
   gp/test_gp_model.cpp
   gp/test_gp_training.cpp
@@ -27,6 +28,7 @@ add_executable(tandem_tests
   filter/test_tracker_users.cpp
   c_api/test_c_api_matches_cpp.cpp
   transport/test_daemon_parts.cpp
+  transport/test_daemon_settings.cpp
   transport/test_control_loop.cpp
   transport/test_loop_driver.cpp
   transport/test_daemon_e2e.cpp
@@ -36,6 +38,7 @@ add_executable(tandem_tests
   validate/test_validator.cpp
   model/test_bundle.cpp
   model/test_state_layout.cpp
+  model/test_manifest.cpp
   model/test_point_selection.cpp
   model/test_synthetic_handover.cpp
   model/test_model_cli.cpp

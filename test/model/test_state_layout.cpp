@@ -346,20 +346,20 @@ TEST(StateLayout, BadLayoutsInTheFileAreRejectedWithTheirField) {
   const std::vector<Case> cases = {
       {"both forms", [](json& j) { j["style_dims"] = 1; }, "style_dims: not with \"state_layout\""},
       {"neither form", [](json& j) { j.erase("state_layout"); }, "state_layout: missing"},
-      {"part of the old form", [](json& j) { to_old_keys(j); j.erase("style_dims"); }, "missing field 'style_dims'"},
+      {"part of the old form", [](json& j) { to_old_keys(j); j.erase("style_dims"); }, "style_dims: missing"},
       {"not an object", [](json& j) { j["state_layout"] = 3; }, "state_layout: expected an object, got number"},
-      {"unknown field", [](json& j) { j["state_layout"]["torques"] = true; }, "state_layout: unknown field 'torques'"},
-      {"missing field", [](json& j) { j["state_layout"].erase("rate"); }, "state_layout: missing field 'rate'"},
+      {"unknown field", [](json& j) { j["state_layout"]["torques"] = true; }, "state_layout.torques: unknown field"},
+      {"missing field", [](json& j) { j["state_layout"].erase("rate"); }, "state_layout.rate: required field missing"},
       {"joints differ", [](json& j) { j["state_layout"]["joints"] = 3; }, "state_layout.joints: 3, but dims.joints is 2"},
       {"flag type", [](json& j) { j["state_layout"]["phase"] = 1; }, "state_layout.phase: expected true or false, got number"},
-      {"style range", [](json& j) { j["state_layout"]["style"] = 17; }, "state_layout.style: 17 is out of range [0, 16]"},
+      {"style range", [](json& j) { j["state_layout"]["style"] = 17; }, "state_layout.style: must be in [0, 16], got 17"},
       {"rate without phase", [](json& j) { j["state_layout"]["phase"] = false; }, "state_layout: a phase rate needs the phase"},
       {"style without rate", [](json& j) { j["state_layout"]["rate"] = false; }, "state_layout: a style state needs the phase and its rate"},
       {"dimension", [](json& j) { j["state_layout"]["velocities"] = false; }, "dims.state: 7 does not fit 2 joints with a positions+phase+rate+1 style state"},
-      {"old kind", [](json& j) { to_old_keys(j); j["state"] = "torques"; }, "state: 'torques' is neither"},
+      {"old kind", [](json& j) { to_old_keys(j); j["state"] = "torques"; }, "state: must be \"positions\" or \"positions+velocities\", got \"torques\""},
       {"old flag type", [](json& j) { to_old_keys(j); j["phase_in_state"] = 1; }, "phase_in_state: expected true or false, got number"},
       {"old rate without phase", [](json& j) { to_old_keys(j); j["phase_in_state"] = false; }, "phase_rate_in_state: a phase rate needs the phase"},
-      {"old style range", [](json& j) { to_old_keys(j); j["style_dims"] = 17; }, "style_dims: 17 is out of range [0, 16]"},
+      {"old style range", [](json& j) { to_old_keys(j); j["style_dims"] = 17; }, "style_dims: must be in [0, 16], got 17"},
   };
   for (const Case& c : cases) {
     const std::string msg = load_error(b, c.damage);
