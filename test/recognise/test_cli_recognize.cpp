@@ -2,6 +2,8 @@
 // and recognises a new stream; bad files exit 1 with their reason.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -68,10 +70,10 @@ TEST(CliRecognize, TrainThenRecognizeANewStream) {
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("not valid JSON"), std::string::npos) << r.output;
   std::ifstream jin(json.path());
-  std::string text((std::istreambuf_iterator<char>(jin)), std::istreambuf_iterator<char>());
-  const auto pos = text.find("\"tasks\"");
-  ASSERT_NE(pos, std::string::npos);
-  TempFile no_tasks("n.json", text.substr(0, pos) + "\"tasks\": [], \"x_old_tasks\"" + text.substr(pos + 7));
+  nlohmann::json rec = nlohmann::json::parse(jin);
+  ASSERT_TRUE(rec.contains("tasks"));
+  rec["tasks"] = nlohmann::json::array();  // the strict reader rejects unknown fields: empty it in place
+  TempFile no_tasks("n.json", rec.dump());
   r = run("recognize " + probe.path() + " --recognizer " + no_tasks.path() + " --columns a,b --time-column t");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("no tasks"), std::string::npos) << r.output;
