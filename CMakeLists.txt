@@ -94,6 +94,8 @@ target_include_directories(tandem_lcmtypes SYSTEM INTERFACE
 add_library(tandem SHARED
   # core: errors, small numerics shared by every layer
   src/core/student_t.cpp
+  src/core/base64.cpp
+  src/core/json_reader.cpp
   # gp: SE-ARD kernel, GP regression, jittered Cholesky, type-II ML
   src/gp/jitter_cholesky.cpp
   src/gp/gp_model.cpp
@@ -136,6 +138,7 @@ add_library(tandem SHARED
   src/runtime/loop_driver.cpp
   # transport: LCM I/O (the daemon, its settings, pose replay)
   src/transport/daemon_config.cpp
+  src/transport/daemon_settings.cpp
   src/transport/daemon.cpp
   src/transport/pose_replay.cpp
   # c_api: the C facade of include/tandem/tandem.h

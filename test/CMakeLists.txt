@@ -1,10 +1,13 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+
 # One test binary for the library (fast to link, one discovery step).
 add_executable(tandem_tests
   # by layer, as the library (test/ mirrors src/)
   core/test_student_t.cpp
+  core/test_assert.cpp
+  core/test_json_reader.cpp
   gp/test_se_ard_kernel.cpp
   gp/test_gp_model.cpp
   gp/test_gp_training.cpp
@@ -13,11 +16,11 @@ add_executable(tandem_tests
   io/test_lcm_log.cpp
   io/test_pose_check.cpp
   io/test_message_decode.cpp
+  io/test_manifest.cpp
   filter/test_moment_matching.cpp
   filter/test_gp_adf.cpp
   filter/test_filter_properties.cpp
   filter/test_vexp.cpp
-  filter/test_fixed_size.cpp
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
   filter/test_tracker.cpp
@@ -41,6 +44,7 @@ add_executable(tandem_tests
   runtime/test_loop_driver.cpp
   runtime/test_task_switch.cpp
   transport/test_daemon_parts.cpp
+  transport/test_daemon_settings.cpp
   transport/test_daemon_e2e.cpp
   transport/test_daemon_auto_e2e.cpp
   c_api/test_c_api_matches_cpp.cpp

@@ -58,8 +58,16 @@ void check_fits(const TaskRecognizer& r, const std::vector<std::string>& labels,
 
 TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
                                   int obs_dim) {
-  TaskRecognizer r = recognizer_from_json(j);
-  check_fits(r, labels, obs_dim);
+  return checked_recognizer(JsonReader(j, "recognizer"), labels, obs_dim);
+}
+
+TaskRecognizer checked_recognizer(const JsonReader& at, const std::vector<std::string>& labels, int obs_dim) {
+  TaskRecognizer r = recognizer_from_json(at);
+  try {
+    check_fits(r, labels, obs_dim);
+  } catch (const Error& e) {
+    at.fail(e.what());
+  }
   return r;
 }
 

@@ -12,6 +12,7 @@
 #include "../model/model_fixture.hpp"
 #include "handover_recognizer_fixture.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/core/json_reader.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/bundle_json.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -96,7 +97,7 @@ TEST(BundleRecognizer, OneTaskBundleHasNone) {
   EXPECT_EQ(report.incomplete_windows, 0);
   test::TempFile f("one.json", "");
   save_model({b, nullptr}, f.path());
-  EXPECT_TRUE(model::read_model_json(f.path())["recognizer"].is_null());
+  EXPECT_TRUE(tandem::read_json_file(f.path(), "model file")["recognizer"].is_null());
   EXPECT_EQ(load_model(f.path()).recognizer, nullptr);
 }
 
@@ -146,16 +147,16 @@ TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
   j = good;
   j["recognizer"]["tasks"].erase(1);
   e = load_error(j);
-  EXPECT_NE(e.find("model file: recognizer:"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer."), std::string::npos) << e;  // a field inside it
   // Unknown fields are rejected inside the recognizer too.
   j = good;
   j["recognizer"]["features"]["windoow"] = 3;
   e = load_error(j);
-  EXPECT_NE(e.find("$.features: unknown field 'windoow'"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer.features.windoow: unknown field"), std::string::npos) << e;
   j = good;
   j["recognizer"]["classifiers"][0]["note"] = "x";
   e = load_error(j);
-  EXPECT_NE(e.find("$.classifiers[0]: unknown field 'note'"), std::string::npos) << e;
+  EXPECT_NE(e.find("model file: recognizer.classifiers[0].note: unknown field"), std::string::npos) << e;
   j = good;
   j["recognizer"] = 5;
   e = load_error(j);

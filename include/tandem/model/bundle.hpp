@@ -22,7 +22,8 @@
 /// names are non-empty and unique, the initial covariance is symmetric PD, every stored
 /// Cholesky factor is lower-triangular with a positive diagonal, and the GP rebuilt from the
 /// stored data and hyper-parameters reproduces the stored factors, K̃⁻¹ and β. A bad file is
-/// rejected with one tandem::Error that names the field and the reason.
+/// rejected with one tandem::Error that names the field and the reason, in the one format of
+/// tandem's JSON files (core/json_reader.hpp): "<path>: model file: <field>: <reason>".
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -30,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/learn/gpmp.hpp"
 #include "tandem/model/state_layout.hpp"
@@ -104,14 +106,17 @@ class Bundle {
   int joints() const { return static_cast<int>(robot_dofs.size()); }
   /// The task with this label; throws tandem::Error listing the labels when absent.
   const TaskModel& task(const std::string& label) const;
-  /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness).
+  /// Throws tandem::Error with the first inconsistency (dimensions, names, finiteness). Not an
+  /// options check (those are `std::string validate() const`, "" when valid): it guards the
+  /// invariants of a model object at its two boundaries, before a save and after a load, where
+  /// an inconsistent model is an error to raise, not a choice to report back.
   void check() const;
 };
 
 /// Writes the file (atomically: to "<path>.tmp", then renamed) with no recognizer (the
 /// "recognizer" section null; recognise::save_model writes one). Throws on I/O failure.
 void save_bundle(const Bundle& b, const std::string& path);
-/// Reads and checks a file; throws tandem::Error naming the file and the reason. The
+/// Reads and checks a file; throws tandem::Error("<path>: model file: <field>: <reason>"). The
 /// "recognizer" section is only checked to be null or an object: recognise::load_model reads
 /// the whole file, the recognizer parsed and checked against the bundle.
 Bundle load_bundle(const std::string& path);

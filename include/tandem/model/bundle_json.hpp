@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/model/bundle.hpp"
 
 namespace tandem::model {
@@ -18,14 +19,13 @@ namespace tandem::model {
 /// (null: no recognizer; else the recognise stage's JSON form of its TaskRecognizer).
 nlohmann::json bundle_to_json(const Bundle& b, const nlohmann::json& recognizer = nullptr);
 
-/// Parses and checks a bundle; throws tandem::Error("model file: <field>: <reason>"). The
-/// "recognizer" section must be null or an object; it is not parsed here. When `recognizer` is
-/// given, the section is copied there (null when the file has none).
-Bundle bundle_from_json(const nlohmann::json& j, nlohmann::json* recognizer = nullptr);
-
-/// The JSON document of a model file. Throws tandem::Error naming the file when it cannot be
-/// opened or is not valid JSON.
-nlohmann::json read_model_json(const std::string& path);
+/// Parses and checks a bundle through a reader (core/json_reader.hpp) of a model file; throws
+/// tandem::Error("[<file>: ]model file: <field>: <reason>"). The "recognizer" section must be
+/// null or an object; it is not parsed here (recognise::model_from_json reads it from the same
+/// reader).
+Bundle bundle_from_json(const JsonReader& r);
+/// The same for JSON from memory: errors read "model file: <field>: <reason>".
+Bundle bundle_from_json(const nlohmann::json& j);
 
 /// Writes `j` as a model file (atomically: to "<path>.tmp", then renamed); the same text for the
 /// same JSON. Throws tandem::Error on I/O failure.

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/io/manifest.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
@@ -47,6 +48,9 @@ void check_fits(const TaskRecognizer& r, const std::vector<std::string>& labels,
 /// posterior), then check_fits(). Throws tandem::Error with the first reason.
 TaskRecognizer checked_recognizer(const nlohmann::json& j, const std::vector<std::string>& labels,
                                   int obs_dim);
+/// The same at a reader's position (bundle_from_json's "recognizer" slot): errors read
+/// "model file: recognizer[.<field>]: <reason>".
+TaskRecognizer checked_recognizer(const JsonReader& r, const std::vector<std::string>& labels, int obs_dim);
 
 /// The bundle's task labels in order.
 std::vector<std::string> task_labels(const model::Bundle& bundle);

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "tandem/core/json_reader.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -32,8 +33,11 @@ nlohmann::json model_to_json(const ModelFile& m);
 
 /// Parses and checks a model file's JSON: the bundle (model::bundle_from_json) and the
 /// recognizer section (recognizer_from_json, then checked against the bundle's tasks and
-/// observation channels). Throws tandem::Error("model file: <field>: <reason>"), the
-/// recognizer's reasons as "model file: recognizer: <reason>".
+/// observation channels) through a reader of the file (core/json_reader.hpp). Throws
+/// tandem::Error("[<file>: ]model file: <field>: <reason>"), the recognizer's fields as
+/// "recognizer.<field>".
+ModelFile model_from_json(const JsonReader& r);
+/// The same for JSON from memory: errors read "model file: <field>: <reason>".
 ModelFile model_from_json(const nlohmann::json& j);
 
 /// Writes the model file (atomically). Throws tandem::Error on I/O failure or when the
