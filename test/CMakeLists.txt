@@ -1,6 +1,19 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# The tests' small model (model/model_fixture.hpp) is trained once per ctest run by this fixture
+# test and loaded by every test process that uses it, instead of being trained in each of them.
+add_executable(tandem_test_fixture fixture_small_bundle.cpp)
+target_include_directories(tandem_test_fixture PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_test_fixture PRIVATE tandem GTest::gtest)
+target_compile_options(tandem_test_fixture PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_test_fixture PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+set(TANDEM_TEST_SMALL_BUNDLE ${CMAKE_CURRENT_BINARY_DIR}/small_bundle.json)
+add_test(NAME fixture.small_bundle COMMAND tandem_test_fixture ${TANDEM_TEST_SMALL_BUNDLE})
+set_tests_properties(fixture.small_bundle PROPERTIES FIXTURES_SETUP small_bundle)
+set(TANDEM_TEST_PROPERTIES PROPERTIES FIXTURES_REQUIRED small_bundle
+  ENVIRONMENT TANDEM_TEST_SMALL_BUNDLE=${TANDEM_TEST_SMALL_BUNDLE})
 
 # One test binary for the library (fast to link, one discovery step).
 add_executable(tandem_tests
@@ -73,7 +86,7 @@ target_link_libraries(tandem_tests PRIVATE lcm::lcm)
 # gtest and Eigen parsed once for the ~45 test files: a precompiled header (the test build takes
 # 121 s instead of 138 s in Release on the 2-vCPU machine; json in it too gained nothing).
 target_precompile_headers(tandem_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string> <memory> <cmath>)
-gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 # The sanitizer build runs the heavy tests on a smaller workload (test_util.hpp, kSmallWorkload).
 option(TANDEM_SMALL_TESTS "Heavy tests on a smaller workload (default in the sanitizer build)" ${TANDEM_SANITIZE})
 if(TANDEM_SMALL_TESTS)
@@ -102,7 +115,7 @@ target_compile_options(tandem_alloc_tests PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests PRIVATE
   TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(tandem_alloc_tests DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 
 # The same proof for validate() and for decoding + checking a pose (test/alloc_counter.hpp).
 add_executable(tandem_alloc_tests_validate validate/test_no_alloc_validate.cpp)
@@ -119,7 +132,7 @@ target_link_libraries(tandem_alloc_tests_loop PRIVATE tandem GTest::gtest GTest:
 target_compile_options(tandem_alloc_tests_loop PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests_loop PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf"
   TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data" TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-gtest_discover_tests(tandem_alloc_tests_loop DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(tandem_alloc_tests_loop DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 endif()
 
 # The model C API from C99, on a model trained by the CLI (a CTest fixture).
@@ -143,7 +156,7 @@ target_link_libraries(tandem_alloc_tests_eval PRIVATE tandem tandem_eval GTest::
 target_compile_options(tandem_alloc_tests_eval PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_alloc_tests_eval PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
-gtest_discover_tests(tandem_alloc_tests_eval DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(tandem_alloc_tests_eval DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 endif()
 
 # Under the sanitizers the C99 programs link through the C++ driver: clang's UBSan keeps the C++

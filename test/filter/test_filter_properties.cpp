@@ -108,7 +108,7 @@ double g_worst_relative_eigenvalue = 0.0;
 
 TEST(FilterProperties, TenThousandRandomModelsGiveFiniteSymmetricPsdResults) {
   std::mt19937_64 rng(20261213);
-  const int kCases = 10000;
+  const int kCases = tandem::test::kSmallWorkload ? 2000 : 10000;  // 2000 under the sanitizers
   int steps_ok = 0, moments_ok = 0, far_cases = 0, far_flagged = 0;
   for (int c = 0; c < kCases; ++c) {
     const int D = uniform_int(rng, 1, 7);

@@ -1,8 +1,10 @@
 #pragma once
 // A small two-task model trained once from the shipped synthetic hand-over data (cheap
 // settings), shared by the model-stage tests.
+#include <cstdlib>
 #include <memory>
 
+#include "tandem/model/bundle.hpp"
 #include "tandem/model/training.hpp"
 #include "test_util.hpp"
 
@@ -23,10 +25,21 @@ inline model::TrainOptions small_train_options() {
 
 inline std::string synthetic_manifest() { return data_dir() + "/synthetic_handover/manifest.json"; }
 
-/// Trained once per process.
+/// The small model, trained.
+inline model::Bundle train_small_bundle() {
+  return model::train_bundle(io::load_manifest(synthetic_manifest()), small_train_options(), "test");
+}
+
+/// The small model, once per process. Under ctest it is trained once per test run: the fixture
+/// test `fixture.small_bundle` (test/fixture_small_bundle.cpp) saves it to the file that
+/// TANDEM_TEST_SMALL_BUNDLE names, and each test process loads that file, which gives the
+/// trained model bit for bit (ModelBundle.SaveLoadGivesBitIdenticalPredictions). A test binary
+/// run by hand, without the variable, trains it itself.
 inline const model::Bundle& small_bundle() {
-  static const model::Bundle b = model::train_bundle(io::load_manifest(synthetic_manifest()),
-                                                     small_train_options(), "test");
+  static const model::Bundle b = [] {
+    const char* file = std::getenv("TANDEM_TEST_SMALL_BUNDLE");
+    return file && *file ? model::load_bundle(file) : train_small_bundle();
+  }();
   return b;
 }
 
