@@ -79,7 +79,7 @@ TEST(Manifest, DamagedManifestsAreRefusedWithTheirField) {
       {"task field", [](json& j) { j["tasks"][1]["weight"] = 2; }, "tasks[1].weight: unknown field"},
       {"duplicate label", [](json& j) { j["tasks"][1]["label"] = "handover_mid"; },
        "tasks[1].label: task \"handover_mid\" appears twice"},
-      {"one file", [](json& j) { j["tasks"][0]["files"] = {j["tasks"][0]["files"][0]}; },
+      {"one file", [](json& j) { j["tasks"][0]["files"] = json::array({j["tasks"][0]["files"][0]}); },
        "tasks[0].files: task \"handover_mid\" needs at least 2 demonstrations"},
       {"file name", [](json& j) { j["tasks"][0]["files"][3] = 3; }, "tasks[0].files[3]: expected a string, got number"},
       {"lcm field", [](json& j) { j["lcm"] = {{"channel", "X"}}; }, "lcm.channel: unknown field"},
