@@ -120,6 +120,9 @@ add_library(tandem SHARED
   src/model/step_cost.cpp
   src/model/point_selection.cpp
   src/model/bundle.cpp
+  src/model/bundle_json_writer.cpp
+  src/model/bundle_json_reader.cpp
+  src/model/bundle_file.cpp
   src/model/training.cpp
   src/model/sequence_filter.cpp
   # recognise: Laplace GP classification, the task recognizer, the model file that holds it

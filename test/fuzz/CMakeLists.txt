@@ -12,7 +12,8 @@ add_library(tandem_fuzz_core STATIC
   ${src}/core/student_t.cpp ${src}/core/base64.cpp ${src}/core/json_reader.cpp ${src}/gp/jitter_cholesky.cpp ${src}/gp/gp_model.cpp
   ${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
   ${src}/filter/worker_thread.cpp ${src}/io/demonstration.cpp ${src}/io/lcm_log.cpp ${src}/model/state_layout.cpp
-  ${src}/model/bundle.cpp
+  ${src}/model/bundle.cpp ${src}/model/bundle_json_writer.cpp ${src}/model/bundle_json_reader.cpp
+  ${src}/model/bundle_file.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp
   ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp ${src}/recognise/model_file.cpp
   ${src}/transport/daemon_config.cpp ${src}/transport/daemon_settings.cpp ${src}/io/manifest.cpp ${src}/gp/hyper_optimizer.cpp)
