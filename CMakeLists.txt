@@ -123,6 +123,9 @@ add_library(tandem SHARED
   src/model/bundle_json_writer.cpp
   src/model/bundle_json_reader.cpp
   src/model/bundle_file.cpp
+  src/model/training_options.cpp
+  src/model/demonstration_encoding.cpp
+  src/model/noise_calibration.cpp
   src/model/training.cpp
   src/model/sequence_filter.cpp
   # recognise: Laplace GP classification, the task recognizer, the model file that holds it

@@ -1,0 +1,42 @@
+#pragma once
+// Private to libtandem: the helpers that training.cpp (fit_task, train_bundle),
+// demonstration_encoding.cpp (encode_demonstrations) and noise_calibration.cpp share.
+#include <Eigen/Core>
+#include <algorithm>
+#include <string>
+#include <vector>
+
+#include "tandem/filter/gp_adf.hpp"
+#include "tandem/gp/gp_model.hpp"
+#include "tandem/model/state_layout.hpp"
+#include "tandem/model/training.hpp"
+
+namespace tandem::model::detail {
+
+inline void report(const Progress& p, double f, const std::string& s) {
+  if (p) p(std::clamp(f, 0.0, 1.0), s);
+}
+
+// The rows idx of A, in that order (training.cpp).
+Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx);
+
+// m_0, P_0 from the demonstrations' first states, the rows of `first` (training.cpp).
+void initial_belief(const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
+                    Eigen::VectorXd& m0, Eigen::MatrixXd& P0);
+
+// Each output of Y with which[a] set: its noise raised to what it makes on the demonstrations
+// (group) it has not seen (noise_calibration.cpp).
+void calibrate_noise(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const std::vector<int>& group,
+                     const std::vector<char>& which, gp::GpHyper& h, const Eigen::VectorXd& mean);
+
+struct Calibration {
+  double kappa = 1.0, nis_before = 0.0, nis_after = 0.0;
+};
+
+// The inflation κ of h's noise variance, by folds over the demonstrations
+// (TrainOptions::calibration_folds; noise_calibration.cpp).
+Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vector<filter::Targets>& targets,
+                                const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
+                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout);
+
+}  // namespace tandem::model::detail

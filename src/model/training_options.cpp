@@ -1,0 +1,44 @@
+// TrainOptions: its checks and the state layout it asks for.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "tandem/model/training.hpp"
+
+namespace tandem::model {
+
+int auto_style_dims(int demonstrations) { return std::clamp(demonstrations / 5, 1, 8); }
+
+std::string TrainOptions::validate() const {
+  if (!(budget_us > 0 && std::isfinite(budget_us))) return "--budget-us must be > 0";
+  if (min_points < 2 || max_points < min_points) return "max_points must be >= min_points >= 2";
+  if (stride < 1) return "--stride must be >= 1";
+  if (phase_rate && !phase) return "the phase rate needs the phase in the state";
+  if (style != kStyleAuto && (style < 0 || style > 16)) return "--style must be 'auto' or in [0, 16]";
+  if (style != 0 && !(phase && phase_rate)) return "the style state needs the phase and its rate in the state";
+  if (!(std::isfinite(style_ell_floor) && style_ell_floor > 0)) return "style_ell_floor must be > 0";
+  if (style_phases < 3) return "style_phases must be >= 3";
+  if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
+    return "the rate range must be 0 < lo <= hi";
+  if (!(std::isfinite(rate_noise) && rate_noise >= 0)) return "rate_noise must be >= 0";
+  if (const std::string e = progressive.validate(); !e.empty()) return "progressive." + e;
+  if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
+  if (calibration_iterations < 1) return "calibration_iterations must be >= 1";
+  if (retrieval_points < 3) return "retrieval_points must be >= 3";
+  if (!(initial_cov_floor >= 0)) return "initial_cov_floor must be >= 0";
+  if (const std::string g = gpmp.validate(); !g.empty()) return "GPMP: " + g;
+  if (gp.restarts < 1 || gp.max_iterations < 1) return "GP training: restarts and iterations must be >= 1";
+  return cost.validate();
+}
+
+StateLayout TrainOptions::layout(int joints, int demonstrations) const {
+  StateLayout l;
+  l.joints = joints;
+  l.velocities = velocities;
+  l.phase = phase;
+  l.rate = phase && phase_rate;
+  l.style = style == kStyleAuto ? auto_style_dims(demonstrations) : style;
+  return l;
+}
+
+}  // namespace tandem::model
