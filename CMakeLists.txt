@@ -196,6 +196,8 @@ add_library(tandem_eval STATIC
   src/eval/filter_predictor.cpp
   src/eval/filter_bank_predictor.cpp
   src/eval/command_smoother.cpp
+  src/eval/paired_evaluation.cpp
+  src/eval/maeda_evaluation.cpp
   src/eval/evaluation.cpp
 )
 target_link_libraries(tandem_eval PUBLIC tandem)

@@ -1,0 +1,70 @@
+#pragma once
+// Private to tandem_eval: what the parts of `tandem evaluate` share. evaluation.cpp runs the
+// parts (run_evaluation) and writes the results; paired_evaluation.cpp is the paired 2-D letters
+// (letters, time warp, degraded, UCI), maeda_evaluation.cpp the Maeda hand-overs.
+#include <chrono>
+#include <cstdio>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "tandem/eval/evaluation.hpp"
+#include "tandem/eval/online_harness.hpp"
+
+namespace tandem::eval::detail {
+
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// Seconds of the steady clock since t0 (evaluation.cpp).
+double seconds_since(Clock::time_point t0);
+
+// The JSON of one row's metrics (evaluation.cpp).
+json metrics_json(const OnlineMetrics& m);
+
+// The result being built (its sections), and the log its rows are printed to.
+struct Out {
+  json rows = json::array();
+  json recognition = json::array();
+  json observed_fraction = json::array();  // Maeda: human seen over the first part only
+  json figures = json::object();
+  json timing = json::object();
+  std::function<void(const std::string&)> log;
+  void say(const std::string& s) const {
+    if (log) log(s);
+  }
+  void row(const std::string& part, const std::string& condition, const std::string& method,
+           const OnlineMetrics& m, json extra = json::object()) {
+    json r{{"part", part}, {"condition", condition}, {"method", method}, {"metrics", metrics_json(m)}};
+    for (auto it = extra.begin(); it != extra.end(); ++it) r[it.key()] = it.value();
+    rows.push_back(r);
+    char b[256];
+    std::snprintf(b, sizeof b, "%-9s %-22s %-34s RMSE %.4f  jump %.4f (truth %.4f)  coverage %.3f  NLL %7.3f  %.0f us",
+                  part.c_str(), condition.c_str(), method.c_str(), m.rmse, m.max_jump, m.truth_max_jump,
+                  m.coverage, m.nll, 1e6 * m.step_seconds_mean);
+    say(b);
+  }
+};
+
+// The JSON of one episode's figure: truth, human and each method's mean and band (evaluation.cpp).
+json trace_json(const Episode& e, const std::vector<std::pair<std::string, EpisodeTrace>>& methods,
+                int stride);
+
+// One paired part: its name, training and test episodes, human and robot DoF names.
+struct PairedSet {
+  std::string part;
+  std::vector<Episode> train, test;
+  std::vector<std::string> hnames, rnames;
+};
+
+// The rows of one paired part: letters, time warp and degraded conditions, or UCI letters 'a'
+// (paired_evaluation.cpp).
+void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out);
+
+// The Maeda 3-task hand-overs in `dir`: trajectories and task recognition, leave-one-out
+// (maeda_evaluation.cpp).
+void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out);
+
+}  // namespace tandem::eval::detail
