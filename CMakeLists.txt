@@ -146,6 +146,8 @@ add_library(tandem SHARED
   src/transport/daemon_config.cpp
   src/transport/daemon_settings.cpp
   src/transport/daemon.cpp
+  src/transport/daemon_io.cpp
+  src/transport/daemon_loop.cpp
   src/transport/pose_replay.cpp
   # c_api: the C facade of include/tandem/tandem.h
   src/c_api/tandem_c_api.cpp
@@ -157,7 +159,7 @@ target_include_directories(tandem PUBLIC
 target_include_directories(tandem SYSTEM PUBLIC ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(tandem PUBLIC ${orocos_kdl_LIBRARIES} tandem_lcmtypes PRIVATE urdfdom::urdfdom_model)
 target_link_libraries(tandem PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE lbfgspp::lbfgspp)
-# transport/daemon.cpp, pose_replay.cpp: LCM I/O.
+# transport/daemon*.cpp, pose_replay.cpp: LCM I/O.
 target_link_libraries(tandem PRIVATE lcm::lcm)
 # Only the daemon's URDF lookup needs the source tree's path: the other files' compile lines
 # stay free of it (the same in any checkout, so a compiler cache can share them).
