@@ -112,6 +112,7 @@ add_library(tandem SHARED
   src/filter/vexp.cpp
   src/filter/worker_thread.cpp
   src/filter/moment_matching.cpp
+  src/filter/pair_scheduler.cpp
   src/filter/gp_adf.cpp
   src/filter/tracker.cpp
   src/filter/correction_smoother.cpp

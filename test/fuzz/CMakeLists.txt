@@ -10,7 +10,7 @@ set(TANDEM_FUZZ_TARGETS lcm_decode model_file demonstration_csv daemon_config fi
 set(src ${PROJECT_SOURCE_DIR}/src)
 add_library(tandem_fuzz_core STATIC
   ${src}/core/student_t.cpp ${src}/core/base64.cpp ${src}/core/json_reader.cpp ${src}/gp/jitter_cholesky.cpp ${src}/gp/gp_model.cpp
-  ${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
+  ${src}/filter/moment_matching.cpp ${src}/filter/pair_scheduler.cpp ${src}/filter/gp_adf.cpp ${src}/filter/vexp.cpp
   ${src}/filter/worker_thread.cpp ${src}/io/demonstration.cpp ${src}/io/lcm_log.cpp ${src}/model/state_layout.cpp
   ${src}/model/bundle.cpp ${src}/model/bundle_json_writer.cpp ${src}/model/bundle_json_reader.cpp
   ${src}/model/bundle_file.cpp
@@ -21,7 +21,7 @@ target_include_directories(tandem_fuzz_core PUBLIC ${PROJECT_SOURCE_DIR}/include
 target_link_libraries(tandem_fuzz_core PUBLIC tandem_lcmtypes Eigen3::Eigen nlohmann_json::nlohmann_json
   Threads::Threads lbfgspp::lbfgspp lcm::lcm)
 target_compile_definitions(tandem_fuzz_core PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
-set_source_files_properties(${src}/filter/moment_matching.cpp ${src}/filter/gp_adf.cpp
+set_source_files_properties(${src}/filter/moment_matching.cpp ${src}/filter/pair_scheduler.cpp ${src}/filter/gp_adf.cpp
   PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 foreach(name IN LISTS TANDEM_FUZZ_TARGETS)
   add_executable(fuzz_${name} fuzz_${name}.cpp)

@@ -79,7 +79,7 @@ struct MomentProbe {
 };
 
 namespace detail {
-struct PairHandover;  // the two-thread hand-over of a workspace (src/filter/moment_matching.cpp)
+struct PairHandover;  // the two-thread hand-over of a workspace (src/filter/pair_scheduler.hpp)
 }  // namespace detail
 
 /// Per-pair scratch of the covariance part; one per thread that works on pairs.
@@ -100,7 +100,7 @@ struct PairScratch {
 /// Q^{ab} are never stored: each is reduced as it is computed).
 ///
 /// Sizes are taken from the model at run time; the kernels are nevertheless compiled for the
-/// input dimension D when D ≤ 10 (src/filter/moment_matching.cpp, `with_kd`), so the small D of
+/// input dimension D when D ≤ 10 (src/filter/moment_pairs.hpp, `with_kd`), so the small D of
 /// the filters cost what a compile-time size would.
 class MomentWorkspace {
  public:
