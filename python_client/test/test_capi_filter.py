@@ -23,19 +23,24 @@ def _model(rng, n, d, e, ell, sf, sn):
     return X, Y, [list(ell)] * e, [sf] * e, [sn] * e
 
 
+def _gp(lib, model):
+    """The C API's GP of a _model() (which gives the hyper-parameters themselves, the C API their logs)."""
+    X, Y, ell, sf, sn = model
+    return Gp(lib, X, Y, [[math.log(v) for v in r] for r in ell], [math.log(v) for v in sf],
+              [math.log(v) for v in sn])
+
+
 class FilterMatchesReference(unittest.TestCase):
     def run_case(self, delta_targets):
         lib = _lib_or_skip(self)
         rng = random.Random(5)
-        fX, fY, fell, fsf, fsn = _model(rng, 8, 2, 2, (1.1, 0.9), 0.8, 0.1)
-        hX, hY, hell, hsf, hsn = _model(rng, 7, 2, 1, (1.3, 0.7), 1.0, 0.05)
-        log = lambda v: [math.log(x) for x in v]   # noqa: E731
-        f = Gp(lib, fX, fY, [log(r) for r in fell], log(fsf), log(fsn))
-        h = Gp(lib, hX, hY, [log(r) for r in hell], log(hsf), log(hsn))
+        fm = _model(rng, 8, 2, 2, (1.1, 0.9), 0.8, 0.1)
+        hm = _model(rng, 7, 2, 1, (1.3, 0.7), 1.0, 0.05)
+        f, h = _gp(lib, fm), _gp(lib, hm)
         flt = Filter(lib, f, h, delta_targets=delta_targets)
         f.close()
         h.close()                                  # the filter holds copies
-        rf, rh = RefGp(fX, fY, fell, fsf, fsn), RefGp(hX, hY, hell, hsf, hsn)
+        rf, rh = RefGp(*fm), RefGp(*hm)
         m, P = [0.1, -0.2], [[0.2, 0.05], [0.05, 0.1]]
         flt.reset(m, P)
         worst = 0.0
@@ -59,10 +64,8 @@ class FilterMatchesReference(unittest.TestCase):
     def test_gp_moments_match_the_reference(self):
         lib = _lib_or_skip(self)
         rng = random.Random(9)
-        X, Y, ell, sf, sn = _model(rng, 6, 2, 2, (0.8, 1.4), 0.9, 0.1)
-        gp = Gp(lib, X, Y, [[math.log(v) for v in r] for r in ell], [math.log(v) for v in sf],
-                [math.log(v) for v in sn])
-        ref = RefGp(X, Y, ell, sf, sn)
+        model = _model(rng, 6, 2, 2, (0.8, 1.4), 0.9, 0.1)
+        gp, ref = _gp(lib, model), RefGp(*model)
         mu, S = [0.2, -0.1], [[0.3, 0.1], [0.1, 0.2]]
         for noise in (True, False):
             M, V, C = gp.moments(mu, S, noise)
@@ -77,11 +80,8 @@ class FilterMatchesReference(unittest.TestCase):
     def test_bad_arguments_raise_and_keep_the_belief(self):
         lib = _lib_or_skip(self)
         rng = random.Random(1)
-        fX, fY, fell, fsf, fsn = _model(rng, 5, 2, 2, (1.0, 1.0), 1.0, 0.1)
-        hX, hY, hell, hsf, hsn = _model(rng, 5, 2, 1, (1.0, 1.0), 1.0, 0.1)
-        lg = lambda v: [math.log(x) for x in v]   # noqa: E731
-        f = Gp(lib, fX, fY, [lg(r) for r in fell], lg(fsf), lg(fsn))
-        h = Gp(lib, hX, hY, [lg(r) for r in hell], lg(hsf), lg(hsn))
+        f = _gp(lib, _model(rng, 5, 2, 2, (1.0, 1.0), 1.0, 0.1))
+        h = _gp(lib, _model(rng, 5, 2, 1, (1.0, 1.0), 1.0, 0.1))
         with self.assertRaises(CApiError):
             Filter(lib, h, f)                      # h (2 -> 1) cannot be the dynamics
         flt = Filter(lib, f, h, delta_targets=True)

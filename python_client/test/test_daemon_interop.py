@@ -32,7 +32,9 @@ def find_binary(name):
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 
-class DaemonInteropTest(LcmTestCase):
+class DaemonTestCase(LcmTestCase):
+    """A test against the built tandem and tandemd, with a model trained from the shipped hand-overs."""
+
     def setUp(self):
         super().setUp()
         self.tandem, self.tandemd = find_binary("tandem"), find_binary("tandemd")
@@ -49,6 +51,8 @@ class DaemonInteropTest(LcmTestCase):
     def tearDown(self):
         self.tmp.cleanup()
 
+
+class DaemonInteropTest(DaemonTestCase):
     def test_client_poses_in_daemon_targets_out(self):
         sfx = "_PYINTEROP_%d" % os.getpid()
         ch = {k: k.upper() + sfx for k in ("pose", "target", "belief", "status")}

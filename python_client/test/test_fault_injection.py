@@ -26,14 +26,13 @@ import random
 import struct
 import subprocess
 import sys
-import tempfile
 import time
 import unittest
 import xml.etree.ElementTree as ET
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from lcm_test_util import GROUP, LcmTestCase, port_of, raw_sender  # noqa: E402
-from test_daemon_interop import REPO, find_binary  # noqa: E402
+from lcm_test_util import GROUP, port_of, raw_sender  # noqa: E402
+from test_daemon_interop import REPO, DaemonTestCase  # noqa: E402
 from tandem_client import msgs  # noqa: E402
 from tandem_client.lcm import MAGIC_LONG, MAGIC_SHORT, Lcm  # noqa: E402
 
@@ -153,24 +152,16 @@ class Attacker:
             self.lc.handle_for(self.pace)
 
 
-class FaultInjectionTest(LcmTestCase):
+class FaultInjectionTest(DaemonTestCase):
     def setUp(self):
         super().setUp()
-        self.tandem, self.tandemd = find_binary("tandem"), find_binary("tandemd")
-        if not self.tandem or not self.tandemd:
-            self.skipTest("tandem / tandemd not built (build with colcon or set TANDEM_BIN)")
-        manifest = REPO / "data" / "synthetic_handover" / "manifest.json"
-        self.tmp = tempfile.TemporaryDirectory()
-        self.model = os.path.join(self.tmp.name, "model.json")
-        subprocess.run([self.tandem, "train", str(manifest), "-o", self.model, "--budget-us", "300",
-                        "--no-progress"], check=True, stdout=subprocess.DEVNULL)
         self.urdf = str(REPO / "urdf" / "yumi.urdf")
         self.track = human_track(REPO / "data" / "synthetic_handover" / "handover_mid_01.csv")
 
     def tearDown(self):
         if getattr(self, "err", None):
             self.err.close()
-        self.tmp.cleanup()
+        super().tearDown()
 
     def start_daemon(self, ch, model=None, run_for_s=120):
         # stderr to a file: a pipe nobody reads could fill and block the daemon.
