@@ -70,6 +70,9 @@ TEST(SharedDataEval, MaedaHandoverLeaveOneOut) {
   hs.sampling_period = rs.sampling_period = 0.01;  // not stated; any value (time is normalised)
   const int stride = 10;
   for (const bool improved : {false, true}) {
+  // The small workload runs the default (style) model only: the schema-1 model's check is no
+  // more than "it does not diverge", which its full-size run in Release covers.
+  if (tandem::test::kSmallWorkload && !improved) continue;
   const model::TrainOptions o = improved ? style_options(100, stride) : no_style_options(60, stride);
   const char* cfg = improved ? "style state (default)" : "no style";
   double se_f = 0, se_p = 0;
