@@ -8,9 +8,11 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 
@@ -57,6 +59,18 @@ class TempFile {
   std::string path_;
 };
 
+/// The whole content of a file ("" when it cannot be read).
+inline std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+/// Same shape and the same bits in every entry (NaNs with the same payload compare equal).
+inline bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+}
+
 /// Standard-normal matrix from a seeded generator (never Eigen::Random).
 inline Eigen::MatrixXd randn(Eigen::Index rows, Eigen::Index cols, std::mt19937_64& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
@@ -88,16 +102,15 @@ inline Eigen::MatrixXd resample_rows(const Eigen::MatrixXd& P, int m) {
   return Q;
 }
 
-#ifdef TANDEM_CLI
-/// Exit code and merged stdout + stderr of one run of the `tandem` command line.
+/// Exit code and output of one run of a program.
 struct CliResult {
   int code;
-  std::string output;
+  std::string output;  ///< stdout, and stderr when merged
 };
 
-/// Runs `tandem ARGS` (a shell command line), stderr merged into stdout.
-inline CliResult run_cli(const std::string& args) {
-  const std::string cmd = std::string(TANDEM_CLI) + " " + args + " 2>&1";
+/// Runs `PROGRAM ARGS` (a shell command line), stderr merged into stdout or discarded.
+inline CliResult run_program(const std::string& program, const std::string& args, bool merge_stderr = true) {
+  const std::string cmd = program + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
   FILE* p = popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 512> buf{};
@@ -105,6 +118,10 @@ inline CliResult run_cli(const std::string& args) {
   const int status = p ? pclose(p) : -1;
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
+
+#ifdef TANDEM_CLI
+/// Runs `tandem ARGS` (a shell command line), stderr merged into stdout.
+inline CliResult run_cli(const std::string& args) { return run_program(TANDEM_CLI, args); }
 #endif
 
 }  // namespace tandem::test

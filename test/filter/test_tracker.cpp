@@ -17,11 +17,6 @@ using namespace tandem;
 
 namespace {
 
-bool bit_equal(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  return a.rows() == b.rows() && a.cols() == b.cols() &&
-         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
-}
-
 struct TrackerFixture : ::testing::Test {
   model::Bundle bundle = test::loop_bundle(0.004, 30);
   const model::TaskModel& task = bundle.tasks[0];
@@ -46,11 +41,11 @@ TEST_F(TrackerFixture, UpdatesAreFilterStepBitForBit) {
     ASSERT_TRUE(a.ok() && b.ok()) << k;
     EXPECT_EQ(tr.step(), k);
     EXPECT_FALSE(tr.predicted());
-    ASSERT_TRUE(bit_equal(tr.mean(), m)) << "step " << k;
-    ASSERT_TRUE(bit_equal(tr.cov(), P)) << "step " << k;
+    ASSERT_TRUE(test::same_bits(tr.mean(), m)) << "step " << k;
+    ASSERT_TRUE(test::same_bits(tr.cov(), P)) << "step " << k;
     EXPECT_EQ(a.log_likelihood, b.log_likelihood);
     EXPECT_EQ(a.out_of_support, b.out_of_support);
-    EXPECT_TRUE(bit_equal(tr.workspace().mh, ws.mh));
+    EXPECT_TRUE(test::same_bits(tr.workspace().mh, ws.mh));
   }
 }
 
@@ -70,17 +65,17 @@ TEST_F(TrackerFixture, DropoutsAndLookAheadAreFilterPredictThenStep) {
   ASSERT_TRUE(tr.observe(2, obs.row(2).transpose(), Spi).ok());
   predict_by_hand();
   step_by_hand(2);
-  EXPECT_TRUE(bit_equal(tr.mean(), m) && bit_equal(tr.cov(), P));
+  EXPECT_TRUE(test::same_bits(tr.mean(), m) && test::same_bits(tr.cov(), P));
   ASSERT_TRUE(tr.observe(3, obs.row(3).transpose(), Spi).ok());
   step_by_hand(3);
-  EXPECT_TRUE(bit_equal(tr.mean(), m) && bit_equal(tr.cov(), P));
+  EXPECT_TRUE(test::same_bits(tr.mean(), m) && test::same_bits(tr.cov(), P));
 
   ASSERT_TRUE(tr.command(7, mean, sd).ok());  // look ahead: 4 predictions
   for (int i = 0; i < 4; ++i) predict_by_hand();
   EXPECT_EQ(tr.step(), 7);
   EXPECT_TRUE(tr.predicted());
-  EXPECT_TRUE(bit_equal(mean, m.head(7)));
-  EXPECT_TRUE(bit_equal(sd, P.diagonal().head(7).cwiseMax(0.0).cwiseSqrt()));
+  EXPECT_TRUE(test::same_bits(mean, m.head(7)));
+  EXPECT_TRUE(test::same_bits(sd, P.diagonal().head(7).cwiseMax(0.0).cwiseSqrt()));
   // The observation of step 7 updates the look-ahead in place: predict ×4 then update, which
   // is predict ×3 then step.
   ASSERT_TRUE(tr.observe(7, obs.row(7).transpose(), Spi).ok());
@@ -88,14 +83,14 @@ TEST_F(TrackerFixture, DropoutsAndLookAheadAreFilterPredictThenStep) {
   Eigen::VectorXd m2 = m;
   Eigen::MatrixXd P2 = P;
   ASSERT_TRUE(filter::update(model, ws2, m2, P2, obs.row(7).transpose(), Spi, m2, P2).ok());
-  EXPECT_TRUE(bit_equal(tr.mean(), m2) && bit_equal(tr.cov(), P2));
+  EXPECT_TRUE(test::same_bits(tr.mean(), m2) && test::same_bits(tr.cov(), P2));
   EXPECT_FALSE(tr.predicted());
 
   // update() is the observation of the next step (8).
   ASSERT_TRUE(tr.update(obs.row(8).transpose(), Spi).ok());
   EXPECT_EQ(tr.step(), 8);
   ASSERT_TRUE(filter::step(model, ws2, m2, P2, obs.row(8).transpose(), Spi).ok());
-  EXPECT_TRUE(bit_equal(tr.mean(), m2) && bit_equal(tr.cov(), P2));
+  EXPECT_TRUE(test::same_bits(tr.mean(), m2) && test::same_bits(tr.cov(), P2));
 }
 
 TEST_F(TrackerFixture, StaleNonFiniteAndWrongSizeInputChangeNothing) {
@@ -108,9 +103,9 @@ TEST_F(TrackerFixture, StaleNonFiniteAndWrongSizeInputChangeNothing) {
   const Eigen::VectorXd mn = tr.prediction_mean();
   auto unchanged = [&] {
     EXPECT_EQ(tr.step(), 4);
-    EXPECT_TRUE(bit_equal(tr.mean(), m) && bit_equal(tr.cov(), P));
+    EXPECT_TRUE(test::same_bits(tr.mean(), m) && test::same_bits(tr.cov(), P));
     EXPECT_TRUE(tr.prepared());
-    EXPECT_TRUE(bit_equal(tr.prediction_mean(), mn));
+    EXPECT_TRUE(test::same_bits(tr.prediction_mean(), mn));
   };
   EXPECT_FALSE(tr.can_observe(4));
   EXPECT_FALSE(tr.can_observe(3));
@@ -139,7 +134,7 @@ TEST_F(TrackerFixture, HoldMovesLinearlyTowardsThePrediction) {
   Eigen::VectorXd h(7);
   EXPECT_EQ(tr.hold(0.0, h), 0.0);
   EXPECT_FALSE(tr.prepared());  // α = 0 needs no prediction
-  EXPECT_TRUE(bit_equal(h, tr.mean().head(7)));
+  EXPECT_TRUE(test::same_bits(h, tr.mean().head(7)));
   EXPECT_EQ(tr.hold(0.25, h), 0.25);
   ASSERT_TRUE(tr.prepared());
   // Reference: the prediction by hand.
@@ -149,7 +144,7 @@ TEST_F(TrackerFixture, HoldMovesLinearlyTowardsThePrediction) {
   ASSERT_TRUE(filter::predict(model, ws, tr.mean(), tr.cov(), mp, Pp).ok());
   for (int i = 0; i < 7; ++i) EXPECT_EQ(h(i), tr.mean()(i) + 0.25 * (mp(i) - tr.mean()(i)));
   EXPECT_EQ(tr.hold(3.0, h), 1.0);  // clamped
-  EXPECT_TRUE(bit_equal(h, mp));
+  EXPECT_TRUE(test::same_bits(h, mp));
   EXPECT_EQ(tr.step(), 1);  // the hold never moves the belief
 }
 

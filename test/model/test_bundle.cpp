@@ -22,16 +22,6 @@ namespace model = tandem::model;
 
 namespace {
 
-std::string read_all(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  return a.rows() == b.rows() && a.cols() == b.cols() &&
-         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
-}
-
 // A human observation sequence: the hand of one shipped demonstration.
 Eigen::MatrixXd observations(const model::Bundle& b) {
   const io::Manifest m = io::load_manifest(tandem::test::synthetic_manifest());
@@ -45,7 +35,7 @@ template <typename F>
 std::string load_error(F&& damage) {
   TempFile f("m.json", "");
   model::save_bundle(tandem::test::small_bundle(), f.path());
-  json j = json::parse(read_all(f.path()));
+  json j = json::parse(tandem::test::read_file(f.path()));
   damage(j);
   std::ofstream(f.path()) << j.dump();
   try {
@@ -105,22 +95,22 @@ TEST(ModelBundle, SaveLoadGivesBitIdenticalPredictions) {
   for (size_t t = 0; t < b.tasks.size(); ++t) {
     const auto& a = b.tasks[t];
     const auto& c = l.tasks[t];
-    EXPECT_TRUE(same_bits(a.filter->f().hyper().log_ell, c.filter->f().hyper().log_ell));
-    EXPECT_TRUE(same_bits(a.filter->h().hyper().log_sn, c.filter->h().hyper().log_sn));
-    EXPECT_TRUE(same_bits(a.filter->f().chol(0), c.filter->f().chol(0)));
-    EXPECT_TRUE(same_bits(a.initial_cov, c.initial_cov));
+    EXPECT_TRUE(tandem::test::same_bits(a.filter->f().hyper().log_ell, c.filter->f().hyper().log_ell));
+    EXPECT_TRUE(tandem::test::same_bits(a.filter->h().hyper().log_sn, c.filter->h().hyper().log_sn));
+    EXPECT_TRUE(tandem::test::same_bits(a.filter->f().chol(0), c.filter->f().chol(0)));
+    EXPECT_TRUE(tandem::test::same_bits(a.initial_cov, c.initial_cov));
     const model::FilteredSequence r1 = model::filter_sequence(a, obs, Sp);
     const model::FilteredSequence r2 = model::filter_sequence(c, obs, Sp);
-    EXPECT_TRUE(same_bits(r1.mean, r2.mean)) << "task " << a.label;
-    EXPECT_TRUE(same_bits(r1.sd, r2.sd));
-    EXPECT_TRUE(same_bits(r1.innovation, r2.innovation));
-    EXPECT_TRUE(same_bits(r1.log_lik, r2.log_lik));
+    EXPECT_TRUE(tandem::test::same_bits(r1.mean, r2.mean)) << "task " << a.label;
+    EXPECT_TRUE(tandem::test::same_bits(r1.sd, r2.sd));
+    EXPECT_TRUE(tandem::test::same_bits(r1.innovation, r2.innovation));
+    EXPECT_TRUE(tandem::test::same_bits(r1.log_lik, r2.log_lik));
     EXPECT_EQ(r1.status, r2.status);
   }
   // The file itself is a fixed point: save(load(file)) == file, byte for byte.
   TempFile g("m2.json", "");
   model::save_bundle(l, g.path());
-  EXPECT_EQ(read_all(f.path()), read_all(g.path()));
+  EXPECT_EQ(tandem::test::read_file(f.path()), tandem::test::read_file(g.path()));
 }
 
 TEST(ModelBundle, RecognizerSectionIsHandedOutUnparsed) {
@@ -209,7 +199,7 @@ TEST(ModelBundle, NoiseInflationIsOptionalAndInformative) {
   const model::Bundle& b = tandem::test::small_bundle();
   TempFile f("m.json", "");
   model::save_bundle(b, f.path());
-  json j = json::parse(read_all(f.path()));
+  json j = json::parse(tandem::test::read_file(f.path()));
   for (size_t t = 0; t < b.tasks.size(); ++t) {
     EXPECT_GE(b.tasks[t].noise_inflation, 1.0);
     EXPECT_EQ(j["tasks"][t].contains("noise_inflation"), b.tasks[t].noise_inflation != 1.0);
@@ -230,7 +220,7 @@ TEST(ModelBundle, ProgressiveUpdateIsOptionalAndRoundTrips) {
   model::Bundle b = tandem::test::small_bundle();
   TempFile f("m.json", "");
   model::save_bundle(b, f.path());
-  json j = json::parse(read_all(f.path()));
+  json j = json::parse(tandem::test::read_file(f.path()));
   EXPECT_FALSE(j["tasks"][0].contains("progressive_update"));
   EXPECT_FALSE(model::load_bundle(f.path()).tasks[0].filter->progressive().on());
   auto fm = std::make_shared<tandem::filter::GpAdfModel>(*b.tasks[0].filter);
@@ -242,7 +232,7 @@ TEST(ModelBundle, ProgressiveUpdateIsOptionalAndRoundTrips) {
   EXPECT_EQ(back.tasks[0].filter->progressive().max_steps, 4);
   EXPECT_EQ(back.tasks[0].filter->progressive().ratio, 2.5);
   EXPECT_FALSE(back.tasks[1].filter->progressive().on());
-  json k = json::parse(read_all(g.path()));
+  json k = json::parse(tandem::test::read_file(g.path()));
   for (const auto& [field, value] : std::vector<std::pair<std::string, json>>{
            {"max_steps", 0}, {"max_steps", 65}, {"max_steps", 2.5}, {"ratio", 0.0}, {"ratio", "x"}}) {
     json d = k;
@@ -289,7 +279,7 @@ TEST(ModelBundle, AdvancedInputsAreOptionalAndRoundTrip) {
     EXPECT_EQ(m1, m2) << "task " << t;
     EXPECT_EQ(P1, P2) << "task " << t;
   }
-  json k = json::parse(read_all(g.path()));
+  json k = json::parse(tandem::test::read_file(g.path()));
   EXPECT_FALSE(k["tasks"][0].contains("f_advanced_inputs"));
   EXPECT_EQ(k["tasks"][1]["f_advanced_inputs"], true);
   k["tasks"][1]["f_advanced_inputs"] = "yes";
@@ -305,7 +295,7 @@ TEST(ModelBundle, AdvancedInputsAreOptionalAndRoundTrip) {
 TEST(ModelBundle, TruncatedAndEmptyFilesAreRejected) {
   TempFile f("m.json", "");
   model::save_bundle(tandem::test::small_bundle(), f.path());
-  const std::string text = read_all(f.path());
+  const std::string text = tandem::test::read_file(f.path());
   for (const size_t keep : {size_t(0), size_t(1), text.size() / 3, text.size() - 3}) {
     TempFile g("t.json", text.substr(0, keep));
     try {

@@ -72,16 +72,6 @@ int position(const std::vector<Component>& c, const std::string& kind, int i) {
   return -1;
 }
 
-std::string read_all(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-bool same_bits(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  return a.rows() == b.rows() && a.cols() == b.cols() &&
-         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
-}
-
 // A GP of D inputs and E outputs on 4 fixed points (not trained: fixed hyper-parameters).
 std::shared_ptr<const tandem::gp::GpModel> tiny_gp(int D, int E, double slope) {
   Eigen::MatrixXd X(4, D);
@@ -251,19 +241,7 @@ TEST(StateLayout, TrainedVelocityStateHasTheRateAtItsLayoutIndex) {
     const double a = 0.2 + 0.1 * r;
     const int n = 31 + 4 * r;  // durations 1.5 … 2.5 s: K = n steps, ρ = 1/(n − 1)
     mean_rate += 1.0 / double(n - 1) / R;
-    for (bool human : {true, false}) {
-      tandem::io::Demonstration d;
-      d.time = Eigen::VectorXd::LinSpaced(n, 0.0, (n - 1) * period);
-      d.position.resize(n, 1);
-      for (int k = 0; k < n; ++k) {
-        const double s = double(k) / (n - 1);
-        d.position(k, 0) = human ? 0.3 + a * std::sin(M_PI * s) : a * (1.0 - std::cos(M_PI * s));
-      }
-      d.source = "analytic";
-      d.dofs = {human ? "hand" : "joint"};
-      d.velocity = tandem::io::estimate_velocity(d.time, d.position);
-      (human ? H : Q).push_back(d);
-    }
+    for (bool human : {true, false}) (human ? H : Q).push_back(tandem::test::analytic_demo(a, n, period, human));
   }
   model::TrainOptions o = tandem::test::small_train_options();
   o.velocities = true;
@@ -311,7 +289,7 @@ TEST(StateLayout, FormerKeysLoadToTheSameFilterBitForBit) {
   const model::Bundle& b = tandem::test::small_bundle();  // [q | s | ρ | z], two tasks
   TempFile f("new.json", "");
   model::save_bundle(b, f.path());
-  json j = json::parse(read_all(f.path()));
+  json j = json::parse(tandem::test::read_file(f.path()));
   to_old_keys(j);
   EXPECT_EQ(j["state"], "positions");
   EXPECT_EQ(j["phase_in_state"], true);
@@ -327,15 +305,15 @@ TEST(StateLayout, FormerKeysLoadToTheSameFilterBitForBit) {
   for (size_t t = 0; t < b.tasks.size(); ++t) {
     const model::FilteredSequence r1 = model::filter_sequence(b.tasks[t], obs, Sp);
     const model::FilteredSequence r2 = model::filter_sequence(old.tasks[t], obs, Sp);
-    EXPECT_TRUE(same_bits(r1.mean, r2.mean)) << "task " << t;
-    EXPECT_TRUE(same_bits(r1.sd, r2.sd)) << "task " << t;
-    EXPECT_TRUE(same_bits(r1.log_lik, r2.log_lik)) << "task " << t;
+    EXPECT_TRUE(tandem::test::same_bits(r1.mean, r2.mean)) << "task " << t;
+    EXPECT_TRUE(tandem::test::same_bits(r1.sd, r2.sd)) << "task " << t;
+    EXPECT_TRUE(tandem::test::same_bits(r1.log_lik, r2.log_lik)) << "task " << t;
     EXPECT_EQ(r1.status, r2.status);
   }
   // Saved again, an old file becomes the new file, byte for byte.
   TempFile h("again.json", "");
   model::save_bundle(old, h.path());
-  EXPECT_EQ(read_all(h.path()), read_all(f.path()));
+  EXPECT_EQ(tandem::test::read_file(h.path()), tandem::test::read_file(f.path()));
 }
 
 TEST(StateLayout, BadLayoutsInTheFileAreRejectedWithTheirField) {

@@ -71,18 +71,7 @@ TEST(StyleState, LearnsTheAmplitudeFromTheHuman) {
   const int R = 12, T = 41;
   const double period = 0.05;
   auto demo = [&](double a, double dur, bool human) {
-    Demonstration d;
-    const int n = static_cast<int>(std::lround(dur / period)) + 1;
-    d.time = Eigen::VectorXd::LinSpaced(n, 0.0, (n - 1) * period);
-    d.position.resize(n, 1);
-    for (int k = 0; k < n; ++k) {
-      const double s = double(k) / (n - 1);
-      d.position(k, 0) = human ? 0.3 + a * std::sin(M_PI * s) : a * (1.0 - std::cos(M_PI * s));
-    }
-    d.source = "analytic";
-    d.dofs = {human ? "hand" : "joint"};
-    d.velocity = tandem::io::estimate_velocity(d.time, d.position);
-    return d;
+    return tandem::test::analytic_demo(a, static_cast<int>(std::lround(dur / period)) + 1, period, human);
   };
   std::vector<Demonstration> H, Rb;
   for (int r = 0; r < R; ++r) {

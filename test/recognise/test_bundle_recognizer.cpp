@@ -32,11 +32,6 @@ const ModelFile& model_with_recognizer() {
   return m;
 }
 
-std::string read_all(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
 std::string load_error(const nlohmann::json& j) {
   try {
     model_from_json(j);
@@ -78,7 +73,7 @@ TEST(BundleRecognizer, TrainedFromTheManifestSavedAndLoaded) {
   // model::load_bundle reads.
   test::TempFile g("m2.json", "");
   save_model(loaded, g.path());
-  EXPECT_EQ(read_all(f.path()), read_all(g.path()));
+  EXPECT_EQ(test::read_file(f.path()), test::read_file(g.path()));
   EXPECT_EQ(model::bundle_to_json(model::load_bundle(f.path())), model::bundle_to_json(b.bundle));
   std::printf("bundle recognizer: %d streams, window %.3f s nominal = path %.4f m; eta on "
               "handover_low_04 = (%.3f, %.3f), decision %d\n",

@@ -119,13 +119,22 @@ void expect_answers_equal_offline(const std::vector<Published>& pubs, const Cont
   }
 }
 
+// The set-up of most tests here: the test model's loop with its validator (with the validator's
+// default acceleration limit, or none) and the driver of that loop with the default clock.
+constexpr double kNoAccelLimit = std::numeric_limits<double>::infinity();
+struct LoopRig {
+  explicit LoopRig(double accel_limit = 40.0) : v(test::loop_validator(kT, accel_limit)) {}
+  const model::Bundle b = test::loop_bundle();
+  const validate::Validator v;
+  ControlLoop loop{b, 0, v, ControlLoopOptions{}};
+  LoopDriver d{loop, PublishClockOptions{}};
+};
+
 }  // namespace
 
 TEST(LoopDriver, WithoutPosesTargetsGoOutAtEverySlotEnd) {
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig;
+  auto& [b, v, loop, d] = rig;
   const auto pubs = simulate(d, {}, kT0 + 0.4);
   ASSERT_EQ(pubs.size(), 100u);
   for (std::size_t j = 0; j < pubs.size(); ++j) {
@@ -138,10 +147,8 @@ TEST(LoopDriver, EveryPoseOfASlowerTrackerIsAnsweredOnArrivalAndEqualsTheOffline
   // 100 Hz tracker, 250 Hz loop: each pose's target leaves at its arrival (the same wake-up),
   // equal to model::filter_sequence (`tandem predict`) to 1e-12; the slots between poses get
   // their target at their end.
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig(kNoAccelLimit);
+  auto& [b, v, loop, d] = rig;
   const int T = 60;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   const auto poses = poses_at(stream(kT0 + 0.0113, 0.01, kT0 + 0.0113 + 0.01 * T - 1e-9), obs);
@@ -172,10 +179,8 @@ TEST(LoopDriver, AFasterTrackerGetsASteadyStreamAtItsOwnPhase) {
   // 1 kHz tracker: 4 poses per slot. Each target is published at a pose's arrival (latency 0
   // on this clock), the targets are exactly one period apart, and the poses in between are
   // superseded (not stepped).
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig;
+  auto& [b, v, loop, d] = rig;
   const Eigen::MatrixXd obs = test::loop_observations(500);
   const auto poses = poses_at(stream(kT0 + 0.00037, 0.001, kT0 + 0.5), obs);
   const auto pubs = simulate(d, poses, kT0 + 0.5);
@@ -197,10 +202,8 @@ TEST(LoopDriver, AFasterTrackerGetsASteadyStreamAtItsOwnPhase) {
 TEST(LoopDriver, ATrackerAtTheLoopRateStraddlingTheSlotEdgesLosesNoPose) {
   // 250 Hz tracker whose poses arrive within ±20 µs of the slot edges: two can fall in one
   // slot. The second is published at the next slot's start (it waited < 20 µs), none is lost.
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig;
+  auto& [b, v, loop, d] = rig;
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> jitter(-20e-6, 20e-6);
   std::vector<double> times;
@@ -244,10 +247,8 @@ TEST(LoopDriver, TickModePublishesAtTheSlotEndsOnly) {
 }
 
 TEST(LoopDriver, ALateWakeUpPublishesOnceAndCountsTheSkippedSlots) {
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig;
+  auto& [b, v, loop, d] = rig;
   SpscRing<PoseSample> ring(16);
   TargetSample out;
   d.start(kT0);
@@ -271,10 +272,8 @@ TEST(LoopDriver, ALateWakeUpPublishesOnceAndCountsTheSkippedSlots) {
 TEST(LoopDriver, AFloodIsOneFilterStepPerTarget) {
   // 10 kHz for 0.2 s: the targets keep their one per slot, each on a pose, one filter step
   // each; every other pose is counted as superseded.
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig;
+  auto& [b, v, loop, d] = rig;
   const Eigen::MatrixXd obs = test::loop_observations(1000);
   const auto poses = poses_at(stream(kT0 + 0.00001, 0.0001, kT0 + 0.2), obs);
   const auto pubs = simulate(d, poses, kT0 + 0.2);
@@ -289,10 +288,8 @@ TEST(LoopDriver, TwoPosesOfASlowTrackerInOnePeriodAreBothStepped) {
   // 100 Hz tracker whose poses 20 and 40 arrive late, each together with the next one (a
   // scheduling stall of the sender): the period's target answers the newer pose and the filter
   // stepped both, so every answered target still equals the offline filter of every pose.
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig(kNoAccelLimit);
+  auto& [b, v, loop, d] = rig;
   const int T = 60;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   auto times = stream(kT0 + 0.0113, 0.01, kT0 + 0.0113 + 0.01 * T - 1e-9);
@@ -311,10 +308,8 @@ TEST(LoopDriver, ASlowTrackersFirstPosesReadInOneBurstAreAllStepped) {
   // tracker's rate is judged on the poses' own time stamps, so all three are stepped (judged on
   // the arrivals, the 20 µs would make it a flood and the belief would start at the third pose)
   // and every answered target equals the offline filter of every pose.
-  const model::Bundle b = test::loop_bundle();
-  const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
-  LoopDriver d(loop, PublishClockOptions{});
+  LoopRig rig(kNoAccelLimit);
+  auto& [b, v, loop, d] = rig;
   const int T = 40;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   auto poses = poses_at(stream(kT0 + 0.0113, 0.01, kT0 + 0.0113 + 0.01 * T - 1e-9), obs);

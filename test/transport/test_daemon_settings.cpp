@@ -22,26 +22,16 @@ using namespace tandem::transport;
 
 namespace {
 
-struct Outcome {
-  int code;
-  std::string output;  // stdout (and stderr when merged)
-};
+using Outcome = tandem::test::CliResult;
 
 // Runs tandemd with `args` (a shell command line).
 Outcome tandemd(const std::string& args, bool merge_stderr = true) {
-  const std::string cmd = std::string(TANDEM_DAEMON) + " " + args + (merge_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 512> buf{};
-  while (p && fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int status = p ? pclose(p) : -1;
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+  return tandem::test::run_program(TANDEM_DAEMON, args, merge_stderr);
 }
 
 // The part of docs/daemon.md between the two markers around the settings table.
 std::string doc_table() {
-  std::ifstream in(tandem::test::data_dir() + "/../docs/daemon.md");
-  const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string doc = tandem::test::read_file(tandem::test::data_dir() + "/../docs/daemon.md");
   const std::string begin = "<!-- settings table: tandemd --print-settings-markdown -->\n";
   const std::string end = "<!-- end of settings table -->";
   const auto a = doc.find(begin), b = doc.find(end);
