@@ -168,15 +168,13 @@ set_source_files_properties(src/transport/daemon.cpp PROPERTIES
   COMPILE_DEFINITIONS TANDEM_SOURCE_URDF="${PROJECT_SOURCE_DIR}/urdf/yumi.urdf")
 target_compile_options(tandem PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
-# The library is compiled without FMA contraction, so that code inlined into a fixed-size
-# (compile-time D, F) and into the dynamic-size path rounds identically: the two give
-# bit-identical results (test/filter/test_fixed_size.cpp). The filter kernels and Eigen's
-# products use FMA explicitly. It must be the whole library, not only the filter's files: the
-# dynamic path calls out-of-line Eigen template functions (LLT, matrix-vector products), and the
-# linker keeps one copy of each from whichever object file comes first. -Bsymbolic-functions
-# binds those calls to the library's own copies, so a program linking libtandem that happens to
-# instantiate the same Eigen functions (compiled with contraction, as g++ does by default) does
-# not change the library's rounding: the tests' executable did exactly that.
+# The library is compiled without FMA contraction (the filter kernels and Eigen's products use
+# FMA explicitly), and -Bsymbolic-functions binds its calls of out-of-line Eigen template
+# functions (LLT, matrix-vector products) to its own copies, so that a program that instantiates
+# the same functions with contraction (g++'s default) does not change the library's rounding.
+# Both were introduced to keep the former fixed-size path bit-identical to the dynamic one; that
+# path is gone, and whether the bit-equality tests that compare library code with code compiled
+# into the test programs (the tracker battery, the C API) still need them is not yet re-measured.
 target_compile_options(tandem PRIVATE -ffp-contract=off)
 target_link_options(tandem PRIVATE -Wl,-Bsymbolic-functions)
 if(TANDEM_NATIVE)
