@@ -172,9 +172,12 @@ target_compile_definitions(tandem PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 # FMA explicitly), and -Bsymbolic-functions binds its calls of out-of-line Eigen template
 # functions (LLT, matrix-vector products) to its own copies, so that a program that instantiates
 # the same functions with contraction (g++'s default) does not change the library's rounding.
-# Both were introduced to keep the former fixed-size path bit-identical to the dynamic one; that
-# path is gone, and whether the bit-equality tests that compare library code with code compiled
-# into the test programs (the tracker battery, the C API) still need them is not yet re-measured.
+# Both were introduced to keep the former fixed-size path bit-identical to the dynamic one. That
+# path is gone; re-measured without the three flags (these two and tandem_eval's below): every
+# test still passes, bit-equality batteries included, but every trained model changes at the
+# rounding level (the optimisers amplify it), so the documented numbers would no longer be the
+# ones a build reproduces. They stay, so that the library rounds the same whatever the compiler's
+# contraction default and whichever program links it; their speed cost is not measured.
 target_compile_options(tandem PRIVATE -ffp-contract=off)
 target_link_options(tandem PRIVATE -Wl,-Bsymbolic-functions)
 if(TANDEM_NATIVE)
