@@ -5,8 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 
 #include "../model/model_fixture.hpp"
 #include "tandem/eval/synthetic_handover.hpp"
@@ -51,8 +49,7 @@ TEST(SyntheticHandover, ShippedFilesAreWhatTheGeneratorWrites) {
   for (const auto& e : fs::directory_iterator(tmp)) {
     const fs::path other = fs::path(shipped) / e.path().filename();
     ASSERT_TRUE(fs::exists(other)) << other;
-    std::ifstream a(e.path()), b(other);
-    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {}))
+    EXPECT_EQ(tandem::test::read_file(e.path().string()), tandem::test::read_file(other.string()))
         << e.path().filename();
     ++files;
   }

@@ -8,8 +8,6 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <tandem/human_pose_t.hpp>
 #include <tandem/robot_joint_state_t.hpp>
@@ -238,12 +236,9 @@ TEST(LcmLog, PredictFromALogEqualsPredictFromItsCsv) {
     r = run("predict " + m + " " + data + "/handover_mid_08.csv --time-column t_s --task handover_mid -o " + dir +
             "/from_csv.csv");
     ASSERT_EQ(r.code, 0) << r.output;
-    auto slurp = [](const std::string& p) {
-      std::ifstream f(p);
-      return std::string(std::istreambuf_iterator<char>(f), {});
-    };
-    if (var == 0.0) EXPECT_EQ(slurp(dir + "/from_log.csv"), slurp(dir + "/from_csv.csv"));
-    else EXPECT_NE(slurp(dir + "/from_log.csv"), slurp(dir + "/from_csv.csv"));
+    using tandem::test::read_file;
+    if (var == 0.0) EXPECT_EQ(read_file(dir + "/from_log.csv"), read_file(dir + "/from_csv.csv"));
+    else EXPECT_NE(read_file(dir + "/from_log.csv"), read_file(dir + "/from_csv.csv"));
   }
   std::filesystem::remove_all(dir);
 }

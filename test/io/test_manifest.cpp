@@ -2,8 +2,6 @@
 // damaged one is refused in the one format "<file>: manifest: <field>: <reason>".
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "tandem/core/error.hpp"
@@ -17,8 +15,7 @@ namespace {
 // The shipped manifest with absolute file paths (so that a copy elsewhere finds the files).
 json shipped() {
   const std::string dir = tandem::test::data_dir() + "/synthetic_handover";
-  std::ifstream in(dir + "/manifest.json");
-  json j = json::parse(std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>()));
+  json j = json::parse(tandem::test::read_file(dir + "/manifest.json"));
   for (auto& t : j["tasks"])
     for (auto& f : t["files"]) f = dir + "/" + f.get<std::string>();
   return j;
