@@ -105,6 +105,20 @@ inline validate::Validator loop_validator(double period = 0.004, double accel_li
   return validate::Validator::from_urdf_file(TANDEM_URDF, vc);
 }
 
+/// A published target is finite, inside the joint limits and, after `prev`, at most one period's
+/// velocity limit away from it.
+inline void expect_within_limits(const validate::Validator& v, const runtime::TargetSample& t,
+                                 const runtime::TargetSample* prev) {
+  for (int i = 0; i < runtime::kYumiJoints; ++i) {
+    ASSERT_TRUE(std::isfinite(t.position[i]) && std::isfinite(t.sigma[i]) && std::isfinite(t.velocity[i]));
+    ASSERT_GE(t.position[i], v.lower()(i));
+    ASSERT_LE(t.position[i], v.upper()(i));
+    if (prev != nullptr) {
+      ASSERT_LE(std::abs(t.position[i] - prev->position[i]), v.max_velocity()(i) * v.period() * (1 + 1e-12));
+    }
+  }
+}
+
 inline runtime::PoseSample pose_at(const Eigen::MatrixXd& obs, int k, double var = 1e-6) {
   runtime::PoseSample p;
   p.seq = k;

@@ -16,18 +16,6 @@
 using namespace tandem;
 using namespace tandem::runtime;
 
-namespace {
-void expect_within_limits(const validate::Validator& v, const TargetSample& t, const TargetSample* prev) {
-  for (int i = 0; i < kYumiJoints; ++i) {
-    ASSERT_TRUE(std::isfinite(t.position[i]) && std::isfinite(t.sigma[i]) && std::isfinite(t.velocity[i]));
-    ASSERT_GE(t.position[i], v.lower()(i));
-    ASSERT_LE(t.position[i], v.upper()(i));
-    if (prev != nullptr) {
-      ASSERT_LE(std::abs(t.position[i] - prev->position[i]), v.max_velocity()(i) * v.period() * (1 + 1e-12));
-    }
-  }
-}
-}  // namespace
 
 TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
   const model::Bundle b = test::loop_bundle();
@@ -50,7 +38,7 @@ TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
       EXPECT_EQ(out.limit_flags[i], 0);
     }
     for (int i = 7; i < 14; ++i) EXPECT_EQ(out.position[i], v.rest()(i));  // left arm at rest
-    expect_within_limits(v, out, k > 0 ? &prev : nullptr);
+    test::expect_within_limits(v, out, k > 0 ? &prev : nullptr);
     prev = out;
   }
   EXPECT_EQ(loop.counters().filter_steps, T - 1);
@@ -149,7 +137,7 @@ TEST(ControlLoop, DropoutPredictsThenHoldsThenResumes) {
   for (int c = 0; c < 100; ++c, t += 0.004) {
     prev = out;
     loop.cycle(t, nullptr, 0, out);
-    expect_within_limits(v, out, &prev);
+    test::expect_within_limits(v, out, &prev);
     const Mode m = static_cast<Mode>(out.mode);
     if (m == Mode::predict_only) {
       ++predict_cycles;
@@ -258,7 +246,7 @@ TEST(ControlLoop, TimerClockStepsOncePerModelPeriodAndInterpolates) {
     prev = out;
     loop.cycle(0.004 * c, &p, 1, out);
     if (c > 5) moving += std::abs(out.position[0] - prev.position[0]) > 1e-9;
-    if (c > 0) expect_within_limits(v, out, &prev);
+    if (c > 0) test::expect_within_limits(v, out, &prev);
   }
   EXPECT_NEAR(loop.counters().filter_steps, 250 / 5, 2);
   EXPECT_GT(loop.counters().superseded_poses, 150);
@@ -305,7 +293,7 @@ TEST(ControlLoop, RandomModelsAndPosesNeverPublishATargetOutsideTheLimits) {
       for (int i = 0; i < 3; ++i) p.position[i] = mag * u(rng);
       for (int i = 0; i < 3; ++i) p.cov[4 * i] = std::pow(10.0, -6.0 + 6.0 * std::abs(u(rng)));
       loop.cycle(0.004 * k, &p, 1, out);
-      expect_within_limits(v, out, k > 0 ? &prev : nullptr);
+      test::expect_within_limits(v, out, k > 0 ? &prev : nullptr);
       for (int i = 0; i < kYumiJoints; ++i) flagged += out.limit_flags[i] != 0;
       prev = out;
     }

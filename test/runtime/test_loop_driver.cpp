@@ -123,7 +123,8 @@ void expect_answers_equal_offline(const std::vector<Published>& pubs, const Cont
 // default acceleration limit, or none) and the driver of that loop with the default clock.
 constexpr double kNoAccelLimit = std::numeric_limits<double>::infinity();
 struct LoopRig {
-  explicit LoopRig(double accel_limit = 40.0) : v(test::loop_validator(kT, accel_limit)) {}
+  LoopRig() : v(test::loop_validator(kT)) {}
+  explicit LoopRig(double accel_limit) : v(test::loop_validator(kT, accel_limit)) {}
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v;
   ControlLoop loop{b, 0, v, ControlLoopOptions{}};

@@ -11,6 +11,7 @@
 
 #include "../model/model_fixture.hpp"
 #include "../recognise/handover_recognizer_fixture.hpp"
+#include "loop_fixture.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
@@ -122,17 +123,7 @@ std::vector<Cycle> drive(TaskSwitchingLoop& loop, const Eigen::MatrixXd& obs, in
   return rec;
 }
 
-void expect_safe(const TargetSample& t, const TargetSample* prev) {
-  const validate::Validator& v = validator();
-  for (int i = 0; i < kYumiJoints; ++i) {
-    ASSERT_TRUE(std::isfinite(t.position[i]) && std::isfinite(t.sigma[i]) && std::isfinite(t.velocity[i]));
-    ASSERT_GE(t.position[i], v.lower()(i));
-    ASSERT_LE(t.position[i], v.upper()(i));
-    if (prev != nullptr) {
-      ASSERT_LE(std::abs(t.position[i] - prev->position[i]), v.max_velocity()(i) * v.period() * (1 + 1e-12));
-    }
-  }
-}
+void expect_safe(const TargetSample& t, const TargetSample* prev) { test::expect_within_limits(validator(), t, prev); }
 
 // Every cycle publishes the rest configuration exactly, as "unknown" (no task, no belief).
 void expect_rest_unknown(const std::vector<Cycle>& rec, const char* who) {
