@@ -186,6 +186,11 @@ if(TANDEM_NATIVE)
   target_compile_options(tandem PUBLIC -march=native)
 endif()
 set_target_properties(tandem PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+# Eigen's core is parsed by most of the library's files, which took ~6 s each on the 2-vCPU
+# machine before a line of tandem was compiled: one precompiled header per target parses it once
+# (a header changes no code generated; the fuzz build, without it, still compiles each file
+# from its own includes).
+target_precompile_headers(tandem PRIVATE <Eigen/Core> <Eigen/Cholesky> <algorithm> <cmath> <memory> <string> <vector>)
 
 # ---- research harnesses (not shipped) ----------------------------------------------------------
 # The online evaluation protocol (eval/), the ProMP baseline (eval/promp) and the synthetic
@@ -213,6 +218,7 @@ target_compile_options(tandem_eval PRIVATE ${TANDEM_WARNINGS})
 # without contraction too, and the evaluation rounds exactly as it did in the shared library
 # (the numbers of docs/evaluation.md, checked by test/eval and test/model/test_shared_data_eval.cpp).
 target_compile_options(tandem_eval PUBLIC -ffp-contract=off)
+target_precompile_headers(tandem_eval PRIVATE <Eigen/Core> <Eigen/Cholesky> <algorithm> <cmath> <memory> <string> <vector>)
 
 # ---- command-line front end --------------------------------------------------------------------
 add_executable(tandem_cli apps/tandem/main.cpp apps/tandem/cmd_gpmp.cpp
@@ -223,6 +229,8 @@ target_sources(tandem_cli PRIVATE apps/tandem/cmd_recognize.cpp apps/tandem/cmd_
 target_sources(tandem_cli PRIVATE apps/tandem/cmd_evaluate.cpp)
 target_compile_definitions(tandem_cli PRIVATE TANDEM_PYTHON_CLIENT_DIR="${PROJECT_SOURCE_DIR}/python_client")
 target_link_libraries(tandem_cli PRIVATE tandem tandem_eval CLI11::CLI11)
+# CLI11 (header-only) is parsed by every command's file: once, as a precompiled header.
+target_precompile_headers(tandem_cli PRIVATE <CLI/CLI.hpp> <Eigen/Core> <iostream> <memory> <string>)
 target_compile_options(tandem_cli PRIVATE ${TANDEM_WARNINGS})
 target_compile_definitions(tandem_cli PRIVATE TANDEM_VERSION="${PROJECT_VERSION}")
 

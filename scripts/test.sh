@@ -2,9 +2,9 @@
 # The whole test suite, from a fresh Debian 12 machine: installs what is missing, builds with
 # colcon (Release, warnings as errors), runs every C++ and Python test, then builds the C++
 # tests again with clang-14's AddressSanitizer + UndefinedBehaviorSanitizer (-O1, -march=native
-# as in Release) and runs them all, two at a time, the heavy ones on a smaller workload (test_util.hpp,
-# kSmallWorkload: fewer Monte Carlo samples, folds and letters; their full-size checks ran in the
-# Release stage); last, builds the libFuzzer targets with clang-14, checks the committed seeds and
+# as in Release) and runs them all but five recorded-data evaluations (below), two at a time, the
+# heavy ones on a smaller workload (test_util.hpp, kSmallWorkload: fewer Monte Carlo samples,
+# folds and letters; their full-size checks ran in the Release stage); last, builds the libFuzzer targets with clang-14, checks the committed seeds and
 # runs each target 10^4 times (scripts/fuzz.sh, about a minute). Exit 0 only when every test passed.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -47,10 +47,19 @@ colcon build --paths . --build-base build-asan --install-base install-asan \
   --cmake-args -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=None -DCMAKE_CXX_FLAGS="-O1 -g0 -DNDEBUG" -DCMAKE_C_FLAGS="-O1 -g0 -DNDEBUG" -DTANDEM_SANITIZE=ON -DTANDEM_WERROR=ON -DTANDEM_NATIVE=ON \
                -DTANDEM_BUILD_BENCHMARKS=OFF -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null \
   || { tail -n 60 log/latest_build/tandem/stdout_stderr.log >&2; exit 1; }
+# Five recorded-data evaluations are left out here (they were three fifths of this stage's test
+# time: training on the letters, Maeda's leave-one-out, the recognizer's leave-one-out); they ran
+# full-size in the Release stage, and their code (training, the filter, the recognizer, the
+# evaluation protocol) runs under the sanitizers in the other tests, the quick `tandem evaluate`
+# among them. TANDEM_ASAN_ALL=1 runs them here too.
+asan_skip=()
+if [ "${TANDEM_ASAN_ALL:-0}" != 1 ]; then
+  asan_skip=(" -E" "^(SharedDataEval\.|GpmpRealData\.|RecogniseMaeda\.LeaveOneOut|RecogniseLetters\.Unseen)")
+fi
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 \
   colcon test --paths . --build-base build-asan --install-base install-asan \
   --return-code-on-test-failure --event-handlers console_direct+ \
-  --ctest-args " -j2" || failed_tests build-asan
+  --ctest-args " -j2" "${asan_skip[@]}" || failed_tests build-asan
 echo "== tandem: ASan + UBSan tests done after ${SECONDS} s"
 echo "== tandem: libFuzzer build (clang) and short fuzz runs, 10^4 executions per target"
 bash scripts/fuzz.sh 10000
