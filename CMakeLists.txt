@@ -207,6 +207,8 @@ add_library(tandem_eval STATIC
   src/eval/command_smoother.cpp
   src/eval/paired_evaluation.cpp
   src/eval/maeda_evaluation.cpp
+  src/eval/speed_evaluation.cpp
+  src/eval/true_phase_predictor.cpp
   src/eval/evaluation.cpp
 )
 target_link_libraries(tandem_eval PUBLIC tandem)

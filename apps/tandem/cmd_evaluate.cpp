@@ -32,14 +32,15 @@ int run_evaluate(EvaluateArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   eval::EvaluationOptions& o = a.o;
   if (!a.only.empty()) {
-    o.letters = o.warp = o.degraded = o.maeda = o.uci = false;
+    o.letters = o.warp = o.degraded = o.maeda = o.uci = o.speed = false;
     for (const std::string& p : a.only) {
       if (p == "letters") o.letters = true;
       else if (p == "warp") o.warp = true;
+      else if (p == "speed") o.speed = true;
       else if (p == "degraded") o.degraded = true;
       else if (p == "maeda") o.maeda = true;
       else if (p == "uci") o.uci = true;
-      else throw Error("--only: unknown part '" + p + "' (letters, warp, degraded, maeda, uci)");
+      else throw Error("--only: unknown part '" + p + "' (letters, warp, speed, degraded, maeda, uci)");
     }
   }
   if (a.quick) {  // a tiny subset: the end-to-end check, not the evaluation
@@ -47,6 +48,8 @@ int run_evaluate(EvaluateArgs& a) {
     o.letters_test = 2;
     o.strides = {1, 5};
     o.speeds = {1.0, 2.0};
+    o.speed_constants = {0.5, 2.0};
+    o.speed_strides = {5};
     o.noise_levels = {1.0};
     o.maeda_folds = 1;
     o.fractions = {0.3, 1.0};
@@ -84,7 +87,7 @@ Runner add_evaluate_command(CLI::App& app) {
       ->default_val("../shared/data");
   c->add_option("--data", a->o.data_dir, "the repository's data folder (UCI letters)")->default_val("data");
   c->add_option("-o,--out", a->out, "output folder")->default_val("out/evaluation");
-  c->add_option("--only", a->only, "parts to run: letters, warp, degraded, maeda, uci (default: all)")
+  c->add_option("--only", a->only, "parts to run: letters, warp, speed, degraded, maeda, uci (default: all)")
       ->delimiter(',');
   c->add_flag("--quick", a->quick, "a tiny subset of every part (a smoke test, not the evaluation)");
   c->add_flag("!--no-plots", a->plots, "do not draw the SVG figures");

@@ -72,16 +72,18 @@ def _trace_figure(tr, out, title, methods=None):
     return out
 
 
-def _warp_figure(rows, out):
-    speeds = sorted({r["speed"] for r in rows if r["part"] == "warp"})
+def _warp_figure(rows, out, part="warp", title="Time warp: RMSE against speed (every 5th sample)"):
+    """RMSE against the constant speed, one line per method, of the rows of ``part`` that have
+    a ``speed``."""
+    rows = [r for r in rows if r["part"] == part and "speed" in r]
     methods = []
     for r in rows:
-        if r["part"] == "warp" and r["method"] not in methods:
+        if r["method"] not in methods:
             methods.append(r["method"])
-    fig = Figure(width=640, height=420, title="Time warp: RMSE against speed (every 5th sample)")
+    fig = Figure(width=640, height=420, title=title)
     ax = fig.grid(1, 1, xlabels=["speed (× the recording)"], ylabels=["RMSE"])[0]
     for m in methods:
-        pts = sorted((r["speed"], r["metrics"]["rmse"]) for r in rows if r["part"] == "warp" and r["method"] == m)
+        pts = sorted((r["speed"], r["metrics"]["rmse"]) for r in rows if r["method"] == m)
         ax.line([p[0] for p in pts], [p[1] for p in pts], color=_color(m), width=2.0, label=m)
     fig.save(out)
     return out
@@ -120,11 +122,15 @@ def plot_evaluation(json_path, out_dir):
     os.makedirs(out_dir, exist_ok=True)
     written = []
     for key, tr in sorted(r["figures"].items()):
-        title = {"maeda_fold0": "Maeda hand-over, first leave-one-out fold (joints, rad)"}.get(
+        title = tr.get("title") or {"maeda_fold0": "Maeda hand-over, first leave-one-out fold (joints, rad)"}.get(
             key, "%s: human seen at %s" % (key, _every(tr.get("stride", 1))))
         written.append(_trace_figure(tr, os.path.join(out_dir, key + ".svg"), title))
     if any(x["part"] == "warp" for x in r["rows"]):
         written.append(_warp_figure(r["rows"], os.path.join(out_dir, "warp_rmse.svg")))
+    for stride in sorted({x["stride"] for x in r["rows"] if x["part"] == "speed" and "speed" in x}):
+        rows = [x for x in r["rows"] if x["part"] == "speed" and x["stride"] == stride]
+        written.append(_warp_figure(rows, os.path.join(out_dir, "speed_rmse_stride%d.svg" % stride), part="speed",
+                                    title="Speed: RMSE against a constant speed (human seen at %s)" % _every(stride)))
     if r["recognition"]:
         written.append(_recognition_figure(r["recognition"], os.path.join(out_dir, "maeda_recognition.svg")))
     if r.get("maeda_observed_fraction"):

@@ -158,6 +158,10 @@ std::string EvaluationOptions::validate() const {
   for (double v : speeds)
     if (!(std::isfinite(v) && v > 0)) return "speeds must be positive";
   if (warp_stride < 1) return "warp stride must be ≥ 1";
+  for (double v : speed_constants)
+    if (!(std::isfinite(v) && v > 0)) return "speed constants must be positive";
+  for (int s : speed_strides)
+    if (s < 1) return "speed strides must be ≥ 1";
   if (!(drop_fraction >= 0 && drop_fraction < 1)) return "drop fraction must be in [0, 1)";
   for (double k : noise_levels)
     if (!(std::isfinite(k) && k >= 0)) return "noise levels must be ≥ 0";
@@ -177,7 +181,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
   Out out;
   out.log = log;
   const auto t0 = Clock::now();
-  if (o.letters || o.warp || o.degraded) {
+  if (o.letters || o.warp || o.degraded || o.speed) {
     const std::string dir = o.shared_data_dir + "/thejose5_letters/a_b_pairs";
     require(std::filesystem::is_directory(dir), "evaluate: letters folder not found: " + dir);
     PairedSet set;
@@ -190,7 +194,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
     EvaluationOptions lo = o;
     if (!o.letters) lo.strides.clear();  // letters rows only when asked
     const auto t1 = Clock::now();
-    run_paired(set, lo, o.warp, o.degraded, out);
+    run_paired(set, lo, o.warp, o.degraded, out, o.speed);
     out.timing["letters_warp_degraded_s"] = seconds_since(t1);
   }
   if (o.maeda) {
@@ -213,14 +217,16 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
   }
   out.timing["total_s"] = seconds_since(t0);
   json settings{{"letters_train", o.letters_train}, {"letters_test", o.letters_test}, {"strides", o.strides},
-                {"speeds", o.speeds}, {"warp_stride", o.warp_stride}, {"drop_fraction", o.drop_fraction},
+                {"speeds", o.speeds}, {"warp_stride", o.warp_stride}, {"speed_constants", o.speed_constants},
+                {"speed_profiles", o.speed_profiles}, {"speed_strides", o.speed_strides}, {"drop_fraction", o.drop_fraction},
                 {"noise_levels", o.noise_levels}, {"maeda_folds", o.maeda_folds}, {"fractions", o.fractions},
                 {"letters_points", o.letters_points}, {"maeda_points", o.maeda_points},
                 {"letters_filter_stride", o.letters_filter_stride}, {"maeda_filter_stride", o.maeda_filter_stride},
                 {"seed", o.seed}, {"band", "95 % (1.96 sd)"},
                 {"noise_definition", "sigma_H: the iProMP fit's pooled ridge residual per human DoF"}};
   return json{{"tool", "tandem evaluate"}, {"settings", settings}, {"rows", out.rows},
-              {"recognition", out.recognition}, {"maeda_observed_fraction", out.observed_fraction}, {"figures", out.figures}, {"timing", out.timing}};
+              {"recognition", out.recognition}, {"maeda_observed_fraction", out.observed_fraction},
+              {"speed_targets", out.speed_targets}, {"figures", out.figures}, {"timing", out.timing}};
 }
 
 std::string evaluation_markdown(const json& r) {
@@ -247,6 +253,20 @@ std::string evaluation_markdown(const json& r) {
   md << "## tandem evaluate: results\n\n";
   table("letters", "Letters b → a (pairs 1–40 train, 41–50 test), online");
   table("warp", "Time warp (test humans and ground truth resampled)");
+  table("speed", "Speed: constant speeds and speeds changing within the motion (test humans and ground truth resampled)");
+  if (r.contains("speed_targets") && !r.at("speed_targets").empty()) {
+    md << "### Speed targets: tandem's RMSE ÷ max(its own 1× RMSE, iProMP told the true progress), "
+          "target ≤ 1.25, coverage in [0.90, 0.98]\n\n"
+       << "| set | profile | observed | tandem RMSE | own 1× | true progress | ratio | coverage | met |\n"
+       << "|---|---|---|---|---|---|---|---|---|\n";
+    for (const auto& t : r.at("speed_targets"))
+      md << "| " << t.at("set").get<std::string>() << " | " << t.at("profile").get<std::string>() << " | "
+         << (t.at("stride").get<int>() == 1 ? std::string("every sample") : "every " + std::to_string(t.at("stride").get<int>()) + "th")
+         << " | " << fmt(t.at("rmse")) << " | " << fmt(t.at("own_1x_rmse")) << " | " << fmt(t.at("true_progress_rmse"))
+         << " | " << fmt(t.at("ratio"), "%.2f") << " | " << fmt(t.at("coverage"), "%.3f") << " | "
+         << (t.at("met").get<bool>() ? "yes" : "**no**") << " |\n";
+    md << "\n";
+  }
   table("degraded", "Dropouts and sensor noise (every sample due)");
   table("maeda", "Maeda 3-task hand-overs, leave-one-out, joints [rad]");
   if (!r.at("recognition").empty()) {

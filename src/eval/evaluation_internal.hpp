@@ -30,6 +30,7 @@ struct Out {
   json recognition = json::array();
   json observed_fraction = json::array();  // Maeda: human seen over the first part only
   json figures = json::object();
+  json speed_targets = json::array();  // the speed part's targets, one per set, profile and stride
   json timing = json::object();
   std::function<void(const std::string&)> log;
   void say(const std::string& s) const {
@@ -59,9 +60,20 @@ struct PairedSet {
   std::vector<std::string> hnames, rnames;
 };
 
-// The rows of one paired part: letters, time warp and degraded conditions, or UCI letters 'a'
-// (paired_evaluation.cpp).
-void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out);
+// The rows of one paired part: letters, time warp, degraded conditions and the speed part, or UCI
+// letters 'a' (paired_evaluation.cpp).
+void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out,
+                bool with_speed = false);
+
+// The speed part's profiles: the constant speeds, then (if asked) the sinusoid, the ramp and
+// the stop (speed_evaluation.cpp).
+std::vector<SpeedProfile> speed_profiles(const EvaluationOptions& o);
+
+// The speed part on one paired set: every profile at every speed stride, for tandem's filter,
+// iProMP (phase estimated) and `phase_known` (iProMP with the phase from the duration) told the
+// true progress; rows in part "speed" and one target row per profile and stride.
+void run_speed(const PairedSet& set, const EvaluationOptions& o, OnlinePredictor& tandem, OnlinePredictor& estimated,
+               OnlinePredictor& phase_known, Out& out);
 
 // The Maeda 3-task hand-overs in `dir`: trajectories and task recognition, leave-one-out
 // (maeda_evaluation.cpp).

@@ -48,7 +48,7 @@ OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& ep
     std::mt19937_64 rng(protocol.seed + static_cast<unsigned long long>(m.episodes));
     std::uniform_real_distribution<double> unif(0.0, 1.0);
     std::normal_distribution<double> normal(0.0, 1.0);
-    method.reset(e.duration());
+    method.reset_episode(e);
     for (int k = 0; k < T; ++k) {
       // Degrade the sample before the clock starts (the same draws for every method).
       bool due = k % protocol.stride == 0;
@@ -108,25 +108,134 @@ OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& ep
   return m;
 }
 
-Episode warp_episode(const Episode& e, double speed) {
-  require(std::isfinite(speed) && speed > 0.0, "warp: speed must be positive");
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Row k of w's human and robot: e's linearly interpolated at recorded time t (clamped to the
+// recording).
+// `j` is the segment of the previous call (times must not decrease between calls).
+void interpolate_at(const Episode& e, double t, int& j, Episode& w, int k) {
   const int T = e.samples();
-  require(T >= 2, "warp: episode " + e.source + " needs at least 2 samples");
-  const double h = e.duration() / (T - 1);
-  const int Tn = static_cast<int>(std::lround((T - 1) / speed)) + 1;
+  t = std::clamp(t, 0.0, e.duration());
+  while (j + 2 < T && e.time(j + 1) < t) ++j;
+  const double a = std::clamp((t - e.time(j)) / (e.time(j + 1) - e.time(j)), 0.0, 1.0);
+  w.human.row(k) = (1 - a) * e.human.row(j) + a * e.human.row(j + 1);
+  w.robot.row(k) = (1 - a) * e.robot.row(j) + a * e.robot.row(j + 1);
+}
+
+// The warped episode's frame: Tn samples at the recording's period, source and sizes.
+Episode warped_frame(const Episode& e, int Tn, double h) {
   require(Tn >= 2, "warp: speed too high for episode " + e.source);
   Episode w;
   w.source = e.source;
   w.time = Eigen::VectorXd::LinSpaced(Tn, 0.0, h * (Tn - 1));
   w.human.resize(Tn, e.human.cols());
   w.robot.resize(Tn, e.robot.cols());
+  w.phase.resize(Tn);
+  w.phase_duration = e.duration();
+  return w;
+}
+
+}  // namespace
+
+Episode warp_episode(const Episode& e, double speed) {
+  require(std::isfinite(speed) && speed > 0.0, "warp: speed must be positive");
+  const int T = e.samples();
+  require(T >= 2, "warp: episode " + e.source + " needs at least 2 samples");
+  const double h = e.duration() / (T - 1);
+  Episode w = warped_frame(e, static_cast<int>(std::lround((T - 1) / speed)) + 1, h);
   int j = 0;
-  for (int k = 0; k < Tn; ++k) {
+  for (int k = 0; k < w.samples(); ++k) {
     const double t = std::min(w.time(k) * speed, e.duration());
-    while (j + 2 < T && e.time(j + 1) < t) ++j;
-    const double a = std::clamp((t - e.time(j)) / (e.time(j + 1) - e.time(j)), 0.0, 1.0);
-    w.human.row(k) = (1 - a) * e.human.row(j) + a * e.human.row(j + 1);
-    w.robot.row(k) = (1 - a) * e.robot.row(j) + a * e.robot.row(j + 1);
+    interpolate_at(e, t, j, w, k);
+    w.phase(k) = t / e.duration();
+  }
+  return w;
+}
+
+SpeedProfile SpeedProfile::constant(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2fx", v);
+  return {b, [v](double) { return v; }, -1.0, 0.0};
+}
+
+SpeedProfile SpeedProfile::sinusoid(double a) {
+  char b[48];
+  std::snprintf(b, sizeof b, "sinusoid 1%+.2g sin 2pi s", a);
+  return {b, [a](double s) { return 1.0 + a * std::sin(2.0 * kPi * s); }, -1.0, 0.0};
+}
+
+SpeedProfile SpeedProfile::ramp(double from, double to) {
+  char b[48];
+  std::snprintf(b, sizeof b, "ramp %.2gx to %.2gx", from, to);
+  return {b, [from, to](double s) { return from + (to - from) * s; }, -1.0, 0.0};
+}
+
+SpeedProfile SpeedProfile::hesitation(double at, double fraction) {
+  char b[48];
+  std::snprintf(b, sizeof b, "stop %.0f %% at %.0f %%", 100 * fraction, 100 * at);
+  return {b, [](double) { return 1.0; }, at, fraction};
+}
+
+Episode warp_episode(const Episode& e, const SpeedProfile& profile) {
+  require(static_cast<bool>(profile.speed), "warp: profile '" + profile.name + "' has no speed");
+  require(std::isfinite(profile.pause_fraction) && profile.pause_fraction >= 0.0 && std::isfinite(profile.pause_at),
+          "warp: profile '" + profile.name + "': the pause must be finite and not negative");
+  const int T = e.samples();
+  require(T >= 2, "warp: episode " + e.source + " needs at least 2 samples");
+  const double D = e.duration(), h = D / (T - 1);
+  // New time as a function of the progress, u(s) = D ∫₀ˢ dσ / speed(σ), by the trapezoid rule on
+  // a fine grid of s (M intervals; exact for a constant speed), the pause a jump of u at pause_at.
+  constexpr int M = 8192;
+  const bool pause = profile.pause_fraction > 0.0 && profile.pause_at >= 0.0 && profile.pause_at <= 1.0;
+  std::vector<double> s_grid, u_grid;
+  s_grid.reserve(M + 3);
+  u_grid.reserve(M + 3);
+  auto inv_speed = [&](double s) {
+    const double v = profile.speed(s);
+    require(std::isfinite(v) && v > 0.0, "warp: profile '" + profile.name + "': speed must be positive and finite");
+    return 1.0 / v;
+  };
+  double u = 0.0, prev_s = 0.0, prev_g = inv_speed(0.0);
+  s_grid.push_back(0.0);
+  u_grid.push_back(0.0);
+  bool paused = false;
+  auto add = [&](double s) {
+    const double g = inv_speed(s);
+    u += 0.5 * D * (s - prev_s) * (g + prev_g);
+    prev_s = s;
+    prev_g = g;
+    s_grid.push_back(s);
+    u_grid.push_back(u);
+  };
+  for (int i = 1; i <= M; ++i) {
+    const double s = static_cast<double>(i) / M;
+    if (pause && !paused && profile.pause_at < s) {
+      if (profile.pause_at > prev_s) add(profile.pause_at);
+      u += profile.pause_fraction * D;  // the stop: time goes on, the progress does not
+      s_grid.push_back(prev_s);
+      u_grid.push_back(u);
+      paused = true;
+    }
+    add(s);
+  }
+  if (pause && !paused) {  // a stop at the very end
+    u += profile.pause_fraction * D;
+    s_grid.push_back(1.0);
+    u_grid.push_back(u);
+  }
+  Episode w = warped_frame(e, static_cast<int>(std::lround(u / h)) + 1, h);
+  int j = 0;
+  size_t i = 0;
+  for (int k = 0; k < w.samples(); ++k) {
+    const double t = w.time(k);
+    while (i + 2 < u_grid.size() && u_grid[i + 1] < t) ++i;
+    const double du = u_grid[i + 1] - u_grid[i];
+    const double a = du > 0.0 ? std::clamp((t - u_grid[i]) / du, 0.0, 1.0) : 1.0;
+    const double s = std::clamp(s_grid[i] + a * (s_grid[i + 1] - s_grid[i]), 0.0, 1.0);
+    interpolate_at(e, s * D, j, w, k);
+    w.phase(k) = s;
   }
   return w;
 }
@@ -158,7 +267,7 @@ std::vector<Episode> load_episodes(const std::vector<std::string>& paths,
   for (const std::string& p : paths) {
     const io::Demonstration h = io::load_demonstration_csv(p, hs);
     const io::Demonstration r = io::load_demonstration_csv(p, rs);
-    out.push_back(Episode{p, h.time, h.position, r.position});
+    out.push_back(Episode{p, h.time, h.position, r.position, {}, 0.0});
   }
   return out;
 }

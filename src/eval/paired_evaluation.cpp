@@ -27,7 +27,8 @@ std::string cond_stride(int s) { return s == 1 ? "every sample" : "every " + std
 
 }  // namespace
 
-void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out) {
+void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out,
+                bool with_speed) {
   std::vector<io::Demonstration> H, R;
   episodes_to_demonstrations(set.train, set.hnames, set.rnames, H, R);
   auto t0 = Clock::now();
@@ -135,6 +136,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       }
     }
   }
+  if (with_speed) run_speed(set, o, fp, pe, pk, out);
   if (with_degraded) {
     const Eigen::VectorXd sigma_h = promp->noise_var().head(promp->human_dof()).cwiseSqrt();
     out.timing["sigma_h"] = std::vector<double>(sigma_h.data(), sigma_h.data() + sigma_h.size());

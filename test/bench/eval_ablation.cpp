@@ -9,7 +9,7 @@
 // Usage: tandem_eval_ablation [--shared-data ../shared/data] [--model FILE] [--rate-range LO HI]
 //          [--progressive N:R] [--bank C,C,...] [--bank-prior P,P,...] [--smoother G]
 //          [--h-noise-scale K] [--style-var-scale Z] [--rate-sd X] [--strides 5] [--speeds 0.5,1,2]
-//          [--where]
+//          [--where] [--rate-noise X] [--changing-speeds]
 //  --model FILE        cache of the trained model (trained and saved when missing; ~10 s; it is
 //                      reused whatever the training flags: one file per set of them)
 //  --rate-range LO HI  train with TrainOptions::rate_range_lo/hi (NIS recalibrated)
@@ -20,6 +20,8 @@
 //  --style-var-scale Z P_0's style block × Z
 //  --rate-sd X         P_0's rate variance widened to (X ρ̄)², its correlations dropped, without
 //                      recalibration
+//  --rate-noise X      a random walk of the rate, sd X ρ̄ per step (TrainOptions::rate_noise)
+//  --changing-speeds   also the sinusoid, ramp and stop profiles, and 0.4x and 3x, at --strides
 //  --where             per test pair, the step of the largest commanded step (every 5th)
 //  --profile           per run, the RMSE over each fifth of the motion (pooled over the pairs)
 //  --no-advanced-phase train f on ξ_{k−1} instead of the advanced state (the model before
@@ -114,8 +116,8 @@ int main(int argc, char** argv) {
   CLI::App app{"tandem letters ablation (docs/evaluation.md)"};
   std::string shared = "../shared/data", cache, progressive, bank, bank_prior, strides = "5", speeds = "0.5,1,2";
   std::vector<double> range;
-  double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0;
-  bool where = false, by_fifth = false, not_advanced = false;
+  double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0, rate_noise = 0;
+  bool where = false, by_fifth = false, not_advanced = false, changing = false;
   app.add_option("--shared-data", shared, "folder of the letters data set");
   app.add_option("--model", cache, "model cache file");
   app.add_option("--rate-range", range, "train with this speed range (LO HI)")->expected(2);
@@ -131,6 +133,10 @@ int main(int argc, char** argv) {
   app.add_flag("--where", where, "per pair, the step of the largest commanded step");
   app.add_flag("--profile", by_fifth, "per run, the RMSE over each fifth of the motion");
   app.add_flag("--no-advanced-phase", not_advanced, "train f on the previous state, not the advanced one");
+  app.add_option("--rate-noise", rate_noise, "a random walk of the rate: f's rate output noise sd = X x the mean rate")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--changing-speeds", changing,
+               "also the speeds changing within the motion (sinusoid, ramp, stop) at each of --strides");
   CLI11_PARSE(app, argc, argv);
   try {
     const std::string dir = shared + "/thejose5_letters/a_b_pairs";
@@ -154,6 +160,14 @@ int main(int argc, char** argv) {
       auto h = std::make_shared<const gp::GpModel>(tm.filter->h().inputs(), tm.filter->h().targets(), hh,
                                                    tm.filter->h().mean());
       tm.filter = std::make_shared<const filter::GpAdfModel>(std::make_shared<const gp::GpModel>(tm.filter->f()), h,
+                                                             tm.filter->targets(), tm.filter->advanced_inputs());
+    }
+    if (rate_noise > 0) {  // as TrainOptions::rate_noise does at training time
+      gp::GpHyper hf = tm.filter->f().hyper();
+      hf.log_sn(ir) = std::max(hf.log_sn(ir), std::log(rate_noise * tm.initial_mean(ir)));
+      auto f = std::make_shared<const gp::GpModel>(tm.filter->f().inputs(), tm.filter->f().targets(), hf,
+                                                   tm.filter->f().mean());
+      tm.filter = std::make_shared<const filter::GpAdfModel>(f, std::make_shared<const gp::GpModel>(tm.filter->h()),
                                                              tm.filter->targets(), tm.filter->advanced_inputs());
     }
     for (int i = style_begin; i < style_begin + style_count && z_scale != 1; ++i) {
@@ -210,6 +224,19 @@ int main(int argc, char** argv) {
       std::snprintf(b, sizeof b, " | w%.2f %.4f", v, r.rmse);
       line += b;
       if (by_fifth) line += profile(w, tr);
+    }
+    for (double st : changing ? numbers(strides) : std::vector<double>{}) {
+      for (const SpeedProfile& prof : {SpeedProfile::sinusoid(0.5), SpeedProfile::ramp(0.5, 2.0),
+                                       SpeedProfile::hesitation(0.5, 0.2), SpeedProfile::constant(0.4),
+                                       SpeedProfile::constant(3.0)}) {
+        std::vector<Episode> w;
+        for (const Episode& e : test) w.push_back(warp_episode(e, prof));
+        OnlineProtocol p;
+        p.stride = static_cast<int>(st);
+        const OnlineMetrics r = run_online(m, w, p);
+        std::snprintf(b, sizeof b, " | %s s%d %.4f/%.3f", prof.name.c_str(), p.stride, r.rmse, r.coverage);
+        line += b;
+      }
     }
     if (r1 > 0 && r2 > 0) {
       std::snprintf(b, sizeof b, " | 2x/1x %.2f", r2 / r1);

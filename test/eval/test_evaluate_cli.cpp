@@ -1,9 +1,10 @@
-// `tandem evaluate --quick` end to end on a tiny subset of the recorded data (letters, warp,
+// `tandem evaluate --quick` end to end on a tiny subset of the recorded data (letters, warp, speed,
 // dropouts/noise, Maeda, UCI): every part has rows of both methods, the tables, the JSON and the
 // SVG figures are written; bad flags fail with a clear message and write nothing. Not the
 // evaluation itself (docs/evaluation.md), which is a benchmark-like run.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -25,7 +26,7 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
   std::ifstream jf(out / "evaluation.json");
   ASSERT_TRUE(jf.good());
   const nlohmann::json j = nlohmann::json::parse(jf);
-  for (const std::string part : {"letters", "warp", "degraded", "maeda", "uci"}) {
+  for (const std::string part : {"letters", "warp", "speed", "degraded", "maeda", "uci"}) {
     std::set<std::string> methods;
     for (const auto& row : j.at("rows"))
       if (row.at("part") == part) {
@@ -40,6 +41,13 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
     EXPECT_TRUE(methods.count("tandem")) << part;
     EXPECT_TRUE(methods.count("iProMP")) << part;
   }
+  // --quick's speed part: 0.5x, 2x and the three changing profiles, every 5th: one target row each,
+  // whose ratio is tandem's RMSE over the larger of its own 1x RMSE and the true-progress reference's.
+  ASSERT_EQ(j.at("speed_targets").size(), 5u);
+  for (const auto& t : j.at("speed_targets")) {
+    const double bound = std::max(t.at("own_1x_rmse").get<double>(), t.at("true_progress_rmse").get<double>());
+    EXPECT_NEAR(t.at("ratio").get<double>(), t.at("rmse").get<double>() / bound, 1e-12);
+  }
   ASSERT_EQ(j.at("recognition").size(), 2u);  // --quick: 30 % and 100 %
   ASSERT_EQ(j.at("maeda_observed_fraction").size(), 1u);  // 30 % (100 % is the LOO row)
   EXPECT_GT(j.at("maeda_observed_fraction")[0].at("tandem").at("rmse_rest").get<double>(), 0.0);
@@ -48,8 +56,10 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
   const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("| every 5th | tandem GP-ADF"), std::string::npos) << text;
   EXPECT_NE(text.find("iProMP (likelihood)"), std::string::npos);
+  EXPECT_NE(text.find("### Speed targets"), std::string::npos);
+  EXPECT_NE(text.find("| letters | stop 20 % at 50 % | every 5th |"), std::string::npos) << text;
   for (const char* svg : {"letters_stride5.svg", "warp_rmse.svg", "maeda_recognition.svg", "maeda_fold0.svg",
-                          "maeda_observed_fraction.svg"}) {
+                          "maeda_observed_fraction.svg", "speed_rmse_stride5.svg", "speed_3_letters.svg"}) {
     std::ifstream f(out / "figures" / svg);
     std::string head;
     std::getline(f, head);

@@ -1,14 +1,19 @@
 // The online comparison protocol (issue 8, letters): metrics against hand-computed values for
 // scripted predictors, and the iProMP baseline on the a/b letter pairs (human 'b' → robot 'a').
+// Speed profiles within one motion (issue 16): the warped episode's progress against closed
+// forms and an independent ODE integration, and the true-progress reference's time map.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
+#include <vector>
 
 #include "tandem/core/error.hpp"
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/eval/promp_predictor.hpp"
+#include "tandem/eval/true_phase_predictor.hpp"
 #include "test_util.hpp"
 
 using namespace tandem::eval;
@@ -201,4 +206,129 @@ TEST(OnlineHarness, IpprompOnTheLetterPairs) {
                 m.rmse, m.max_jump, m.coverage, m.nll);
     EXPECT_LT(m.rmse, 0.15);
   }
+}
+
+namespace {
+
+// Progress s(t) by classical RK4 on ds/dt = v(s) / D with n steps per unit of time (a
+// different method from warp_episode's quadrature of the inverse).
+double rk4_progress(const std::function<double(double)>& v, double D, double t, int n) {
+  double s = 0.0;
+  const int steps = static_cast<int>(std::ceil(t * n));
+  const double h = t / std::max(steps, 1);
+  auto f = [&](double x) { return v(std::min(std::max(x, 0.0), 1.0)) / D; };
+  for (int i = 0; i < steps; ++i) {
+    const double k1 = f(s), k2 = f(s + 0.5 * h * k1), k3 = f(s + 0.5 * h * k2), k4 = f(s + h * k3);
+    s += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  return std::min(s, 1.0);
+}
+
+}  // namespace
+
+TEST(SpeedProfile, ConstantProfileIsTheConstantWarp) {
+  const Episode e = ramp_episode(101);
+  for (double v : {0.4, 0.5, 1.0, 2.0, 3.0}) {
+    const Episode a = warp_episode(e, v), b = warp_episode(e, SpeedProfile::constant(v));
+    ASSERT_EQ(a.samples(), b.samples()) << v;
+    EXPECT_LT((a.phase - b.phase).cwiseAbs().maxCoeff(), 1e-12) << v;
+    EXPECT_LT((a.robot - b.robot).cwiseAbs().maxCoeff(), 1e-9) << v;
+    EXPECT_DOUBLE_EQ(b.phase_duration, 100.0);
+  }
+}
+
+TEST(SpeedProfile, RampMatchesItsClosedForm) {
+  // v(s) = a + (b − a) s: t(s) = D ln(v(s)/a) / (b − a), so s(t) = a (exp((b − a) t / D) − 1) / (b − a),
+  // and the whole motion takes D ln(b/a) / (b − a).
+  const Episode e = ramp_episode(201);
+  const double a = 0.5, b = 2.0, D = 200.0;
+  const Episode w = warp_episode(e, SpeedProfile::ramp(a, b));
+  EXPECT_EQ(w.samples(), std::lround(D * std::log(b / a) / (b - a)) + 1);
+  for (int k = 0; k + 1 < w.samples(); ++k) {
+    const double s = a * (std::exp((b - a) * w.time(k) / D) - 1.0) / (b - a);
+    EXPECT_NEAR(w.phase(k), std::min(s, 1.0), 1e-6) << k;
+    EXPECT_NEAR(w.human(k, 0), D * w.phase(k), 1e-9);  // human = recorded time, interpolated
+  }
+  EXPECT_DOUBLE_EQ(w.phase(w.samples() - 1), 1.0);
+}
+
+TEST(SpeedProfile, SinusoidMatchesAnIndependentIntegration) {
+  // ∫₀¹ ds / (1 + a sin 2πs) = 1 / √(1 − a²): the motion takes D / √(1 − a²).
+  const Episode e = ramp_episode(151);
+  const double D = 150.0;
+  for (double amp : {0.5, -0.3}) {
+    const SpeedProfile p = SpeedProfile::sinusoid(amp);
+    const Episode w = warp_episode(e, p);
+    EXPECT_EQ(w.samples(), std::lround(D / std::sqrt(1 - amp * amp)) + 1) << amp;
+    for (int k = 0; k < w.samples(); k += 7)
+      EXPECT_NEAR(w.phase(k), rk4_progress(p.speed, D, w.time(k), 64), 1e-6) << amp << " k " << k;
+    for (int k = 1; k < w.samples(); ++k) EXPECT_GT(w.phase(k), w.phase(k - 1));
+  }
+}
+
+TEST(SpeedProfile, HesitationStopsThenGoesOnAtTheSameSpeed) {
+  const Episode e = ramp_episode(101);  // D = 100
+  const Episode w = warp_episode(e, SpeedProfile::hesitation(0.5, 0.2));
+  ASSERT_EQ(w.samples(), 121);  // 100 + 20 of stop
+  for (int k = 0; k < w.samples(); ++k) {
+    const double t = w.time(k);
+    const double s = t <= 50 ? t / 100 : t <= 70 ? 0.5 : (t - 20) / 100;
+    EXPECT_NEAR(w.phase(k), s, 1e-9) << k;
+    EXPECT_NEAR(w.robot(k, 0), 0.1 * 100 * s, 1e-9);
+  }
+}
+
+TEST(SpeedProfile, BadProfilesAreRefused) {
+  const Episode e = ramp_episode(11);
+  EXPECT_THROW(warp_episode(e, SpeedProfile::constant(0.0)), tandem::Error);
+  EXPECT_THROW(warp_episode(e, SpeedProfile::ramp(1.0, -1.0)), tandem::Error);  // negative at the end
+  SpeedProfile p = SpeedProfile::hesitation(0.5, -0.1);
+  EXPECT_THROW(warp_episode(e, p), tandem::Error);
+  p = SpeedProfile::constant(1.0);
+  p.speed = [](double) { return std::nan(""); };
+  EXPECT_THROW(warp_episode(e, p), tandem::Error);
+  EXPECT_THROW(warp_episode(e, SpeedProfile::constant(100.0)), tandem::Error);  // one sample left
+}
+
+namespace {
+
+// Records the times it is given; commands the time as its mean.
+class TimeRecorder : public OnlinePredictor {
+ public:
+  std::string name() const override { return "recorder"; }
+  void reset(double d) override { duration = d; }
+  bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>&, const Eigen::Ref<const Eigen::VectorXd>&) override {
+    observed.push_back(t);
+    return true;
+  }
+  void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override {
+    mean.setConstant(t);
+    sd.setConstant(1.0);
+  }
+  double duration = 0.0;
+  std::vector<double> observed;
+};
+
+}  // namespace
+
+TEST(SpeedProfile, TrueProgressReferenceSeesTheRecordedTime) {
+  const Episode e = ramp_episode(101);
+  const Episode w = warp_episode(e, SpeedProfile::hesitation(0.5, 0.2));
+  TimeRecorder inner;
+  TruePhasePredictor told(inner);
+  EXPECT_EQ(told.name(), "recorder, true progress");
+  OnlineProtocol p;
+  std::vector<EpisodeTrace> tr;
+  run_online(told, {w}, p, &tr);
+  EXPECT_DOUBLE_EQ(inner.duration, 100.0);  // reset with the recorded duration
+  ASSERT_EQ(static_cast<int>(inner.observed.size()), w.samples());
+  for (int k = 0; k < w.samples(); ++k) {
+    EXPECT_NEAR(inner.observed[static_cast<size_t>(k)], 100.0 * w.phase(k), 1e-9) << k;
+    EXPECT_NEAR(tr[0].mean(k, 0), 100.0 * w.phase(k), 1e-9);
+  }
+  EXPECT_NEAR(told.recorded_time(60.0), 50.0, 1e-9);  // inside the stop
+  EXPECT_NEAR(told.recorded_time(80.5), 60.5, 1e-9);  // between samples, after it
+  // Without a phase (a recording as it was) the time is passed through.
+  run_online(told, {e}, p);
+  EXPECT_DOUBLE_EQ(told.recorded_time(12.5), 12.5);
 }

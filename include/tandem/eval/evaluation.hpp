@@ -9,6 +9,8 @@
 ///    train, 41–50 test, human seen at every 1st / 5th / 25th sample; time in samples;
 ///  - warp: the test humans and their ground truth at 0.5×, 0.75×, 1×, 1.5×, 2× speed, every
 ///    5th sample;
+///  - speed: the test humans at constant speeds 0.4–3× and with speeds that change within the
+///    motion (SpeedProfile), every sample and every 5th, beside iProMP told the true progress;
 ///  - degraded: 10 % of the samples dropped, and Gaussian noise of 1× and 3× the
 ///    demonstrations' noise σ_H (the ProMP fit's pooled ridge residual of each human DoF);
 ///    every sample due;
@@ -34,6 +36,13 @@ struct EvaluationOptions {
   std::string shared_data_dir;  ///< ../shared/data (letters, Maeda)
   std::string data_dir;         ///< the repository's data/ (UCI letters)
   bool letters = true, warp = true, degraded = true, maeda = true, uci = true;
+  /// The speed part (letters): these constant speeds and, with speed_profiles, a sinusoidal
+  /// speed 1 + 0.5 sin 2πs, a ramp 0.5× → 2× and a stop of 20 % of the duration at half-way,
+  /// each seen at every speed_strides-th sample.
+  bool speed = true;
+  std::vector<double> speed_constants{0.4, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0};
+  bool speed_profiles = true;
+  std::vector<int> speed_strides{1, 5};
   int letters_train = 40;       ///< pairs 1 … letters_train train
   int letters_test = 10;        ///< the next ones test (41 … 50 by default)
   std::vector<int> strides{1, 5, 25};

@@ -13,6 +13,7 @@
 /// asserted).
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,11 @@ struct Episode {
   Eigen::VectorXd time;   ///< T sample times, time(0) = 0, strictly increasing
   Eigen::MatrixXd human;  ///< T × P
   Eigen::MatrixXd robot;  ///< T × Q (ground truth of the command)
+  /// The person's true progress through the recorded motion at each sample, in [0, 1]
+  /// (recorded time / recorded duration), set by warp_episode; empty for a recording as it was
+  /// (progress = time / duration).
+  Eigen::VectorXd phase;
+  double phase_duration = 0.0;  ///< the recorded motion's duration, when `phase` is set
   int samples() const { return static_cast<int>(time.size()); }
   double duration() const { return time.size() ? time(time.size() - 1) : 0.0; }
 };
@@ -37,6 +43,9 @@ class OnlinePredictor {
   /// as "phase known" may use it (the harness always passes it; its use must be declared in
   /// the method's name()).
   virtual void reset(double duration) = 0;
+  /// Start of episode `e` (what run_online calls): reset(e.duration()) unless a method needs
+  /// more of the episode (TruePhasePredictor, the true-phase reference, reads e.phase).
+  virtual void reset_episode(const Episode& e) { reset(e.duration()); }
   /// A human sample at time t (dim P) with its own sensor variance per DoF (dim P, ≥ 0; the
   /// noise the protocol added, zeros when none: the filter's Σ_π). Returns false if rejected.
   virtual bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
@@ -89,8 +98,35 @@ OnlineMetrics run_online(OnlinePredictor& method, const std::vector<Episode>& ep
 
 /// The episode replayed at `speed` × its original speed (0.5: half as fast, twice as long):
 /// the same sampling period, round((T−1)/speed) + 1 samples, human and robot both linearly
-/// interpolated at original time t · speed. @throws tandem::Error unless speed > 0.
+/// interpolated at original time t · speed; `phase` the progress min(t · speed / D, 1).
+/// @throws tandem::Error unless speed > 0.
 Episode warp_episode(const Episode& e, double speed);
+
+/// A person's speed changing within one motion, as a function of their progress s ∈ [0, 1]
+/// through the recorded motion: at progress s they move at speed(s) × the recording's speed
+/// (> 0), and at progress `pause_at` (if in [0, 1]) they stop for `pause_fraction` × the
+/// recorded duration, then go on.
+struct SpeedProfile {
+  std::string name;
+  std::function<double(double)> speed;
+  double pause_at = -1.0;
+  double pause_fraction = 0.0;
+  /// Constant speed v; the same episode as warp_episode(e, v) up to rounding.
+  static SpeedProfile constant(double v);
+  /// Speed 1 + a sin 2πs (|a| < 1): faster in the first half, slower in the second for a > 0.
+  static SpeedProfile sinusoid(double a);
+  /// Speed from `from` at the start to `to` at the end, linear in the progress.
+  static SpeedProfile ramp(double from, double to);
+  /// Speed 1 with a stop of `fraction` × the duration at progress `at`.
+  static SpeedProfile hesitation(double at, double fraction);
+};
+
+/// The episode as a person moving with `profile` would perform it: the same sampling period;
+/// the new time of progress s is D ∫₀ˢ du / speed(u) (+ the pause after pause_at), sampled until
+/// s = 1 (round(new duration / period) + 1 samples); human and robot linearly interpolated at
+/// recorded time s·D; `phase` is s at each sample. @throws tandem::Error on a speed that is
+/// not positive and finite over [0, 1], a negative pause or a too short result.
+Episode warp_episode(const Episode& e, const SpeedProfile& profile);
 
 /// Loads paired episodes from demonstration CSVs (docs/demonstrations.md), one file per episode:
 /// human and robot columns of the same file, time from `time_column` or, if empty, k · period.
