@@ -132,6 +132,11 @@ Runner add_train_command(CLI::App& app) {
   c->add_option("--progressive-ratio", a->options.progressive.ratio,
                 "largest innovation / noise ratio one progressive sub-update takes (default 4)")
       ->check(CLI::PositiveNumber);
+  c->add_option("--rate-noise", a->options.rate_noise,
+                "a random walk of the phase rate: its sd per filter step, x the demonstrations' mean rate (0, the "
+                "default: the rate is constant within a motion; 0.05 follows a person who changes speed, "
+                "docs/evaluation.md \"Speed\"; stored in the model as f's noise)")
+      ->check(CLI::Range(0.0, 1.0));
   c->add_flag("--advanced-phase", a->options.joints_at_advanced_phase,
               "f reads the phase already advanced by its rate: the joints answer for their own step's phase at "
               "any speed (docs/model.md \"Joints at the advanced phase\"; stored in the model)");
@@ -150,6 +155,7 @@ Runner add_train_command(CLI::App& app) {
     if (a->options.progressive.on())
       a->command += " --progressive " + std::to_string(a->options.progressive.max_steps) + " --progressive-ratio " +
                     std::to_string(a->options.progressive.ratio);
+    if (a->options.rate_noise > 0) a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);

@@ -2,6 +2,8 @@
 // exit codes on bad input.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -109,6 +111,31 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
 
 // `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
 // task of the model (docs/filter.md), `predict` runs it; a bad N is a usage error.
+TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
+  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
+  m.tasks.resize(1);
+  TempFile man("manifest.json", ""), model("m.json", ""), model2("m2.json", "");
+  tandem::io::save_manifest(m, man.path());
+  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
+  Result r = run("train " + man.path() + " -o " + model.path() + cheap + " --rate-noise 0.05");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run("train " + man.path() + " -o " + model2.path() + cheap + " --rate-noise 0.1");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const tandem::model::Bundle b = tandem::model::load_bundle(model.path()), b2 = tandem::model::load_bundle(model2.path());
+  const int ir = b.layout.rate_index();
+  ASSERT_GE(ir, 0);
+  // The rate's output of f (its next value) has the noise sd 0.05 x the training set's mean rate:
+  // the random walk's step (the demonstrations' own noise of a constant rate is far below it).
+  // Same data, twice the flag: exactly twice the sd; and about 0.05 x m_0's rate (the mean rate of
+  // the demonstrations, each weighted once rather than by its length).
+  const double ls = b.tasks[0].filter->f().hyper().log_sn(ir), ls2 = b2.tasks[0].filter->f().hyper().log_sn(ir);
+  EXPECT_NEAR(ls2 - ls, std::log(2.0), 1e-12);
+  EXPECT_NEAR(std::exp(ls) / (0.05 * b.tasks[0].initial_mean(ir)), 1.0, 0.2);
+  EXPECT_NE(b.provenance.command.find("--rate-noise 0.05"), std::string::npos) << b.provenance.command;
+  r = run("train " + man.path() + " -o /dev/null" + cheap + " --rate-noise -0.1");
+  EXPECT_EQ(r.code, 2) << r.output;
+}
+
 TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
   tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   m.tasks.resize(1);
