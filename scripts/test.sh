@@ -4,8 +4,9 @@
 # tests again with clang-14's AddressSanitizer + UndefinedBehaviorSanitizer (-O1, -march=native
 # as in Release) and runs them all but five recorded-data evaluations (below), two at a time, the
 # heavy ones on a smaller workload (test_util.hpp, kSmallWorkload: fewer Monte Carlo samples,
-# folds and letters; their full-size checks ran in the Release stage); last, builds the libFuzzer targets with clang-14, checks the committed seeds and
-# runs each target 10^4 times (scripts/fuzz.sh, about a minute). Exit 0 only when every test passed.
+# folds and letters; their full-size checks ran in the Release stage); last, builds the libFuzzer
+# targets with clang-14, checks the committed seeds and runs each target 10^4 times
+# (scripts/fuzz.sh, about a minute). Exit 0 only when every test passed.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"

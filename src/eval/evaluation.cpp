@@ -59,6 +59,10 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+std::string every_stride(int stride) {
+  return stride == 1 ? "every sample" : "every " + std::to_string(stride) + "th";
+}
+
 json metrics_json(const OnlineMetrics& m) {
   return json{{"rmse", m.rmse},
               {"max_jump", m.max_jump},
@@ -261,7 +265,7 @@ std::string evaluation_markdown(const json& r) {
        << "|---|---|---|---|---|---|---|---|---|\n";
     for (const auto& t : r.at("speed_targets"))
       md << "| " << t.at("set").get<std::string>() << " | " << t.at("profile").get<std::string>() << " | "
-         << (t.at("stride").get<int>() == 1 ? std::string("every sample") : "every " + std::to_string(t.at("stride").get<int>()) + "th")
+         << detail::every_stride(t.at("stride").get<int>())
          << " | " << fmt(t.at("rmse")) << " | " << fmt(t.at("own_1x_rmse")) << " | " << fmt(t.at("true_progress_rmse"))
          << " | " << fmt(t.at("ratio"), "%.2f") << " | " << fmt(t.at("coverage"), "%.3f") << " | "
          << (t.at("met").get<bool>() ? "yes" : "**no**") << " |\n";

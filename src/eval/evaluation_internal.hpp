@@ -21,6 +21,9 @@ using Clock = std::chrono::steady_clock;
 // Seconds of the steady clock since t0 (evaluation.cpp).
 double seconds_since(Clock::time_point t0);
 
+// "every sample", "every 5th", …: the condition's name for a stride (evaluation.cpp).
+std::string every_stride(int stride);
+
 // The JSON of one row's metrics (evaluation.cpp).
 json metrics_json(const OnlineMetrics& m);
 

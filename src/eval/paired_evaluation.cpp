@@ -21,12 +21,6 @@
 
 namespace tandem::eval::detail {
 
-namespace {
-
-std::string cond_stride(int s) { return s == 1 ? "every sample" : "every " + std::to_string(s) + "th"; }
-
-}  // namespace
-
 void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp, bool with_degraded, Out& out,
                 bool with_speed) {
   std::vector<io::Demonstration> H, R;
@@ -109,7 +103,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
     std::vector<std::pair<std::string, EpisodeTrace>> traces;
     for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&fp, &fr, &fb, &fl, &fs, &pe, &ps, &pk}) {
       std::vector<EpisodeTrace> tr;
-      out.row(set.part, cond_stride(s), m->name(), run_online(*m, set.test, p, &tr), {{"stride", s}});
+      out.row(set.part, every_stride(s), m->name(), run_online(*m, set.test, p, &tr), {{"stride", s}});
       if (m != &fs && m != &ps) traces.emplace_back(m->name(), tr.front());  // figures: the methods
     }
     out.figures[set.part + "_stride" + std::to_string(s)] = trace_json(set.test.front(), traces, s);

@@ -13,12 +13,22 @@
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/model_file.hpp"
 
+using tandem::test::TempFile;
+
 namespace {
 using Result = tandem::test::CliResult;
 Result run(const std::string& args) { return tandem::test::run_cli(args); }
-}  // namespace
 
-using tandem::test::TempFile;
+// The training flags of the one-task models below: small and quick.
+const std::string kCheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
+
+// Writes the synthetic hand-over manifest's first task alone to `man`.
+void write_one_task_manifest(const TempFile& man) {
+  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
+  m.tasks.resize(1);
+  tandem::io::save_manifest(m, man.path());
+}
+}  // namespace
 
 TEST(ModelCli, EveryCommandHasHelp) {
   for (const char* c : {"train", "predict", "inspect", "synth-handover"}) {
@@ -64,19 +74,16 @@ TEST(ModelCli, TrainPredictInspect) {
 // A one-task manifest gives a model without a recognizer, and both train and inspect say so;
 // --no-recognizer leaves it out of a two-task model.
 TEST(ModelCli, RecognizerOnlyForTwoOrMoreTasks) {
-  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  m.tasks.resize(1);
   TempFile man("manifest.json", ""), model("m.json", "");
-  tandem::io::save_manifest(m, man.path());
-  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
-  Result r = run("train " + man.path() + " -o " + model.path() + cheap);
+  write_one_task_manifest(man);
+  Result r = run("train " + man.path() + " -o " + model.path() + kCheap);
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognizer: none (one task, nothing to recognise)"), std::string::npos) << r.output;
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognizer: none (one task: nothing to recognise"), std::string::npos) << r.output;
   EXPECT_EQ(tandem::recognise::load_model(model.path()).recognizer, nullptr);
-  r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + cheap + " --no-recognizer");
+  r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() + kCheap + " --no-recognizer");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("recognizer: none (--no-recognizer)"), std::string::npos) << r.output;
   r = run("inspect " + model.path());
@@ -112,14 +119,11 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
 // `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
 // task of the model (docs/filter.md), `predict` runs it; a bad N is a usage error.
 TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
-  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  m.tasks.resize(1);
   TempFile man("manifest.json", ""), model("m.json", ""), model2("m2.json", "");
-  tandem::io::save_manifest(m, man.path());
-  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
-  Result r = run("train " + man.path() + " -o " + model.path() + cheap + " --rate-noise 0.05");
+  write_one_task_manifest(man);
+  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --rate-noise 0.05");
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run("train " + man.path() + " -o " + model2.path() + cheap + " --rate-noise 0.1");
+  r = run("train " + man.path() + " -o " + model2.path() + kCheap + " --rate-noise 0.1");
   ASSERT_EQ(r.code, 0) << r.output;
   const tandem::model::Bundle b = tandem::model::load_bundle(model.path()), b2 = tandem::model::load_bundle(model2.path());
   const int ir = b.layout.rate_index();
@@ -132,17 +136,14 @@ TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
   EXPECT_NEAR(ls2 - ls, std::log(2.0), 1e-12);
   EXPECT_NEAR(std::exp(ls) / (0.05 * b.tasks[0].initial_mean(ir)), 1.0, 0.2);
   EXPECT_NE(b.provenance.command.find("--rate-noise 0.05"), std::string::npos) << b.provenance.command;
-  r = run("train " + man.path() + " -o /dev/null" + cheap + " --rate-noise -0.1");
+  r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-noise -0.1");
   EXPECT_EQ(r.code, 2) << r.output;
 }
 
 TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
-  tandem::io::Manifest m = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  m.tasks.resize(1);
   TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
-  tandem::io::save_manifest(m, man.path());
-  const std::string cheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
-  Result r = run("train " + man.path() + " -o " + model.path() + cheap + " --progressive 3 --progressive-ratio 2.5");
+  write_one_task_manifest(man);
+  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --progressive 3 --progressive-ratio 2.5");
   ASSERT_EQ(r.code, 0) << r.output;
   const tandem::model::Bundle b = tandem::model::load_bundle(model.path());
   ASSERT_EQ(b.tasks.size(), 1u);
@@ -152,8 +153,8 @@ TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
   r = run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
           b.tasks[0].label + " --time-column t_s -o " + out.path());
   EXPECT_EQ(r.code, 0) << r.output;
-  r = run("train " + man.path() + " -o /dev/null" + cheap + " --progressive 0");
+  r = run("train " + man.path() + " -o /dev/null" + kCheap + " --progressive 0");
   EXPECT_EQ(r.code, 2) << r.output;
-  r = run("train " + man.path() + " -o /dev/null" + cheap + " --progressive-ratio -1");
+  r = run("train " + man.path() + " -o /dev/null" + kCheap + " --progressive-ratio -1");
   EXPECT_EQ(r.code, 2) << r.output;
 }
