@@ -149,8 +149,11 @@ def check_test_mirror(root):
 def self_test():
     """The check finds a back-edge, an unknown folder, a reached JSON header and a bad test folder,
     and passes a clean tree."""
+    scratch = tempfile.TemporaryDirectory(prefix="check-layers-")
+    trees = iter(range(1 << 30))
+
     def tree(files):
-        d = pathlib.Path(tempfile.mkdtemp(prefix="check-layers-"))
+        d = pathlib.Path(scratch.name) / str(next(trees))
         for name, text in files.items():
             (d / name).parent.mkdir(parents=True, exist_ok=True)
             (d / name).write_text(text)
@@ -189,6 +192,7 @@ def self_test():
         problems = check(tree({**clean, **extra}))
         if not any(expected in p for p in problems):
             failures.append(f"expected '{expected}' for {extra}, got {problems}")
+    scratch.cleanup()
     if failures:
         print("check-layers self-test FAILED:\n  " + "\n  ".join(failures), file=sys.stderr)
         return 1
