@@ -101,6 +101,15 @@ int run_inspect(const InspectArgs& a) {
     if (b.layout.style > 0)
       std::cout << "    style: " << b.layout.style << " coordinate(s), keeping " << t.style_variance_kept
                 << " of the human's variance\n";
+    if (b.layout.rate_index() >= 0) {
+      const int ir = b.layout.rate_index();
+      std::cout << "    phase rate: mean " << t.initial_mean(ir) << " per step, "
+                << (t.rate_walk > 0 ? "a random walk of sd " + std::to_string(t.rate_walk) +
+                                          " x the mean rate per mean motion (f's rate noise " +
+                                          std::to_string(std::exp(t.filter->f().hyper().log_sn(ir))) + " per step)"
+                                    : std::string("constant within a motion (no random walk)"))
+                << "\n";
+    }
     print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
   }

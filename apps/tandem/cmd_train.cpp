@@ -133,10 +133,10 @@ Runner add_train_command(CLI::App& app) {
                 "largest innovation / noise ratio one progressive sub-update takes (default 4)")
       ->check(CLI::PositiveNumber);
   c->add_option("--rate-noise", a->options.rate_noise,
-                "a random walk of the phase rate: its sd per filter step, x the demonstrations' mean rate (0, the "
-                "default: the rate is constant within a motion; 0.05 follows a person who changes speed, "
-                "docs/evaluation.md \"Speed\"; stored in the model as f's noise)")
-      ->check(CLI::Range(0.0, 1.0));
+                "the phase rate as a random walk, so the robot follows a person who changes speed: the rate's sd "
+                "after one mean motion, x the demonstrations' mean rate (0, the default: the rate is constant "
+                "within a motion; 0.2 is measured in docs/evaluation.md \"Speed\"; stored in the model)")
+      ->check(CLI::Range(0.0, 10.0));
   c->add_flag("--advanced-phase", a->options.joints_at_advanced_phase,
               "f reads the phase already advanced by its rate: the joints answer for their own step's phase at "
               "any speed (docs/model.md \"Joints at the advanced phase\"; stored in the model)");

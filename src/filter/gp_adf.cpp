@@ -225,6 +225,13 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
         P_p(i, j) = a(i) * a(j) * P(i, j) + ws.Vf(i, j) + a(i) * ws.Cf(i, j) + a(j) * ws.Cf(j, i);
   }
   detail::symmetrise(P_p);
+  // A finite belief far outside the data can still overflow (∞ − ∞ in the advance, a huge m
+  // times a vanishing weight): such a prediction fails rather than becoming a NaN belief that
+  // would reach the command's sd. O(D²), the same cost on every step.
+  if (!m_p.allFinite() || !P_p.allFinite()) {
+    st.code = MomentCode::non_finite_output;
+    return st;
+  }
   TANDEM_ASSERT(detail::exactly_symmetric(P_p), "predict: P_p not symmetric after symmetrise");
   return st;
 }

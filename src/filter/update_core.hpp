@@ -67,7 +67,8 @@ double innovation_log_likelihood(const WS& ws, int F) {
 
 // (U3)–(U5) in the gpf.m form at the belief (m_in, P_in) with ws.mh, ws.Cxh and the factor
 // ws.Ls of S: innovation(), B = L⁻¹C_xhᵀ, m_k = m_in + Bᵀwr, P_k = P_in − BᵀB into ws.mk,
-// ws.Pk. False when P_k fails its Cholesky check or m_k is not finite.
+// ws.Pk. False when P_k fails its Cholesky check (which an infinite variance can pass) or m_k
+// or P_k is not finite.
 template <class WS, class Pi>
 bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const double* P_in) {
   innovation(ws, F, pi);
@@ -79,7 +80,7 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
   symmetrise(ws.Pk);
   TANDEM_ASSERT(exactly_symmetric(ws.Pk), "correct: P_k not symmetric after symmetrise");
   ws.Lp = ws.Pk;
-  return dense::chol(D, ws.Lp.data()) && ws.mk.allFinite();
+  return dense::chol(D, ws.Lp.data()) && ws.mk.allFinite() && ws.Pk.allFinite();
 }
 
 // The update from the prediction in ws.mp, ws.Pp (π, Σ_π already checked finite, sizes

@@ -245,7 +245,7 @@ Bundle bundle_from_json(const JsonReader& r) {
     const JsonReader tj = tasks.at(i);
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
-            {"noise_inflation", "progressive_update", "f_advanced_inputs"});
+            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk"});
     TaskModel t;
     t.label = tj.string("label");
     if (t.label.empty()) tj["label"].fail("empty");
@@ -265,6 +265,11 @@ Bundle bundle_from_json(const JsonReader& r) {
     if (tj.has("noise_inflation")) {
       t.noise_inflation = tj.number("noise_inflation");
       if (!(t.noise_inflation >= 1.0)) tj["noise_inflation"].fail("must be >= 1");
+    }
+    if (tj.has("rate_walk")) {
+      if (b.layout.rate_index() < 0) tj["rate_walk"].fail("needs the phase rate in the state");
+      t.rate_walk = tj.number("rate_walk");
+      if (!(t.rate_walk >= 0.0 && t.rate_walk <= 10.0)) tj["rate_walk"].fail("must be in [0, 10]");
     }
     t.style_variance_kept = tj.number("style_variance_kept");
     if (!(t.style_variance_kept >= 0 && t.style_variance_kept <= 1 + 1e-12))

@@ -285,11 +285,14 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     h0 = gp::GpModel(h0.inputs(), h0.targets(), std::move(hh), h0.mean());
   }
   if (i_rate >= 0 && options.rate_noise > 0) {
-    // A random walk of the rate: ρ's (static) output of f gets the noise sd rate_noise · ρ̄.
+    // A random walk of the rate (TrainOptions::rate_noise): ρ's (static) output of f gets the
+    // noise sd σ = X·ρ̄·√ρ̄ per step, so that after the K = 1/ρ̄ steps of a mean motion ρ's sd is
+    // X·ρ̄ whatever the step period (the walk's variance grows by σ² per step).
     gp::GpHyper hf = f0.hyper();
     const double rbar = Xf.col(i_rate).mean();
-    hf.log_sn(i_rate) = std::max(hf.log_sn(i_rate), std::log(options.rate_noise * rbar));
+    hf.log_sn(i_rate) = std::max(hf.log_sn(i_rate), std::log(rate_walk_step_sd(options.rate_noise, rbar)));
     f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
+    t.rate_walk = options.rate_noise;
   }
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
   auto h = std::make_shared<const gp::GpModel>(std::move(h0));

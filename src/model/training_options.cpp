@@ -9,6 +9,10 @@ namespace tandem::model {
 
 int auto_style_dims(int demonstrations) { return std::clamp(demonstrations / 5, 1, 8); }
 
+double rate_walk_step_sd(double drift_per_motion, double mean_rate) {
+  return drift_per_motion * mean_rate * std::sqrt(std::max(mean_rate, 0.0));
+}
+
 std::string TrainOptions::validate() const {
   if (!(budget_us > 0 && std::isfinite(budget_us))) return "--budget-us must be > 0";
   if (min_points < 2 || max_points < min_points) return "max_points must be >= min_points >= 2";
@@ -20,7 +24,7 @@ std::string TrainOptions::validate() const {
   if (style_phases < 3) return "style_phases must be >= 3";
   if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
     return "the rate range must be 0 < lo <= hi";
-  if (!(std::isfinite(rate_noise) && rate_noise >= 0)) return "rate_noise must be >= 0";
+  if (!(rate_noise >= 0 && rate_noise <= 10)) return "rate_noise must be in [0, 10]";
   if (const std::string e = progressive.validate(); !e.empty()) return "progressive." + e;
   if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
   if (calibration_iterations < 1) return "calibration_iterations must be >= 1";

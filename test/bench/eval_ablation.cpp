@@ -20,7 +20,9 @@
 //  --style-var-scale Z P_0's style block × Z
 //  --rate-sd X         P_0's rate variance widened to (X ρ̄)², its correlations dropped, without
 //                      recalibration
-//  --rate-noise X      a random walk of the rate, sd X ρ̄ per step (TrainOptions::rate_noise)
+//  --rate-noise X      the rate's random walk set to X (TrainOptions::rate_noise: ρ's sd after one
+//                      mean motion, relative to ρ̄; the model is trained with the default, and 0
+//                      makes the rate constant; without recalibration)
 //  --changing-speeds   also the sinusoid, ramp and stop profiles, and 0.4x and 3x, at --strides
 //  --where             per test pair, the step of the largest commanded step (every 5th)
 //  --profile           per run, the RMSE over each fifth of the motion (pooled over the pairs)
@@ -42,6 +44,7 @@
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/model/training.hpp"
 
 using namespace tandem;
 using namespace tandem::eval;
@@ -116,7 +119,7 @@ int main(int argc, char** argv) {
   CLI::App app{"tandem letters ablation (docs/evaluation.md)"};
   std::string shared = "../shared/data", cache, progressive, bank, bank_prior, strides = "5", speeds = "0.5,1,2";
   std::vector<double> range;
-  double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0, rate_noise = 0;
+  double smoother = -1, h_scale = 1, z_scale = 1, rate_sd = 0, rate_noise = -1;
   bool where = false, by_fifth = false, not_advanced = false, changing = false;
   app.add_option("--shared-data", shared, "folder of the letters data set");
   app.add_option("--model", cache, "model cache file");
@@ -133,7 +136,7 @@ int main(int argc, char** argv) {
   app.add_flag("--where", where, "per pair, the step of the largest commanded step");
   app.add_flag("--profile", by_fifth, "per run, the RMSE over each fifth of the motion");
   app.add_flag("--no-advanced-phase", not_advanced, "train f on the previous state, not the advanced one");
-  app.add_option("--rate-noise", rate_noise, "a random walk of the rate: f's rate output noise sd = X x the mean rate")
+  app.add_option("--rate-noise", rate_noise, "the rate's random walk: its sd after one mean motion, x the mean rate")
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--changing-speeds", changing,
                "also the speeds changing within the motion (sinusoid, ramp, stop) at each of --strides");
@@ -162,9 +165,9 @@ int main(int argc, char** argv) {
       tm.filter = std::make_shared<const filter::GpAdfModel>(std::make_shared<const gp::GpModel>(tm.filter->f()), h,
                                                              tm.filter->targets(), tm.filter->advanced_inputs());
     }
-    if (rate_noise > 0) {  // as TrainOptions::rate_noise does at training time
+    if (rate_noise >= 0) {  // as TrainOptions::rate_noise does at training time (ρ̄ from m_0)
       gp::GpHyper hf = tm.filter->f().hyper();
-      hf.log_sn(ir) = std::max(hf.log_sn(ir), std::log(rate_noise * tm.initial_mean(ir)));
+      hf.log_sn(ir) = rate_noise > 0 ? std::log(model::rate_walk_step_sd(rate_noise, tm.initial_mean(ir))) : std::log(1e-7);
       auto f = std::make_shared<const gp::GpModel>(tm.filter->f().inputs(), tm.filter->f().targets(), hf,
                                                    tm.filter->f().mean());
       tm.filter = std::make_shared<const filter::GpAdfModel>(f, std::make_shared<const gp::GpModel>(tm.filter->h()),

@@ -127,6 +127,42 @@ TEST_F(TrackerFixture, StaleNonFiniteAndWrongSizeInputChangeNothing) {
   unchanged();
 }
 
+// Absurd but finite poses (the fault-injection attack of docs/reliability.md: 1e300 m, a huge
+// Σ_π) and long predictions after them: every step either succeeds with a finite belief or fails
+// and keeps it, so the command's mean and sd stay finite (NaN never reaches the robot).
+TEST_F(TrackerFixture, AbsurdFinitePosesNeverMakeTheBeliefNonFinite) {
+  filter::Tracker tr(model);
+  tr.reset(task.initial_mean, task.initial_cov);
+  for (int k = 1; k <= 5; ++k) ASSERT_TRUE(tr.observe(k, obs.row(k).transpose(), Spi).ok());
+  const double big = 1e300;
+  const Eigen::Vector3d absurd[] = {{big, 0.1, 0.2}, {-big, big, big}, {1e6, -1e6, 1e6}, {5.0, 5.0, 5.0}};
+  Eigen::VectorXd mean(7), sd(7);
+  int failed = 0;
+  auto finite_belief = [&](const char* what) {
+    EXPECT_TRUE(tr.mean().allFinite() && tr.cov().allFinite()) << what << " at step " << tr.step();
+    if (tr.prepared() && tr.prepare().ok()) {
+      EXPECT_TRUE(tr.prediction_mean().allFinite() && tr.prediction_cov().allFinite()) << what;
+    }
+    tr.command(tr.step(), mean, sd);
+    EXPECT_TRUE(mean.allFinite() && sd.allFinite()) << what << " at step " << tr.step();
+  };
+  for (const Eigen::Vector3d& p : absurd) {
+    const long before = tr.step();
+    const filter::StepResult r = tr.update(p, Spi);
+    failed += !r.ok();
+    EXPECT_EQ(tr.step(), r.ok() ? before + 1 : before);
+    finite_belief("after an absurd pose");
+    tr.predict_to(tr.step() + 40);
+    finite_belief("40 predictions after it");
+  }
+  const Eigen::Matrix3d huge = big * Eigen::Matrix3d::Identity();
+  failed += !tr.update(obs.row(6).transpose(), huge).ok();
+  finite_belief("after a huge covariance");
+  for (int k = 0; k < 200; ++k) tr.predict_to(tr.step() + 1);
+  finite_belief("200 predictions later");
+  RecordProperty("failed_updates", failed);
+}
+
 TEST_F(TrackerFixture, HoldMovesLinearlyTowardsThePrediction) {
   filter::Tracker tr(model);
   tr.reset(task.initial_mean, task.initial_cov);

@@ -176,6 +176,7 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
       {"unknown target kind", [](json& j) { j["tasks"][0]["targets"][0] = "jerk"; }, "tasks[0].targets[0]: must be \"delta\", \"absolute\" or \"advance\", got \"jerk\""},
       {"advance without rate", [](json& j) { j["tasks"][0]["targets"][9] = "advance"; }, "tasks[0].targets[9]: \"advance\" needs the phase rate"},
       {"noise inflation below 1", [](json& j) { j["tasks"][1]["noise_inflation"] = 0.5; }, "tasks[1].noise_inflation: must be >= 1"},
+      {"negative rate walk", [](json& j) { j["tasks"][0]["rate_walk"] = -0.2; }, "tasks[0].rate_walk: must be in [0, 10]"},
       {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour: unknown field"},
       {"missing version", [](json& j) { j.erase("schema_version"); }, "schema_version: required field missing"},
       {"integer beyond 64 bits signed", [](json& j) { j["tasks"][0]["f"]["n"] = 18446744073709551615ULL; },
@@ -211,6 +212,32 @@ TEST(ModelBundle, NoiseInflationIsOptionalAndInformative) {
   for (size_t t = 0; t < b.tasks.size(); ++t) {
     EXPECT_EQ(old.tasks[t].noise_inflation, 1.0);
     EXPECT_EQ(old.tasks[t].filter->h().hyper().log_sn, b.tasks[t].filter->h().hyper().log_sn);
+  }
+}
+
+// rate_walk (the phase rate's random walk, TrainOptions::rate_noise) is written when set and
+// optional on load: a file without it (written before it, or trained with the default 0) loads
+// as a constant rate with f unchanged, since f's rate noise holds the walk.
+TEST(ModelBundle, RateWalkIsOptionalAndInformative) {
+  model::Bundle b = tandem::test::small_bundle();
+  const int ir = b.layout.rate_index();
+  ASSERT_GE(ir, 0);
+  EXPECT_EQ(b.tasks[0].rate_walk, 0.0);  // the default
+  for (auto& t : b.tasks) t.rate_walk = model::kRateWalkMeasured;
+  EXPECT_NEAR(model::rate_walk_step_sd(0.2, 0.01), 0.2 * 0.01 * 0.1, 1e-15);  // X ρ̄ √ρ̄
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(tandem::test::read_file(f.path()));
+  EXPECT_EQ(model::load_bundle(f.path()).tasks[1].rate_walk, model::kRateWalkMeasured);
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    EXPECT_EQ(j["tasks"][t]["rate_walk"], model::kRateWalkMeasured);
+    j["tasks"][t].erase("rate_walk");
+  }
+  TempFile g("old.json", j.dump());
+  const model::Bundle old = model::load_bundle(g.path());
+  for (size_t t = 0; t < b.tasks.size(); ++t) {
+    EXPECT_EQ(old.tasks[t].rate_walk, 0.0);
+    EXPECT_EQ(old.tasks[t].filter->f().hyper().log_sn, b.tasks[t].filter->f().hyper().log_sn);
   }
 }
 

@@ -119,23 +119,38 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
 // `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
 // task of the model (docs/filter.md), `predict` runs it; a bad N is a usage error.
 TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
-  TempFile man("manifest.json", ""), model("m.json", ""), model2("m2.json", "");
+  TempFile man("manifest.json", ""), model("m.json", ""), model2("m2.json", ""), model0("m0.json", ""),
+      model_default("md.json", "");
   write_one_task_manifest(man);
-  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --rate-noise 0.05");
+  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --rate-noise 0.5");
   ASSERT_EQ(r.code, 0) << r.output;
-  r = run("train " + man.path() + " -o " + model2.path() + kCheap + " --rate-noise 0.1");
+  r = run("train " + man.path() + " -o " + model2.path() + kCheap + " --rate-noise 1");
   ASSERT_EQ(r.code, 0) << r.output;
-  const tandem::model::Bundle b = tandem::model::load_bundle(model.path()), b2 = tandem::model::load_bundle(model2.path());
+  r = run("train " + man.path() + " -o " + model0.path() + kCheap + " --rate-noise 0");
+  ASSERT_EQ(r.code, 0) << r.output;
+  r = run("train " + man.path() + " -o " + model_default.path() + kCheap);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const tandem::model::Bundle b = tandem::model::load_bundle(model.path()), b2 = tandem::model::load_bundle(model2.path()),
+                              b0 = tandem::model::load_bundle(model0.path()),
+                              bd = tandem::model::load_bundle(model_default.path());
   const int ir = b.layout.rate_index();
   ASSERT_GE(ir, 0);
-  // The rate's output of f (its next value) has the noise sd 0.05 x the training set's mean rate:
-  // the random walk's step (the demonstrations' own noise of a constant rate is far below it).
-  // Same data, twice the flag: exactly twice the sd; and about 0.05 x m_0's rate (the mean rate of
-  // the demonstrations, each weighted once rather than by its length).
+  // The rate's output of f (its next value) has the noise sd X·ρ̄·√ρ̄ per step: after the 1/ρ̄
+  // steps of a mean motion the walk's variance is (X ρ̄)² (the demonstrations' own noise of a
+  // constant rate is far below it). Same data, twice the flag: exactly twice the sd; and about
+  // 0.5·ρ̄^1.5 for m_0's rate ρ̄ (the mean rate of the demonstrations, each weighted once rather
+  // than by its length as in training).
   const double ls = b.tasks[0].filter->f().hyper().log_sn(ir), ls2 = b2.tasks[0].filter->f().hyper().log_sn(ir);
   EXPECT_NEAR(ls2 - ls, std::log(2.0), 1e-12);
-  EXPECT_NEAR(std::exp(ls) / (0.05 * b.tasks[0].initial_mean(ir)), 1.0, 0.2);
-  EXPECT_NE(b.provenance.command.find("--rate-noise 0.05"), std::string::npos) << b.provenance.command;
+  const double rbar = b.tasks[0].initial_mean(ir);
+  EXPECT_NEAR(std::exp(ls) / (0.5 * rbar * std::sqrt(rbar)), 1.0, 0.2);
+  EXPECT_NE(b.provenance.command.find("--rate-noise 0.5"), std::string::npos) << b.provenance.command;
+  // The file records the walk (TaskModel::rate_walk); 0, the default, is a constant rate.
+  EXPECT_EQ(b.tasks[0].rate_walk, 0.5);
+  EXPECT_EQ(b0.tasks[0].rate_walk, 0.0);
+  EXPECT_LT(b0.tasks[0].filter->f().hyper().log_sn(ir), ls - 3.0);
+  EXPECT_EQ(bd.tasks[0].rate_walk, 0.0);
+  EXPECT_EQ(bd.tasks[0].filter->f().hyper().log_sn(ir), b0.tasks[0].filter->f().hyper().log_sn(ir));
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-noise -0.1");
   EXPECT_EQ(r.code, 2) << r.output;
 }

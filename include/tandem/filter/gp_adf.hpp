@@ -226,7 +226,9 @@ struct StepResult {
 ///   mixed:    m_p = A m + M,  P_p = A P Aᵀ + V + A C + Cᵀ Aᵀ,  A = diag(model.carry())
 ///             (+ e_i e_{i+1}ᵀ for each advance output i, exact: the advance is linear)
 /// P_p symmetrised. m_p, P_p (dim D, D×D) may alias m, P. On a status other than ok,
-/// m_p and P_p are untouched. Allocation-free. Cost: one MM of f.
+/// m_p and P_p are untouched, except MomentCode::non_finite_output (the prediction of a finite
+/// but far-off belief overflowed): they then hold it, so a caller that aliases loses its belief
+/// (filter::Tracker and filter::step never alias). Allocation-free. Cost: one MM of f.
 /// @throws tandem::Error on wrong dimensions.
 MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
                      const Eigen::Ref<const Eigen::VectorXd>& m,

@@ -46,6 +46,8 @@ enum class MomentCode {
   non_finite_input,  ///< μ or Σ contains NaN/Inf; outputs untouched
   input_not_psd,     ///< I + T^½ Σ T^½ is not positive definite (Σ strongly indefinite);
                      ///< outputs untouched
+  non_finite_output, ///< filter::predict only: the predicted moments overflowed (a finite but
+                     ///< far-off belief, e.g. after an absurd observation); outputs not meaningful
 };
 
 /// Status of `moments()`: a code plus counted warnings (MuJoCo-style, STYLE.md §2).

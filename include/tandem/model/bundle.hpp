@@ -64,6 +64,10 @@ struct TaskModel {
   /// κ: factor h's noise variance was multiplied by in training (TrainOptions::calibration_folds);
   /// informative (h already holds it). 1: none. Optional in the file (default 1).
   double noise_inflation = 1.0;
+  /// The phase rate's random walk (TrainOptions::rate_noise): the sd of ρ after one mean motion
+  /// duration, relative to ρ̄; informative (f's rate noise already holds it, sd ρ̄·√ρ̄·rate_walk
+  /// per step). 0: a constant rate (files written before it). Optional in the file (default 0).
+  double rate_walk = 0.0;
   /// Mean normalised innovation squared of the calibration runs before and after κ (0: none).
   double calibration_nis_before = 0.0, calibration_nis_after = 0.0;
 };

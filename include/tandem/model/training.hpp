@@ -45,6 +45,14 @@ inline constexpr int kStyleAuto = -1;  ///< TrainOptions::style: chosen from the
 /// The style dimension L for a task of R demonstrations (TrainOptions::style, kStyleAuto rule).
 int auto_style_dims(int demonstrations);
 
+/// The rate walk measured in docs/evaluation.md "Speed" (the rate's sd after one mean motion,
+/// relative to ρ̄): not yet the default, see there.
+inline constexpr double kRateWalkMeasured = 0.2;
+
+/// The per-step sd of the rate's random walk of drift X per mean motion at mean rate ρ̄ (phase per
+/// step): X·ρ̄·√ρ̄, whose variance summed over the 1/ρ̄ steps of a motion is (X ρ̄)².
+double rate_walk_step_sd(double drift_per_motion, double mean_rate);
+
 struct TrainOptions {
   /// Append the joint velocities q̇ (from the GPMP retrieval, per second) after the positions:
   /// the "positions+velocities" state.
@@ -88,7 +96,12 @@ struct TrainOptions {
   /// demonstrations' own spread and correlations — a wide range lets the filter follow 0.5–2×
   /// but costs accuracy at the demonstrations' speeds (docs/evaluation.md "Ablation").
   double rate_range_lo = 1.0, rate_range_hi = 1.0;
-  /// Random-walk sd of ρ per step, relative to ρ̄ (0: ρ constant, the demonstrations' model).
+  /// The phase rate as a random walk (the phase velocity of Bayesian Interaction Primitives,
+  /// Campbell & Ben Amor 2017), so that the filter follows a person who changes speed within a
+  /// motion: the sd of ρ after one mean motion duration, relative to ρ̄ (X: ρ's sd grows as
+  /// X·ρ̄·√(k ρ̄) over k steps, rate_walk_step_sd per step, the same drift per motion at any step
+  /// period). Recorded per task (TaskModel::rate_walk). 0 (the default): ρ constant, the
+  /// demonstrations' model; kRateWalkMeasured is the value docs/evaluation.md "Speed" measured.
   double rate_noise = 0.0;
   /// The filter's measurement update (filter::ProgressiveUpdate), stored in the model file
   /// (`progressive_update`, optional) so every caller of filter::update follows it. Default: the
