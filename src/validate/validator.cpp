@@ -287,6 +287,16 @@ ValidationResult validate(const Validator& v, ValidatorWorkspace& ws, const Eige
     if (hist >= 1) {
       v_lo = ws.hold(i) - vmax(i) * T;
       v_hi = ws.hold(i) + vmax(i) * T;
+      if (std::isfinite(amax(i))) {
+        // Braking distance: after a step d towards a limit at distance D the joint must still
+        // stop before it with a_max, i.e. d + S(d) ≤ D for the stopping distance S(d) ≤ d²/(2u),
+        // u = a_max T² (the steps d − u, d − 2u, …): d ≤ u (√(1 + 2D/u) − 1). A step that keeps
+        // it leaves the next step's acceleration box meeting this one (√(1 + x²) ≥ x), so a
+        // joint that starts within it never needs more than a_max at a limit.
+        const double u = amax(i) * T * T;
+        v_hi = std::min(v_hi, ws.hold(i) + u * (std::sqrt(1.0 + 2.0 * (hi(i) - ws.hold(i)) / u) - 1.0));
+        v_lo = std::max(v_lo, ws.hold(i) - u * (std::sqrt(1.0 + 2.0 * (ws.hold(i) - lo(i)) / u) - 1.0));
+      }
     }
     std::uint8_t f = 0;
     if (x < lo(i) || x > hi(i)) f |= flag_position;

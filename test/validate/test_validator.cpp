@@ -258,10 +258,50 @@ TEST(Validator, AccelerationYieldsToPositionWhenBrakingIsTooLate) {
   const tv::ValidationResult r = tv::validate(v, ws, t, h, tv::Policy::clamp);
   EXPECT_EQ(r.action, tv::Action::clamped);
   EXPECT_EQ(r.position, 1);
+  EXPECT_EQ(r.velocity, 1);  // too fast to stop before the limit (the braking-distance bound)
   EXPECT_EQ(r.acceleration, 0);
   EXPECT_EQ(r.acceleration_unmet, 1);  // stopping within 1e-4 rad needs far more than 40 rad/s²
-  EXPECT_EQ(ws.output(3), v.upper()(3));
+  // The step that can still stop before the limit: u (√(1 + 2D/u) − 1), u = a_max T², D = 1e-4.
+  const double u = 40 * 0.004 * 0.004;
+  EXPECT_NEAR(ws.output(3), q(3) + u * (std::sqrt(1 + 2e-4 / u) - 1), 1e-15);
+  EXPECT_LE(ws.output(3), v.upper()(3));
   EXPECT_EQ(ws.counters.acceleration_unmet, 1);
+}
+
+// A joint at full speed whose targets run on past its upper limit (a far-off belief) brakes
+// before the limit within a_max and comes to rest at it: the braking-distance bound on the step
+// (d ≤ u (√(1 + 2D/u) − 1)) against the closed-form stopping distance v²/(2a) of the limit.
+TEST(Validator, FullSpeedIntoALimitBrakesWithinTheAccelerationLimit) {
+  const tv::Validator v = yumi();
+  tv::ValidatorWorkspace ws(v);
+  tv::TargetHistory h(14);
+  const double T = v.period(), a = v.max_acceleration()(3), u = a * T * T, d = v.max_velocity()(3) * T;
+  VectorXd q = v.rest();
+  q(3) = v.upper()(3) - 1.0;  // 1 rad from the limit, more than the stopping distance v²/(2a)
+  ASSERT_GT(1.0, d * d / (2 * u) + d);
+  h.push(q);
+  q(3) += d;
+  h.push(q);
+  double first_brake = 0;
+  int unmet = 0;
+  for (int k = 0; k < 3000; ++k) {
+    VectorXd t = h.last();
+    t(3) += d;  // full speed on, past the limit
+    const tv::ValidationResult r = tv::validate(v, ws, t, h, tv::Policy::clamp);
+    unmet += r.acceleration_unmet;
+    const double step = ws.output(3) - h.last()(3), prev = h.last()(3) - h.before_last()(3);
+    ASSERT_LE(ws.output(3), v.upper()(3)) << k;
+    ASSERT_LE(std::abs(step - prev), u * (1 + 1e-9)) << k;  // |acceleration| ≤ a_max
+    if (first_brake == 0 && step < prev - 1e-12) first_brake = v.upper()(3) - h.last()(3);
+    h.push(ws.output);
+  }
+  EXPECT_EQ(unmet, 0);
+  // It starts braking about v²/(2a) + v T before the limit (the bound's stopping sum over-counts
+  // by at most d/2 + u) and ends at rest within 1e-6 rad of the limit.
+  EXPECT_GT(first_brake, d * d / (2 * u));
+  EXPECT_LT(first_brake, d * d / (2 * u) + 2 * d + u);
+  EXPECT_NEAR(h.last()(3), v.upper()(3), 1e-6);
+  EXPECT_LT(std::abs(h.last()(3) - h.before_last()(3)), 1e-6);
 }
 
 TEST(Validator, WorkspaceViolationHoldsUnderBothPolicies) {
@@ -378,6 +418,9 @@ TEST(Validator, PropertyNoOutputOutsideTheLimitsEver) {
     const VectorXd& out = ws.output;
     ASSERT_TRUE(out.allFinite()) << k;
     ASSERT_TRUE((out.array() >= v.lower().array()).all() && (out.array() <= v.upper().array()).all()) << k;
+    // From a history of its own outputs the validator never has to brake harder than a_max
+    // (the braking-distance bound): no acceleration yields to position.
+    ASSERT_EQ(r.acceleration_unmet, 0) << k;
     if (h.size() >= 1) {
       const VectorXd step = (out - h.last()).cwiseAbs();
       ASSERT_TRUE((step.array() <= v.max_velocity().array() * T * (1 + 1e-12) + 1e-15).all()) << k;

@@ -19,8 +19,10 @@
 ///    target is the last valid one, which passed the box, or the rest configuration, checked
 ///    at construction).
 /// The acceleration limit is met by the clamp policy whenever it is compatible with the
-/// position and velocity limits of that step; when it is not (for instance braking before a
-/// position limit that is too close), position and velocity win and the joint is counted in
+/// position and velocity limits of that step. The velocity limit includes the braking distance
+/// (a step towards a limit must leave room to stop before it within a_max), so from a history
+/// of the validator's own outputs it always is; when it is not (a history from elsewhere, too
+/// fast close to a limit), position and velocity win and the joint is counted in
 /// `ValidationResult::acceleration_unmet`. A held target stops the joints at once (velocity 0)
 /// and is not acceleration-limited.
 ///
