@@ -134,8 +134,8 @@ Runner add_train_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   c->add_option("--rate-noise", a->options.rate_noise,
                 "the phase rate as a random walk, so the robot follows a person who changes speed: the rate's sd "
-                "after one mean motion, x the demonstrations' mean rate (0, the default: the rate is constant "
-                "within a motion; 0.2 is measured in docs/evaluation.md \"Speed\"; stored in the model)")
+                "after one mean motion, x the demonstrations' mean rate (default 0.2; 0: the rate is constant "
+                "within a motion; docs/model.md \"Phase rate as a random walk\"; stored in the model)")
       ->check(CLI::Range(0.0, 10.0));
   c->add_flag("--advanced-phase", a->options.joints_at_advanced_phase,
               "f reads the phase already advanced by its rate: the joints answer for their own step's phase at "
@@ -155,7 +155,7 @@ Runner add_train_command(CLI::App& app) {
     if (a->options.progressive.on())
       a->command += " --progressive " + std::to_string(a->options.progressive.max_steps) + " --progressive-ratio " +
                     std::to_string(a->options.progressive.ratio);
-    if (a->options.rate_noise > 0) a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
+    a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
     return run_train(*a);

@@ -215,22 +215,22 @@ TEST(ModelBundle, NoiseInflationIsOptionalAndInformative) {
   }
 }
 
-// rate_walk (the phase rate's random walk, TrainOptions::rate_noise) is written when set and
-// optional on load: a file without it (written before it, or trained with the default 0) loads
-// as a constant rate with f unchanged, since f's rate noise holds the walk.
+// rate_walk (the phase rate's random walk, TrainOptions::rate_noise) is written by training by
+// default and optional on load: a file without it (written before it) loads as a constant rate
+// with f unchanged, since f's rate noise holds the walk.
 TEST(ModelBundle, RateWalkIsOptionalAndInformative) {
-  model::Bundle b = tandem::test::small_bundle();
+  const model::Bundle& b = tandem::test::small_bundle();
   const int ir = b.layout.rate_index();
   ASSERT_GE(ir, 0);
-  EXPECT_EQ(b.tasks[0].rate_walk, 0.0);  // the default
-  for (auto& t : b.tasks) t.rate_walk = model::kRateWalkMeasured;
   EXPECT_NEAR(model::rate_walk_step_sd(0.2, 0.01), 0.2 * 0.01 * 0.1, 1e-15);  // X ρ̄ √ρ̄
   TempFile f("m.json", "");
   model::save_bundle(b, f.path());
   json j = json::parse(tandem::test::read_file(f.path()));
-  EXPECT_EQ(model::load_bundle(f.path()).tasks[1].rate_walk, model::kRateWalkMeasured);
   for (size_t t = 0; t < b.tasks.size(); ++t) {
-    EXPECT_EQ(j["tasks"][t]["rate_walk"], model::kRateWalkMeasured);
+    EXPECT_EQ(b.tasks[t].rate_walk, model::kDefaultRateWalk);
+    EXPECT_EQ(j["tasks"][t]["rate_walk"], model::kDefaultRateWalk);
+    const double rbar = b.tasks[t].initial_mean(ir), sd = std::exp(b.tasks[t].filter->f().hyper().log_sn(ir));
+    EXPECT_NEAR(sd / model::rate_walk_step_sd(model::kDefaultRateWalk, rbar), 1.0, 0.25);  // m_0's vs the pool's ρ̄
     j["tasks"][t].erase("rate_walk");
   }
   TempFile g("old.json", j.dump());

@@ -145,12 +145,12 @@ TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
   const double rbar = b.tasks[0].initial_mean(ir);
   EXPECT_NEAR(std::exp(ls) / (0.5 * rbar * std::sqrt(rbar)), 1.0, 0.2);
   EXPECT_NE(b.provenance.command.find("--rate-noise 0.5"), std::string::npos) << b.provenance.command;
-  // The file records the walk (TaskModel::rate_walk); 0, the default, is a constant rate.
+  // The file records the walk (TaskModel::rate_walk); 0 is a constant rate, the default 0.2.
   EXPECT_EQ(b.tasks[0].rate_walk, 0.5);
   EXPECT_EQ(b0.tasks[0].rate_walk, 0.0);
   EXPECT_LT(b0.tasks[0].filter->f().hyper().log_sn(ir), ls - 3.0);
-  EXPECT_EQ(bd.tasks[0].rate_walk, 0.0);
-  EXPECT_EQ(bd.tasks[0].filter->f().hyper().log_sn(ir), b0.tasks[0].filter->f().hyper().log_sn(ir));
+  EXPECT_EQ(bd.tasks[0].rate_walk, tandem::model::kDefaultRateWalk);
+  EXPECT_NEAR(bd.tasks[0].filter->f().hyper().log_sn(ir) - ls, std::log(tandem::model::kDefaultRateWalk / 0.5), 1e-12);
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-noise -0.1");
   EXPECT_EQ(r.code, 2) << r.output;
 }

@@ -45,9 +45,9 @@ inline constexpr int kStyleAuto = -1;  ///< TrainOptions::style: chosen from the
 /// The style dimension L for a task of R demonstrations (TrainOptions::style, kStyleAuto rule).
 int auto_style_dims(int demonstrations);
 
-/// The rate walk measured in docs/evaluation.md "Speed" (the rate's sd after one mean motion,
-/// relative to ρ̄): not yet the default, see there.
-inline constexpr double kRateWalkMeasured = 0.2;
+/// TrainOptions::rate_noise's default: the rate's sd after one mean motion, relative to ρ̄
+/// (docs/evaluation.md "Speed" has the sweep it was chosen from).
+inline constexpr double kDefaultRateWalk = 0.2;
 
 /// The per-step sd of the rate's random walk of drift X per mean motion at mean rate ρ̄ (phase per
 /// step): X·ρ̄·√ρ̄, whose variance summed over the 1/ρ̄ steps of a motion is (X ρ̄)².
@@ -100,9 +100,9 @@ struct TrainOptions {
   /// Campbell & Ben Amor 2017), so that the filter follows a person who changes speed within a
   /// motion: the sd of ρ after one mean motion duration, relative to ρ̄ (X: ρ's sd grows as
   /// X·ρ̄·√(k ρ̄) over k steps, rate_walk_step_sd per step, the same drift per motion at any step
-  /// period). Recorded per task (TaskModel::rate_walk). 0 (the default): ρ constant, the
-  /// demonstrations' model; kRateWalkMeasured is the value docs/evaluation.md "Speed" measured.
-  double rate_noise = 0.0;
+  /// period). Recorded per task (TaskModel::rate_walk). 0: ρ constant, the demonstrations' model
+  /// (docs/model.md "Phase rate as a random walk").
+  double rate_noise = kDefaultRateWalk;
   /// The filter's measurement update (filter::ProgressiveUpdate), stored in the model file
   /// (`progressive_update`, optional) so every caller of filter::update follows it. Default: the
   /// plain single update. The NIS calibration (calibration_folds) runs the plain update.
