@@ -31,7 +31,7 @@ echo "tools: ${rt:-normal scheduling}; tandemd ${TANDEMD_ARGS:-(defaults)}"
 # A port of its own: other tandem runs on the default group and port (tests, demos) would reach
 # the daemon's socket and mix into the log.
 url="${BENCH_URL:-udpm://239.255.76.67:7681?ttl=0}"
-tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --no-progress >/dev/null
+tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --budget-us 1000 --no-progress >/dev/null
 
 # A human moving for the whole run: the held-out hand path, back and forth, resampled to the rate.
 make_human() {  # seconds rate file

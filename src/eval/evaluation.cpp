@@ -21,8 +21,7 @@ namespace tandem::eval {
 
 model::TrainOptions evaluation_train_options(int max_points, int stride) {
   model::TrainOptions o;
-  o.max_points = max_points;
-  o.budget_us = 1e6;
+  o.max_points = max_points;  // the default budget (2500 µs) fits every part's max_points
   o.stride = stride;
   o.gpmp.grid = 50;
   o.gpmp.restarts = 1;
@@ -96,7 +95,7 @@ json trace_json(const Episode& e, const std::vector<std::pair<std::string, Episo
 }  // namespace detail
 
 using detail::Clock, detail::json, detail::Out, detail::PairedSet, detail::run_maeda, detail::run_paired,
-    detail::seconds_since;
+    detail::run_speed_handover, detail::seconds_since;
 
 namespace {
 
@@ -201,11 +200,12 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
     run_paired(set, lo, o.warp, o.degraded, out, o.speed);
     out.timing["letters_warp_degraded_s"] = seconds_since(t1);
   }
-  if (o.maeda) {
+  if (o.maeda || o.speed) {
     const std::string dir = o.shared_data_dir + "/maeda_handover_3task";
     require(std::filesystem::is_directory(dir), "evaluate: Maeda folder not found: " + dir);
     run_maeda(dir, o, out);
   }
+  if (o.speed) run_speed_handover(o, out);
   if (o.uci) {
     const auto t1 = Clock::now();
     const std::vector<Episode> all = load_uci_a(o.data_dir + "/uci_chartraj/mrfdepth_a_first50.csv");

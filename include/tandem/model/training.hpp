@@ -125,7 +125,11 @@ struct TrainOptions {
   /// mean instead of increments (P2); the phase, phase rate and style outputs stay increments.
   /// Implied by a style state.
   bool absolute_targets = false;
-  double budget_us = 1000.0;  ///< estimated time of one filter step
+  /// Estimated time of one filter step [µs] (step_cost.hpp). The default fits N = 300 per GP on
+  /// a letters-sized state (D = 12, F = 2, two moment-matched joints: 2.14 ms estimated), the
+  /// size the documented results use; a real-time loop that answers each pose within 1 ms
+  /// trains with less (scripts/run.sh: --budget-us 1000).
+  double budget_us = 2500.0;
   int max_points = 300;       ///< upper bound on N per GP
   int min_points = 10;        ///< fewer fitting the budget is an error
   Selection selection = Selection::farthest_point;
