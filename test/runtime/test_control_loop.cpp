@@ -33,8 +33,9 @@ TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
     EXPECT_EQ(out.mode, static_cast<int>(Mode::tracking));
     for (int j = 0; j < 7; ++j) {
       const int i = loop.driven_joints()[static_cast<std::size_t>(j)];
-      EXPECT_NEAR(out.position[i], ref.mean(k, j), 1e-12) << "step " << k << " joint " << j;
-      EXPECT_NEAR(out.sigma[i], ref.sd(k, j), 1e-12) << "step " << k << " joint " << j;
+      // Bit for bit: the loop and `tandem predict` run the same filter::Tracker (issue 16).
+      EXPECT_EQ(out.position[i], ref.mean(k, j)) << "step " << k << " joint " << j;
+      EXPECT_EQ(out.sigma[i], ref.sd(k, j)) << "step " << k << " joint " << j;
       EXPECT_EQ(out.limit_flags[i], 0);
     }
     for (int i = 7; i < 14; ++i) EXPECT_EQ(out.position[i], v.rest()(i));  // left arm at rest

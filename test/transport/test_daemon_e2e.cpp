@@ -127,7 +127,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
     const auto& t = d.col.targets[static_cast<std::size_t>(first[static_cast<std::size_t>(k)])];
     for (int j = 0; j < 7; ++j) {
       worst = std::max(worst, std::abs(t.position[idx[static_cast<std::size_t>(j)]] - ref.mean(k, j)));
-      EXPECT_NEAR(t.position[idx[static_cast<std::size_t>(j)]], ref.mean(k, j), 1e-12) << "pose " << k;
+      // Bit for bit: tandemd's target over LCM is `tandem predict`'s mean (one filter::Tracker).
+      EXPECT_EQ(t.position[idx[static_cast<std::size_t>(j)]], ref.mean(k, j)) << "pose " << k;
     }
   }
   std::printf("tandemd e2e: %zu targets, %d poses matched (worst |diff| %.2e), %d answered by a later "
