@@ -127,10 +127,13 @@ def plot_evaluation(json_path, out_dir):
         written.append(_trace_figure(tr, os.path.join(out_dir, key + ".svg"), title))
     if any(x["part"] == "warp" for x in r["rows"]):
         written.append(_warp_figure(r["rows"], os.path.join(out_dir, "warp_rmse.svg")))
-    for stride in sorted({x["stride"] for x in r["rows"] if x["part"] == "speed" and "speed" in x}):
-        rows = [x for x in r["rows"] if x["part"] == "speed" and x["stride"] == stride]
-        written.append(_warp_figure(rows, os.path.join(out_dir, "speed_rmse_stride%d.svg" % stride), part="speed",
-                                    title="Speed: RMSE against a constant speed (human seen at %s)" % _every(stride)))
+    speed = [x for x in r["rows"] if x["part"] == "speed" and "speed" in x]
+    for data_set in sorted({x.get("set", "letters") for x in speed}):
+        for stride in sorted({x["stride"] for x in speed if x.get("set", "letters") == data_set}):
+            rows = [x for x in speed if x.get("set", "letters") == data_set and x["stride"] == stride]
+            written.append(_warp_figure(
+                rows, os.path.join(out_dir, "speed_rmse_%s_stride%d.svg" % (data_set, stride)), part="speed",
+                title="Speed, %s: RMSE against a constant speed (human seen at %s)" % (data_set, _every(stride))))
     if r["recognition"]:
         written.append(_recognition_figure(r["recognition"], os.path.join(out_dir, "maeda_recognition.svg")))
     if r.get("maeda_observed_fraction"):

@@ -2,7 +2,9 @@
 // Private to tandem_eval: what the parts of `tandem evaluate` share. evaluation.cpp runs the
 // parts (run_evaluation) and writes the results; paired_evaluation.cpp is the paired 2-D letters
 // (letters, time warp, degraded, UCI), maeda_evaluation.cpp the Maeda hand-overs.
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -56,6 +58,39 @@ struct Out {
 json trace_json(const Episode& e, const std::vector<std::pair<std::string, EpisodeTrace>>& methods,
                 int stride);
 
+// Pools the metrics of several runs (folds, or one model per task): step-weighted means,
+// maxima of the maxima.
+struct MetricsPool {
+  double se = 0, cov = 0, nll = 0, jerk = 0, tjerk = 0, secs = 0;
+  OnlineMetrics m;
+  void add(const OnlineMetrics& r, int Q) {
+    se += r.rmse * r.rmse * r.steps * Q;
+    cov += r.coverage * r.steps;
+    nll += r.nll * r.steps;
+    jerk += r.mean_sq_jerk * r.steps;
+    tjerk += r.truth_mean_sq_jerk * r.steps;
+    secs += r.step_seconds_mean * r.steps;
+    m.max_jump = std::max(m.max_jump, r.max_jump);
+    m.truth_max_jump = std::max(m.truth_max_jump, r.truth_max_jump);
+    m.step_seconds_max = std::max(m.step_seconds_max, r.step_seconds_max);
+    m.steps += r.steps;
+    m.episodes += r.episodes;
+    q = Q;
+  }
+  OnlineMetrics result() const {
+    OnlineMetrics o = m;
+    const double n = std::max(1, m.steps);
+    o.rmse = std::sqrt(se / (n * std::max(q, 1)));
+    o.coverage = cov / n;
+    o.nll = nll / n;
+    o.mean_sq_jerk = jerk / n;
+    o.truth_mean_sq_jerk = tjerk / n;
+    o.step_seconds_mean = secs / n;
+    return o;
+  }
+  int q = 0;
+};
+
 // One paired part: its name, training and test episodes, human and robot DoF names.
 struct PairedSet {
   std::string part;
@@ -72,14 +107,28 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
 // the stop (speed_evaluation.cpp).
 std::vector<SpeedProfile> speed_profiles(const EvaluationOptions& o);
 
-// The speed part on one paired set: every profile at every speed stride, for tandem's filter,
-// iProMP (phase estimated) and `phase_known` (iProMP with the phase from the duration) told the
-// true progress; rows in part "speed" and one target row per profile and stride.
-void run_speed(const PairedSet& set, const EvaluationOptions& o, OnlinePredictor& tandem, OnlinePredictor& estimated,
-               OnlinePredictor& phase_known, Out& out);
+// One model of a speed set (a set may have one per task) and the test episodes it answers:
+// tandem's filter, iProMP (phase estimated) and `phase_known` (iProMP with the phase from the
+// duration, which the speed part tells the person's true progress).
+struct SpeedGroup {
+  OnlinePredictor* tandem = nullptr;
+  OnlinePredictor* estimated = nullptr;
+  OnlinePredictor* phase_known = nullptr;
+  std::vector<Episode> test;
+};
+
+// The speed part on one set (`part`: "letters", "maeda", "handover"): every profile at every
+// speed stride, the metrics pooled over the groups; rows in part "speed" and one target row per
+// profile and stride (speed_evaluation.cpp).
+void run_speed(const std::string& part, const std::vector<SpeedGroup>& groups, const EvaluationOptions& o, Out& out);
+
+// The speed part on the synthetic hand-over (eval::generate_synthetic_handover, seed o.seed):
+// per task a model on 16 generated demonstrations, tested on 8 others (speed_evaluation.cpp).
+void run_speed_handover(const EvaluationOptions& o, Out& out);
 
 // The Maeda 3-task hand-overs in `dir`: trajectories and task recognition, leave-one-out
-// (maeda_evaluation.cpp).
+// (with o.maeda), and the speed part (with o.speed: per task a model on two thirds of its
+// demonstrations, tested on the other third) (maeda_evaluation.cpp).
 void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out);
 
 }  // namespace tandem::eval::detail

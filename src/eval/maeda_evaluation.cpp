@@ -27,38 +27,6 @@ namespace tandem::eval::detail {
 
 namespace {
 
-// Pools the metrics of several runs (folds): step-weighted means, maxima of the maxima.
-struct Pool {
-  double se = 0, cov = 0, nll = 0, jerk = 0, tjerk = 0, secs = 0;
-  OnlineMetrics m;
-  void add(const OnlineMetrics& r, int Q) {
-    se += r.rmse * r.rmse * r.steps * Q;
-    cov += r.coverage * r.steps;
-    nll += r.nll * r.steps;
-    jerk += r.mean_sq_jerk * r.steps;
-    tjerk += r.truth_mean_sq_jerk * r.steps;
-    secs += r.step_seconds_mean * r.steps;
-    m.max_jump = std::max(m.max_jump, r.max_jump);
-    m.truth_max_jump = std::max(m.truth_max_jump, r.truth_max_jump);
-    m.step_seconds_max = std::max(m.step_seconds_max, r.step_seconds_max);
-    m.steps += r.steps;
-    m.episodes += r.episodes;
-    q = Q;
-  }
-  OnlineMetrics result() const {
-    OnlineMetrics o = m;
-    const double n = std::max(1, m.steps);
-    o.rmse = std::sqrt(se / (n * std::max(q, 1)));
-    o.coverage = cov / n;
-    o.nll = nll / n;
-    o.mean_sq_jerk = jerk / n;
-    o.truth_mean_sq_jerk = tjerk / n;
-    o.step_seconds_mean = secs / n;
-    return o;
-  }
-  int q = 0;
-};
-
 // Forwards the human samples only up to a cutoff time: the method predicts the rest.
 class ObserveUntil : public OnlinePredictor {
  public:
@@ -113,9 +81,41 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     e.time = Eigen::VectorXd::LinSpaced(e.human.rows(), 0.0, period * (e.human.rows() - 1));
     return e;
   };
+  if (o.speed) {
+    // The speed part: per task a model on two thirds of its demonstrations (every third one
+    // left out for the test), the groups pooled.
+    const auto t1 = Clock::now();
+    std::vector<std::unique_ptr<FilterPredictor>> fps;
+    std::vector<std::unique_ptr<PrompPredictor>> pes, pks;
+    std::vector<SpeedGroup> groups;
+    for (int c = 0; c < C; ++c) {
+      std::vector<io::Demonstration> h, r;
+      std::vector<Episode> test;
+      int k = 0;
+      for (size_t j = 0; j < files.size(); ++j) {
+        if (task_of[j] != c) continue;
+        if (k++ % 3 == 2) {
+          test.push_back(episode(j));
+        } else {
+          h.push_back(Hall[j]);
+          r.push_back(Rall[j]);
+        }
+      }
+      const model::TaskModel tm =
+          model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride));
+      auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(h, r));
+      fps.push_back(std::make_unique<FilterPredictor>(tm, period, 7));
+      pes.push_back(std::make_unique<PrompPredictor>(promp, eval::PrompOnlineOptions{}, false));
+      pks.push_back(std::make_unique<PrompPredictor>(promp, eval::PrompOnlineOptions{}, true));
+      groups.push_back(SpeedGroup{fps.back().get(), pes.back().get(), pks.back().get(), std::move(test)});
+    }
+    run_speed("maeda", groups, o, out);
+    out.timing["speed_maeda_s"] = seconds_since(t1);
+  }
+  if (!o.maeda) return;
   auto t0 = Clock::now();
   // Trajectories: leave one out within its task.
-  Pool pool_f, pool_p;
+  MetricsPool pool_f, pool_p;
   std::vector<double> cut_fractions;
   for (double f : o.fractions)
     if (f < 1.0) cut_fractions.push_back(f);

@@ -130,7 +130,7 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
       }
     }
   }
-  if (with_speed) run_speed(set, o, fp, pe, pk, out);
+  if (with_speed) run_speed(set.part, {SpeedGroup{&fp, &pe, &pk, set.test}}, o, out);
   if (with_degraded) {
     const Eigen::VectorXd sigma_h = promp->noise_var().head(promp->human_dof()).cwiseSqrt();
     out.timing["sigma_h"] = std::vector<double>(sigma_h.data(), sigma_h.data() + sigma_h.size());

@@ -1,18 +1,27 @@
 // `tandem evaluate`, the speed part (issue 16): a person faster or slower than the
 // demonstrations, and one whose speed changes within the motion (a sinusoidal modulation, a
-// ramp, a stop in the middle), seen at every sample and at every 5th. tandem's filter and
+// ramp, a stop in the middle), seen at every sample and at every 5th, on the letters, Maeda's
+// hand-overs (maeda_evaluation.cpp builds its groups) and the synthetic hand-over. tandem's filter and
 // iProMP (phase estimated) against iProMP told the person's true progress: the reference of
 // what the observations allow, not a competitor.
 #include <algorithm>
+#include <array>
 #include <cstdio>
-#include <initializer_list>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "evaluation_internal.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/eval/filter_predictor.hpp"
 #include "tandem/eval/online_harness.hpp"
+#include "tandem/eval/promp.hpp"
+#include "tandem/eval/promp_predictor.hpp"
+#include "tandem/eval/synthetic_handover.hpp"
 #include "tandem/eval/true_phase_predictor.hpp"
+#include "tandem/io/demonstration.hpp"
+#include "tandem/model/training.hpp"
 
 namespace tandem::eval::detail {
 
@@ -27,67 +36,119 @@ std::vector<SpeedProfile> speed_profiles(const EvaluationOptions& o) {
   return p;
 }
 
-void run_speed(const PairedSet& set, const EvaluationOptions& o, OnlinePredictor& tandem, OnlinePredictor& estimated,
-               OnlinePredictor& phase_known, Out& out) {
-  TruePhasePredictor told(phase_known);
+void run_speed(const std::string& part, const std::vector<SpeedGroup>& groups, const EvaluationOptions& o, Out& out) {
+  require(!groups.empty(), "evaluate: the speed part of " + part + " has no model");
   const std::vector<SpeedProfile> profiles = speed_profiles(o);
-  const size_t n = profiles.size();
-  // The test set under each profile, the same for every stride.
-  std::vector<std::vector<Episode>> warped(n);
-  for (size_t i = 0; i < n; ++i)
-    for (const Episode& e : set.test) warped[i].push_back(warp_episode(e, profiles[i]));
+  const size_t n = profiles.size(), G = groups.size();
+  std::vector<std::unique_ptr<TruePhasePredictor>> told;
+  for (const SpeedGroup& g : groups) told.push_back(std::make_unique<TruePhasePredictor>(*g.phase_known));
+  const int Q = static_cast<int>(groups.front().test.front().robot.cols());
+  // Each group's test set under each profile, the same for every stride.
+  std::vector<std::vector<std::vector<Episode>>> warped(G, std::vector<std::vector<Episode>>(n));
+  for (size_t g = 0; g < G; ++g)
+    for (size_t i = 0; i < n; ++i)
+      for (const Episode& e : groups[g].test) warped[g][i].push_back(warp_episode(e, profiles[i]));
   // tandem at the recording's own speed is the (a) term of the target: the 1× row's run when 1 is
   // among the constant speeds, else a run of its own.
   const auto one = std::find(o.speed_constants.begin(), o.speed_constants.end(), 1.0);
   const bool one_listed = one != o.speed_constants.end();
-  std::vector<Episode> same;
-  if (!one_listed)
-    for (const Episode& e : set.test) same.push_back(warp_episode(e, SpeedProfile::constant(1.0)));
   for (int s : o.speed_strides) {
     OnlineProtocol p;
     p.stride = s;
     const std::string every = every_stride(s);
     std::vector<OnlineMetrics> mt(n), mr(n);  // tandem's and the true-progress reference's
     for (size_t i = 0; i < n; ++i) {
-      const std::vector<Episode>& w = warped[i];
-      json extra{{"profile", profiles[i].name}, {"stride", s}, {"set", set.part}};
+      json extra{{"profile", profiles[i].name}, {"stride", s}, {"set", part}, {"models", G}};
       const bool constant = i < o.speed_constants.size();
       if (constant) extra["speed"] = o.speed_constants[i];
       std::vector<std::pair<std::string, EpisodeTrace>> traces;
-      for (OnlinePredictor* m : std::initializer_list<OnlinePredictor*>{&tandem, &estimated, &told}) {
-        std::vector<EpisodeTrace> tr;
-        const OnlineMetrics r = run_online(*m, w, p, &tr);
-        out.row("speed", profiles[i].name + ", " + every, m->name(), r, extra);
-        if (m == &tandem) mt[i] = r;
-        if (m == &told) mr[i] = r;
-        traces.emplace_back(m->name(), tr.front());
+      for (int which = 0; which < 3; ++which) {
+        MetricsPool pool;
+        std::string name;
+        for (size_t g = 0; g < G; ++g) {
+          OnlinePredictor* m = which == 0 ? groups[g].tandem : which == 1 ? groups[g].estimated : told[g].get();
+          name = m->name();
+          std::vector<EpisodeTrace> tr;
+          pool.add(run_online(*m, warped[g][i], p, &tr), Q);
+          if (g == 0) traces.emplace_back(name, tr.front());
+        }
+        const OnlineMetrics r = pool.result();
+        out.row("speed", part + " " + profiles[i].name + ", " + every, name, r, extra);
+        if (which == 0) mt[i] = r;
+        if (which == 2) mr[i] = r;
       }
       // Figures: the first test episode under each changing speed, at the sparsest stride.
       if (!constant && s == o.speed_strides.back()) {
-        json fig = trace_json(w.front(), traces, s);
-        fig["title"] = set.part + ", speed " + profiles[i].name + ", " + every;
-        out.figures["speed_" + std::to_string(i - o.speed_constants.size() + 1) + "_" + set.part] = fig;
+        json fig = trace_json(warped[0][i].front(), traces, s);
+        fig["title"] = part + ", speed " + profiles[i].name + ", " + every;
+        out.figures["speed_" + std::to_string(i - o.speed_constants.size() + 1) + "_" + part] = fig;
       }
     }
-    const double base_rmse =
-        one_listed ? mt[static_cast<size_t>(one - o.speed_constants.begin())].rmse : run_online(tandem, same, p).rmse;
+    double base_rmse = 0.0;
+    if (one_listed) {
+      base_rmse = mt[static_cast<size_t>(one - o.speed_constants.begin())].rmse;
+    } else {
+      MetricsPool pool;
+      for (const SpeedGroup& g : groups) {
+        std::vector<Episode> same;
+        for (const Episode& e : g.test) same.push_back(warp_episode(e, SpeedProfile::constant(1.0)));
+        pool.add(run_online(*g.tandem, same, p), Q);
+      }
+      base_rmse = pool.result().rmse;
+    }
     for (size_t i = 0; i < n; ++i) {
       // The target: RMSE ≤ 1.25 × max(tandem's own RMSE at 1×, the true-progress reference's on
       // this profile), both at this stride; the band's coverage in [0.90, 0.98].
       const double bound = std::max(base_rmse, mr[i].rmse);
       const double ratio = mt[i].rmse / bound;
       const bool met = ratio <= 1.25 && mt[i].coverage >= 0.90 && mt[i].coverage <= 0.98;
-      out.speed_targets.push_back(json{{"set", set.part}, {"profile", profiles[i].name}, {"stride", s},
+      out.speed_targets.push_back(json{{"set", part}, {"profile", profiles[i].name}, {"stride", s},
                                        {"rmse", mt[i].rmse}, {"own_1x_rmse", base_rmse},
                                        {"true_progress_rmse", mr[i].rmse}, {"ratio", ratio},
                                        {"coverage", mt[i].coverage}, {"met", met}});
-      char b[200];
-      std::snprintf(b, sizeof b, "speed     %-34s tandem / max(own 1x %.4f, true progress %.4f) = %.2f, coverage %.3f: %s",
-                    (profiles[i].name + ", " + every).c_str(), base_rmse, mr[i].rmse, ratio, mt[i].coverage,
-                    met ? "met" : "NOT met");
+      char b[240];
+      std::snprintf(b, sizeof b, "speed     %-42s tandem / max(own 1x %.4f, true progress %.4f) = %.2f, coverage %.3f: %s",
+                    (part + " " + profiles[i].name + ", " + every).c_str(), base_rmse, mr[i].rmse, ratio,
+                    mt[i].coverage, met ? "met" : "NOT met");
       out.say(b);
     }
   }
+}
+
+void run_speed_handover(const EvaluationOptions& o, Out& out) {
+  const auto t0 = Clock::now();
+  SyntheticHandoverOptions so;
+  so.demos_per_task = 24;
+  so.seed = o.seed;
+  const std::vector<SyntheticDemo> demos = generate_synthetic_handover(so);
+  const std::array<std::string, 7>& joints = yumi_right_arm_joints();
+  const std::vector<std::string> hn{"hand_x", "hand_y", "hand_z"}, rn(joints.begin(), joints.end());
+  std::vector<std::unique_ptr<FilterPredictor>> fps;
+  std::vector<std::unique_ptr<PrompPredictor>> pes, pks;
+  std::vector<std::shared_ptr<const Promp>> promps;
+  std::vector<SpeedGroup> groups;
+  for (const std::string& task : synthetic_handover_tasks()) {
+    std::vector<Episode> train, test;
+    for (const SyntheticDemo& d : demos) {
+      if (d.task != task) continue;
+      Episode e;
+      e.source = task;
+      e.time = d.time;
+      e.human = d.hand;
+      e.robot = d.joints;
+      (train.size() < 16 ? train : test).push_back(std::move(e));
+    }
+    std::vector<io::Demonstration> H, R;
+    episodes_to_demonstrations(train, hn, rn, H, R);
+    const model::TaskModel tm = model::train_task(task, H, R, so.period, evaluation_train_options(o.letters_points, 1));
+    promps.push_back(std::make_shared<const Promp>(Promp::fit(H, R)));
+    fps.push_back(std::make_unique<FilterPredictor>(tm, so.period, 7));
+    pes.push_back(std::make_unique<PrompPredictor>(promps.back(), PrompOnlineOptions{}, false));
+    pks.push_back(std::make_unique<PrompPredictor>(promps.back(), PrompOnlineOptions{}, true));
+    groups.push_back(SpeedGroup{fps.back().get(), pes.back().get(), pks.back().get(), std::move(test)});
+  }
+  run_speed("handover", groups, o, out);
+  out.timing["speed_handover_s"] = seconds_since(t0);
 }
 
 }  // namespace tandem::eval::detail

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <set>
 
 #include "test_util.hpp"
@@ -41,13 +42,21 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
     EXPECT_TRUE(methods.count("tandem")) << part;
     EXPECT_TRUE(methods.count("iProMP")) << part;
   }
-  // --quick's speed part: 0.5x, 2x and the three changing profiles, every 5th: one target row each,
-  // whose ratio is tandem's RMSE over the larger of its own 1x RMSE and the true-progress reference's.
-  ASSERT_EQ(j.at("speed_targets").size(), 5u);
+  // --quick's speed part: 0.5x, 2x and the three changing profiles, every 5th, on the letters,
+  // Maeda (three task models pooled) and the synthetic hand-over (two): one target row each, whose
+  // ratio is tandem's RMSE over the larger of its own 1x RMSE and the true-progress reference's.
+  ASSERT_EQ(j.at("speed_targets").size(), 15u);
+  std::map<std::string, int> per_set;
   for (const auto& t : j.at("speed_targets")) {
+    ++per_set[t.at("set").get<std::string>()];
     const double bound = std::max(t.at("own_1x_rmse").get<double>(), t.at("true_progress_rmse").get<double>());
     EXPECT_NEAR(t.at("ratio").get<double>(), t.at("rmse").get<double>() / bound, 1e-12);
   }
+  EXPECT_EQ(per_set, (std::map<std::string, int>{{"handover", 5}, {"letters", 5}, {"maeda", 5}}));
+  for (const auto& row : j.at("rows"))
+    if (row.at("part") == "speed" && row.at("set") != "letters") {
+      EXPECT_EQ(row.at("models").get<int>(), row.at("set") == "maeda" ? 3 : 2) << row.dump();
+    }
   ASSERT_EQ(j.at("recognition").size(), 2u);  // --quick: 30 % and 100 %
   ASSERT_EQ(j.at("maeda_observed_fraction").size(), 1u);  // 30 % (100 % is the LOO row)
   EXPECT_GT(j.at("maeda_observed_fraction")[0].at("tandem").at("rmse_rest").get<double>(), 0.0);
@@ -59,7 +68,8 @@ TEST(EvaluateCli, QuickRunWritesTablesAndFiguresForBothMethods) {
   EXPECT_NE(text.find("### Speed targets"), std::string::npos);
   EXPECT_NE(text.find("| letters | stop 20 % at 50 % | every 5th |"), std::string::npos) << text;
   for (const char* svg : {"letters_stride5.svg", "warp_rmse.svg", "maeda_recognition.svg", "maeda_fold0.svg",
-                          "maeda_observed_fraction.svg", "speed_rmse_stride5.svg", "speed_3_letters.svg"}) {
+                          "maeda_observed_fraction.svg", "speed_rmse_letters_stride5.svg", "speed_rmse_maeda_stride5.svg",
+                          "speed_rmse_handover_stride5.svg", "speed_3_letters.svg", "speed_3_handover.svg"}) {
     std::ifstream f(out / "figures" / svg);
     std::string head;
     std::getline(f, head);

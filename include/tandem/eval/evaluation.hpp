@@ -10,7 +10,10 @@
 ///  - warp: the test humans and their ground truth at 0.5×, 0.75×, 1×, 1.5×, 2× speed, every
 ///    5th sample;
 ///  - speed: the test humans at constant speeds 0.4–3× and with speeds that change within the
-///    motion (SpeedProfile), every sample and every 5th, beside iProMP told the true progress;
+///    motion (SpeedProfile), every sample and every 5th, beside iProMP told the true progress,
+///    on the letters, Maeda (per task a model on two thirds of its demonstrations, the other
+///    third tested) and the synthetic hand-over (per task 16 generated demonstrations train,
+///    8 test; seed `seed`);
 ///  - degraded: 10 % of the samples dropped, and Gaussian noise of 1× and 3× the
 ///    demonstrations' noise σ_H (the ProMP fit's pooled ridge residual of each human DoF);
 ///    every sample due;
@@ -36,7 +39,7 @@ struct EvaluationOptions {
   std::string shared_data_dir;  ///< ../shared/data (letters, Maeda)
   std::string data_dir;         ///< the repository's data/ (UCI letters)
   bool letters = true, warp = true, degraded = true, maeda = true, uci = true;
-  /// The speed part (letters): these constant speeds and, with speed_profiles, a sinusoidal
+  /// The speed part (letters, Maeda, synthetic hand-over): these constant speeds and, with speed_profiles, a sinusoidal
   /// speed 1 + 0.5 sin 2πs, a ramp 0.5× → 2× and a stop of 20 % of the duration at half-way,
   /// each seen at every speed_strides-th sample.
   bool speed = true;
