@@ -7,14 +7,15 @@ Scripting API (every name below has a docstring):
 - logs: :class:`EventLogReader`, :class:`EventLogWriter`, :func:`read_events`;
 - analysis and plots: :func:`analyze_log`, :func:`format_report`, :func:`plot_log`,
   :func:`plot_gpmp`, :class:`Figure`;
-- sending poses: :func:`poses_from_csv`, :func:`send_poses`;
+- sending poses: :func:`poses_from_csv`, :func:`send_poses`; a person who changes speed:
+  :func:`warp_csv`, :func:`warp_rows` (:mod:`tandem_client.warp`);
 - the C API through ctypes: :func:`load_library`, :class:`Gp`, :class:`Filter`.
 
 Nothing here imports outside the Python standard library.
 """
 
 from . import msgs
-from .analysis import analyze_log, format_report, report_json
+from .analysis import analyze_log, format_report, read_truth, report_json
 from .capi import CApiError, Filter, Gp, load_library
 from .errors import InputError, TandemClientError
 from .eventlog import Event, EventLogReader, EventLogWriter, read_events
@@ -24,9 +25,10 @@ from .msgs import DecodeError, decode
 from .plots import plot_gpmp, read_csv_columns
 from .sender import poses_from_csv, send_poses
 from .svg import Axes, Figure
+from .warp import warp_csv, warp_rows
 
 __all__ = ["msgs", "decode", "DecodeError", "Lcm", "LcmError", "parse_url", "multicast_available",
            "Event", "EventLogReader", "EventLogWriter", "read_events", "analyze_log", "format_report",
-           "report_json", "plot_log", "plot_gpmp", "read_csv_columns", "poses_from_csv", "send_poses",
+           "report_json", "read_truth", "warp_csv", "warp_rows", "plot_log", "plot_gpmp", "read_csv_columns", "poses_from_csv", "send_poses",
            "load_library", "Gp", "Filter", "CApiError", "TandemClientError", "InputError", "Figure", "Axes"]
 __version__ = "0.1.0"

@@ -15,7 +15,12 @@ What is measured (every time in the log's own timestamps unless stated):
 - rejected inputs and limit counters: the last ``daemon_status_t`` (cumulative counters),
   and the limit flags of the joint targets (per joint and kind);
 - task decisions: every change of ``task_belief_t.decision`` with its time and probability;
-- log problems: the reader's counters, and payloads that did not decode.
+- log problems: the reader's counters, and payloads that did not decode;
+- with ``truth`` (a CSV of the replayed motion's robot joints, e.g. the held-out demonstration,
+  warped like the human by :mod:`tandem_client.warp`): the published targets against it, per
+  joint and overall RMSE over the targets of mode tracking inside the truth's time span. The
+  truth's first row is taken at the first human pose's ``utime`` (the replay sends that row
+  first) and interpolated linearly at each target's ``utime``.
 """
 
 import json
@@ -89,8 +94,66 @@ def _channel_stats(times, gap_factor):
     return out
 
 
-def analyze_log(path, gap_factor=3.0):
+def read_truth(path, time_column="t_s"):
+    """A ground-truth CSV as ``(times [s], {joint name: values})`` for the YuMi joints it has."""
+    from .errors import InputError
+    from .plots import read_csv_columns
+    cols = read_csv_columns(path)
+    if time_column not in cols:
+        raise InputError("%s: missing time column '%s'" % (path, time_column))
+    t = cols[time_column]
+    if len(t) < 2 or any(b < a for a, b in zip(t, t[1:])):
+        raise InputError("%s: time column '%s' must not decrease" % (path, time_column))
+    joints = {j: cols[j] for j in JOINTS if j in cols}
+    if not joints:
+        raise InputError("%s: no YuMi joint columns (%s, ...)" % (path, JOINTS[0]))
+    return t, joints
+
+
+def interpolate(ts, ys, t):
+    """Linear interpolation of (ts, ys) at t (ts non-decreasing); None outside [ts[0], ts[-1]]."""
+    if t < ts[0] or t > ts[-1]:
+        return None
+    lo, hi = 0, len(ts) - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ts[mid] <= t:
+            lo = mid
+        else:
+            hi = mid
+    if ts[hi] == ts[lo]:
+        return ys[lo]
+    a = (t - ts[lo]) / (ts[hi] - ts[lo])
+    return ys[lo] + a * (ys[hi] - ys[lo])
+
+
+def truth_series(targets, poses, truth):
+    """Per joint of the truth: [(target utime, truth value or None)], aligned as the module doc says."""
+    if not poses:
+        return {}
+    u0 = min(m.utime for _, m in poses)
+    tt, joints = truth
+    return {j: [(m.utime, interpolate(tt, ys, tt[0] + (m.utime - u0) / 1e6)) for _, m in targets]
+            for j, ys in joints.items()}
+
+
+def _truth_report(targets, poses, truth):
+    series = truth_series(targets, poses, truth)
+    per, sq, n = {}, 0.0, 0
+    for j, pts in series.items():
+        k = JOINTS.index(j)
+        e = [m.position[k] - v for (_, m), (_, v) in zip(targets, pts) if v is not None and m.mode == 1]
+        if e:
+            per[j] = math.sqrt(sum(x * x for x in e) / len(e))
+            sq += sum(x * x for x in e)
+            n += len(e)
+    return {"joints": len(series), "targets_compared": n // max(1, len(per)),
+            "rmse_rad": math.sqrt(sq / n) if n else None, "rmse_per_joint_rad": per}
+
+
+def analyze_log(path, gap_factor=3.0, truth=None):
     """Analyse an LCM log of a tandem run; returns a JSON-ready dict (see the module doc).
+    ``truth``: None, or :func:`read_truth`'s result.
 
     ``report["empty"]`` is true when the log holds no readable event."""
     decoded, rstats, bad, raw = load_log(path)
@@ -148,6 +211,8 @@ def analyze_log(path, gap_factor=3.0):
         rep["targets"] = {"count": len(targets), "modes": modes, "with_limit_flags": flagged,
                           "limit_flags": dict(sorted(flags.items())),
                           "invalid_on_wire": sum(1 for _, m in targets if not m.valid)}
+        if truth is not None:
+            rep["truth"] = _truth_report(targets, poses, truth)
 
     # daemon status: last counters, states seen
     if status:
@@ -228,6 +293,11 @@ def format_report(rep):
         lines.append("joint targets: %d (%s); %d with limit flags%s" % (
             t["count"], _kv(t["modes"]), t["with_limit_flags"],
             (": " + _kv(t["limit_flags"])) if t["limit_flags"] else ""))
+    tr = rep.get("truth")
+    if tr:
+        lines.append("targets against the truth: RMSE %s rad over %d joints, %d tracking targets each (%s)" % (
+            _f(tr["rmse_rad"], "%.4f"), len(tr["rmse_per_joint_rad"]), tr["targets_compared"],
+            ", ".join("%s %.4f" % kv for kv in tr["rmse_per_joint_rad"].items())))
     d = rep.get("daemon")
     if d:
         lines.append("daemon: %d status messages; poses received %d, accepted %d; rejected %d (%s)"

@@ -71,10 +71,23 @@ def _parser():
     a.add_argument("log")
     a.add_argument("--json", action="store_true", help="print the report as JSON")
     a.add_argument("--gap-factor", type=float, default=3.0, help="a gap is long above this × the median")
+    a.add_argument("--truth", help="CSV of the replayed motion's robot joints (e.g. the held-out demonstration, "
+                                   "warped like the human): RMSE of the tracking targets against it")
+    a.add_argument("--truth-time-column", default="t_s", help="time column of --truth (default t_s)")
 
     pl = sub.add_parser("plot", help="SVG plots of a log: joint targets ±2σ, human, tasks, latency")
     pl.add_argument("log")
     pl.add_argument("-o", "--out-dir", default=".", help="folder for the SVG files (default .)")
+    pl.add_argument("--truth", help="CSV of the replayed motion's robot joints, drawn dashed on the joint targets")
+    pl.add_argument("--truth-time-column", default="t_s", help="time column of --truth (default t_s)")
+    w = sub.add_parser("warp", help="a demonstration CSV replayed by a person who changes speed: its time "
+                                    "column remapped (hesitate, then faster), every other column kept")
+    w.add_argument("csv", help="demonstration CSV with a header line")
+    w.add_argument("-o", "--out", required=True, help="CSV to write")
+    w.add_argument("--time-column", default="t_s", help="time column in seconds (default t_s)")
+    w.add_argument("--speed", type=float, default=1.0, help="speed of the whole motion (default 1)")
+    w.add_argument("--hesitate", help="AT,SECONDS: stop at progress AT in [0, 1] for SECONDS")
+    w.add_argument("--speed-after", help="AT,FACTOR: from progress AT on, FACTOR times the speed")
 
     pr = sub.add_parser("predict", help="GP prediction through the C API (libtandem, ctypes; no daemon)")
     pr.add_argument("csv", help="training CSV with a header line")
@@ -214,15 +227,18 @@ def _cmd_record(args):
 
 
 def _cmd_analyze(args):
-    from .analysis import analyze_log, format_report, report_json
-    rep = analyze_log(args.log, gap_factor=args.gap_factor)
+    from .analysis import analyze_log, format_report, read_truth, report_json
+    truth = read_truth(args.truth, args.truth_time_column) if args.truth else None
+    rep = analyze_log(args.log, gap_factor=args.gap_factor, truth=truth)
     print(report_json(rep) if args.json else format_report(rep))
     return 0
 
 
 def _cmd_plot(args):
+    from .analysis import read_truth
     from .logplots import plot_log
-    out = plot_log(args.log, args.out_dir)
+    truth = read_truth(args.truth, args.truth_time_column) if args.truth else None
+    out = plot_log(args.log, args.out_dir, truth=truth)
     skipped = out.pop("skipped", {})
     for name, counts in out.items():
         print("tandem_client: %s (%s)" % (name, ", ".join("%s %d" % kv for kv in counts.items())))
@@ -272,8 +288,17 @@ def _cmd_predict(args):
     return 0
 
 
+def _cmd_warp(args):
+    from .warp import warp_csv
+    hes = _floats(args.hesitate, "--hesitate", 2) if args.hesitate else None
+    aft = _floats(args.speed_after, "--speed-after", 2) if args.speed_after else None
+    n_in, n_out = warp_csv(args.csv, args.out, args.time_column, args.speed, hes, aft)
+    print("tandem_client: %d rows -> %d rows in %s" % (n_in, n_out, args.out))
+    return 0
+
+
 COMMANDS = {"send": _cmd_send, "listen": _cmd_listen, "record": _cmd_record, "analyze": _cmd_analyze,
-            "plot": _cmd_plot, "predict": _cmd_predict}
+            "plot": _cmd_plot, "predict": _cmd_predict, "warp": _cmd_warp}
 
 
 def main(argv=None):

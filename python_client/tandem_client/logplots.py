@@ -7,6 +7,8 @@ Files (each only when the log holds the messages it needs):
 
 - ``joint_targets.svg``: per joint, the target position over time with its ±2σ band
   (``joint_target_t.sigma``), like Fig. 5 of the paper: 14 panels, one line and one band each;
+  with ``truth`` (:func:`tandem_client.analysis.read_truth`), the replayed motion's robot
+  joints as a dashed line on their panels (aligned as ``analyze --truth`` aligns them);
 - ``human_trajectory.svg``: the received human position x, y, z over time with ±2σ bands from
   the diagonal of ``position_cov``, and the path seen from above (x–y);
 - ``task_probabilities.svg``: each task's one-vs-rest probability over time, and the final
@@ -20,12 +22,14 @@ import math
 import os
 
 from . import msgs
-from .analysis import JOINTS, load_log
+from .analysis import JOINTS, load_log, truth_series
 from .svg import Figure
 
 
-def _joint_targets(targets, t0, path):
+def _joint_targets(targets, t0, path, truth=None):
     ts = [(t - t0) / 1e6 for t, _ in targets]
+    ref = truth or {}
+    labelled = False
     fig = Figure(1400, 1100, title="joint targets with ±2σ (%d targets)" % len(targets))
     order = [JOINTS[(i % 2) * 7 + i // 2] for i in range(14)]
     axes = fig.grid(7, 2, titles=["%s (%s arm)" % (j, "right" if j.endswith("_r") else "left") for j in order],
@@ -37,8 +41,13 @@ def _joint_targets(targets, t0, path):
         ax.band(ts, [p - 2 * s for p, s in zip(pos, sig)], [p + 2 * s for p, s in zip(pos, sig)],
                 color="#1f77b4", label="±2σ" if i == 0 else None)
         ax.line(ts, pos, color="#d62728", width=1.5, label="target" if i == 0 else None)
+        if JOINTS[j] in ref:
+            pts = [(t, v) for t, (_, v) in zip(ts, ref[JOINTS[j]]) if v is not None]
+            ax.line([t for t, _ in pts], [v for _, v in pts], color="#000000", width=1.0, dash="5,3",
+                    label=None if labelled else "ground truth")
+            labelled = True
     fig.save(path)
-    return {"panels": 14, "series": 14, "bands": 14, "points": len(targets)}
+    return {"panels": 14, "series": 14 + len(ref), "bands": 14, "points": len(targets)}
 
 
 def _human(poses, t0, path):
@@ -85,8 +94,9 @@ def _latency(lat_ms, path):
     return {"panels": 1, "bars": bins, "points": len(lat_ms)}
 
 
-def plot_log(log_path, out_dir):
-    """Draw the SVG files described in the module doc into ``out_dir`` (created if needed).
+def plot_log(log_path, out_dir, truth=None):
+    """Draw the SVG files described in the module doc into ``out_dir`` (created if needed);
+    ``truth``: None, or :func:`tandem_client.analysis.read_truth`'s result.
 
     Returns ``{file name: counts}`` for the files written (counts: panels, series, bands,
     bars, points drawn) and ``{"skipped": {file name: reason}}`` for the others."""
@@ -100,7 +110,8 @@ def plot_log(log_path, out_dir):
     poses = [(t, m) for t, _, m in decoded if isinstance(m, msgs.human_pose_t)]
     beliefs = [(t, m) for t, _, m in decoded if isinstance(m, msgs.task_belief_t) and m.num_tasks > 0]
     lat = [(m.utime - m.pose_utime) / 1e3 for _, m in targets if m.pose_seq >= 0 and m.pose_utime > 0]
-    jobs = (("joint_targets.svg", targets, lambda p: _joint_targets(targets, t0, p)),
+    ref = truth_series(targets, poses, truth) if truth is not None else None
+    jobs = (("joint_targets.svg", targets, lambda p: _joint_targets(targets, t0, p, ref)),
             ("human_trajectory.svg", poses, lambda p: _human(poses, t0, p)),
             ("task_probabilities.svg", beliefs, lambda p: _tasks(beliefs, t0, p)),
             ("latency.svg", lat, lambda p: _latency(lat, p)))

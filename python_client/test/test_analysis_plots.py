@@ -10,7 +10,9 @@ import tempfile
 import unittest
 import xml.etree.ElementTree as ET
 
-from tandem_client import analyze_log, format_report, msgs, plot_log
+import math
+
+from tandem_client import analyze_log, format_report, msgs, plot_log, read_truth
 from tandem_client.eventlog import EventLogWriter
 
 NS = "{http://www.w3.org/2000/svg}"
@@ -208,6 +210,49 @@ class Plots(unittest.TestCase):
             empty = os.path.join(d, "empty.lcmlog")
             open(empty, "wb").close()
             self.assertEqual(plot_log(empty, d), {"skipped": {"*": "empty log"}})
+
+
+class Truth(unittest.TestCase):
+    """analyze/plot --truth: the targets against a ground-truth CSV aligned at the first pose."""
+
+    def test_rmse_against_a_linear_truth_and_the_dashed_overlay(self):
+        with tempfile.TemporaryDirectory() as d:
+            log, truth = os.path.join(d, "run.lcmlog"), os.path.join(d, "truth.csv")
+            write_run(log)
+            # truth of yumi_joint_1_r = τ [rad] at τ s after the first pose; yumi_joint_2_r = 0.1
+            with open(truth, "w") as f:
+                f.write("t_s,yumi_joint_1_r,yumi_joint_2_r,hand_x\n")
+                for k in range(101):
+                    f.write("%.2f,%.2f,0.1,0\n" % (0.01 * k, 0.01 * k))
+            rep = analyze_log(log, truth=read_truth(truth))
+            # target k at τ_k = (pose_time(k) + latency_k − T0) / 1e6 commands 0.01 k on joint 0
+            # and 0.1 + 0.01 k on joint 1 (JOINTS order: 1_r, 2_r, ...)
+            e0, e1 = [], []
+            for k in range(N_POSES):
+                tau = (pose_time(k) + LATENCY_US[k] - T0) / 1e6
+                e0.append(0.01 * k - tau)
+                e1.append(0.1 + 0.01 * k - 0.1)
+            r0 = math.sqrt(sum(x * x for x in e0) / N_POSES)
+            r1 = math.sqrt(sum(x * x for x in e1) / N_POSES)
+            tr = rep["truth"]
+            self.assertEqual(tr["joints"], 2)
+            self.assertEqual(tr["targets_compared"], N_POSES)
+            self.assertAlmostEqual(tr["rmse_per_joint_rad"]["yumi_joint_1_r"], r0, places=9)
+            self.assertAlmostEqual(tr["rmse_per_joint_rad"]["yumi_joint_2_r"], r1, places=9)
+            self.assertAlmostEqual(tr["rmse_rad"], math.sqrt((r0 ** 2 + r1 ** 2) / 2), places=9)
+            self.assertIn("targets against the truth: RMSE", format_report(rep))
+            out = plot_log(log, os.path.join(d, "plots"), truth=read_truth(truth))
+            self.assertEqual(out["joint_targets.svg"]["series"], 16)
+            root = ET.parse(os.path.join(d, "plots", "joint_targets.svg")).getroot()
+            dashed = [q for q in root.iter(NS + "path") if q.get("class") == "series" and q.get("stroke-dasharray")]
+            self.assertEqual(len(dashed), 2)
+            self.assertEqual({_points(q.get("d")) for q in dashed}, {N_POSES})
+            with open(truth, "w") as f:
+                f.write("t_s,hand_x\n0,0\n1,1\n")
+            with self.assertRaises(Exception) as cm:
+                read_truth(truth)
+            self.assertIn("no YuMi joint columns", str(cm.exception))
+
 
 
 if __name__ == "__main__":
