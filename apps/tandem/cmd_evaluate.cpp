@@ -50,6 +50,8 @@ int run_evaluate(EvaluateArgs& a) {
     o.speeds = {1.0, 2.0};
     o.speed_constants = {0.5, 2.0};
     o.speed_strides = {5};
+    o.speed_handover_demos = 6;  // 4 train, 2 test per task
+    o.speed_maeda_demos = 6;     // 4 train, 2 test per task
     o.noise_levels = {1.0};
     o.maeda_folds = 1;
     o.fractions = {0.3, 1.0};

@@ -165,6 +165,8 @@ std::string EvaluationOptions::validate() const {
     if (!(std::isfinite(v) && v > 0)) return "speed constants must be positive";
   for (int s : speed_strides)
     if (s < 1) return "speed strides must be ≥ 1";
+  if (speed_handover_demos < 3) return "speed_handover_demos must be ≥ 3";
+  if (speed_maeda_demos < 0 || speed_maeda_demos == 1 || speed_maeda_demos == 2) return "speed_maeda_demos must be 0 or ≥ 3";
   if (!(drop_fraction >= 0 && drop_fraction < 1)) return "drop fraction must be in [0, 1)";
   for (double k : noise_levels)
     if (!(std::isfinite(k) && k >= 0)) return "noise levels must be ≥ 0";

@@ -93,7 +93,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
       std::vector<Episode> test;
       int k = 0;
       for (size_t j = 0; j < files.size(); ++j) {
-        if (task_of[j] != c) continue;
+        if (task_of[j] != c || (o.speed_maeda_demos > 0 && k >= o.speed_maeda_demos)) continue;
         if (k++ % 3 == 2) {
           test.push_back(episode(j));
         } else {

@@ -118,7 +118,8 @@ void run_speed(const std::string& part, const std::vector<SpeedGroup>& groups, c
 void run_speed_handover(const EvaluationOptions& o, Out& out) {
   const auto t0 = Clock::now();
   SyntheticHandoverOptions so;
-  so.demos_per_task = 24;
+  so.demos_per_task = o.speed_handover_demos;
+  const size_t n_train = static_cast<size_t>(2 * o.speed_handover_demos / 3);
   so.seed = o.seed;
   const std::vector<SyntheticDemo> demos = generate_synthetic_handover(so);
   const std::array<std::string, 7>& joints = yumi_right_arm_joints();
@@ -136,7 +137,7 @@ void run_speed_handover(const EvaluationOptions& o, Out& out) {
       e.time = d.time;
       e.human = d.hand;
       e.robot = d.joints;
-      (train.size() < 16 ? train : test).push_back(std::move(e));
+      (train.size() < n_train ? train : test).push_back(std::move(e));
     }
     std::vector<io::Demonstration> H, R;
     episodes_to_demonstrations(train, hn, rn, H, R);

@@ -46,6 +46,10 @@ struct EvaluationOptions {
   std::vector<double> speed_constants{0.4, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0};
   bool speed_profiles = true;
   std::vector<int> speed_strides{1, 5};
+  /// The speed part's hand-over sets: generated demonstrations per task (the first two thirds
+  /// train, the rest test), and Maeda's demonstrations per task used (0: all).
+  int speed_handover_demos = 24;
+  int speed_maeda_demos = 0;
   int letters_train = 40;       ///< pairs 1 … letters_train train
   int letters_test = 10;        ///< the next ones test (41 … 50 by default)
   std::vector<int> strides{1, 5, 25};
