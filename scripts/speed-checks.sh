@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# The README's issue-16 checks through the user's own path (tandem train, then tandem predict),
+# each printed as "RMSE r coverage c over n cells" (scripts/predict-rmse.py):
+#  1. the letters (../shared/data, pairs 1-40 train, 41-50 test, human seen at every sample)
+#     with `tandem train`'s defaults, and with the former default budget --budget-us 1000;
+#  2. the main job's person (scripts/run.sh: the held-out hand-over, a 0.8 s stop at 35 %, then
+#     1.5x) against its warped truth, with the main job's model and four variants of it.
+# Needs a build (bash scripts/build.sh); writes into out/speed-checks/. About 3 minutes.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+shared="${TANDEM_SHARED_DATA:-$root/../shared/data}"
+tandem="$root/build/tandem/tandem"
+out="$root/out/speed-checks"
+rmse="python3 $root/scripts/predict-rmse.py --tandem $tandem"
+mkdir -p "$out"
+export PYTHONPATH="$root/python_client${PYTHONPATH:+:$PYTHONPATH}"
+
+letters="$shared/thejose5_letters/a_b_pairs"
+python3 - "$letters" "$out" <<'PY'
+import json, sys
+letters, out = sys.argv[1], sys.argv[2]
+json.dump({"tandem_manifest": 1, "sampling_period": 0.01,
+           "human": {"columns": ["b_x", "b_y"], "unit": "1"}, "robot": {"columns": ["a_x", "a_y"], "unit": "1"},
+           "tasks": [{"label": "ab", "files": [f"{letters}/pair_{i:02d}.csv" for i in range(1, 41)]}]},
+          open(f"{out}/letters.json", "w"), indent=1)
+PY
+tests=$(for i in $(seq 41 50); do echo "$letters/pair_$i.csv"; done)
+for flags in "" "--budget-us 1000"; do
+  "$tandem" train "$out/letters.json" -o "$out/letters_model.json" --no-progress $flags | grep "N_f"
+  echo "letters, tandem train ${flags:-(defaults)}: $($rmse --model "$out/letters_model.json" --columns b_x,b_y --truth a_x,a_y $tests)"
+done
+
+data=data/synthetic_handover
+held_out=handover_mid_08.csv
+python3 - "$data" "$held_out" "$out" <<'PY'
+import json, os, sys
+data, held, out = sys.argv[1:]
+m = json.load(open(os.path.join(data, "manifest.json")))
+for t in m["tasks"]:
+    t["files"] = [os.path.abspath(os.path.join(data, f)) for f in t["files"] if f != held]
+json.dump(m, open(f"{out}/train_manifest.json", "w"), indent=1)
+PY
+python3 -m tandem_client warp "$data/$held_out" -o "$out/human_warped.csv" --hesitate 0.35,0.8 --speed-after 0.35,1.5
+joints=yumi_joint_1_r,yumi_joint_2_r,yumi_joint_7_r,yumi_joint_3_r,yumi_joint_4_r,yumi_joint_5_r,yumi_joint_6_r
+for flags in "--rate-noise 0" "" "--rate-noise 0.5" "--rate-range 0.5 2" "--rate-range 0.5 2 --rate-noise 0.5"; do
+  "$tandem" train "$out/train_manifest.json" -o "$out/handover_model.json" --budget-us 1000 --no-progress $flags >/dev/null
+  echo "main job person, tandem train --budget-us 1000 ${flags:-(the main job model)}: $($rmse \
+    --model "$out/handover_model.json" --columns hand_x,hand_y,hand_z --truth $joints --time-column t_s \
+    --task handover_mid "$out/human_warped.csv")"
+done
