@@ -23,6 +23,7 @@ What is measured (every time in the log's own timestamps unless stated):
   first) and interpolated linearly at each target's ``utime``.
 """
 
+import bisect
 import json
 import math
 
@@ -114,13 +115,8 @@ def interpolate(ts, ys, t):
     """Linear interpolation of (ts, ys) at t (ts non-decreasing); None outside [ts[0], ts[-1]]."""
     if t < ts[0] or t > ts[-1]:
         return None
-    lo, hi = 0, len(ts) - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if ts[mid] <= t:
-            lo = mid
-        else:
-            hi = mid
+    lo = min(bisect.bisect_right(ts, t), len(ts) - 1) - 1
+    hi = lo + 1
     if ts[hi] == ts[lo]:
         return ys[lo]
     a = (t - ts[lo]) / (ts[hi] - ts[lo])
@@ -128,13 +124,13 @@ def interpolate(ts, ys, t):
 
 
 def truth_series(targets, poses, truth):
-    """Per joint of the truth: [(target utime, truth value or None)], aligned as the module doc says."""
+    """Per joint of the truth: its value at each target (None outside the truth's span), aligned
+    as the module doc says."""
     if not poses:
         return {}
     u0 = min(m.utime for _, m in poses)
     tt, joints = truth
-    return {j: [(m.utime, interpolate(tt, ys, tt[0] + (m.utime - u0) / 1e6)) for _, m in targets]
-            for j, ys in joints.items()}
+    return {j: [interpolate(tt, ys, tt[0] + (m.utime - u0) / 1e6) for _, m in targets] for j, ys in joints.items()}
 
 
 def _truth_report(targets, poses, truth):
@@ -142,7 +138,7 @@ def _truth_report(targets, poses, truth):
     per, sq, n = {}, 0.0, 0
     for j, pts in series.items():
         k = JOINTS.index(j)
-        e = [m.position[k] - v for (_, m), (_, v) in zip(targets, pts) if v is not None and m.mode == 1]
+        e = [m.position[k] - v for (_, m), v in zip(targets, pts) if v is not None and m.mode == 1]
         if e:
             per[j] = math.sqrt(sum(x * x for x in e) / len(e))
             sq += sum(x * x for x in e)

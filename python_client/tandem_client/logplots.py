@@ -42,7 +42,7 @@ def _joint_targets(targets, t0, path, truth=None):
                 color="#1f77b4", label="±2σ" if i == 0 else None)
         ax.line(ts, pos, color="#d62728", width=1.5, label="target" if i == 0 else None)
         if JOINTS[j] in ref:
-            pts = [(t, v) for t, (_, v) in zip(ts, ref[JOINTS[j]]) if v is not None]
+            pts = [(t, v) for t, v in zip(ts, ref[JOINTS[j]]) if v is not None]
             ax.line([t for t, _ in pts], [v for _, v in pts], color="#000000", width=1.0, dash="5,3",
                     label=None if labelled else "ground truth")
             labelled = True

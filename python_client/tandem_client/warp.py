@@ -30,7 +30,6 @@ def warp_time(t, t0, duration, speed=1.0, hesitate=None, speed_after=None):
     at_s = speed_after[0] * duration if speed_after else None
     factor = speed_after[1] if speed_after else 1.0
     # piecewise: the speed changes at at_s, the stop happens at at_h (either may be absent)
-    w = 0.0
     if at_s is None or u <= at_s:
         w = u / speed
     else:
