@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
@@ -14,6 +15,8 @@
 
 #include "tandem/eval/evaluation.hpp"
 #include "tandem/eval/online_harness.hpp"
+#include "tandem/io/demonstration.hpp"
+#include "tandem/model/training.hpp"
 
 namespace tandem::eval::detail {
 
@@ -115,6 +118,22 @@ struct SpeedGroup {
   OnlinePredictor* estimated = nullptr;
   OnlinePredictor* phase_known = nullptr;
   std::vector<Episode> test;
+};
+
+// The groups of a speed set and the predictors they point to: add() trains tandem's model on
+// (H, R) (sampling period `dt`, settings `options`, filter step `period`) and fits iProMP on the
+// same demonstrations, for these test episodes (speed_evaluation.cpp).
+class SpeedModels {
+ public:
+  SpeedModels();
+  ~SpeedModels();
+  void add(const std::vector<io::Demonstration>& H, const std::vector<io::Demonstration>& R, double dt,
+           const model::TrainOptions& options, double period, std::vector<Episode> test);
+  const std::vector<SpeedGroup>& groups() const { return groups_; }
+
+ private:
+  std::vector<std::unique_ptr<OnlinePredictor>> owned_;
+  std::vector<SpeedGroup> groups_;
 };
 
 // The speed part on one set (`part`: "letters", "maeda", "handover"): every profile at every

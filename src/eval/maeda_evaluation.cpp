@@ -85,9 +85,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     // The speed part: per task a model on two thirds of its demonstrations (every third one
     // left out for the test), the groups pooled.
     const auto t1 = Clock::now();
-    std::vector<std::unique_ptr<FilterPredictor>> fps;
-    std::vector<std::unique_ptr<PrompPredictor>> pes, pks;
-    std::vector<SpeedGroup> groups;
+    SpeedModels models;
     for (int c = 0; c < C; ++c) {
       std::vector<io::Demonstration> h, r;
       std::vector<Episode> test;
@@ -101,15 +99,9 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
           r.push_back(Rall[j]);
         }
       }
-      const model::TaskModel tm =
-          model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride));
-      auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(h, r));
-      fps.push_back(std::make_unique<FilterPredictor>(tm, period, 7));
-      pes.push_back(std::make_unique<PrompPredictor>(promp, eval::PrompOnlineOptions{}, false));
-      pks.push_back(std::make_unique<PrompPredictor>(promp, eval::PrompOnlineOptions{}, true));
-      groups.push_back(SpeedGroup{fps.back().get(), pes.back().get(), pks.back().get(), std::move(test)});
+      models.add(h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride), period, std::move(test));
     }
-    run_speed("maeda", groups, o, out);
+    run_speed("maeda", models.groups(), o, out);
     out.timing["speed_maeda_s"] = seconds_since(t1);
   }
   if (!o.maeda) return;

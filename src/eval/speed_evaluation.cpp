@@ -115,6 +115,22 @@ void run_speed(const std::string& part, const std::vector<SpeedGroup>& groups, c
   }
 }
 
+SpeedModels::SpeedModels() = default;
+SpeedModels::~SpeedModels() = default;
+
+void SpeedModels::add(const std::vector<io::Demonstration>& H, const std::vector<io::Demonstration>& R, double dt,
+                      const model::TrainOptions& options, double period, std::vector<Episode> test) {
+  const model::TaskModel tm = model::train_task("task", H, R, dt, options);
+  auto promp = std::make_shared<const Promp>(Promp::fit(H, R));
+  const int Q = static_cast<int>(R.front().position.cols());
+  owned_.push_back(std::make_unique<FilterPredictor>(tm, period, Q));
+  OnlinePredictor* tandem = owned_.back().get();
+  owned_.push_back(std::make_unique<PrompPredictor>(promp, PrompOnlineOptions{}, false));
+  OnlinePredictor* estimated = owned_.back().get();
+  owned_.push_back(std::make_unique<PrompPredictor>(promp, PrompOnlineOptions{}, true));
+  groups_.push_back(SpeedGroup{tandem, estimated, owned_.back().get(), std::move(test)});
+}
+
 void run_speed_handover(const EvaluationOptions& o, Out& out) {
   const auto t0 = Clock::now();
   SyntheticHandoverOptions so;
@@ -124,10 +140,7 @@ void run_speed_handover(const EvaluationOptions& o, Out& out) {
   const std::vector<SyntheticDemo> demos = generate_synthetic_handover(so);
   const std::array<std::string, 7>& joints = yumi_right_arm_joints();
   const std::vector<std::string> hn{"hand_x", "hand_y", "hand_z"}, rn(joints.begin(), joints.end());
-  std::vector<std::unique_ptr<FilterPredictor>> fps;
-  std::vector<std::unique_ptr<PrompPredictor>> pes, pks;
-  std::vector<std::shared_ptr<const Promp>> promps;
-  std::vector<SpeedGroup> groups;
+  SpeedModels models;
   for (const std::string& task : synthetic_handover_tasks()) {
     std::vector<Episode> train, test;
     for (const SyntheticDemo& d : demos) {
@@ -141,14 +154,9 @@ void run_speed_handover(const EvaluationOptions& o, Out& out) {
     }
     std::vector<io::Demonstration> H, R;
     episodes_to_demonstrations(train, hn, rn, H, R);
-    const model::TaskModel tm = model::train_task(task, H, R, so.period, evaluation_train_options(o.letters_points, 1));
-    promps.push_back(std::make_shared<const Promp>(Promp::fit(H, R)));
-    fps.push_back(std::make_unique<FilterPredictor>(tm, so.period, 7));
-    pes.push_back(std::make_unique<PrompPredictor>(promps.back(), PrompOnlineOptions{}, false));
-    pks.push_back(std::make_unique<PrompPredictor>(promps.back(), PrompOnlineOptions{}, true));
-    groups.push_back(SpeedGroup{fps.back().get(), pes.back().get(), pks.back().get(), std::move(test)});
+    models.add(H, R, so.period, evaluation_train_options(o.letters_points, 1), so.period, std::move(test));
   }
-  run_speed("handover", groups, o, out);
+  run_speed("handover", models.groups(), o, out);
   out.timing["speed_handover_s"] = seconds_since(t0);
 }
 
