@@ -94,6 +94,7 @@ target_include_directories(tandem_lcmtypes SYSTEM INTERFACE
 add_library(tandem SHARED
   # core: errors, small numerics shared by every layer
   src/core/student_t.cpp
+  src/core/chi_square.cpp
   src/core/base64.cpp
   src/core/json_reader.cpp
   # gp: SE-ARD kernel, GP regression, jittered Cholesky, type-II ML

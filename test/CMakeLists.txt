@@ -19,6 +19,8 @@ set(TANDEM_TEST_PROPERTIES PROPERTIES FIXTURES_REQUIRED small_bundle
 add_executable(tandem_tests
   # by layer, as the library (test/ mirrors src/)
   core/test_student_t.cpp
+  core/test_chi_square.cpp
+  core/test_flush_denormals.cpp
   core/test_assert.cpp
   core/test_json_reader.cpp
   gp/test_se_ard_kernel.cpp
@@ -37,6 +39,7 @@ add_executable(tandem_tests
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
   filter/test_tracker.cpp
+  filter/test_innovation_gate.cpp
   filter/test_tracker_users.cpp
   model/test_bundle.cpp
   model/test_state_layout.cpp

@@ -25,7 +25,7 @@ struct InspectArgs {
 // Median wall time of one filter step from the task's initial belief, observation = the mean
 // human training target (a representative step).
 double measure_step_us(const model::TaskModel& t, int repeats) {
-  filter::Tracker tracker(*t.filter);  // the daemon's own belief holder
+  filter::Tracker tracker(*t.filter, 1, filter::InnovationGate::off());  // the daemon's belief holder; a whole step
   const Eigen::VectorXd pi = t.filter->h().targets().colwise().mean().transpose();
   const Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(pi.size(), pi.size());
   std::vector<double> us;

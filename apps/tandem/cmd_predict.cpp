@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/io/lcm_log.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
@@ -20,6 +21,8 @@ struct PredictArgs {
   int source_id = -1;
   std::vector<std::string> columns;
   double period = 0.0, obs_sd = 0.0;
+  double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
+  double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
 };
 
 std::string num(double v) {
@@ -91,7 +94,9 @@ int run_predict(const PredictArgs& a) {
     while (i + 1 < pose_cov.size() && d.time(static_cast<Eigen::Index>(i + 1)) <= t + 1e-12) ++i;
     Sps[k] += pose_cov[i];
   }
-  const model::FilteredSequence r = model::filter_sequence(task, obs, Sps);
+  // The daemon's gate (tandemd's gate_false_alarm and gate_reacquire_s, the same defaults).
+  const filter::InnovationGate gate = filter::InnovationGate::for_period(b.period, a.gate_false_alarm, a.gate_reacquire_s);
+  const model::FilteredSequence r = model::filter_sequence(task, obs, Sps, gate);
 
   std::ofstream out(a.out);
   require(static_cast<bool>(out), "cannot write '" + a.out + "'");
@@ -99,7 +104,7 @@ int run_predict(const PredictArgs& a) {
   out << "step,time_s";
   for (const auto& n : names) out << "," << n << "_mean," << n << "_sd";
   for (const auto& n : b.human_dofs) out << ",innovation_" << n;
-  out << ",log_lik,status,out_of_support,jitter\n";
+  out << ",log_lik,status,out_of_support,jitter,nis\n";
   int failed = 0, oos = 0;
   for (Eigen::Index k = 0; k < obs.rows(); ++k) {
     out << k << "," << num(k * b.period);
@@ -107,14 +112,15 @@ int run_predict(const PredictArgs& a) {
     for (Eigen::Index c = 0; c < r.innovation.cols(); ++c) out << "," << num(r.innovation(k, c));
     const auto ks = static_cast<size_t>(k);
     out << "," << num(r.log_lik(k)) << "," << r.status[ks] << "," << r.out_of_support[ks] << ","
-        << num(r.jitter[ks]) << "\n";
-    failed += r.status[ks] != 0;
+        << num(r.jitter[ks]) << "," << num(r.nis(k)) << "\n";
+    failed += r.status[ks] != 0 && r.status[ks] != static_cast<int>(filter::StepCode::gated);
     oos += r.out_of_support[ks];
   }
   require(static_cast<bool>(out), "error while writing '" + a.out + "'");
   std::cout << "predict: task '" << task.label << "', " << obs.rows() << " steps of " << b.period
             << " s, median step " << r.step_us_median << " us, " << failed << " failed, " << oos
-            << " out of support -> " << a.out << "\n";
+            << " out of support, " << r.gated << " gated, " << r.reacquisitions << " re-acquisitions -> " << a.out
+            << "\n";
   return 0;
 }
 
@@ -143,6 +149,15 @@ Runner add_predict_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   c->add_option("--obs-sd", a->obs_sd, "extra observation noise sd per human DoF (Sigma_pi)")
       ->check(CLI::NonNegativeNumber);
+  c->add_option("--gate-false-alarm", a->gate_false_alarm,
+                "innovation gate: false-alarm rate of the chi-square test that turns a glitch away (0: off; "
+                "as tandemd's gate_false_alarm)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.5));
+  c->add_option("--gate-reacquire-s", a->gate_reacquire_s,
+                "innovation gate: no observation accepted for this long [s] and the gate opens (0: never)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
   return [a] { return run_predict(*a); };
 }
 

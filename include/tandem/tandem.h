@@ -4,7 +4,10 @@
  *
  * Conventions
  * - Every function returns TANDEM_OK (0) or a negative TANDEM_E_* code; on failure nothing
- *   the caller passed is changed, and tandem_last_error() says why.
+ *   the caller passed is changed, and tandem_last_error() says why. The one positive code,
+ *   TANDEM_GATED, is a success of tandem_filter_step that took no update (see there).
+ * - The caller's floating-point control state is left as it was found (the filter flushes
+ *   subnormal numbers to zero inside each call only, docs/filter.md "Bounded step time").
  * - No C++ exception crosses this interface: every entry point catches everything.
  * - Matrices are dense, row-major, double precision; the caller owns every buffer and gives
  *   its dimensions as documented ("n×d" = n rows of d values).
@@ -21,6 +24,7 @@ extern "C" {
 /** Status codes. */
 enum tandem_status {
   TANDEM_OK = 0,
+  TANDEM_GATED = 1,               /**< tandem_filter_step: the observation was gated as a glitch */
   TANDEM_E_INVALID_ARGUMENT = -1, /**< a NULL pointer, a bad dimension, NaN/Inf, … */
   TANDEM_E_NUMERICAL = -2,        /**< a matrix that should be positive definite is not */
   TANDEM_E_IO = -3,               /**< a file cannot be read or is malformed */
@@ -101,10 +105,27 @@ int tandem_filter_reset(tandem_filter* flt, const double* m0, const double* P0);
  * One predict + update step (P1/P2, U1–U5) on the observation pi (length F) with its own
  * covariance Sigma_pi (F×F, PSD). Writes the new belief to m_out (D) and P_out (D×D).
  * Allocates nothing. On TANDEM_E_NUMERICAL (innovation or posterior not positive definite)
- * the belief is kept and the outputs are untouched.
+ * the belief is kept and the outputs are untouched. TANDEM_GATED: the observation failed the
+ * innovation gate (below); the belief moved to the prediction, written to the outputs.
  */
 int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma_pi,
                        double* m_out, double* P_out);
+
+/*
+ * The innovation gate of tandem_filter_step (docs/filter.md "Innovation gate"): an observation
+ * whose normalised innovation squared under the filter's own prediction exceeds the chi-square
+ * quantile of `false_alarm` is gated: the step returns TANDEM_GATED and writes the *prediction*
+ * (as for a dropout) to m_out and P_out. After `reacquire_steps` steps without an accepted
+ * observation the gate opens until an observation passes it again (re-acquisition). A filter
+ * starts with the gate on: false_alarm 1e-4 and 6 steps for tandem_filter_create, and the
+ * model's step period converted from 0.3 s for tandem_model_filter (what tandemd runs).
+ */
+
+/** Sets the gate: false_alarm in [0, 0.5] (0: off), reacquire_steps >= 0 (0: never). */
+int tandem_filter_set_gate(tandem_filter* flt, double false_alarm, long reacquire_steps);
+
+/** Counts since the filter was made: observations gated, re-acquisitions (either may be NULL). */
+int tandem_filter_gate_counts(const tandem_filter* flt, long* gated, long* reacquisitions);
 
 /** Frees a filter; NULL is allowed. */
 void tandem_filter_destroy(tandem_filter* flt);

@@ -224,6 +224,7 @@ def analyze_log(path, gap_factor=3.0, truth=None):
             "rejected_total": sum(getattr(last, k) for k in REJECTED),
             "rejected_in_log": sum(getattr(last, k) - getattr(first, k) for k in REJECTED),
             "poses_received": last.poses_received, "poses_accepted": last.poses_accepted,
+            "poses_gated": last.poses_gated, "reacquisitions": last.reacquisitions,
             "limits": {k: getattr(last, k) for k in LIMITS},
             "cycles": last.cycles, "overruns": last.overruns,
             "targets_published": last.targets_published, "targets_held": last.targets_held,
@@ -299,6 +300,8 @@ def format_report(rep):
         lines.append("daemon: %d status messages; poses received %d, accepted %d; rejected %d (%s)"
                      % (d["status_messages"], d["poses_received"], d["poses_accepted"], d["rejected_total"],
                         _kv(d["rejected"])))
+        lines.append("daemon innovation gate: %d poses gated as glitches, %d re-acquisitions"
+                     % (d["poses_gated"], d["reacquisitions"]))
         lines.append("daemon limits: %s; cycles %d, overruns %d, held %d" % (
             _kv(d["limits"]), d["cycles"], d["overruns"], d["targets_held"]))
         lines.append("daemon states: " + " -> ".join("%s@%.2fs" % (s["state"], s["at_s"]) for s in d["states"]))

@@ -15,6 +15,8 @@ import pathlib
 
 from .errors import TandemClientError
 
+TANDEM_GATED = 1  # tandem_filter_step: the observation was gated as a glitch (include/tandem/tandem.h)
+
 
 class CApiError(TandemClientError):
     """A tandem C API call returned a non-zero status; ``status`` holds it."""
@@ -71,6 +73,10 @@ def _declare(lib):
     lib.tandem_filter_reset.restype = i
     lib.tandem_filter_step.argtypes = [p, d, d, d, d]
     lib.tandem_filter_step.restype = i
+    lib.tandem_filter_set_gate.argtypes = [p, ctypes.c_double, ctypes.c_long]
+    lib.tandem_filter_set_gate.restype = i
+    lib.tandem_filter_gate_counts.argtypes = [p, ctypes.POINTER(ctypes.c_long), ctypes.POINTER(ctypes.c_long)]
+    lib.tandem_filter_gate_counts.restype = i
     lib.tandem_filter_destroy.argtypes = [p]
     lib.tandem_filter_destroy.restype = None
 
@@ -157,14 +163,30 @@ class Filter:
     def step(self, pi, Sigma_pi):
         """One predict + update on observation ``pi`` (length F) with its covariance
         ``Sigma_pi`` (F×F). Returns the new belief ``(m, P)`` as lists; on a numerical failure
-        raises :class:`CApiError` and the filter keeps its belief."""
+        raises :class:`CApiError` and the filter keeps its belief. An observation the innovation
+        gate turned away (TANDEM_GATED) is not an error: the belief returned is the prediction,
+        and :attr:`gated` counts it."""
         D = self.D
         m, P = (ctypes.c_double * D)(), (ctypes.c_double * (D * D))()
         st = self._lib.tandem_filter_step(self._h, _flat(pi, self.F, 1, "pi"),
                                           _flat(Sigma_pi, self.F, self.F, "Sigma_pi"), m, P)
-        if st != 0:
+        if st not in (0, TANDEM_GATED):
             raise CApiError(st, self._lib.tandem_last_error().decode())
         return list(m), _matrix(P, D, D)
+
+    def set_gate(self, false_alarm, reacquire_steps):
+        """The innovation gate: false-alarm rate in [0, 0.5] (0: off) and the steps without an
+        accepted observation after which it opens (0: never)."""
+        st = self._lib.tandem_filter_set_gate(self._h, float(false_alarm), int(reacquire_steps))
+        if st != 0:
+            raise CApiError(st, self._lib.tandem_last_error().decode())
+
+    @property
+    def gated(self):
+        """Observations the gate turned away, and re-acquisitions, as a pair."""
+        g, r = ctypes.c_long(), ctypes.c_long()
+        self._lib.tandem_filter_gate_counts(self._h, ctypes.byref(g), ctypes.byref(r))
+        return g.value, r.value
 
     def close(self):
         if getattr(self, "_h", None):

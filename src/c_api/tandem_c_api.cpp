@@ -201,14 +201,34 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
     if (!flt->pi.allFinite() || !flt->Sigma_pi.allFinite())
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_step: pi or Sigma_pi contains NaN or Inf");
     const tandem::filter::StepResult r = flt->tracker.update(flt->pi, flt->Sigma_pi);
-    if (!r.ok())
+    const bool gated = r.code == tandem::filter::StepCode::gated;  // the belief is the prediction
+    if (!r.ok() && !gated)
       return fail(TANDEM_E_NUMERICAL, "tandem_filter_step: step failed (code " +
                                           std::to_string(static_cast<int>(r.code)) +
                                           "); the belief is kept");
     Eigen::Map<Eigen::VectorXd>(m_out, D) = flt->tracker.mean();
     Eigen::Map<RowMajor>(P_out, D, D) = flt->tracker.cov();
+    return static_cast<int>(gated ? TANDEM_GATED : TANDEM_OK);
+  });
+}
+
+int tandem_filter_set_gate(tandem_filter* flt, double false_alarm, long reacquire_steps) {
+  return guarded([&] {
+    if (!flt) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: flt is NULL");
+    const tandem::filter::InnovationGate g{false_alarm, reacquire_steps};
+    if (const std::string e = g.validate(); !e.empty())
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: the " + e);
+    flt->tracker.set_gate(g);
     return static_cast<int>(TANDEM_OK);
   });
+}
+
+int tandem_filter_gate_counts(const tandem_filter* flt, long* gated, long* reacquisitions) {
+  if (!flt) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_gate_counts: flt is NULL");
+  if (gated) *gated = flt->tracker.gated();
+  if (reacquisitions) *reacquisitions = flt->tracker.reacquisitions();
+  g_last_error.clear();
+  return TANDEM_OK;
 }
 
 void tandem_filter_destroy(tandem_filter* flt) { delete flt; }
@@ -257,6 +277,7 @@ int tandem_model_filter(const tandem_model* model, const char* task, tandem_filt
     const tandem::model::TaskModel& t =
         task ? model->bundle.task(task) : model->bundle.tasks.front();
     auto flt = std::make_unique<tandem_filter>(*t.filter);
+    flt->tracker.set_gate(tandem::filter::InnovationGate::for_period(model->bundle.period));  // tandemd's gate
     flt->tracker.reset(t.initial_mean, t.initial_cov);
     *out = flt.release();
     return static_cast<int>(TANDEM_OK);

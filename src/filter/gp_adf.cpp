@@ -10,6 +10,7 @@
 #include "update_core.hpp"
 #include "tandem/core/assert.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/core/flush_denormals.hpp"
 
 namespace tandem::filter {
 
@@ -166,6 +167,7 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
   check_fits(model, ws);
   check_belief(model, m.size(), P.rows(), P.cols());
   check_belief(model, m_p.size(), P_p.rows(), P_p.cols());
+  const FlushDenormals ftz;  // as in moments(): the cost independent of the belief
   const Eigen::Index D = model.state_dim();
   const bool adv_in = model.advanced_inputs();
   if (adv_in) {
@@ -242,7 +244,8 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
                        const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                        const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                        const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                       Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt) {
+                       Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt,
+                       double gate = std::numeric_limits<double>::infinity()) {
   check_fits(model, ws);
   check_belief(model, m_pred.size(), P_pred.rows(), P_pred.cols());
   check_belief(model, m_out.size(), P_out.rows(), P_out.cols());
@@ -255,6 +258,7 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
     res.code = StepCode::non_finite_observation;
     return res;
   }
+  const FlushDenormals ftz;  // the Kalman part too (a far-off belief's C_xh is subnormal)
   // The code below reads the predicted belief from the workspace (contiguous, sized there).
   if (m_pred.data() != ws.mp.data()) ws.mp = m_pred;
   if (P_pred.data() != ws.Pp.data()) ws.Pp = P_pred;
@@ -267,7 +271,7 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
   // tr(K̃_i⁻¹Q^{ii}), clamped at 0 as there).
   auto noise = [&h, &ws](int i) { return std::max(0.0, h.signal_var(i) - ws.wh.pair_tr(i)) + h.noise_var(i); };
   return detail::update_core(ws, static_cast<int>(F), model.state_dim(), mm, noise, pi, Sigma_pi, opt, m_out,
-                             P_out);
+                             P_out, gate);
 }
 
 }  // namespace
@@ -276,8 +280,9 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out) {
-  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive());
+                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate) {
+  if (std::isnan(gate)) throw Error("GP-ADF update: the gate must not be NaN");
+  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive(), gate);
 }
 
 StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspace& ws,

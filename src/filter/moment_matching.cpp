@@ -17,6 +17,7 @@
 #include "small_dense.hpp"
 #include "tandem/core/assert.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/core/flush_denormals.hpp"
 #include "tandem/filter/worker_thread.hpp"
 
 namespace tandem::filter {
@@ -129,6 +130,9 @@ MomentStatus moments(const gp::GpModel& model, MomentWorkspace& ws,
     throw Error("moments: mu must have D entries and Sigma must be D×D");
   if (M.size() != E || V.rows() != E || V.cols() != E || C.rows() != D || C.cols() != E)
     throw Error("moments: outputs must be M (E), V (E×E) and C (D×E)");
+  // Subnormal exponentials (a belief far from the data) would cost ~100× each: flushed, so the
+  // cost does not depend on the belief; the caller's floating-point state is restored.
+  const FlushDenormals ftz;
 
   MomentStatus st;
   if (!mu.allFinite() || !Sigma.allFinite()) {

@@ -1,20 +1,68 @@
 #include "tandem/filter/tracker.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <string>
 #include <utility>
 
+#include "tandem/core/chi_square.hpp"
 #include "tandem/core/error.hpp"
 
 namespace tandem::filter {
 
-Tracker::Tracker(const GpAdfModel& model, int threads)
+std::string InnovationGate::validate() const {
+  if (!(false_alarm >= 0.0 && false_alarm <= 0.5)) return "false-alarm rate must be in [0, 0.5] (0: off)";
+  if (reacquire_after < 0) return "re-acquisition run must be >= 0 steps (0: never)";
+  return "";
+}
+
+InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s) {
+  if (!(std::isfinite(period_s) && period_s > 0.0)) throw Error("innovation gate: the step period must be > 0");
+  if (!(std::isfinite(reacquire_s) && reacquire_s >= 0.0 && reacquire_s <= 3600.0))
+    throw Error("innovation gate: the re-acquisition time must be in [0, 3600] s");
+  InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9))};
+  if (const std::string e = g.validate(); !e.empty()) throw Error("innovation gate: the " + e);
+  return g;
+}
+
+Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gate)
     : model_(model),
       ws_(model, threads),
       m_(Eigen::VectorXd::Zero(model.state_dim())),
       mn_(Eigen::VectorXd::Zero(model.state_dim())),
       P_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
-      Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())) {}
+      Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())) {
+  set_gate(gate);
+}
+
+void Tracker::set_gate(const InnovationGate& gate) {
+  if (const std::string e = gate.validate(); !e.empty()) throw Error("tracker: the innovation gate's " + e);
+  gate_nis_ = gate.on() ? chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
+                        : std::numeric_limits<double>::infinity();
+  gate_ = gate;
+  open_ = false;
+}
+
+double Tracker::gate_for(long k) const {
+  const bool opens = gate_.reacquire_after > 0 && k - last_accepted_ > gate_.reacquire_after;
+  return open_ || opens ? std::numeric_limits<double>::infinity() : gate_nis_;
+}
+
+void Tracker::gate_after(long k, const StepResult& r) {
+  if (r.code == StepCode::gated) {
+    ++gated_;
+    return;
+  }
+  if (!r.ok()) return;
+  last_accepted_ = k;
+  if (r.nis > gate_nis_) {  // taken only because the gate was open (or opened now)
+    if (!open_) ++reacquisitions_;
+    open_ = true;
+  } else {
+    open_ = false;  // inside the gate again: re-armed
+  }
+}
 
 void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Ref<const Eigen::MatrixXd>& P0,
                     long step) {
@@ -27,6 +75,8 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
   step_ = step;
   predicted_ = false;
   prepared_ = false;
+  last_accepted_ = step;
+  open_ = false;
 }
 
 MomentStatus Tracker::prepare() {
@@ -69,13 +119,16 @@ StepResult Tracker::update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Ei
     return res;
   }
   // predict (above, or prepared earlier) then update: filter::step bit for bit.
-  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_);
+  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, gate_for(step_ + 1));
   res.predict = predicted;
   res.out_of_support = res.out_of_support || predicted.any_out_of_support();
+  gate_after(step_ + 1, res);
   if (res.ok()) {
     ++step_;
     predicted_ = false;
     prepared_ = false;
+  } else if (res.code == StepCode::gated) {
+    predict_to(step_ + 1);  // through it as through a dropout: the prepared prediction, no new MM
   }
   return res;
 }
@@ -104,8 +157,10 @@ StepResult Tracker::observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
     }
     if (k > step_) return update(pi, Sigma_pi);
   }
-  // k == step_ and the belief is that step's prediction: update it in place.
-  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_);
+  // k == step_ and the belief is that step's prediction: update it in place (gated: it stays
+  // the prediction).
+  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, gate_for(k));
+  gate_after(k, res);
   if (res.ok()) {
     predicted_ = false;
     prepared_ = false;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "small_dense.hpp"
 #include "tandem/core/assert.hpp"
@@ -87,10 +88,13 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
 // checked). `mm(m, P)` computes (ws.mh, ws.Sh with h's noise, ws.Cxh) at N(m, P) and returns
 // its MomentStatus; `noise(i)` is h's noise variance σ_n,i² (the part of S_h that a sub-update
 // scales with Σ_π). opt off (or n = 1 by its rule): the plain update, the arithmetic of the
-// original filter::update unchanged.
+// original filter::update unchanged. `gate`: the innovation gate's threshold on the normalised
+// innovation squared rᵀS⁻¹r at the prediction (res.nis); above it the result is
+// StepCode::gated and m_out, P_out are untouched (+∞: no gate).
 template <class WS, class Moments, class Noise, class Pi, class Sig, class MOut, class POut>
 StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const Pi& pi, const Sig& Sigma_pi,
-                       const ProgressiveUpdate& opt, MOut& m_out, POut& P_out) {
+                       const ProgressiveUpdate& opt, MOut& m_out, POut& P_out,
+                       double gate = std::numeric_limits<double>::infinity()) {
   TANDEM_ASSERT(ws.mp.size() == D && ws.Pp.rows() == D && ws.Pp.cols() == D && ws.mk.size() == D &&
                     ws.Pk.rows() == D && ws.S.rows() == F && ws.S.cols() == F && ws.Cxh.rows() == D &&
                     ws.Cxh.cols() == F && ws.B.rows() == F && ws.B.cols() == D,
@@ -109,6 +113,14 @@ StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const 
   symmetrise(ws.S);
   if (!factor_innovation(ws, F, res.jitter)) {
     res.code = StepCode::innovation_not_pd;
+    return res;
+  }
+  // The gate: rᵀS⁻¹r = |L⁻¹r|² under the filter's own predicted observation covariance.
+  innovation(ws, F, pi);
+  res.nis = dense::sumsq(F, ws.wr.data());
+  if (res.nis > gate) {
+    res.code = StepCode::gated;
+    res.log_likelihood = innovation_log_likelihood(ws, F);
     return res;
   }
   int n = 1;

@@ -1,6 +1,8 @@
 // The filter's persistent helper thread. Contract: the header.
 #include "tandem/filter/worker_thread.hpp"
 
+#include "tandem/core/flush_denormals.hpp"
+
 #include <chrono>
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -62,6 +64,7 @@ void WorkerThread::wait_finished(std::uint64_t ticket) const {
 
 void WorkerThread::run() {
   using clock = std::chrono::steady_clock;
+  set_flush_denormals();  // its half of the moment matching as the caller's (flush_denormals.hpp)
   for (;;) {
     const auto until = clock::now() + std::chrono::microseconds(spin_us_);
     std::uint64_t s = slot_.load(std::memory_order_acquire);

@@ -73,7 +73,7 @@ namespace {
 double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::MatrixXd>& obs,
                 const std::vector<Eigen::MatrixXd>& truth, const std::vector<int>& which,
                 const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count) {
-  filter::Tracker tracker(model);  // the daemon's own belief holder
+  filter::Tracker tracker(model, 1, filter::InnovationGate::off());  // the daemon's belief holder; every innovation counts
   const Eigen::Index F = model.obs_dim();
   const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(F, F);
   double sum = 0.0, inside = 0.0;

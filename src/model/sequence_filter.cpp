@@ -14,12 +14,12 @@
 namespace tandem::model {
 
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
-                                 const Eigen::MatrixXd& Sigma_pi) {
-  return filter_sequence(task, obs, std::vector<Eigen::MatrixXd>(static_cast<size_t>(obs.rows()), Sigma_pi));
+                                 const Eigen::MatrixXd& Sigma_pi, const filter::InnovationGate& gate) {
+  return filter_sequence(task, obs, std::vector<Eigen::MatrixXd>(static_cast<size_t>(obs.rows()), Sigma_pi), gate);
 }
 
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
-                                 const std::vector<Eigen::MatrixXd>& Sigma_pis) {
+                                 const std::vector<Eigen::MatrixXd>& Sigma_pis, const filter::InnovationGate& gate) {
   require(task.filter != nullptr, "filter: task has no model");
   const filter::GpAdfModel& model = *task.filter;
   const int D = model.state_dim(), F = model.obs_dim();
@@ -38,11 +38,12 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   out.sd.resize(T, D);
   out.innovation = Eigen::MatrixXd::Constant(T, F, nan);
   out.log_lik = Eigen::VectorXd::Constant(T, nan);
+  out.nis = Eigen::VectorXd::Constant(T, nan);
   out.status.assign(static_cast<size_t>(T), 0);
   out.out_of_support.assign(static_cast<size_t>(T), 0);
   out.jitter.assign(static_cast<size_t>(T), 0.0);
 
-  filter::Tracker tracker(model);
+  filter::Tracker tracker(model, 1, gate);
   tracker.reset(task.initial_mean, task.initial_cov);
   const Eigen::VectorXd& m = tracker.mean();
   const Eigen::MatrixXd& P = tracker.cov();
@@ -65,6 +66,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
         const Eigen::VectorXd w = llt.matrixL().solve(r);
         const Eigen::MatrixXd L = llt.matrixL();
         out.log_lik(0) = -0.5 * w.squaredNorm() - L.diagonal().array().log().sum() - 0.5 * F * kLog2Pi;
+        out.nis(0) = w.squaredNorm();
       }
       out.out_of_support[0] = st.any_out_of_support() ? 1 : 0;
     } else {
@@ -84,13 +86,16 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
     out.status[ks] = static_cast<int>(r.code);
     out.out_of_support[ks] = r.out_of_support ? 1 : 0;
     out.jitter[ks] = r.jitter;
-    if (r.ok()) {
+    if (r.ok() || r.code == filter::StepCode::gated) {
       out.innovation.row(k) = (pi - tracker.workspace().mh).transpose();
       out.log_lik(k) = r.log_likelihood;
+      out.nis(k) = r.nis;
     }
     out.mean.row(k) = m.transpose();
     out.sd.row(k) = P.diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
   }
+  out.gated = tracker.gated();
+  out.reacquisitions = tracker.reacquisitions();
   if (!times.empty()) {
     std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());
     out.step_us_median = times[times.size() / 2];

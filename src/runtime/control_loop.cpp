@@ -51,6 +51,7 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
   const int Q = static_cast<int>(joint_index_.size());
   smoother_ = filter::CorrectionSmoother(Q, opt_.correction_decay);
+  tracker_.set_gate(filter::InnovationGate::for_period(bundle.period, opt_.gate_false_alarm, opt_.gate_reacquire_s));
   tracker_.reset(model_.initial_mean, model_.initial_cov);
   joints_.resize(Q);
   joints_sd_.resize(Q);
@@ -101,9 +102,13 @@ void ControlLoop::filter_step(const PoseSample* pose) {
     if (smoother_.on()) smoother_.correct(before_, tracker_.mean().head(before_.size()));
     ++counters_.filter_steps;
     if (ahead) ++counters_.prepared_steps;
+  } else if (res.code == filter::StepCode::gated) {  // predicted through, as a dropout
+    if (smoother_.on()) smoother_.decay();
+    ++counters_.gated_poses;
   } else {
     ++counters_.filter_failures;
   }
+  counters_.reacquisitions = tracker_.reacquisitions();
 }
 
 void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {

@@ -136,6 +136,8 @@ ControlLoopOptions Daemon::Impl::options(const DaemonConfig& c) {
   o.clock = StepClock::per_pose;
   o.filter_threads = c.filter_threads;
   o.correction_decay = c.correction_decay;
+  o.gate_false_alarm = c.gate_false_alarm;
+  o.gate_reacquire_s = c.gate_reacquire_s;
   return o;
 }
 

@@ -127,6 +127,8 @@ void Daemon::Impl::publish_status(const LoopReport& r) {
   s.limit_workspace = r.limit_workspace;
   s.limit_nonfinite = r.limit_nonfinite;
   s.filter_failures = r.loop.filter_failures;
+  s.poses_gated = r.loop.gated_poses;
+  s.reacquisitions = r.loop.reacquisitions;
   s.step_us_p50 = r.step.p50;
   s.step_us_p99 = r.step.p99;
   s.step_us_max = r.step.max;

@@ -204,6 +204,14 @@ const std::vector<DaemonSetting>& daemon_settings() {
                                 "over the next filter steps (0: off)",
             [](C& c) -> auto& { return c.correction_decay; }, "in [0, 1)",
             [](double v, const C&) { return v >= 0.0 && v < 1.0; }, "--smooth-corrections"),
+      field("gate_false_alarm", "innovation gate: a pose whose innovation is this improbable under the filter's own "
+                                "prediction is a glitch, predicted through (0: off; docs/filter.md)",
+            [](C& c) -> auto& { return c.gate_false_alarm; }, "in [0, 0.5]",
+            [](double v, const C&) { return v >= 0.0 && v <= 0.5; }),
+      field("gate_reacquire_s", "innovation gate: no pose accepted for this long and the gate opens for a person who "
+                                "really moved (0: never) [s]",
+            [](C& c) -> auto& { return c.gate_reacquire_s; }, "in [0, 3600]",
+            [](double v, const C&) { return v >= 0.0 && v <= 3600.0; }),
   };
   return table;
 }

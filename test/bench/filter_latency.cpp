@@ -7,12 +7,14 @@
 // for the NumPy comparison (test/bench/numpy_step.py), and the results as JSON.
 //
 // Usage: tandem_filter_latency [--calls 100000] [--D 7 --F 3 --N 100] [--json results.json]
-//                              [--dump case.json] [--variants all|thr1|thr2] [--probe]
+//                              [--dump case.json] [--variants all|thr1|thr2] [--probe] [--beliefs]
 // --probe: the two-thread variants also record, per step, how the caller and the worker split
 // the output pairs and how long the caller waited for the worker (filter::MomentProbe), and
 // print that for all steps and for the slowest 1 % (measuring adds a few clock reads per step).
 // --variants thr1 / thr2: only the one-thread / the two-thread run (any value but all and thr2
 // means thr1, as the former name dyn1 does).
+// --beliefs: the one-thread step also from hostile beliefs (far from the data, tiny and huge
+// covariances) beside the normal one, with their p50 and p99 as ratios to it.
 #include <Eigen/Dense>
 #include <algorithm>
 #include <chrono>
@@ -90,6 +92,29 @@ void print_probe(const char* name, std::vector<StepProbe> r) {
     std::snprintf(label, sizeof label, "  p99 + [%g, %g) µs", edges[b], edges[b + 1] > 1e299 ? 1e9 : edges[b + 1]);
     summary(label, i0, i1);
   }
+}
+
+// The belief m0 + t·1 whose nearest training input of f sits at the kernel exponent `e` (with a
+// vanishing covariance): −½ min_i Σ_d (m_d − x_id)² / ℓ_0d² = e. At e ≈ −720 the kernel values
+// are subnormal (below 2.2e-308), as for a person far from every demonstration.
+Eigen::VectorXd far_mean(const bench::FilterCase& c, double e) {
+  const gp::GpModel& g = *c.f;
+  const Eigen::ArrayXd inv_l2 = (-2.0 * g.hyper().log_ell.row(0).transpose().array()).exp();
+  auto exponent = [&](double t) {
+    double best = -1e300;
+    for (Eigen::Index i = 0; i < g.n(); ++i) {
+      const Eigen::ArrayXd d = (c.m0.array() + t) - g.inputs().row(i).transpose().array();
+      best = std::max(best, -0.5 * (d.square() * inv_l2).sum());
+    }
+    return best;
+  };
+  double lo = 0.0, hi = 1.0;
+  while (exponent(hi) > e) hi *= 2.0;
+  for (int it = 0; it < 100; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (exponent(mid) > e ? lo : hi) = mid;
+  }
+  return (c.m0.array() + hi).matrix();
 }
 
 Stats run_variant(const bench::FilterCase& c, int threads, long calls, const char* name, bool probe = false) {
@@ -211,7 +236,7 @@ int main(int argc, char** argv) {
   long calls = 100000;
   int D = 7, F = 3, N = 100;
   std::string json_out, dump_out, variants = "all";
-  bool probe = false;
+  bool probe = false, beliefs = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
@@ -229,8 +254,9 @@ int main(int argc, char** argv) {
     else if (a == "--dump") dump_out = next();
     else if (a == "--variants") variants = next();
     else if (a == "--probe") probe = true;
+    else if (a == "--beliefs") beliefs = true;
     else {
-      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|thr1|thr2] [--probe]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--calls n] [--D d --F f --N n] [--json file] [--dump file] [--variants all|thr1|thr2] [--probe] [--beliefs]\n", argv[0]);
       return 2;
     }
   }
@@ -247,6 +273,30 @@ int main(int argc, char** argv) {
   std::vector<Stats> res;
   if (variants != "thr2") res.push_back(run_variant(c, 1, calls, "1 thread"));
   if (variants == "all" || variants == "thr2") res.push_back(run_variant(c, 2, calls, "2 threads", probe));
+  // ---- the same step from hostile beliefs (issue 17: the cost must not depend on the data) ----
+  std::vector<Stats> hostile;
+  if (beliefs) {
+    const int Dm = static_cast<int>(c.m0.size());
+    const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(Dm, Dm);
+    struct Belief {
+      const char* name;
+      Eigen::VectorXd m;
+      Eigen::MatrixXd P;
+    };
+    const Belief cases[] = {
+        {"normal", c.m0, c.P0},
+        {"far from the data", far_mean(c, -720.0), c.P0},
+        {"far, tiny covariance", far_mean(c, -720.0), 1e-10 * I},
+        {"huge covariance", c.m0, 1e4 * I},
+        {"tiny covariance", c.m0, 1e-12 * I},
+    };
+    for (const Belief& b : cases) {
+      bench::FilterCase bc = c;
+      bc.m0 = b.m;
+      bc.P0 = b.P;
+      hostile.push_back(run_variant(bc, 1, calls, b.name));
+    }
+  }
 
   std::printf("GP-ADF step latency, (D, F, N) = (%d, %d, %d), %ld calls each, SIMD %s\n", D, F, N, calls,
               filter::simd_isa());
@@ -258,6 +308,14 @@ int main(int argc, char** argv) {
               entries, pair_entries(D, N), pair_entries(F, N), exp_ns, D, gemm_ns, floor_us);
   std::printf("       (exp: tandem::filter::vexp per double; exponent: Eigen %dx%d*%dx%d GEMM per output entry)\n",
               N, D, D, N);
+  if (!hostile.empty()) {
+    std::printf("\nstep from hostile beliefs, 1 thread (far: the nearest training input at kernel exponent -720):\n");
+    std::printf("%-24s %9s %9s %9s %12s %12s\n", "belief", "p50 µs", "p99 µs", "max µs", "p50 / normal",
+                "p99 / normal");
+    for (const auto& s : hostile)
+      std::printf("%-24s %9.1f %9.1f %9.1f %12.2f %12.2f\n", s.name.c_str(), s.p50, s.p99, s.max,
+                  s.p50 / hostile[0].p50, s.p99 / hostile[0].p99);
+  }
 
   if (!json_out.empty()) {
     nlohmann::json j;
@@ -266,6 +324,9 @@ int main(int argc, char** argv) {
     for (const auto& s : res)
       j["variants"].push_back({{"name", s.name}, {"p50_us", s.p50}, {"p99_us", s.p99}, {"max_us", s.max},
                                {"mean_us", s.mean}, {"p50_over_floor", s.p50 / floor_us}});
+    for (const auto& s : hostile)
+      j["beliefs"].push_back({{"name", s.name}, {"p50_us", s.p50}, {"p99_us", s.p99}, {"max_us", s.max},
+                              {"p50_over_normal", s.p50 / hostile[0].p50}, {"p99_over_normal", s.p99 / hostile[0].p99}});
     std::ofstream(json_out) << j.dump(1) << "\n";
   }
   if (!dump_out.empty()) {

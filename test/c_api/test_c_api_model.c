@@ -9,6 +9,10 @@
 #include "c_check.h"
 #include "tandem/tandem.h"
 
+#if defined(__x86_64__)
+#include <xmmintrin.h>
+#endif
+
 
 /* Reads the hand_x, hand_y, hand_z columns of a demonstration CSV into rows (row-major n×3, at
  * most max_rows); returns the number of rows, or -1. */
@@ -114,11 +118,32 @@ int main(int argc, char** argv) {
   tandem_model_destroy(model); /* the filter keeps what it needs */
   double pi[3] = {0.95, -0.3, 0.1}, Sp[9] = {0}, m[16], P[256];
   int k;
+#if defined(__x86_64__)
+  const unsigned csr = _mm_getcsr();
+#endif
   for (k = 0; k < 5 && flt; ++k) {
-    CHECK(tandem_filter_step(flt, pi, Sp, m, P) == TANDEM_OK);
+    int st = tandem_filter_step(flt, pi, Sp, m, P);
+    CHECK(st == TANDEM_OK || st == TANDEM_GATED);
     pi[0] -= 0.02;
   }
+#if defined(__x86_64__)
+  CHECK(_mm_getcsr() == csr); /* the caller's floating-point control state, as it was */
+#endif
   for (k = 0; k < D; ++k) CHECK(isfinite(m[k]) && P[k * (D + 1)] > 0.0);
+  /* The innovation gate: a pose 1 km off is gated, the outputs hold the prediction, and it is
+   * counted; with the gate off the same pose is an update. */
+  long gated = -1, reacq = -1, gated0 = -1;
+  CHECK(tandem_filter_gate_counts(flt, &gated0, NULL) == TANDEM_OK && gated0 >= 0);
+  double glitch[3] = {1000.95, -0.3, 0.1}, mg[16], Pg[256];
+  CHECK(tandem_filter_step(flt, glitch, Sp, mg, Pg) == TANDEM_GATED);
+  for (k = 0; k < D; ++k) CHECK(isfinite(mg[k]) && Pg[k * (D + 1)] > 0.0);
+  CHECK(tandem_filter_gate_counts(flt, &gated, &reacq) == TANDEM_OK && gated == gated0 + 1 && reacq == 0);
+  CHECK(tandem_filter_set_gate(flt, 0.7, 6) == TANDEM_E_INVALID_ARGUMENT);
+  CHECK(strstr(tandem_last_error(), "false-alarm rate") != NULL);
+  CHECK(tandem_filter_set_gate(flt, 0.0, 0) == TANDEM_OK);
+  CHECK(tandem_filter_step(flt, glitch, Sp, mg, Pg) != TANDEM_GATED);
+  CHECK(tandem_filter_gate_counts(flt, &gated, NULL) == TANDEM_OK && gated == gated0 + 1);
+  CHECK(tandem_filter_set_gate(NULL, 0.0, 0) == TANDEM_E_INVALID_ARGUMENT);
   tandem_filter_destroy(flt);
 
   /* Bad files and arguments: a status, a message, *out set to NULL. */

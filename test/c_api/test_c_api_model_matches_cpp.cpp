@@ -24,12 +24,14 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
     Eigen::MatrixXd obs(12, F);
     for (int k = 0; k < 12; ++k) obs.row(k) << 0.95 - 0.04 * k, -0.3 + 0.005 * k, 0.1 + 0.01 * k;
     const RowMajor Sp = 1e-6 * RowMajor::Identity(F, F);
-    const auto cpp = tandem::model::filter_sequence(task, obs, Sp);
+    // The C API's model filter runs tandemd's gate (the model's period): so does this reference.
+    const auto cpp = tandem::model::filter_sequence(task, obs, Sp, tandem::filter::InnovationGate::for_period(b.period));
     Eigen::VectorXd m(D);
     RowMajor P(D, D);
     for (int k = 1; k < 12; ++k) {
       const Eigen::VectorXd pi = obs.row(k).transpose();
-      ASSERT_EQ(tandem_filter_step(flt, pi.data(), Sp.data(), m.data(), P.data()), TANDEM_OK) << tandem_last_error();
+      const int st = tandem_filter_step(flt, pi.data(), Sp.data(), m.data(), P.data());
+      ASSERT_EQ(st, cpp.status[static_cast<size_t>(k)] == 0 ? TANDEM_OK : TANDEM_GATED) << tandem_last_error();
       const Eigen::VectorXd ref = cpp.mean.row(k).transpose();
       EXPECT_EQ(std::memcmp(m.data(), ref.data(), sizeof(double) * static_cast<size_t>(D)), 0) << "step " << k;
       for (int d = 0; d < D; ++d) EXPECT_EQ(std::sqrt(P(d, d)), cpp.sd(k, d));

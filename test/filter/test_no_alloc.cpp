@@ -295,17 +295,19 @@ void tracker_allocates_nothing(int threads) {
   auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 31));
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 32));
   const GpAdfModel model(f, h);
-  Tracker tr(model, threads);
+  // The gate on (never re-opening) with a small false-alarm rate: the clean observations pass,
+  // the glitch of the default case is gated.
+  Tracker tr(model, threads, InnovationGate{1e-12, 0});
   CorrectionSmoother smoother(4, 0.5);
   std::mt19937_64 rng(33);
   const Eigen::MatrixXd obs = 0.5 * tandem::test::randn(F, 16, rng);
   const Eigen::MatrixXd Spi = tandem::test::random_cov(F, 0.2, rng);
   const Eigen::VectorXd m0 = 0.2 * tandem::test::randn(D, 1, rng);
   const Eigen::MatrixXd P0 = tandem::test::random_cov(D, 0.3, rng);
-  Eigen::VectorXd mean(4), sd(4), before(4);
+  Eigen::VectorXd mean(4), sd(4), before(4), glitch(F);
   tr.reset(m0, P0);
   EXPECT_TRUE(tr.update(obs.col(0), Spi).ok());  // warm-up
-  int not_ok = 0, stale = 0;
+  int not_ok = 0, stale = 0, gated = 0;
   std::size_t n = 0;
   {
     CountAllScope all;
@@ -335,6 +337,8 @@ void tracker_allocates_nothing(int threads) {
           tr.hold(0.4, mean);
           sd.setConstant(0.1);
           smoother.apply(0.4, mean, sd);
+          glitch = pi.array() + 1e3;  // a glitch (the buffer sized before the scope)
+          if (tr.update(glitch, Spi).code == StepCode::gated) ++gated;
           break;
       }
     }
@@ -343,6 +347,7 @@ void tracker_allocates_nothing(int threads) {
   EXPECT_EQ(n, 0u);
   EXPECT_EQ(not_ok, 0);
   EXPECT_EQ(stale, 1000);
+  EXPECT_EQ(gated, 1000);
   EXPECT_TRUE(tr.mean().allFinite() && tr.cov().allFinite() && mean.allFinite());
 }
 

@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "tandem/core/error.hpp"
+#include "tandem/core/flush_denormals.hpp"
 #include "tandem/filter/correction_smoother.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/tracker.hpp"
@@ -28,7 +29,7 @@ struct TrackerFixture : ::testing::Test {
 }  // namespace
 
 TEST_F(TrackerFixture, UpdatesAreFilterStepBitForBit) {
-  filter::Tracker tr(model);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(task.initial_mean, task.initial_cov);
   filter::GpAdfWorkspace ws(model);
   Eigen::VectorXd m = task.initial_mean;
@@ -51,7 +52,7 @@ TEST_F(TrackerFixture, UpdatesAreFilterStepBitForBit) {
 
 TEST_F(TrackerFixture, DropoutsAndLookAheadAreFilterPredictThenStep) {
   // Observations at steps 2, 3, 7 and 8; a command looks ahead to 7 before its observation.
-  filter::Tracker tr(model);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(task.initial_mean, task.initial_cov);
   Eigen::VectorXd mean(7), sd(7);
   filter::GpAdfWorkspace ws(model);
@@ -94,7 +95,7 @@ TEST_F(TrackerFixture, DropoutsAndLookAheadAreFilterPredictThenStep) {
 }
 
 TEST_F(TrackerFixture, StaleNonFiniteAndWrongSizeInputChangeNothing) {
-  filter::Tracker tr(model);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(task.initial_mean, task.initial_cov);
   ASSERT_TRUE(tr.observe(4, obs.row(4).transpose(), Spi).ok());
   tr.prepare();
@@ -131,7 +132,7 @@ TEST_F(TrackerFixture, StaleNonFiniteAndWrongSizeInputChangeNothing) {
 // Σ_π) and long predictions after them: every step either succeeds with a finite belief or fails
 // and keeps it, so the command's mean and sd stay finite (NaN never reaches the robot).
 TEST_F(TrackerFixture, AbsurdFinitePosesNeverMakeTheBeliefNonFinite) {
-  filter::Tracker tr(model);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(task.initial_mean, task.initial_cov);
   for (int k = 1; k <= 5; ++k) ASSERT_TRUE(tr.observe(k, obs.row(k).transpose(), Spi).ok());
   const double big = 1e300;
@@ -150,7 +151,8 @@ TEST_F(TrackerFixture, AbsurdFinitePosesNeverMakeTheBeliefNonFinite) {
     const long before = tr.step();
     const filter::StepResult r = tr.update(p, Spi);
     failed += !r.ok();
-    EXPECT_EQ(tr.step(), r.ok() ? before + 1 : before);
+    // An update, or gated (the belief is the step's prediction): one step on; else kept.
+    EXPECT_EQ(tr.step(), r.ok() || r.code == filter::StepCode::gated ? before + 1 : before);
     finite_belief("after an absurd pose");
     tr.predict_to(tr.step() + 40);
     finite_belief("40 predictions after it");
@@ -164,7 +166,7 @@ TEST_F(TrackerFixture, AbsurdFinitePosesNeverMakeTheBeliefNonFinite) {
 }
 
 TEST_F(TrackerFixture, HoldMovesLinearlyTowardsThePrediction) {
-  filter::Tracker tr(model);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(task.initial_mean, task.initial_cov);
   ASSERT_TRUE(tr.update(obs.row(1).transpose(), Spi).ok());
   Eigen::VectorXd h(7);
@@ -209,4 +211,35 @@ TEST(CorrectionSmoother, ClosedFormOfTheGeometricHandOver) {
   EXPECT_THROW(filter::CorrectionSmoother(2, 1.0), Error);
   EXPECT_THROW(filter::CorrectionSmoother(2, -0.1), Error);
   EXPECT_THROW(filter::CorrectionSmoother(-1, 0.5), Error);
+}
+
+TEST_F(TrackerFixture, AFarBeliefStepsTheSameWhateverTheCallersFloatingPointMode) {
+  // A belief far from the data with a small covariance: its kernel exponentials are subnormal.
+  // The filter flushes them itself (FlushDenormals in moments, predict and update), so the step
+  // gives the same bits whether or not the caller had flush-to-zero on, and leaves the caller's
+  // control word as it was.
+  Eigen::VectorXd m = task.initial_mean;
+  m.head(7).array() += 3.0;
+  const Eigen::MatrixXd P = 1e-8 * Eigen::MatrixXd::Identity(m.size(), m.size());
+  auto run = [&](Eigen::VectorXd& mo, Eigen::MatrixXd& Po) {
+    filter::Tracker tr(model, 1, filter::InnovationGate::off());
+    tr.reset(m, P);
+    const filter::StepResult r = tr.update(obs.row(3).transpose(), Spi);
+    mo = tr.mean();
+    Po = tr.cov();
+    return r.code;
+  };
+  Eigen::VectorXd m1, m2;
+  Eigen::MatrixXd P1, P2;
+  const auto before = FlushDenormals::control();
+  const filter::StepCode c1 = run(m1, P1);
+  EXPECT_EQ(FlushDenormals::control(), before);
+  filter::StepCode c2;
+  {
+    const FlushDenormals caller;
+    c2 = run(m2, P2);
+  }
+  EXPECT_EQ(c1, c2);
+  EXPECT_TRUE(test::same_bits(m1, m2));
+  EXPECT_TRUE(test::same_bits(P1, P2));
 }

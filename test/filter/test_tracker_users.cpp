@@ -1,7 +1,10 @@
 // One battery for every user of filter::Tracker: the daemon's control loop, `tandem predict`'s
 // filter_sequence, the evaluation's FilterPredictor (and its command smoother) and the C API's
 // filter handle, each run on the same samples and compared bit for bit with a reference run of
-// the tracker itself — so the evaluation measures the code the robot runs.
+// the tracker itself — so the evaluation measures the code the robot runs. Every user runs the
+// daemon's default innovation gate (InnovationGate::for_period of the model's period); the
+// samples hold a 1 m glitch at step 5, and this fixture's uncalibrated model gates the later
+// poses too (test/runtime/loop_fixture.hpp), so the battery covers accepted and gated steps.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -29,31 +32,45 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) 
 struct Battery : ::testing::Test {
   model::Bundle bundle = test::loop_bundle(0.004, 30);
   const model::TaskModel& task = bundle.tasks[0];
-  Eigen::MatrixXd obs = test::loop_observations(kT);
+  Eigen::MatrixXd obs = glitched(test::loop_observations(kT));
   Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
+  const filter::InnovationGate gate = filter::InnovationGate::for_period(bundle.period);
   /// Reference: the tracker's belief mean after each row (row 0: the initial belief).
   Eigen::MatrixXd ref_mean, ref_sd;
 
+  static Eigen::MatrixXd glitched(Eigen::MatrixXd o) {
+    o(5, 0) += 1.0;
+    return o;
+  }
+
   void SetUp() override {
-    filter::Tracker tr(*task.filter);
+    filter::Tracker tr(*task.filter, 1, gate);
     tr.reset(task.initial_mean, task.initial_cov);
+    int accepted = 0;
     const int D = task.filter->state_dim();
     ref_mean.resize(kT, D);
     ref_sd.resize(kT, D);
     for (int k = 0; k < kT; ++k) {
       if (k > 0) {
-        ASSERT_TRUE(tr.update(obs.row(k).transpose(), Spi).ok()) << k;
+        const filter::StepResult r = tr.update(obs.row(k).transpose(), Spi);
+        ASSERT_TRUE(r.ok() || r.code == filter::StepCode::gated) << k;
+        accepted += r.ok();
+        if (k == 5) {
+          ASSERT_EQ(r.code, filter::StepCode::gated);
+        }
       }
       ref_mean.row(k) = tr.mean().transpose();
       ref_sd.row(k) = tr.cov().diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
     }
+    ASSERT_GT(accepted, 5);
+    ASSERT_GT(tr.gated(), 5);
   }
 };
 
 }  // namespace
 
 TEST_F(Battery, TandemPredictsFilterSequence) {
-  const model::FilteredSequence s = model::filter_sequence(task, obs, Spi);
+  const model::FilteredSequence s = model::filter_sequence(task, obs, Spi, gate);
   for (int k = 0; k < kT; ++k)
     for (int d = 0; d < ref_mean.cols(); ++d) {
       ASSERT_TRUE(same_bits(s.mean(k, d), ref_mean(k, d))) << "row " << k << " component " << d;
@@ -67,9 +84,7 @@ TEST_F(Battery, TheEvaluationsFilterPredictor) {
   Eigen::VectorXd mean(7), sd(7);
   const Eigen::VectorXd var = Eigen::VectorXd::Constant(3, kVar);
   for (int k = 0; k < kT; ++k) {
-    if (k > 0) {
-      ASSERT_TRUE(p.observe(0.004 * k, obs.row(k).transpose(), var));
-    }
+    if (k > 0) p.observe(0.004 * k, obs.row(k).transpose(), var);  // false when gated
     p.command(0.004 * k, mean, sd);
     for (int j = 0; j < 7; ++j) {
       ASSERT_TRUE(same_bits(mean(j), ref_mean(k, j))) << "step " << k << " joint " << j;
@@ -108,7 +123,8 @@ TEST_F(Battery, TheCApisFilterHandle) {
   Eigen::MatrixXd P(D, D);  // symmetric: row- and column-major alike
   for (int k = 1; k < kT; ++k) {
     const Eigen::VectorXd pi = obs.row(k).transpose();
-    ASSERT_EQ(tandem_filter_step(flt, pi.data(), Spi.data(), mean.data(), P.data()), TANDEM_OK) << tandem_last_error();
+    const int st = tandem_filter_step(flt, pi.data(), Spi.data(), mean.data(), P.data());
+    ASSERT_TRUE(st == TANDEM_OK || st == TANDEM_GATED) << tandem_last_error();
     for (int d = 0; d < D; ++d) ASSERT_TRUE(same_bits(mean(d), ref_mean(k, d))) << "step " << k << " component " << d;
   }
   tandem_filter_destroy(flt);
@@ -134,9 +150,7 @@ TEST_F(Battery, TheDaemonsAndTheEvaluationsCommandSmootherAreOne) {
   for (int k = 0; k < kT; ++k) {
     const rt::PoseSample pose = test::pose_at(obs, k, kVar);
     loop.cycle(0.004 * k, &pose, 1, out);
-    if (k > 0) {
-      ASSERT_TRUE(s.observe(0.004 * k, obs.row(k).transpose(), var));
-    }
+    if (k > 0) s.observe(0.004 * k, obs.row(k).transpose(), var);  // false when gated
     s.command(0.004 * k, mean, sd);
     largest = std::max(largest, s.offset().norm());
     for (int j = 0; j < 7; ++j) {

@@ -159,13 +159,15 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
       "ab", Htr, Rtr, period, improved ? style_options(300, stride) : no_style_options(100, stride));
   const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   double se_f = 0, se_p = 0, jump = 0;
-  long n = 0, inside = 0, points = 0;
+  long n = 0, inside = 0, points = 0, gated = 0;
   for (size_t i = 0; i < Hte.size(); ++i) {
     const Eigen::MatrixXd obs = model::resample(Hte[i], period * stride);
     const Eigen::MatrixXd gt = model::resample(Rte[i], period * stride);
     const Eigen::MatrixXd prior = prior_mean(Rtr, static_cast<int>(gt.rows()));
-    const model::FilteredSequence fs = model::filter_sequence(tm, obs, Eigen::MatrixXd::Zero(2, 2));
-    for (int s : fs.status) EXPECT_EQ(s, 0);
+    const model::FilteredSequence fs = model::filter_sequence(
+        tm, obs, Eigen::MatrixXd::Zero(2, 2), tandem::filter::InnovationGate::for_period(period * stride));
+    for (int s : fs.status) EXPECT_TRUE(s == 0 || s == static_cast<int>(tandem::filter::StepCode::gated)) << s;
+    gated += fs.gated;
     for (Eigen::Index k = 0; k < gt.rows(); ++k) {
       se_f += (fs.mean.row(k).head(2) - gt.row(k)).squaredNorm();
       se_p += (prior.row(k) - gt.row(k)).squaredNorm();
@@ -183,9 +185,11 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     for (Eigen::Index k = 1; k < g.rows(); ++k) gt_jump = std::max(gt_jump, (g.row(k) - g.row(k - 1)).norm());
   }
   const double rf = std::sqrt(se_f / n), rp = std::sqrt(se_p / n), cover = double(inside) / double(points);
+  const double gated_share = double(gated) / double(points / 2);
   std::printf("[ letters b -> a, 40 train / %zu test, %s, trained in %.1f s ] RMSE: filtered %.4f, prior mean %.4f; "
-              "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f\n",
-              Hte.size(), cfg, train_s, rf, rp, jump, gt_jump, cover);
+              "largest step-to-step jump of the target %.4f (ground truth %.4f); inside the 95 %% band %.3f; "
+              "gated %.2f %% of the samples\n",
+              Hte.size(), cfg, train_s, rf, rp, jump, gt_jump, cover, 100.0 * gated_share);
   EXPECT_TRUE(std::isfinite(rf));
   EXPECT_LT(rf, 5.0 * rp) << "the filter diverged";
   EXPECT_GT(cover, 0.0);
@@ -193,6 +197,7 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     EXPECT_LT(rf, 0.5 * rp);
     EXPECT_LT(rf, 0.039);
     EXPECT_GT(cover, 0.5);  // over-confident at Σ_π = 0: docs/model.md "Style state"
+    EXPECT_LE(gated_share, 0.005);  // clean held-out data: the gate's false alarms (issue 17)
   }
   }
 }

@@ -6,6 +6,7 @@
 
 #include <Eigen/Dense>
 #include <LBFGS.h>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -136,7 +137,10 @@ TEST(LaplaceGpc, NewtonModeMatchesLbfgsOnTheSameObjective) {
     const double diff = (phi_lbfgs - m.phi).cwiseAbs().maxCoeff();
     std::printf("sf %5.1f: Newton %d steps, %d halvings; L-BFGS gradient norm %.1e; "
                 "max |phi_Newton - phi_LBFGS| = %.2e\n", sf, m.iterations, m.halvings, best_gnorm, diff);
-    EXPECT_LT(diff, 1e-6);
+    // The reference is only as exact as its gradient: −Ψ(u) is 1-strongly convex in u (the ½|u|²
+    // term plus a convex likelihood), so |u − u*| ≤ |∇| and |φ − φ*|∞ ≤ ‖L_K‖₂ |∇| ≤ ‖L_K‖_F |∇|
+    // (how far L-BFGS gets depends on the CPU's rounding: 1.1e-6 at sf 100 on an AMD EPYC).
+    EXPECT_LT(diff, std::max(1e-6, 1e-9 + LK.norm() * best_gnorm));
     // −Ψ at the Newton mode is not above L-BFGS's value (both minimise the same function).
     Eigen::VectorXd g;
     const Eigen::VectorXd u_newton = fk.llt.matrixL().solve(m.phi);

@@ -20,11 +20,12 @@ using namespace tandem::runtime;
 TEST(ControlLoop, PerPoseTargetsEqualTheOfflineFilter) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  ControlLoop loop(b, 0, v, test::loop_options());
   const int T = 60;
   const Eigen::MatrixXd obs = test::loop_observations(T);
   const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3),
+                             filter::InnovationGate::off());
   TargetSample out, prev;
   for (int k = 0; k < T; ++k) {
     const PoseSample p = test::pose_at(obs, k);
@@ -55,7 +56,7 @@ TEST(ControlLoop, SmoothedCorrectionsAreTheFilterPlusTheClosedFormOffset) {
   const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
   const filter::GpAdfModel& fm = *b.tasks[0].filter;
   const double g = 0.5;
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.correction_decay = g;
   o.tracking.predict_after_s = 0.02;
   o.tracking.lost_after_s = 10.0;
@@ -118,7 +119,7 @@ TEST(ControlLoop, SmoothedCorrectionsAreTheFilterPlusTheClosedFormOffset) {
 TEST(ControlLoop, DropoutPredictsThenHoldsThenResumes) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.tracking.predict_after_s = 0.02;
   o.tracking.lost_after_s = 0.2;
   ControlLoop loop(b, 0, v, o);
@@ -179,7 +180,7 @@ TEST(ControlLoop, SplitStepBeliefIsTheFilterStepBitForBit) {
   for (const int threads : {1, 2})
     for (const bool prepare : {true, false}) {
       SCOPED_TRACE("threads " + std::to_string(threads) + (prepare ? " prepared" : " on the spot"));
-      ControlLoopOptions o;
+      ControlLoopOptions o = test::loop_options();
       o.filter_threads = threads;
       o.tracking.predict_after_s = 0.02;
       o.tracking.lost_after_s = 0.1;
@@ -236,7 +237,7 @@ TEST(ControlLoop, TimerClockStepsOncePerModelPeriodAndInterpolates) {
   // moves towards the one-step prediction instead of jumping every 20 ms.
   const model::Bundle b = test::loop_bundle(0.02);
   const validate::Validator v = test::loop_validator();
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.clock = StepClock::timer;
   ControlLoop loop(b, 0, v, o);
   const Eigen::MatrixXd obs = test::loop_observations(300);
@@ -260,10 +261,10 @@ TEST(ControlLoop, RefusesModelsTheUrdfDoesNotDescribe) {
   model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
   b.robot_dofs[3] = "elbow";  // not a YuMi joint
-  EXPECT_THROW(ControlLoop(b, 0, v, ControlLoopOptions{}), Error);
+  EXPECT_THROW(ControlLoop(b, 0, v, test::loop_options()), Error);
   b = test::loop_bundle();
-  EXPECT_THROW(ControlLoop(b, 1, v, ControlLoopOptions{}), Error);  // no such task
-  ControlLoopOptions o;
+  EXPECT_THROW(ControlLoop(b, 1, v, test::loop_options()), Error);  // no such task
+  ControlLoopOptions o = test::loop_options();
   o.loop_period_s = 0.002;  // not the validator's period
   EXPECT_THROW(ControlLoop(b, 0, v, o), Error);
 }
@@ -285,7 +286,7 @@ TEST(ControlLoop, RandomModelsAndPosesNeverPublishATargetOutsideTheLimits) {
     b.tasks[0].filter = std::make_shared<const filter::GpAdfModel>(
         test::loop_gp(t0.f().inputs(), dX, 0.05 + std::abs(u(rng)), scale, 1e-3 * scale),
         test::loop_gp(t0.h().inputs(), H, 0.05 + std::abs(u(rng)), 10.0, 0.01));
-    ControlLoop loop(b, 0, v, ControlLoopOptions{});
+    ControlLoop loop(b, 0, v, test::loop_options());
     TargetSample out, prev;
     for (int k = 0; k < 50; ++k) {
       PoseSample p;
@@ -306,7 +307,7 @@ TEST(ControlLoop, RandomModelsAndPosesNeverPublishATargetOutsideTheLimits) {
 TEST(ControlLoop, APoseFloodIsCappedPerCycle) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  ControlLoop loop(b, 0, v, test::loop_options());
   const Eigen::MatrixXd obs = test::loop_observations(1000);
   std::vector<PoseSample> burst;
   for (int k = 0; k < 1000; ++k) burst.push_back(test::pose_at(obs, k));

@@ -104,7 +104,8 @@ void expect_answers_equal_offline(const std::vector<Published>& pubs, const Cont
                                   const Eigen::MatrixXd& obs, const std::vector<int>& unanswered) {
   const int T = static_cast<int>(obs.rows());
   const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3),
+                             filter::InnovationGate::off());
   const std::vector<int> first = first_target_of_each_pose(pubs, T);
   for (int k = 0; k < T; ++k) {
     if (std::find(unanswered.begin(), unanswered.end(), k) != unanswered.end()) {
@@ -127,7 +128,7 @@ struct LoopRig {
   explicit LoopRig(double accel_limit) : v(test::loop_validator(kT, accel_limit)) {}
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v;
-  ControlLoop loop{b, 0, v, ControlLoopOptions{}};
+  ControlLoop loop{b, 0, v, test::loop_options()};
   LoopDriver d{loop, PublishClockOptions{}};
 };
 
@@ -157,7 +158,8 @@ TEST(LoopDriver, EveryPoseOfASlowerTrackerIsAnsweredOnArrivalAndEqualsTheOffline
   const auto pubs = simulate(d, poses, t_end);
   expect_one_per_slot(pubs, t_end);
   const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+      model::filter_sequence(b.tasks[0], obs, 1e-6 * Eigen::MatrixXd::Identity(3, 3),
+                             filter::InnovationGate::off());
   const std::vector<int> first = first_target_of_each_pose(pubs, T);
   double worst = 0.0;
   for (int k = 0; k < T; ++k) {
@@ -230,7 +232,7 @@ TEST(LoopDriver, ATrackerAtTheLoopRateStraddlingTheSlotEdgesLosesNoPose) {
 TEST(LoopDriver, TickModePublishesAtTheSlotEndsOnly) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  ControlLoop loop(b, 0, v, test::loop_options());
   PublishClockOptions o;
   o.mode = PublishMode::tick;
   LoopDriver d(loop, o);
@@ -334,10 +336,11 @@ TEST(ControlLoop, IngestThenEmitLaterStillGivesTheBeliefMeanThenMovesToThePredic
   // a separate workspace).
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator(kT, std::numeric_limits<double>::infinity());
-  ControlLoop loop(b, 0, v, ControlLoopOptions{});
+  ControlLoop loop(b, 0, v, test::loop_options());
   const Eigen::MatrixXd obs = test::loop_observations(10);
   const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs.topRows(3), 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+      model::filter_sequence(b.tasks[0], obs.topRows(3), 1e-6 * Eigen::MatrixXd::Identity(3, 3),
+                             filter::InnovationGate::off());
   TargetSample out;
   for (int k = 0; k < 3; ++k) {
     const PoseSample p = test::pose_at(obs, k);

@@ -18,7 +18,7 @@ using namespace tandem::runtime;
 TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.tracking.predict_after_s = 0.02;
   o.tracking.lost_after_s = 0.1;
   o.correction_decay = 0.5;  // the command smoother's path too (--correction-decay)
@@ -55,7 +55,7 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
 TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {
   const model::Bundle b = test::loop_bundle();
   const validate::Validator v = test::loop_validator();
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.tracking.predict_after_s = 0.02;
   o.tracking.lost_after_s = 0.1;
   ControlLoop loop(b, 0, v, o);
@@ -128,7 +128,7 @@ TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
   ASSERT_TRUE(file.recognizer);
   const recognise::TaskRecognizer& rec = *file.recognizer;
   const validate::Validator v = test::loop_validator();
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.tracking.predict_after_s = 0.2;
   o.tracking.lost_after_s = 0.5;
   TaskSwitchingLoop loop(b, kAutoTask, &rec, v, o);

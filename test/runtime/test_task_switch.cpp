@@ -52,7 +52,7 @@ Eigen::MatrixXd shipped_human(int t, int i = 7) {
 }
 
 ControlLoopOptions options() {
-  ControlLoopOptions o;
+  ControlLoopOptions o = test::loop_options();
   o.loop_period_s = kLoopPeriod;
   o.tracking.predict_after_s = 0.2;  // poses come every 50 ms (the model period)
   o.tracking.lost_after_s = 1.0;
@@ -155,9 +155,11 @@ TEST(TaskSwitch, EachTaskIsRecognisedAndItsFilterDrivesTheTargets) {
       TaskSwitchingLoop loop(b, kAutoTask, &switch_recognizer(), velocity_validator(), options());
       const Eigen::MatrixXd obs = shipped_human(d, i);
       const std::vector<Cycle> rec = drive(loop, obs);
-      const model::FilteredSequence ref = model::filter_sequence(b.tasks[static_cast<std::size_t>(d)], obs, Sp);
+      const model::FilteredSequence ref = model::filter_sequence(b.tasks[static_cast<std::size_t>(d)], obs, Sp,
+                                                                filter::InnovationGate::off());
       const model::FilteredSequence other =
-          model::filter_sequence(b.tasks[static_cast<std::size_t>(1 - d)], obs, Sp);
+          model::filter_sequence(b.tasks[static_cast<std::size_t>(1 - d)], obs, Sp,
+                                 filter::InnovationGate::off());
 
       ASSERT_EQ(loop.task(), d);
       TaskBelief tb;
@@ -320,7 +322,8 @@ TEST(TaskSwitch, WithoutReplayTheBeliefStartsAtTheDecidingPose) {
   while (rec[first].task != 1) ++first;
   const int j = rec[first].pose;
   const model::FilteredSequence ref = model::filter_sequence(
-      b.tasks[1], obs.bottomRows(obs.rows() - j), 1e-6 * Eigen::MatrixXd::Identity(3, 3));
+      b.tasks[1], obs.bottomRows(obs.rows() - j), 1e-6 * Eigen::MatrixXd::Identity(3, 3),
+      filter::InnovationGate::off());
   double dev = 0.0;
   for (std::size_t c = first; c < rec.size(); ++c) {
     EXPECT_FALSE(rec[c].catching_up);

@@ -85,7 +85,8 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   std::lock_guard<std::mutex> l(d.col.mu);
   // The offline reference for exactly the poses sent.
   const model::FilteredSequence ref =
-      model::filter_sequence(b.tasks[0], obs, ro.sigma * ro.sigma * Eigen::MatrixXd::Identity(3, 3));
+      model::filter_sequence(b.tasks[0], obs, ro.sigma * ro.sigma * Eigen::MatrixXd::Identity(3, 3),
+                             filter::InnovationGate::for_period(b.period));
   const validate::Validator v = test::loop_validator();
   const std::vector<int> idx = v.check_joint_names(b.robot_dofs);
   std::vector<int> first(T, -1);

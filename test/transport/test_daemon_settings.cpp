@@ -52,7 +52,7 @@ TEST(DaemonSettings, KeysAndFlagsAreUniqueAndFollowTheKey) {
     EXPECT_EQ(k, s.key);
     EXPECT_EQ(find_daemon_setting(s.key), &s);
   }
-  EXPECT_EQ(keys.size(), 27u);  // every field of DaemonConfig (tracking counts two)
+  EXPECT_EQ(keys.size(), 29u);  // every field of DaemonConfig (tracking counts two)
   EXPECT_EQ(find_daemon_setting("smooth_corrections"), nullptr);
   EXPECT_EQ(find_daemon_setting("correction_decay")->flag(), "--correction-decay");
   EXPECT_STREQ(find_daemon_setting("correction_decay")->old_flag, "--smooth-corrections");
@@ -83,7 +83,8 @@ TEST(DaemonSettings, AFileOfEverySettingReadsBackAsWritten) {
       "run_for_s": 7.5, "policy": "hold", "accel_limit": 30.0, "limit_margin": 0.02,
       "workspace_min": [-0.2, -0.7, 0.0], "workspace_max": [0.7, 0.7, 0.9],
       "rest": [0.1, -2.2, 2.3, 0.5, 0.0, 0.7, 0.0, 0.0, -2.2, -2.3, 0.5, 0.0, 0.7, 0.1],
-      "realtime": false, "priority": 70, "filter_threads": 2, "spin_us": 150, "correction_decay": 0.5})");
+      "realtime": false, "priority": 70, "filter_threads": 2, "spin_us": 150, "correction_decay": 0.5,
+      "gate_false_alarm": 0.001, "gate_reacquire_s": 0.5})");
   ASSERT_EQ(j.size(), daemon_settings().size());
   tandem::test::TempFile f("all.json", j.dump());
   DaemonConfig c;

@@ -202,6 +202,10 @@ enum class StepCode {
   innovation_not_pd,       ///< S = S_h + Σ_π not PD even after the jitter ladder; belief kept
   posterior_not_pd,        ///< P_k = P_p − C S⁻¹ Cᵀ failed its Cholesky check; belief kept
   stale_step,              ///< Tracker::observe: that step can no longer be observed; nothing changed
+  /// The normalised innovation squared exceeded the gate (update()'s `gate`, the Tracker's
+  /// InnovationGate): the observation is implausible under the filter's own prediction (a
+  /// tracker glitch); the update's belief is untouched (the Tracker predicts through it).
+  gated,
 };
 
 /// Diagnostics of one filter step.
@@ -210,8 +214,11 @@ struct StepResult {
   MomentStatus predict;  ///< status of MM_f at the old belief
   MomentStatus update;   ///< status of MM_h at the predicted belief
   /// log N(π_k | m_h, S), the observation's predictive log-density (gating, task likelihood).
-  /// NaN unless code is ok.
+  /// NaN unless code is ok or gated.
   double log_likelihood = std::numeric_limits<double>::quiet_NaN();
+  /// The normalised innovation squared (π − m_h)ᵀ S⁻¹ (π − m_h) at the prediction, χ²_F when the
+  /// filter's moments are right: what the innovation gate tests. NaN when S was not factored.
+  double nis = std::numeric_limits<double>::quiet_NaN();
   /// Absolute jitter added to S's diagonal (ε·mean diag S, ε ∈ {1e-10, …, 1e-6}); 0 if none.
   double jitter = 0.0;
   /// h (or f) is out of support at the belief (§11.4): the update is then almost void.
@@ -244,12 +251,14 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
 /// m_pred, P_pred are copied into ws.mp, ws.Pp first (skipped when they are those buffers), so
 /// m_out, P_out may alias them. The result's `predict` status is left ok (the caller holds
 /// predict()'s), `out_of_support` is h's. Unless ok, m_out and P_out are untouched.
+/// `gate`: a threshold on the normalised innovation squared (StepResult::nis); above it the
+/// result is StepCode::gated before any correction (+∞, the default: no gate).
 /// @throws tandem::Error on wrong dimensions only. Allocation-free.
 StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out);
+                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate = std::numeric_limits<double>::infinity());
 
 /// The progressive update (ProgressiveUpdate) with the options `opt` instead of the model's:
 /// n sub-updates (n by opt's rule, ws.sub_updates), sub-update i at the belief N(m_i, P_i)

@@ -26,23 +26,74 @@
 ///  - command(k, mean, sd): the leading joints' mean and sd at step k (predicted ahead when
 ///    needed); hold(α, mean): the first-order hold m + α (m̂_{k+1|k} − m) between two steps.
 ///
+/// Innovation gate (InnovationGate; docs/filter.md "Innovation gate"). An observation whose
+/// normalised innovation squared under the filter's own predicted observation covariance,
+/// (π − m_h)ᵀ (S_h + Σ_π)⁻¹ (π − m_h), exceeds the χ²_F quantile of the gate's false-alarm rate
+/// is *gated*: it updates nothing, the tracker predicts through it as through a dropout (the
+/// belief becomes the step's prediction) and the result's code is StepCode::gated. Re-acquisition:
+/// when no observation has been accepted for more than `reacquire_after` steps, the gate opens
+/// (a gated observation is taken, counted in reacquisitions()) and stays open until an
+/// observation passes it again, so a person who really is elsewhere is never locked out.
+///
 /// Cost: update() and observe() one MM of h (and one of f if not prepared); prepare() and each
 /// predicted step one MM of f. Wrong dimensions throw tandem::Error (before anything changes).
 
 #include <Eigen/Core>
+#include <string>
 
 #include "tandem/filter/gp_adf.hpp"
 
 namespace tandem::filter {
+
+/// The tracker's innovation gate. A glitch (a marker swap, a reflection, a person walking behind
+/// the tracked one) lies far outside the predicted innovation; a real observation lies inside it
+/// with probability 1 − false_alarm when the filter's moments are right.
+struct InnovationGate {
+  /// Default false-alarm rate α (docs/filter.md "Innovation gate": the rate measured on clean
+  /// held-out data and the smallest glitch it stops).
+  static constexpr double kDefaultFalseAlarm = 1e-4;
+  /// Default time without an accepted observation after which the gate opens [s]: longer than a
+  /// marker swap (bursts of 0.2 s), short enough that a person who really moved is followed
+  /// again within 0.5 s.
+  static constexpr double kDefaultReacquireS = 0.3;
+
+  /// α: P(NIS > threshold) for a χ²_F innovation, in (0, 0.5]; 0 turns the gate off.
+  double false_alarm = kDefaultFalseAlarm;
+  /// Steps without an accepted observation after which a gated one is taken (re-acquisition);
+  /// 0: never (a gated person stays gated). 6 = kDefaultReacquireS at 20 Hz.
+  long reacquire_after = 6;
+
+  bool on() const { return false_alarm > 0.0; }
+  /// "" when the fields are in range, else what is wrong.
+  std::string validate() const;
+  /// The default gate for a filter stepping every `period_s` seconds: reacquire_after =
+  /// ⌈reacquire_s / period_s⌉. @throws tandem::Error on a period ≤ 0 or bad values.
+  static InnovationGate for_period(double period_s, double false_alarm = kDefaultFalseAlarm,
+                                   double reacquire_s = kDefaultReacquireS);
+  /// No gate: every finite observation is taken (the filter as before the gate).
+  static InnovationGate off() { return InnovationGate{0.0, 0}; }
+};
 
 class Tracker {
  public:
   /// @param model    the filter's model; must outlive the tracker (not copied).
   /// @param threads  1 or 2 (GpAdfWorkspace: a persistent worker thread shares the moment
   ///                 matching; results identical).
+  /// @param gate     the innovation gate (default: on, InnovationGate's defaults).
   /// The belief starts at N(0, I) at step 0; call reset() with the task's initial belief.
-  /// @throws tandem::Error on threads ∉ {1, 2}.
-  explicit Tracker(const GpAdfModel& model, int threads = 1);
+  /// @throws tandem::Error on threads ∉ {1, 2} or a bad gate.
+  explicit Tracker(const GpAdfModel& model, int threads = 1, const InnovationGate& gate = InnovationGate{});
+
+  /// Sets the gate (and re-arms it). @throws tandem::Error on a bad gate (nothing changes).
+  void set_gate(const InnovationGate& gate);
+  const InnovationGate& gate() const { return gate_; }
+  /// The gate's threshold on the normalised innovation squared (+∞ when off).
+  double gate_threshold() const { return gate_nis_; }
+  /// True while the gate is open after a re-acquisition (until an observation passes it).
+  bool gate_open() const { return open_; }
+  /// Observations gated, and re-acquisitions (openings of the gate), since construction.
+  long gated() const { return gated_; }
+  long reacquisitions() const { return reacquisitions_; }
 
   /// The belief N(m0, P0) at step `step`, as observed. Dimensions checked (throws before any
   /// change); values are the caller's responsibility (the C API and file loaders check them).
@@ -64,14 +115,15 @@ class Tracker {
   MomentStatus predict_to(long k);
 
   /// The observation π (dim F) with its extra covariance Σ_π (F×F) for step() + 1. On success
-  /// the belief is that step's posterior; otherwise the belief is kept (at step()) and the
-  /// result says why (predict_failed with `predict` set, or the update's code).
+  /// the belief is that step's posterior; gated (StepCode::gated), the belief is that step's
+  /// prediction; otherwise the belief is kept (at step()) and the result says why
+  /// (predict_failed with `predict` set, or the update's code).
   /// @throws tandem::Error on wrong dimensions only.
   StepResult update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
 
   /// The observation of step k (see the file comment): StepCode::stale_step (nothing changed)
   /// for a step that can no longer be observed (can_observe(k) false); otherwise the step's
-  /// result, with the belief at step k on success. On a failed prediction on the way, the belief
+  /// result, with the belief at step k on success (gated: its prediction). On a failed prediction on the way, the belief
   /// stays where the predictions reached. @throws tandem::Error on wrong dimensions only.
   StepResult observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
                      const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
@@ -110,6 +162,16 @@ class Tracker {
   bool predicted_ = false;
   bool prepared_ = false;
   MomentStatus prepared_status_;
+  InnovationGate gate_;
+  double gate_nis_;
+  long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
+  bool open_ = false;
+  long gated_ = 0, reacquisitions_ = 0;
+
+  // The gate for an observation of step k: +∞ while open or when it would open now.
+  double gate_for(long k) const;
+  // After filter::update of step k: the gate's bookkeeping (an accepted or a gated observation).
+  void gate_after(long k, const StepResult& r);
 };
 
 }  // namespace tandem::filter

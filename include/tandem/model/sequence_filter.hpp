@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "tandem/filter/tracker.hpp"
 #include "tandem/io/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
 
@@ -27,17 +28,25 @@ struct FilteredSequence {
   std::vector<int> status;     ///< T, 0 = ok, else the filter::StepCode value
   std::vector<int> out_of_support;  ///< T, 1 when f or h was out of support (§11.4)
   std::vector<double> jitter;  ///< T, jitter added to S
+  Eigen::VectorXd nis;         ///< T, normalised innovation squared (what the gate tests; NaN when not computed)
+  long gated = 0;              ///< rows the innovation gate turned away (status StepCode::gated: the row is the prediction)
+  long reacquisitions = 0;     ///< times the gate opened again (filter::Tracker::reacquisitions())
   double step_us_median = 0.0; ///< measured wall time per step (median over rows 1..T−1)
 };
 
 /// Filters T ≥ 1 observations (rows of `obs`, T×F) with the constant extra observation
-/// covariance `Sigma_pi` (F×F, PSD; zero allowed). Throws tandem::Error on wrong dimensions or
-/// NaN input (checked up front; the loop itself never throws).
+/// covariance `Sigma_pi` (F×F, PSD; zero allowed), through the tracker's innovation `gate`
+/// (filter::InnovationGate::for_period(bundle.period) is what tandemd and `tandem predict` run;
+/// the default is the tracker's, re-acquiring after 6 steps). Throws
+/// tandem::Error on wrong dimensions, NaN input or a bad gate (checked up front; the loop itself
+/// never throws).
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
-                                 const Eigen::MatrixXd& Sigma_pi);
+                                 const Eigen::MatrixXd& Sigma_pi,
+                                 const filter::InnovationGate& gate = filter::InnovationGate{});
 /// The same with an observation covariance per row (T matrices F×F: each pose's own Σ_π).
 FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& obs,
-                                 const std::vector<Eigen::MatrixXd>& Sigma_pis);
+                                 const std::vector<Eigen::MatrixXd>& Sigma_pis,
+                                 const filter::InnovationGate& gate = filter::InnovationGate{});
 
 /// A demonstration resampled by linear interpolation onto t_k = k·period, k = 0 … ⌊duration /
 /// period⌋ (positions only): the observation rows a filter at that period sees.

@@ -91,6 +91,11 @@ struct ControlLoopOptions {
   /// steps. The belief itself is not changed. The same filter::CorrectionSmoother as the
   /// evaluation's, per filter step.
   double correction_decay = 0.0;
+  /// The tracker's innovation gate (filter::InnovationGate, docs/filter.md "Innovation gate"):
+  /// its false-alarm rate (0: off) and the time without an accepted pose after which it opens
+  /// (re-acquisition; 0: never), converted to steps with the model's period.
+  double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
+  double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
 };
 
 /// Counters of the loop (read by the status publisher; written only by the loop thread).
@@ -104,6 +109,10 @@ struct LoopCounters {
   /// Of filter_steps, those whose prediction through f was ready before the pose (made by
   /// prepare()): only the update through h was on the pose → target path.
   std::int64_t prepared_steps = 0;
+  /// Poses the innovation gate turned away (predicted through, as a dropout), and the times it
+  /// opened again for a person who really moved (filter::Tracker::reacquisitions()).
+  std::int64_t gated_poses = 0;
+  std::int64_t reacquisitions = 0;
 
   /// Adds another loop's counts (the task-switching loop reports the sum over its tasks).
   LoopCounters& operator+=(const LoopCounters& o) {
@@ -114,6 +123,8 @@ struct LoopCounters {
     superseded_poses += o.superseded_poses;
     targets_held += o.targets_held;
     prepared_steps += o.prepared_steps;
+    gated_poses += o.gated_poses;
+    reacquisitions += o.reacquisitions;
     return *this;
   }
 };

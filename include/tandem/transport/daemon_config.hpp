@@ -10,6 +10,7 @@
 #include <array>
 #include <string>
 
+#include "tandem/filter/tracker.hpp"
 #include "tandem/runtime/publish_clock.hpp"
 #include "tandem/runtime/tracking_state.hpp"
 
@@ -68,6 +69,11 @@ struct DaemonConfig {
   /// "Smoothed corrections"): each update's correction reaches the targets (1 − γ) at once and
   /// the rest over the next filter steps. 0 (default): the filter's mean.
   double correction_decay = 0.0;
+  /// The tracker's innovation gate (ControlLoopOptions::gate_false_alarm, gate_reacquire_s;
+  /// docs/filter.md "Innovation gate"): its false-alarm rate (0: off) and the time without an
+  /// accepted pose after which it opens for a person who really moved (0: never) [s].
+  double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
+  double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
 
   /// "" when every setting is valid, else the first invalid one: "<key>: must be <rule>".
   std::string validate() const;
