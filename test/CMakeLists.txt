@@ -63,6 +63,7 @@ add_executable(tandem_tests
   transport/test_daemon_settings.cpp
   transport/test_daemon_e2e.cpp
   transport/test_daemon_auto_e2e.cpp
+  transport/test_daemon_commanders.cpp
   c_api/test_c_api_matches_cpp.cpp
   c_api/test_c_api_model_matches_cpp.cpp
   # the research harnesses (tandem_eval)

@@ -110,6 +110,11 @@ int run_inspect(const InspectArgs& a) {
                                     : std::string("constant within a motion (no random walk)"))
                 << "\n";
     }
+    std::cout << "    innovation gate: NIS scale " << t.nis_scale
+              << (t.nis_scale < 1.0 ? " (the filter's S is wider than its innovations on unseen demonstrations; "
+                                      "the gate tests NIS / scale)"
+                                    : " (none)")
+              << "\n";
     print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
   }

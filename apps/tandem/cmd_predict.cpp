@@ -95,7 +95,7 @@ int run_predict(const PredictArgs& a) {
     Sps[k] += pose_cov[i];
   }
   // The daemon's gate (tandemd's gate_false_alarm and gate_reacquire_s, the same defaults).
-  const filter::InnovationGate gate = filter::InnovationGate::for_period(b.period, a.gate_false_alarm, a.gate_reacquire_s);
+  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s);
   const model::FilteredSequence r = model::filter_sequence(task, obs, Sps, gate);
 
   std::ofstream out(a.out);

@@ -171,6 +171,17 @@ def analyze_log(path, gap_factor=3.0, truth=None):
         rep["channels"][c] = dict(_channel_stats(by_chan[c], gap_factor), type=types.get(c))
 
     targets = [(t, m) for t, _, m in decoded if isinstance(m, msgs.joint_target_t)]
+    # commanders: the distinct commander_id of the joint targets on each channel (one tandemd
+    # per channel; 0 is a publisher that is not a tandemd, or one from before the field)
+    commanders = {}
+    for t, c, m in decoded:
+        if isinstance(m, msgs.joint_target_t):
+            ids = commanders.setdefault(c, {})
+            first, last, n = ids.get(m.commander_id, (t, t, 0))
+            ids[m.commander_id] = (first, t, n + 1)
+    rep["commanders"] = {c: [{"commander_id": i, "targets": n, "first_s": (a - t0) / 1e6, "last_s": (b - t0) / 1e6}
+                             for i, (a, b, n) in sorted(ids.items(), key=lambda kv: kv[1][0])]
+                         for c, ids in sorted(commanders.items())}
     poses = [(t, m) for t, _, m in decoded if isinstance(m, msgs.human_pose_t)]
     beliefs = [(t, m) for t, _, m in decoded if isinstance(m, msgs.task_belief_t)]
     status = [(t, m) for t, _, m in decoded if isinstance(m, msgs.daemon_status_t)]
@@ -225,6 +236,8 @@ def analyze_log(path, gap_factor=3.0, truth=None):
             "rejected_in_log": sum(getattr(last, k) - getattr(first, k) for k in REJECTED),
             "poses_received": last.poses_received, "poses_accepted": last.poses_accepted,
             "poses_gated": last.poses_gated, "reacquisitions": last.reacquisitions,
+            "commander_id": last.commander_id, "foreign_targets": last.foreign_targets,
+            "targets_withheld": last.targets_withheld,
             "limits": {k: getattr(last, k) for k in LIMITS},
             "cycles": last.cycles, "overruns": last.overruns,
             "targets_published": last.targets_published, "targets_held": last.targets_held,
@@ -285,6 +298,11 @@ def format_report(rep):
                          % (what, s["n"], s["mean"], s["p50"], s["p90"], s["p99"], s["max"]))
         else:
             lines.append("%s: no pairs" % what)
+    for c, ids in rep.get("commanders", {}).items():
+        if len(ids) > 1:
+            lines.append("WARNING: %d commanders published joint targets on %s: %s" % (
+                len(ids), c, "; ".join("id %d: %d targets, %.2f-%.2f s" % (
+                    x["commander_id"], x["targets"], x["first_s"], x["last_s"]) for x in ids)))
     t = rep.get("targets")
     if t:
         lines.append("joint targets: %d (%s); %d with limit flags%s" % (
@@ -302,6 +320,9 @@ def format_report(rep):
                         _kv(d["rejected"])))
         lines.append("daemon innovation gate: %d poses gated as glitches, %d re-acquisitions"
                      % (d["poses_gated"], d["reacquisitions"]))
+        if d["foreign_targets"]:
+            lines.append("daemon %d saw %d joint targets of another commander on its channel; withheld %d of its own"
+                         % (d["commander_id"], d["foreign_targets"], d["targets_withheld"]))
         lines.append("daemon limits: %s; cycles %d, overruns %d, held %d" % (
             _kv(d["limits"]), d["cycles"], d["overruns"], d["targets_held"]))
         lines.append("daemon states: " + " -> ".join("%s@%.2fs" % (s["state"], s["at_s"]) for s in d["states"]))

@@ -6,7 +6,9 @@ data/synthetic_handover): garbage and truncated payloads on its pose channel, an
 fingerprint, LCM datagrams that are not LCM (short, bad magic, no channel terminator),
 fragments that are malformed or never completed, a 10 kHz burst, the sender's clock jumping
 forward and backward, NaN/Inf and 1e300 poses, covariances that are not symmetric PSD, bad
-quaternions, and a person who vanishes and returns. A checker subscribed to the targets asserts
+quaternions, a person who vanishes and returns, tracker glitches (1 km, and a 0.2 s burst of
+1 m: the innovation gate), a person who really moves 0.5 m (re-acquisition) and a second tandemd
+started on the same channels (it must yield). A checker subscribed to the targets asserts
 that none is non-finite or outside the URDF's position and velocity limits or the configured
 acceleration limit, that the status counters equal what was injected, and that after every
 attack the first good pose is answered by a tracking target within 2 loop cycles (counted in
@@ -394,6 +396,74 @@ class FaultInjectionTest(DaemonTestCase):
                                  "%d periods without a target before the hold" % missed(hold))
             self.assertGreaterEqual(pred_s, PREDICT_AFTER_S - PERIOD)
             self.assertGreaterEqual(hold_s, LOST_AFTER_S - PERIOD)
+
+            # 7. Tracker glitches (issue 17): a pose 1 km off after every fifth good one, then a
+            # 0.2 s burst 1 m off (a marker swap). Finite, valid covariance: accepted, and the
+            # innovation gate must turn them away (predicted through), counted in poses_gated.
+            def gated_now():
+                return chk.status[-1].poses_gated
+            g0 = [0]
+
+            def glitches():
+                g0[0] = gated_now()
+                for i in range(20):
+                    normal(5)
+                    p = self.track[k[0] % len(self.track)]
+                    atk.pose((p[0] + 1000.0, p[1], p[2]))
+                    lc.handle_for(0.02)
+                normal(5)
+                for _ in range(10):  # 0.2 s at 50 Hz
+                    p = self.track[k[0] % len(self.track)]
+                    atk.pose((p[0] + 1.0, p[1], p[2]))
+                    k[0] += 1
+                    lc.handle_for(0.02)
+            attack("glitches", glitches)
+            lc.handle_for(0.1)
+            glitch_gated = gated_now() - g0[0]
+            self.assertGreaterEqual(glitch_gated, 30, "the gate let glitches through: %d of 30 gated" % glitch_gated)
+
+            # 8. The person really moves 0.5 m for 1 s: the gate must re-open (re-acquisition)
+            # within its 0.3 s, not lock the robot out.
+            r0 = [0, 0]
+
+            def jump():
+                r0[0], r0[1] = gated_now(), chk.status[-1].reacquisitions
+                for _ in range(50):
+                    p = self.track[k[0] % len(self.track)]
+                    atk.pose((p[0], p[1] + 0.5, p[2]))
+                    k[0] += 1
+                    lc.handle_for(0.02)
+            attack("person_moves_0.5m", jump)
+            lc.handle_for(0.1)
+            jump_gated = gated_now() - r0[0]
+            self.assertLessEqual(jump_gated, 0.3 / 0.02 + 2, "the gate locked a person out: %d poses gated" % jump_gated)
+            reacq = chk.status[-1].reacquisitions - r0[1]
+
+            # 9. A second tandemd on the same channels: it must yield, and no target of it may
+            # reach the channel.
+            ids_before = {t.commander_id for _, t in chk.targets}
+            self.assertEqual(len(ids_before), 1, "targets of several commanders before the second daemon")
+            second_err = open(os.path.join(self.tmp.name, "tandemd2.err"), "w+")
+            second = subprocess.Popen(
+                [self.tandemd, "--model", self.model, "--task", "handover_low", "--lcm-url", self.url,
+                 "--urdf", self.urdf, "--channel-pose", ch["pose"], "--channel-target", ch["target"],
+                 "--channel-belief", ch["belief"] + "2", "--channel-status", ch["status"] + "2",
+                 "--realtime", "false", "--run-for-s", "30"],
+                stdout=subprocess.DEVNULL, stderr=second_err, text=True)
+            try:
+                normal(60)  # 1.2 s of poses while both run
+            finally:
+                second.terminate()
+                second.wait(timeout=10)
+                second_err.seek(0)
+                second_text = second_err.read()
+                second_err.close()
+            ids_after = {t.commander_id for _, t in chk.targets}
+            self.assertEqual(ids_after, ids_before, "the second daemon's targets reached the channel")
+            self.assertIn("yielded", second_text, "the second daemon did not say it yielded: %r" % second_text)
+            print("fault injection: glitches gated %d of 30; a 0.5 m move gated %d poses, %d re-acquisitions; "
+                  "a second tandemd yielded (%s)" % (glitch_gated, jump_gated, reacq,
+                                                     second_text.strip().splitlines()[-1] if second_text else ""))
 
             # Optional soak: the whole mix again and again, RSS sampled.
             rss = [rss_kb(daemon.pid)]

@@ -215,7 +215,7 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
 int tandem_filter_set_gate(tandem_filter* flt, double false_alarm, long reacquire_steps) {
   return guarded([&] {
     if (!flt) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: flt is NULL");
-    const tandem::filter::InnovationGate g{false_alarm, reacquire_steps};
+    const tandem::filter::InnovationGate g{false_alarm, reacquire_steps, flt->tracker.gate().nis_scale};
     if (const std::string e = g.validate(); !e.empty())
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: the " + e);
     flt->tracker.set_gate(g);
@@ -277,7 +277,7 @@ int tandem_model_filter(const tandem_model* model, const char* task, tandem_filt
     const tandem::model::TaskModel& t =
         task ? model->bundle.task(task) : model->bundle.tasks.front();
     auto flt = std::make_unique<tandem_filter>(*t.filter);
-    flt->tracker.set_gate(tandem::filter::InnovationGate::for_period(model->bundle.period));  // tandemd's gate
+    flt->tracker.set_gate(t.gate(model->bundle.period));  // tandemd's gate
     flt->tracker.reset(t.initial_mean, t.initial_cov);
     *out = flt.release();
     return static_cast<int>(TANDEM_OK);

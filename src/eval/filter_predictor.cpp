@@ -14,7 +14,7 @@ FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joint
   require(Q_ >= 1 && Q_ <= D, "filter predictor: joints must be in [1, state dimension]");
   require(task_.initial_mean.size() == D && task_.initial_cov.rows() == D && task_.initial_cov.cols() == D,
           "filter predictor: the initial belief does not match the state dimension");
-  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, filter::InnovationGate::for_period(period_));
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, task_.gate(period_));
   pi_.resize(F);
   Sigma_ = Eigen::MatrixXd::Zero(F, F);
   last_cmd_.resize(Q_);
@@ -44,7 +44,7 @@ void FilterPredictor::set_progressive(const filter::ProgressiveUpdate& p) {
   auto copy = std::make_shared<filter::GpAdfModel>(*task_.filter);
   copy->set_progressive(p);
   task_.filter = std::move(copy);
-  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, filter::InnovationGate::for_period(period_));
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, task_.gate(period_));
   reset(0.0);
 }
 

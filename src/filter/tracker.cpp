@@ -14,14 +14,15 @@ namespace tandem::filter {
 std::string InnovationGate::validate() const {
   if (!(false_alarm >= 0.0 && false_alarm <= 0.5)) return "false-alarm rate must be in [0, 0.5] (0: off)";
   if (reacquire_after < 0) return "re-acquisition run must be >= 0 steps (0: never)";
+  if (!(nis_scale >= 1e-3 && nis_scale <= 1.0)) return "NIS scale must be in [0.001, 1]";
   return "";
 }
 
-InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s) {
+InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s, double nis_scale) {
   if (!(std::isfinite(period_s) && period_s > 0.0)) throw Error("innovation gate: the step period must be > 0");
   if (!(std::isfinite(reacquire_s) && reacquire_s >= 0.0 && reacquire_s <= 3600.0))
     throw Error("innovation gate: the re-acquisition time must be in [0, 3600] s");
-  InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9))};
+  InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9)), nis_scale};
   if (const std::string e = g.validate(); !e.empty()) throw Error("innovation gate: the " + e);
   return g;
 }
@@ -38,15 +39,15 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
 
 void Tracker::set_gate(const InnovationGate& gate) {
   if (const std::string e = gate.validate(); !e.empty()) throw Error("tracker: the innovation gate's " + e);
-  gate_nis_ = gate.on() ? chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
+  gate_nis_ = gate.on() ? gate.nis_scale * chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
                         : std::numeric_limits<double>::infinity();
   gate_ = gate;
-  open_ = false;
+  open_ = forced_ = false;
 }
 
 double Tracker::gate_for(long k) const {
   const bool opens = gate_.reacquire_after > 0 && k - last_accepted_ > gate_.reacquire_after;
-  return open_ || opens ? std::numeric_limits<double>::infinity() : gate_nis_;
+  return open_ || forced_ || opens ? std::numeric_limits<double>::infinity() : gate_nis_;
 }
 
 void Tracker::gate_after(long k, const StepResult& r) {
@@ -56,6 +57,7 @@ void Tracker::gate_after(long k, const StepResult& r) {
   }
   if (!r.ok()) return;
   last_accepted_ = k;
+  forced_ = false;
   if (r.nis > gate_nis_) {  // taken only because the gate was open (or opened now)
     if (!open_) ++reacquisitions_;
     open_ = true;
@@ -76,7 +78,7 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
   predicted_ = false;
   prepared_ = false;
   last_accepted_ = step;
-  open_ = false;
+  open_ = forced_ = false;
 }
 
 MomentStatus Tracker::prepare() {

@@ -245,7 +245,7 @@ Bundle bundle_from_json(const JsonReader& r) {
     const JsonReader tj = tasks.at(i);
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
-            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk"});
+            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale"});
     TaskModel t;
     t.label = tj.string("label");
     if (t.label.empty()) tj["label"].fail("empty");
@@ -265,6 +265,10 @@ Bundle bundle_from_json(const JsonReader& r) {
     if (tj.has("noise_inflation")) {
       t.noise_inflation = tj.number("noise_inflation");
       if (!(t.noise_inflation >= 1.0)) tj["noise_inflation"].fail("must be >= 1");
+    }
+    if (tj.has("nis_scale")) {
+      t.nis_scale = tj.number("nis_scale");
+      if (!(t.nis_scale >= 1e-3 && t.nis_scale <= 1.0)) tj["nis_scale"].fail("must be in [0.001, 1]");
     }
     if (tj.has("rate_walk")) {
       if (b.layout.rate_index() < 0) tj["rate_walk"].fail("needs the phase rate in the state");

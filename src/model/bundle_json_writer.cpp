@@ -116,6 +116,7 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
     tj["targets"] = tg;
     if (t.noise_inflation != 1.0) tj["noise_inflation"] = t.noise_inflation;  // optional (default 1)
     if (t.rate_walk > 0.0) tj["rate_walk"] = t.rate_walk;  // optional (default 0: a constant rate)
+    if (t.nis_scale != 1.0) tj["nis_scale"] = t.nis_scale;  // optional (default 1)
     if (t.filter->advanced_inputs()) tj["f_advanced_inputs"] = true;  // optional (default false)
     if (t.filter->progressive().on())  // optional (default: the plain update)
       tj["progressive_update"] = {{"max_steps", t.filter->progressive().max_steps},

@@ -72,7 +72,8 @@ namespace {
 // demonstrations `which`, every step observed from step 1 on, from N(m0, P0).
 double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::MatrixXd>& obs,
                 const std::vector<Eigen::MatrixXd>& truth, const std::vector<int>& which,
-                const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count) {
+                const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count,
+                std::vector<double>& values) {
   filter::Tracker tracker(model, 1, filter::InnovationGate::off());  // the daemon's belief holder; every innovation counts
   const Eigen::Index F = model.obs_dim();
   const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(F, F);
@@ -90,6 +91,7 @@ double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::Matrix
       const filter::StepResult res = tracker.update(pi, Z);
       if (!res.ok()) continue;
       sum += tracker.workspace().wr.squaredNorm();
+      values.push_back(tracker.workspace().wr.squaredNorm());
       ++n;
       for (Eigen::Index q = 0; q < Dq; ++q, ++nq)
         inside += std::abs(x(k, q) - m(q)) <= 1.959964 * std::sqrt(std::max(0.0, P(q, q)));
@@ -141,9 +143,11 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
   Calibration c;
   if (folds.empty()) return c;
   const double F = full.obs_dim();
+  std::vector<double> values;  // every fold NIS of the last pooled() call
   auto pooled = [&](double kappa, double& cov) {
     double sum = 0.0, csum = 0.0;
     long n = 0;
+    values.clear();
     for (const Fold& fo : folds) {
       gp::GpHyper hh = h.hyper();
       hh.log_sn.array() += 0.5 * std::log(kappa);
@@ -151,7 +155,7 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
       const filter::GpAdfModel m(fo.f, hk, targets, full.advanced_inputs());
       double cv = 0.0;
       long cnt = 0;
-      const double nis = mean_nis(m, obs, truth, fo.held, fo.m0, fo.P0, cv, cnt);
+      const double nis = mean_nis(m, obs, truth, fo.held, fo.m0, fo.P0, cv, cnt, values);
       sum += nis * double(cnt);
       csum += cv * double(cnt);
       n += cnt;
@@ -177,6 +181,11 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
     nis = pooled(c.kappa, cov);
   }
   c.nis_after = nis;
+  if (!values.empty()) {
+    const auto at = values.begin() + static_cast<long>(0.99 * double(values.size() - 1));
+    std::nth_element(values.begin(), at, values.end());
+    c.nis_q99 = *at;
+  }
   return c;
 }
 

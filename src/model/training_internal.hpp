@@ -31,6 +31,9 @@ void calibrate_noise(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const s
 
 struct Calibration {
   double kappa = 1.0, nis_before = 0.0, nis_after = 0.0;
+  /// The 99th percentile of the folds' NIS values at the final κ (0: no folds): the innovation
+  /// gate's scale (TaskModel::nis_scale) comes from it.
+  double nis_q99 = 0.0;
 };
 
 // The inflation κ of h's noise variance, by folds over the demonstrations

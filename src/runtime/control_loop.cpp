@@ -51,7 +51,10 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // throws on unknown names
   const int Q = static_cast<int>(joint_index_.size());
   smoother_ = filter::CorrectionSmoother(Q, opt_.correction_decay);
-  tracker_.set_gate(filter::InnovationGate::for_period(bundle.period, opt_.gate_false_alarm, opt_.gate_reacquire_s));
+  // The task's gate; re-acquisition is timed by the loop (filter_step), not in model steps.
+  filter::InnovationGate gate = model_.gate(bundle.period, opt_.gate_false_alarm, opt_.gate_reacquire_s);
+  gate.reacquire_after = 0;
+  tracker_.set_gate(gate);
   tracker_.reset(model_.initial_mean, model_.initial_cov);
   joints_.resize(Q);
   joints_sd_.resize(Q);
@@ -79,7 +82,7 @@ void ControlLoop::prepare() {
   if (has_belief_) tracker_.prepare();
 }
 
-void ControlLoop::filter_step(const PoseSample* pose) {
+void ControlLoop::filter_step(const PoseSample* pose, double now_s) {
   // The prediction is usually ready, made by prepare() after the previous target went out;
   // the tracker's update is then only the update through h (filter::step bit for bit).
   const bool ahead = tracker_.prepared();
@@ -97,7 +100,11 @@ void ControlLoop::filter_step(const PoseSample* pose) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) Spi_(r, c) = pose->cov[3 * r + c];
   if (smoother_.on()) before_ = tracker_.prediction_mean().head(before_.size());
+  // Re-acquisition on the loop's clock: poses may come faster or slower than the model's period,
+  // so the gate opens after gate_reacquire_s without an accepted pose, not after a step count.
+  if (opt_.gate_reacquire_s > 0.0 && now_s - last_accepted_s_ > opt_.gate_reacquire_s + 1e-9) tracker_.open_gate();
   const filter::StepResult res = tracker_.update(pi_, Spi_);
+  if (res.ok()) last_accepted_s_ = now_s;
   if (res.ok()) {
     if (smoother_.on()) smoother_.correct(before_, tracker_.mean().head(before_.size()));
     ++counters_.filter_steps;
@@ -131,12 +138,13 @@ void ControlLoop::ingest(double now_s, const PoseSample* poses, int n) {
     stepped = true;
     started_now_ = true;
     model_clock_s_ = 0.0;
+    last_accepted_s_ = now_s;
   }
   if (opt_.clock == StepClock::per_pose) {
     const int todo = n - first;
     const int start = todo > kMaxStepsPerCycle ? n - kMaxStepsPerCycle : first;
     counters_.superseded_poses += start - first;
-    for (int i = start; i < n; ++i) filter_step(&poses[i]);
+    for (int i = start; i < n; ++i) filter_step(&poses[i], now_s);
     stepped = stepped || todo > 0;
   } else if (n > first) {
     // Timer clock: the newest pose waits for the next model-period step; older ones (and a
@@ -160,7 +168,7 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     if (opt_.clock == StepClock::per_pose) {
       // In predict-only mode the model's clock runs on: one prediction per model period.
       if (mode == Mode::predict_only && now_s - last_step_s_ >= period) {
-        filter_step(nullptr);
+        filter_step(nullptr, now_s);
         stepped = true;
       }
     } else if (!started_now_) {
@@ -169,7 +177,7 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
       while (model_clock_s_ >= period - 1e-12 && steps < kMaxStepsPerCycle) {
         model_clock_s_ -= period;
         const bool use = has_held_ && mode == Mode::tracking;
-        filter_step(use ? &held_ : nullptr);
+        filter_step(use ? &held_ : nullptr, now_s);
         has_held_ = has_held_ && !use;
         ++steps;
         stepped = true;

@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <random>
 #include <sstream>
 #include <tandem/joint_target_t.hpp>
 #include <thread>
@@ -117,6 +118,11 @@ Daemon::Impl::Impl(const DaemonConfig& c, recognise::ModelFile m)
   const std::vector<pid_t> before = thread_ids();
   if (lcm_subscribe(lcm.getUnderlyingLCM(), c.channel_pose.c_str(), &Impl::on_pose_c, this) == nullptr)
     throw Error("tandemd: cannot subscribe to '" + c.channel_pose + "'");
+  // Its own target channel: another commander there makes this daemon yield (docs/daemon.md).
+  if (lcm_subscribe(lcm.getUnderlyingLCM(), c.channel_target.c_str(), &Impl::on_target_c, this) == nullptr)
+    throw Error("tandemd: cannot subscribe to '" + c.channel_target + "'");
+  std::random_device rd;
+  commander_id = wall_us() * 256 + static_cast<std::int64_t>(rd() & 0xffu);
   // udpm receives in a thread of its own (select on the socket, then a pipe to lcm_handle):
   // it is on the pose path, so run() gives it the I/O thread's priority.
   for (const pid_t t : thread_ids())
@@ -202,7 +208,8 @@ std::string Daemon::startup_report() const {
      << "tandemd: drives " << d.loop.driven_joints().size() << " of " << kYumiJoints
      << " YuMi joints, validated against " << (d.cfg.urdf.empty() ? default_urdf() : d.cfg.urdf) << "\n"
      << "tandemd: LCM " << d.cfg.lcm_url << ", poses on " << d.cfg.channel_pose << ", targets on "
-     << d.cfg.channel_target << " at " << d.cfg.rate_hz << " Hz\n";
+     << d.cfg.channel_target << " at " << d.cfg.rate_hz << " Hz (commander id " << d.commander_id
+     << ", listening " << d.cfg.commander_listen_s << " s first)\n";
   if (d.cfg.correction_decay > 0.0)
     os << "tandemd: corrections smoothed (decay " << d.cfg.correction_decay << " per filter step)\n";
   return os.str();

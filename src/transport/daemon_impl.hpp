@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 #include <tandem/human_pose_t.hpp>
+#include <tandem/joint_target_t.hpp>
 #include <vector>
 
 #include "tandem/io/message_decode.hpp"
@@ -108,6 +109,12 @@ struct Daemon::Impl {
                covariance = 0, quaternion = 0, stale = 0, future = 0, out_of_order = 0,
                ring_full = 0, published = 0, status_seq = 0, belief_changes = 0;
   std::string last_event = "started";
+  // One commander per channel (docs/daemon.md): this daemon's id, the end of its start-up
+  // listening window (wall µs, set when the I/O thread starts), and what it saw.
+  std::int64_t commander_id = 0, listen_until_us = 0, foreign_targets = 0, targets_withheld = 0,
+               foreign_id = 0;
+  bool yielded = false;
+  tandem::joint_target_t target_msg;  // decoded from the target channel (fixed-size: no heap)
 
   Impl(const DaemonConfig& c, recognise::ModelFile m);
   ~Impl();
@@ -116,6 +123,8 @@ struct Daemon::Impl {
   // ---- I/O thread (daemon_io.cpp) ----------------------------------------------------------
   static void on_pose_c(const lcm_recv_buf_t* rb, const char*, void* self);
   void on_pose(const void* data, std::size_t size, std::int64_t kernel_utime);
+  static void on_target_c(const lcm_recv_buf_t* rb, const char*, void* self);
+  void on_target(const void* data, std::size_t size);
   void publish_target(const TargetSample& t);
   void publish_status(const LoopReport& r);
   void publish_belief(const TaskBelief& t, std::int64_t now);

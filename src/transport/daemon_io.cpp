@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/joint_target_t.hpp>
@@ -71,7 +72,36 @@ void Daemon::Impl::on_pose(const void* data, std::size_t size, std::int64_t kern
   }
 }
 
+void Daemon::Impl::on_target_c(const lcm_recv_buf_t* rb, const char*, void* self) {
+  static_cast<Impl*>(self)->on_target(rb->data, rb->data_size);
+}
+
+// A joint target on our own channel: ours (looped back), or another commander's. Another one
+// seen while we listen at start-up, or one older than us (smaller id; 0: not a tandemd), makes us
+// yield for good; a newer one is counted (it yields to us as soon as it sees our targets).
+void Daemon::Impl::on_target(const void* data, std::size_t size) {
+  if (decode_into(data, size, target_msg) != DecodeStatus::ok || target_msg.commander_id == commander_id) return;
+  ++foreign_targets;
+  if (yielded) return;
+  const bool listening = wall_us() < listen_until_us;
+  if (listening || target_msg.commander_id < commander_id) {
+    yielded = true;
+    foreign_id = target_msg.commander_id;
+    last_event = "yielded: another commander (id " + std::to_string(foreign_id) + ") publishes on " +
+                 cfg.channel_target + "; no targets from this daemon until it is restarted";
+    std::fprintf(stderr, "tandemd: %s\n", last_event.c_str());
+  } else if (foreign_targets == 1) {
+    last_event = "a newer commander (id " + std::to_string(target_msg.commander_id) + ") appeared on " +
+                 cfg.channel_target + "; it must yield to this one";
+    std::fprintf(stderr, "tandemd: %s\n", last_event.c_str());
+  }
+}
+
 void Daemon::Impl::publish_target(const TargetSample& t) {
+  if (yielded || wall_us() < listen_until_us) {  // another commander, or still listening
+    ++targets_withheld;
+    return;
+  }
   tandem::joint_target_t m;
   m.utime = t.utime;
   m.seq = t.seq;
@@ -86,6 +116,7 @@ void Daemon::Impl::publish_target(const TargetSample& t) {
     m.limit_flags[i] = t.limit_flags[i];
   }
   m.valid = 1;
+  m.commander_id = commander_id;
   const int n = m.encode(tx.data(), 0, static_cast<int>(tx.size()));
   if (n > 0 && lcm.publish(cfg.channel_target, tx.data(), static_cast<unsigned>(n)) == 0) ++published;
   const std::int64_t sent = wall_us();
@@ -102,6 +133,10 @@ void Daemon::Impl::publish_status(const LoopReport& r) {
   s.state_name = to_string(static_cast<Mode>(r.mode));
   if (task == kAutoTask && r.belief.decision < 0 && r.belief.progress > 0.0)
     s.state_name = "recognising the task (the robot waits or holds)";
+  if (yielded) {
+    s.state = 6;
+    s.state_name = "yielded (another commander on " + cfg.channel_target + ")";
+  }
   s.message = last_event;
   s.realtime_scheduling = rt_ok;
   s.memory_locked = lock_ok;
@@ -129,6 +164,9 @@ void Daemon::Impl::publish_status(const LoopReport& r) {
   s.filter_failures = r.loop.filter_failures;
   s.poses_gated = r.loop.gated_poses;
   s.reacquisitions = r.loop.reacquisitions;
+  s.commander_id = commander_id;
+  s.foreign_targets = foreign_targets;
+  s.targets_withheld = targets_withheld;
   s.step_us_p50 = r.step.p50;
   s.step_us_p99 = r.step.p99;
   s.step_us_max = r.step.max;
@@ -184,6 +222,7 @@ void Daemon::Impl::drain_targets() {
 }
 
 void Daemon::Impl::io_thread() {
+  listen_until_us = wall_us() + static_cast<std::int64_t>(cfg.commander_listen_s * 1e6);
   pollfd fds[2];
   fds[0].fd = lcm.getFileno();
   fds[0].events = POLLIN;

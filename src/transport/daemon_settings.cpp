@@ -152,6 +152,10 @@ const std::vector<DaemonSetting>& daemon_settings() {
             "a non-empty name", non_empty),
       field("channel_status", "channel of the daemon status (out)", [](C& c) -> auto& { return c.channel_status; },
             "a non-empty name", non_empty),
+      field("commander_listen_s", "listen this long on the target channel before commanding; another tandemd's "
+                                  "targets there make this one yield (docs/daemon.md) [s]",
+            [](C& c) -> auto& { return c.commander_listen_s; }, "in [0, 10]",
+            [](double v, const C&) { return v >= 0.0 && v <= 10.0; }),
       // ---- timing
       field("rate_hz", "control loop rate [Hz] (the EGM cycle is 4 ms)", [](C& c) -> auto& { return c.rate_hz; },
             "in (0, 5000]", [](double v, const C&) { return v > 0.0 && v <= 5000.0; }),

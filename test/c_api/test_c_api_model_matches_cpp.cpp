@@ -25,7 +25,7 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
     for (int k = 0; k < 12; ++k) obs.row(k) << 0.95 - 0.04 * k, -0.3 + 0.005 * k, 0.1 + 0.01 * k;
     const RowMajor Sp = 1e-6 * RowMajor::Identity(F, F);
     // The C API's model filter runs tandemd's gate (the model's period): so does this reference.
-    const auto cpp = tandem::model::filter_sequence(task, obs, Sp, tandem::filter::InnovationGate::for_period(b.period));
+    const auto cpp = tandem::model::filter_sequence(task, obs, Sp, task.gate(b.period));
     Eigen::VectorXd m(D);
     RowMajor P(D, D);
     for (int k = 1; k < 12; ++k) {

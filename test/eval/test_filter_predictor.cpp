@@ -38,7 +38,7 @@ TEST(FilterPredictor, OneSamplePerStepIsFilterSequenceBitForBit) {
   const model::TaskModel& task = b.tasks[0];
   const Eigen::MatrixXd obs = human_obs(b.period);
   const int T = static_cast<int>(obs.rows()), Q = b.joints();
-  const model::FilteredSequence ref = model::filter_sequence(task, obs, Eigen::MatrixXd::Zero(3, 3));
+  const model::FilteredSequence ref = model::filter_sequence(task, obs, Eigen::MatrixXd::Zero(3, 3), task.gate(b.period));
 
   eval::Episode e;
   e.source = "handover_mid_03";
@@ -85,6 +85,9 @@ TEST(FilterPredictor, StrideIsPredictThroughTheGapsAndStepOnTheSamples) {
   // jittered by up to 0.4 steps (they map to round(t / period)).
   for (int order = 0; order < 2; ++order) {
     eval::FilterPredictor p(task, b.period, Q);
+    // handover_mid's human through handover_low's filter: the gate would (rightly) turn some of
+    // its samples away; this test is about the stride, so the by-hand filter has no gate.
+    p.set_gate(filter::InnovationGate::off());
     p.reset(123.0);  // the duration is ignored
     Eigen::MatrixXd mean(T, Q), sd(T, Q);
     Eigen::VectorXd cm(Q), cs(Q);

@@ -53,6 +53,11 @@ TEST_F(GateFixture, ThresholdIsTheChiSquareQuantile) {
   EXPECT_THROW(filter::Tracker(model, 1, filter::InnovationGate{-1e-3, 6}), Error);
   EXPECT_THROW(filter::Tracker(model, 1, filter::InnovationGate{1e-3, -1}), Error);
   EXPECT_THROW(filter::InnovationGate::for_period(0.0), Error);
+  // The scale of a model whose S is wider than its innovations (model::TaskModel::nis_scale).
+  EXPECT_DOUBLE_EQ(filter::Tracker(model, 1, filter::InnovationGate{0.01, 6, 0.05}).gate_threshold(),
+                   0.05 * chi_square_quantile_upper(0.01, 3));
+  EXPECT_THROW(filter::Tracker(model, 1, filter::InnovationGate{0.01, 6, 0.0}), Error);
+  EXPECT_THROW(filter::Tracker(model, 1, filter::InnovationGate{0.01, 6, 1.5}), Error);
   EXPECT_THROW(tr.set_gate(filter::InnovationGate{NAN, 6}), Error);
   EXPECT_DOUBLE_EQ(tr.gate_threshold(), chi_square_quantile_upper(0.01, 3));  // unchanged
 }
@@ -163,6 +168,14 @@ TEST_F(GateFixture, ReacquiresAPersonWhoReallyMovedAndReArms) {
   ASSERT_TRUE(lost.predict_to(8 + R).ok());
   EXPECT_EQ(lost.update(obs.row(9 + R).transpose() + Eigen::Vector3d(0, 1000.0, 0), Spi).code, filter::StepCode::ok);
   EXPECT_EQ(lost.reacquisitions(), 1);
+  // open_gate(): re-acquisition on the caller's clock (tandemd's time since the last pose).
+  filter::Tracker forced(model, 1, filter::InnovationGate{1e-4, 0});
+  settle(forced, 8, filter::InnovationGate{1e-4, 0});
+  EXPECT_EQ(forced.update(obs.row(9).transpose() + Eigen::Vector3d(0, 1000.0, 0), Spi).code, filter::StepCode::gated);
+  forced.open_gate();
+  EXPECT_TRUE(forced.update(obs.row(10).transpose() + Eigen::Vector3d(0, 1000.0, 0), Spi).ok());
+  EXPECT_EQ(forced.reacquisitions(), 1);
+  EXPECT_TRUE(forced.gate_open());
   // reacquire_after = 0: gated for good.
   filter::Tracker never(model, 1, filter::InnovationGate{1e-4, 0});
   settle(never, 8, filter::InnovationGate{1e-4, 0});

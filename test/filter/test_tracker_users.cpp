@@ -34,7 +34,7 @@ struct Battery : ::testing::Test {
   const model::TaskModel& task = bundle.tasks[0];
   Eigen::MatrixXd obs = glitched(test::loop_observations(kT));
   Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
-  const filter::InnovationGate gate = filter::InnovationGate::for_period(bundle.period);
+  const filter::InnovationGate gate = task.gate(bundle.period);
   /// Reference: the tracker's belief mean after each row (row 0: the initial belief).
   Eigen::MatrixXd ref_mean, ref_sd;
 

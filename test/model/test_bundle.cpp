@@ -177,6 +177,7 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
       {"advance without rate", [](json& j) { j["tasks"][0]["targets"][9] = "advance"; }, "tasks[0].targets[9]: \"advance\" needs the phase rate"},
       {"noise inflation below 1", [](json& j) { j["tasks"][1]["noise_inflation"] = 0.5; }, "tasks[1].noise_inflation: must be >= 1"},
       {"negative rate walk", [](json& j) { j["tasks"][0]["rate_walk"] = -0.2; }, "tasks[0].rate_walk: must be in [0, 10]"},
+      {"NIS scale above 1", [](json& j) { j["tasks"][0]["nis_scale"] = 2.0; }, "tasks[0].nis_scale: must be in [0.001, 1]"},
       {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour: unknown field"},
       {"missing version", [](json& j) { j.erase("schema_version"); }, "schema_version: required field missing"},
       {"integer beyond 64 bits signed", [](json& j) { j["tasks"][0]["f"]["n"] = 18446744073709551615ULL; },
@@ -239,6 +240,23 @@ TEST(ModelBundle, RateWalkIsOptionalAndInformative) {
     EXPECT_EQ(old.tasks[t].rate_walk, 0.0);
     EXPECT_EQ(old.tasks[t].filter->f().hyper().log_sn, b.tasks[t].filter->f().hyper().log_sn);
   }
+}
+
+// nis_scale (the innovation gate's scale, from training's calibration folds) round-trips and is
+// optional: a file without it (written before the gate) loads with scale 1.
+TEST(ModelBundle, NisScaleIsOptionalAndRoundTrips) {
+  model::Bundle b = tandem::test::small_bundle();
+  b.tasks[0].nis_scale = 0.04;
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(tandem::test::read_file(f.path()));
+  EXPECT_EQ(j["tasks"][0]["nis_scale"], 0.04);
+  const model::Bundle back = model::load_bundle(f.path());
+  EXPECT_EQ(back.tasks[0].nis_scale, 0.04);
+  for (size_t t = 0; t < b.tasks.size(); ++t) j["tasks"][t].erase("nis_scale");
+  TempFile g("old.json", j.dump());
+  const model::Bundle old = model::load_bundle(g.path());
+  for (const auto& t : old.tasks) EXPECT_EQ(t.nis_scale, 1.0);
 }
 
 // The progressive update is optional in the file: absent = the plain update (older files);

@@ -165,7 +165,7 @@ TEST(SharedDataEval, LettersHumanBToRobotA) {
     const Eigen::MatrixXd gt = model::resample(Rte[i], period * stride);
     const Eigen::MatrixXd prior = prior_mean(Rtr, static_cast<int>(gt.rows()));
     const model::FilteredSequence fs = model::filter_sequence(
-        tm, obs, Eigen::MatrixXd::Zero(2, 2), tandem::filter::InnovationGate::for_period(period * stride));
+        tm, obs, Eigen::MatrixXd::Zero(2, 2), tm.gate(period * stride));
     for (int s : fs.status) EXPECT_TRUE(s == 0 || s == static_cast<int>(tandem::filter::StepCode::gated)) << s;
     gated += fs.gated;
     for (Eigen::Index k = 0; k < gt.rows(); ++k) {

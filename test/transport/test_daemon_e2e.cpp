@@ -48,7 +48,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   const model::Bundle b = test::loop_bundle();
   ASSERT_TRUE(d.start(b, {"--rate-hz", "250", "--status-rate-hz", "50", "--accel-limit", "1e9", "--predict-after-s",
                           "0.3", "--lost-after-s", "0.7", "--max-pose-age-s", "0.5", "--max-future-s", "0.5",
-                          "--realtime", "false", "--run-for-s", "20"}))
+                          "--realtime", "false", "--run-for-s", "20", "--gate-false-alarm", "0"}))
       << "tandemd published nothing";
 
   // 1. A replayed human: 80 poses at 100 Hz, σ = 1 mm.
@@ -86,7 +86,7 @@ TEST(DaemonEndToEnd, TargetsEqualTheOfflineFilterFaultsAreCountedDropoutHolds) {
   // The offline reference for exactly the poses sent.
   const model::FilteredSequence ref =
       model::filter_sequence(b.tasks[0], obs, ro.sigma * ro.sigma * Eigen::MatrixXd::Identity(3, 3),
-                             filter::InnovationGate::for_period(b.period));
+                             filter::InnovationGate::off());  // the fixture is not calibrated (loop_fixture.hpp)
   const validate::Validator v = test::loop_validator();
   const std::vector<int> idx = v.check_joint_names(b.robot_dofs);
   std::vector<int> first(T, -1);

@@ -63,6 +63,11 @@ class FilterPredictor : public OnlinePredictor {
   /// task model's own setting (a copy of the filter model with the option; the GPs are shared).
   /// @throws tandem::Error on bad options.
   void set_progressive(const filter::ProgressiveUpdate& p);
+  /// The tracker's innovation gate (default: the task's, model::TaskModel::gate at the period,
+  /// as tandemd runs it). A gated sample is not taken (observe() returns false) and counted in
+  /// gated(). @throws tandem::Error on a bad gate.
+  void set_gate(const filter::InnovationGate& g) { tracker_->set_gate(g); }
+  long gated() const { return tracker_->gated(); }
   /// Sub-updates the filter took since reset (equals updates() for the plain update).
   long sub_updates() const { return sub_updates_; }
   /// Sum of the successful updates' log N(π | m_h, S) since reset (the observations' log

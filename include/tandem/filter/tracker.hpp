@@ -62,6 +62,10 @@ struct InnovationGate {
   /// Steps without an accepted observation after which a gated one is taken (re-acquisition);
   /// 0: never (a gated person stays gated). 6 = kDefaultReacquireS at 20 Hz.
   long reacquire_after = 6;
+  /// The NIS the filter gives per DoF on data it has not seen, in (0, 1] (model::TaskModel::
+  /// nis_scale, from training's calibration folds): the threshold is nis_scale · χ²_F(α), so a
+  /// filter whose S is wider than its real innovations still turns a glitch away.
+  double nis_scale = 1.0;
 
   bool on() const { return false_alarm > 0.0; }
   /// "" when the fields are in range, else what is wrong.
@@ -69,9 +73,9 @@ struct InnovationGate {
   /// The default gate for a filter stepping every `period_s` seconds: reacquire_after =
   /// ⌈reacquire_s / period_s⌉. @throws tandem::Error on a period ≤ 0 or bad values.
   static InnovationGate for_period(double period_s, double false_alarm = kDefaultFalseAlarm,
-                                   double reacquire_s = kDefaultReacquireS);
+                                   double reacquire_s = kDefaultReacquireS, double nis_scale = 1.0);
   /// No gate: every finite observation is taken (the filter as before the gate).
-  static InnovationGate off() { return InnovationGate{0.0, 0}; }
+  static InnovationGate off() { return InnovationGate{0.0, 0, 1.0}; }
 };
 
 class Tracker {
@@ -91,6 +95,10 @@ class Tracker {
   double gate_threshold() const { return gate_nis_; }
   /// True while the gate is open after a re-acquisition (until an observation passes it).
   bool gate_open() const { return open_; }
+  /// Opens the gate for the next observation (and, if that one is outside it, until one passes):
+  /// re-acquisition on the caller's own clock (tandemd: time since the last accepted pose, as its
+  /// poses need not come at the model's period), with reacquire_after = 0 for the step count.
+  void open_gate() { forced_ = true; }
   /// Observations gated, and re-acquisitions (openings of the gate), since construction.
   long gated() const { return gated_; }
   long reacquisitions() const { return reacquisitions_; }
@@ -165,7 +173,7 @@ class Tracker {
   InnovationGate gate_;
   double gate_nis_;
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
-  bool open_ = false;
+  bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
 
   // The gate for an observation of step k: +∞ while open or when it would open now.

@@ -33,6 +33,7 @@
 
 #include "tandem/core/json_reader.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/filter/tracker.hpp"
 #include "tandem/learn/gpmp.hpp"
 #include "tandem/model/state_layout.hpp"
 
@@ -70,6 +71,20 @@ struct TaskModel {
   double rate_walk = 0.0;
   /// Mean normalised innovation squared of the calibration runs before and after κ (0: none).
   double calibration_nis_before = 0.0, calibration_nis_after = 0.0;
+  /// The innovation gate's scale (filter::InnovationGate::nis_scale): the 99th percentile of the
+  /// NIS on the calibration folds (demonstrations the filter had not seen) over χ²_F's, capped at
+  /// 1. Below 1 the filter's predicted S is wider than its real innovations (a deterministic
+  /// synthetic human), and the gate tests NIS / scale against χ²_F. Optional in the file
+  /// (default 1).
+  double nis_scale = 1.0;
+
+  /// The innovation gate tandemd runs for this task at the filter's step `period` [s]: the false-
+  /// alarm rate and re-acquisition time given, and this task's nis_scale. @throws tandem::Error
+  /// on bad values (filter::InnovationGate::for_period).
+  filter::InnovationGate gate(double period, double false_alarm = filter::InnovationGate::kDefaultFalseAlarm,
+                              double reacquire_s = filter::InnovationGate::kDefaultReacquireS) const {
+    return filter::InnovationGate::for_period(period, false_alarm, reacquire_s, nis_scale);
+  }
 };
 
 struct InputFile {

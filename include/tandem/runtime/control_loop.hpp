@@ -188,7 +188,7 @@ class ControlLoop {
   const std::vector<int>& driven_joints() const { return joint_index_; }
 
  private:
-  void filter_step(const PoseSample* pose);  // nullptr: predict only
+  void filter_step(const PoseSample* pose, double now_s);  // nullptr: predict only
 
   const model::Bundle& bundle_;
   const model::TaskModel& model_;
@@ -208,6 +208,7 @@ class ControlLoop {
   Eigen::VectorXd joints_, joints_sd_, before_;  ///< driven joints' command, its sd, the prediction's
   Eigen::MatrixXd Spi_;
   double last_step_s_ = 0.0;   ///< time of the last filter step
+  double last_accepted_s_ = 0.0;  ///< time of the last pose the filter took (the gate's re-acquisition)
   double model_clock_s_ = 0.0; ///< timer clock: time owed to the model
   std::int64_t pose_seq_ = -1, pose_utime_ = 0;
   bool started_now_ = false;      ///< the belief was started by the last ingest (timer clock)

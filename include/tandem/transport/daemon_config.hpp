@@ -30,6 +30,11 @@ struct DaemonConfig {
   std::string channel_target = "TANDEM_JOINT_TARGET";
   std::string channel_belief = "TANDEM_TASK_BELIEF";
   std::string channel_status = "TANDEM_STATUS";
+  /// One commander per target channel (docs/daemon.md "One commander per channel"): for this long
+  /// after start the daemon only listens on its target channel, and commands only if no other
+  /// tandemd does [s]. Seeing an older commander's targets (a smaller commander_id) at any time,
+  /// it stops publishing targets for good (state "yielded").
+  double commander_listen_s = 0.05;
   // ---- timing
   double rate_hz = 250.0;           ///< control loop rate (EGM cycle 4 ms)
   /// When in its period a target is published: on pose arrival ("pose", JSON and flag), or at

@@ -10,7 +10,7 @@ except ImportError:
 import struct
 
 class joint_target_t(object):
-    __slots__ = ["utime", "seq", "pose_seq", "pose_utime", "task_id", "mode", "position", "velocity", "sigma", "limit_flags", "valid"]
+    __slots__ = ["utime", "seq", "pose_seq", "pose_utime", "task_id", "mode", "position", "velocity", "sigma", "limit_flags", "valid", "commander_id"]
 
     def __init__(self):
         self.utime = 0
@@ -24,6 +24,7 @@ class joint_target_t(object):
         self.sigma = [ 0.0 for dim0 in range(14) ]
         self.limit_flags = [ 0 for dim0 in range(14) ]
         self.valid = False
+        self.commander_id = 0
 
     def encode(self):
         buf = BytesIO()
@@ -37,7 +38,7 @@ class joint_target_t(object):
         buf.write(struct.pack('>14d', *self.velocity[:14]))
         buf.write(struct.pack('>14d', *self.sigma[:14]))
         buf.write(struct.pack('>14b', *self.limit_flags[:14]))
-        buf.write(struct.pack(">b", self.valid))
+        buf.write(struct.pack(">bq", self.valid, self.commander_id))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -57,13 +58,14 @@ class joint_target_t(object):
         self.sigma = struct.unpack('>14d', buf.read(112))
         self.limit_flags = struct.unpack('>14b', buf.read(14))
         self.valid = bool(struct.unpack('b', buf.read(1))[0])
+        self.commander_id = struct.unpack(">q", buf.read(8))[0]
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if joint_target_t in parents: return 0
-        tmphash = (0x1e88c2c504ba4c21) & 0xffffffffffffffff
+        tmphash = (0xeadf7c4599551fb7) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)
