@@ -13,7 +13,7 @@ interpolation of the CSV), so each glitch is exactly the samples named. Prints a
 (and --json FILE writes the numbers).
 
 Usage: glitch-checks.py --tandem BIN --model M --columns H1,H2[,H3] --joints J1,J2,...
-                        [--time-column t_s] [--task LABEL] [--label NAME] CSV...
+                        [--time-column t_s | --period S] [--task LABEL] [--label NAME] CSV...
 """
 import argparse
 import json
@@ -56,13 +56,15 @@ def run_csv(a, path, d):
     cmd = [a.tandem, "predict", a.model, path, "-o", first, "--columns", a.columns]
     if a.time_column:
         cmd += ["--time-column", a.time_column]
+    elif a.period:
+        cmd += ["--period", str(a.period)]
     if a.task:
         cmd += ["--task", a.task]
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     t = read_csv_columns(first)["time_s"]
     period = t[1] - t[0]
     if ts is None:
-        ts = [k * period for k in range(n)]
+        ts = [k * (a.period or period) for k in range(n)]
     clean_rows = [[interpolate(ts, src[c], tk) for c in cols] for tk in t]
     clean_rows = [[v if v is not None else src[c][-1] for v, c in zip(r, cols)] for r in clean_rows]
     human = os.path.join(d, "human.csv")
@@ -113,6 +115,7 @@ def main():
     ap.add_argument("--columns", required=True)
     ap.add_argument("--joints", required=True, help="the model's robot DoFs to compare, comma-separated")
     ap.add_argument("--time-column")
+    ap.add_argument("--period", type=float, help="row period of CSVs without a time column [s] (default: the model's step)")
     ap.add_argument("--task")
     ap.add_argument("--label", default="")
     ap.add_argument("--json")

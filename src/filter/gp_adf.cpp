@@ -245,7 +245,8 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
                        const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                        const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
                        Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt,
-                       double gate = std::numeric_limits<double>::infinity()) {
+                       double gate = std::numeric_limits<double>::infinity(),
+                       double soften = std::numeric_limits<double>::infinity()) {
   check_fits(model, ws);
   check_belief(model, m_pred.size(), P_pred.rows(), P_pred.cols());
   check_belief(model, m_out.size(), P_out.rows(), P_out.cols());
@@ -271,7 +272,7 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
   // tr(K̃_i⁻¹Q^{ii}), clamped at 0 as there).
   auto noise = [&h, &ws](int i) { return std::max(0.0, h.signal_var(i) - ws.wh.pair_tr(i)) + h.noise_var(i); };
   return detail::update_core(ws, static_cast<int>(F), model.state_dim(), mm, noise, pi, Sigma_pi, opt, m_out,
-                             P_out, gate);
+                             P_out, gate, soften);
 }
 
 }  // namespace
@@ -280,9 +281,9 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate) {
-  if (std::isnan(gate)) throw Error("GP-ADF update: the gate must not be NaN");
-  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive(), gate);
+                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate, double soften) {
+  if (std::isnan(gate) || !(soften > 0.0)) throw Error("GP-ADF update: the gate must not be NaN, soften must be > 0");
+  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive(), gate, soften);
 }
 
 StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspace& ws,

@@ -45,9 +45,9 @@ void Tracker::set_gate(const InnovationGate& gate) {
   open_ = forced_ = false;
 }
 
-double Tracker::gate_for(long k) const {
+bool Tracker::open_for(long k) const {
   const bool opens = gate_.reacquire_after > 0 && k - last_accepted_ > gate_.reacquire_after;
-  return open_ || forced_ || opens ? std::numeric_limits<double>::infinity() : gate_nis_;
+  return open_ || forced_ || opens;
 }
 
 void Tracker::gate_after(long k, const StepResult& r) {
@@ -121,7 +121,9 @@ StepResult Tracker::update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Ei
     return res;
   }
   // predict (above, or prepared earlier) then update: filter::step bit for bit.
-  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, gate_for(step_ + 1));
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  const bool open = open_for(step_ + 1);
+  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, open ? inf : gate_nis_, open ? gate_nis_ : inf);
   res.predict = predicted;
   res.out_of_support = res.out_of_support || predicted.any_out_of_support();
   gate_after(step_ + 1, res);
@@ -161,7 +163,9 @@ StepResult Tracker::observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
   }
   // k == step_ and the belief is that step's prediction: update it in place (gated: it stays
   // the prediction).
-  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, gate_for(k));
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  const bool open = open_for(k);
+  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, open ? inf : gate_nis_, open ? gate_nis_ : inf);
   gate_after(k, res);
   if (res.ok()) {
     predicted_ = false;

@@ -90,11 +90,14 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
 // scales with Σ_π). opt off (or n = 1 by its rule): the plain update, the arithmetic of the
 // original filter::update unchanged. `gate`: the innovation gate's threshold on the normalised
 // innovation squared rᵀS⁻¹r at the prediction (res.nis); above it the result is
-// StepCode::gated and m_out, P_out are untouched (+∞: no gate).
+// StepCode::gated and m_out, P_out are untouched (+∞: no gate). `soften`: above it (the gate
+// open for a re-acquisition) S is inflated by γ = NIS / soften, so the observation counts as one
+// at the threshold and the correction C (γS)⁻¹ r shrinks as the innovation grows (+∞: never).
 template <class WS, class Moments, class Noise, class Pi, class Sig, class MOut, class POut>
 StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const Pi& pi, const Sig& Sigma_pi,
                        const ProgressiveUpdate& opt, MOut& m_out, POut& P_out,
-                       double gate = std::numeric_limits<double>::infinity()) {
+                       double gate = std::numeric_limits<double>::infinity(),
+                       double soften = std::numeric_limits<double>::infinity()) {
   TANDEM_ASSERT(ws.mp.size() == D && ws.Pp.rows() == D && ws.Pp.cols() == D && ws.mk.size() == D &&
                     ws.Pk.rows() == D && ws.S.rows() == F && ws.S.cols() == F && ws.Cxh.rows() == D &&
                     ws.Cxh.cols() == F && ws.B.rows() == F && ws.B.cols() == D,
@@ -123,8 +126,13 @@ StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const 
     res.log_likelihood = innovation_log_likelihood(ws, F);
     return res;
   }
+  if (res.nis > soften) {  // S ← γS: the factor scales by √γ (one plain update, below)
+    res.inflation = res.nis / soften;
+    ws.S *= res.inflation;
+    ws.Ls *= std::sqrt(res.inflation);
+  }
   int n = 1;
-  if (opt.on()) {
+  if (opt.on() && res.inflation == 1.0) {
     double q = 0.0;
     for (int i = 0; i < F; ++i) {
       const double R = noise(i) + Sigma_pi(i, i);

@@ -176,6 +176,34 @@ TEST_F(GateFixture, ReacquiresAPersonWhoReallyMovedAndReArms) {
   EXPECT_TRUE(forced.update(obs.row(10).transpose() + Eigen::Vector3d(0, 1000.0, 0), Spi).ok());
   EXPECT_EQ(forced.reacquisitions(), 1);
   EXPECT_TRUE(forced.gate_open());
+  // While open, an observation outside the gate is taken with S inflated by γ = NIS / threshold:
+  // the correction is (1/γ) of the plain one, so the farther off, the less it moves the belief.
+  auto open_shift = [&](double off) {
+    filter::Tracker t(model, 1, filter::InnovationGate{1e-4, 0});
+    settle(t, 8, filter::InnovationGate{1e-4, 0});
+    t.open_gate();
+    const Eigen::VectorXd before_pred = [&] {
+      filter::Tracker p(model);
+      settle(p, 8, filter::InnovationGate::off());
+      EXPECT_TRUE(p.predict_to(9).ok());
+      return Eigen::VectorXd(p.mean());
+    }();
+    filter::Tracker plain(model);
+    settle(plain, 8, filter::InnovationGate::off());
+    const Eigen::VectorXd pi = obs.row(9).transpose() + Eigen::Vector3d(0, off, 0);
+    const filter::StepResult r = t.update(pi, Spi);
+    const filter::StepResult u = plain.update(pi, Spi);
+    EXPECT_TRUE(r.ok() && u.ok());
+    EXPECT_NEAR(r.inflation, r.nis / t.gate_threshold(), 1e-12 * r.inflation);
+    // (m − m̂) = (1/γ) × the plain update's correction.
+    EXPECT_LT(((t.mean() - before_pred) - (plain.mean() - before_pred) / r.inflation).norm(),
+              1e-9 * (1.0 + (plain.mean() - before_pred).norm()));
+    return (t.mean() - before_pred).norm();
+  };
+  const double s1 = open_shift(1.0), s10 = open_shift(10.0), s1000 = open_shift(1000.0);
+  EXPECT_GT(s1, s10);
+  EXPECT_GT(s10, s1000);
+  EXPECT_LT(s1000, 1e-2 * s1);
   // reacquire_after = 0: gated for good.
   filter::Tracker never(model, 1, filter::InnovationGate{1e-4, 0});
   settle(never, 8, filter::InnovationGate{1e-4, 0});

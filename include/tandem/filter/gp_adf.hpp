@@ -219,6 +219,9 @@ struct StepResult {
   /// The normalised innovation squared (π − m_h)ᵀ S⁻¹ (π − m_h) at the prediction, χ²_F when the
   /// filter's moments are right: what the innovation gate tests. NaN when S was not factored.
   double nis = std::numeric_limits<double>::quiet_NaN();
+  /// γ ≥ 1 the update inflated S by (update()'s `soften`: the innovation gate open for a
+  /// re-acquisition, NIS above its threshold); 1: the plain update.
+  double inflation = 1.0;
   /// Absolute jitter added to S's diagonal (ε·mean diag S, ε ∈ {1e-10, …, 1e-6}); 0 if none.
   double jitter = 0.0;
   /// h (or f) is out of support at the belief (§11.4): the update is then almost void.
@@ -252,13 +255,17 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
 /// m_out, P_out may alias them. The result's `predict` status is left ok (the caller holds
 /// predict()'s), `out_of_support` is h's. Unless ok, m_out and P_out are untouched.
 /// `gate`: a threshold on the normalised innovation squared (StepResult::nis); above it the
-/// result is StepCode::gated before any correction (+∞, the default: no gate).
+/// result is StepCode::gated before any correction (+∞, the default: no gate). `soften`: above
+/// it S is inflated to γS, γ = NIS / soften (StepResult::inflation), so the update takes the
+/// observation as one at that threshold: a robust update whose correction shrinks as the
+/// innovation grows (the Tracker's open gate; +∞, the default: never).
 /// @throws tandem::Error on wrong dimensions only. Allocation-free.
 StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate = std::numeric_limits<double>::infinity());
+                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate = std::numeric_limits<double>::infinity(),
+                  double soften = std::numeric_limits<double>::infinity());
 
 /// The progressive update (ProgressiveUpdate) with the options `opt` instead of the model's:
 /// n sub-updates (n by opt's rule, ws.sub_updates), sub-update i at the belief N(m_i, P_i)

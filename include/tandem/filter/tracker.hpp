@@ -32,8 +32,11 @@
 /// is *gated*: it updates nothing, the tracker predicts through it as through a dropout (the
 /// belief becomes the step's prediction) and the result's code is StepCode::gated. Re-acquisition:
 /// when no observation has been accepted for more than `reacquire_after` steps, the gate opens
-/// (a gated observation is taken, counted in reacquisitions()) and stays open until an
-/// observation passes it again, so a person who really is elsewhere is never locked out.
+/// and stays open until an observation passes it again, so a person who really is elsewhere is
+/// never locked out. While open, an observation outside it is taken with S inflated to put its
+/// NIS at the threshold (filter::update's `soften`): the belief moves towards a person who
+/// moved step by step, and a glitch that arrives meanwhile moves it the less the farther off it
+/// is. The first observation taken outside counts in reacquisitions().
 ///
 /// Cost: update() and observe() one MM of h (and one of f if not prepared); prepare() and each
 /// predicted step one MM of f. Wrong dimensions throw tandem::Error (before anything changes).
@@ -176,8 +179,9 @@ class Tracker {
   bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
 
-  // The gate for an observation of step k: +∞ while open or when it would open now.
-  double gate_for(long k) const;
+  // The gate for an observation of step k: (hard, soft) = (threshold, +∞) while shut; while
+  // open or when it opens now (+∞, threshold): taken, S inflated above the threshold.
+  bool open_for(long k) const;
   // After filter::update of step k: the gate's bookkeeping (an accepted or a gated observation).
   void gate_after(long k, const StepResult& r);
 };
