@@ -20,14 +20,7 @@ mkdir -p "$out"
 joints=yumi_joint_1_r,yumi_joint_2_r,yumi_joint_7_r,yumi_joint_3_r,yumi_joint_4_r,yumi_joint_5_r,yumi_joint_6_r
 
 # 1. Synthetic hand-over.
-python3 - data/synthetic_handover handover_mid_08.csv "$out" <<'PY'
-import json, os, sys
-data, held, out = sys.argv[1:]
-m = json.load(open(os.path.join(data, "manifest.json")))
-for t in m["tasks"]:
-    t["files"] = [os.path.abspath(os.path.join(data, f)) for f in t["files"] if f != held]
-json.dump(m, open(f"{out}/handover.json", "w"), indent=1)
-PY
+python3 scripts/write-manifest.py held-out data/synthetic_handover handover_mid_08.csv "$out/handover.json"
 "$tandem" train "$out/handover.json" -o "$out/handover_model.json" --budget-us 1000 --no-progress >/dev/null
 "$tandem" synth-handover -o "$out/handover_people" --demos 4 --seed 7 >/dev/null
 for task in handover_mid handover_low; do
@@ -43,38 +36,14 @@ fi
 
 # 2. Letters.
 letters="$shared/thejose5_letters/a_b_pairs"
-python3 - "$letters" "$out" <<'PY'
-import json, sys
-letters, out = sys.argv[1], sys.argv[2]
-json.dump({"tandem_manifest": 1, "sampling_period": 0.01,
-           "human": {"columns": ["b_x", "b_y"], "unit": "1"}, "robot": {"columns": ["a_x", "a_y"], "unit": "1"},
-           "tasks": [{"label": "ab", "files": [f"{letters}/pair_{i:02d}.csv" for i in range(1, 41)]}]},
-          open(f"{out}/letters.json", "w"), indent=1)
-PY
+python3 scripts/write-manifest.py letters "$letters" 1 40 "$out/letters.json"
 "$tandem" train "$out/letters.json" -o "$out/letters_model.json" --no-progress >/dev/null
 $check --model "$out/letters_model.json" --columns b_x,b_y --joints a_x,a_y --period 0.01 --label "letters (pairs 41-50)" \
   --json "$out/letters.json.out" $(for i in $(seq 41 50); do echo "$letters/pair_$i.csv"; done)
 
 # 3. Maeda.
 maeda="$shared/maeda_handover_3task"
-python3 - "$maeda" "$out" <<'PY'
-import csv, json, sys
-maeda, out = sys.argv[1], sys.argv[2]
-rows = list(csv.DictReader(open(f"{maeda}/index.csv")))
-tasks, test = {}, []
-for i, r in enumerate(rows):
-    (test if i % 3 == 2 else tasks.setdefault(r["task"], [])).append(f"{maeda}/{r['file']}")
-    if i % 3 == 2:
-        test[-1] = (r["task"], test[-1])
-json.dump({"tandem_manifest": 1, "sampling_period": 0.01,
-           "human": {"columns": ["human_x", "human_y", "human_z"], "unit": "m"},
-           "robot": {"columns": ["q1", "q2", "q3", "q4", "q5", "q6", "q7"], "unit": "rad"},
-           "tasks": [{"label": "task" + t, "files": f} for t, f in sorted(tasks.items())]},
-          open(f"{out}/maeda.json", "w"), indent=1)
-with open(f"{out}/maeda_test.txt", "w") as f:
-    for t, p in test:
-        f.write(f"task{t} {p}\n")
-PY
+python3 scripts/write-manifest.py maeda "$maeda" "$out/maeda.json" "$out/maeda_test.txt"
 "$tandem" train "$out/maeda.json" -o "$out/maeda_model.json" --stride 10 --no-progress >/dev/null
 for task in $(cut -d' ' -f1 "$out/maeda_test.txt" | sort -u); do
   $check --model "$out/maeda_model.json" --task "$task" --columns human_x,human_y,human_z --joints q1,q2,q3,q4,q5,q6,q7 --period 0.01 \

@@ -18,14 +18,7 @@ data=data/synthetic_handover
 held_out=handover_mid_08.csv
 
 # 1. Train on every demonstration but the held-out one.
-/usr/bin/python3 - "$data" "$held_out" <<'PY'
-import json, os, sys
-data, held = sys.argv[1], sys.argv[2]
-m = json.load(open(os.path.join(data, "manifest.json")))
-for t in m["tasks"]:
-    t["files"] = [os.path.abspath(os.path.join(data, f)) for f in t["files"] if f != held]
-json.dump(m, open("out/train_manifest.json", "w"), indent=1)
-PY
+/usr/bin/python3 scripts/write-manifest.py held-out "$data" "$held_out" out/train_manifest.json
 # --budget-us 1000: a step sized for the daemon's 1 ms pose -> target answer (the default, 2500,
 # sizes for accuracy; README "Benchmarks").
 tandem train out/train_manifest.json -o out/yumi_handover.json --budget-us 1000 --no-progress

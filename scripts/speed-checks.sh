@@ -17,14 +17,7 @@ mkdir -p "$out"
 export PYTHONPATH="$root/python_client${PYTHONPATH:+:$PYTHONPATH}"
 
 letters="$shared/thejose5_letters/a_b_pairs"
-python3 - "$letters" "$out" <<'PY'
-import json, sys
-letters, out = sys.argv[1], sys.argv[2]
-json.dump({"tandem_manifest": 1, "sampling_period": 0.01,
-           "human": {"columns": ["b_x", "b_y"], "unit": "1"}, "robot": {"columns": ["a_x", "a_y"], "unit": "1"},
-           "tasks": [{"label": "ab", "files": [f"{letters}/pair_{i:02d}.csv" for i in range(1, 41)]}]},
-          open(f"{out}/letters.json", "w"), indent=1)
-PY
+python3 scripts/write-manifest.py letters "$letters" 1 40 "$out/letters.json"
 tests=$(for i in $(seq 41 50); do echo "$letters/pair_$i.csv"; done)
 for flags in "" "--budget-us 1000"; do
   "$tandem" train "$out/letters.json" -o "$out/letters_model.json" --no-progress $flags | grep "N_f"
@@ -33,14 +26,7 @@ done
 
 data=data/synthetic_handover
 held_out=handover_mid_08.csv
-python3 - "$data" "$held_out" "$out" <<'PY'
-import json, os, sys
-data, held, out = sys.argv[1:]
-m = json.load(open(os.path.join(data, "manifest.json")))
-for t in m["tasks"]:
-    t["files"] = [os.path.abspath(os.path.join(data, f)) for f in t["files"] if f != held]
-json.dump(m, open(f"{out}/train_manifest.json", "w"), indent=1)
-PY
+python3 scripts/write-manifest.py held-out "$data" "$held_out" "$out/train_manifest.json"
 python3 -m tandem_client warp "$data/$held_out" -o "$out/human_warped.csv" --hesitate 0.35,0.8 --speed-after 0.35,1.5
 joints=yumi_joint_1_r,yumi_joint_2_r,yumi_joint_7_r,yumi_joint_3_r,yumi_joint_4_r,yumi_joint_5_r,yumi_joint_6_r
 for flags in "--rate-noise 0" "" "--rate-noise 0.5" "--rate-range 0.5 2" "--rate-range 0.5 2 --rate-noise 0.5"; do

@@ -10,7 +10,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "runtime/loop_fixture.hpp"
+#include "filter/tracker_fixture.hpp"
 #include "tandem/core/chi_square.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
@@ -20,13 +20,7 @@ using namespace tandem;
 
 namespace {
 
-struct GateFixture : ::testing::Test {
-  model::Bundle bundle = test::loop_bundle(0.004, 30);
-  const model::TaskModel& task = bundle.tasks[0];
-  const filter::GpAdfModel& model = *task.filter;
-  Eigen::MatrixXd obs = test::loop_observations(40);
-  Eigen::MatrixXd Spi = 1e-6 * Eigen::MatrixXd::Identity(3, 3);
-
+struct GateFixture : test::TrackerFixture {
   // The belief after the first `k` observations (taken without a gate: this fixture's model is
   // not calibrated to its observations), then the tracker's gate set to `gate`.
   void settle(filter::Tracker& tr, int k, const filter::InnovationGate& gate = filter::InnovationGate{}) {

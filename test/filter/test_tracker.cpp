@@ -12,21 +12,10 @@
 #include "tandem/filter/correction_smoother.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/tracker.hpp"
-#include "runtime/loop_fixture.hpp"
+#include "filter/tracker_fixture.hpp"
 
 using namespace tandem;
-
-namespace {
-
-struct TrackerFixture : ::testing::Test {
-  model::Bundle bundle = test::loop_bundle(0.004, 30);
-  const model::TaskModel& task = bundle.tasks[0];
-  const filter::GpAdfModel& model = *task.filter;
-  Eigen::MatrixXd obs = test::loop_observations(40);
-  Eigen::MatrixXd Spi = 1e-6 * Eigen::MatrixXd::Identity(3, 3);
-};
-
-}  // namespace
+using test::TrackerFixture;
 
 TEST_F(TrackerFixture, UpdatesAreFilterStepBitForBit) {
   filter::Tracker tr(model, 1, filter::InnovationGate::off());
