@@ -47,6 +47,7 @@ def write_run(path, corrupt_tail=False):
             if k == 50:
                 j.limit_flags[9] = 8                                   # joint 9: workspace
             j.valid = True
+            j.commander_id = 7 if k < 50 else 9                        # a second commander from k = 50
             w.write("TANDEM_JOINT_TARGET", j, j.utime + 100)
             if k % 10 == 0:
                 b = msgs.task_belief_t()
@@ -65,6 +66,8 @@ def write_run(path, corrupt_tail=False):
         st.rejected_nonfinite, st.rejected_stale, st.rejected_out_of_order = 2, 2, 1
         st.limit_position, st.limit_velocity, st.limit_workspace = 2, 2, 1
         st.cycles, st.overruns = 1000, 3
+        st.poses_gated, st.reacquisitions = 4, 1
+        st.commander_id, st.foreign_targets, st.targets_withheld = 7, 10, 0
         w.write("TANDEM_STATUS", st, pose_time(N_POSES - 1) + 5000)
         w.write("TANDEM_STATUS", b"\x00" * 12, pose_time(N_POSES - 1) + 6000)     # wrong fingerprint
     if corrupt_tail:
@@ -115,6 +118,10 @@ class Analyze(unittest.TestCase):
         self.assertEqual(d["rejected_in_log"], 5)
         self.assertEqual([s["state"] for s in d["states"]], ["waiting for human", "tracking"])
         self.assertEqual(d["limits"]["limit_workspace"], 1)
+        self.assertEqual((d["poses_gated"], d["reacquisitions"], d["foreign_targets"]), (4, 1, 10))
+        cmd = rep["commanders"]["TANDEM_JOINT_TARGET"]
+        self.assertEqual([(c["commander_id"], c["targets"]) for c in cmd], [(7, 50), (9, 10)])
+        self.assertAlmostEqual(cmd[1]["first_s"], (pose_time(50) + LATENCY_US[50] + 100 - T0 + 5000) / 1e6, places=9)
         k = rep["tasks"]
         self.assertEqual(k["final_decision"], "handover")
         self.assertEqual([(c["decision"], c["name"]) for c in k["decision_changes"]], [(-1, "unknown"), (0, "handover")])
@@ -122,7 +129,7 @@ class Analyze(unittest.TestCase):
         self.assertEqual(rep["undecodable"], {"TANDEM_STATUS": {"fingerprint": 1, "undecodable": 0}})
         text = format_report(rep)
         for s in ("TANDEM_JOINT_TARGET", "human_pose_t", "rejected 5", "handover", "yumi_joint_7_l:workspace 1",
-                  "wrong fingerprint"):
+                  "wrong fingerprint", "WARNING: 2 commanders", "4 poses gated", "saw 10 joint targets"):
             self.assertIn(s, text)
         print(text)
 
