@@ -191,6 +191,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
     require(std::filesystem::is_directory(dir), "evaluate: letters folder not found: " + dir);
     PairedSet set;
     set.part = "letters";
+    set.sample_s = 0.01;  // the rate tandem's manifests assume (the data set states none)
     set.hnames = {"b_x", "b_y"};
     set.rnames = {"a_x", "a_y"};
     set.train = load_episodes(letter_pair_files(dir, 1, o.letters_train), set.hnames, set.rnames);
@@ -214,6 +215,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
     require(all.size() >= 50, "evaluate: the UCI file has fewer than 50 letters");
     PairedSet set;
     set.part = "uci";
+    set.sample_s = 0.005;  // 200 Hz (data/README.md)
     set.hnames = {"x"};
     set.rnames = {"y"};
     set.train.assign(all.begin(), all.begin() + o.letters_train);

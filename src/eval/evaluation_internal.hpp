@@ -97,6 +97,7 @@ struct MetricsPool {
 // One paired part: its name, training and test episodes, human and robot DoF names.
 struct PairedSet {
   std::string part;
+  double sample_s = 1.0;  // seconds per sample: the episodes' time unit (the gate's time is in s)
   std::vector<Episode> train, test;
   std::vector<std::string> hnames, rnames;
 };

@@ -9,7 +9,8 @@
 namespace tandem::eval {
 
 FilterBankPredictor::FilterBankPredictor(const model::TaskModel& task, double period, int joints, int rate_index,
-                                         const std::vector<double>& speeds, const std::vector<double>& prior) {
+                                         const std::vector<double>& speeds, const std::vector<double>& prior,
+                                         double unit_s) {
   require(task.filter != nullptr, "filter bank: the task has no filter model");
   const int D = task.filter->state_dim();
   require(rate_index >= 0 && rate_index < D, "filter bank: the rate index must be a state component");
@@ -28,7 +29,7 @@ FilterBankPredictor::FilterBankPredictor(const model::TaskModel& task, double pe
     t.initial_mean(rate_index) *= c;
     t.initial_cov.row(rate_index) *= c;
     t.initial_cov.col(rate_index) *= c;
-    members_.push_back(std::make_unique<FilterPredictor>(std::move(t), period, joints));
+    members_.push_back(std::make_unique<FilterPredictor>(std::move(t), period, joints, unit_s));
   }
   w_.resize(K);
   mu_.resize(joints);

@@ -6,15 +6,17 @@
 
 namespace tandem::eval {
 
-FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joints)
+FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joints, double unit_s)
     : task_(std::move(task)), period_(period), Q_(joints) {
+  require(std::isfinite(unit_s) && unit_s > 0.0, "filter predictor: the time unit must be positive");
   require(task_.filter != nullptr, "filter predictor: the task has no filter model");
   require(std::isfinite(period_) && period_ > 0.0, "filter predictor: the period must be positive");
   const int D = task_.filter->state_dim(), F = task_.filter->obs_dim();
   require(Q_ >= 1 && Q_ <= D, "filter predictor: joints must be in [1, state dimension]");
   require(task_.initial_mean.size() == D && task_.initial_cov.rows() == D && task_.initial_cov.cols() == D,
           "filter predictor: the initial belief does not match the state dimension");
-  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, task_.gate(period_));
+  gate_ = task_.gate(period_ * unit_s);
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, gate_);
   pi_.resize(F);
   Sigma_ = Eigen::MatrixXd::Zero(F, F);
   last_cmd_.resize(Q_);
@@ -44,7 +46,7 @@ void FilterPredictor::set_progressive(const filter::ProgressiveUpdate& p) {
   auto copy = std::make_shared<filter::GpAdfModel>(*task_.filter);
   copy->set_progressive(p);
   task_.filter = std::move(copy);
-  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, task_.gate(period_));
+  tracker_ = std::make_unique<filter::Tracker>(*task_.filter, 1, gate_);
   reset(0.0);
 }
 

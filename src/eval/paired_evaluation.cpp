@@ -56,8 +56,8 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   require(layout.dim() == tm.filter->state_dim() && layout.rate_index() >= 0,
           "evaluation: the letters model's state is not the trained layout");
   const int i_rate = layout.rate_index();
-  FilterPredictor fp(tm, o.letters_filter_stride, Q);
-  FilterPredictor fr(tm_wide, o.letters_filter_stride, Q);
+  FilterPredictor fp(tm, o.letters_filter_stride, Q, set.sample_s);
+  FilterPredictor fr(tm_wide, o.letters_filter_stride, Q, set.sample_s);
   // With the progressive update (filter::ProgressiveUpdate, at most 4 sub-updates, ratio 4):
   // the wide rate prior makes the early beliefs wide, where it pays (docs/evaluation.md).
   fr.set_progressive(filter::ProgressiveUpdate{4, 4.0});
@@ -65,10 +65,10 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   // The speed-bank option (FilterBankPredictor): five copies of the default filter with the
   // initial rate at 0.5, 0.71, 1, 1.41, 2 x (log-spaced over the warps' range), equal prior.
   FilterBankPredictor fb(tm, o.letters_filter_stride, Q, i_rate, {0.5, std::sqrt(0.5), 1.0, std::sqrt(2.0), 2.0},
-                         {1.0, 1.0, 1.0, 1.0, 1.0});
+                         {1.0, 1.0, 1.0, 1.0, 1.0}, set.sample_s);
   // The step-limiter option (FilterPredictor::set_step_limit), reported beside the raw filter:
   // the training demonstrations' largest recorded step per filter step at the mean rate.
-  FilterPredictor fl(tm, o.letters_filter_stride, Q);
+  FilterPredictor fl(tm, o.letters_filter_stride, Q, set.sample_s);
   {
     const double rbar = tm.initial_mean(i_rate), dt = o.letters_filter_stride;
     double lim = 0.0;

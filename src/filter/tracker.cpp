@@ -39,10 +39,18 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
 
 void Tracker::set_gate(const InnovationGate& gate) {
   if (const std::string e = gate.validate(); !e.empty()) throw Error("tracker: the innovation gate's " + e);
-  gate_nis_ = gate.on() ? gate.nis_scale * chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
-                        : std::numeric_limits<double>::infinity();
+  chi2_ = gate.on() ? chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
+                    : std::numeric_limits<double>::infinity();
+  gate_nis_ = gate.nis_scale * chi2_;
   gate_ = gate;
   open_ = forced_ = false;
+}
+
+double Tracker::threshold_for(long k) const {
+  // The scale was measured on one-step predictions; a prediction over g steps since the last
+  // accepted observation is tested against g · scale · χ²_F (docs/filter.md "Scale").
+  const double g = static_cast<double>(std::max<long>(1, k - last_accepted_));
+  return g * gate_.nis_scale * chi2_;
 }
 
 bool Tracker::open_for(long k) const {
@@ -50,7 +58,7 @@ bool Tracker::open_for(long k) const {
   return open_ || forced_ || opens;
 }
 
-void Tracker::gate_after(long k, const StepResult& r) {
+void Tracker::gate_after(long k, const StepResult& r, double threshold) {
   if (r.code == StepCode::gated) {
     ++gated_;
     return;
@@ -58,7 +66,7 @@ void Tracker::gate_after(long k, const StepResult& r) {
   if (!r.ok()) return;
   last_accepted_ = k;
   forced_ = false;
-  if (r.nis > gate_nis_) {  // taken only because the gate was open (or opened now)
+  if (r.nis > threshold) {  // taken only because the gate was open (or opened now)
     if (!open_) ++reacquisitions_;
     open_ = true;
   } else {
@@ -123,10 +131,11 @@ StepResult Tracker::update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Ei
   // predict (above, or prepared earlier) then update: filter::step bit for bit.
   constexpr double inf = std::numeric_limits<double>::infinity();
   const bool open = open_for(step_ + 1);
-  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, open ? inf : gate_nis_, open ? gate_nis_ : inf);
+  const double thr = threshold_for(step_ + 1);
+  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, open ? inf : thr, open ? thr : inf);
   res.predict = predicted;
   res.out_of_support = res.out_of_support || predicted.any_out_of_support();
-  gate_after(step_ + 1, res);
+  gate_after(step_ + 1, res, thr);
   if (res.ok()) {
     ++step_;
     predicted_ = false;
@@ -165,8 +174,9 @@ StepResult Tracker::observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
   // the prediction).
   constexpr double inf = std::numeric_limits<double>::infinity();
   const bool open = open_for(k);
-  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, open ? inf : gate_nis_, open ? gate_nis_ : inf);
-  gate_after(k, res);
+  const double thr = threshold_for(k);
+  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, open ? inf : thr, open ? thr : inf);
+  gate_after(k, res, thr);
   if (res.ok()) {
     predicted_ = false;
     prepared_ = false;

@@ -30,7 +30,7 @@ class FilterBankPredictor : public OnlinePredictor {
   /// @param prior       π_k > 0, one per speed (normalised here).
   /// @throws tandem::Error on bad arguments (as FilterPredictor's, and the above).
   FilterBankPredictor(const model::TaskModel& task, double period, int joints, int rate_index,
-                      const std::vector<double>& speeds, const std::vector<double>& prior);
+                      const std::vector<double>& speeds, const std::vector<double>& prior, double unit_s = 1.0);
   std::string name() const override { return label_; }
   void set_name(std::string name) { label_ = std::move(name); }
   void reset(double duration) override;

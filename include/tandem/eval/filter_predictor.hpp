@@ -44,8 +44,10 @@ class FilterPredictor : public OnlinePredictor {
   /// @param task    a trained task (its filter model and initial belief); shared, immutable.
   /// @param period  the filter step Δt in the episodes' time unit (> 0).
   /// @param joints  Q: the leading state components commanded (1 ≤ Q ≤ D).
-  /// @throws tandem::Error on a task without filter, a bad period or Q.
-  FilterPredictor(model::TaskModel task, double period, int joints);
+  /// @param unit_s  seconds per time unit (the letters' evaluation counts in samples of 0.01 s):
+  ///                the innovation gate's re-acquisition time is in seconds.
+  /// @throws tandem::Error on a task without filter, a bad period, Q or unit.
+  FilterPredictor(model::TaskModel task, double period, int joints, double unit_s = 1.0);
   std::string name() const override {
     if (!label_.empty()) return label_;
     return limit_ > 0 ? "tandem GP-ADF + step limit (option)" : "tandem GP-ADF (phase estimated)";
@@ -63,10 +65,13 @@ class FilterPredictor : public OnlinePredictor {
   /// task model's own setting (a copy of the filter model with the option; the GPs are shared).
   /// @throws tandem::Error on bad options.
   void set_progressive(const filter::ProgressiveUpdate& p);
-  /// The tracker's innovation gate (default: the task's, model::TaskModel::gate at the period,
-  /// as tandemd runs it). A gated sample is not taken (observe() returns false) and counted in
+  /// The tracker's innovation gate (default: the task's, model::TaskModel::gate at the period in
+  /// seconds, as tandemd runs it). A gated sample is not taken (observe() returns false) and counted in
   /// gated(). @throws tandem::Error on a bad gate.
-  void set_gate(const filter::InnovationGate& g) { tracker_->set_gate(g); }
+  void set_gate(const filter::InnovationGate& g) {
+    tracker_->set_gate(g);
+    gate_ = g;
+  }
   long gated() const { return tracker_->gated(); }
   /// Sub-updates the filter took since reset (equals updates() for the plain update).
   long sub_updates() const { return sub_updates_; }
@@ -94,6 +99,7 @@ class FilterPredictor : public OnlinePredictor {
   model::TaskModel task_;
   double period_;
   int Q_;
+  filter::InnovationGate gate_;  // the tracker's (kept when set_progressive rebuilds it)
   std::unique_ptr<filter::Tracker> tracker_;  // on *task_.filter (rebuilt when that changes)
   Eigen::VectorXd pi_;
   Eigen::MatrixXd Sigma_;

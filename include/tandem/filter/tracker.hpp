@@ -94,7 +94,10 @@ class Tracker {
   /// Sets the gate (and re-arms it). @throws tandem::Error on a bad gate (nothing changes).
   void set_gate(const InnovationGate& gate);
   const InnovationGate& gate() const { return gate_; }
-  /// The gate's threshold on the normalised innovation squared (+∞ when off).
+  /// The gate's threshold on the normalised innovation squared for an observation of the step
+  /// after an accepted one: nis_scale · χ²_F(1 − α) (+∞ when off). g steps after the last
+  /// accepted observation it is g · nis_scale · χ²_F(1 − α): the scale is measured on one-step
+  /// predictions, and the filter's S over a gap is the more over-confident the longer the gap.
   double gate_threshold() const { return gate_nis_; }
   /// True while the gate is open after a re-acquisition (until an observation passes it).
   bool gate_open() const { return open_; }
@@ -174,7 +177,7 @@ class Tracker {
   bool prepared_ = false;
   MomentStatus prepared_status_;
   InnovationGate gate_;
-  double gate_nis_;
+  double gate_nis_, chi2_;
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
   bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
@@ -182,8 +185,11 @@ class Tracker {
   // The gate for an observation of step k: (hard, soft) = (threshold, +∞) while shut; while
   // open or when it opens now (+∞, threshold): taken, S inflated above the threshold.
   bool open_for(long k) const;
-  // After filter::update of step k: the gate's bookkeeping (an accepted or a gated observation).
-  void gate_after(long k, const StepResult& r);
+  // The threshold for an observation of step k (gate_threshold(), relaxed over a gap).
+  double threshold_for(long k) const;
+  // After filter::update of step k against `threshold`: the gate's bookkeeping (an accepted or
+  // a gated observation).
+  void gate_after(long k, const StepResult& r, double threshold);
 };
 
 }  // namespace tandem::filter
