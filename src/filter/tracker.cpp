@@ -47,9 +47,10 @@ void Tracker::set_gate(const InnovationGate& gate) {
 }
 
 double Tracker::threshold_for(long k) const {
-  // The scale was measured on one-step predictions; a prediction over g steps since the last
-  // accepted observation is tested against g · scale · χ²_F (docs/filter.md "Scale").
-  const double g = static_cast<double>(std::max<long>(1, k - last_accepted_));
+  // The scale was measured on one-step predictions; an observation g steps after the previous
+  // one (accepted or gated: a gated burst stays at g = 1) is tested against g · scale · χ²_F
+  // (docs/filter.md "Gaps").
+  const double g = static_cast<double>(std::max<long>(1, k - last_observed_));
   return g * gate_.nis_scale * chi2_;
 }
 
@@ -59,6 +60,7 @@ bool Tracker::open_for(long k) const {
 }
 
 void Tracker::gate_after(long k, const StepResult& r, double threshold) {
+  if (r.code == StepCode::gated || r.ok()) last_observed_ = k;
   if (r.code == StepCode::gated) {
     ++gated_;
     return;
@@ -85,7 +87,7 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
   step_ = step;
   predicted_ = false;
   prepared_ = false;
-  last_accepted_ = step;
+  last_accepted_ = last_observed_ = step;
   open_ = forced_ = false;
 }
 

@@ -95,9 +95,10 @@ class Tracker {
   void set_gate(const InnovationGate& gate);
   const InnovationGate& gate() const { return gate_; }
   /// The gate's threshold on the normalised innovation squared for an observation of the step
-  /// after an accepted one: nis_scale · χ²_F(1 − α) (+∞ when off). g steps after the last
-  /// accepted observation it is g · nis_scale · χ²_F(1 − α): the scale is measured on one-step
-  /// predictions, and the filter's S over a gap is the more over-confident the longer the gap.
+  /// after an observation: nis_scale · χ²_F(1 − α) (+∞ when off). g steps after the previous
+  /// observation (taken or gated) it is g · nis_scale · χ²_F(1 − α): the scale is measured on
+  /// one-step predictions, and the filter's S over a gap is the more over-confident the longer
+  /// the gap.
   double gate_threshold() const { return gate_nis_; }
   /// True while the gate is open after a re-acquisition (until an observation passes it).
   bool gate_open() const { return open_; }
@@ -179,6 +180,7 @@ class Tracker {
   InnovationGate gate_;
   double gate_nis_, chi2_;
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
+  long last_observed_ = 0;  // the step of the last observation tested, taken or gated
   bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
 
