@@ -104,8 +104,8 @@ void ControlLoop::filter_step(const PoseSample* pose, double now_s) {
   // so the gate opens after gate_reacquire_s without an accepted pose, not after a step count.
   if (opt_.gate_reacquire_s > 0.0 && now_s - last_accepted_s_ > opt_.gate_reacquire_s + 1e-9) tracker_.open_gate();
   const filter::StepResult res = tracker_.update(pi_, Spi_);
-  if (res.ok()) last_accepted_s_ = now_s;
   if (res.ok()) {
+    last_accepted_s_ = now_s;
     if (smoother_.on()) smoother_.correct(before_, tracker_.mean().head(before_.size()));
     ++counters_.filter_steps;
     if (ahead) ++counters_.prepared_steps;
