@@ -41,7 +41,6 @@ void Tracker::set_gate(const InnovationGate& gate) {
   if (const std::string e = gate.validate(); !e.empty()) throw Error("tracker: the innovation gate's " + e);
   chi2_ = gate.on() ? chi_square_quantile_upper(gate.false_alarm, model_.obs_dim())
                     : std::numeric_limits<double>::infinity();
-  gate_nis_ = gate.nis_scale * chi2_;
   gate_ = gate;
   open_ = forced_ = false;
 }
@@ -74,6 +73,19 @@ void Tracker::gate_after(long k, const StepResult& r, double threshold) {
   } else {
     open_ = false;  // inside the gate again: re-armed
   }
+}
+
+StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Eigen::MatrixXd& P_pred,
+                                 const Eigen::Ref<const Eigen::VectorXd>& pi,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  // Shut: gated above the threshold. Open: taken, S inflated above it (filter::update's soften).
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  const bool open = open_for(k);
+  const double thr = threshold_for(k);
+  const StepResult res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : thr,
+                                        open ? thr : inf);
+  gate_after(k, res, thr);
+  return res;
 }
 
 void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Ref<const Eigen::MatrixXd>& P0,
@@ -131,13 +143,9 @@ StepResult Tracker::update(const Eigen::Ref<const Eigen::VectorXd>& pi, const Ei
     return res;
   }
   // predict (above, or prepared earlier) then update: filter::step bit for bit.
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  const bool open = open_for(step_ + 1);
-  const double thr = threshold_for(step_ + 1);
-  res = filter::update(model_, ws_, mn_, Pn_, pi, Sigma_pi, m_, P_, open ? inf : thr, open ? thr : inf);
+  res = gated_update(step_ + 1, mn_, Pn_, pi, Sigma_pi);
   res.predict = predicted;
   res.out_of_support = res.out_of_support || predicted.any_out_of_support();
-  gate_after(step_ + 1, res, thr);
   if (res.ok()) {
     ++step_;
     predicted_ = false;
@@ -174,11 +182,7 @@ StepResult Tracker::observe(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
   }
   // k == step_ and the belief is that step's prediction: update it in place (gated: it stays
   // the prediction).
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  const bool open = open_for(k);
-  const double thr = threshold_for(k);
-  res = filter::update(model_, ws_, m_, P_, pi, Sigma_pi, m_, P_, open ? inf : thr, open ? thr : inf);
-  gate_after(k, res, thr);
+  res = gated_update(k, m_, P_, pi, Sigma_pi);
   if (res.ok()) {
     predicted_ = false;
     prepared_ = false;

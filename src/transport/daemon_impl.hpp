@@ -111,8 +111,7 @@ struct Daemon::Impl {
   std::string last_event = "started";
   // One commander per channel (docs/daemon.md): this daemon's id, the end of its start-up
   // listening window (wall µs, set when the I/O thread starts), and what it saw.
-  std::int64_t commander_id = 0, listen_until_us = 0, foreign_targets = 0, targets_withheld = 0,
-               foreign_id = 0;
+  std::int64_t commander_id = 0, listen_until_us = 0, foreign_targets = 0, targets_withheld = 0;
   bool yielded = false;
   tandem::joint_target_t target_msg;  // decoded from the target channel (fixed-size: no heap)
 

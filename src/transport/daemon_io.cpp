@@ -86,8 +86,7 @@ void Daemon::Impl::on_target(const void* data, std::size_t size) {
   const bool listening = wall_us() < listen_until_us;
   if (listening || target_msg.commander_id < commander_id) {
     yielded = true;
-    foreign_id = target_msg.commander_id;
-    last_event = "yielded: another commander (id " + std::to_string(foreign_id) + ") publishes on " +
+    last_event = "yielded: another commander (id " + std::to_string(target_msg.commander_id) + ") publishes on " +
                  cfg.channel_target + "; no targets from this daemon until it is restarted";
     std::fprintf(stderr, "tandemd: %s\n", last_event.c_str());
   } else if (foreign_targets == 1) {

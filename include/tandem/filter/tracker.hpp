@@ -99,7 +99,7 @@ class Tracker {
   /// observation (taken or gated) it is g · nis_scale · χ²_F(1 − α): the scale is measured on
   /// one-step predictions, and the filter's S over a gap is the more over-confident the longer
   /// the gap.
-  double gate_threshold() const { return gate_nis_; }
+  double gate_threshold() const { return gate_.nis_scale * chi2_; }
   /// True while the gate is open after a re-acquisition (until an observation passes it).
   bool gate_open() const { return open_; }
   /// Opens the gate for the next observation (and, if that one is outside it, until one passes):
@@ -178,7 +178,7 @@ class Tracker {
   bool prepared_ = false;
   MomentStatus prepared_status_;
   InnovationGate gate_;
-  double gate_nis_, chi2_;
+  double chi2_;  // χ²_F(1 − α) of the gate (+∞ when off)
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
   long last_observed_ = 0;  // the step of the last observation tested, taken or gated
   bool open_ = false, forced_ = false;
@@ -187,6 +187,10 @@ class Tracker {
   // The gate for an observation of step k: (hard, soft) = (threshold, +∞) while shut; while
   // open or when it opens now (+∞, threshold): taken, S inflated above the threshold.
   bool open_for(long k) const;
+  // filter::update of the observation of step k from the prediction (m_pred, P_pred) into the
+  // belief, through the gate (shut or open), and the gate's bookkeeping.
+  StepResult gated_update(long k, const Eigen::VectorXd& m_pred, const Eigen::MatrixXd& P_pred,
+                          const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
   // The threshold for an observation of step k (gate_threshold(), relaxed over a gap).
   double threshold_for(long k) const;
   // After filter::update of step k against `threshold`: the gate's bookkeeping (an accepted or
