@@ -165,17 +165,19 @@ class FaultInjectionTest(DaemonTestCase):
             self.err.close()
         super().tearDown()
 
-    def start_daemon(self, ch, model=None, run_for_s=120):
+    def start_daemon(self, ch, model=None, run_for_s=120, task="handover_mid", err=None):
+        """tandemd on the channels `ch`; its stderr goes to `err` (a file), by default self.err."""
         # stderr to a file: a pipe nobody reads could fill and block the daemon.
-        self.err = open(os.path.join(self.tmp.name, "tandemd.err"), "w+")
+        if err is None:
+            self.err = err = open(os.path.join(self.tmp.name, "tandemd.err"), "w+")
         return subprocess.Popen(
-            [self.tandemd, "--model", model or self.model, "--task", "handover_mid", "--lcm-url", self.url,
+            [self.tandemd, "--model", model or self.model, "--task", task, "--lcm-url", self.url,
              "--urdf", self.urdf, "--channel-pose", ch["pose"], "--channel-target", ch["target"],
              "--channel-belief", ch["belief"], "--channel-status", ch["status"], "--realtime", "false",
              "--rate-hz", str(RATE_HZ), "--status-rate-hz", "50", "--accel-limit", str(ACCEL_LIMIT),
              "--predict-after-s", str(PREDICT_AFTER_S), "--lost-after-s", str(LOST_AFTER_S),
              "--run-for-s", str(run_for_s)],
-            stdout=subprocess.DEVNULL, stderr=self.err, text=True)
+            stdout=subprocess.DEVNULL, stderr=err, text=True)
 
     def daemon_stderr(self):
         self.err.flush()
@@ -444,12 +446,8 @@ class FaultInjectionTest(DaemonTestCase):
             ids_before = {t.commander_id for _, t in chk.targets}
             self.assertEqual(len(ids_before), 1, "targets of several commanders before the second daemon")
             second_err = open(os.path.join(self.tmp.name, "tandemd2.err"), "w+")
-            second = subprocess.Popen(
-                [self.tandemd, "--model", self.model, "--task", "handover_low", "--lcm-url", self.url,
-                 "--urdf", self.urdf, "--channel-pose", ch["pose"], "--channel-target", ch["target"],
-                 "--channel-belief", ch["belief"] + "2", "--channel-status", ch["status"] + "2",
-                 "--realtime", "false", "--run-for-s", "30"],
-                stdout=subprocess.DEVNULL, stderr=second_err, text=True)
+            second = self.start_daemon(dict(ch, belief=ch["belief"] + "2", status=ch["status"] + "2"),
+                                       run_for_s=30, task="handover_low", err=second_err)
             try:
                 normal(60)  # 1.2 s of poses while both run
             finally:
