@@ -62,14 +62,16 @@ void print_recognizer(const model::Bundle& b, const recognise::TaskRecognizer* r
   std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest (Laplace GP classifiers), "
             << r->classifier(0).n() << " training streams; window " << w.nominal_seconds
             << " s nominal = path " << w.path_length << " " << b.human_unit << ", " << w.points
-            << " points" << (w.relative_to_start ? ", relative to the start" : "")
-            << "; decide at eta >= " << r->rule().threshold << ", keep while >= "
+            << " points" << (w.relative_to_start ? ", relative to the start" : "");
+  if (w.min_step > 0.0) std::cout << ", dead band " << w.min_step << " " << b.human_unit;
+  std::cout << "; decide at eta >= " << r->rule().threshold << ", keep while >= "
             << r->rule().release << ", not before " << 100.0 * r->rule().min_progress
             << " % of the window\n";
   for (int c = 0; c < r->tasks(); ++c)
     std::cout << "    " << r->task_names()[static_cast<size_t>(c)] << ": alpha "
               << std::exp(r->classifier(c).hyper().log_sf) << ", log evidence "
               << r->classifier(c).mode().log_evidence << "\n";
+  std::cout << "    settings: " << (r->selection().empty() ? "given on the command line" : r->selection()) << "\n";
 }
 
 int run_inspect(const InspectArgs& a) {

@@ -12,6 +12,7 @@
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/recognise/model_file.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
 
 namespace tandem::cli {
 namespace {
@@ -34,24 +35,27 @@ std::string num(double v) {
 
 // --task auto: the task the model's recognizer decides on the whole stream (as tandemd would
 // end up with, its replay filtering the stream from the start with that task).
+// The novelty test applies (recognise::novelty_stream): a task whose filter does not explain
+// the stream at its end is not chosen.
 const model::TaskModel& recognised_task(const model::Bundle& b, const recognise::TaskRecognizer* rec,
-                                        const Eigen::MatrixXd& human) {
+                                        const io::Demonstration& human) {
   if (b.tasks.size() == 1) return b.tasks.front();
   require(rec != nullptr, "--task auto: the model has " + std::to_string(b.tasks.size()) +
                                " tasks and no recognizer; choose one with --task");
-  Eigen::VectorXi dec;
-  const recognise::RecognizerWorkspace ws = recognise::recognise_stream(*rec, human, nullptr, &dec);
+  const recognise::NoveltyTrace tr = recognise::novelty_stream(b, *rec, human);
+  const Eigen::Index last = tr.decision.size() - 1;
+  const int d = tr.decision(last);
   std::string eta;
   for (int c = 0; c < rec->tasks(); ++c)
-    eta += (c ? ", " : "") + rec->task_names()[static_cast<std::size_t>(c)] + " " + num(ws.probability(c));
-  require(ws.decision >= 0, "--task auto: the task is unknown (eta: " + eta +
-                                "; window " + num(100.0 * ws.tracker.progress(rec->window())) +
-                                " % full): no task passes the decision rule; choose one with --task");
+    eta += (c ? ", " : "") + rec->task_names()[static_cast<std::size_t>(c)] + " " + num(tr.eta(last, c)) +
+           " novelty " + num(tr.average(last, c));
+  require(d >= 0, "--task auto: the task is unknown (eta: " + eta + "; novelty threshold " + num(tr.threshold) +
+                      "): no task passes the decision rule and explains the motion; choose one with --task");
   Eigen::Index first = 0;
-  while (first + 1 < dec.size() && dec(first) != ws.decision) ++first;
-  std::cout << "predict: task auto -> '" << rec->task_names()[static_cast<std::size_t>(ws.decision)]
-            << "' (decided at sample " << first << " of " << human.rows() << "; eta: " << eta << ")\n";
-  return b.tasks[static_cast<std::size_t>(ws.decision)];
+  while (first + 1 < tr.decision.size() && tr.decision(first) != d) ++first;
+  std::cout << "predict: task auto -> '" << rec->task_names()[static_cast<std::size_t>(d)]
+            << "' (decided at sample " << first << " of " << human.samples() << "; eta: " << eta << ")\n";
+  return b.tasks[static_cast<std::size_t>(d)];
 }
 
 int run_predict(const PredictArgs& a) {
@@ -83,7 +87,7 @@ int run_predict(const PredictArgs& a) {
     d = io::load_demonstration_csv(a.input, schema);
   }
   const model::TaskModel& task = a.task.empty()      ? b.tasks.front()
-                                 : a.task == "auto" ? recognised_task(b, file.recognizer.get(), d.position)
+                                 : a.task == "auto" ? recognised_task(b, file.recognizer.get(), d)
                                                     : b.task(a.task);
   const Eigen::MatrixXd obs = model::resample(d, b.period);
   const Eigen::MatrixXd Sp = a.obs_sd * a.obs_sd * Eigen::MatrixXd::Identity(b.obs_dim(), b.obs_dim());

@@ -17,6 +17,7 @@
 #include "tandem/io/demonstration.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/model_file.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -68,6 +69,7 @@ int run_train(TrainArgs& a) {
   for (int c = 0; c < m.tasks(); ++c)
     std::cout << "  " << m.task_names()[static_cast<size_t>(c)] << ": log evidence "
               << rep.log_evidence[static_cast<size_t>(c)] << "\n";
+  if (!rep.selection.empty()) std::cout << "  settings " << rep.selection << "\n";
   if (rep.incomplete_windows > 0)
     std::cout << "  note: " << rep.incomplete_windows
               << " training streams are shorter than the window path\n";
@@ -85,8 +87,10 @@ int run_recognize(const RecognizeArgs& a) {
   // A model bundle (tandem train) carries its recognizer; a plain recognizer file is one.
   const bool bundle = j.is_object() && j.value("format", std::string()) == "tandem-model";
   std::shared_ptr<const TaskRecognizer> from_bundle;
+  ModelFile file;
   if (bundle) {
-    from_bundle = model_from_json(JsonReader(j, "model file", a.recognizer)).recognizer;
+    file = model_from_json(JsonReader(j, "model file", a.recognizer));
+    from_bundle = file.recognizer;
     require(from_bundle != nullptr, "'" + a.recognizer + "' is a model without a task recognizer");
   }
   TaskRecognizer m = bundle ? *from_bundle : recognizer_from_json(JsonReader(j, "recognizer", a.recognizer));
@@ -104,22 +108,39 @@ int run_recognize(const RecognizeArgs& a) {
   Eigen::MatrixXd per;
   Eigen::VectorXi dec;
   const RecognizerWorkspace ws = recognise_stream(m, d.position, &per, &dec);
+  // A model file has the tasks' filters: the novelty test applies (its decision is the outcome).
+  NoveltyTrace nov;
+  if (bundle) {
+    nov = novelty_stream(file.bundle, m, d);
+    dec = nov.decision;
+  }
   auto name = [&](int c) { return c == kUnknownTask ? std::string("unknown") : m.task_names()[static_cast<size_t>(c)]; };
   if (!a.out.empty()) {
     std::ofstream out(a.out);
     require(static_cast<bool>(out), "cannot write '" + a.out + "'");
     out << std::setprecision(10) << "k,time_s";
     for (const auto& n : m.task_names()) out << ",eta_" << n;
+    if (bundle)
+      for (const auto& n : m.task_names()) out << ",novelty_" << n;
     out << ",decision\n";
     for (Eigen::Index k = 0; k < per.rows(); ++k) {
       out << k << "," << d.time(k);
       for (int c = 0; c < m.tasks(); ++c) out << "," << per(k, c);
+      if (bundle)
+        for (int c = 0; c < m.tasks(); ++c) out << "," << nov.average(k, c);
       out << "," << name(dec(k)) << "\n";
     }
     require(static_cast<bool>(out), "error while writing '" + a.out + "'");
   }
-  std::cout << "decision: " << name(ws.decision) << " (window " << std::setprecision(3)
+  const Eigen::Index last = dec.size() - 1;
+  std::cout << "decision: " << name(dec(last)) << " (window " << std::setprecision(3)
             << 100.0 * ws.tracker.progress(m.window()) << " % full)\n";
+  if (bundle)
+    for (int c = 0; c < m.tasks(); ++c)
+      std::cout << "  " << m.task_names()[static_cast<size_t>(c)] << ": novelty " << nov.average(last, c)
+                << (nov.average(last, c) <= nov.threshold ? " <= " : " > ") << nov.threshold
+                << (nov.average(last, c) <= nov.threshold ? " (its filter explains the motion)\n"
+                                                          : " (its filter does not explain the motion)\n");
   for (int c = 0; c < m.tasks(); ++c)
     std::cout << "  " << m.task_names()[static_cast<size_t>(c)] << ": eta " << ws.probability(c)
               << " (one-vs-rest), normalised " << ws.distribution(c) << "\n";

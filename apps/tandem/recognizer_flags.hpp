@@ -4,6 +4,7 @@
 // them the same way (docs/cli.md).
 #include <CLI/CLI.hpp>
 #include <string>
+#include <vector>
 
 #include "tandem/recognise/task_recognizer.hpp"
 
@@ -12,10 +13,15 @@ namespace tandem::cli {
 struct RecognizerFlags {
   recognise::RecognizerOptions options;
   double window_seconds = 0.0;  ///< > 0: nominal window in seconds instead of a fraction
+  /// The flags of the settings the search chooses (window, window-seconds, relative, min-step,
+  /// min-progress): when none is given, the settings are searched (RecognizerOptions::search).
+  std::vector<CLI::Option*> searched;
 
-  /// The options with --window-seconds applied.
+  /// The options with --window-seconds applied, searched when no searched flag was given.
   recognise::RecognizerOptions resolved() const {
     recognise::RecognizerOptions o = options;
+    o.search = true;
+    for (const CLI::Option* opt : searched) o.search = o.search && opt->count() == 0;
     if (window_seconds > 0.0) {
       o.features.unit = recognise::WindowUnit::seconds;
       o.features.length = window_seconds;
@@ -29,30 +35,32 @@ struct RecognizerFlags {
 /// --<prefix>min-progress on `c`.
 inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::string& prefix) {
   const std::string p = "--" + prefix;
-  c->add_option(p + "window", f.options.features.length,
-                "recognizer: nominal window as a fraction of the median demonstration duration")
-      ->check(CLI::Range(0.0, 1.0));
-  c->add_option(p + "window-seconds", f.window_seconds,
-                "recognizer: nominal window in seconds (instead of the fraction)")
-      ->check(CLI::PositiveNumber);
+  const char* searched = " (given: no search of the window, frame, dead band and min-progress)";
+  f.searched.push_back(c->add_option(p + "window", f.options.features.length,
+                                     std::string("recognizer: nominal window as a fraction of the median demonstration "
+                                                 "duration") + searched)
+                           ->check(CLI::Range(0.0, 1.0)));
+  f.searched.push_back(c->add_option(p + "window-seconds", f.window_seconds,
+                                     "recognizer: nominal window in seconds (instead of the fraction)")
+                           ->check(CLI::PositiveNumber));
   c->add_option(p + "points", f.options.features.points, "recognizer: feature points in the window")
       ->check(CLI::Range(2, 1000));
   c->add_option(p + "path-quantile", f.options.features.path_quantile,
                 "recognizer: window path length = this quantile of the training paths within the "
                 "nominal window")
       ->check(CLI::Range(0.0, 1.0));
-  c->add_option(p + "min-step", f.options.features.min_step,
+  f.searched.push_back(c->add_option(p + "min-step", f.options.features.min_step,
                 "recognizer: dead band, a sample adds to the window's path only when this far from "
                 "the last counted one [observation units]")
-      ->check(CLI::NonNegativeNumber);
-  c->add_flag(p + "relative", f.options.features.relative_to_start,
-              "recognizer: features relative to the first sample");
+      ->check(CLI::NonNegativeNumber));
+  f.searched.push_back(c->add_flag(p + "relative", f.options.features.relative_to_start,
+                                   "recognizer: features relative to the first sample"));
   c->add_option(p + "threshold", f.options.decision.threshold,
                 "recognizer: decision threshold on eta, in (0.5, 1)");
   c->add_option(p + "release", f.options.decision.release,
                 "recognizer: hysteresis, keep a decided task while eta >= this");
-  c->add_option(p + "min-progress", f.options.decision.min_progress,
-                "recognizer: no decision before the window is this full, in [0, 1]");
+  f.searched.push_back(c->add_option(p + "min-progress", f.options.decision.min_progress,
+                                     "recognizer: no decision before the window is this full, in [0, 1]"));
 }
 
 }  // namespace tandem::cli

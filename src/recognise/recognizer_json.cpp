@@ -58,6 +58,7 @@ void to_json(nlohmann::json& j, const TaskRecognizer& m) {
            {"probability_approx", approx_name(m.approx())},
            {"training", {{"features", rows}, {"task", tasks}}},
            {"classifiers", classifiers}};
+  if (!m.selection().empty()) j["selection"] = m.selection();
 }
 
 TaskRecognizer recognizer_from_json(const nlohmann::json& j) { return recognizer_from_json(JsonReader(j, "recognizer")); }
@@ -69,7 +70,8 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
   if (version != kRecognizerVersion)
     r["version"].fail("unsupported version " + std::to_string(version) + " (this build reads " +
                       std::to_string(kRecognizerVersion) + ")");
-  r.only({"format", "version", "tasks", "features", "decision", "probability_approx", "training", "classifiers"});
+  r.only({"format", "version", "tasks", "features", "decision", "probability_approx", "training", "classifiers"},
+         {"selection"});
 
   const JsonReader jt = r.array("tasks");
   if (jt.size() == 0) jt.fail("the model has no tasks");
@@ -151,8 +153,10 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
       g["chol_b"].fail("disagrees with the factor recomputed from the training data and hyper-parameters (max "
                        "difference " + std::to_string(dl) + ")");
   }
+  const std::string selection = r.has("selection") ? r.string("selection") : std::string();
   try {
-    return TaskRecognizer(std::move(names), w, std::move(classifiers), std::move(train_task), rule, approx);
+    return TaskRecognizer(std::move(names), w, std::move(classifiers), std::move(train_task), rule, approx)
+        .with_selection(selection);
   } catch (const Error& e) {
     r.fail(e.what());
   }

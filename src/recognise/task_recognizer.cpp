@@ -5,6 +5,7 @@
 #include <string>
 
 #include "tandem/core/error.hpp"
+#include "tandem/recognise/option_search.hpp"
 
 namespace tandem::recognise {
 
@@ -90,9 +91,25 @@ TaskRecognizer TaskRecognizer::with_rule(const DecisionRule& rule) const {
   return copy;
 }
 
+TaskRecognizer TaskRecognizer::with_selection(std::string selection) const {
+  TaskRecognizer copy = *this;
+  copy.selection_ = std::move(selection);
+  return copy;
+}
+
 TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
                                      const RecognizerOptions& options,
                                      RecognizerTrainReport* report) {
+  if (options.search) {
+    OptionSearchReport search;
+    RecognizerOptions chosen = search_recognizer_options(tasks, options, default_search_grid(), &search);
+    chosen.search = false;
+    RecognizerTrainReport rep;
+    TaskRecognizer r = train_task_recognizer(tasks, chosen, &rep).with_selection(search.summary());
+    rep.selection = r.selection();
+    if (report) *report = rep;
+    return r;
+  }
   require(tasks.size() >= 2, "task recognizer training: one-vs-rest needs at least 2 tasks, got " +
                                  std::to_string(tasks.size()));
   std::string why = options.decision.validate();

@@ -68,7 +68,10 @@ TaskSwitchingLoop::TaskSwitchingLoop(const model::Bundle& bundle, int task,
   if (opt_.clock == StepClock::timer) sw_.replay = false;  // that clock steps on the newest pose only
   for (int c = 0; c < T; ++c) loops_.push_back(std::make_unique<ControlLoop>(bundle, c, validator, options));
   rws_ = std::make_unique<recognise::RecognizerWorkspace>(*recognizer_);
+  if (sw_.novelty) novelty_ = std::make_unique<recognise::NoveltyMonitor>(bundle, sw_.novelty_options);
   y_.resize(3);
+  novelty_y_.resize(3);
+  novelty_cov_.resize(3, 3);
   stream_.slots.resize(static_cast<std::size_t>(sw_.buffer_poses));
   pending_.slots.resize(static_cast<std::size_t>(sw_.buffer_poses));
   batch_.resize(static_cast<std::size_t>(sw_.buffer_poses));
@@ -77,6 +80,8 @@ TaskSwitchingLoop::TaskSwitchingLoop(const model::Bundle& bundle, int task,
 
 void TaskSwitchingLoop::new_person() {
   rws_->reset();
+  if (novelty_) novelty_->reset();
+  novelty_due_ = vetoed_ = false;
   stream_.clear();
   pending_.clear();
   catching_up_ = false;
@@ -138,9 +143,15 @@ void TaskSwitchingLoop::ingest(double now_s, const PoseSample* poses, int n) {
       continue;
     }
     // observe() throws only on a size or workspace mismatch, which the constructor excluded.
-    const recognise::ObserveResult r = recognise::observe(*recognizer_, *rws_, y_);
+    recognise::observe(*recognizer_, *rws_, y_);
     ++counters_.recognised_poses;
-    if (r.changed) switch_to(r.decision);
+    follow_decision();
+    if (novelty_) {  // the newest pose of the cycle, for prepare()
+      novelty_y_ = y_;
+      for (int i = 0; i < 9; ++i) novelty_cov_(i / 3, i % 3) = p.cov[i];
+      novelty_t_ = now_s;
+      novelty_due_ = true;
+    }
     if (!stream_.push(p)) ++counters_.buffer_dropped;
     if (decided_ >= 0 && !pending_.push(p)) ++counters_.buffer_dropped;
   }
@@ -171,8 +182,21 @@ void TaskSwitchingLoop::emit(double now_s, TargetSample& out) {
   }
 }
 
+void TaskSwitchingLoop::follow_decision() {
+  const int d = rws_->decision;
+  const int final = novelty_ ? novelty_->veto(d, decided_) : d;
+  const bool vetoed = final != d;
+  if (vetoed && !vetoed_) ++counters_.novelty_vetoes;
+  vetoed_ = vetoed;
+  if (final != decided_) switch_to(final);
+}
+
 void TaskSwitchingLoop::prepare() {
   loops_[static_cast<std::size_t>(automatic() ? active_ : fixed_)]->prepare();
+  if (novelty_due_) {
+    novelty_due_ = false;
+    if (novelty_->observe(novelty_t_, novelty_y_, novelty_cov_)) follow_decision();
+  }
 }
 
 filter::WorkerThread* TaskSwitchingLoop::filter_worker() {

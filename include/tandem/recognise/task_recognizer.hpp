@@ -57,6 +57,10 @@ struct RecognizerOptions {
   bool tie_length_scales = true;
   DecisionRule decision;
   ProbabilityApprox approx = ProbabilityApprox::mackay;
+  /// true: the window, feature frame, min_progress and dead band above are replaced by the ones
+  /// a cross-validation over the training streams picks (option_search.hpp); `tandem train`
+  /// does this unless one of those settings is given on its command line.
+  bool search = false;
 };
 
 /// The human demonstrations of one task.
@@ -70,6 +74,7 @@ struct RecognizerTrainReport {
   std::vector<double> log_evidence;  ///< (C5) at the trained hyper-parameters
   std::vector<int> iterations;       ///< L-BFGS iterations
   int incomplete_windows = 0;        ///< training demos whose whole stream is shorter than L_w
+  std::string selection;             ///< RecognizerOptions::search: why these settings (else "")
 };
 
 /// The trained recognizer. Immutable.
@@ -101,6 +106,10 @@ class TaskRecognizer {
 
   /// A copy with another decision rule (validated).
   TaskRecognizer with_rule(const DecisionRule& rule) const;
+  /// How the settings were chosen (RecognizerTrainReport::selection; "" when given by the user).
+  const std::string& selection() const { return selection_; }
+  /// A copy carrying that provenance text.
+  TaskRecognizer with_selection(std::string selection) const;
 
  private:
   std::vector<std::string> names_;
@@ -109,6 +118,7 @@ class TaskRecognizer {
   Eigen::VectorXi train_task_;
   DecisionRule rule_;
   ProbabilityApprox approx_;
+  std::string selection_;
 };
 
 /// Trains one classifier per task (one-vs-rest) on window features of all demonstrations.

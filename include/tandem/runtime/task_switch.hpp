@@ -28,6 +28,11 @@
 ///    same, from the new task's prior, replaying the whole buffer.
 ///  - **the decision is withdrawn** (unknown again; η can change only while the window fills):
 ///    back to the safe mode (hold).
+///  - **novelty** (`novelty`, default on): every pose's position also goes through each task's
+///    filter in a recognise::NoveltyMonitor, run in prepare() (off the pose → target path, on
+///    the newest pose of the cycle); the classifiers' decision d is taken only when task d's
+///    filter explains the motion then, else the robot stays in the safe mode until it does;
+///    a decision taken stays (NoveltyMonitor::veto).
 ///  - **a new person**: a pose that arrives more than `lost_after_s` after the previous one
 ///    (the loop's human-lost time) starts a new stream: the recogniser restarts (window empty,
 ///    unknown) and so does the buffer; the robot holds until the new person's task is decided.
@@ -42,6 +47,7 @@
 #include <vector>
 
 #include "tandem/model/bundle.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
 #include "tandem/runtime/control_loop.hpp"
 #include "tandem/validate/validator.hpp"
@@ -59,6 +65,10 @@ inline constexpr int kReplayPerCycle = 4;
 struct TaskSwitchOptions {
   bool replay = true;      ///< replay the person's buffered poses through the decided task's filter
   int buffer_poses = 1024; ///< poses kept per person (oldest dropped beyond), ≥ 1
+  /// The novelty test (recognise::NoveltyMonitor): a decision stands only while the decided
+  /// task's own filter explains the person's motion.
+  bool novelty = true;
+  recognise::NoveltyOptions novelty_options;
 };
 
 /// What the recogniser believes, as published in task_belief_t (trivially copyable, so the
@@ -81,6 +91,7 @@ struct TaskSwitchCounters {
   std::int64_t replayed_poses = 0;    ///< buffered poses fed to a filter after a decision
   std::int64_t buffer_dropped = 0;    ///< poses dropped from a full buffer
   std::int64_t rejected_poses = 0;    ///< poses with NaN/Inf (the daemon's pose check stops them first)
+  std::int64_t novelty_vetoes = 0;    ///< times the novelty test turned the classifiers' decision to unknown
 };
 
 class TaskSwitchingLoop {
@@ -116,6 +127,8 @@ class TaskSwitchingLoop {
   std::int64_t belief_changes() const { return counters_.switches + counters_.withdrawn; }
   /// The recogniser's workspace (automatic mode only; probabilities, window, decision).
   const recognise::RecognizerWorkspace* recognizer_state() const { return rws_.get(); }
+  /// The novelty test (automatic mode with TaskSwitchOptions::novelty; else null).
+  const recognise::NoveltyMonitor* novelty() const { return novelty_.get(); }
   /// True while buffered poses are still being replayed into the decided task's filter.
   bool catching_up() const { return catching_up_; }
 
@@ -140,6 +153,8 @@ class TaskSwitchingLoop {
   };
   void switch_to(int decision);
   void new_person();
+  // The classifiers' decision with the novelty test applied, and the switch when it changed.
+  void follow_decision();
 
   const model::Bundle& bundle_;
   const recognise::TaskRecognizer* recognizer_;
@@ -148,7 +163,12 @@ class TaskSwitchingLoop {
   int fixed_ = -1;
   std::vector<std::unique_ptr<ControlLoop>> loops_;  // per task (fixed mode: only that task)
   std::unique_ptr<recognise::RecognizerWorkspace> rws_;
-  Eigen::VectorXd y_;
+  std::unique_ptr<recognise::NoveltyMonitor> novelty_;
+  Eigen::VectorXd y_, novelty_y_;
+  Eigen::MatrixXd novelty_cov_;
+  double novelty_t_ = 0.0;
+  bool vetoed_ = false;       // the novelty test holds the classifiers' decision back
+  bool novelty_due_ = false;  // a pose of this cycle waits for the novelty monitor (prepare())
   PoseQueue stream_, pending_;  // this person's poses; poses waiting for the active loop
   std::vector<PoseSample> batch_;
   int active_ = 0, decided_ = -1;
