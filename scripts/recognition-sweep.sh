@@ -4,9 +4,9 @@
 # with `tandem recognizer-train` on 30 freshly generated hand-overs per task (seed 7) and run with
 # `tandem recognize` on the 16 shipped demonstrations (seed 1, unseen) and on undemonstrated
 # motions made from handover_mid_08 / low_08 / mid_03 (stepping back, sideways, down; standing
-# still with 2 mm noise). Per setting it prints how many shipped streams end with the right task,
-# how many get exactly one decision and it is right ("clean"), and the decision on each
-# undemonstrated motion. TANDEM=path/to/tandem (default: the colcon install's).
+# still with 2 mm noise; made by scripts/recognition-checks.py --write-motions). Per setting it
+# prints how many shipped streams end with the right task, how many get exactly one decision and
+# it is right ("clean"), and the decision on each undemonstrated motion. TANDEM=path/to/tandem (default: the colcon install's).
 # Usage: bash scripts/recognition-sweep.sh ["--window 0.6 --relative" ...]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,25 +15,7 @@ D="$root/data/synthetic_handover"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 "$T" synth-handover -o "$work/gen" --demos 30 --seed 7 >/dev/null
-python3 - "$D" "$work" <<'EOF'
-import csv, random, sys
-D, W = sys.argv[1], sys.argv[2]
-random.seed(3)
-def write(name, rows):
-    with open(f"{W}/{name}.csv", "w") as f:
-        f.write("t_s,hand_x,hand_y,hand_z\n")
-        for r in rows: f.write("%s,%.6f,%.6f,%.6f\n" % r)
-for src in ["handover_mid_08", "handover_low_08", "handover_mid_03"]:
-    rows = list(csv.DictReader(open(f"{D}/{src}.csv")))
-    x0, y0 = float(rows[0]["hand_x"]), float(rows[0]["hand_y"])
-    P = [(r["t_s"], float(r["hand_x"]), float(r["hand_y"]), float(r["hand_z"])) for r in rows]
-    write("back_" + src, [(t, 2 * x0 - x, y, z) for t, x, y, z in P])
-    write("side_" + src, [(t, x0, y0 + (x0 - x), z) for t, x, y, z in P])
-    write("down_" + src, [(t, x0, y, z - (x0 - x)) for t, x, y, z in P])
-t, x, y, z = P[0]
-write("still_noise", [("%.3f" % (0.05 * k), x + random.gauss(0, .002), y + random.gauss(0, .002),
-                       z + random.gauss(0, .002)) for k in range(100)])
-EOF
+python3 "$root/scripts/recognition-checks.py" --write-motions "$work"  # back_*, side_*, down_*, still_noise, ...
 cols="--columns hand_x,hand_y,hand_z --time-column t_s"
 sweep() {
   local opts="$1" ok=0 clean=0 t i d first changes unseen=""
