@@ -310,6 +310,44 @@ TEST(TaskSwitch, UnseenAndMotionlessPeopleStayUnknownAtRest) {
   }
 }
 
+// The novelty test runs in prepare() (as tandemd calls it after every target). Stepping back —
+// the hand's x mirrored about its start — is neither task, and the classifiers alone decide a
+// task for it; the tasks' filters do not explain it, so the robot stays at rest. The shipped
+// hand-overs are still decided, each as its own task.
+TEST(TaskSwitch, NoveltyKeepsAMotionOfNoTaskAtRestAndLetsTheHandOversThrough) {
+  const model::Bundle& b = switch_bundle();
+  int classifier_decided = 0;
+  for (int t = 0; t < 2; ++t)
+    for (int i : {2, 5, 7}) {
+      Eigen::MatrixXd back = shipped_human(t, i);
+      back.col(0) = 2.0 * back(0, 0) - back.col(0).array();
+      Eigen::VectorXi dec;
+      recognise::recognise_stream(switch_recognizer(), back, nullptr, &dec);
+      const bool decided = (dec.array() >= 0).any();
+      classifier_decided += decided;
+      TaskSwitchingLoop loop(b, kAutoTask, &switch_recognizer(), validator(), options());
+      const std::vector<Cycle> rec = drive(loop, back, 20, 0, 0, true);
+      expect_rest_unknown(rec, "stepping back");
+      EXPECT_EQ(loop.belief_changes(), 0);
+      EXPECT_EQ(loop.switch_counters().novelty_vetoes, decided ? 1 : 0) << "task " << t << " stream " << i;
+      std::printf("task switch, stepping back from %s %d: classifiers alone %s, with the novelty test unknown "
+                  "throughout (novelty %.1f / %.1f, threshold %.1f)\n",
+                  b.tasks[static_cast<size_t>(t)].label.c_str(), i, decided ? "decide" : "unknown",
+                  loop.novelty()->average(0), loop.novelty()->average(1), loop.novelty()->threshold());
+    }
+  EXPECT_GE(classifier_decided, 3) << "the classifiers alone should decide a task for most of these";
+  int right = 0;
+  for (int t = 0; t < 2; ++t)
+    for (int i = 0; i < 8; ++i) {
+      TaskSwitchingLoop loop(b, kAutoTask, &switch_recognizer(), validator(), options());
+      drive(loop, shipped_human(t, i), 0, 0, 0, true);
+      right += loop.task() == t;
+      EXPECT_NE(loop.task(), 1 - t) << "shipped " << t << " " << i;
+    }
+  std::printf("task switch with the novelty test: %d / 16 shipped hand-overs decided right\n", right);
+  EXPECT_GE(right, 15);
+}
+
 TEST(TaskSwitch, WithoutReplayTheBeliefStartsAtTheDecidingPose) {
   const model::Bundle& b = switch_bundle();
   TaskSwitchOptions sw;

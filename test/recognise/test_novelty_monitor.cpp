@@ -1,0 +1,102 @@
+// The novelty test (recognise/novelty_monitor.hpp): its moving averages against the offline
+// filter (model::filter_sequence, another path through the tracker) with the average written
+// out here; the veto rule; a hand-over explained by its own task's filter and a motion of
+// neither task explained by none; bad inputs. (observe() allocation-free: the task-switching
+// loop's NoAllocation test runs it in prepare().)
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../model/model_fixture.hpp"
+#include "tandem/core/chi_square.hpp"
+#include "tandem/core/error.hpp"
+#include "tandem/model/sequence_filter.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
+
+using namespace tandem;
+using namespace tandem::recognise;
+
+namespace {
+
+Eigen::MatrixXd shipped(int task, int i) {
+  static const io::Manifest m = io::load_manifest(test::synthetic_manifest());
+  return model::resample(io::load_task(m, task).human[static_cast<size_t>(i)], test::small_bundle().period);
+}
+
+// The stream stepping back: the hand's x mirrored about its start (the hand-overs reach -x).
+Eigen::MatrixXd stepping_back(const Eigen::MatrixXd& P) {
+  Eigen::MatrixXd Q = P;
+  Q.col(0) = 2.0 * P(0, 0) - P.col(0).array();
+  return Q;
+}
+
+}  // namespace
+
+TEST(NoveltyMonitor, AveragesAreTheOfflineFiltersScaledNisAveragedOverTime) {
+  const model::Bundle& b = test::small_bundle();
+  const Eigen::MatrixXd obs = shipped(1, 2);
+  const NoveltyOptions opt;
+  NoveltyMonitor mon(b, opt);
+  const double thr = chi_square_quantile_upper(0.01, b.obs_dim());
+  EXPECT_DOUBLE_EQ(mon.threshold(), thr);
+  const double w = 1.0 - std::exp(-b.period / opt.time_constant_s);
+  for (int c = 0; c < mon.tasks(); ++c) {
+    const auto& t = b.tasks[static_cast<size_t>(c)];
+    const model::FilteredSequence ref =
+        model::filter_sequence(t, obs, Eigen::MatrixXd::Zero(b.obs_dim(), b.obs_dim()), t.gate(b.period));
+    NoveltyMonitor m(b, opt);
+    double avg = 0.0;
+    for (Eigen::Index k = 0; k < obs.rows(); ++k) {
+      ASSERT_TRUE(m.observe(3.0 + b.period * static_cast<double>(k), obs.row(k).transpose(),
+                            Eigen::MatrixXd::Zero(b.obs_dim(), b.obs_dim())));
+      if (k == 0) continue;  // the prior: no update
+      const double r = std::min(ref.nis(k) / t.nis_scale, 2.0 * thr);
+      avg = k == 1 ? r : avg + w * (r - avg);
+      ASSERT_NEAR(m.average(c), avg, 1e-9 * (1.0 + avg)) << "task " << c << " step " << k;
+    }
+  }
+}
+
+TEST(NoveltyMonitor, ItsOwnTaskExplainsAHandOverAndNoTaskExplainsSteppingBack) {
+  const model::Bundle& b = test::small_bundle();
+  const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(3, 3);
+  for (int task = 0; task < 2; ++task) {
+    const Eigen::MatrixXd own = shipped(task, 3), back = stepping_back(own);
+    NoveltyMonitor a(b), n(b);
+    double worst_own = 0.0, best_back = 1e300;
+    for (Eigen::Index k = 0; k < own.rows(); ++k) {
+      a.observe(b.period * static_cast<double>(k), own.row(k).transpose(), Z);
+      n.observe(b.period * static_cast<double>(k), back.row(k).transpose(), Z);
+      worst_own = std::max(worst_own, a.average(task));
+    }
+    for (int c = 0; c < 2; ++c) best_back = std::min(best_back, n.average(c));
+    std::printf("task %d: own stream's largest average %.2f, stepping back's smallest at the end %.2f (threshold %.2f)\n",
+                task, worst_own, best_back, a.threshold());
+    EXPECT_LE(worst_own, a.threshold());
+    EXPECT_TRUE(a.explains(task));
+    EXPECT_GT(best_back, n.threshold());
+    EXPECT_FALSE(n.explains(0));
+    EXPECT_FALSE(n.explains(1));
+    // The rule: not explained, a new decision is held back; one taken stays.
+    EXPECT_EQ(n.veto(task, kUnknownTask), kUnknownTask);
+    EXPECT_EQ(n.veto(task, task), task);
+    EXPECT_EQ(n.veto(kUnknownTask, task), kUnknownTask);
+    EXPECT_EQ(a.veto(task, kUnknownTask), task);
+  }
+}
+
+TEST(NoveltyMonitor, BadInputsChangeNothing) {
+  const model::Bundle& b = test::small_bundle();
+  NoveltyMonitor m(b);
+  const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(3, 3);
+  EXPECT_THROW(m.observe(0.0, Eigen::VectorXd::Zero(2), Z), Error);
+  EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.0, 0.5}), Error);
+  EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.01, -1.0}), Error);
+  const Eigen::MatrixXd obs = shipped(0, 1);
+  Eigen::VectorXd y = obs.row(0).transpose();
+  EXPECT_TRUE(m.observe(0.0, y, Z));
+  y(1) = std::nan("");
+  EXPECT_FALSE(m.observe(b.period, y, Z));  // skipped, nothing changed
+  EXPECT_EQ(m.average(0), 0.0);
+  EXPECT_FALSE(m.observe(0.01 * b.period, obs.row(1).transpose(), Z));  // step 0 again
+}
