@@ -1,11 +1,14 @@
 #!/usr/bin/env bash
 # The main job, from a fresh Debian 12 machine: installs what is missing, builds with colcon
-# (Release), trains the YuMi hand-over model from the shipped synthetic demonstrations (one
-# held out), starts tandemd, replays the held-out human over LCM (loopback multicast, TTL 0) as
-# a person who changes speed within the motion (stops for 0.8 s at 35 % of it, then goes on at
-# 1.5x: tandem_client warp) while lcm-logger records every channel, stops, and analyses and plots
-# the log with the stdlib Python client against the held-out robot, warped the same way:
-# out/run.lcmlog, out/run_report.json, out/plots/*.svg.
+# (Release), trains the YuMi hand-over model (both tasks and the task recognizer) from all 16
+# shipped synthetic demonstrations, starts tandemd with --task auto (it recognises which
+# hand-over the person makes, then tracks it), replays a person none of them is (the first
+# hand-over of another seed of the same generator, `tandem synth-handover --seed 2`) over LCM
+# (loopback multicast, TTL 0) as a person who changes speed within the motion (stops for 0.8 s
+# at 35 % of it, then goes on at 1.5x: tandem_client warp) while lcm-logger records every
+# channel, stops, and analyses and plots the log with the stdlib Python client against that
+# person's robot, warped the same way: out/run.lcmlog, out/run_report.json, out/plots/*.svg
+# (task_probabilities.svg: the recognizer's probabilities and its decision).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -15,24 +18,24 @@ set +u; . install/setup.sh; set -u  # colcon's POSIX-shell environment (tandem, 
 bash scripts/loopback-multicast.sh
 mkdir -p out/plots
 data=data/synthetic_handover
-held_out=handover_mid_08.csv
 
-# 1. Train on every demonstration but the held-out one.
-/usr/bin/python3 scripts/write-manifest.py held-out "$data" "$held_out" out/train_manifest.json
-# --budget-us 1000: a step sized for the daemon's 1 ms pose -> target answer (the default, 2500,
-# sizes for accuracy; README "Benchmarks").
-tandem train out/train_manifest.json -o out/yumi_handover.json --budget-us 1000 --no-progress
+# 1. Train on every shipped demonstration (the recognizer's settings are chosen by
+# leave-one-out over them: tandem inspect prints why). --budget-us 1000: a step sized for the
+# daemon's 1 ms pose -> target answer (the default, 2500, sizes for accuracy; README "Benchmarks").
+tandem train "$data/manifest.json" -o out/yumi_handover.json --budget-us 1000 --no-progress
 tandem inspect out/yumi_handover.json > out/inspect.txt
 head -n 12 out/inspect.txt
 
-# 2. The held-out human (and its robot, the ground truth) as a person who hesitates, then hurries.
-python3 -m tandem_client warp "$data/$held_out" -o out/human_warped.csv --hesitate 0.35,0.8 --speed-after 0.35,1.5
+# 2. A person the model has not seen (and the robot of that hand-over, the ground truth), as one
+# who hesitates, then hurries.
+tandem synth-handover -o out/person --demos 2 --seed 2 >/dev/null
+python3 -m tandem_client warp out/person/handover_mid_01.csv -o out/human_warped.csv --hesitate 0.35,0.8 --speed-after 0.35,1.5
 
 # 3. Record, run the daemon, replay the warped human, stop.
 url="udpm://239.255.76.67:7667?ttl=0"
 lcm-logger --lcm-url="$url" --force --quiet out/run.lcmlog &
 logger=$!
-tandemd --model out/yumi_handover.json --task handover_mid --lcm-url "$url" --run-for-s 60 &
+tandemd --model out/yumi_handover.json --task auto --lcm-url "$url" --run-for-s 60 &
 daemon=$!
 trap 'kill $daemon $logger 2>/dev/null || true' EXIT
 sleep 1

@@ -57,8 +57,11 @@ TEST(RecogniseOptionSearch, RejectsWindowsInsideTheSharedStartAndCountsAsALeaveO
   EXPECT_EQ(o.features.length, best.candidate.window);
   EXPECT_EQ(o.decision.min_progress, best.candidate.min_progress);
   // The 0.3 windows cannot tell the tasks apart: no clean stream there.
-  for (const CandidateScore& s : rep.scores)
-    if (s.candidate.window == 0.3 && s.trained) EXPECT_LT(s.clean, 10) << s.candidate.min_progress;
+  for (const CandidateScore& s : rep.scores) {
+    if (s.candidate.window == 0.3 && s.trained) {
+      EXPECT_LT(s.clean, 10) << s.candidate.min_progress;
+    }
+  }
 
   // The chosen candidate's counts, by a leave-one-out written out here.
   int clean = 0, wrong = 0;
