@@ -67,6 +67,10 @@ TaskSwitchingLoop::TaskSwitchingLoop(const model::Bundle& bundle, int task,
   if (sw_.buffer_poses < 1) throw Error("task switch: buffer_poses must be >= 1");
   if (opt_.clock == StepClock::timer) sw_.replay = false;  // that clock steps on the newest pose only
   for (int c = 0; c < T; ++c) loops_.push_back(std::make_unique<ControlLoop>(bundle, c, validator, options));
+  double step_us = 0.0;
+  for (const auto& t : bundle.tasks) step_us = std::max(step_us, t.estimated_step_us);
+  if (step_us > 0.0)
+    replay_per_cycle_ = std::clamp(static_cast<int>(kReplayShare * opt_.loop_period_s * 1e6 / step_us), 1, kReplayPerCycle);
   rws_ = std::make_unique<recognise::RecognizerWorkspace>(*recognizer_);
   if (sw_.novelty) novelty_ = std::make_unique<recognise::NoveltyMonitor>(bundle, sw_.novelty_options);
   y_.resize(3);
@@ -170,7 +174,7 @@ void TaskSwitchingLoop::emit(double now_s, TargetSample& out) {
     else
       loop.cycle(now_s, nullptr, 0, out);
   } else {
-    const int k = catching_up_ ? std::min(pending_.size, kReplayPerCycle) : pending_.size;
+    const int k = catching_up_ ? std::min(pending_.size, replay_per_cycle_) : pending_.size;
     pending_.pop_into(batch_.data(), k);
     if (pending_.size == 0) catching_up_ = false;
     loop.cycle(now_s, batch_.data(), k, out);
@@ -195,7 +199,8 @@ void TaskSwitchingLoop::prepare() {
   loops_[static_cast<std::size_t>(automatic() ? active_ : fixed_)]->prepare();
   if (novelty_due_) {
     novelty_due_ = false;
-    if (novelty_->observe(novelty_t_, novelty_y_, novelty_cov_)) follow_decision();
+    const bool settled = decided_ >= 0 && rws_->tracker.complete();
+    if (!settled && !catching_up_ && novelty_->observe(novelty_t_, novelty_y_, novelty_cov_)) follow_decision();
   }
 }
 

@@ -20,8 +20,8 @@
 ///  - **a task d is decided**: d's loop continues from the active loop's published targets
 ///    (ControlLoop::continue_from: the limits hold across the switch), its belief restarts at
 ///    d's prior N(m₀, P₀) on the person's first buffered pose, and (`replay`, default on) the
-///    buffered poses are replayed through d's filter, oldest first, at most kReplayPerCycle per
-///    cycle, with newer poses queued behind them; once the queue is empty the poses go straight
+///    buffered poses are replayed through d's filter, oldest first, at most replay_per_cycle()
+///    per cycle, with newer poses queued behind them; once the queue is empty the poses go straight
 ///    to d's loop, exactly as with a fixed task. Without replay, d's belief starts at the
 ///    deciding pose. (With the timer clock replay is off: that clock steps on the newest pose.)
 ///  - **another task takes over** (the decision rule allows it while the window fills): the
@@ -32,7 +32,9 @@
 ///    filter in a recognise::NoveltyMonitor, run in prepare() (off the pose → target path, on
 ///    the newest pose of the cycle); the classifiers' decision d is taken only when task d's
 ///    filter explains the motion then, else the robot stays in the safe mode until it does;
-///    a decision taken stays (NoveltyMonitor::veto).
+///    a decision taken stays (NoveltyMonitor::veto). Its filters step only while the test can
+///    still matter and the loop has time: not during a catch-up, and not once a task is decided
+///    and the recognition window is complete (the classifiers' decision cannot change then).
 ///  - **a new person**: a pose that arrives more than `lost_after_s` after the previous one
 ///    (the loop's human-lost time) starts a new stream: the recogniser restarts (window empty,
 ///    unknown) and so does the buffer; the robot holds until the new person's task is decided.
@@ -59,8 +61,12 @@ inline constexpr int kAutoTask = -1;
 /// Most tasks a TaskBelief carries (automatic mode requires no more).
 inline constexpr int kMaxBeliefTasks = 32;
 /// Most buffered poses replayed into the decided task's filter per cycle (as ControlLoop's own
-/// cap on filter steps per cycle): 4 per 4 ms cycle, i.e. up to 1000 poses/s at 250 Hz.
+/// cap on filter steps per cycle): 4 per 4 ms cycle, i.e. up to 1000 poses/s at 250 Hz. Fewer
+/// when the tasks' steps are dear: as many as fit in kReplayShare of the loop period at the
+/// models' estimated step cost (TaskModel::estimated_step_us), at least 1 — a catch-up must not
+/// make the cycle overrun (pose → target latency).
 inline constexpr int kReplayPerCycle = 4;
+inline constexpr double kReplayShare = 0.4;
 
 struct TaskSwitchOptions {
   bool replay = true;      ///< replay the person's buffered poses through the decided task's filter
@@ -129,6 +135,8 @@ class TaskSwitchingLoop {
   const recognise::RecognizerWorkspace* recognizer_state() const { return rws_.get(); }
   /// The novelty test (automatic mode with TaskSwitchOptions::novelty; else null).
   const recognise::NoveltyMonitor* novelty() const { return novelty_.get(); }
+  /// Buffered poses replayed per cycle (kReplayPerCycle, or fewer for dear steps).
+  int replay_per_cycle() const { return replay_per_cycle_; }
   /// True while buffered poses are still being replayed into the decided task's filter.
   bool catching_up() const { return catching_up_; }
 
@@ -172,6 +180,7 @@ class TaskSwitchingLoop {
   PoseQueue stream_, pending_;  // this person's poses; poses waiting for the active loop
   std::vector<PoseSample> batch_;
   int active_ = 0, decided_ = -1;
+  int replay_per_cycle_ = kReplayPerCycle;
   bool catching_up_ = false, seen_pose_ = false;
   bool ever_decided_ = false, holding_ = false;
   double last_pose_s_ = 0.0;
