@@ -60,7 +60,7 @@ void print_recognizer(const model::Bundle& b, const recognise::TaskRecognizer* r
   }
   const recognise::FeatureWindow& w = r->window();
   std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest (Laplace GP classifiers), "
-            << r->classifier(0).n() << " training streams; window " << w.nominal_seconds
+            << r->classifier(0).n() << " training windows (whole streams and their beginnings); window " << w.nominal_seconds
             << " s nominal = path " << w.path_length << " " << b.human_unit << ", " << w.points
             << " points" << (w.relative_to_start ? ", relative to the start" : "");
   if (w.min_step > 0.0) std::cout << ", dead band " << w.min_step << " " << b.human_unit;

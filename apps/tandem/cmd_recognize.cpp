@@ -64,7 +64,7 @@ int run_train(TrainArgs& a) {
   out << nlohmann::json(m).dump(1) << "\n";
   require(static_cast<bool>(out), "error while writing '" + a.out + "'");
   std::cout << "recognizer-train: " << m.tasks() << " tasks, " << m.classifier(0).n()
-            << " streams, window " << m.window().nominal_seconds << " s nominal = path "
+            << " training windows, window " << m.window().nominal_seconds << " s nominal = path "
             << m.window().path_length << ", " << m.window().points << " points -> " << a.out << "\n";
   for (int c = 0; c < m.tasks(); ++c)
     std::cout << "  " << m.task_names()[static_cast<size_t>(c)] << ": log evidence "

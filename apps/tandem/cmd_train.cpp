@@ -68,7 +68,7 @@ int run_train(TrainArgs& a) {
               << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us\n";
   if (const auto& r = file.recognizer) {
     std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest, " << r->classifier(0).n()
-              << " human streams, window " << r->window().nominal_seconds << " s nominal = path "
+              << " training windows, window " << r->window().nominal_seconds << " s nominal = path "
               << r->window().path_length << " " << b.human_unit << ", " << r->window().points
               << " points, log evidence";
     for (double e : rec.log_evidence) std::cout << " " << e;

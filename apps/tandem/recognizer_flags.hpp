@@ -55,6 +55,10 @@ inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::str
       ->check(CLI::NonNegativeNumber));
   f.searched.push_back(c->add_flag(p + "relative", f.options.features.relative_to_start,
                                    "recognizer: features relative to the first sample"));
+  c->add_option(p + "prefix-fills", f.options.prefix_fills,
+                "recognizer: also train on each stream's beginning at these window fills, in (0, 1), "
+                "comma-separated, e.g. 0.25,0.5,0.75 (earlier decisions; docs/recognition.md \"Early windows\")")
+      ->delimiter(',');
   c->add_option(p + "threshold", f.options.decision.threshold,
                 "recognizer: decision threshold on eta, in (0.5, 1)");
   c->add_option(p + "release", f.options.decision.release,

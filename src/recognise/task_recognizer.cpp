@@ -126,16 +126,36 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
       task_of.push_back(static_cast<int>(c));
     }
   }
+  for (double p : options.prefix_fills)
+    require(p > 0.0 && p < 1.0, "task recognizer training: prefix fills must be in (0, 1)");
   const FeatureWindow window = calibrate_window(all, options.features);
-  const Eigen::Index N = static_cast<Eigen::Index>(all.size());
+  std::vector<Eigen::VectorXd> rows;
+  std::vector<int> row_task;
+  RecognizerTrainReport rep;
+  for (size_t i = 0; i < all.size(); ++i) {
+    double progress = 0.0;
+    rows.push_back(stream_features(window, all[i].position, &progress));
+    row_task.push_back(task_of[i]);
+    if (progress < 1.0) ++rep.incomplete_windows;
+  }
+  for (double p : options.prefix_fills)
+    for (size_t i = 0; i < all.size(); ++i) {
+      FeatureTracker ft(window);
+      for (Eigen::Index k = 0; k < all[i].position.rows() && !ft.complete(); ++k) {
+        ft.add(window, all[i].position.row(k).transpose());
+        if (ft.progress(window) >= p) {
+          rows.push_back(ft.features());
+          row_task.push_back(task_of[i]);
+          break;
+        }
+      }
+    }
+  const Eigen::Index N = static_cast<Eigen::Index>(rows.size());
   Eigen::MatrixXd X(N, window.dim());
   Eigen::VectorXi train_task(N);
-  RecognizerTrainReport rep;
   for (Eigen::Index i = 0; i < N; ++i) {
-    double progress = 0.0;
-    X.row(i) = stream_features(window, all[static_cast<size_t>(i)].position, &progress).transpose();
-    if (progress < 1.0) ++rep.incomplete_windows;
-    train_task(i) = task_of[static_cast<size_t>(i)];
+    X.row(i) = rows[static_cast<size_t>(i)].transpose();
+    train_task(i) = row_task[static_cast<size_t>(i)];
   }
   Eigen::VectorXi groups;
   if (options.tie_length_scales) {

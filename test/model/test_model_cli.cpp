@@ -45,7 +45,9 @@ TEST(ModelCli, TrainPredictInspect) {
                  " --budget-us 300 --max-points 40 --gpmp-grid 30 --restarts 1");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("handover_mid"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("recognizer: 2 tasks one-vs-rest, 16 human streams"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("recognizer: 2 tasks one-vs-rest, "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("recognizer settings chosen by leave-one-out over the 16 training streams"), std::string::npos)
+      << r.output;
   EXPECT_EQ(r.output.find("["), std::string::npos) << "no progress bar when stderr is not a terminal";
   r = run("predict " + model.path() + " " + data + "/handover_low_03.csv --task handover_low --time-column t_s -o " + out.path());
   ASSERT_EQ(r.code, 0) << r.output;
@@ -67,7 +69,8 @@ TEST(ModelCli, TrainPredictInspect) {
   r = run("inspect " + model.path());
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* s : {"schema version 2", "task 'handover_low'", "N_f = ", "measured here", "yumi_joint_6_r", "loaded and checked in",
-                        "recognizer: 2 tasks one-vs-rest (Laplace GP classifiers), 16 training streams"})
+                        "recognizer: 2 tasks one-vs-rest (Laplace GP classifiers), 16 training windows",
+                        "settings: chosen by leave-one-out over the 16 training streams"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s << "\n" << r.output;
 }
 

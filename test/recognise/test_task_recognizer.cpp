@@ -496,3 +496,38 @@ TEST(RecogniseBadInputs, ClearErrorAndNoStateChange) {
   RecognizerWorkspace w3(m3);
   EXPECT_THROW(observe(m, w3, P.row(0).transpose()), tandem::Error);
 }
+
+// Training on partly filled windows (RecognizerOptions::prefix_fills): each extra row is the
+// features of a stream's beginning, cut at the first sample whose window fill reaches the level
+// (stream_features of that prefix, another path than the training's FeatureTracker), with the
+// stream's task; the whole streams come first, unchanged.
+TEST(RecogniseTraining, PrefixFillsAddTheBeginningsOfTheStreams) {
+  const auto tasks = synthetic_tasks(8);
+  RecognizerOptions o;
+  o.prefix_fills = {0.25, 0.5};
+  const TaskRecognizer m = train_task_recognizer(tasks, o);
+  const TaskRecognizer plain = train_task_recognizer(tasks);
+  const int S = 12;  // streams
+  const Eigen::MatrixXd& X = m.training_features();
+  ASSERT_EQ(X.rows(), 3 * S);
+  EXPECT_EQ((X.topRows(S) - plain.training_features()).cwiseAbs().maxCoeff(), 0.0);
+  const FeatureWindow& w = m.window();
+  int row = S;
+  for (double p : o.prefix_fills)
+    for (int c = 0; c < 2; ++c)
+      for (const auto& d : tasks[static_cast<size_t>(c)].demos) {
+        Eigen::Index k = 2;
+        double fill = 0.0;
+        Eigen::VectorXd f;
+        for (; k <= d.position.rows(); ++k) {
+          f = stream_features(w, d.position.topRows(k), &fill);
+          if (fill >= p) break;
+        }
+        ASSERT_GE(fill, p);
+        EXPECT_LT((X.row(row).transpose() - f).cwiseAbs().maxCoeff(), 1e-12) << "row " << row;
+        EXPECT_EQ(m.training_tasks()(row), c);
+        ++row;
+      }
+  o.prefix_fills = {1.0};
+  EXPECT_THROW(train_task_recognizer(tasks, o), tandem::Error);
+}

@@ -61,6 +61,10 @@ struct RecognizerOptions {
   /// a cross-validation over the training streams picks (option_search.hpp); `tandem train`
   /// does this unless one of those settings is given on its command line.
   bool search = false;
+  /// Window fills in (0, 1): each training stream also gives the features of its beginning at
+  /// each of these fills (the online features then: unreached points hold the latest sample),
+  /// labelled with its task, so the classifiers know partly filled windows (early decisions).
+  std::vector<double> prefix_fills;
 };
 
 /// The human demonstrations of one task.
