@@ -20,14 +20,24 @@
    the final decision, the time decided for any task (rows not "unknown", each holding until
    the next row) and whether it counts as unknown (decided for at most 0.2 s); --daemon also
    runs them through tandemd.
+3. With --unseen-seed N (N > 0): hand-overs of another seed, `tandem synth-handover -o WORK/seedN
+   --demos 30 --seed N` (handover_mid_01..30, handover_low_01..30; the name gives the true task),
+   each through `tandem recognize` with the model of all 16 of part 2, measured as the
+   leave-one-out's recognize rows: clean (exactly one decision and it the true task), wrong (any
+   row names the other task), unknown (never decided), else other (e.g. decided, then released),
+   and the first decision's share of the stream.
+
+--skip-loo leaves out part 1 (with --unseen-seed: parts 2 and 3 only, about 20 s).
 
 Prints Markdown tables with totals (leave-one-out: right at the end, exactly one decision and it
-right, first decision within 60 % of the rows, a wrong task ever; undemonstrated: unknown of 12)
-and writes everything to WORK/recognition-checks.json; says so when the binaries were replaced
-during the run (another build), as the numbers may then mix builds.
+right, first decision within 60 % of the rows, a wrong task ever; undemonstrated: unknown of 12;
+unseen seed: clean / wrong / unknown of 60, the first decision's share over the clean ones, the
+non-clean files) and writes everything to WORK/recognition-checks.json; says so when the
+binaries were replaced during the run (another build), as the numbers may then mix builds.
 
-Usage: recognition-checks.py [--bin DIR] [--folds handover_mid_08,...] [--daemon] [--port 7700]
-                             [--train-args="--recognizer-window 0.6 ..."] [WORK]
+Usage: recognition-checks.py [--bin DIR] [--folds handover_mid_08,... | --skip-loo] [--daemon]
+                             [--port 7700] [--train-args="--recognizer-window 0.6 ..."]
+                             [--unseen-seed N] [WORK]
        recognition-checks.py --write-motions DIR   (the undemonstrated motions only)
 """
 import argparse
@@ -56,6 +66,7 @@ HUMAN = ["--columns", "hand_x,hand_y,hand_z", "--time-column", "t_s"]
 UNKNOWN_S = 0.2  # a motion decided for at most this long counts as "unknown"
 EARLY = 0.6      # "decided early": the first decision within this share of the stream's rows
 DT = 0.05        # the shipped hand-overs' period [s]
+UNSEEN_DEMOS = 30  # --unseen-seed: hand-overs per task
 
 
 # --- the undemonstrated motions ------------------------------------------------------------
@@ -115,6 +126,11 @@ def write_motions(out):
 
 
 # --- running the binaries ------------------------------------------------------------------
+
+def count(rows, part, key):
+    """How many of `rows` have a true r[part][key]."""
+    return sum(1 for r in rows if r.get(part, {}).get(key))
+
 
 def run(cmd, log=None):
     """Runs cmd; its stdout goes to `log` (a path) or is returned. Exits with its stderr on failure."""
@@ -223,6 +239,42 @@ def train(a, manifest, model):
     return time.monotonic() - t
 
 
+def all16_model(a, res):
+    """The model trained on all 16 shipped hand-overs (WORK/all16.model.json), trained on the first
+    call only (its time in res["all16_train_s"])."""
+    model = os.path.join(a.work, "all16.model.json")
+    if "all16_train_s" not in res:
+        res["all16_train_s"] = train(a, os.path.join(DATA, "manifest.json"), model)
+    return model
+
+
+def unseen(a, model):
+    """--unseen-seed: `tandem synth-handover --seed N` hand-overs through `tandem recognize` with
+    `model`, each measured as a leave-one-out row (recognize() with the true task) and classed."""
+    t = time.monotonic()
+    out = os.path.join(a.work, "seed%d" % a.unseen_seed)
+    run([a.tandem, "synth-handover", "-o", out, "--demos", str(UNSEEN_DEMOS), "--seed", str(a.unseen_seed)])
+    files = []
+    for name in ["handover_%s_%02d" % (k, i) for k in ("mid", "low") for i in range(1, UNSEEN_DEMOS + 1)]:
+        human = os.path.join(out, name + ".csv")
+        if not os.path.exists(human):
+            sys.exit("recognition-checks: synth-handover wrote no %s" % human)
+        truth = name[:-3]
+        c = recognize(a, model, human, os.path.join(out, name + ".steps.csv"), truth)
+        cls = ("clean" if c["one_decision_right"] else "wrong" if c["wrong_ever"] else
+               "unknown" if c["first_decision_share"] is None else "other")
+        files.append({"file": name, "truth": truth, "class": cls, "recognize": c})
+    shares = [r["recognize"]["first_decision_share"] for r in files if r["class"] == "clean"]
+    tot = {"files": len(files), "clean": count(files, "recognize", "one_decision_right"),
+           "wrong": count(files, "recognize", "wrong_ever"),
+           "unknown": sum(1 for r in files if r["class"] == "unknown"),
+           "other": sum(1 for r in files if r["class"] == "other"),
+           "clean_share_mean": sum(shares) / len(shares) if shares else None,
+           "clean_share_min": min(shares, default=None), "clean_share_max": max(shares, default=None)}
+    return {"seed": a.unseen_seed, "demos_per_task": UNSEEN_DEMOS, "dir": out, "files": files, "totals": tot,
+            "run_s": time.monotonic() - t}
+
+
 # --- the report ------------------------------------------------------------------------------
 
 def f(v, fmt="%.2f"):
@@ -238,6 +290,14 @@ def yes(b):
 
 
 def report(res, daemon_run):
+    out = loo_report(res, daemon_run) if "loo_totals" in res else []
+    out += undemonstrated_report(res, daemon_run)
+    if "unseen" in res:
+        out += [""] + unseen_report(res["unseen"])
+    return "\n".join(out)
+
+
+def loo_report(res, daemon_run):
     out = ["## Leave-one-out: %d of the 16 shipped hand-overs held out in turn" % len(res["loo"]), ""]
     head = "| held out | final | changes | first decision (share, s) | wrong ever | predict --task auto |"
     line = "|---|---|---|---|---|---|"
@@ -269,7 +329,11 @@ def report(res, daemon_run):
     if daemon_run:
         out.append("Daemon: right at the end %d / %d, exactly one decision and right %d / %d, a wrong task ever "
                    "%d / %d." % (tot["daemon_right"], n, tot["daemon_one_decision_right"], n, tot["daemon_wrong_ever"], n))
-    out += ["", "## Undemonstrated motions (one model trained on all 16)", ""]
+    return out + [""]
+
+
+def undemonstrated_report(res, daemon_run):
+    out = ["## Undemonstrated motions (one model trained on all 16)", ""]
     head, line = "| motion | final | decided for a task [s] | unknown |", "|---|---|---|---|"
     if daemon_run:
         head += " daemon final | daemon decided [s] | daemon unknown |"
@@ -288,7 +352,30 @@ def report(res, daemon_run):
         u["unknown"], m, UNKNOWN_S, m - u["unknown"], m,
         "; daemon: unknown %d / %d, decided for more than %g s %d / %d" % (
             u["daemon_unknown"], m, UNKNOWN_S, m - u["daemon_unknown"], m) if daemon_run else "")]
-    return "\n".join(out)
+    return out
+
+
+def unseen_report(u):
+    t, n = u["totals"], u["totals"]["files"]
+    out = ["## Hand-overs of an unseen seed (%d, %d per task), model of all 16" % (u["seed"], u["demos_per_task"]), "",
+           "`tandem synth-handover --demos %d --seed %d` through `tandem recognize`: clean (exactly one decision "
+           "and it the true task) %d / %d, wrong (a row names the other task) %d / %d, unknown (never decided) "
+           "%d / %d%s; first decision over the clean ones at %s %% of the stream on average (%s–%s %%)." % (
+               u["demos_per_task"], u["seed"], t["clean"], n, t["wrong"], n, t["unknown"], n,
+               ", other (decided, not once and right, never wrong) %d / %d" % (t["other"], n) if t["other"] else "",
+               f(None if t["clean_share_mean"] is None else 100 * t["clean_share_mean"], "%.0f"),
+               f(None if t["clean_share_min"] is None else 100 * t["clean_share_min"], "%.0f"),
+               f(None if t["clean_share_max"] is None else 100 * t["clean_share_max"], "%.0f"))]
+    bad = [r for r in u["files"] if r["class"] != "clean"]
+    if not bad:
+        return out + ["", "Every file clean."]
+    out += ["", "| not clean | class | final | decisions | first decision (share, s) |", "|---|---|---|---|---|"]
+    for r in bad:
+        c = r["recognize"]
+        first = "-" if c["first_decision_s"] is None else "%.0f %%, %.2f s" % (100 * c["first_decision_share"],
+                                                                               c["first_decision_s"])
+        out.append("| %s | %s | %s | %d | %s |" % (r["file"], r["class"], short(c["final"]), c["decisions"], first))
+    return out
 
 
 def main():
@@ -296,9 +383,13 @@ def main():
     ap.add_argument("--bin", default=os.environ.get("TANDEM_BIN", os.path.join(ROOT, "install", "tandem", "bin")),
                     help="directory of tandem and tandemd (default: $TANDEM_BIN, else the colcon install's bin)")
     ap.add_argument("--folds", help="held-out files, comma-separated (default: all 16)")
+    ap.add_argument("--skip-loo", action="store_true", help="leave out the leave-one-out part")
     ap.add_argument("--daemon", action="store_true", help="also run tandemd --task auto over LCM")
     ap.add_argument("--port", type=int, default=7700, help="first LCM port of the daemon runs (one per run)")
     ap.add_argument("--train-args", default="", help="extra `tandem train` flags, e.g. the --recognizer-* ones")
+    ap.add_argument("--unseen-seed", type=int, default=0, metavar="N",
+                    help="also run the %d + %d hand-overs of `tandem synth-handover --seed N` through the "
+                    "model of all 16 (default 0: off)" % (UNSEEN_DEMOS, UNSEEN_DEMOS))
     ap.add_argument("--write-motions", metavar="DIR", help="only write the undemonstrated motions into DIR")
     ap.add_argument("work", nargs="?", help="work directory (default: a new temporary one)")
     a = ap.parse_args()
@@ -309,7 +400,11 @@ def main():
     for b in (a.tandem, a.tandemd):
         if not os.access(b, os.X_OK):
             sys.exit("recognition-checks: %s is missing (set TANDEM_BIN or --bin)" % b)
-    folds = [x.strip().removesuffix(".csv") for x in a.folds.split(",")] if a.folds else SHIPPED
+    if a.unseen_seed < 0:
+        sys.exit("recognition-checks: --unseen-seed: N must be >= 0 (0: off)")
+    if a.skip_loo and a.folds:
+        sys.exit("recognition-checks: --folds and --skip-loo exclude each other")
+    folds = [] if a.skip_loo else [x.strip().removesuffix(".csv") for x in a.folds.split(",")] if a.folds else SHIPPED
     unknown = [x for x in folds if x not in SHIPPED]
     if unknown:
         sys.exit("recognition-checks: --folds: not a shipped hand-over: %s" % ", ".join(unknown))
@@ -318,7 +413,7 @@ def main():
     if a.daemon and subprocess.run(["bash", os.path.join(ROOT, "scripts", "loopback-multicast.sh")]).returncode:
         sys.exit("recognition-checks: --daemon needs multicast on loopback")
     print("recognition-checks: binaries %s, work %s" % (a.bin, a.work), file=sys.stderr)
-    res = {"bin": a.bin, "train_args": a.train_args, "loo": [], "undemonstrated": []}
+    res = {"bin": a.bin, "train_args": a.train_args, "skip_loo": a.skip_loo, "loo": [], "undemonstrated": []}
     stamp = build_stamp(a.bin)
     for name in folds:
         t = time.monotonic()
@@ -336,16 +431,15 @@ def main():
         print("recognition-checks: %s: %s (train %.1f s, fold %.1f s)"
               % (name, r["recognize"]["final"], r["train_s"], r["fold_s"]), file=sys.stderr)
         res["loo"].append(r)
-    count = lambda rows, part, key: sum(1 for r in rows if r.get(part, {}).get(key))  # noqa: E731
     loo = res["loo"]
-    res["loo_totals"] = {k: count(loo, "recognize", k) for k in ("right", "one_decision_right", "early", "wrong_ever")}
-    res["loo_totals"]["predict_right"] = sum(1 for r in loo if r["predict"]["task"] == r["truth"])
-    if a.daemon:
-        res["loo_totals"].update({"daemon_" + k: count(loo, "daemon", k)
-                                  for k in ("right", "one_decision_right", "wrong_ever")})
+    if not a.skip_loo:
+        res["loo_totals"] = {k: count(loo, "recognize", k) for k in ("right", "one_decision_right", "early", "wrong_ever")}
+        res["loo_totals"]["predict_right"] = sum(1 for r in loo if r["predict"]["task"] == r["truth"])
+        if a.daemon:
+            res["loo_totals"].update({"daemon_" + k: count(loo, "daemon", k)
+                                      for k in ("right", "one_decision_right", "wrong_ever")})
 
-    model = os.path.join(a.work, "all16.model.json")
-    res["all16_train_s"] = train(a, os.path.join(DATA, "manifest.json"), model)
+    model = all16_model(a, res)
     motions = os.path.join(a.work, "undemonstrated")
     for name in write_motions(motions):
         human = os.path.join(motions, name + ".csv")
@@ -357,6 +451,12 @@ def main():
     res["undemonstrated_totals"] = {"unknown": count(und, "recognize", "unknown")}
     if a.daemon:
         res["undemonstrated_totals"]["daemon_unknown"] = count(und, "daemon", "unknown")
+    if a.unseen_seed > 0:
+        res["unseen"] = unseen(a, all16_model(a, res))
+        print("recognition-checks: unseen seed %d: %d clean, %d wrong, %d unknown of %d (%.1f s)"
+              % (a.unseen_seed, res["unseen"]["totals"]["clean"], res["unseen"]["totals"]["wrong"],
+                 res["unseen"]["totals"]["unknown"], res["unseen"]["totals"]["files"], res["unseen"]["run_s"]),
+              file=sys.stderr)
     res["binaries_changed"] = build_stamp(a.bin) != stamp
     text = report(res, a.daemon)
     if res["binaries_changed"]:
