@@ -108,8 +108,8 @@ RecognizerOptions search_recognizer_options(const std::vector<TaskData>& tasks, 
     }
     const CandidateScore& b = rep.scores[static_cast<size_t>(rep.chosen)];
     if (s.score() > b.score() ||
-        (s.score() == b.score() && (s.log_eta > b.log_eta + 1e-9 ||
-                                    (s.log_eta > b.log_eta - 1e-9 && s.decided_at < b.decided_at))))
+        (s.score() == b.score() && (s.decided_at < b.decided_at - 1e-9 ||
+                                    (s.decided_at < b.decided_at + 1e-9 && s.log_eta > b.log_eta))))
       rep.chosen = static_cast<int>(i);
   }
   require(rep.chosen >= 0, "recognizer settings search: no candidate window trains on every fold");

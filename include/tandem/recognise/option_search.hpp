@@ -13,10 +13,10 @@
 /// online over each held-out stream (recognise_stream, the decision rule sample by sample). A
 /// held-out stream counts as *clean* when its decisions are unknown until one decision, its own
 /// task, that stays; *wrong* when any sample decides another task. The chosen candidate
-/// maximises clean − 2·wrong; ties go to the larger held-out log probability of the true task
-/// at the streams' ends (Σ log η, a proper scoring rule: it prefers the settings whose
-/// probabilities are both right and confident), then to the earlier mean decision (fraction of
-/// the stream), then to the earlier candidate in the grid. Folds: leave-one-out up to 24 streams, else 10
+/// maximises clean − 2·wrong; ties go to the earlier mean decision (fraction of the stream: the
+/// more of the motion the robot follows), then to the larger held-out log probability of the
+/// true task at the streams' ends (Σ log η, a proper scoring rule), then to the earlier
+/// candidate in the grid. Folds: leave-one-out up to 24 streams, else 10
 /// folds dealt round-robin over the streams in task order (each fold sees every task).
 #include <string>
 #include <vector>
@@ -44,7 +44,7 @@ struct CandidateScore {
   int right_final = 0;         ///< right decision at the stream's end
   int wrong = 0;               ///< some sample decided another task
   double decided_at = 1.0;     ///< mean first-decision fraction over the clean streams
-  double log_eta = 0.0;        ///< Σ log η of the true task at the stream's end (a proper score)
+  double log_eta = 0.0;        ///< Σ log η of the true task at the streams' ends (a proper score)
   double score() const { return trained ? clean - 2.0 * wrong : -1e300; }
 };
 
