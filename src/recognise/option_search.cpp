@@ -35,8 +35,7 @@ namespace {
 // One held-out stream's verdict under a recognizer trained without it.
 void score_stream(const TaskRecognizer& r, const io::Demonstration& d, int truth, CandidateScore& s) {
   Eigen::VectorXi dec;
-  Eigen::MatrixXd eta;
-  recognise_stream(r, d.position, &eta, &dec);
+  const RecognizerWorkspace end = recognise_stream(r, d.position, nullptr, &dec);
   const Eigen::Index T = dec.size();
   int changes = 0, first = -1;
   bool wrong = false;
@@ -46,9 +45,8 @@ void score_stream(const TaskRecognizer& r, const io::Demonstration& d, int truth
     if (first < 0 && dec(k) != kUnknownTask) first = static_cast<int>(k);
   }
   ++s.streams;
-  s.log_eta += std::log(std::max(eta(T - 1, truth), 1e-300));
+  s.log_eta += std::log(std::max(end.probability(truth), 1e-300));
   if (wrong) ++s.wrong;
-  if (dec(T - 1) == truth) ++s.right_final;
   if (!wrong && changes == 1 && dec(T - 1) == truth) {
     s.decided_at += static_cast<double>(first) / static_cast<double>(T);
     ++s.clean;

@@ -41,7 +41,6 @@ struct CandidateScore {
   bool trained = false;        ///< false: a fold's training failed (e.g. window too short)
   int streams = 0;             ///< held-out streams run
   int clean = 0;               ///< one decision, the right one, kept
-  int right_final = 0;         ///< right decision at the stream's end
   int wrong = 0;               ///< some sample decided another task
   double decided_at = 1.0;     ///< mean first-decision fraction over the clean streams
   double log_eta = 0.0;        ///< Σ log η of the true task at the streams' ends (a proper score)
