@@ -1,8 +1,10 @@
 """The ``tandem_client`` command line. Exit codes: 0 success, 1 bad input, 2 usage error.
 
-Commands: ``send``, ``listen``, ``record``, ``analyze``, ``plot``, ``predict``, ``plot-gpmp``
-(``python3 -m tandem_client COMMAND --help``). Warnings about skipped packets or log events
-go to stderr, one per kind; the counts are printed at the end.
+Commands: ``send``, ``listen``, ``record``, ``analyze``, ``plot``, ``warp``, ``predict``,
+``plot-gpmp``, ``plot-evaluation`` (``python3 -m tandem_client COMMAND --help``; test/test_help.py
+runs every one). Warnings about skipped packets or log events go to stderr, one per kind; the
+counts are printed at the end. Help strings are %-formatted by argparse: write a literal percent
+sign in them as ``%%``.
 """
 
 import argparse
@@ -28,7 +30,7 @@ def _parser():
                                 description="tandem's standard-library client: LCM, log analysis and plots")
     sub = p.add_subparsers(dest="command", required=True)
 
-    g = sub.add_parser("plot-gpmp", help="plot a 'tandem gpmp' CSV (mean, 95 % band, demonstrations) as SVG")
+    g = sub.add_parser("plot-gpmp", help="plot a 'tandem gpmp' CSV (mean, 95 %% band, demonstrations) as SVG")
     g.add_argument("csv", help="output of 'tandem gpmp'")
     g.add_argument("--demos", nargs="*", default=[], help="demonstration CSVs to overlay")
     g.add_argument("--time-column", default="t_s", help="time column of the demonstrations")

@@ -2,7 +2,9 @@
 
 
 class TandemClientError(Exception):
-    """Base class of every error tandem_client raises on bad input."""
+    """Base class of every error tandem_client raises on bad input: :class:`InputError`,
+    :class:`~tandem_client.LcmError`, :class:`~tandem_client.DecodeError` (also a ``ValueError``)
+    and :class:`~tandem_client.CApiError`."""
 
 
 class InputError(TandemClientError):

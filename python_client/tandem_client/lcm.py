@@ -3,7 +3,7 @@
 >>> with Lcm("udpm://239.255.76.67:7667?ttl=0") as lc:
 ...     lc.subscribe("TANDEM_.*", lambda channel, data, recv_utime: print(channel, len(data)))
 ...     lc.publish("TANDEM_HUMAN_POSE", pose.encode())
-...     lc.handle(timeout=0.1)
+...     lc.handle(timeout=0.1)      # 0 when nothing arrived; without an argument it waits 1 s
 
 Messages up to 65499 bytes (channel + NUL + payload) go out as one "LC02" datagram, larger
 ones as "LC03" fragments of 65487 bytes, exactly as the C library sends them. The receiver
@@ -36,6 +36,7 @@ FRAGMENT_MAX = 65487       # content bytes per LC03 fragment (Linux)
 CHANNEL_MAX = 63
 MESSAGE_MAX = 1 << 28
 SELF_TEST_CHANNEL = "LCM_SELF_TEST"
+DEFAULT_HANDLE_TIMEOUT = 1.0   # s: how long Lcm.handle() waits when no timeout is given
 
 
 class LcmError(TandemClientError):
@@ -272,9 +273,17 @@ class Lcm:
         """The receive socket's descriptor (for ``select``); -1 before the first subscribe."""
         return self._rx.fileno() if self._rx is not None else -1
 
-    def handle(self, timeout=None):
-        """Wait up to ``timeout`` seconds (``None``: forever) for datagrams, then process every
-        datagram already queued. Returns the number of complete messages dispatched."""
+    def handle(self, timeout=DEFAULT_HANDLE_TIMEOUT):
+        """Wait up to ``timeout`` seconds (default :data:`DEFAULT_HANDLE_TIMEOUT`, 1 s; ``0``:
+        do not wait; ``None``: wait forever) for datagrams, then process every datagram already
+        queued and drop partial LC03 messages older than ``fragment_timeout``.
+
+        Returns the number of complete messages dispatched to subscribers: ``0`` when the
+        timeout passed with nothing received (no exception is raised), and also ``0`` when
+        only datagrams that are skipped, unsubscribed or fragments of a message not yet
+        complete arrived. Call it in a loop to keep receiving; the finite default keeps such a
+        loop responsive (its condition, Ctrl-C) and the fragment expiry running when the
+        network is quiet."""
         if self._rx is None:
             raise LcmError("handle() before subscribe(): nothing to receive")
         ready, _, _ = select.select([self._rx], [], [], timeout)

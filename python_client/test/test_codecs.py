@@ -11,6 +11,7 @@ import subprocess
 import tempfile
 import unittest
 
+import tandem_client
 from tandem_client import msgs
 
 HERE = pathlib.Path(__file__).resolve().parent
@@ -221,6 +222,16 @@ class BadPayloads(unittest.TestCase):
             with self.assertRaises(msgs.DecodeError) as cm:
                 msgs.decode(bytes(data))
             self.assertEqual(cm.exception.reason, "undecodable", n)
+
+    def test_decode_error_is_a_client_error_and_still_a_value_error(self):
+        self.assertIs(tandem_client.DecodeError, msgs.DecodeError)
+        self.assertTrue(issubclass(msgs.DecodeError, tandem_client.TandemClientError))
+        self.assertTrue(issubclass(msgs.DecodeError, ValueError))       # as before, for old callers
+        for base in (tandem_client.TandemClientError, ValueError):
+            with self.assertRaises(base) as cm:
+                msgs.decode(b"\x01\x02")
+            self.assertIsInstance(cm.exception, msgs.DecodeError)
+            self.assertEqual(cm.exception.reason, "fingerprint")
 
 
 if __name__ == "__main__":

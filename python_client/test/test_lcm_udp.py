@@ -2,15 +2,18 @@
 Python messages up to 300 KB, channel regular expressions, fragment reassembly and timeouts,
 and bad datagrams skipped, warned about and counted."""
 
+import inspect
+import math
 import os
 import struct
+import threading
 import time
 import unittest
 
 from lcm_test_util import GROUP, LcmTestCase, handle_until, port_of, raw_sender
 from tandem_client import msgs
-from tandem_client.lcm import (FRAGMENT_MAX, MAGIC_LONG, MAGIC_SHORT, SHORT_MAX, Lcm, LcmError,
-                               encode_datagrams, parse_url)
+from tandem_client.lcm import (DEFAULT_HANDLE_TIMEOUT, FRAGMENT_MAX, MAGIC_LONG, MAGIC_SHORT, SHORT_MAX, Lcm,
+                               LcmError, encode_datagrams, parse_url)
 
 
 class Urls(unittest.TestCase):
@@ -118,6 +121,32 @@ class Loopback(LcmTestCase):
             self.assertTrue(handle_until(lc, lambda: got))
             self.assertEqual(got[0].task_names[-1], "task 3999")
             self.assertEqual(got[0].probability, tuple(b.probability))
+
+
+class HandleTimeout(LcmTestCase):
+    def test_default_timeout_is_finite(self):
+        default = inspect.signature(Lcm.handle).parameters["timeout"].default
+        self.assertIs(default, DEFAULT_HANDLE_TIMEOUT)
+        self.assertTrue(isinstance(default, float) and math.isfinite(default) and 0 < default <= 2.0, default)
+
+    def test_handle_without_argument_returns_when_nothing_is_sent(self):
+        with Lcm(self.url) as lc:
+            lc.subscribe("TANDEM_CLIENT_QUIET_%d" % os.getpid(), lambda c, d, t: None)
+            result = {}
+
+            def run():                      # in a thread, so that a handle() that blocks fails, not hangs
+                t0 = time.monotonic()
+                result["n"] = lc.handle()
+                result["s"] = time.monotonic() - t0
+            th = threading.Thread(target=run, daemon=True)
+            th.start()
+            th.join(DEFAULT_HANDLE_TIMEOUT + 4.0)
+            self.assertFalse(th.is_alive(), "handle() with no argument did not return when nothing was sent")
+            self.assertEqual(result["n"], 0)
+            self.assertLess(result["s"], DEFAULT_HANDLE_TIMEOUT + 2.0)
+            if lc.stats["datagrams"] == 0:  # nothing at all arrived on this private port: it waited the default
+                self.assertGreaterEqual(result["s"], DEFAULT_HANDLE_TIMEOUT * 0.9)
+            print("handle() with nothing sent: returned %d after %.3f s" % (result["n"], result["s"]))
 
 
 class BadDatagrams(LcmTestCase):

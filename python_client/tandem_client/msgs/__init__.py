@@ -10,6 +10,7 @@ Default channels (lcmtypes/README.md) are in :data:`CHANNELS`.
 import io
 import struct
 
+from ..errors import TandemClientError
 from .tandem import daemon_status_t, human_pose_t, joint_target_t, robot_joint_state_t, task_belief_t
 
 TYPES = (human_pose_t, robot_joint_state_t, joint_target_t, task_belief_t, daemon_status_t)
@@ -31,11 +32,13 @@ def fingerprint(msg_type):
 BY_FINGERPRINT = {msg_type._get_packed_fingerprint(): msg_type for msg_type in TYPES}
 
 
-class DecodeError(ValueError):
+class DecodeError(TandemClientError, ValueError):
     """A payload that is not a complete, well-formed message of a known type.
 
     ``reason`` is ``"fingerprint"`` (unknown or unexpected type) or ``"undecodable"``
-    (truncated, trailing bytes, bad lengths or text)."""
+    (truncated, trailing bytes, bad lengths or text). A :class:`~tandem_client.TandemClientError`
+    like every error the client raises (so ``except TandemClientError`` catches it), and still
+    a :class:`ValueError`, as it was before, for callers that catch that."""
 
     def __init__(self, reason, message):
         super().__init__(message)
