@@ -120,6 +120,7 @@ add_library(tandem SHARED
   # model: the state layout, training, the model file, the offline filter driver
   src/model/state_layout.cpp
   src/model/step_cost.cpp
+  src/model/cost_calibration.cpp
   src/model/point_selection.cpp
   src/model/bundle.cpp
   src/model/bundle_json_writer.cpp

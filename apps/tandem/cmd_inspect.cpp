@@ -10,8 +10,8 @@
 #include "commands.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
-#include "tandem/filter/tracker.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/model/cost_calibration.hpp"
 #include "tandem/recognise/model_file.hpp"
 
 namespace tandem::cli {
@@ -22,21 +22,11 @@ struct InspectArgs {
   int repeats = 20;
 };
 
-// Median wall time of one filter step from the task's initial belief, observation = the mean
-// human training target (a representative step).
+// One whole step from the task's initial belief, observation = the mean human training target
+// (a representative step), timed as the training's calibration times it.
 double measure_step_us(const model::TaskModel& t, int repeats) {
-  filter::Tracker tracker(*t.filter, 1, filter::InnovationGate::off());  // the daemon's belief holder; a whole step
   const Eigen::VectorXd pi = t.filter->h().targets().colwise().mean().transpose();
-  const Eigen::MatrixXd Sp = Eigen::MatrixXd::Zero(pi.size(), pi.size());
-  std::vector<double> us;
-  for (int i = 0; i < repeats; ++i) {
-    tracker.reset(t.initial_mean, t.initial_cov);
-    const auto t0 = std::chrono::steady_clock::now();
-    tracker.update(pi, Sp);  // predict through f and update through h: one whole step
-    us.push_back(std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count());
-  }
-  std::nth_element(us.begin(), us.begin() + static_cast<long>(us.size() / 2), us.end());
-  return us[us.size() / 2];
+  return model::measure_step_us(*t.filter, t.initial_mean, t.initial_cov, pi, repeats, 2);
 }
 
 void print_gp(const char* name, const gp::GpModel& g, const std::vector<std::string>& out_names) {
@@ -98,8 +88,18 @@ int run_inspect(const InspectArgs& a) {
               << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
               << " of " << t.f_record.pool << "), N_h = " << t.filter->h().n() << " ("
               << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
-              << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (median of "
+              << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (the smaller of two medians of "
               << a.repeats << ")\n";
+    if (t.cost_measured) {
+      std::cout << "    step cost model measured at training: " << t.step_cost.ns_per_flop << " ns/flop, "
+                << t.step_cost.ns_per_exp << " ns/exp, overhead " << t.step_cost.overhead_us << " us; timed (N_f, N_h: us):";
+      for (const model::CostSample& x : t.cost_samples)
+        std::cout << " (" << x.n_f << ", " << x.n_h << ": " << x.measured_us << ")";
+      std::cout << "\n";
+    } else {
+      std::cout << "    step cost model: fixed constants " << b.training.ns_per_flop << " ns/flop, "
+                << b.training.ns_per_exp << " ns/exp, overhead " << b.training.overhead_us << " us\n";
+    }
     if (b.layout.style > 0)
       std::cout << "    style: " << b.layout.style << " coordinate(s), keeping " << t.style_variance_kept
                 << " of the human's variance\n";
@@ -131,7 +131,7 @@ Runner add_inspect_command(CLI::App& app) {
       "inspect", "Show a model file's dimensions, tasks, hyper-parameters, training-set sizes, "
                  "estimated and measured step cost, file size and load time");
   c->add_option("model", a->model, "model file")->required()->check(CLI::ExistingFile);
-  c->add_option("--repeats", a->repeats, "filter steps timed per task")->check(CLI::Range(1, 10000));
+  c->add_option("--repeats", a->repeats, "filter steps per median (two medians per task, the smaller printed)")->check(CLI::Range(1, 10000));
   return [a] { return run_inspect(*a); };
 }
 

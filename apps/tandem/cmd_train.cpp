@@ -24,6 +24,7 @@ struct TrainArgs {
   std::string command;
   RecognizerFlags recognizer;  // the task recognizer, trained when the manifest has >= 2 tasks
   bool no_recognizer = false;
+  std::string step_cost = "measure";
 };
 
 int run_train(TrainArgs& a) {
@@ -65,7 +66,8 @@ int run_train(TrainArgs& a) {
   for (const auto& t : b.tasks)
     std::cout << "  " << t.label << ": " << t.demonstrations << " demonstrations, N_f = "
               << t.filter->f().n() << " of " << t.f_record.pool << ", N_h = " << t.filter->h().n()
-              << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us\n";
+              << " of " << t.h_record.pool << ", estimated step " << t.estimated_step_us << " us"
+              << (t.cost_measured ? " (step cost measured on this machine)" : " (fixed step cost constants)") << "\n";
   if (const auto& r = file.recognizer) {
     std::cout << "  recognizer: " << r->tasks() << " tasks one-vs-rest, " << r->classifier(0).n()
               << " training windows, window " << r->window().nominal_seconds << " s nominal = path "
@@ -113,10 +115,16 @@ Runner add_train_command(CLI::App& app) {
       ->check(CLI::Range(0, 1000));
   c->add_option("--restarts", a->options.gp.restarts, "L-BFGS starts per GP output")
       ->check(CLI::Range(1, 5));
-  c->add_option("--ns-per-flop", a->options.cost.ns_per_flop, "step cost model: ns per flop")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--ns-per-exp", a->options.cost.ns_per_exp, "step cost model: ns per exp")
-      ->check(CLI::PositiveNumber);
+  CLI::Option* cost = c->add_option("--step-cost", a->step_cost,
+                "how the budget turns into N: 'measure' (default: the task's step timed on this machine, "
+                "docs/model.md \"Step cost\") or 'fixed' (the constants below, the same N on every machine)")
+                          ->check(CLI::IsMember({"measure", "fixed"}));
+  CLI::Option* flop = c->add_option("--ns-per-flop", a->options.cost.ns_per_flop,
+                                    "fixed step cost model: ns per flop (implies --step-cost fixed)")
+                          ->check(CLI::PositiveNumber);
+  CLI::Option* nexp = c->add_option("--ns-per-exp", a->options.cost.ns_per_exp,
+                                   "fixed step cost model: ns per exp (implies --step-cost fixed)")
+                         ->check(CLI::PositiveNumber);
   c->add_option_function<std::vector<double>>(
        "--rate-range",
        [a](const std::vector<double>& v) {
@@ -145,7 +153,10 @@ Runner add_train_command(CLI::App& app) {
   c->add_flag("--no-recognizer", a->no_recognizer,
               "do not train the task recognizer (it is trained when the manifest has >= 2 tasks)");
   c->add_flag("--no-progress", a->no_progress, "no progress bar (it is off anyway when stderr is not a terminal)");
-  return [a] {
+  return [a, cost, flop, nexp] {
+    require(!(cost->count() > 0 && a->step_cost == "measure" && (flop->count() > 0 || nexp->count() > 0)),
+            "--step-cost measure contradicts --ns-per-flop / --ns-per-exp (fixed constants)");
+    a->options.measure_cost = a->step_cost == "measure" && flop->count() == 0 && nexp->count() == 0;
     a->command = "tandem train " + a->manifest + " -o " + a->out + " --state " + a->state +
                  (a->phase ? "" : " --no-phase") + " --style " + a->style +
                  (a->phase_rate ? " --phase-rate" : "") + " --budget-us " + std::to_string(a->options.budget_us) +
@@ -159,6 +170,9 @@ Runner add_train_command(CLI::App& app) {
     a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
+    a->command += a->options.measure_cost ? " --step-cost measure"
+                                          : " --ns-per-flop " + std::to_string(a->options.cost.ns_per_flop) +
+                                                " --ns-per-exp " + std::to_string(a->options.cost.ns_per_exp);
     return run_train(*a);
   };
 }

@@ -45,7 +45,7 @@ class DaemonTestCase(LcmTestCase):
             self.skipTest("data/synthetic_handover is missing")
         self.tmp = tempfile.TemporaryDirectory()
         self.model = os.path.join(self.tmp.name, "model.json")
-        subprocess.run([self.tandem, "train", str(manifest), "-o", self.model, "--budget-us", "300",
+        subprocess.run([self.tandem, "train", str(manifest), "-o", self.model, "--budget-us", "300", "--step-cost", "fixed",
                         "--no-progress"], check=True, stdout=subprocess.DEVNULL)
 
     def tearDown(self):

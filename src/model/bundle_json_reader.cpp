@@ -245,7 +245,7 @@ Bundle bundle_from_json(const JsonReader& r) {
     const JsonReader tj = tasks.at(i);
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
-            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale"});
+            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "step_cost"});
     TaskModel t;
     t.label = tj.string("label");
     if (t.label.empty()) tj["label"].fail("empty");
@@ -269,6 +269,24 @@ Bundle bundle_from_json(const JsonReader& r) {
     if (tj.has("nis_scale")) {
       t.nis_scale = tj.number("nis_scale");
       if (!(t.nis_scale >= 1e-3 && t.nis_scale <= 1.0)) tj["nis_scale"].fail("must be in [0.001, 1]");
+    }
+    if (tj.has("step_cost")) {  // informative: the step cost model measured at training
+      const JsonReader sc = tj["step_cost"];
+      sc.only({"ns_per_flop", "ns_per_exp", "overhead_us", "samples"});
+      t.cost_measured = true;
+      t.step_cost.ns_per_flop = sc.number("ns_per_flop");
+      t.step_cost.ns_per_exp = sc.number("ns_per_exp");
+      t.step_cost.overhead_us = sc.number("overhead_us");
+      if (!(t.step_cost.ns_per_flop > 0 && t.step_cost.ns_per_exp > 0 && t.step_cost.overhead_us >= 0))
+        sc.fail("ns_per_flop and ns_per_exp must be > 0, overhead_us >= 0");
+      const JsonReader ss = sc.array("samples");
+      for (size_t i = 0; i < ss.size(); ++i) {
+        const Eigen::VectorXd v = ss.at(i).numbers(4);
+        auto points = [](double n) { return n >= 1 && n <= 1e6 && n == std::floor(n); };
+        if (!(points(v(0)) && points(v(1)) && v(2) >= 0 && v(3) >= 0))
+          ss.at(i).fail("must be [N_f >= 1, N_h >= 1, measured us >= 0, counted us >= 0]");
+        t.cost_samples.push_back({static_cast<int>(v(0)), static_cast<int>(v(1)), v(2), v(3)});
+      }
     }
     if (tj.has("rate_walk")) {
       if (b.layout.rate_index() < 0) tj["rate_walk"].fail("needs the phase rate in the state");

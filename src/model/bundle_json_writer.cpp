@@ -118,6 +118,12 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
     if (t.rate_walk > 0.0) tj["rate_walk"] = t.rate_walk;  // optional (default 0: a constant rate)
     if (t.nis_scale != 1.0) tj["nis_scale"] = t.nis_scale;  // optional (default 1)
     if (t.filter->advanced_inputs()) tj["f_advanced_inputs"] = true;  // optional (default false)
+    if (t.cost_measured) {  // optional: the cost model measured at training (cost_calibration.hpp)
+      json samples = json::array();
+      for (const CostSample& x : t.cost_samples) samples.push_back({x.n_f, x.n_h, x.measured_us, x.counted_us});
+      tj["step_cost"] = {{"ns_per_flop", t.step_cost.ns_per_flop}, {"ns_per_exp", t.step_cost.ns_per_exp},
+                         {"overhead_us", t.step_cost.overhead_us}, {"samples", samples}};
+    }
     if (t.filter->progressive().on())  // optional (default: the plain update)
       tj["progressive_update"] = {{"max_steps", t.filter->progressive().max_steps},
                                   {"ratio", t.filter->progressive().ratio}};

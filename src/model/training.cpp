@@ -12,11 +12,12 @@
 #include "tandem/core/chi_square.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/model/cost_calibration.hpp"
 #include "tandem/model/point_selection.hpp"
 #include "training_internal.hpp"
 
 namespace tandem::model {
-using detail::Calibration, detail::calibrate_inflation, detail::calibrate_noise, detail::initial_belief,
+using detail::Calibration, detail::calibrate_inflation, detail::constant_targets, detail::calibrate_noise, detail::initial_belief,
     detail::report, detail::rows_of;
 
 namespace {
@@ -24,10 +25,6 @@ namespace {
 // Targets that do not vary (a joint that never moves, the increments of a rate or a style):
 // they are trained as a constant (train_outputs) and are static in the filter (no moment
 // matching, filter::GpAdfModel::static_outputs), so the step budget leaves them out.
-bool constant_targets(const Eigen::Ref<const Eigen::VectorXd>& y) {
-  const double ymean = y.mean();
-  return (y.array() - ymean).abs().maxCoeff() <= 1e-12 * (1.0 + std::abs(ymean));
-}
 
 // How one output of f or h is trained: its prior mean and the inputs it ignores.
 struct OutputSpec {
@@ -42,6 +39,7 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
   const Eigen::Index E = Y.cols();
   gp::GpHyper h{Eigen::MatrixXd(E, X.cols()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
   Eigen::VectorXd mean(E);
+  Eigen::MatrixXd Yt = Y;  // constant columns made exactly constant below
   nlml.clear();
   for (Eigen::Index a = 0; a < E; ++a) {
     report(progress, f0 + (f1 - f0) * double(a) / double(E),
@@ -62,6 +60,10 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
       h.log_sf(a) = std::log(1e-6 * (1.0 + std::abs(ymean)));
       h.log_sn(a) = h.log_sf(a) - std::log(10.0);
       mean(a) = m;
+      // Exactly m: the mean of equal doubles need not equal them, and targets within 1e-12 of
+      // it would leave a β of ~1e-4 that makes the output moment-matched (not static) in the
+      // filter, at the cost of a moving one and against the step cost estimate.
+      Yt.col(a).setConstant(m);
       const Eigen::VectorXd yc = Y.col(a).array() - m;
       nlml.push_back(gp::se_ard_nlml(X, yc, h.log_ell.row(a).transpose(), h.log_sf(a), h.log_sn(a), nullptr));
       continue;
@@ -78,7 +80,7 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
     mean(a) = one.mean()(0);
     nlml.push_back(rep.nlml.at(0));
   }
-  return gp::GpModel(X, Y, std::move(h), std::move(mean));
+  return gp::GpModel(X, std::move(Yt), std::move(h), std::move(mean));
 }
 
 std::string utc_now() {
@@ -217,9 +219,20 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   // demonstration has the same rate.
   int moving = 0;
   for (Eigen::Index d = 0; d < D; ++d) moving += !constant_targets(Yf.col(d));
-  const PointBudget pb = points_for_budget(options.cost, options.budget_us, int(D), int(F), int(nf),
-                                           int(nh), options.max_points, options.min_points, std::max(1, moving));
   TaskModel t;
+  StepCostModel cost = options.cost;
+  if (options.measure_cost) {
+    report(progress, 0.0, "time the step on this machine");
+    const StepShape shape{Xf, Yf, Xh, Yh, targets, adv_in, options.progressive};
+    const CostCalibration c = calibrate_step_cost(options.cost, shape, options.budget_us, options.max_points,
+                                                  options.min_points, std::max(1, moving));
+    cost = c.cost;
+    t.cost_measured = true;
+    t.step_cost = c.cost;
+    t.cost_samples = c.samples;
+  }
+  const PointBudget pb = points_for_budget(cost, options.budget_us, int(D), int(F), int(nf),
+                                           int(nh), options.max_points, options.min_points, std::max(1, moving));
   t.label = label;
   t.demonstrations = static_cast<int>(seq.state.size());
   t.mean_duration = seq.mean_duration;

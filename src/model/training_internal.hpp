@@ -1,8 +1,10 @@
 #pragma once
 // Private to libtandem: the helpers that training.cpp (fit_task, train_bundle),
-// demonstration_encoding.cpp (encode_demonstrations) and noise_calibration.cpp share.
+// demonstration_encoding.cpp (encode_demonstrations), noise_calibration.cpp and
+// cost_calibration.cpp share.
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -18,6 +20,13 @@ inline void report(const Progress& p, double f, const std::string& s) {
 }
 
 // The rows idx of A, in that order (training.cpp).
+/// Targets that training treats as constant (relative spread ≤ 1e-12): the output gets fixed
+/// tiny scales and exactly constant targets, so that the filter's f makes it static.
+inline bool constant_targets(const Eigen::Ref<const Eigen::VectorXd>& y) {
+  const double ymean = y.mean();
+  return (y.array() - ymean).abs().maxCoeff() <= 1e-12 * (1.0 + std::abs(ymean));
+}
+
 Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx);
 
 // m_0, P_0 from the demonstrations' first states, the rows of `first` (training.cpp).

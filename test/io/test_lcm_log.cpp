@@ -215,7 +215,7 @@ TEST(LcmLog, PredictFromALogEqualsPredictFromItsCsv) {
   auto run = [](const std::string& a) { return tandem::test::run_cli(a); };
   const std::string m = dir + "/model.json";
   auto r = run("train " + tandem::test::synthetic_manifest() + " -o " + m +
-               " --budget-us 300 --max-points 30 --gpmp-grid 30 --restarts 1 --no-recognizer");
+               " --budget-us 300 --max-points 30 --gpmp-grid 30 --restarts 1 --no-recognizer --step-cost fixed");
   ASSERT_EQ(r.code, 0) << r.output;
   const io::Manifest man = io::load_manifest(tandem::test::synthetic_manifest());
   io::Manifest one = man;

@@ -9,6 +9,8 @@
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "model_fixture.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/model_file.hpp"
@@ -20,7 +22,9 @@ using Result = tandem::test::CliResult;
 Result run(const std::string& args) { return tandem::test::run_cli(args); }
 
 // The training flags of the one-task models below: small and quick.
-const std::string kCheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1";
+// Fixed step cost constants: N does not depend on how busy the machine is (StepCostFlags below
+// tests the measured default).
+const std::string kCheap = " --budget-us 300 --max-points 20 --gpmp-grid 20 --restarts 1 --step-cost fixed";
 
 // Writes the synthetic hand-over manifest's first task alone to `man`.
 void write_one_task_manifest(const TempFile& man) {
@@ -42,9 +46,10 @@ TEST(ModelCli, TrainPredictInspect) {
   TempFile model("m.json", ""), out("o.csv", "");
   const std::string data = tandem::test::data_dir() + "/synthetic_handover";
   Result r = run("train " + tandem::test::synthetic_manifest() + " -o " + model.path() +
-                 " --budget-us 300 --max-points 40 --gpmp-grid 30 --restarts 1");
+                 " --budget-us 3000 --max-points 40 --gpmp-grid 30 --restarts 1");  // N = 40 at any speed
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("handover_mid"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("(step cost measured on this machine)"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("recognizer: 2 tasks one-vs-rest, "), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("recognizer settings chosen by leave-one-out over the 16 training streams"), std::string::npos)
       << r.output;
@@ -175,4 +180,33 @@ TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
   EXPECT_EQ(r.code, 2) << r.output;
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --progressive-ratio -1");
   EXPECT_EQ(r.code, 2) << r.output;
+}
+
+TEST(ModelCli, StepCostFlags) {
+  TempFile man("one.json", ""), model("m.json", "");
+  write_one_task_manifest(man);
+  const std::string cheap = " --budget-us 1000000 --max-points 20 --gpmp-grid 20 --restarts 1";
+  Result r = run("train " + man.path() + " -o " + model.path() + cheap);  // default: measured
+  ASSERT_EQ(r.code, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(tandem::test::read_file(model.path()));
+  ASSERT_TRUE(j["tasks"][0].contains("step_cost")) << r.output;
+  EXPECT_GE(j["tasks"][0]["step_cost"]["samples"].size(), 4u);  // three spread, then anchors
+  EXPECT_NE(j["provenance"]["command"].get<std::string>().find("--step-cost measure"), std::string::npos);
+  r = run("inspect " + model.path());
+  EXPECT_NE(r.output.find("step cost model measured at training: "), std::string::npos) << r.output;
+  for (const char* fixed : {" --step-cost fixed", " --ns-per-flop 0.05", " --ns-per-exp 2 --step-cost fixed"}) {
+    r = run("train " + man.path() + " -o " + model.path() + cheap + fixed);
+    ASSERT_EQ(r.code, 0) << fixed << r.output;
+    EXPECT_NE(r.output.find("(fixed step cost constants)"), std::string::npos) << r.output;
+    j = nlohmann::json::parse(tandem::test::read_file(model.path()));
+    EXPECT_FALSE(j["tasks"][0].contains("step_cost")) << fixed;
+    EXPECT_NE(j["provenance"]["command"].get<std::string>().find("--ns-per-flop"), std::string::npos);
+  }
+  r = run("inspect " + model.path());
+  EXPECT_NE(r.output.find("step cost model: fixed constants 0.08 ns/flop, 2 ns/exp"), std::string::npos) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + cheap + " --step-cost measure --ns-per-flop 0.1");
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("--step-cost measure contradicts"), std::string::npos) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + cheap + " --step-cost sometimes");
+  EXPECT_NE(r.code, 0);
 }

@@ -36,6 +36,7 @@
 #include "tandem/filter/tracker.hpp"
 #include "tandem/learn/gpmp.hpp"
 #include "tandem/model/state_layout.hpp"
+#include "tandem/model/step_cost.hpp"
 
 namespace tandem::model {
 
@@ -61,6 +62,12 @@ struct TaskModel {
   std::vector<learn::GpmpHyper> human_gpmp, robot_gpmp;  ///< per DoF, phase units
   GpTrainingRecord f_record, h_record;
   double estimated_step_us = 0.0;
+  /// With TrainOptions::measure_cost: the step cost model N was chosen with, fitted on the
+  /// training machine, and its timed sizes (model/cost_calibration.hpp). Informative; optional
+  /// in the file ("step_cost"); absent = the bundle's TrainingSettings constants.
+  bool cost_measured = false;
+  StepCostModel step_cost;
+  std::vector<CostSample> cost_samples;
   double style_variance_kept = 0.0;  ///< share of the human's variance the style keeps (0: no style)
   /// κ: factor h's noise variance was multiplied by in training (TrainOptions::calibration_folds);
   /// informative (h already holds it). 1: none. Optional in the file (default 1).

@@ -12,6 +12,7 @@
 /// estimate next to a measured step time for the machine it runs on.
 
 #include <string>
+#include <vector>
 
 namespace tandem::model {
 
@@ -26,6 +27,13 @@ struct StepCostModel {
   /// are static, filter::GpAdfModel::static_outputs); E_f < 0 means all D.
   double step_us(int n_f, int n_h, int D, int F, int E_f = -1) const;
   std::string validate() const;  ///< empty when valid
+};
+
+/// One timed size of a calibration (cost_calibration.hpp).
+struct CostSample {
+  int n_f = 0, n_h = 0;    ///< points in f and in h
+  double measured_us = 0;  ///< the measured step (model::measure_step_us)
+  double counted_us = 0;   ///< the uncalibrated model's estimate for the same sizes
 };
 
 /// Training-set sizes for f and h.

@@ -139,6 +139,11 @@ struct TrainOptions {
   learn::GpmpOptions gpmp;    ///< GPMP fit (grid 100 and 2 starts by default, see below)
   gp::GpTrainOptions gp;      ///< SE-ARD training of f and h
   StepCostModel cost;
+  /// Fit `cost` to this machine before choosing N (model/cost_calibration.hpp: the task's own
+  /// step timed at three sizes, about 0.1–0.5 s per task), so that the budget is a measured one.
+  /// Off here, so that a library training is reproducible across machines; `tandem train` turns
+  /// it on unless fixed constants are asked for (`--step-cost fixed`, `--ns-per-flop`, …).
+  bool measure_cost = false;
   TrainOptions() {
     gpmp.grid = 100;
     gpmp.restarts = 2;
