@@ -5,7 +5,8 @@
 #      variant (1 / 2 threads): p50, p99, max, and the step's floor
 #      measured on this machine in the same run;
 #   2. test/bench/numpy_step.py: the same step in vectorised NumPy on the same inputs (written by
-#      the harness), checked against tandem's outputs, timed, with the ratio;
+#      the harness), checked against tandem's outputs, timed, with the ratio; and NumPy's bare
+#      exp of as many doubles as the step has exponent entries, with tandem's p50 over it;
 #   3. tandem_bench_filter (Google Benchmark): predict, update and step at six (D, F, N).
 # Results go to out/bench/ (latency.json, numpy.json, bench_filter.json). The runs use
 # SCHED_FIFO (chrt -f 50) when permitted, as a real-time controller would; TANDEM_BENCH_RT=0

@@ -163,12 +163,33 @@ def main():
     p50 = times[len(times) // 2]
     p99 = times[len(times) * 99 // 100]
     print(f"NumPy {np.__version__} ({blas_info()}): step p50 {p50:.0f} µs, p99 {p99:.0f} µs over {args.repeats} calls")
+    # Issue 19's yardstick: NumPy's bare vectorised exp of as many doubles as the step has
+    # exponent entries (pairs a <= b of (MM4'): N^2 per a < b, N(N+1)/2 per a = b, f's and h's),
+    # on values in the range the step's exponents take, timed in the same run.
+    entries = 0
+    for g in (fg, hg):
+        N, E = np.asarray(g["X"]).shape[0], np.asarray(g["log_sf"]).size
+        entries += E * (E - 1) // 2 * N * N + E * N * (N + 1) // 2
+    x = -30.0 * np.random.default_rng(1).random(entries)
+    o = np.empty_like(x)
+    for _ in range(50):
+        np.exp(x, out=o)
+    et = []
+    for _ in range(args.repeats):
+        t0 = time.perf_counter()
+        np.exp(x, out=o)
+        et.append((time.perf_counter() - t0) * 1e6)
+    et.sort()
+    exp_p50 = et[len(et) // 2]
+    print(f"NumPy bare exp of {entries} doubles: p50 {exp_p50:.0f} µs ({1e3 * exp_p50 / entries:.2f} ns per double)")
     res = {"numpy_version": np.__version__, "blas": blas_info(), "numpy_p50_us": p50, "numpy_p99_us": p99,
-           "agreement_worst_rel": worst, "ratios": {}}
+           "agreement_worst_rel": worst, "ratios": {}, "exp_entries": entries, "numpy_exp_p50_us": exp_p50,
+           "step_over_numpy_exp": {}}
     for name, t in c.get("tandem", {}).items():
         r = p50 / t["p50_us"]
         res["ratios"][name] = r
-        print(f"  NumPy p50 / tandem p50 ({name}): {r:.1f}x")
+        res["step_over_numpy_exp"][name] = t["p50_us"] / exp_p50
+        print(f"  NumPy p50 / tandem p50 ({name}): {r:.1f}x; tandem p50 / NumPy's bare exp: {t['p50_us'] / exp_p50:.2f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(res, fh, indent=1)
