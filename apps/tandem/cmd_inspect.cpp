@@ -80,7 +80,8 @@ int run_inspect(const InspectArgs& a) {
   std::cout << " [" << b.robot_unit << ", " << b.robot_unit << "/s]\n  observation F = " << b.obs_dim() << ":";
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
-            << b.training.budget_us << " us per step\n";
+            << b.training.budget_us << " us per step"
+            << (b.training.shared_length_scales ? ", shared length-scales" : "") << "\n";
   print_recognizer(b, file.recognizer.get());
   std::cout << "  tasks: " << b.tasks.size() << "\n";
   for (const auto& t : b.tasks) {

@@ -125,6 +125,10 @@ Runner add_train_command(CLI::App& app) {
   CLI::Option* nexp = c->add_option("--ns-per-exp", a->options.cost.ns_per_exp,
                                    "fixed step cost model: ns per exp (implies --step-cost fixed)")
                          ->check(CLI::PositiveNumber);
+  c->add_flag("--shared-length-scales", a->options.shared_length_scales,
+              "one length-scale vector for f's joints and one for h's outputs: one exponent matrix per GP and "
+              "step instead of one per output pair, so the budget buys more points (docs/model.md \"Shared "
+              "length-scales\")");
   c->add_option_function<std::vector<double>>(
        "--rate-range",
        [a](const std::vector<double>& v) {
@@ -170,6 +174,7 @@ Runner add_train_command(CLI::App& app) {
     a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
+    if (a->options.shared_length_scales) a->command += " --shared-length-scales";
     a->command += a->options.measure_cost ? " --step-cost measure"
                                           : " --ns-per-flop " + std::to_string(a->options.cost.ns_per_flop) +
                                                 " --ns-per-exp " + std::to_string(a->options.cost.ns_per_exp);

@@ -113,6 +113,91 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
   Eigen::VectorXd mean = Eigen::VectorXd::Zero(E);
   if (report) *report = GpTrainReport{};
 
+  // The curbs and the floor on log ℓ (added to v, their derivatives to g.head(D)).
+  auto ell_penalty = [&](const Eigen::VectorXd& th, Eigen::VectorXd& g) -> double {
+    double v = 0.0, dv = 0.0;
+    for (Eigen::Index d = 0; d < D; ++d) {
+      if (ignored[static_cast<size_t>(d)]) {
+        g(d) = 0.0;  // held at its start: L-BFGS never moves a coordinate with zero gradient
+        continue;
+      }
+      v += curb_penalty(th(d), log_sx(d), w_ell, p, &dv);
+      g(d) += dv;
+      const double below = log_floor(d) - th(d);
+      if (below > 0) {
+        v += below * below / (kFloorWidth * kFloorWidth);
+        g(d) -= 2.0 * below / (kFloorWidth * kFloorWidth);
+      }
+    }
+    return v;
+  };
+  const double ell_factor[] = {1.0, 0.3, 3.0, 0.1, 10.0};
+  const double noise_factor[] = {0.1, 0.03, 0.3, 0.01, 0.5};
+  auto start_ell = [&](int r) {
+    Eigen::VectorXd l = log_sx.array() + std::log(ell_factor[r % 5]);
+    for (Eigen::Index d = 0; d < D; ++d)
+      if (ignored[static_cast<size_t>(d)]) l(d) = log_flat(d);
+      else if (l(d) < log_floor(d)) l(d) = log_floor(d);
+    return l;
+  };
+
+  if (options.shared_length_scales && E > 1) {
+    // One ℓ for every output, each with its own α and σ_n: θ = [log ℓ (D), (log α_a, log σ_n,a)_a],
+    // Σ_a (G3)_a + the curbs, minimised jointly. The outputs then share one kernel geometry,
+    // which the moment matching computes once for all pairs (filter/moment_matching.hpp).
+    Eigen::MatrixXd Yc(N, E);
+    Eigen::VectorXd sy(E);
+    for (Eigen::Index a = 0; a < E; ++a) {
+      if (options.constant_mean) mean(a) = Y.col(a).mean();
+      Yc.col(a) = Y.col(a).array() - mean(a);
+      sy(a) = std::sqrt(Yc.col(a).squaredNorm() / std::max<double>(1.0, static_cast<double>(N - 1)));
+      if (!(sy(a) > 1e-12)) sy(a) = 1e-3;
+    }
+    auto objective = [&](const Eigen::VectorXd& th, Eigen::VectorXd& g) -> double {
+      g.setZero(th.size());
+      double v = 0.0, dv = 0.0;
+      Eigen::VectorXd ga(D + 2);
+      for (Eigen::Index a = 0; a < E; ++a) {
+        const double va = se_ard_nlml(X, Yc.col(a), th.head(D), th(D + 2 * a), th(D + 2 * a + 1), &ga);
+        if (!std::isfinite(va)) return va;
+        v += va;
+        g.head(D) += ga.head(D);
+        g(D + 2 * a) += ga(D);
+        g(D + 2 * a + 1) += ga(D + 1);
+        v += curb_penalty(th(D + 2 * a) - th(D + 2 * a + 1), 0.0, w_snr, p, &dv);
+        g(D + 2 * a) += dv;
+        g(D + 2 * a + 1) -= dv;
+      }
+      return v + ell_penalty(th, g);
+    };
+    std::vector<Eigen::VectorXd> starts;
+    for (int r = 0; r < options.restarts; ++r) {
+      Eigen::VectorXd th(D + 2 * E);
+      th.head(D) = start_ell(r);
+      for (Eigen::Index a = 0; a < E; ++a) {
+        th(D + 2 * a) = std::log(sy(a));
+        th(D + 2 * a + 1) = std::log(sy(a) * noise_factor[r % 5]);
+      }
+      starts.push_back(th);
+    }
+    MinimizeOptions mo;
+    mo.max_iterations = options.max_iterations;
+    const MinimizeResult res = minimize_lbfgs(objective, starts, mo);
+    require(res.ok, "GP training: no finite likelihood for the shared length-scales");
+    for (Eigen::Index a = 0; a < E; ++a) {
+      hyper.log_ell.row(a) = res.x.head(D).transpose();
+      hyper.log_sf(a) = res.x(D + 2 * a);
+      hyper.log_sn(a) = res.x(D + 2 * a + 1);
+      if (report) {
+        report->nlml.push_back(se_ard_nlml(X, Yc.col(a), res.x.head(D), hyper.log_sf(a), hyper.log_sn(a), nullptr));
+        report->iterations.push_back(res.iterations);
+        report->evaluations.push_back(res.evaluations);
+        report->converged_starts.push_back(res.converged_starts);
+      }
+    }
+    return GpModel(X, Y, std::move(hyper), std::move(mean));
+  }
+
   for (Eigen::Index a = 0; a < E; ++a) {
     if (options.constant_mean) mean(a) = Y.col(a).mean();
     const Eigen::VectorXd y = Y.col(a).array() - mean(a);
@@ -123,19 +208,7 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
       double v = se_ard_nlml(X, y, th.head(D), th(D), th(D + 1), &g);
       if (!std::isfinite(v)) return v;
       double dv = 0.0;
-      for (Eigen::Index d = 0; d < D; ++d) {
-        if (ignored[static_cast<size_t>(d)]) {
-          g(d) = 0.0;  // held at its start: L-BFGS never moves a coordinate with zero gradient
-          continue;
-        }
-        v += curb_penalty(th(d), log_sx(d), w_ell, p, &dv);
-        g(d) += dv;
-        const double below = log_floor(d) - th(d);
-        if (below > 0) {
-          v += below * below / (kFloorWidth * kFloorWidth);
-          g(d) -= 2.0 * below / (kFloorWidth * kFloorWidth);
-        }
-      }
+      v += ell_penalty(th, g);
       v += curb_penalty(th(D) - th(D + 1), 0.0, w_snr, p, &dv);
       g(D) += dv;
       g(D + 1) -= dv;
@@ -144,14 +217,9 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
 
     // trainf.m's start, then shorter/longer length-scales with a lower/higher noise.
     std::vector<Eigen::VectorXd> starts;
-    const double ell_factor[] = {1.0, 0.3, 3.0, 0.1, 10.0};
-    const double noise_factor[] = {0.1, 0.03, 0.3, 0.01, 0.5};
     for (int r = 0; r < options.restarts; ++r) {
       Eigen::VectorXd th(D + 2);
-      th.head(D) = log_sx.array() + std::log(ell_factor[r % 5]);
-      for (Eigen::Index d = 0; d < D; ++d)
-        if (ignored[static_cast<size_t>(d)]) th(d) = log_flat(d);
-        else if (th(d) < log_floor(d)) th(d) = log_floor(d);
+      th.head(D) = start_ell(r);
       th(D) = std::log(sy);
       th(D + 1) = std::log(sy * noise_factor[r % 5]);
       starts.push_back(th);

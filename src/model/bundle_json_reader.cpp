@@ -328,7 +328,9 @@ Bundle bundle_from_json(const JsonReader& r) {
   }
   const JsonReader tr = r["training"];
   tr.only({"budget_us", "max_points", "stride", "ns_per_flop", "ns_per_exp", "overhead_us", "gpmp_grid",
-           "gpmp_restarts", "gp_restarts"});
+           "gpmp_restarts", "gp_restarts"},
+          {"shared_length_scales"});
+  if (tr.has("shared_length_scales")) b.training.shared_length_scales = tr.boolean("shared_length_scales");
   b.training.budget_us = tr.number("budget_us");
   b.training.max_points = static_cast<int>(tr.integer("max_points", 0, 1 << 30));
   b.training.stride = static_cast<int>(tr.integer("stride", 1, 1 << 20));

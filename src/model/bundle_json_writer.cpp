@@ -142,6 +142,7 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
                    {"ns_per_exp", s.ns_per_exp},     {"overhead_us", s.overhead_us},
                    {"gpmp_grid", s.gpmp_grid},       {"gpmp_restarts", s.gpmp_restarts},
                    {"gp_restarts", s.gp_restarts}};
+  if (s.shared_length_scales) j["training"]["shared_length_scales"] = true;  // optional (default false)
   json inputs = json::array();
   for (const auto& f : b.provenance.inputs)
     inputs.push_back({{"path", f.path}, {"bytes", f.bytes}, {"fnv1a64", f.fnv1a64}});

@@ -52,7 +52,7 @@ Eigen::MatrixXd spread_rows(const Eigen::MatrixXd& X, int n) {
 // outputs are static (constant targets: β = 0 exactly, as in a trained model), not on the values.
 // Each output gets its own length-scales (as trained ones have): equal ones would take the
 // shared-geometry path of the moment matching, a fraction of the per-output cost.
-std::shared_ptr<const gp::GpModel> timing_gp(const Eigen::MatrixXd& X, Eigen::MatrixXd Y) {
+std::shared_ptr<const gp::GpModel> timing_gp(const Eigen::MatrixXd& X, Eigen::MatrixXd Y, bool shared) {
   Eigen::VectorXd mean = Y.colwise().mean().transpose();
   for (Eigen::Index a = 0; a < Y.cols(); ++a)  // as training makes them: exactly constant, β = 0
     if (detail::constant_targets(Y.col(a))) Y.col(a).setConstant(mean(a));
@@ -62,7 +62,8 @@ std::shared_ptr<const gp::GpModel> timing_gp(const Eigen::MatrixXd& X, Eigen::Ma
   h.log_sf.resize(Y.cols());
   h.log_sn.resize(Y.cols());
   for (Eigen::Index a = 0; a < Y.cols(); ++a) {
-    for (Eigen::Index d = 0; d < X.cols(); ++d) h.log_ell(a, d) = std::log(std::max(sx(d), 1e-3) * (1.0 + 0.05 * double(a)));
+    const double spread = shared ? 1.0 : 1.0 + 0.05 * double(a);
+    for (Eigen::Index d = 0; d < X.cols(); ++d) h.log_ell(a, d) = std::log(std::max(sx(d), 1e-3) * spread);
     h.log_sf(a) = std::log(std::max(sy(a), 1e-6));
     h.log_sn(a) = h.log_sf(a) - std::log(10.0);
   }
@@ -81,8 +82,8 @@ void check_shape(const StepShape& s) {
 filter::GpAdfModel timing_model(const StepShape& s, int n_f, int n_h) {
   check_shape(s);
   require(n_f >= 1 && n_h >= 1, "step cost calibration: n_f and n_h must be >= 1");
-  auto f = timing_gp(spread_rows(s.Xf, n_f), spread_rows(s.Yf, n_f));
-  auto h = timing_gp(spread_rows(s.Xh, n_h), spread_rows(s.Yh, n_h));
+  auto f = timing_gp(spread_rows(s.Xf, n_f), spread_rows(s.Yf, n_f), s.shared_length_scales);
+  auto h = timing_gp(spread_rows(s.Xh, n_h), spread_rows(s.Yh, n_h), s.shared_length_scales);
   filter::GpAdfModel m(f, h, s.targets, s.advanced_inputs);
   if (s.progressive.on()) m.set_progressive(s.progressive);
   return m;
@@ -129,7 +130,8 @@ CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& 
   auto time = [&](int n_f, int n_h) {
     const filter::GpAdfModel m = timing_model(s, n_f, n_h);
     measure_step_us(m, m0, P0, pi, 2);  // warm the caches and the allocator first
-    return CostSample{n_f, n_h, measure_step_us(m, m0, P0, pi, repeats, 2), base.step_us(n_f, n_h, D, F, E_f)};
+    return CostSample{n_f, n_h, measure_step_us(m, m0, P0, pi, repeats, 2),
+                      base.step_us(n_f, n_h, D, F, E_f, s.shared_length_scales)};
   };
   // 1. The line through three sizes spread over the range N may take.
   std::vector<CostSample> samples;
@@ -141,7 +143,8 @@ CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& 
   // 2. Anchored where the budget puts N: memory traffic makes the time grow a little faster than
   // the operation counts, so the line is exact where it is used, not on average over the range.
   for (int round = 0; round < 3; ++round) {
-    const PointBudget pb = points_for_budget(c.cost, budget_us, D, F, pool_f, pool_h, max_points, min_points, E_f);
+    const PointBudget pb = points_for_budget(c.cost, budget_us, D, F, pool_f, pool_h, max_points, min_points, E_f,
+                                             s.shared_length_scales);
     const CostSample x = time(pb.n_f, pb.n_h);
     c.samples.push_back(x);
     const double o = c.cost.overhead_us, est = pb.estimated_step_us;

@@ -40,10 +40,11 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
   gp::GpHyper h{Eigen::MatrixXd(E, X.cols()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
   Eigen::VectorXd mean(E);
   Eigen::MatrixXd Yt = Y;  // constant columns made exactly constant below
-  nlml.clear();
+  nlml.assign(static_cast<size_t>(E), 0.0);
+  // The outputs trained by evidence maximisation, in groups: one output each, or with
+  // TrainOptions::shared_length_scales every output of the same spec in one group with one ℓ.
+  std::vector<std::vector<Eigen::Index>> groups;
   for (Eigen::Index a = 0; a < E; ++a) {
-    report(progress, f0 + (f1 - f0) * double(a) / double(E),
-           what + " output " + std::to_string(a + 1) + "/" + std::to_string(E));
     const double ymean = Y.col(a).mean();
     if (constant_targets(Y.col(a))) {
       // Constant targets (a joint that never moves): nothing to learn, and the evidence has
@@ -65,21 +66,43 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
       // filter, at the cost of a moving one and against the step cost estimate.
       Yt.col(a).setConstant(m);
       const Eigen::VectorXd yc = Y.col(a).array() - m;
-      nlml.push_back(gp::se_ard_nlml(X, yc, h.log_ell.row(a).transpose(), h.log_sf(a), h.log_sn(a), nullptr));
+      nlml[static_cast<size_t>(a)] = gp::se_ard_nlml(X, yc, h.log_ell.row(a).transpose(), h.log_sf(a), h.log_sn(a), nullptr);
       continue;
     }
+    const OutputSpec& sa = spec[static_cast<size_t>(a)];
+    auto same = [&](const std::vector<Eigen::Index>& g) {
+      const OutputSpec& sb = spec[static_cast<size_t>(g.front())];
+      return sa.constant_mean == sb.constant_mean && sa.ignored_inputs == sb.ignored_inputs && sa.ell_floor == sb.ell_floor;
+    };
+    auto it = o.shared_length_scales ? std::find_if(groups.begin(), groups.end(), same) : groups.end();
+    if (it == groups.end()) groups.push_back({a}); else it->push_back(a);
+  }
+  for (size_t gi = 0; gi < groups.size(); ++gi) {
+    const std::vector<Eigen::Index>& g = groups[gi];
+    report(progress, f0 + (f1 - f0) * double(gi) / double(groups.size()),
+           what + (g.size() == 1 ? " output " + std::to_string(g[0] + 1) : " outputs (shared length-scales)") + " of " +
+               std::to_string(E));
     gp::GpTrainReport rep;
     gp::GpTrainOptions go = o.gp;
-    go.constant_mean = spec[static_cast<size_t>(a)].constant_mean;
-    go.ignored_inputs = spec[static_cast<size_t>(a)].ignored_inputs;
-    go.ell_floor = spec[static_cast<size_t>(a)].ell_floor;
-    const gp::GpModel one = gp::train_gp(X, Y.col(a), go, &rep);
-    h.log_ell.row(a) = one.hyper().log_ell.row(0);
-    h.log_sf(a) = one.hyper().log_sf(0);
-    h.log_sn(a) = one.hyper().log_sn(0);
-    mean(a) = one.mean()(0);
-    nlml.push_back(rep.nlml.at(0));
+    const OutputSpec& sg = spec[static_cast<size_t>(g[0])];
+    go.constant_mean = sg.constant_mean;
+    go.ignored_inputs = sg.ignored_inputs;
+    go.ell_floor = sg.ell_floor;
+    go.shared_length_scales = g.size() > 1;
+    Eigen::MatrixXd Yg(Y.rows(), static_cast<Eigen::Index>(g.size()));
+    for (size_t k = 0; k < g.size(); ++k) Yg.col(static_cast<Eigen::Index>(k)) = Y.col(g[k]);
+    const gp::GpModel one = gp::train_gp(X, Yg, go, &rep);
+    for (size_t k = 0; k < g.size(); ++k) {
+      const auto kk = static_cast<Eigen::Index>(k);
+      h.log_ell.row(g[k]) = one.hyper().log_ell.row(kk);
+      h.log_sf(g[k]) = one.hyper().log_sf(kk);
+      h.log_sn(g[k]) = one.hyper().log_sn(kk);
+      mean(g[k]) = one.mean()(kk);
+      nlml[static_cast<size_t>(g[k])] = rep.nlml.at(k);
+    }
   }
+  if (o.shared_length_scales && groups.size() == 1)  // the constant outputs too: one geometry for the GP
+    for (Eigen::Index a = 0; a < E; ++a) h.log_ell.row(a) = h.log_ell.row(groups[0][0]);
   return gp::GpModel(X, std::move(Yt), std::move(h), std::move(mean));
 }
 
@@ -223,7 +246,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   StepCostModel cost = options.cost;
   if (options.measure_cost) {
     report(progress, 0.0, "time the step on this machine");
-    const StepShape shape{Xf, Yf, Xh, Yh, targets, adv_in, options.progressive};
+    const StepShape shape{Xf, Yf, Xh, Yh, targets, adv_in, options.progressive, options.shared_length_scales};
     const CostCalibration c = calibrate_step_cost(options.cost, shape, options.budget_us, options.max_points,
                                                   options.min_points, std::max(1, moving));
     cost = c.cost;
@@ -231,8 +254,8 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     t.step_cost = c.cost;
     t.cost_samples = c.samples;
   }
-  const PointBudget pb = points_for_budget(cost, options.budget_us, int(D), int(F), int(nf),
-                                           int(nh), options.max_points, options.min_points, std::max(1, moving));
+  const PointBudget pb = points_for_budget(cost, options.budget_us, int(D), int(F), int(nf), int(nh), options.max_points,
+                                           options.min_points, std::max(1, moving), options.shared_length_scales);
   t.label = label;
   t.demonstrations = static_cast<int>(seq.state.size());
   t.mean_duration = seq.mean_duration;
@@ -395,6 +418,7 @@ Bundle train_bundle(const io::Manifest& m, const TrainOptions& options, const st
   s.gpmp_grid = options.gpmp.grid;
   s.gpmp_restarts = options.gpmp.restarts;
   s.gp_restarts = options.gp.restarts;
+  s.shared_length_scales = options.shared_length_scales;
   b.check();
   return b;
 }

@@ -1,7 +1,8 @@
 // Filter-stage benchmarks (issue 3): predict (MM of f at the belief), update (MM of h at the
 // predicted belief plus the Kalman algebra, timed as step − predict is not separable, so the
 // MM of h alone is reported) and the full step, at (D, F, N) ∈ {(3,3,200), (7,3,50), (7,3,100),
-// (7,3,200), (7,3,400), (14,3,100)}, with 1 and 2 threads.
+// (7,3,200), (7,3,400), (14,3,100)}, with 1 and 2 threads; and issue 19's two-arm model, exact and
+// with shared length-scales (BM_StepTwoArms).
 // Random models: test/bench/bench_models.hpp. p99 / max per call: tandem_filter_latency.
 #include <benchmark/benchmark.h>
 
@@ -44,6 +45,25 @@ void BM_Update(benchmark::State& state) {  // MM of h at the predicted belief
     benchmark::DoNotOptimize(st);
   }
 }
+
+// Issue 19's two-arm model: 14 joints plus phase, rate and one style coordinate (D = 17, the
+// last three outputs of f static as in a trained model), F = 3, N = 200, exact (per-output
+// length-scales) and with shared length-scales, one thread.
+void BM_StepTwoArms(benchmark::State& state) {
+  const bool shared = state.range(0) != 0;
+  const auto c = bench::make_case(17, 3, 200, 1, shared, 3);
+  filter::GpAdfWorkspace ws(*c.model, 1);
+  Eigen::VectorXd m = c.m0;
+  Eigen::MatrixXd P = c.P0;
+  long k = 0;
+  for (auto _ : state) {
+    if (k % 100 == 0) m = c.m0, P = c.P0;
+    auto r = filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
+    benchmark::DoNotOptimize(r);
+    ++k;
+  }
+}
+BENCHMARK(BM_StepTwoArms)->ArgName("shared")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 
 void sizes(benchmark::internal::Benchmark* b) {
   b->ArgNames({"D", "F", "N", "threads"});

@@ -150,3 +150,55 @@ TEST(GpTraining, IgnoredInputsAndLengthScaleFloors) {
   bad.ell_floor = {1.0};
   EXPECT_THROW(train_gp(X, y, bad), tandem::Error);
 }
+
+TEST(GpTraining, SharedLengthScalesRecoverACommonGeometryAtAStationaryPoint) {
+  // Two outputs drawn from GPs with the same ℓ = (1.0, 2.5) but different α and σ_n.
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> u(0.0, 10.0);
+  const int N = 250;
+  Eigen::MatrixXd X(N, 2);
+  for (int i = 0; i < N; ++i) X.row(i) << u(rng), u(rng);
+  const Eigen::Vector2d ell(1.0, 2.5);
+  const Eigen::MatrixXd K = se_ard_gram(X, X, ell.array().log().matrix(), 0.0);
+  Eigen::MatrixXd Y(N, 2);
+  const double sf[] = {1.0, 0.4}, sn[] = {0.1, 0.02};
+  for (int a = 0; a < 2; ++a) {
+    Eigen::MatrixXd Ka = sf[a] * sf[a] * K;
+    Ka.diagonal().array() += sn[a] * sn[a];
+    Y.col(a) = Ka.llt().matrixL() * tandem::test::randn(N, 1, rng);
+  }
+  GpTrainOptions o;
+  o.shared_length_scales = true;
+  GpTrainReport rep;
+  const GpModel gp = train_gp(X, Y, o, &rep);
+  ASSERT_TRUE(gp.shared_length_scales());
+  EXPECT_EQ(gp.hyper().log_ell.row(0), gp.hyper().log_ell.row(1));
+  const Eigen::Vector2d learned = gp.hyper().log_ell.row(0).transpose().array().exp();
+  EXPECT_NEAR(learned(0), 1.0, 0.15);
+  EXPECT_NEAR(learned(1), 2.5, 0.4);
+  EXPECT_NEAR(std::sqrt(gp.noise_var(1)), 0.02, 0.008);
+  ASSERT_EQ(rep.nlml.size(), 2u);
+  // A stationary point of Σ_a (G3)_a in the shared ℓ and of each (G3)_a in its own α, σ_n.
+  Eigen::VectorXd g, gsum = Eigen::VectorXd::Zero(2);
+  double total = 0;
+  for (int a = 0; a < 2; ++a) {
+    const Eigen::VectorXd y = Y.col(a).array() - gp.mean()(a);
+    total += se_ard_nlml(X, y, gp.hyper().log_ell.row(a).transpose(), gp.hyper().log_sf(a), gp.hyper().log_sn(a), &g);
+    gsum += g.head(2);
+    EXPECT_LT(g.tail(2).norm(), 1e-2 * std::abs(rep.nlml[static_cast<size_t>(a)])) << a;
+  }
+  EXPECT_LT(gsum.norm(), 1e-2 * std::abs(total));
+  // And no worse than either output's own independent optimum used for both.
+  const GpModel sep = train_gp(X, Y, {}, nullptr);
+  for (int b = 0; b < 2; ++b) {
+    double with_b = 0;
+    for (int a = 0; a < 2; ++a) {
+      const Eigen::VectorXd y = Y.col(a).array() - sep.mean()(a);
+      with_b += se_ard_nlml(X, y, sep.hyper().log_ell.row(b).transpose(), sep.hyper().log_sf(a), sep.hyper().log_sn(a), nullptr);
+    }
+    EXPECT_LE(total, with_b + 1e-6) << "the ℓ of output " << b;
+  }
+  // One output: the same problem as the independent training.
+  const GpModel one = train_gp(X, Y.col(0), o, nullptr), ref = train_gp(X, Y.col(0), {}, nullptr);
+  EXPECT_TRUE(one.hyper().log_ell.isApprox(ref.hyper().log_ell, 1e-12));
+}

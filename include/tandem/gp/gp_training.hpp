@@ -2,7 +2,8 @@
 /// @file
 /// Type-II maximum likelihood for multi-output SE-ARD GP regression (math-spec (G3), §7).
 ///
-/// Each output is trained independently: its negative log marginal likelihood (G3) is minimised
+/// Each output is trained independently (or, with shared_length_scales, all outputs jointly with
+/// one ℓ): its negative log marginal likelihood (G3) is minimised
 /// over [log ℓ_1..log ℓ_D, log α, log σ_n] by L-BFGS from several starts, with the curbs of
 /// §7 / §11.1 added as smooth penalties (the PILCO `hypCurb` form):
 ///   ((log ℓ_d − log std(X_d)) / log(ell_ratio_max))^p + ((log α − log σ_n) / log(snr_max))^p,
@@ -35,6 +36,11 @@ struct GpTrainOptions {
   /// latent style coordinate seen at one value per demonstration then generalises between and
   /// beyond the demonstrations instead of being interpolated like a lookup table.
   std::vector<double> ell_floor;
+  /// One length-scale vector for all outputs (each keeps its own α and σ_n), found by minimising
+  /// the sum of the outputs' (G3) jointly: (MM4') then has Λ_a = Λ_b for every pair, and the
+  /// moment matching builds one exponent matrix for all of them instead of one per pair
+  /// (filter/moment_matching.hpp, "shared geometry"). Default: each output its own.
+  bool shared_length_scales = false;
 };
 
 struct GpTrainReport {

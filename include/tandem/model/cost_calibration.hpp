@@ -37,6 +37,7 @@ struct StepShape {
   std::vector<filter::Targets> targets;
   bool advanced_inputs = false;
   filter::ProgressiveUpdate progressive;
+  bool shared_length_scales = false;  ///< TrainOptions::shared_length_scales: one ℓ per GP
 };
 
 struct CostCalibration {
@@ -46,10 +47,11 @@ struct CostCalibration {
 };
 
 /// The model calibrate_step_cost times for N_f = n_f, N_h = n_h: that many rows of each pool
-/// spread evenly over it, placeholder hyper-parameters (each input's pool sd as length-scale, a little different per
-/// output so that no shared-geometry shortcut applies; each output's sd as signal; the cost does
-/// not depend on the values), static outputs where the pool's targets are constant, as in the
-/// trained model. @throws tandem::Error when the shape's dimensions do not chain or a size < 1.
+/// spread evenly over it, placeholder hyper-parameters (the cost does not depend on their
+/// values): each input's pool sd as length-scale — a little different per output, so that no
+/// shared-geometry shortcut applies, unless shape.shared_length_scales — and each output's sd
+/// as signal; static outputs where the pool's targets are constant, as in the trained model.
+/// @throws tandem::Error when the shape's dimensions do not chain or a size < 1.
 filter::GpAdfModel timing_model(const StepShape& shape, int n_f, int n_h);
 
 /// The least-squares fit of measured = overhead + scale · (counted − base.overhead_us) over

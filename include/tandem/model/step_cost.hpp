@@ -21,11 +21,14 @@ struct StepCostModel {
   double ns_per_exp = 1.2;    ///< time per exponential [ns]
   double overhead_us = 5.0;   ///< fixed cost per step [µs]
 
-  /// Estimated time of one MM(N, D, E) call with mean, covariance and C [µs].
-  double moments_us(int N, int D, int E) const;
+  /// Estimated time of one MM(N, D, E) call with mean, covariance and C [µs]. `shared`: the
+  /// outputs share their length-scales (one exponent matrix for all pairs: flops
+  /// (D + 2E + 2)·N² + 2E·N·D + N·D² + E·D³, exps N²/2 + E·N; the moment matching's shared path).
+  double moments_us(int N, int D, int E, bool shared = false) const;
   /// Estimated time of one filter step [µs]; `E_f` outputs of f are moment-matched (the others
-  /// are static, filter::GpAdfModel::static_outputs); E_f < 0 means all D.
-  double step_us(int n_f, int n_h, int D, int F, int E_f = -1) const;
+  /// are static, filter::GpAdfModel::static_outputs); E_f < 0 means all D. `shared`: f's
+  /// moment-matched outputs share one length-scale vector, and h's theirs.
+  double step_us(int n_f, int n_h, int D, int F, int E_f = -1, bool shared = false) const;
   std::string validate() const;  ///< empty when valid
 };
 
@@ -45,8 +48,9 @@ struct PointBudget {
 /// Chooses N_f and N_h: each GP gets half of (budget − overhead − Kalman part); each N is the
 /// largest whose moment-matching estimate fits its half, capped at `max_points` and at the
 /// available pool sizes. Throws tandem::Error when even `min_points` points do not fit.
-/// `E_f`: the outputs of f that are moment-matched (< 0: all D).
+/// `E_f`: the outputs of f that are moment-matched (< 0: all D); `shared` as in step_us.
 PointBudget points_for_budget(const StepCostModel& cost, double budget_us, int D, int F,
-                              int pool_f, int pool_h, int max_points, int min_points = 10, int E_f = -1);
+                              int pool_f, int pool_h, int max_points, int min_points = 10, int E_f = -1,
+                              bool shared = false);
 
 }  // namespace tandem::model

@@ -144,6 +144,11 @@ struct TrainOptions {
   /// Off here, so that a library training is reproducible across machines; `tandem train` turns
   /// it on unless fixed constants are asked for (`--step-cost fixed`, `--ns-per-flop`, …).
   bool measure_cost = false;
+  /// One length-scale vector per group of outputs trained alike (f's joints; h's observations),
+  /// gp::GpTrainOptions::shared_length_scales: a GP whose moment-matched outputs share it costs
+  /// one exponent matrix per step instead of one per output pair, so the budget buys more
+  /// points (docs/model.md "Shared length-scales"). Default off: the exact per-output model.
+  bool shared_length_scales = false;
   TrainOptions() {
     gpmp.grid = 100;
     gpmp.restarts = 2;
