@@ -89,9 +89,34 @@ filter::GpAdfModel timing_model(const StepShape& s, int n_f, int n_h) {
   return m;
 }
 
+namespace {
+
+// The slope of measured = o + scale · g by least squares with the intercept o given.
+CostCalibration fit_with_overhead(const StepCostModel& base, const std::vector<CostSample>& samples, double o) {
+  double sgt = 0, sgg = 0;
+  for (const CostSample& x : samples) {
+    const double g = x.counted_us - base.overhead_us;
+    sgt += g * (x.measured_us - o), sgg += g * g;
+  }
+  const double scale = sgg > 0 ? sgt / sgg : 0.0;
+  require(std::isfinite(scale) && scale > 0.0, "step cost calibration: the timings give no positive scale");
+  CostCalibration c;
+  c.scale = scale;
+  c.cost = base;
+  c.cost.ns_per_flop = base.ns_per_flop * scale;
+  c.cost.ns_per_exp = base.ns_per_exp * scale;
+  c.cost.overhead_us = o;
+  c.samples = samples;
+  return c;
+}
+
+}  // namespace
+
 CostCalibration fit_step_cost(const StepCostModel& base, std::vector<CostSample> samples) {
   require(base.validate().empty(), "step cost model: " + base.validate());
-  // measured = o + scale · g, g = counted − base overhead: least squares, o clamped at ≥ 0.
+  // measured = o + scale · g, g = counted − base overhead: least squares. The slope given the
+  // optimal o is the joint optimum's (its normal equation), so fit_with_overhead finishes it;
+  // a negative o (or slope) is refitted through the origin.
   double sg = 0, st = 0, sgg = 0, sgt = 0;
   const double k = double(samples.size());
   for (const CostSample& x : samples) {
@@ -99,21 +124,9 @@ CostCalibration fit_step_cost(const StepCostModel& base, std::vector<CostSample>
     sg += g, st += x.measured_us, sgg += g * g, sgt += g * x.measured_us;
   }
   const double det = k * sgg - sg * sg;
-  double scale = det > 0 ? (k * sgt - sg * st) / det : 0.0;
-  double o = det > 0 ? (st - scale * sg) / k : 0.0;
-  if (!(o >= 0.0) || !(scale > 0.0)) {
-    o = 0.0;
-    scale = sgg > 0 ? sgt / sgg : 0.0;
-  }
-  require(std::isfinite(scale) && scale > 0.0 && std::isfinite(o), "step cost calibration: the timings give no positive scale");
-  CostCalibration c;
-  c.scale = scale;
-  c.cost = base;
-  c.cost.ns_per_flop = base.ns_per_flop * scale;
-  c.cost.ns_per_exp = base.ns_per_exp * scale;
-  c.cost.overhead_us = o;
-  c.samples = std::move(samples);
-  return c;
+  const double scale = det > 0 ? (k * sgt - sg * st) / det : 0.0;
+  const double o = det > 0 ? (st - scale * sg) / k : 0.0;
+  return fit_with_overhead(base, samples, o >= 0.0 && scale > 0.0 && std::isfinite(o) ? o : 0.0);
 }
 
 CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& s, double budget_us, int max_points,
@@ -134,25 +147,33 @@ CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& 
                       base.step_us(n_f, n_h, D, F, E_f, s.shared_length_scales)};
   };
   // 1. The line through three sizes spread over the range N may take.
+  // 1. The line through sizes spread over the range N may take, from min_points (where the fixed
+  // part of the step dominates, so that the intercept is measured rather than extrapolated) to
+  // min(max_points, pools).
   std::vector<CostSample> samples;
-  for (int q : {4, 2, 1}) {
-    const int n = std::max(2, cap / q);
+  for (int n : {std::min(std::max(2, min_points), cap), cap / 4, cap / 2, cap}) {
+    n = std::max(2, n);
     if (samples.empty() || n > samples.back().n_f) samples.push_back(time(n, n));
   }
   CostCalibration c = fit_step_cost(base, samples);
+  // The intercept cannot exceed the smallest step timed (a line fitted mostly to large sizes once
+  // put it at 518 µs, more than the whole step at N = 50).
+  if (c.cost.overhead_us > samples.front().measured_us) c = fit_with_overhead(base, samples, samples.front().measured_us);
   // 2. Anchored where the budget puts N: memory traffic makes the time grow a little faster than
-  // the operation counts, so the line is exact where it is used, not on average over the range.
+  // the operation counts, so the line is made exact where it is used, not on average over the
+  // range. Each round scales the whole model by measured / estimated (clamped to [1/2, 2] against a
+  // noisy timing): with time ~ N², a Newton step on N.
   for (int round = 0; round < 3; ++round) {
     const PointBudget pb = points_for_budget(c.cost, budget_us, D, F, pool_f, pool_h, max_points, min_points, E_f,
                                              s.shared_length_scales);
     const CostSample x = time(pb.n_f, pb.n_h);
     c.samples.push_back(x);
-    const double o = c.cost.overhead_us, est = pb.estimated_step_us;
-    if (std::abs(x.measured_us / est - 1.0) <= 0.05 || !(x.measured_us > o) || !(est > o)) break;
-    const double r = (x.measured_us - o) / (est - o);
+    const double r = std::clamp(x.measured_us / pb.estimated_step_us, 0.5, 2.0);
+    if (std::abs(r - 1.0) <= 0.05) break;
     c.scale *= r;
     c.cost.ns_per_flop *= r;
     c.cost.ns_per_exp *= r;
+    c.cost.overhead_us *= r;
   }
   return c;
 }

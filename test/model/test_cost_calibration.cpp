@@ -94,10 +94,11 @@ TEST(StepCostCalibration, TrainingWithMeasuredCostRecordsItAndSavesIt) {
   const model::Bundle b = model::train_bundle(m, o, "test");
   const model::TaskModel& t = b.tasks[0];
   ASSERT_TRUE(t.cost_measured);
-  // Three sizes spread over the range, then 1–3 anchors at the sizes the budget chose.
+  // min_points and 1/4, 1/2, 1 of max_points (7 < 10 is left out), then 1–3 anchors at the sizes
+  // the budget chose.
   ASSERT_GE(t.cost_samples.size(), 4u);
   ASSERT_LE(t.cost_samples.size(), 6u);
-  EXPECT_EQ(t.cost_samples[0].n_f, 7);
+  EXPECT_EQ(t.cost_samples[0].n_f, 10);
   EXPECT_EQ(t.cost_samples[1].n_f, 15);
   EXPECT_EQ(t.cost_samples[2].n_h, 30);
   EXPECT_EQ(t.cost_samples.back().n_f, t.filter->f().n());

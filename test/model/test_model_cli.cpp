@@ -190,7 +190,7 @@ TEST(ModelCli, StepCostFlags) {
   ASSERT_EQ(r.code, 0) << r.output;
   nlohmann::json j = nlohmann::json::parse(tandem::test::read_file(model.path()));
   ASSERT_TRUE(j["tasks"][0].contains("step_cost")) << r.output;
-  EXPECT_GE(j["tasks"][0]["step_cost"]["samples"].size(), 4u);  // three spread, then anchors
+  EXPECT_GE(j["tasks"][0]["step_cost"]["samples"].size(), 3u);  // N = 10 and 20, then anchors
   EXPECT_NE(j["provenance"]["command"].get<std::string>().find("--step-cost measure"), std::string::npos);
   r = run("inspect " + model.path());
   EXPECT_NE(r.output.find("step cost model measured at training: "), std::string::npos) << r.output;

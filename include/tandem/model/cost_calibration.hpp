@@ -61,12 +61,13 @@ CostCalibration fit_step_cost(const StepCostModel& base, std::vector<CostSample>
 
 /// The cost model for `shape` on this machine:
 ///  1. the step of timing_model(shape, n, n) (measure_step_us, `repeats` steps, 2 rounds, so that
-///     a burst of other work on the machine does not cost the model points) at n = 1/4, 1/2 and 1
-///     of min(max_points, pools), fitted as fit_step_cost does;
+///     a burst of other work on the machine does not cost the model points) at n = min_points and
+///     1/4, 1/2 and 1 of min(max_points, pools), fitted as fit_step_cost does (the intercept at
+///     most the smallest step timed);
 ///  2. then anchored where the budget puts N: the step timed at points_for_budget's (N_f, N_h)
-///     and the constants scaled so that the estimate there equals it, until the two agree
-///     within 5 % (at most 3 rounds; memory traffic makes time grow a little faster than the
-///     operation counts, so the fit is made exact where it is used).
+///     and the whole model scaled by measured / estimated there (clamped to [1/2, 2]), until the
+///     two agree within 5 % (at most 3 rounds; memory traffic makes time grow a little faster
+///     than the operation counts, so the fit is made exact where it is used).
 /// `E_f`: the outputs of f that are moment-matched, as points_for_budget takes it. About
 /// 6 × (2 repeats + 2) steps of up to max_points: 0.1–1 s.
 /// @throws tandem::Error as timing_model, or as points_for_budget when the budget cannot hold
