@@ -7,7 +7,8 @@
 #   2. test/bench/numpy_step.py: the same step in vectorised NumPy on the same inputs (written by
 #      the harness), checked against tandem's outputs, timed, with the ratio; and NumPy's bare
 #      exp of as many doubles as the step has exponent entries, with tandem's p50 over it;
-#   3. tandem_bench_filter (Google Benchmark): predict, update and step at six (D, F, N).
+#   3. tandem_bench_filter (Google Benchmark): predict, update and step at six (D, F, N), and the
+#      two-arm model exact and shared; then compared with the committed baseline.
 # Results go to out/bench/ (latency.json, numpy.json, bench_filter.json). The runs use
 # SCHED_FIFO (chrt -f 50) when permitted, as a real-time controller would; TANDEM_BENCH_RT=0
 # turns that off. NumPy is a benchmark-only dependency (python3 with numpy on PATH, else Debian's
@@ -53,3 +54,11 @@ fi
 echo "== Google Benchmark (predict = MM of f, update = MM of h, step = both + Kalman)"
 "${rt[@]}" "$bdir/test/bench/tandem_bench_filter" --benchmark_min_time="${MIN_TIME:-0.3}" \
   --benchmark_out="$out/bench_filter.json" --benchmark_out_format=json
+
+echo "== against the committed baseline (test/bench/baselines/bench_filter.json, scripts/bench-table.py)"
+# A ratio above 1.15 is reported as SLOWER; it is a comparison across runs (and perhaps machines:
+# the baseline's context names its machine), so it informs rather than fails the script. A new
+# baseline: copy $out/bench_filter.json there and run `python3 scripts/bench-table.py update
+# README.md test/bench/baselines/bench_filter.json` (the test command checks the README table).
+python3 scripts/bench-table.py compare test/bench/baselines/bench_filter.json "$out/bench_filter.json" ||
+  echo "(some benchmarks are more than 15 % slower than the baseline: see above)"

@@ -53,7 +53,7 @@ def table(path):
             seen.add(m.group(2, 3, 4))
             sizes.append(m.group(2, 3, 4))
     lines = [f"Google Benchmark `tandem_bench_filter`, µs per call (real time); run {ctx.get('date', '?')} on "
-             f"{ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, load "
+             f"{ctx.get('host_name', '?')}, {ctx.get('num_cpus', '?')} CPUs at {ctx.get('mhz_per_cpu', '?')} MHz, load "
              f"{' '.join(f'{x:.2f}' for x in ctx.get('load_avg', []))} (`{path.split('/')[-1]}`).",
              "",
              "| (D, F, N) | predict 1 thr | predict 2 thr | update 1 thr | update 2 thr | step 1 thr | step 2 thr |",

@@ -180,6 +180,10 @@ find_package(Python3 COMPONENTS Interpreter)
 if(Python3_Interpreter_FOUND)
   add_test(NAME layers.includes COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py ${PROJECT_SOURCE_DIR})
   add_test(NAME layers.check_finds_back_edges COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/check-layers.py --self-test)
+  # README's benchmark table is generated from the committed baseline (scripts/bench-table.py).
+  add_test(NAME bench.readme_table_from_baseline
+    COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/scripts/bench-table.py check ${PROJECT_SOURCE_DIR}/README.md
+            ${PROJECT_SOURCE_DIR}/test/bench/baselines/bench_filter.json)
 endif()
 add_test(NAME layers.no_eval_in_shared_library
   COMMAND ${CMAKE_COMMAND} -DNM=${CMAKE_NM} -DLIB=$<TARGET_FILE:tandem> -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)

@@ -143,7 +143,7 @@ CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& 
   auto time = [&](int n_f, int n_h) {
     const filter::GpAdfModel m = timing_model(s, n_f, n_h);
     measure_step_us(m, m0, P0, pi, 2);  // warm the caches and the allocator first
-    return CostSample{n_f, n_h, measure_step_us(m, m0, P0, pi, repeats, 2),
+    return CostSample{n_f, n_h, measure_step_us(m, m0, P0, pi, repeats, 3),
                       base.step_us(n_f, n_h, D, F, E_f, s.shared_length_scales)};
   };
   // 1. The line through three sizes spread over the range N may take.

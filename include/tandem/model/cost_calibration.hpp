@@ -24,7 +24,7 @@ namespace tandem::model {
 /// observation `pi` (no extra covariance): the median of `repeats` steps, and with `rounds` > 1
 /// the smallest of that many such medians (a burst of other work on the machine during one of
 /// them — a lost time slice, a frequency dip — does not count). What `tandem inspect` prints as
-/// "measured here" (2 rounds) and what the calibration times (2 rounds).
+/// "measured here" (2 rounds) and what the calibration times (3 rounds).
 double measure_step_us(const filter::GpAdfModel& model, const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0,
                        const Eigen::VectorXd& pi, int repeats, int rounds = 1);
 
@@ -60,7 +60,7 @@ filter::GpAdfModel timing_model(const StepShape& shape, int n_f, int n_h);
 CostCalibration fit_step_cost(const StepCostModel& base, std::vector<CostSample> samples);
 
 /// The cost model for `shape` on this machine:
-///  1. the step of timing_model(shape, n, n) (measure_step_us, `repeats` steps, 2 rounds, so that
+///  1. the step of timing_model(shape, n, n) (measure_step_us, `repeats` steps, 3 rounds, so that
 ///     a burst of other work on the machine does not cost the model points) at n = min_points and
 ///     1/4, 1/2 and 1 of min(max_points, pools), fitted as fit_step_cost does (the intercept at
 ///     most the smallest step timed);
@@ -69,7 +69,7 @@ CostCalibration fit_step_cost(const StepCostModel& base, std::vector<CostSample>
 ///     two agree within 5 % (at most 3 rounds; memory traffic makes time grow a little faster
 ///     than the operation counts, so the fit is made exact where it is used).
 /// `E_f`: the outputs of f that are moment-matched, as points_for_budget takes it. About
-/// 6 × (2 repeats + 2) steps of up to max_points: 0.1–1 s.
+/// 7 × (3 repeats + 2) steps of up to max_points: 0.1–1.5 s.
 /// @throws tandem::Error as timing_model, or as points_for_budget when the budget cannot hold
 ///         min_points.
 CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& shape, double budget_us,
