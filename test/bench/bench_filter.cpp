@@ -13,9 +13,9 @@ namespace {
 
 using namespace tandem;
 
-void BM_Step(benchmark::State& state) {
-  const auto c = bench::make_case(int(state.range(0)), int(state.range(1)), int(state.range(2)));
-  filter::GpAdfWorkspace ws(*c.model, int(state.range(3)));
+// Whole steps of case c, the belief reset every 100 steps.
+void run_steps(benchmark::State& state, const bench::FilterCase& c, int threads) {
+  filter::GpAdfWorkspace ws(*c.model, threads);
   Eigen::VectorXd m = c.m0;
   Eigen::MatrixXd P = c.P0;
   long k = 0;
@@ -25,6 +25,10 @@ void BM_Step(benchmark::State& state) {
     benchmark::DoNotOptimize(r);
     ++k;
   }
+}
+
+void BM_Step(benchmark::State& state) {
+  run_steps(state, bench::make_case(int(state.range(0)), int(state.range(1)), int(state.range(2))), int(state.range(3)));
 }
 
 void BM_Predict(benchmark::State& state) {
@@ -50,18 +54,7 @@ void BM_Update(benchmark::State& state) {  // MM of h at the predicted belief
 // last three outputs of f static as in a trained model), F = 3, N = 200, exact (per-output
 // length-scales) and with shared length-scales, one thread.
 void BM_StepTwoArms(benchmark::State& state) {
-  const bool shared = state.range(0) != 0;
-  const auto c = bench::make_case(17, 3, 200, 1, shared, 3);
-  filter::GpAdfWorkspace ws(*c.model, 1);
-  Eigen::VectorXd m = c.m0;
-  Eigen::MatrixXd P = c.P0;
-  long k = 0;
-  for (auto _ : state) {
-    if (k % 100 == 0) m = c.m0, P = c.P0;
-    auto r = filter::step(*c.model, ws, m, P, c.pis.col(k % 16), c.Spi);
-    benchmark::DoNotOptimize(r);
-    ++k;
-  }
+  run_steps(state, bench::make_case(17, 3, 200, 1, state.range(0) != 0, 3), 1);
 }
 BENCHMARK(BM_StepTwoArms)->ArgName("shared")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 

@@ -4,6 +4,7 @@
 // per-pair path's and a Monte Carlo estimate; the budget buys more points; the file keeps it.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <random>
 
 #include "model_fixture.hpp"
