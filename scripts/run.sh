@@ -13,7 +13,8 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/ensure-deps.sh
-bash scripts/build.sh
+# Only what the main job runs: no tests and no benchmarks (the test command builds those).
+bash scripts/build.sh -DBUILD_TESTING=OFF -DTANDEM_BUILD_BENCHMARKS=OFF
 set +u; . install/setup.sh; set -u  # colcon's POSIX-shell environment (tandem, tandem_client)
 bash scripts/loopback-multicast.sh
 mkdir -p out/plots

@@ -32,7 +32,9 @@ failed_tests() {
 }
 
 echo "== tandem: Release build and tests"
-bash scripts/build.sh -DTANDEM_WERROR=ON -DTANDEM_BUILD_BENCHMARKS=OFF  # benchmarks: scripts/bench-*.sh
+# BUILD_TESTING=ON explicitly: the main job (scripts/run.sh) configures the same build tree
+# without the tests.
+bash scripts/build.sh -DTANDEM_WERROR=ON -DBUILD_TESTING=ON -DTANDEM_BUILD_BENCHMARKS=OFF  # benchmarks: scripts/bench-*.sh
 colcon test --paths . python_client --return-code-on-test-failure --event-handlers console_direct+ \
   --ctest-args " -j2" || failed_tests build
 
