@@ -146,7 +146,6 @@ CostCalibration calibrate_step_cost(const StepCostModel& base, const StepShape& 
     return CostSample{n_f, n_h, measure_step_us(m, m0, P0, pi, repeats, 3),
                       base.step_us(n_f, n_h, D, F, E_f, s.shared_length_scales)};
   };
-  // 1. The line through three sizes spread over the range N may take.
   // 1. The line through sizes spread over the range N may take, from min_points (where the fixed
   // part of the step dominates, so that the intercept is measured rather than extrapolated) to
   // min(max_points, pools).
