@@ -22,10 +22,6 @@ using detail::Calibration, detail::calibrate_inflation, detail::constant_targets
 
 namespace {
 
-// Targets that do not vary (a joint that never moves, the increments of a rate or a style):
-// they are trained as a constant (train_outputs) and are static in the filter (no moment
-// matching, filter::GpAdfModel::static_outputs), so the step budget leaves them out.
-
 // How one output of f or h is trained: its prior mean and the inputs it ignores.
 struct OutputSpec {
   bool constant_mean = true;

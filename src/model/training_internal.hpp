@@ -20,8 +20,10 @@ inline void report(const Progress& p, double f, const std::string& s) {
 }
 
 // The rows idx of A, in that order (training.cpp).
-/// Targets that training treats as constant (relative spread ≤ 1e-12): the output gets fixed
-/// tiny scales and exactly constant targets, so that the filter's f makes it static.
+/// Targets that do not vary (a joint that never moves, the increments of a rate or a style;
+/// relative spread ≤ 1e-12): training gives the output fixed tiny scales and exactly constant
+/// targets (train_outputs), so that it is static in the filter (no moment matching,
+/// filter::GpAdfModel::static_outputs) and the step budget leaves it out.
 inline bool constant_targets(const Eigen::Ref<const Eigen::VectorXd>& y) {
   const double ymean = y.mean();
   return (y.array() - ymean).abs().maxCoeff() <= 1e-12 * (1.0 + std::abs(ymean));
