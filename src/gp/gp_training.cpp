@@ -133,6 +133,11 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
   };
   const double ell_factor[] = {1.0, 0.3, 3.0, 0.1, 10.0};
   const double noise_factor[] = {0.1, 0.03, 0.3, 0.01, 0.5};
+  // Spread of centred targets, the starts' signal scale (constant targets: a small but valid one).
+  auto target_scale = [&](const Eigen::VectorXd& y) {
+    const double sy = std::sqrt(y.squaredNorm() / std::max<double>(1.0, static_cast<double>(N - 1)));
+    return sy > 1e-12 ? sy : 1e-3;
+  };
   auto start_ell = [&](int r) {
     Eigen::VectorXd l = log_sx.array() + std::log(ell_factor[r % 5]);
     for (Eigen::Index d = 0; d < D; ++d)
@@ -150,8 +155,7 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
     for (Eigen::Index a = 0; a < E; ++a) {
       if (options.constant_mean) mean(a) = Y.col(a).mean();
       Yc.col(a) = Y.col(a).array() - mean(a);
-      sy(a) = std::sqrt(Yc.col(a).squaredNorm() / std::max<double>(1.0, static_cast<double>(N - 1)));
-      if (!(sy(a) > 1e-12)) sy(a) = 1e-3;
+      sy(a) = target_scale(Yc.col(a));
     }
     auto objective = [&](const Eigen::VectorXd& th, Eigen::VectorXd& g) -> double {
       g.setZero(th.size());
@@ -201,8 +205,7 @@ GpModel train_gp(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const GpTra
   for (Eigen::Index a = 0; a < E; ++a) {
     if (options.constant_mean) mean(a) = Y.col(a).mean();
     const Eigen::VectorXd y = Y.col(a).array() - mean(a);
-    double sy = std::sqrt(y.squaredNorm() / std::max<double>(1.0, static_cast<double>(N - 1)));
-    if (!(sy > 1e-12)) sy = 1e-3;  // constant targets: a small but valid scale
+    const double sy = target_scale(y);
 
     auto objective = [&](const Eigen::VectorXd& th, Eigen::VectorXd& g) -> double {
       double v = se_ard_nlml(X, y, th.head(D), th(D), th(D + 1), &g);
