@@ -70,6 +70,7 @@ add_executable(tandem_tests
   transport/test_daemon_commanders.cpp
   c_api/test_c_api_matches_cpp.cpp
   c_api/test_c_api_model_matches_cpp.cpp
+  c_api/test_c_api_tracker.cpp
   # the research harnesses (tandem_eval)
   eval/test_promp.cpp
   eval/test_synthetic_handover.cpp
@@ -143,6 +144,17 @@ target_compile_definitions(tandem_alloc_tests_loop PRIVATE TANDEM_URDF="${PROJEC
 gtest_discover_tests(tandem_alloc_tests_loop DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 endif()
 
+# The same proof for the C API's tracker.
+if(NOT TANDEM_SANITIZE)
+add_executable(tandem_alloc_tests_c_api c_api/test_no_alloc_c_api.cpp)
+target_include_directories(tandem_alloc_tests_c_api PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(tandem_alloc_tests_c_api PRIVATE tandem GTest::gtest GTest::gtest_main)
+target_compile_options(tandem_alloc_tests_c_api PRIVATE ${TANDEM_WARNINGS})
+target_compile_definitions(tandem_alloc_tests_c_api PRIVATE TANDEM_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+  TANDEM_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(tandem_alloc_tests_c_api DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
+endif()
+
 # The model C API from C99, on a model trained by the CLI (a CTest fixture).
 add_executable(tandem_c_api_model_test c_api/test_c_api_model.c)
 set_target_properties(tandem_c_api_model_test PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
@@ -155,6 +167,23 @@ set_tests_properties(c_api.model_fixture PROPERTIES FIXTURES_SETUP c_api_model)
 add_test(NAME c_api.model_from_c99 COMMAND tandem_c_api_model_test ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json
   ${PROJECT_SOURCE_DIR}/data/synthetic_handover/handover_low_08.csv)
 set_tests_properties(c_api.model_from_c99 PROPERTIES FIXTURES_REQUIRED c_api_model)
+
+# The C example of the docs (docs/examples/follow_human.c), built as C99 and run on the fixture's
+# model: its joint commands equal `tandem predict`'s (the daemon's) bit for bit, per task.
+add_executable(tandem_follow_human ${PROJECT_SOURCE_DIR}/docs/examples/follow_human.c)
+set_target_properties(tandem_follow_human PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_link_libraries(tandem_follow_human PRIVATE tandem m)
+target_compile_options(tandem_follow_human PRIVATE ${TANDEM_WARNINGS})
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  foreach(task handover_low handover_mid)
+    add_test(NAME c_api.example_follow_human_${task}
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/c_api/compare_follow.py $<TARGET_FILE:tandem_cli>
+        $<TARGET_FILE:tandem_follow_human> ${CMAKE_CURRENT_BINARY_DIR}/c_api_model.json
+        ${PROJECT_SOURCE_DIR}/data/synthetic_handover/handover_low_08.csv ${task} 0.002)
+    set_tests_properties(c_api.example_follow_human_${task} PROPERTIES FIXTURES_REQUIRED c_api_model)
+  endforeach()
+endif()
 
 # The same proof for tandem's filter behind the online evaluation protocol (FilterPredictor).
 if(NOT TANDEM_SANITIZE)
@@ -170,7 +199,7 @@ endif()
 # Under the sanitizers the C99 programs link through the C++ driver: clang's UBSan keeps the C++
 # half of its runtime (vptr checks inside libtandem) out of C links.
 if(TANDEM_SANITIZE)
-  set_target_properties(tandem_c_api_test tandem_c_api_model_test PROPERTIES LINKER_LANGUAGE CXX)
+  set_target_properties(tandem_c_api_test tandem_c_api_model_test tandem_follow_human PROPERTIES LINKER_LANGUAGE CXX)
 endif()
 
 # The layers: every #include of include/ and src/ runs down the layers (scripts/check-layers.py

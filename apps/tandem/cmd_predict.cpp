@@ -22,14 +22,15 @@ struct PredictArgs {
   int source_id = -1;
   std::vector<std::string> columns;
   double period = 0.0, obs_sd = 0.0;
+  int digits = 9;
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
 };
 
-std::string num(double v) {
+std::string num(double v, int digits = 9) {
   if (!std::isfinite(v)) return "nan";
   char b[40];
-  std::snprintf(b, sizeof b, "%.9g", v);
+  std::snprintf(b, sizeof b, "%.*g", digits, v);
   return b;
 }
 
@@ -112,11 +113,12 @@ int run_predict(const PredictArgs& a) {
   int failed = 0, oos = 0;
   for (Eigen::Index k = 0; k < obs.rows(); ++k) {
     out << k << "," << num(k * b.period);
-    for (Eigen::Index c = 0; c < r.mean.cols(); ++c) out << "," << num(r.mean(k, c)) << "," << num(r.sd(k, c));
-    for (Eigen::Index c = 0; c < r.innovation.cols(); ++c) out << "," << num(r.innovation(k, c));
+    const int g = a.digits;
+    for (Eigen::Index c = 0; c < r.mean.cols(); ++c) out << "," << num(r.mean(k, c), g) << "," << num(r.sd(k, c), g);
+    for (Eigen::Index c = 0; c < r.innovation.cols(); ++c) out << "," << num(r.innovation(k, c), g);
     const auto ks = static_cast<size_t>(k);
-    out << "," << num(r.log_lik(k)) << "," << r.status[ks] << "," << r.out_of_support[ks] << ","
-        << num(r.jitter[ks]) << "," << num(r.nis(k)) << "\n";
+    out << "," << num(r.log_lik(k), g) << "," << r.status[ks] << "," << r.out_of_support[ks] << ","
+        << num(r.jitter[ks], g) << "," << num(r.nis(k), g) << "\n";
     failed += r.status[ks] != 0 && r.status[ks] != static_cast<int>(filter::StepCode::gated);
     oos += r.out_of_support[ks];
   }
@@ -151,6 +153,10 @@ Runner add_predict_command(CLI::App& app) {
   c->add_option("--time-column", a->time_column, "time column [s] (default: rows --period apart)");
   c->add_option("--period", a->period, "row period of the CSV [s] (default: the model's step)")
       ->check(CLI::PositiveNumber);
+  c->add_option("--digits", a->digits,
+                 "significant digits of the output's numbers (17: every double exactly, to compare bit for bit)")
+      ->capture_default_str()
+      ->check(CLI::Range(3, 17));
   c->add_option("--obs-sd", a->obs_sd, "extra observation noise sd per human DoF (Sigma_pi)")
       ->check(CLI::NonNegativeNumber);
   c->add_option("--gate-false-alarm", a->gate_false_alarm,

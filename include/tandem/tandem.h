@@ -24,7 +24,9 @@ extern "C" {
 /** Status codes. */
 enum tandem_status {
   TANDEM_OK = 0,
-  TANDEM_GATED = 1,               /**< tandem_filter_step: the observation was gated as a glitch */
+  TANDEM_GATED = 1,               /**< a step whose observation was gated as a glitch (no update) */
+  TANDEM_STALE = 2,               /**< tandem_tracker_observe: that step can no longer be observed;
+                                       nothing changed */
   TANDEM_E_INVALID_ARGUMENT = -1, /**< a NULL pointer, a bad dimension, NaN/Inf, … */
   TANDEM_E_NUMERICAL = -2,        /**< a matrix that should be positive definite is not */
   TANDEM_E_IO = -3,               /**< a file cannot be read or is malformed */
@@ -37,6 +39,12 @@ const char* tandem_last_error(void);
 
 /** The library version, "MAJOR.MINOR.PATCH". */
 const char* tandem_version(void);
+
+/** The version of this interface (functions, structs, codes). It grows when anything of it
+ *  changes; a caller checks `tandem_abi_version() == TANDEM_ABI_VERSION` (the header it was
+ *  compiled with) before using the library it loaded. */
+#define TANDEM_ABI_VERSION 2
+int tandem_abi_version(void);
 
 /** A multi-output GP regression model (math-spec §3) with its moment-matching workspace. */
 typedef struct tandem_gp tandem_gp;
@@ -98,6 +106,24 @@ typedef struct tandem_filter tandem_filter;
 int tandem_filter_create(const tandem_gp* f, const tandem_gp* h, int delta_targets,
                          tandem_filter** out);
 
+/** Conventions of f's outputs for tandem_filter_create_ex (math-spec §6, (P1)/(P2)). */
+enum tandem_target {
+  TANDEM_TARGET_DELTA = 0,    /**< output i predicts the increment ξ_i,k − ξ_i,k−1 (P2) */
+  TANDEM_TARGET_ABSOLUTE = 1, /**< output i predicts ξ_i,k itself (P1) */
+  TANDEM_TARGET_ADVANCE = 2   /**< output i predicts ξ_i,k − ξ_i,k−1 − ξ_i+1,k−1: component i + 1
+                                   is the rate of component i (a phase advancing by its rate);
+                                   not for the last component */
+};
+
+/**
+ * tandem_filter_create with one convention per output of f (the mixed targets of the models
+ * `tandem train` writes): targets has D entries of enum tandem_target.
+ * @param advanced_inputs non-zero: f is evaluated at the advanced state (docs/filter.md); needs
+ *                        at least one TANDEM_TARGET_ADVANCE output
+ */
+int tandem_filter_create_ex(const tandem_gp* f, const tandem_gp* h, const int* targets,
+                            int advanced_inputs, tandem_filter** out);
+
 /** Sets the belief: m0 (length D), P0 (D×D, symmetric positive semi-definite). */
 int tandem_filter_reset(tandem_filter* flt, const double* m0, const double* P0);
 
@@ -146,6 +172,18 @@ int tandem_model_dims(const tandem_model* model, int* state_dim, int* obs_dim, i
 /** The label of task i (0 ≤ i < tasks), valid while the model lives; NULL when out of range. */
 const char* tandem_model_task_label(const tandem_model* model, int i);
 
+/** The number of robot joints J the model drives (the leading J state components are their
+ *  positions) and the filter's step period [s] (either pointer may be NULL). */
+int tandem_model_joints(const tandem_model* model, int* joints, double* period_s);
+
+/** Names, valid while the model lives; NULL (and a last error) when i is out of range:
+ *  state component i (0 ≤ i < state_dim: the joint names, "<joint>/velocity", "phase",
+ *  "phase_rate", "style_1", …), observation i (0 ≤ i < obs_dim, the human DoFs) and driven
+ *  joint i (0 ≤ i < joints, URDF joint names). */
+const char* tandem_model_state_name(const tandem_model* model, int i);
+const char* tandem_model_obs_name(const tandem_model* model, int i);
+const char* tandem_model_joint_name(const tandem_model* model, int i);
+
 /**
  * A filter for one task (task = its label, or NULL for the first task), with its belief set to
  * the task's initial belief (m_0, P_0). Free it with tandem_filter_destroy().
@@ -189,6 +227,161 @@ int tandem_model_recognize(const tandem_model* model, const double* window, int 
 int tandem_model_recognize_ex(const tandem_model* model, const double* window, int n,
                               double* probs_out, double* normalised_out, double* progress_out,
                               int* decision);
+
+
+/* ---------------------------------------------------------------------------------------------
+ * The tracker: tandemd's filter for one task of a model file, on the model's clock.
+ *
+ * The same filter::Tracker the daemon, `tandem predict` and the evaluation run, with the daemon's
+ * innovation gate (the task's calibrated threshold, re-acquisition after 0.3 s without an
+ * accepted observation, on the caller's clock) and its start: the first observation after
+ * creation or tandem_tracker_restart() starts the belief at the task's initial belief N(m_0, P_0)
+ * at step 0, time t_0 = its t, without an update (row 0 of `tandem predict`). From there, time t
+ * [s, any monotonic clock, the same for every call] is step k = round((t − t_0) / period).
+ * Observations one model period apart give the daemon's targets bit for bit
+ * (test/c_api/test_c_api_tracker.cpp): its per-pose clock steps once per pose, and so does
+ * tandem_tracker_update().
+ *
+ * Each call below allocates nothing; a step's cost does not depend on the data (docs/filter.md
+ * "Bounded step time"), and a call that crosses a gap of g steps without observation costs g
+ * predictions through f (a caller that lost the person for long restarts the tracker instead).
+ * A time more than half a period before t_0 is an invalid argument. On failure the belief is
+ * kept and no output is written.
+ * ------------------------------------------------------------------------------------------ */
+typedef struct tandem_tracker tandem_tracker;
+
+/** The most steps tandem_tracker_preview() looks ahead (its buffers are sized at creation). */
+#define TANDEM_PREVIEW_MAX 256
+
+/** What one step did (tandem_tracker_observe, _update, _predict). */
+typedef struct tandem_step_info {
+  int status;             /**< the call's return code */
+  int code;               /**< the filter's step code: 0 ok, 1 non-finite observation, 2 predict
+                               failed, 3 update failed, 4 innovation not PD, 5 posterior not PD,
+                               6 stale step, 7 gated (docs/filter.md) */
+  long step;              /**< the belief's step after the call */
+  int predicted;          /**< 1: the belief at `step` is a prediction (no observation taken) */
+  int started;            /**< 1: this observation started the belief (the first one) */
+  int out_of_support;     /**< 1: f or h was out of its training support at the belief */
+  double log_likelihood;  /**< log N(π | m_h, S + Σ_π); NaN when not computed */
+  double nis;             /**< normalised innovation squared (what the gate tests); NaN if none */
+  double gate_threshold;  /**< the gate's threshold for this observation (+Inf: gate off) */
+  double inflation;       /**< ≥ 1: S was inflated for a re-acquisition; 1: the plain update */
+  double jitter;          /**< absolute jitter added to S's diagonal (0: none) */
+} tandem_step_info;
+
+/** Counts since the tracker was made. */
+typedef struct tandem_tracker_counts {
+  long updates;         /**< observations taken (filter updates) */
+  long predictions;     /**< predict-only steps: tandem_tracker_predict, the gaps before an
+                             observation, and tandem_tracker_command's look-ahead */
+  long gated;           /**< observations the innovation gate turned away */
+  long reacquisitions;  /**< times the gate opened for a person who really moved */
+  long stale;           /**< observations of a step already passed (nothing changed) */
+  long failures;        /**< steps that failed numerically (belief kept) */
+} tandem_tracker_counts;
+
+/** A tracker for one task of the model (task = its label, or NULL for the first task). It keeps
+ *  what it needs of the model: the model may be destroyed before it. */
+int tandem_tracker_create(const tandem_model* model, const char* task, tandem_tracker** out);
+
+/** Frees a tracker; NULL is allowed. */
+void tandem_tracker_destroy(tandem_tracker* tr);
+
+/** Dimensions (any pointer may be NULL): state D, observation F, driven joints J, period [s]. */
+int tandem_tracker_dims(const tandem_tracker* tr, int* state_dim, int* obs_dim, int* joints,
+                        double* period_s);
+
+/** The task's label, valid while the tracker lives. */
+const char* tandem_tracker_task(const tandem_tracker* tr);
+
+/** Forgets the person: the next observation starts the belief again (at the task's N(m_0, P_0),
+ *  t_0 = its time). The counts are kept. */
+int tandem_tracker_restart(tandem_tracker* tr);
+
+/**
+ * The observation pi (length F, the model's human DoFs in its human unit) with its own
+ * covariance Sigma_pi (F×F, symmetric PSD) at time t: the observation of step
+ * k = round((t − t_0)/period). A step after the belief's is predicted to (the steps in between
+ * without observation) and updated; the belief's own step is updated if it is still a
+ * prediction (tandem_tracker_command looked ahead to it); an earlier one changes nothing
+ * (TANDEM_STALE). TANDEM_GATED: the gate turned it away, the belief is that step's prediction.
+ * @param info  optional (NULL): what the step did
+ * TANDEM_E_INVALID_ARGUMENT on NULL, NaN/Inf or a non-PSD Sigma_pi, t before t_0 or out of
+ * range; TANDEM_E_NUMERICAL when the step failed (belief kept). info is written in every case
+ * but an invalid argument.
+ */
+int tandem_tracker_observe(tandem_tracker* tr, double t, const double* pi, const double* Sigma_pi,
+                           tandem_step_info* info);
+
+/** Predict only (a dropout) up to the step of time t (nothing when that step is not after the
+ *  belief's); needs a started belief. */
+int tandem_tracker_predict(tandem_tracker* tr, double t, tandem_step_info* info);
+
+/**
+ * The predict/update split, as tandemd runs it. tandem_tracker_prepare() computes the one-step
+ * prediction of the current belief (through f) if not yet done, off the pose → target path;
+ * tandem_tracker_update() takes the observation of the next step (the belief's step + 1,
+ * whatever the time) and costs only the update through h when prepared. prepare then update is
+ * the same step, bit for bit, as update alone. update on a tracker not started yet starts it
+ * (as tandem_tracker_observe at t = 0).
+ */
+int tandem_tracker_prepare(tandem_tracker* tr);
+int tandem_tracker_update(tandem_tracker* tr, const double* pi, const double* Sigma_pi,
+                          tandem_step_info* info);
+
+/**
+ * The driven joints' command at time t (mean and sd, length J each, the model's robot unit):
+ * the belief is predicted to step k = floor((t − t_0)/period) if that is ahead of it (it then
+ * is a prediction, which an observation of step k still updates), and the mean is the
+ * daemon's first-order hold m_k + α (m̂_k+1|k − m_k), α = (t − t_0)/period − k ∈ [0, 1); sd is
+ * the belief's √P_ii at step k. At the time of a step (α = 0) the mean is the belief's own,
+ * what tandemd publishes right after the pose. Times before the belief's step give its mean.
+ */
+int tandem_tracker_command(tandem_tracker* tr, double t, double* mean, double* sd);
+
+/** Look-ahead: the driven joints' mean and sd at the next k steps (1 ≤ k ≤ TANDEM_PREVIEW_MAX),
+ *  row j = step + 1 + j, row-major k×J each, from the current belief without changing it
+ *  (predictions without observation: the phase's uncertainty grows, and with it, as a rule,
+ *  the joints'). Cost: k predictions through f. */
+int tandem_tracker_preview(tandem_tracker* tr, int k, double* mean, double* sd);
+
+/** The belief (any pointer may be NULL): its step, its time t_0 + step·period, whether it is a
+ *  prediction, its mean m (length D) and covariance P (D×D). TANDEM_E_INVALID_ARGUMENT before the
+ *  first observation. */
+int tandem_tracker_belief(const tandem_tracker* tr, long* step, double* t, int* predicted,
+                          double* m, double* P);
+
+/** The gate: false_alarm in [0, 0.5] (0: off), reacquire_s in [0, 3600] (0: never re-acquire). */
+int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s);
+
+/** Counts since creation. */
+int tandem_tracker_counts_get(const tandem_tracker* tr, tandem_tracker_counts* out);
+
+/* ---------------------------------------------------------------------------------------------
+ * The online task recognizer (docs/recognition.md): one person's stream, one observation at a
+ * time, as tandemd decides which task's tracker to run.
+ * ------------------------------------------------------------------------------------------ */
+typedef struct tandem_recognizer tandem_recognizer;
+
+/** A recognizer of the model's tasks; TANDEM_E_INVALID_ARGUMENT when the model has none
+ *  (tandem_model_has_recognizer). It keeps what it needs of the model. */
+int tandem_recognizer_create(const tandem_model* model, tandem_recognizer** out);
+
+/** Frees a recognizer; NULL is allowed. */
+void tandem_recognizer_destroy(tandem_recognizer* rec);
+
+/** Starts a new stream: no samples, probabilities 0.5, decision unknown. */
+int tandem_recognizer_reset(tandem_recognizer* rec);
+
+/**
+ * Adds one observation pi (length F) to the stream. Outputs, each optional (NULL): probs_out
+ * (length tasks: η_c of task c's one-vs-rest classifier, not summing to 1), progress_out (the
+ * window's fill in [0, 1]) and decision (task index, or -1 = unknown). Allocates nothing.
+ * Fed a whole stream, it ends where tandem_model_recognize() does, bit for bit.
+ */
+int tandem_recognizer_observe(tandem_recognizer* rec, const double* pi, double* probs_out,
+                              double* progress_out, int* decision);
 
 #ifdef __cplusplus
 }

@@ -131,6 +131,68 @@ TEST_F(Battery, TheCApisFilterHandle) {
   tandem_model_destroy(m);
 }
 
+// The C API's tracker (tandem_tracker_*), as a robot controller drives it: an observation at
+// each pose's time, then the command at that time (tandemd's target right after the pose); and
+// the predict/update split (prepare after each command, update with the next pose). Both equal
+// the reference, the glitch gated, bit for bit.
+TEST_F(Battery, TheCApisTracker) {
+  test::TempFile f("loop.json", "");
+  model::save_bundle(bundle, f.path());
+  tandem_model* m = nullptr;
+  ASSERT_EQ(tandem_model_load(f.path().c_str(), &m), TANDEM_OK) << tandem_last_error();
+  tandem_tracker *timed = nullptr, *split = nullptr;
+  ASSERT_EQ(tandem_tracker_create(m, task.label.c_str(), &timed), TANDEM_OK) << tandem_last_error();
+  ASSERT_EQ(tandem_tracker_create(m, nullptr, &split), TANDEM_OK) << tandem_last_error();
+  tandem_model_destroy(m);  // the trackers keep what they need
+  const int D = static_cast<int>(ref_mean.cols());
+  Eigen::VectorXd mean(7), sd(7), belief(D);
+  long gated = 0;
+  for (int k = 0; k < kT; ++k) {
+    const Eigen::VectorXd pi = obs.row(k).transpose();
+    const double t = 10.0 + 0.004 * k;  // any clock: the first observation is t_0
+    tandem_step_info info{};
+    const int st = tandem_tracker_observe(timed, t, pi.data(), Spi.data(), &info);
+    ASSERT_TRUE(st == TANDEM_OK || st == TANDEM_GATED) << tandem_last_error();
+    EXPECT_EQ(info.status, st);
+    EXPECT_EQ(info.step, k);
+    EXPECT_EQ(info.started, k == 0 ? 1 : 0);
+    EXPECT_EQ(info.predicted, st == TANDEM_GATED ? 1 : 0);
+    if (k == 5) {
+      EXPECT_EQ(st, TANDEM_GATED);
+    }
+    if (k > 0) {
+      EXPECT_TRUE(std::isfinite(info.nis) && info.gate_threshold > 0.0);
+    }
+    if (st == TANDEM_GATED) {
+      EXPECT_GT(info.nis, info.gate_threshold);
+    }
+    gated += st == TANDEM_GATED;
+    ASSERT_EQ(tandem_tracker_command(timed, t, mean.data(), sd.data()), TANDEM_OK) << tandem_last_error();
+    ASSERT_EQ(tandem_tracker_belief(timed, nullptr, nullptr, nullptr, belief.data(), nullptr), TANDEM_OK);
+    const int su = tandem_tracker_update(split, pi.data(), Spi.data(), nullptr);
+    ASSERT_EQ(su, st) << tandem_last_error();
+    ASSERT_EQ(tandem_tracker_prepare(split), TANDEM_OK) << tandem_last_error();
+    Eigen::VectorXd split_belief(D);
+    ASSERT_EQ(tandem_tracker_belief(split, nullptr, nullptr, nullptr, split_belief.data(), nullptr), TANDEM_OK);
+    for (int d = 0; d < D; ++d) {
+      ASSERT_TRUE(same_bits(belief(d), ref_mean(k, d))) << "step " << k << " component " << d;
+      ASSERT_TRUE(same_bits(split_belief(d), ref_mean(k, d))) << "split, step " << k << " component " << d;
+    }
+    for (int j = 0; j < 7; ++j) {
+      ASSERT_TRUE(same_bits(mean(j), ref_mean(k, j))) << "command, step " << k << " joint " << j;
+      ASSERT_TRUE(same_bits(sd(j), ref_sd(k, j))) << "command sd, step " << k << " joint " << j;
+    }
+  }
+  tandem_tracker_counts n{};
+  ASSERT_EQ(tandem_tracker_counts_get(timed, &n), TANDEM_OK);
+  EXPECT_EQ(n.gated, gated);
+  EXPECT_EQ(n.updates + n.gated, kT - 1);
+  EXPECT_EQ(n.failures, 0);
+  EXPECT_EQ(n.stale, 0);
+  tandem_tracker_destroy(timed);
+  tandem_tracker_destroy(split);
+}
+
 // The command smoother: the daemon's targets with correction_decay γ equal the evaluation's
 // CommandSmoother over its FilterPredictor, command for command (one command per step, the
 // daemon's first target after each pose), bit for bit — one filter::CorrectionSmoother.

@@ -87,7 +87,7 @@ inline model::Bundle loop_bundle(double period = 0.004, int n = 40, std::uint64_
 /// GPs are not calibrated to its observations (its human runs the training path faster than f
 /// moves, and h's noise is 5 mm, so the normalised innovation grows to ~200 over 60 steps): the
 /// gate would turn the later poses away. The gate's own tests (test/filter/test_innovation_gate.cpp,
-/// ControlLoop.GatedGlitchesAreTandemPredictsBitForBit) give it observations it can explain.
+/// test/filter/test_tracker_users.cpp's battery) give it observations it can explain.
 inline runtime::ControlLoopOptions loop_options() {
   runtime::ControlLoopOptions o;
   o.gate_false_alarm = 0.0;

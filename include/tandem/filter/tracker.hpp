@@ -100,6 +100,9 @@ class Tracker {
   /// one-step predictions, and the filter's S over a gap is the more over-confident the longer
   /// the gap.
   double gate_threshold() const { return gate_.nis_scale * chi2_; }
+  /// The threshold an observation of step k would be tested against now (gate_threshold()
+  /// relaxed over the gap since the previous observation; +∞ when the gate is off).
+  double threshold_for(long k) const;
   /// True while the gate is open after a re-acquisition (until an observation passes it).
   bool gate_open() const { return open_; }
   /// Opens the gate for the next observation (and, if that one is outside it, until one passes):
@@ -156,6 +159,15 @@ class Tracker {
   /// α ≤ 0 or when the prediction failed. α is clamped to [0, 1]. Returns the α used.
   double hold(double alpha, Eigen::Ref<Eigen::VectorXd> mean);
 
+  /// Look-ahead from the current belief without changing it: filter::lookahead into the caller's
+  /// `means` (D×K) and `covs` (D×(K·D)), the belief after 1 … K predictions without observation
+  /// (a controller's preview of the next K steps). Uses the tracker's workspace, whose
+  /// diagnostics of the last update it overwrites; the prepared prediction is kept.
+  /// Allocation-free. @throws tandem::Error on wrong dimensions.
+  LookaheadResult preview(Eigen::Ref<Eigen::MatrixXd> means, Eigen::Ref<Eigen::MatrixXd> covs) {
+    return lookahead(model_, ws_, m_, P_, means, covs);
+  }
+
   long step() const { return step_; }
   /// True when the belief at step() is a prediction (no observation of that step taken).
   bool predicted() const { return predicted_; }
@@ -191,8 +203,6 @@ class Tracker {
   // belief, through the gate (shut or open), and the gate's bookkeeping.
   StepResult gated_update(long k, const Eigen::VectorXd& m_pred, const Eigen::MatrixXd& P_pred,
                           const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
-  // The threshold for an observation of step k (gate_threshold(), relaxed over a gap).
-  double threshold_for(long k) const;
   // After filter::update of step k against `threshold`: the gate's bookkeeping (an accepted or
   // a gated observation).
   void gate_after(long k, const StepResult& r, double threshold);
