@@ -140,3 +140,41 @@ def gpadf_step(f, h, m, P, pi, Sigma_pi, delta_targets):
     Pk = add(Pp, matmul(Cxh, KT), -1.0)
     Pk = [[0.5 * (Pk[i][j] + Pk[j][i]) for j in range(D)] for i in range(D)]
     return mk, Pk
+
+
+DELTA, ABSOLUTE, ADVANCE = 0, 1, 2   # enum tandem_target
+
+
+def gpadf_step_targets(f, h, m, P, pi, Sigma_pi, targets, advanced_inputs=False):
+    """The same step with one convention per output of f (math-spec §6 (P1)/(P2), and the
+    advance of include/tandem/filter/gp_adf.hpp): ξ_k = A ξ_{k−1} + g(x), A = diag(a) +
+    Σ_{i advance} e_i e_{i+1}ᵀ with a_i = 0 for an absolute output, 1 otherwise; x = ξ_{k−1},
+    or with advanced inputs x = B ξ_{k−1}, B = I + Σ_{i advance} e_i e_{i+1}ᵀ. The moments are
+    those of g at N(B m, B P Bᵀ): m_p = A m + M, P_p = A P Aᵀ + V + L C + (L C)ᵀ with C =
+    Cov[x, g] and L = A (x = ξ) or L = diag(a) (x = B ξ, as Cov[ξ, g] = B⁻¹ C and A B⁻¹ = diag(a))."""
+    D = len(m)
+    A0 = [[(0.0 if targets[i] == ABSOLUTE else 1.0) if i == j else 0.0 for j in range(D)] for i in range(D)]
+    A, B = [list(r) for r in A0], eye(D)
+    for i, t in enumerate(targets):
+        if t == ADVANCE:
+            A[i][i + 1] = 1.0
+            B[i][i + 1] = 1.0
+    if advanced_inputs:
+        mx = [sum(B[i][j] * m[j] for j in range(D)) for i in range(D)]
+        Px = matmul(matmul(B, P), transpose(B))
+        Mf, Vf, Cf = f.moments(mx, Px)
+        LC = matmul(A0, Cf)
+    else:
+        Mf, Vf, Cf = f.moments(m, P)
+        LC = matmul(A, Cf)
+    mp = [sum(A[i][j] * m[j] for j in range(D)) + Mf[i] for i in range(D)]
+    Pp = add(add(add(matmul(matmul(A, P), transpose(A)), Vf), LC), transpose(LC))
+    Pp = [[0.5 * (Pp[i][j] + Pp[j][i]) for j in range(D)] for i in range(D)]
+    mh, Sh, Cxh = h.moments(mp, Pp)
+    S = add(Sh, Sigma_pi)
+    KT = solve(S, transpose(Cxh))
+    innov = [a - b for a, b in zip(pi, mh)]
+    mk = [mp[i] + sum(KT[r][i] * innov[r] for r in range(len(pi))) for i in range(D)]
+    Pk = add(Pp, matmul(Cxh, KT), -1.0)
+    Pk = [[0.5 * (Pk[i][j] + Pk[j][i]) for j in range(D)] for i in range(D)]
+    return mk, Pk

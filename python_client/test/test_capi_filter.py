@@ -1,13 +1,15 @@
 """tandem_filter_* through ctypes gives the numbers of an independent pure-Python GP-ADF
 (test/gpadf_reference.py, from math-spec §3, §5 in the (MM4) form, and §6), for delta and
-absolute dynamics targets; bad arguments raise and keep the belief."""
+absolute dynamics targets and, through tandem_filter_create_ex, for mixed per-output targets
+with the phase advance and advanced inputs; bad arguments raise and keep the belief."""
 
 import math
 import random
 import unittest
 
-from gpadf_reference import RefGp, gpadf_step
-from tandem_client.capi import CApiError, Filter, Gp, load_library
+from gpadf_reference import ABSOLUTE, ADVANCE, DELTA, RefGp, gpadf_step, gpadf_step_targets
+from tandem_client.capi import (TANDEM_TARGET_ABSOLUTE, TANDEM_TARGET_ADVANCE, TANDEM_TARGET_DELTA, CApiError,
+                                CApiValueError, Filter, Gp, load_library)
 
 
 def _lib_or_skip(test):
@@ -94,6 +96,81 @@ class FilterMatchesReference(unittest.TestCase):
         flt2 = Filter(lib, f, h, delta_targets=True)
         flt2.reset([0.0, 0.0], [[0.1, 0.0], [0.0, 0.1]])
         self.assertEqual(flt2.step([0.1], [[0.01]]), a)   # the failed calls changed nothing
+
+
+class FilterTargets(unittest.TestCase):
+    """tandem_filter_create_ex: one target convention per output of f."""
+
+    def run_case(self, lib, D, targets, advanced_inputs=False, seed=5, steps=5):
+        rng = random.Random(seed)
+        fm = _model(rng, 8, D, D, [1.1 + 0.1 * i for i in range(D)], 0.8, 0.1)
+        hm = _model(rng, 7, D, 1, [1.3 - 0.2 * i for i in range(D)], 1.0, 0.05)
+        f, h = _gp(lib, fm), _gp(lib, hm)
+        flt = Filter(lib, f, h, targets=targets, advanced_inputs=advanced_inputs)
+        rf, rh = RefGp(*fm), RefGp(*hm)
+        m = [0.1 * (i + 1) * (-1) ** i for i in range(D)]
+        P = [[(0.2 if i == j else 0.03) for j in range(D)] for i in range(D)]
+        flt.reset(m, P)
+        worst, out = 0.0, []
+        for k in range(steps):
+            pi, Sp = [0.3 * math.sin(k)], [[0.01 + 0.002 * k]]
+            mc, Pc = flt.step(pi, Sp)
+            out.append((mc, Pc))
+            m, P = gpadf_step_targets(rf, rh, m, P, pi, Sp, targets, advanced_inputs)
+            for a, b in zip(mc + sum(Pc, []), m + sum(P, [])):
+                self.assertAlmostEqual(a, b, delta=1e-10 * max(1.0, abs(b)), msg="%s %s" % (targets, advanced_inputs))
+                worst = max(worst, abs(a - b))
+        print("filter_create_ex %s%s: %d steps, max |C API - reference| = %.2e"
+              % (targets, " advanced inputs" if advanced_inputs else "", steps, worst))
+        return out
+
+    def test_mixed_targets_match_the_reference(self):
+        lib = _lib_or_skip(self)
+        for targets, adv in (([ABSOLUTE, DELTA], False), ([DELTA, ABSOLUTE], False), ([ADVANCE, DELTA], False),
+                             ([ADVANCE, DELTA], True), ([ADVANCE, DELTA, ABSOLUTE], True),
+                             ([DELTA, ADVANCE, DELTA], False)):
+            with self.subTest(targets=targets, advanced_inputs=adv):
+                self.run_case(lib, len(targets), targets, adv)
+
+    def test_uniform_targets_are_create(self):
+        lib = _lib_or_skip(self)
+        for delta, code in ((True, TANDEM_TARGET_DELTA), (False, TANDEM_TARGET_ABSOLUTE)):
+            rng = random.Random(3)
+            f = _gp(lib, _model(rng, 6, 2, 2, (1.0, 0.9), 0.8, 0.1))
+            h = _gp(lib, _model(rng, 6, 2, 1, (1.2, 0.8), 1.0, 0.05))
+            a = Filter(lib, f, h, delta_targets=delta)
+            b = Filter(lib, f, h, targets=[code, code])
+            c = Filter(lib, f, h, targets=["delta" if delta else "absolute"] * 2)
+            for flt in (a, b, c):
+                flt.reset([0.1, -0.1], [[0.1, 0.01], [0.01, 0.2]])
+            for k in range(4):
+                ma, Pa = a.step([0.2 * k], [[0.01]])
+                for flt in (b, c):
+                    mb, Pb = flt.step([0.2 * k], [[0.01]])
+                    for x, y in zip(ma + sum(Pa, []), mb + sum(Pb, [])):
+                        self.assertAlmostEqual(x, y, delta=1e-13 * max(1.0, abs(x)))
+
+    def test_bad_targets_raise(self):
+        lib = _lib_or_skip(self)
+        rng = random.Random(2)
+        f = _gp(lib, _model(rng, 5, 2, 2, (1.0, 1.0), 1.0, 0.1))
+        h = _gp(lib, _model(rng, 5, 2, 1, (1.0, 1.0), 1.0, 0.1))
+        for targets, adv in (([DELTA, ADVANCE], False),       # not for the last component
+                             ([DELTA, DELTA], True),          # advanced inputs need an advance output
+                             ([DELTA, 7], False), ([DELTA, -1], False)):
+            with self.subTest(targets=targets, advanced_inputs=adv):
+                with self.assertRaises(CApiError) as e:
+                    Filter(lib, f, h, targets=targets, advanced_inputs=adv)
+                self.assertEqual(e.exception.status, -1)
+                self.assertNotIsInstance(e.exception, CApiValueError)   # the library's answer
+        with self.assertRaises(CApiError):
+            Filter(lib, f, h, advanced_inputs=True)                    # every output delta: no advance
+        for bad in ([DELTA], [DELTA] * 3, ["delta", "sideways"]):
+            with self.assertRaises(ValueError):                        # before the call
+                Filter(lib, f, h, targets=bad)
+        with self.assertRaises(CApiValueError):
+            Filter(lib, f, h, delta_targets=True, targets=[DELTA, DELTA])
+        self.assertEqual((TANDEM_TARGET_DELTA, TANDEM_TARGET_ABSOLUTE, TANDEM_TARGET_ADVANCE), (DELTA, ABSOLUTE, ADVANCE))
 
 
 if __name__ == "__main__":
