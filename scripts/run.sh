@@ -8,7 +8,9 @@
 # at 35 % of it, then goes on at 1.5x: tandem_client warp) while lcm-logger records every
 # channel, stops, and analyses and plots the log with the stdlib Python client against that
 # person's robot, warped the same way: out/run.lcmlog, out/run_report.json, out/plots/*.svg
-# (task_probabilities.svg: the recognizer's probabilities and its decision).
+# (task_probabilities.svg: the recognizer's probabilities and its decision), and
+# out/replay.html, an animated replay of the run (the hand and both arms by forward kinematics of
+# the targets, ±2σ, mode and task; one self-contained page, open it in any browser).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -46,8 +48,9 @@ kill -INT $daemon; wait $daemon
 sleep 0.3; kill -INT $logger; wait $logger || true
 trap - EXIT
 
-# 4. Analyse and plot the log, the targets against the warped held-out robot.
+# 4. Analyse and plot the log, the targets against the warped held-out robot; animate the run.
 python3 -m tandem_client analyze out/run.lcmlog --truth out/human_warped.csv
 python3 -m tandem_client analyze out/run.lcmlog --truth out/human_warped.csv --json > out/run_report.json
 python3 -m tandem_client plot out/run.lcmlog -o out/plots --truth out/human_warped.csv
-echo "tandem: wrote out/run.lcmlog, out/run_report.json and out/plots/*.svg"
+python3 -m tandem_client animate out/run.lcmlog -o out/replay.html
+echo "tandem: wrote out/run.lcmlog, out/run_report.json, out/plots/*.svg and out/replay.html"

@@ -11,6 +11,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/ensure-deps.sh
+bash scripts/ensure-deps.sh scripts/debian-packages-test.txt
 bash scripts/loopback-multicast.sh || true
 export MAKEFLAGS="-j2" CMAKE_BUILD_PARALLEL_LEVEL=2
 echo "== tandem: on $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2-)," \

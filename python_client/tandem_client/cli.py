@@ -1,8 +1,8 @@
 """The ``tandem_client`` command line. Exit codes: 0 success, 1 bad input, 2 usage error.
 
-Commands: ``send``, ``listen``, ``record``, ``analyze``, ``plot``, ``warp``, ``predict``,
-``plot-gpmp``, ``plot-evaluation`` (``python3 -m tandem_client COMMAND --help``; test/test_help.py
-runs every one). Warnings about skipped packets or log events go to stderr, one per kind; the
+Commands: ``send``, ``listen``, ``record``, ``analyze``, ``plot``, ``animate``, ``warp``,
+``predict``, ``plot-gpmp``, ``plot-evaluation`` (``python3 -m tandem_client COMMAND --help``;
+test/test_help.py runs every one). Warnings about skipped packets or log events go to stderr, one per kind; the
 counts are printed at the end. Help strings are %-formatted by argparse: write a literal percent
 sign in them as ``%%``.
 """
@@ -82,6 +82,16 @@ def _parser():
     pl.add_argument("-o", "--out-dir", default=".", help="folder for the SVG files (default .)")
     pl.add_argument("--truth", help="CSV of the replayed motion's robot joints, drawn dashed on the joint targets")
     pl.add_argument("--truth-time-column", default="t_s", help="time column of --truth (default t_s)")
+
+    an = sub.add_parser("animate", help="an animated replay of a log as one self-contained HTML file: the human's "
+                                        "hand and both YuMi arms (forward kinematics of the joint targets), ±2σ, "
+                                        "mode and task over time")
+    an.add_argument("log")
+    an.add_argument("-o", "--out", default="replay.html", help="HTML file to write (default replay.html); "
+                    "open FILE#t=2.5 to show t = 2.5 s paused")
+    an.add_argument("--urdf", help="the YuMi URDF (default: urdf/yumi.urdf of the sources, or the installed "
+                                   "share/tandem/urdf/yumi.urdf)")
+    an.add_argument("--trail", type=float, default=1.0, help="seconds of the hand's past drawn as a line (default 1)")
     w = sub.add_parser("warp", help="a demonstration CSV replayed by a person who changes speed: its time "
                                     "column remapped (hesitate, then faster), every other column kept")
     w.add_argument("csv", help="demonstration CSV with a header line")
@@ -249,6 +259,18 @@ def _cmd_plot(args):
     return 0
 
 
+def _cmd_animate(args):
+    from .animate import animate_log
+    n = animate_log(args.log, args.out, urdf=args.urdf, trail_s=args.trail)
+    print("tandem_client: %s (%.2f s: %d targets as %d drawings, %d poses, %d beliefs, %d status; %d kB)" % (
+        args.out, n["duration_s"], n["targets"], n["frames"], n["poses"], n["beliefs"], n["status"],
+        (n["bytes"] + 512) // 1024))
+    if n["skipped_nonfinite"]:
+        print("tandem_client: warning: %d targets or poses with NaN or Inf not drawn" % n["skipped_nonfinite"],
+              file=sys.stderr)
+    return 0
+
+
 def _cmd_predict(args):
     from .capi import Gp, load_library
     from .plots import read_csv_columns
@@ -300,7 +322,7 @@ def _cmd_warp(args):
 
 
 COMMANDS = {"send": _cmd_send, "listen": _cmd_listen, "record": _cmd_record, "analyze": _cmd_analyze,
-            "plot": _cmd_plot, "predict": _cmd_predict, "warp": _cmd_warp}
+            "plot": _cmd_plot, "animate": _cmd_animate, "predict": _cmd_predict, "warp": _cmd_warp}
 
 
 def main(argv=None):
