@@ -69,7 +69,7 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 # The headers land in <build>/lcmgen/tandem/<type>.hpp (#include <tandem/human_pose_t.hpp>).
 # They are a SYSTEM include directory: lcm-gen's code warns under -Wconversion and friends.
 # They need only <lcm/lcm_coretypes.h> (inline functions), not liblcm itself.
-set(TANDEM_LCM_TYPES human_pose_t robot_joint_state_t joint_target_t task_belief_t daemon_status_t)
+set(TANDEM_LCM_TYPES human_pose_t robot_joint_state_t joint_target_t task_belief_t daemon_status_t joint_preview_t)
 set(TANDEM_LCMGEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/lcmgen)
 set(tandem_lcm_files "")
 set(tandem_lcm_headers "")
@@ -145,6 +145,7 @@ add_library(tandem SHARED
   src/validate/validator.cpp
   # runtime: the I/O-free real-time core (control loop, task switch, loop driver)
   src/runtime/control_loop.cpp
+  src/runtime/preview_planner.cpp
   src/runtime/task_switch.cpp
   src/runtime/loop_driver.cpp
   # transport: LCM I/O (the daemon, its settings, pose replay)

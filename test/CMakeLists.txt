@@ -61,6 +61,7 @@ add_executable(tandem_tests
   validate/test_validator.cpp
   runtime/test_runtime_parts.cpp
   runtime/test_control_loop.cpp
+  runtime/test_preview_planner.cpp
   runtime/test_loop_driver.cpp
   runtime/test_task_switch.cpp
   transport/test_daemon_parts.cpp

@@ -15,6 +15,19 @@ What is measured (every time in the log's own timestamps unless stated):
 - rejected inputs and limit counters: the last ``daemon_status_t`` (cumulative counters),
   and the limit flags of the joint targets (per joint and kind);
 - task decisions: every change of ``task_belief_t.decision`` with its time and probability;
+- joint previews (``joint_preview_t``, tandemd ``--preview-points K``), when the log has them:
+  count, rate, points per message and period, modes, points with limit flags (per kind),
+  non-finite values and negative sigmas (both must be 0), the growth of sigma along a preview
+  (last point / first point, the largest over the driven joints; median and max over the
+  previews), their publishers (``commander_id`` per channel), and how well they predicted what
+  the daemon then published: point j of a preview continuing target ``target_seq`` is compared
+  with the published target of seq ``target_seq + j + 1`` of the same commander (one target
+  per loop period), at the horizons :data:`PREVIEW_HORIZONS_S` that fit in K·period (and at
+  K·period itself); RMSE, largest error and the fraction inside ±2σ over the driven joints
+  (sigma > 0 at that point). A target whose ``utime`` is a loop period or more away from
+  ``origin.utime + (j + 1)·period_s`` belongs to another slot (a slot without a target came
+  between) and is left out, counted as ``off_slot``; targets not in the log (its end, a
+  withheld target) are counted as ``missing``;
 - log problems: the reader's counters, and payloads that did not decode;
 - with ``truth`` (a CSV of the replayed motion's robot joints, e.g. the held-out demonstration,
   warped like the human by :mod:`tandem_client.warp`): the published targets against it, per
@@ -38,6 +51,7 @@ REJECTED = ("rejected_undecodable", "rejected_fingerprint", "rejected_nonfinite"
 LIMITS = ("limit_position", "limit_velocity", "limit_acceleration", "limit_workspace", "limit_nonfinite",
           "filter_failures")
 JOINTS = ["yumi_joint_%s_%s" % (a, side) for side in ("r", "l") for a in (1, 2, 7, 3, 4, 5, 6)]
+PREVIEW_HORIZONS_S = (0.1, 0.25, 0.5, 1.0)
 
 
 def percentile(sorted_vals, q):
@@ -147,6 +161,131 @@ def _truth_report(targets, poses, truth):
             "rmse_rad": math.sqrt(sq / n) if n else None, "rmse_per_joint_rad": per}
 
 
+def target_index(targets):
+    """``{(commander_id, seq): (log time, joint_target_t)}`` of a list of ``(log time,
+    joint_target_t)``; the first target of each key in log order."""
+    out = {}
+    for t, m in targets:
+        out.setdefault((m.commander_id, m.seq), (t, m))
+    return out
+
+
+def preview_well_formed(m):
+    """True when a joint_preview_t has K >= 1 points of 14 values in each of its arrays and a
+    finite, positive period (what the analysis and the plot need to use it)."""
+    return (m.points >= 1 and math.isfinite(m.period_s) and m.period_s > 0
+            and all(len(a) == m.points and all(len(row) == 14 for row in a)
+                    for a in (m.position, m.sigma, m.limit_flags)))
+
+
+def preview_point(m, horizon_s):
+    """The index j of the point of preview ``m`` nearest ``horizon_s`` ahead of the target it
+    continues (point j is (j + 1)·period_s ahead); None if the preview is shorter."""
+    j = max(1, int(math.floor(horizon_s / m.period_s + 0.5 + 1e-9))) - 1
+    return j if j < m.points else None
+
+
+def _preview_report(previews, targets, t0, horizons=PREVIEW_HORIZONS_S):
+    by_key = target_index(targets)
+    times = sorted(t for t, _, _ in previews)
+    span = (times[-1] - times[0]) / 1e6
+    commanders = {}
+    for t, c, m in previews:
+        ids = commanders.setdefault(c, {})
+        first, _, n = ids.get(m.commander_id, (t, t, 0))
+        ids[m.commander_id] = (first, t, n + 1)
+    good = [m for _, _, m in previews if preview_well_formed(m)]
+    modes, kinds = {}, {kind: 0 for _, kind in LIMIT_BITS}
+    flagged = nonfinite = negative = 0
+    driven_any, growth = set(), []
+    for _, _, m in previews:
+        name = MODES.get(m.mode, "mode %d" % m.mode)
+        modes[name] = modes.get(name, 0) + 1
+        nonfinite += 0 if math.isfinite(m.period_s) else 1
+        for a in (m.position, m.sigma):
+            for row in a:
+                if not all(map(math.isfinite, row)):
+                    nonfinite += sum(1 for v in row if not math.isfinite(v))
+        negative += sum(1 for row in m.sigma for v in row if v < 0)
+        for row in m.limit_flags:
+            bits = 0
+            for f in row:
+                bits |= f
+            if bits:
+                flagged += 1
+                for bit, kind in LIMIT_BITS:
+                    if bits & (1 << bit):
+                        kinds[kind] += 1
+    for m in good:
+        first, last = m.sigma[0], m.sigma[-1]
+        driven = [k for k in range(14) if first[k] > 0 and math.isfinite(first[k])]
+        driven_any.update(driven)
+        ratios = [last[k] / first[k] for k in driven if math.isfinite(last[k])]
+        if ratios:
+            growth.append(max(ratios))
+    rep = {"count": len(previews), "channels": sorted(commanders),
+           "rate_hz": (len(times) - 1) / span if span > 0 else None,
+           "malformed": len(previews) - len(good),
+           "points": {"min": min((m.points for m in good), default=None),
+                      "max": max((m.points for m in good), default=None)},
+           "period_s": {"min": min((m.period_s for m in good), default=None),
+                        "max": max((m.period_s for m in good), default=None)},
+           "ahead_s": max((m.points * m.period_s for m in good), default=None),
+           "modes": modes, "nonfinite_values": nonfinite, "negative_sigma": negative,
+           "driven_joints": [JOINTS[k] for k in sorted(driven_any)],
+           "points_with_limit_flags": flagged, "limit_flags": {k: v for k, v in kinds.items() if v},
+           "sigma_growth": {"n": len(growth), "p50": percentile(sorted(growth), 50) if growth else None,
+                            "max": max(growth) if growth else None},
+           "commanders": {c: [{"commander_id": i, "previews": n, "first_s": (a - t0) / 1e6, "last_s": (b - t0) / 1e6}
+                              for i, (a, b, n) in sorted(ids.items(), key=lambda kv: kv[1][0])]
+                          for c, ids in sorted(commanders.items())},
+           "accuracy": []}
+    if not good:
+        return rep
+    # the horizons that fit in the longest preview, and the longest preview's own end
+    longest = max(good, key=lambda m: m.points * m.period_s)
+    hs = [h for h in horizons if preview_point(longest, h) is not None]
+    if not hs or preview_point(longest, hs[-1]) != longest.points - 1:
+        hs.append(longest.points * longest.period_s)
+    for h in hs:
+        sq, pairs, inside, worst, compared, missing, off_slot, ahead = 0.0, 0, 0, 0.0, 0, 0, 0, []
+        per = {}
+        for m in good:
+            j = preview_point(m, h)
+            if j is None:
+                continue
+            origin = by_key.get((m.commander_id, m.target_seq))
+            actual = by_key.get((m.commander_id, m.target_seq + j + 1))
+            if origin is None or actual is None:
+                missing += 1
+                continue
+            expected = origin[1].utime + (j + 1) * m.period_s * 1e6
+            if abs(actual[1].utime - expected) >= m.period_s * 1e6:
+                off_slot += 1
+                continue
+            compared += 1
+            ahead.append((j + 1) * m.period_s)
+            for k in range(14):
+                s = m.sigma[j][k]
+                e = m.position[j][k] - actual[1].position[k]
+                if not (s > 0 and math.isfinite(s) and math.isfinite(e)):
+                    continue
+                sq += e * e
+                pairs += 1
+                inside += abs(e) <= 2 * s
+                worst = max(worst, abs(e))
+                acc = per.setdefault(JOINTS[k], [0.0, 0])
+                acc[0] += e * e
+                acc[1] += 1
+        rep["accuracy"].append({
+            "horizon_s": h, "ahead_s": sum(ahead) / len(ahead) if ahead else None,
+            "previews": compared, "missing": missing, "off_slot": off_slot, "pairs": pairs,
+            "rmse_rad": math.sqrt(sq / pairs) if pairs else None, "max_abs_rad": worst if pairs else None,
+            "within_2sigma": inside / pairs if pairs else None,
+            "rmse_per_joint_rad": {j: math.sqrt(a / n) for j, (a, n) in per.items()}})
+    return rep
+
+
 def analyze_log(path, gap_factor=3.0, truth=None):
     """Analyse an LCM log of a tandem run; returns a JSON-ready dict (see the module doc).
     ``truth``: None, or :func:`read_truth`'s result.
@@ -220,6 +359,11 @@ def analyze_log(path, gap_factor=3.0, truth=None):
                           "invalid_on_wire": sum(1 for _, m in targets if not m.valid)}
         if truth is not None:
             rep["truth"] = _truth_report(targets, poses, truth)
+
+    # joint previews (tandemd --preview-points K): only when the log has them
+    previews = [(t, c, m) for t, c, m in decoded if isinstance(m, msgs.joint_preview_t)]
+    if previews:
+        rep["previews"] = _preview_report(previews, targets, t0)
 
     # daemon status: last counters, states seen
     if status:
@@ -313,6 +457,9 @@ def format_report(rep):
         lines.append("targets against the truth: RMSE %s rad over %d joints, %d tracking targets each (%s)" % (
             _f(tr["rmse_rad"], "%.4f"), len(tr["rmse_per_joint_rad"]), tr["targets_compared"],
             ", ".join("%s %.4f" % kv for kv in tr["rmse_per_joint_rad"].items())))
+    pv = rep.get("previews")
+    if pv:
+        lines.extend(_format_previews(pv))
     d = rep.get("daemon")
     if d:
         lines.append("daemon: %d status messages; poses received %d, accepted %d; rejected %d (%s)"
@@ -335,6 +482,47 @@ def format_report(rep):
             lines.append("  at %.3f s: decision %s (%s), p=%s, observed %.2f" % (
                 ch["at_s"], ch["decision"], ch["name"], _f(ch["probability"]), ch["observed_fraction"]))
     return "\n".join(lines)
+
+
+def _range(r, fmt, scale=1.0):
+    if r["min"] is None:
+        return "-"
+    if r["min"] == r["max"]:
+        return fmt % (r["min"] * scale)
+    return (fmt + "..." + fmt) % (r["min"] * scale, r["max"] * scale)
+
+
+def _format_previews(pv):
+    lines = ["joint previews: %d on %s, %s Hz; K = %s points every %s ms (%s s ahead); %s; %d driven joints; "
+             "non-finite values %d, negative sigmas %d%s" % (
+                 pv["count"], ", ".join(pv["channels"]), _f(pv["rate_hz"], "%.2f"), _range(pv["points"], "%d"),
+                 _range(pv["period_s"], "%.3f", 1e3), _f(pv["ahead_s"], "%.3f"), _kv(pv["modes"]),
+                 len(pv["driven_joints"]), pv["nonfinite_values"], pv["negative_sigma"],
+                 "; %d malformed" % pv["malformed"] if pv["malformed"] else "")]
+    lines.append("preview limit flags: %d points%s" % (
+        pv["points_with_limit_flags"], " (%s)" % _kv(pv["limit_flags"]) if pv["limit_flags"] else ""))
+    g = pv["sigma_growth"]
+    if g["n"]:
+        lines.append("preview sigma growth (last / first point, largest over the driven joints): median %.3g, "
+                     "max %.3g over %d previews" % (g["p50"], g["max"], g["n"]))
+    if pv["accuracy"]:
+        lines.append("previews against the published targets (point j = target seq target_seq + j + 1, "
+                     "same commander):")
+    for a in pv["accuracy"]:
+        if a["pairs"]:
+            lines.append("  %.3f s ahead: RMSE %.4f rad, max %.4f, %.1f%% within ±2σ (%d previews, %d joint values; "
+                         "%d missing, %d off their slot)" % (
+                             a["ahead_s"], a["rmse_rad"], a["max_abs_rad"], 100 * a["within_2sigma"], a["previews"],
+                             a["pairs"], a["missing"], a["off_slot"]))
+        else:
+            lines.append("  %.3f s ahead: nothing to compare (%d previews compared, %d missing, %d off their slot)"
+                         % (a["horizon_s"], a["previews"], a["missing"], a["off_slot"]))
+    for c, ids in pv["commanders"].items():
+        if len(ids) > 1:
+            lines.append("WARNING: %d commanders published joint previews on %s: %s" % (
+                len(ids), c, "; ".join("id %d: %d previews, %.2f-%.2f s" % (
+                    x["commander_id"], x["previews"], x["first_s"], x["last_s"]) for x in ids)))
+    return lines
 
 
 def _kv(d):

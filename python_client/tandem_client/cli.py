@@ -69,7 +69,8 @@ def _parser():
     r.add_argument("--duration", type=float, help="stop after this many seconds")
     r.add_argument("--append", action="store_true")
 
-    a = sub.add_parser("analyze", help="per channel counts, rates, gaps; latency; rejections; tasks; limits")
+    a = sub.add_parser("analyze", help="per channel counts, rates, gaps; latency; rejections; tasks; limits; "
+                                       "joint previews and their accuracy")
     a.add_argument("log")
     a.add_argument("--json", action="store_true", help="print the report as JSON")
     a.add_argument("--gap-factor", type=float, default=3.0, help="a gap is long above this × the median")
@@ -77,7 +78,8 @@ def _parser():
                                    "warped like the human): RMSE of the tracking targets against it")
     a.add_argument("--truth-time-column", default="t_s", help="time column of --truth (default t_s)")
 
-    pl = sub.add_parser("plot", help="SVG plots of a log: joint targets ±2σ, human, tasks, latency")
+    pl = sub.add_parser("plot", help="SVG plots of a log: joint targets ±2σ, human, tasks, latency, "
+                                     "joint previews")
     pl.add_argument("log")
     pl.add_argument("-o", "--out-dir", default=".", help="folder for the SVG files (default .)")
     pl.add_argument("--truth", help="CSV of the replayed motion's robot joints, drawn dashed on the joint targets")
@@ -185,6 +187,10 @@ def _summary_line(channel, msg, recv_utime):
     elif isinstance(msg, msgs.task_belief_t):
         detail = "seq %d decision %s p %s" % (msg.seq, msg.decision_name,
                                               " ".join("%.3f" % p for p in msg.probability))
+    elif isinstance(msg, msgs.joint_preview_t):
+        end = msg.position[-1] if msg.position else (float("nan"),) * 3
+        detail = "seq %d target_seq %d mode %d task %d K %d period %.3f ms q_end[0..2] %.4f %.4f %.4f" % (
+            msg.seq, msg.target_seq, msg.mode, msg.task_id, msg.points, msg.period_s * 1e3, end[0], end[1], end[2])
     elif isinstance(msg, msgs.daemon_status_t):
         detail = "state %s accepted %d/%d overruns %d '%s'" % (msg.state_name, msg.poses_accepted,
                                                               msg.poses_received, msg.overruns, msg.message)

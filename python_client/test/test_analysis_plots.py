@@ -177,8 +177,9 @@ class Plots(unittest.TestCase):
             log = os.path.join(d, "run.lcmlog")
             write_run(log)
             out = plot_log(log, os.path.join(d, "plots"))
-            self.assertEqual(sorted(out), ["human_trajectory.svg", "joint_targets.svg", "latency.svg",
+            self.assertEqual(sorted(out), ["human_trajectory.svg", "joint_targets.svg", "latency.svg", "skipped",
                                            "task_probabilities.svg"])
+            self.assertEqual(list(out["skipped"]), ["joint_preview.svg"])       # no previews in this run
 
             def parse(name):
                 root = ET.parse(os.path.join(d, "plots", name)).getroot()
@@ -213,7 +214,8 @@ class Plots(unittest.TestCase):
                     w.write("TANDEM_HUMAN_POSE", p, T0 + k)
             out = plot_log(log, d)
             self.assertEqual(list(k for k in out if k != "skipped"), ["human_trajectory.svg"])
-            self.assertEqual(sorted(out["skipped"]), ["joint_targets.svg", "latency.svg", "task_probabilities.svg"])
+            self.assertEqual(sorted(out["skipped"]), ["joint_preview.svg", "joint_targets.svg", "latency.svg",
+                                                   "task_probabilities.svg"])
             empty = os.path.join(d, "empty.lcmlog")
             open(empty, "wb").close()
             self.assertEqual(plot_log(empty, d), {"skipped": {"*": "empty log"}})

@@ -88,7 +88,7 @@ class Fingerprints(unittest.TestCase):
 
     def test_generated_fingerprints_equal_the_independent_hash(self):
         files = sorted(LCMTYPES.glob("*.lcm"))
-        self.assertEqual(len(files), 5)
+        self.assertEqual(len(files), 6)
         seen = 0
         for f in files:
             for name, members in parse_lcm(f.read_text()).items():
@@ -98,7 +98,7 @@ class Fingerprints(unittest.TestCase):
                 self.assertEqual(gen().encode()[:8], struct.pack(">Q", mine), name)
                 print("fingerprint %-20s 0x%016x" % (name, mine))
                 seen += 1
-        self.assertEqual(seen, 5)
+        self.assertEqual(seen, 6)
 
     @unittest.skipUnless(shutil.which("lcm-gen"), "lcm-gen (liblcm-bin) not installed")
     def test_cpp_headers_carry_the_same_hash(self):
@@ -158,7 +158,13 @@ def sample_messages():
         setattr(s, name, True if isinstance(v, bool) else "t%d" % k if isinstance(v, str)
                 else k + 0.5 if isinstance(v, float) else k)
     s.state = 2
-    return [p, r, j, b, s]
+    v = msgs.joint_preview_t()
+    v.utime, v.seq, v.target_seq, v.task_id, v.mode, v.period_s, v.points = 12, 13, 11, 2, 2, 0.004, 3
+    v.position = [[math.sin(k + 14 * i) for k in range(14)] for i in range(3)]
+    v.sigma = [[0.01 * (k + 1) * (i + 1) for k in range(14)] for i in range(3)]
+    v.limit_flags = [[(k + i) % 16 - 8 if k % 4 == i else 0 for k in range(14)] for i in range(3)]
+    v.commander_id = -(2 ** 40) - 5
+    return [p, r, j, b, s, v]
 
 
 def as_plain(msg):
@@ -183,6 +189,17 @@ class RoundTrips(unittest.TestCase):
                   + struct.pack(">9d", *[v for row in p.position_cov for v in row]))
         self.assertEqual(len(expect), 156)
         self.assertEqual(p.encode(), expect)
+
+    def test_joint_preview_byte_layout(self):
+        v = sample_messages()[5]
+        expect = (struct.pack(">Q", msgs.fingerprint(msgs.joint_preview_t))
+                  + struct.pack(">qqqibdh", v.utime, v.seq, v.target_seq, v.task_id, v.mode, v.period_s, v.points)
+                  + b"".join(struct.pack(">14d", *row) for row in v.position)
+                  + b"".join(struct.pack(">14d", *row) for row in v.sigma)
+                  + b"".join(struct.pack(">14b", *row) for row in v.limit_flags)
+                  + struct.pack(">q", v.commander_id))
+        self.assertEqual(len(expect), 8 + 39 + 3 * (112 + 112 + 14) + 8)
+        self.assertEqual(v.encode(), expect)
 
     def test_task_belief_strings_carry_length_with_nul(self):
         b = msgs.task_belief_t()

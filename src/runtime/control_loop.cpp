@@ -204,6 +204,7 @@ void ControlLoop::emit(double now_s, TargetSample& out) {
     // m_k + α (m̂_{k+1|k} − m_k) (α = 0: m_k itself; m̂ is prepared only when needed), then the
     // correction still owed.
     const double used = tracker_.hold(alpha, joints_);
+    last_alpha_ = used;
     const Eigen::Index Q = joints_.size();
     joints_sd_ = tracker_.cov().diagonal().head(Q).cwiseMax(0.0).cwiseSqrt();
     if (smoother_.on()) smoother_.apply(used, joints_, joints_sd_);

@@ -101,7 +101,8 @@ Daemon::Impl::Impl(const DaemonConfig& c, recognise::ModelFile m)
       task(pick_task(bundle, m.recognizer.get(), c.task)),
       recognizer(task == kAutoTask ? std::move(m.recognizer) : nullptr),
       loop(bundle, task, recognizer.get(), validator, options(c)),
-      lcm(c.lcm_url) {
+      lcm(c.lcm_url),
+      preview(bundle, validator, 1.0 / c.rate_hz, runtime::PreviewOptions{c.preview_points, c.preview_rate_hz}) {
   if (!lcm.good()) throw Error("tandemd: cannot open LCM at '" + c.lcm_url + "' (no multicast route?)");
   pose_cfg.max_age_us = static_cast<std::int64_t>(c.max_pose_age_s * 1e6);
   pose_cfg.max_future_us = static_cast<std::int64_t>(c.max_future_s * 1e6);
@@ -113,6 +114,14 @@ Daemon::Impl::Impl(const DaemonConfig& c, recognise::ModelFile m)
   if (timer_fd < 0) throw Error(std::string("tandemd: timerfd_create failed: ") + std::strerror(errno));
   tandem::joint_target_t probe;
   tx.resize(static_cast<std::size_t>(probe.getEncodedSize()) + 64);
+  if (c.preview_points > 0) {
+    preview_msg.points = static_cast<std::int16_t>(c.preview_points);
+    const auto K = static_cast<std::size_t>(c.preview_points);
+    preview_msg.position.assign(K, std::vector<double>(runtime::kYumiJoints));
+    preview_msg.sigma.assign(K, std::vector<double>(runtime::kYumiJoints));
+    preview_msg.limit_flags.assign(K, std::vector<std::int8_t>(runtime::kYumiJoints));
+    preview_tx.resize(static_cast<std::size_t>(preview_msg.getEncodedSize()) + 64);
+  }
   // Through LCM's C API with a plain callback: the C++ wrapper's member-function
   // subscription trips UBSan's vptr check inside lcm-cpp-impl.hpp.
   const std::vector<pid_t> before = thread_ids();

@@ -14,6 +14,7 @@
 #include <memory>
 #include <string>
 #include <tandem/human_pose_t.hpp>
+#include <tandem/joint_preview_t.hpp>
 #include <tandem/joint_target_t.hpp>
 #include <vector>
 
@@ -26,6 +27,7 @@
 #include "tandem/runtime/latest_box.hpp"
 #include "tandem/runtime/loop_driver.hpp"
 #include "tandem/runtime/loop_stats.hpp"
+#include "tandem/runtime/preview_planner.hpp"
 #include "tandem/runtime/spsc_ring.hpp"
 #include "tandem/runtime/task_switch.hpp"
 #include "tandem/transport/daemon.hpp"
@@ -89,6 +91,10 @@ struct Daemon::Impl {
   SpscRing<PoseSample> poses{kPoseRing};
   SpscRing<TargetSample> targets{kTargetRing};
   LatestBox<LoopReport> reports;
+  // The look-ahead preview (--preview-points): made by the loop thread, published by the I/O one.
+  runtime::PreviewPlanner preview;
+  LatestBox<runtime::PreviewSample> previews;
+  runtime::PreviewSample preview_made;  // the loop thread's (60 kB: not on its stack)
   int wake_fd = -1;   // loop → I/O thread: targets to publish
   int pose_fd = -1;   // I/O thread → loop: a pose was accepted
   int timer_fd = -1;  // the loop's next deadline (absolute, CLOCK_MONOTONIC)
@@ -114,6 +120,10 @@ struct Daemon::Impl {
   std::int64_t commander_id = 0, listen_until_us = 0, foreign_targets = 0, targets_withheld = 0;
   bool yielded = false;
   tandem::joint_target_t target_msg;  // decoded from the target channel (fixed-size: no heap)
+  tandem::joint_preview_t preview_msg;  // its arrays sized once, to preview_points
+  runtime::PreviewSample preview_out;   // taken from `previews`
+  std::vector<std::uint8_t> preview_tx;
+  std::int64_t previews_published = 0;
 
   Impl(const DaemonConfig& c, recognise::ModelFile m);
   ~Impl();
@@ -127,6 +137,7 @@ struct Daemon::Impl {
   void publish_target(const TargetSample& t);
   void publish_status(const LoopReport& r);
   void publish_belief(const TaskBelief& t, std::int64_t now);
+  void publish_preview(const runtime::PreviewSample& p);
   void drain_targets();
   void io_thread();
 

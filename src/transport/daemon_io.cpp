@@ -218,6 +218,29 @@ void Daemon::Impl::publish_belief(const TaskBelief& t, std::int64_t now) {
 void Daemon::Impl::drain_targets() {
   TargetSample t;
   while (targets.pop(t)) publish_target(t);
+  // A preview after the targets it continues (the loop puts it after pushing its target).
+  if (previews.take(preview_out)) publish_preview(preview_out);
+}
+
+// joint_preview_t from the loop's PreviewSample; not while this daemon withholds its targets.
+void Daemon::Impl::publish_preview(const runtime::PreviewSample& p) {
+  if (yielded || wall_us() < listen_until_us || p.points != preview_msg.points) return;
+  preview_msg.utime = wall_us();
+  preview_msg.seq = previews_published;
+  preview_msg.target_seq = p.target_seq;
+  preview_msg.task_id = p.task_id;
+  preview_msg.mode = p.mode;
+  preview_msg.period_s = p.period_s;
+  for (int j = 0; j < p.points; ++j)
+    for (int i = 0; i < kYumiJoints; ++i) {
+      const auto js = static_cast<std::size_t>(j), is = static_cast<std::size_t>(i);
+      preview_msg.position[js][is] = p.position[j][i];
+      preview_msg.sigma[js][is] = p.sigma[j][i];
+      preview_msg.limit_flags[js][is] = p.limit_flags[j][i];
+    }
+  preview_msg.commander_id = commander_id;
+  const int n = preview_msg.encode(preview_tx.data(), 0, static_cast<int>(preview_tx.size()));
+  if (n > 0 && lcm.publish(cfg.channel_preview, preview_tx.data(), static_cast<unsigned>(n)) == 0) ++previews_published;
 }
 
 void Daemon::Impl::io_thread() {

@@ -141,6 +141,17 @@ void Daemon::Impl::loop_thread(const std::atomic<bool>& stop, double run_for_s) 
         h_compute.add(1e6 * (pushed - now));
       }
       loop.prepare();  // the hold's one-step prediction, after the target is on its way
+      // The look-ahead preview (--preview-points): at most one prediction per target, after it.
+      if (preview.options().on()) {
+        if (loop.mode() == Mode::tracking || loop.mode() == Mode::predict_only) {
+          if (preview.tick(now, loop.active_loop(), out, preview_made)) {
+            previews.put(preview_made);
+            [[maybe_unused]] const ssize_t w2 = ::write(wake_fd, &one, sizeof one);
+          }
+        } else {
+          preview.cancel();
+        }
+      }
       if (prev >= 0.0) period_stats.add(1e6 * (now - prev));
       prev = now;
       const bool belief_changed = loop.belief_changes() != rep.belief.changes;

@@ -5,6 +5,8 @@
 #include <type_traits>
 #include <utility>
 
+#include "tandem/runtime/preview_planner.hpp"
+
 namespace tandem::transport {
 namespace {
 
@@ -152,6 +154,8 @@ const std::vector<DaemonSetting>& daemon_settings() {
             "a non-empty name", non_empty),
       field("channel_status", "channel of the daemon status (out)", [](C& c) -> auto& { return c.channel_status; },
             "a non-empty name", non_empty),
+      field("channel_preview", "channel of the look-ahead preview (out, with preview_points > 0)",
+            [](C& c) -> auto& { return c.channel_preview; }, "a non-empty name", non_empty),
       field("commander_listen_s", "listen this long on the target channel before commanding; another tandemd's "
                                   "targets there make this one yield (docs/daemon.md) [s]",
             [](C& c) -> auto& { return c.commander_listen_s; }, "in [0, 10]",
@@ -216,6 +220,13 @@ const std::vector<DaemonSetting>& daemon_settings() {
                                 "really moved (0: never) [s]",
             [](C& c) -> auto& { return c.gate_reacquire_s; }, "in [0, 3600]",
             [](double v, const C&) { return v >= 0.0 && v <= 3600.0; }),
+      field("preview_points", "look-ahead preview: publish the targets of the next K loop periods with their sigma, "
+                              "as if no pose came (joint_preview_t; 0: none)",
+            [](C& c) -> auto& { return c.preview_points; }, "in [0, 250]",
+            [](int v, const C&) { return v >= 0 && v <= runtime::kMaxPreviewPoints; }),
+      field("preview_rate_hz", "look-ahead preview: previews per second [Hz]",
+            [](C& c) -> auto& { return c.preview_rate_hz; }, "in (0, rate_hz]",
+            [](double v, const C& c) { return v > 0.0 && v <= c.rate_hz; }),
   };
   return table;
 }

@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 
 #include "alloc_counter.hpp"
 #include "tandem/runtime/loop_driver.hpp"
+#include "tandem/runtime/preview_planner.hpp"
 #include "tandem/runtime/spsc_ring.hpp"
 #include "runtime/loop_fixture.hpp"
 
@@ -50,6 +52,35 @@ TEST(NoAllocation, ControlLoopTenThousandCyclesThroughEveryMode) {
   for (int m = 0; m < 4; ++m) EXPECT_GT(modes_seen[m], 0) << "mode " << m << " not exercised";
   EXPECT_GT(loop.counters().prepared_steps, 0);
   EXPECT_LT(loop.counters().prepared_steps, loop.counters().filter_steps);  // both kinds of step
+}
+
+// The look-ahead preview (tandemd --preview-points) beside the loop: 5 000 cycles through
+// tracking, predict-only and lost, a preview of 250 points due every 25 cycles.
+TEST(NoAllocation, PreviewPlannerFiveThousandCycles) {
+  const model::Bundle b = test::loop_bundle(0.02);
+  const validate::Validator v = test::loop_validator();
+  ControlLoopOptions o = test::loop_options();
+  o.tracking.predict_after_s = 0.02;
+  o.tracking.lost_after_s = 0.1;
+  ControlLoop loop(b, 0, v, o);
+  PreviewPlanner pp(b, v, 0.004, PreviewOptions{kMaxPreviewPoints, 10.0});
+  auto pv = std::make_unique<PreviewSample>();
+  const Eigen::MatrixXd obs = test::loop_observations(500);
+  TargetSample out;
+  std::size_t allocs = 0;
+  {
+    test::CountScope count;
+    for (int c = 0; c < 5000; ++c) {
+      const int phase = c % 500;
+      const PoseSample p = test::pose_at(obs, phase);
+      loop.cycle(0.004 * c, &p, phase < 300 || phase > 400 ? 1 : 0, out);
+      loop.prepare();
+      pp.tick(0.004 * c, loop, out, *pv);
+    }
+    allocs = count.count();
+  }
+  EXPECT_EQ(allocs, 0u);
+  EXPECT_GE(pp.made(), 50);  // about 9 per 500 cycles (tracking and predict-only only)
 }
 
 TEST(NoAllocation, LoopDriverTenThousandWakeUpsAtEveryPoseRate) {

@@ -18,6 +18,7 @@
 #include <string>
 #include <tandem/daemon_status_t.hpp>
 #include <tandem/human_pose_t.hpp>
+#include <tandem/joint_preview_t.hpp>
 #include <tandem/joint_target_t.hpp>
 #include <tandem/task_belief_t.hpp>
 #include <thread>
@@ -47,15 +48,17 @@ struct DaemonChannels {
         target("TARGET" + sfx),
         status("STATUS" + sfx),
         belief("BELIEF" + sfx),
+        preview("PREVIEW" + sfx),
         url("udpm://239.255.76.67:" + std::to_string(port) + "?ttl=0") {}
-  /// tandemd, the model file, the URDF, the LCM URL and the four channels; the test appends
+  /// tandemd, the model file, the URDF, the LCM URL and the five channels; the test appends
   /// its own settings.
   std::vector<std::string> daemon_args(const std::string& model_path) const {
     return {TANDEM_DAEMON,    "--model",          model_path, "--urdf",           TANDEM_URDF,
             "--lcm-url",      url,                "--channel-pose", pose,         "--channel-target",
-            target,           "--channel-status", status,     "--channel-belief", belief};
+            target,           "--channel-status", status,     "--channel-belief", belief,
+            "--channel-preview", preview};
   }
-  std::string sfx, pose, target, status, belief, url;
+  std::string sfx, pose, target, status, belief, preview, url;
 };
 
 struct DaemonCollector {
@@ -64,6 +67,7 @@ struct DaemonCollector {
   std::vector<std::chrono::steady_clock::time_point> target_arrivals;  // one per target
   std::vector<tandem::task_belief_t> beliefs;
   std::vector<tandem::daemon_status_t> status;
+  std::vector<tandem::joint_preview_t> previews;
 
   static void on_target(const lcm_recv_buf_t* rb, const char*, void* self) {
     auto* c = static_cast<DaemonCollector*>(self);
@@ -87,6 +91,13 @@ struct DaemonCollector {
     std::lock_guard<std::mutex> l(c->mu);
     c->status.push_back(s);
   }
+  static void on_preview(const lcm_recv_buf_t* rb, const char*, void* self) {
+    auto* c = static_cast<DaemonCollector*>(self);
+    tandem::joint_preview_t p;
+    if (p.decode(rb->data, 0, static_cast<int>(rb->data_size)) < 0) return;
+    std::lock_guard<std::mutex> l(c->mu);
+    c->previews.push_back(p);
+  }
   std::size_t target_count() {
     std::lock_guard<std::mutex> l(mu);
     return targets.size();
@@ -99,12 +110,14 @@ struct DaemonCollector {
 class DaemonRun {
  public:
   DaemonRun(lcm::LCM& lcm, DaemonCollector& col, const std::string& ch_target, const std::string& ch_status,
-            const std::string& ch_belief = "")
+            const std::string& ch_belief = "", const std::string& ch_preview = "")
       : lcm_(lcm) {
     lcm_subscribe(lcm.getUnderlyingLCM(), ch_target.c_str(), &DaemonCollector::on_target, &col);
     lcm_subscribe(lcm.getUnderlyingLCM(), ch_status.c_str(), &DaemonCollector::on_status, &col);
     if (!ch_belief.empty())
       lcm_subscribe(lcm.getUnderlyingLCM(), ch_belief.c_str(), &DaemonCollector::on_belief, &col);
+    if (!ch_preview.empty())
+      lcm_subscribe(lcm.getUnderlyingLCM(), ch_preview.c_str(), &DaemonCollector::on_preview, &col);
     rx_ = std::thread([this] {
       while (!done_.load()) lcm_.handleTimeout(20);
     });
@@ -169,7 +182,7 @@ struct DaemonSession {
   /// for its first target (waiting mode, rest configuration). False if either failed.
   bool start(const recognise::ModelFile& m, const std::vector<std::string>& flags) {
     recognise::save_model(m, model_file.path());
-    run.emplace(lcm, col, ch.target, ch.status, ch.belief);
+    run.emplace(lcm, col, ch.target, ch.status, ch.belief, ch.preview);
     std::vector<std::string> args = ch.daemon_args(model_file.path());
     args.insert(args.end(), flags.begin(), flags.end());
     return run->spawn(args) && run->wait_first_target(col);

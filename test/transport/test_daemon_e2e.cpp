@@ -12,7 +12,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <map>
 #include <chrono>
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
@@ -225,4 +227,87 @@ TEST(DaemonEndToEnd, APoseFloodOverLcmDoesNotStallTheLoop) {
   EXPECT_LE(used, s.targets_published);
   EXPECT_GT(s.poses_superseded + s.poses_dropped, s.poses_accepted * 8 / 10);
   EXPECT_EQ(s.filter_failures, 0);
+}
+
+// tandemd --preview-points over real LCM: previews come at their rate while the person is
+// tracked, each with K points one loop period apart, finite, inside the URDF limits and within
+// a period's velocity of the point before (starting from the target it continues, which was
+// published), σ 0 on the joints the model does not drive; and the first point is the target the
+// daemon published next when no pose came in between (the hold towards the model's prediction).
+TEST(DaemonEndToEnd, PreviewOnLcmIsValidatedAndContinuesTheTargets) {
+  test::DaemonSession d("PREVIEW", 7697);
+  if (!d.lcm.good()) GTEST_SKIP() << test::kNoMulticast;
+  const model::Bundle b = test::loop_bundle(0.012);  // 3 loop periods per model step
+  const int K = 50;
+  ASSERT_TRUE(d.start(b, {"--rate-hz", "250", "--status-rate-hz", "20", "--predict-after-s", "0.3", "--lost-after-s",
+                          "0.7", "--realtime", "false", "--run-for-s", "20", "--gate-false-alarm", "0",
+                          "--preview-points", std::to_string(K), "--preview-rate-hz", "20"}))
+      << "tandemd published nothing";
+  const int T = 80;
+  transport::ReplayOptions ro;
+  ro.lcm_url = d.ch.url;
+  ro.channel = d.ch.pose;
+  ro.period = 0.01;
+  ro.sigma = 1e-3;
+  const transport::ReplayReport rep = transport::replay_poses(test::loop_observations(T), ro);
+  EXPECT_EQ(rep.sent, T);
+  std::this_thread::sleep_for(500ms);  // into predict-only
+  const int wstatus = d.run->stop();
+  EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << "tandemd exit status " << wstatus;
+
+  std::lock_guard<std::mutex> l(d.col.mu);
+  const validate::Validator v = test::loop_validator();
+  const std::vector<int> idx = v.check_joint_names(b.robot_dofs);
+  std::map<std::int64_t, const tandem::joint_target_t*> by_seq;
+  std::map<std::int64_t, std::int64_t> first_of_pose;  // pose seq → seq of its first target
+  for (const auto& t : d.col.targets) {
+    by_seq[t.seq] = &t;
+    if (!first_of_pose.count(t.pose_seq)) first_of_pose[t.pose_seq] = t.seq;
+  }
+  // 0.8 s of poses and 0.3 s before predict-only at 20 Hz: about 20 previews.
+  EXPECT_GE(d.col.previews.size(), 12u);
+  int continued = 0, compared = 0;
+  std::int64_t last_seq = -1;
+  for (const auto& p : d.col.previews) {
+    ASSERT_EQ(p.points, K);
+    ASSERT_EQ(p.position.size(), static_cast<std::size_t>(K));
+    EXPECT_EQ(p.period_s, 0.004);
+    EXPECT_EQ(p.task_id, 0);
+    EXPECT_TRUE(p.mode == 1 || p.mode == 2);
+    EXPECT_GT(p.seq, last_seq);
+    last_seq = p.seq;
+    const auto origin = by_seq.find(p.target_seq);
+    ASSERT_NE(origin, by_seq.end()) << "the preview continues a target that was not published";
+    EXPECT_EQ(p.commander_id, origin->second->commander_id);
+    const double* prev = origin->second->position;
+    for (int j = 0; j < K; ++j) {
+      const auto js = static_cast<std::size_t>(j);
+      for (int i = 0; i < 14; ++i) {
+        const auto is = static_cast<std::size_t>(i);
+        ASSERT_TRUE(std::isfinite(p.position[js][is]) && std::isfinite(p.sigma[js][is]));
+        ASSERT_GE(p.position[js][is], v.lower()(i));
+        ASSERT_LE(p.position[js][is], v.upper()(i));
+        ASSERT_LE(std::abs(p.position[js][is] - prev[i]), v.max_velocity()(i) * 0.004 * (1 + 1e-9));
+        ASSERT_GE(p.sigma[js][is], 0.0);
+        if (std::find(idx.begin(), idx.end(), i) == idx.end()) {
+          ASSERT_EQ(p.sigma[js][is], 0.0);
+        }
+      }
+      prev = p.position[js].data();
+    }
+    ++continued;
+    // The next published target, when no pose came in between and it is still within the model
+    // period of the pose's step (its hold α = n/3 ≤ 1, n targets after the pose's first), is the
+    // first point; later the daemon's hold stays at the one-step prediction, the preview goes on.
+    const auto next = by_seq.find(p.target_seq + 1);
+    const std::int64_t n = next == by_seq.end() ? 99 : next->second->seq - first_of_pose[origin->second->pose_seq];
+    if (next != by_seq.end() && next->second->pose_seq == origin->second->pose_seq && next->second->mode == 1 && n <= 3) {
+      for (int i = 0; i < 14; ++i) EXPECT_NEAR(p.position[0][static_cast<std::size_t>(i)], next->second->position[i], 1e-9);
+      ++compared;
+    }
+  }
+  std::printf("tandemd preview e2e: %zu previews of %d points, %d continue a published target, %d compared with the "
+              "next target\n",
+              d.col.previews.size(), K, continued, compared);
+  EXPECT_GT(compared, 0);
 }

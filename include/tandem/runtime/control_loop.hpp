@@ -186,6 +186,15 @@ class ControlLoop {
   filter::WorkerThread* filter_worker() { return tracker_.worker(); }
   /// Index in the 14 YuMi joints of each joint the model drives.
   const std::vector<int>& driven_joints() const { return joint_index_; }
+  /// The task's model (the filter, the initial belief).
+  const model::TaskModel& task_model() const { return model_; }
+  /// True once a pose started the belief (until reset()).
+  bool has_belief() const { return has_belief_; }
+  /// The hold's fraction α of the model period in the last target made from the belief
+  /// (m_k + α (m̂_{k+1|k} − m_k), 0 right after a step); where a look-ahead starts.
+  double last_hold_fraction() const { return last_alpha_; }
+  /// The published targets the validator's velocity and acceleration checks refer to.
+  const validate::TargetHistory& history() const { return history_; }
 
  private:
   void filter_step(const PoseSample* pose, double now_s);  // nullptr: predict only
@@ -215,6 +224,7 @@ class ControlLoop {
   bool has_held_ = false;         ///< timer clock: a pose waits for the next model-period step
   PoseSample held_;
   std::int64_t emits_since_step_ = 0;
+  double last_alpha_ = 0.0;  ///< the hold's α in the last target from the belief
 };
 
 }  // namespace tandem::runtime

@@ -30,6 +30,7 @@ struct DaemonConfig {
   std::string channel_target = "TANDEM_JOINT_TARGET";
   std::string channel_belief = "TANDEM_TASK_BELIEF";
   std::string channel_status = "TANDEM_STATUS";
+  std::string channel_preview = "TANDEM_JOINT_PREVIEW";
   /// One commander per target channel (docs/daemon.md "One commander per channel"): for this long
   /// after start the daemon only listens on its target channel, and commands only if no other
   /// tandemd does [s]. Seeing an older commander's targets (a smaller commander_id) at any time,
@@ -79,6 +80,11 @@ struct DaemonConfig {
   /// accepted pose after which it opens for a person who really moved (0: never) [s].
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
+  /// The look-ahead preview (joint_preview_t on channel_preview; runtime/preview_planner.hpp,
+  /// docs/daemon.md "Look-ahead preview"): K points at the loop period, 0 (default): none; and
+  /// how often one is published [Hz].
+  int preview_points = 0;
+  double preview_rate_hz = 10.0;
 
   /// "" when every setting is valid, else the first invalid one: "<key>: must be <rule>".
   std::string validate() const;

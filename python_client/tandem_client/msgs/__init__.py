@@ -11,9 +11,10 @@ import io
 import struct
 
 from ..errors import TandemClientError
-from .tandem import daemon_status_t, human_pose_t, joint_target_t, robot_joint_state_t, task_belief_t
+from .tandem import (daemon_status_t, human_pose_t, joint_preview_t, joint_target_t, robot_joint_state_t,
+                     task_belief_t)
 
-TYPES = (human_pose_t, robot_joint_state_t, joint_target_t, task_belief_t, daemon_status_t)
+TYPES = (human_pose_t, robot_joint_state_t, joint_target_t, task_belief_t, daemon_status_t, joint_preview_t)
 
 CHANNELS = {
     "TANDEM_HUMAN_POSE": human_pose_t,
@@ -21,6 +22,7 @@ CHANNELS = {
     "TANDEM_JOINT_TARGET": joint_target_t,
     "TANDEM_TASK_BELIEF": task_belief_t,
     "TANDEM_STATUS": daemon_status_t,
+    "TANDEM_JOINT_PREVIEW": joint_preview_t,    # only with tandemd --preview-points K
 }
 
 
@@ -82,4 +84,5 @@ def to_dict(msg):
 
 
 __all__ = ["TYPES", "CHANNELS", "BY_FINGERPRINT", "DecodeError", "decode", "fingerprint", "to_dict",
-           "human_pose_t", "robot_joint_state_t", "joint_target_t", "task_belief_t", "daemon_status_t"]
+           "human_pose_t", "robot_joint_state_t", "joint_target_t", "task_belief_t", "daemon_status_t",
+           "joint_preview_t"]

@@ -5,6 +5,7 @@ DO NOT MODIFY BY HAND!!!!
 
 from .daemon_status_t import daemon_status_t
 from .human_pose_t import human_pose_t
+from .joint_preview_t import joint_preview_t
 from .joint_target_t import joint_target_t
 from .robot_joint_state_t import robot_joint_state_t
 from .task_belief_t import task_belief_t
