@@ -192,6 +192,15 @@ int finish_step(tandem_tracker& tr, const tandem::filter::StepResult& r, double 
   return status;
 }
 
+// Predictions up to step k (none when it is not ahead), counted; a failure counted too.
+tandem::filter::MomentStatus predict_counted(tandem_tracker& tr, long k) {
+  const long before = tr.tracker.step();
+  const tandem::filter::MomentStatus st = tr.tracker.predict_to(k);
+  tr.counts.predictions += tr.tracker.step() - before;
+  if (!st.ok()) ++tr.counts.failures;
+  return st;
+}
+
 // The first observation: the belief starts at the task's prior, at step 0 and time t.
 int start(tandem_tracker& tr, double t, tandem_step_info* info) {
   tr.tracker.reset(tr.m0, tr.P0, 0);
@@ -587,11 +596,7 @@ int tandem_tracker_predict(tandem_tracker* tr, double t, tandem_step_info* info)
     if (!tr->started) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: no belief yet (no observation)");
     const long k = step_of(*tr, t, false);
     if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: t is NaN, Inf, before the start or too far after it");
-    const long before = tr->tracker.step();
-    const tandem::filter::MomentStatus st = tr->tracker.predict_to(k);
-    tr->counts.predictions += tr->tracker.step() - before;
-    if (!st.ok()) {
-      ++tr->counts.failures;
+    if (!predict_counted(*tr, k).ok()) {
       write_info(info, TANDEM_E_NUMERICAL, static_cast<int>(tandem::filter::StepCode::predict_failed), *tr);
       return fail(TANDEM_E_NUMERICAL, "tandem_tracker_predict: the prediction failed at step " +
                                           std::to_string(tr->tracker.step() + 1) + "; the belief is kept there");
@@ -632,13 +637,8 @@ int tandem_tracker_command(tandem_tracker* tr, double t, double* mean, double* s
     if (!tr->started) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: no belief yet (no observation)");
     const long k = step_of(*tr, t, true);
     if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: t is NaN, Inf, before the start or too far after it");
-    const long before = tr->tracker.step();
-    const tandem::filter::MomentStatus st = tr->tracker.predict_to(k);
-    tr->counts.predictions += tr->tracker.step() - before;
-    if (!st.ok()) {
-      ++tr->counts.failures;
+    if (!predict_counted(*tr, k).ok())
       return fail(TANDEM_E_NUMERICAL, "tandem_tracker_command: the prediction to t failed; the belief is kept");
-    }
     const double alpha = (t - tr->t0) / tr->period - static_cast<double>(tr->tracker.step());
     tr->tracker.hold(alpha > 1e-9 ? alpha : 0.0, tr->mean);
     const Eigen::Index J = tr->joints;

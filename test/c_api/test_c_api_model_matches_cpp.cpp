@@ -44,19 +44,15 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
 // tandem_model_recognize(_ex) gives the C++ recognizer's probabilities, distribution, window
 // fill and decision, bit for bit, on every demonstration of both tasks, whole and cut to its
 // first 30 %; a one-task model has no recognizer and says so.
-#include "../recognise/handover_recognizer_fixture.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
-#include "tandem/recognise/model_file.hpp"
+#include "recognizer_model_fixture.hpp"
 
 TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
-  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  tandem::recognise::ModelFile file{tandem::test::small_bundle(), nullptr};
-  file.recognizer = tandem::recognise::train_recognizer(man, file.bundle, tandem::test::handover_recognizer_options());
-  ASSERT_TRUE(file.recognizer);
   tandem::test::TempFile f("m.json", "");
-  tandem::recognise::save_model(file, f.path());
   // The C++ recognizer as the C API has it: read from the file.
-  const tandem::recognise::TaskRecognizer rec = *tandem::recognise::load_model(f.path()).recognizer;
+  const auto read_back = tandem::test::save_small_model_with_recognizer(f.path());
+  ASSERT_TRUE(read_back);
+  const tandem::recognise::TaskRecognizer& rec = *read_back;
+  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   tandem_model* model = nullptr;
   ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
   int has = 0, compared = 0, decided_right = 0;

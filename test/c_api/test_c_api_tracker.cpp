@@ -12,12 +12,9 @@
 #include <limits>
 #include <vector>
 
-#include "../model/model_fixture.hpp"
-#include "../recognise/handover_recognizer_fixture.hpp"
+#include "recognizer_model_fixture.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/bundle.hpp"
-#include "tandem/recognise/bundle_recognizer.hpp"
-#include "tandem/recognise/model_file.hpp"
 #include "tandem/tandem.h"
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -339,13 +336,11 @@ TEST_F(CApiTracker, MixedTargetFilterEqualsTheModelsFilter) {
 // The online recognizer, fed a stream one observation at a time, ends where the C++
 // recognizer's whole-stream run does (and tandem_model_recognize), bit for bit; reset starts over.
 TEST(CApiRecognizer, OnlineEqualsTheWholeStream) {
-  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  tandem::recognise::ModelFile file{tandem::test::small_bundle(), nullptr};
-  file.recognizer = tandem::recognise::train_recognizer(man, file.bundle, tandem::test::handover_recognizer_options());
-  ASSERT_TRUE(file.recognizer);
   tandem::test::TempFile f("rec.json", "");
-  tandem::recognise::save_model(file, f.path());
-  const tandem::recognise::TaskRecognizer rec = *tandem::recognise::load_model(f.path()).recognizer;
+  const auto read_back = tandem::test::save_small_model_with_recognizer(f.path());
+  ASSERT_TRUE(read_back);
+  const tandem::recognise::TaskRecognizer& rec = *read_back;
+  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
   tandem_model* model = nullptr;
   ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
   tandem_recognizer* r = nullptr;

@@ -1,0 +1,26 @@
+#pragma once
+// A model file for the C API's recognizer tests: the small model (model_fixture.hpp) with a task
+// recognizer trained on the shipped synthetic hand-over (handover_recognizer_fixture.hpp),
+// saved, and the recognizer read back from the file as the C API reads it.
+#include <memory>
+#include <string>
+
+#include "../model/model_fixture.hpp"
+#include "../recognise/handover_recognizer_fixture.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/model_file.hpp"
+
+namespace tandem::test {
+
+/// Writes the model file to `path` and returns its recognizer as load_model() reads it (null if
+/// training gave none).
+inline std::shared_ptr<const recognise::TaskRecognizer> save_small_model_with_recognizer(const std::string& path) {
+  const io::Manifest man = io::load_manifest(synthetic_manifest());
+  recognise::ModelFile file{small_bundle(), nullptr};
+  file.recognizer = recognise::train_recognizer(man, file.bundle, handover_recognizer_options());
+  if (!file.recognizer) return nullptr;
+  recognise::save_model(file, path);
+  return recognise::load_model(path).recognizer;
+}
+
+}  // namespace tandem::test
