@@ -18,6 +18,12 @@ void CommandSmoother::reset(double duration) {
   corrected_ = false;
 }
 
+void CommandSmoother::reset_episode(const Episode& e) {
+  method_.reset_episode(e);
+  smoother_.reset();
+  corrected_ = false;
+}
+
 bool CommandSmoother::observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                               const Eigen::Ref<const Eigen::VectorXd>& sensor_var) {
   if (!corrected_) method_.command(t, before_, before_sd_);  // m⁻: the command before any sample at t

@@ -33,6 +33,7 @@ class ObserveUntil : public OnlinePredictor {
   ObserveUntil(OnlinePredictor& m, double cutoff) : m_(m), cut_(cutoff) {}
   std::string name() const override { return m_.name(); }
   void reset(double duration) override { m_.reset(duration); }
+  void reset_episode(const Episode& e) override { m_.reset_episode(e); }
   bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                const Eigen::Ref<const Eigen::VectorXd>& var) override {
     return t <= cut_ ? m_.observe(t, human, var) : false;

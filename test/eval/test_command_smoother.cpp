@@ -33,7 +33,33 @@ class Jumper : public OnlinePredictor {
   Eigen::Vector2d level_ = Eigen::Vector2d::Zero();
 };
 
+// A method that needs the whole episode (as the true-phase reference does): its level starts at
+// the episode's first human sample, which reset(duration) alone cannot give.
+class EpisodeReader : public Jumper {
+ public:
+  void reset(double) override { started_from_episode = false; }
+  void reset_episode(const Episode& e) override {
+    reset(e.duration());
+    started_from_episode = e.samples() > 0;
+  }
+  bool started_from_episode = false;
+};
+
 }  // namespace
+
+// The smoother passes the whole episode on to the method it wraps (run_online calls
+// reset_episode), and starts over itself.
+TEST(CommandSmoother, ForwardsTheEpisodeToTheMethod) {
+  EpisodeReader m;
+  CommandSmoother s(m, 2, 0.5);
+  Episode e;
+  e.time = Eigen::VectorXd::LinSpaced(5, 0.0, 0.4);
+  s.reset_episode(e);
+  EXPECT_TRUE(m.started_from_episode);
+  s.reset(1.0);
+  EXPECT_FALSE(m.started_from_episode);
+  EXPECT_EQ(s.offset().norm(), 0.0);
+}
 
 TEST(CommandSmoother, HandsACorrectionOverGeometrically) {
   Jumper j;

@@ -29,6 +29,9 @@ class CommandSmoother : public OnlinePredictor {
   CommandSmoother(OnlinePredictor& method, int joints, double decay);
   std::string name() const override { return method_.name() + " + command smoother (option)"; }
   void reset(double duration) override;
+  /// Forwards the whole episode (a method that reads more than its duration, e.g. the
+  /// true-phase reference, gets it), then starts the smoother over as reset() does.
+  void reset_episode(const Episode& e) override;
   /// Takes the method's command for t before passing the sample on (m⁻ above).
   bool observe(double t, const Eigen::Ref<const Eigen::VectorXd>& human,
                const Eigen::Ref<const Eigen::VectorXd>& sensor_var) override;
