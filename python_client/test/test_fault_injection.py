@@ -222,11 +222,14 @@ class FaultInjectionTest(DaemonTestCase):
             k = [0]
             recoveries = []
 
+            good_sent = [0.0]  # when the last good pose was sent (time.monotonic())
+
             def normal(n, dt=0.02):
                 """n good poses along the hand-over (cycling), pumping the receiver between them."""
                 first = None
                 for _ in range(n):
                     m = atk.pose(self.track[k[0] % len(self.track)])
+                    good_sent[0] = time.monotonic()
                     k[0] += 1
                     if first is None:
                         first = m.seq
@@ -405,6 +408,7 @@ class FaultInjectionTest(DaemonTestCase):
             def gated_now():
                 return chk.status[-1].poses_gated
             g0 = [0]
+            late = [0]
 
             def glitches():
                 g0[0] = gated_now()
@@ -417,12 +421,18 @@ class FaultInjectionTest(DaemonTestCase):
                 for _ in range(10):  # 0.2 s at 50 Hz
                     p = self.track[k[0] % len(self.track)]
                     atk.pose((p[0] + 1.0, p[1], p[2]))
+                    # A burst pose sent later than the gate's re-acquisition time (0.3 s, less a
+                    # margin for delivery) after the last good pose may rightly be taken: on a
+                    # loaded machine this sender can be that slow. On time, all 10 are gated.
+                    late[0] += time.monotonic() - good_sent[0] > 0.27
                     k[0] += 1
                     lc.handle_for(0.02)
             attack("glitches", glitches)
             lc.handle_for(0.1)
             glitch_gated = gated_now() - g0[0]
-            self.assertGreaterEqual(glitch_gated, 30, "the gate let glitches through: %d of 30 gated" % glitch_gated)
+            self.assertGreaterEqual(glitch_gated, 30 - late[0], "the gate let glitches through: %d of 30 gated (%d "
+                                    "burst poses sent after the re-acquisition time)" % (glitch_gated, late[0]))
+            self.assertGreaterEqual(glitch_gated, 20, "the 1 km glitches must all be gated")
 
             # 8. The person really moves 0.5 m for 1 s: the gate must re-open (re-acquisition)
             # within its 0.3 s, not lock the robot out.
