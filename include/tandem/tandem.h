@@ -244,14 +244,20 @@ int tandem_model_recognize_ex(const tandem_model* model, const double* window, i
  *
  * Each call below allocates nothing; a step's cost does not depend on the data (docs/filter.md
  * "Bounded step time"), and a call that crosses a gap of g steps without observation costs g
- * predictions through f (a caller that lost the person for long restarts the tracker instead).
- * A time more than half a period before t_0 is an invalid argument. On failure the belief is
- * kept and no output is written.
+ * predictions through f. So that no time (a clock that jumped, a person lost for minutes) can
+ * make one call run for long, a time more than TANDEM_MAX_GAP_STEPS steps after the belief's is
+ * an invalid argument (nothing changes): restart the tracker for a person seen again after that
+ * long. A time more than half a period before t_0 is an invalid argument too. On failure the
+ * belief is kept and no output is written.
  * ------------------------------------------------------------------------------------------ */
 typedef struct tandem_tracker tandem_tracker;
 
 /** The most steps tandem_tracker_preview() looks ahead (its buffers are sized at creation). */
 #define TANDEM_PREVIEW_MAX 256
+
+/** The longest gap, in steps after the belief's, that tandem_tracker_observe, _predict and
+ *  _command predict across (12.8 s at the 50 ms step of the shipped models). */
+#define TANDEM_MAX_GAP_STEPS 256
 
 /** What one step did (tandem_tracker_observe, _update, _predict). */
 typedef struct tandem_step_info {

@@ -48,6 +48,7 @@ TANDEM_TARGET_ABSOLUTE = 1
 TANDEM_TARGET_ADVANCE = 2
 # #defines
 TANDEM_PREVIEW_MAX = 256
+TANDEM_MAX_GAP_STEPS = 256  # the longest gap (steps after the belief) observe/predict/command cross
 TANDEM_ABI_VERSION = 2
 ABI_VERSION = TANDEM_ABI_VERSION   # the interface this module is written for (checked at load)
 

@@ -146,11 +146,15 @@ const char* load_observation(tandem_tracker& tr, const double* pi, const double*
   return "";
 }
 
-// The tracker's step of time t (round((t − t0)/period)), or −1 when t is not a usable time.
+// The tracker's step of time t (round((t − t0)/period), or floor), or −1 when t is not a usable
+// time: NaN, Inf, more than half a period before t0, or more than TANDEM_MAX_GAP_STEPS after the
+// belief's step (one call never predicts across more).
 long step_of(const tandem_tracker& tr, double t, bool floor_it) {
   const double x = (t - tr.t0) / tr.period;
-  if (!std::isfinite(x) || x < -0.5 || x > 1e12) return -1;
-  return std::max(0L, static_cast<long>(floor_it ? std::floor(x + 1e-9) : std::nearbyint(x)));
+  const double last = static_cast<double>(tr.tracker.step() + TANDEM_MAX_GAP_STEPS);
+  if (!std::isfinite(x) || x < -0.5 || x > last + 0.5) return -1;
+  const long k = std::max(0L, static_cast<long>(floor_it ? std::floor(x + 1e-9) : std::nearbyint(x)));
+  return k > tr.tracker.step() + TANDEM_MAX_GAP_STEPS ? -1 : k;
 }
 
 void write_info(tandem_step_info* info, int status, int code, const tandem_tracker& tr) {
@@ -571,7 +575,8 @@ int tandem_tracker_observe(tandem_tracker* tr, double t, const double* pi, const
     if (!std::isfinite(t)) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_observe: t is NaN or Inf");
     const long k = tr->started ? step_of(*tr, t, false) : 0;
     if (k < 0)
-      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_observe: t is before the tracker's start or too far after it");
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_observe: t is more than half a period before the tracker's start, or more than "
+                  "TANDEM_MAX_GAP_STEPS steps after its belief (restart the tracker)");
     if (const char* why = load_observation(*tr, pi, Sigma_pi); *why)
       return fail(TANDEM_E_INVALID_ARGUMENT, std::string("tandem_tracker_observe: ") + why);
     if (!tr->started) return start(*tr, t, info);
@@ -595,7 +600,8 @@ int tandem_tracker_predict(tandem_tracker* tr, double t, tandem_step_info* info)
     if (!tr) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: tracker is NULL");
     if (!tr->started) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: no belief yet (no observation)");
     const long k = step_of(*tr, t, false);
-    if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: t is NaN, Inf, before the start or too far after it");
+    if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_predict: t is NaN, Inf, before the start or more than "
+                  "TANDEM_MAX_GAP_STEPS steps after the belief");
     if (!predict_counted(*tr, k).ok()) {
       write_info(info, TANDEM_E_NUMERICAL, static_cast<int>(tandem::filter::StepCode::predict_failed), *tr);
       return fail(TANDEM_E_NUMERICAL, "tandem_tracker_predict: the prediction failed at step " +
@@ -636,7 +642,8 @@ int tandem_tracker_command(tandem_tracker* tr, double t, double* mean, double* s
     if (!tr || !mean || !sd) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: NULL argument");
     if (!tr->started) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: no belief yet (no observation)");
     const long k = step_of(*tr, t, true);
-    if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: t is NaN, Inf, before the start or too far after it");
+    if (k < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_command: t is NaN, Inf, before the start or more than "
+                  "TANDEM_MAX_GAP_STEPS steps after the belief");
     if (!predict_counted(*tr, k).ok())
       return fail(TANDEM_E_NUMERICAL, "tandem_tracker_command: the prediction to t failed; the belief is kept");
     const double alpha = (t - tr->t0) / tr->period - static_cast<double>(tr->tracker.step());

@@ -226,6 +226,13 @@ TEST_F(CApiTracker, InvalidCallsChangeNothing) {
             TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_observe(tr, period * 4, nullptr, Sp.data(), &info), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_command(tr, std::nan(""), mean.data(), sd.data()), TANDEM_E_INVALID_ARGUMENT);
+  // A clock that jumped by a day: refused at once, not 1.7 million predictions.
+  const double far = period * (3 + TANDEM_MAX_GAP_STEPS + 1);  // one step past the longest gap
+  EXPECT_EQ(tandem_tracker_observe(tr, 86400.0, pi.data(), Sp.data(), &info), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(tandem_last_error()).find("TANDEM_MAX_GAP_STEPS"), std::string::npos);
+  EXPECT_EQ(tandem_tracker_observe(tr, far, pi.data(), Sp.data(), &info), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_EQ(tandem_tracker_predict(tr, far, &info), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_EQ(tandem_tracker_command(tr, far, mean.data(), sd.data()), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_set_gate(tr, 0.7, 0.3), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_set_gate(tr, 1e-4, -1.0), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(info.status, -99);  // never written on an invalid argument
@@ -249,6 +256,11 @@ TEST_F(CApiTracker, InvalidCallsChangeNothing) {
   for (int d = 0; d < D; ++d) EXPECT_EQ(m2(d), bundle.tasks[0].initial_mean(d));
   tandem_tracker_destroy(tr);
   tandem_tracker_destroy(nullptr);
+  // The longest gap itself is predicted across.
+  tr = make(4);
+  ASSERT_EQ(tandem_tracker_predict(tr, period * (3 + TANDEM_MAX_GAP_STEPS), &info), TANDEM_OK) << tandem_last_error();
+  EXPECT_EQ(info.step, 3 + TANDEM_MAX_GAP_STEPS);
+  tandem_tracker_destroy(tr);
 }
 
 // Re-acquisition on the caller's clock: with the gate set to re-open 2.5 periods after the last
