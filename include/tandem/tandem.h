@@ -242,8 +242,9 @@ int tandem_model_recognize_ex(const tandem_model* model, const double* window, i
  * (test/c_api/test_c_api_tracker.cpp): its per-pose clock steps once per pose, and so does
  * tandem_tracker_update().
  *
- * Each call below allocates nothing; a step's cost does not depend on the data (docs/filter.md
- * "Bounded step time"), and a call that crosses a gap of g steps without observation costs g
+ * Each call below but _create and _destroy allocates nothing when it succeeds (a failing one may:
+ * it writes the last-error message); a step's cost does not depend on the data (docs/filter.md "Bounded step
+ * time"), and a call that crosses a gap of g steps without observation costs g
  * predictions through f. So that no time (a clock that jumped, a person lost for minutes) can
  * make one call run for long, a time more than TANDEM_MAX_GAP_STEPS steps after the belief's is
  * an invalid argument (nothing changes): restart the tracker for a person seen again after that
