@@ -157,6 +157,7 @@ add_library(tandem SHARED
   src/transport/pose_replay.cpp
   # c_api: the C facade of include/tandem/tandem.h
   src/c_api/tandem_c_api.cpp
+  src/c_api/tandem_tracker_api.cpp
 )
 target_include_directories(tandem PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -16,7 +16,8 @@ MATHS, MODEL, REALTIME, OUTSIDE, RESEARCH = "#dbe8f6", "#dcefd6", "#fbe4c9", "#e
 # lines of main files); a row with two entries is drawn as two boxes side by side.
 ROWS = [
     [("c_api", "include/tandem/tandem.h, src/c_api/", OUTSIDE,
-      ["tandem_c_api.cpp: opaque handles, integer codes, last-error text, no exception crosses"])],
+      ["tandem_c_api (GP, filter, model), tandem_tracker_api (tracker, recognizer): opaque handles,",
+       "integer codes, last-error text, no exception crosses"])],
     [("transport", "transport/", OUTSIDE,
       ["daemon (LCM: I/O thread, loop thread), daemon_config (the settings table), pose_replay"])],
     [("runtime", "runtime/", REALTIME,
