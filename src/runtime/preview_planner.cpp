@@ -34,7 +34,7 @@ PreviewPlanner::PreviewPlanner(const model::Bundle& bundle, const validate::Vali
   target_.resize(kYumiJoints);
   step_mean_.resize(J, max_steps_ + 1);
   step_sd_.resize(J, max_steps_ + 1);
-  joint_index_.assign(static_cast<std::size_t>(J), 0);
+  joint_index_ = validator.check_joint_names(bundle.robot_dofs);  // as ControlLoop's driven joints
 }
 
 bool PreviewPlanner::tick(double now_s, const ControlLoop& loop, const TargetSample& published, PreviewSample& out) {
@@ -56,7 +56,6 @@ bool PreviewPlanner::tick(double now_s, const ControlLoop& loop, const TargetSam
     done_ = 0;
     history_ = loop.history();
     for (int i = 0; i < kYumiJoints; ++i) base_[i] = published.position[i];
-    for (int j = 0; j < J; ++j) joint_index_[static_cast<std::size_t>(j)] = loop.driven_joints()[static_cast<std::size_t>(j)];
     target_seq_ = published.seq;
     mode_ = published.mode;
     step_mean_.col(0) = m_.head(J);
@@ -94,7 +93,10 @@ void PreviewPlanner::finish(PreviewSample& out) {
       s = steps_ - 1;
       frac = 1.0;
     }
-    for (int i = 0; i < kYumiJoints; ++i) target_(i) = base_[i];
+    for (int i = 0; i < kYumiJoints; ++i) {
+      target_(i) = base_[i];
+      out.sigma[j][i] = 0.0;  // a joint the model does not drive
+    }
     for (int q = 0; q < J; ++q) {
       const int i = joint_index_[static_cast<std::size_t>(q)];
       target_(i) = step_mean_(q, s) + frac * (step_mean_(q, s + 1) - step_mean_(q, s));
@@ -106,8 +108,6 @@ void PreviewPlanner::finish(PreviewSample& out) {
       out.position[j][i] = vws_.output(i);
       out.limit_flags[j][i] = static_cast<std::int8_t>(vws_.flags[static_cast<std::size_t>(i)]);
     }
-    for (int i = 0; i < kYumiJoints; ++i)
-      if (std::find(joint_index_.begin(), joint_index_.end(), i) == joint_index_.end()) out.sigma[j][i] = 0.0;
   }
   out.target_seq = target_seq_;
   out.task_id = task_;
