@@ -46,6 +46,7 @@ add_executable(tandem_tests
   model/test_point_selection.cpp
   model/test_cost_calibration.cpp
   model/test_shared_length_scales.cpp
+  model/test_sparse_gp.cpp
   model/test_model_cli.cpp
   model/test_shared_data_eval.cpp
   model/test_style_state.cpp

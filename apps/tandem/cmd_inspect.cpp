@@ -81,14 +81,19 @@ int run_inspect(const InspectArgs& a) {
   for (const auto& n : b.human_dofs) std::cout << " " << n;
   std::cout << " [" << b.human_unit << "]\n  step period " << b.period << " s; training budget "
             << b.training.budget_us << " us per step"
-            << (b.training.shared_length_scales ? ", shared length-scales" : "") << "\n";
+            << (b.training.shared_length_scales ? ", shared length-scales" : "")
+            << (b.training.sparse ? ", sparse (FITC)" : "") << "\n";
   print_recognizer(b, file.recognizer.get());
   std::cout << "  tasks: " << b.tasks.size() << "\n";
   for (const auto& t : b.tasks) {
     std::cout << "  task '" << t.label << "': " << t.demonstrations << " demonstrations, mean duration "
               << t.mean_duration << " s\n    N_f = " << t.filter->f().n() << " (" << t.f_record.selection
               << " of " << t.f_record.pool << "), N_h = " << t.filter->h().n() << " ("
-              << t.h_record.selection << " of " << t.h_record.pool << ")\n    step cost: estimated "
+              << t.h_record.selection << " of " << t.h_record.pool << ")\n";
+    if (t.filter->f().sparse() || t.filter->h().sparse())
+      std::cout << "    sparse (FITC): the N_f and N_h points are inducing inputs conditioned on "
+                << t.filter->f().n_data() << " and " << t.filter->h().n_data() << " data\n";
+    std::cout << "    step cost: estimated "
               << t.estimated_step_us << " us, measured here " << measure_step_us(t, a.repeats) << " us (the smaller of two medians of "
               << a.repeats << ")\n";
     if (t.cost_measured) {

@@ -129,6 +129,9 @@ Runner add_train_command(CLI::App& app) {
               "one length-scale vector for f's joints and one for h's outputs: one exponent matrix per GP and "
               "step instead of one per output pair, so the budget buys more points (docs/model.md \"Shared "
               "length-scales\")");
+  c->add_flag("--sparse", a->options.sparse,
+              "sparse f and h (FITC): the points the budget allows become inducing inputs conditioned on every "
+              "grid point of every demonstration, at the step cost of those points (docs/model.md \"Sparse GP\")");
   c->add_option_function<std::vector<double>>(
        "--rate-range",
        [a](const std::vector<double>& v) {
@@ -175,6 +178,7 @@ Runner add_train_command(CLI::App& app) {
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
     if (a->options.shared_length_scales) a->command += " --shared-length-scales";
+    if (a->options.sparse) a->command += " --sparse";
     a->command += a->options.measure_cost ? " --step-cost measure"
                                           : " --ns-per-flop " + std::to_string(a->options.cost.ns_per_flop) +
                                                 " --ns-per-exp " + std::to_string(a->options.cost.ns_per_exp);

@@ -55,20 +55,7 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
     for (int a = 0; a < f_->e(); ++a) dyn_.push_back(a);
     f_dyn_ = f_;
   } else {
-    const gp::GpHyper& hy = f_->hyper();
-    const auto E = static_cast<Eigen::Index>(dyn_.size());
-    gp::GpHyper h{Eigen::MatrixXd(E, f_->d()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
-    Eigen::MatrixXd Y(f_->n(), E);
-    Eigen::VectorXd mean(E);
-    for (Eigen::Index i = 0; i < E; ++i) {
-      const int a = dyn_[static_cast<size_t>(i)];
-      h.log_ell.row(i) = hy.log_ell.row(a);
-      h.log_sf(i) = hy.log_sf(a);
-      h.log_sn(i) = hy.log_sn(a);
-      Y.col(i) = f_->targets().col(a);
-      mean(i) = f_->mean()(a);
-    }
-    f_dyn_ = std::make_shared<const gp::GpModel>(f_->inputs(), std::move(Y), std::move(h), std::move(mean));
+    f_dyn_ = std::make_shared<const gp::GpModel>(f_->outputs(dyn_));
     static_mean_.resize(static_cast<Eigen::Index>(static_.size()));
     static_var_.resize(static_cast<Eigen::Index>(static_.size()));
     for (size_t i = 0; i < static_.size(); ++i) {

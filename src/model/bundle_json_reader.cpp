@@ -83,7 +83,8 @@ void same(const Eigen::MatrixXd& stored, const Eigen::MatrixXd& rebuilt, const J
 std::shared_ptr<const gp::GpModel> read_gp(const JsonReader& r, const std::vector<std::string>& inputs,
                                             const std::vector<std::string>& outputs, GpTrainingRecord& rec) {
   r.only({"inputs", "outputs", "n", "d", "e", "X", "Y", "mean", "log_ell", "log_sf", "log_sn", "jitter", "chol",
-          "inv_gram", "beta", "training"});
+          "inv_gram", "beta", "training"},
+         {"posterior", "n_data", "X_data"});
   const int D = static_cast<int>(inputs.size()), E = static_cast<int>(outputs.size());
   const auto n = static_cast<int>(r.integer("n", 1, 100000));
   const auto d = static_cast<int>(r.integer("d", 1, 100000));
@@ -92,8 +93,15 @@ std::shared_ptr<const gp::GpModel> read_gp(const JsonReader& r, const std::vecto
   if (e != E) r["e"].fail(std::to_string(e) + " outputs, expected " + std::to_string(E));
   if (r.names("inputs", D) != inputs) r["inputs"].fail("names do not match the model's state names");
   if (r.names("outputs", E) != outputs) r["outputs"].fail("names do not match the expected outputs");
+  // Optional FITC posterior (gp_model.hpp): X holds the n inducing inputs, X_data and Y the data.
+  const bool fitc = r.has("posterior");
+  if (fitc && r.string("posterior") != "fitc")
+    r["posterior"].fail("unknown posterior '" + r.string("posterior") + "' (expected \"fitc\", or no field: exact)");
+  if (!fitc && (r.has("n_data") || r.has("X_data"))) r.fail("n_data and X_data belong to a \"posterior\": \"fitc\" GP");
+  const int n_data = fitc ? static_cast<int>(r.integer("n_data", n, 10000000)) : n;
   Eigen::MatrixXd X = matrix(r["X"], n, D);
-  Eigen::MatrixXd Y = matrix(r["Y"], n, E);
+  Eigen::MatrixXd Y = matrix(r["Y"], n_data, E);
+  Eigen::MatrixXd X_data = fitc ? matrix(r["X_data"], n_data, D) : Eigen::MatrixXd();
   Eigen::VectorXd mean = r.numbers("mean", E);
   gp::GpHyper h{Eigen::MatrixXd(E, D), r.numbers("log_sf", E), r.numbers("log_sn", E)};
   const JsonReader le = r.array("log_ell", E);
@@ -122,7 +130,9 @@ std::shared_ptr<const gp::GpModel> read_gp(const JsonReader& r, const std::vecto
 
   std::shared_ptr<const gp::GpModel> g;
   try {
-    g = std::make_shared<const gp::GpModel>(std::move(X), std::move(Y), std::move(h), std::move(mean));
+    g = fitc ? std::make_shared<const gp::GpModel>(gp::GpModel::fitc(std::move(X), std::move(X_data), std::move(Y),
+                                                                     std::move(h), std::move(mean)))
+             : std::make_shared<const gp::GpModel>(std::move(X), std::move(Y), std::move(h), std::move(mean));
   } catch (const Error& err) {
     r.fail(err.what());
   }
@@ -329,8 +339,9 @@ Bundle bundle_from_json(const JsonReader& r) {
   const JsonReader tr = r["training"];
   tr.only({"budget_us", "max_points", "stride", "ns_per_flop", "ns_per_exp", "overhead_us", "gpmp_grid",
            "gpmp_restarts", "gp_restarts"},
-          {"shared_length_scales"});
+          {"shared_length_scales", "sparse"});
   if (tr.has("shared_length_scales")) b.training.shared_length_scales = tr.boolean("shared_length_scales");
+  if (tr.has("sparse")) b.training.sparse = tr.boolean("sparse");
   b.training.budget_us = tr.number("budget_us");
   b.training.max_points = static_cast<int>(tr.integer("max_points", 0, 1 << 30));
   b.training.stride = static_cast<int>(tr.integer("stride", 1, 1 << 20));

@@ -55,6 +55,11 @@ json gp_json(const gp::GpModel& g, const std::vector<std::string>& inputs,
   j["e"] = g.e();
   j["X"] = matrix_json(g.inputs());
   j["Y"] = matrix_json(g.targets());
+  if (g.sparse()) {  // optional: FITC, X the inducing inputs, Y the data's targets
+    j["posterior"] = "fitc";
+    j["n_data"] = g.n_data();
+    j["X_data"] = matrix_json(g.data_inputs());
+  }
   j["mean"] = vec_json(g.mean());
   j["log_ell"] = json::array();
   for (int a = 0; a < g.e(); ++a) j["log_ell"].push_back(vec_json(g.hyper().log_ell.row(a).transpose()));
@@ -143,6 +148,7 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
                    {"gpmp_grid", s.gpmp_grid},       {"gpmp_restarts", s.gpmp_restarts},
                    {"gp_restarts", s.gp_restarts}};
   if (s.shared_length_scales) j["training"]["shared_length_scales"] = true;  // optional (default false)
+  if (s.sparse) j["training"]["sparse"] = true;                                // optional (default false)
   json inputs = json::array();
   for (const auto& f : b.provenance.inputs)
     inputs.push_back({{"path", f.path}, {"bytes", f.bytes}, {"fnv1a64", f.fnv1a64}});

@@ -8,6 +8,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/tracker.hpp"
 #include "training_internal.hpp"
@@ -119,6 +120,7 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
   const std::vector<Eigen::MatrixXd>& obs = raw ? seq.raw_obs : seq.obs;
   const gp::GpModel& f = full.f();
   const gp::GpModel& h = full.h();
+  require(!f.sparse() && !h.sparse(), "noise calibration: runs on the exact model (before TrainOptions::sparse)");
   struct Fold {
     std::shared_ptr<const gp::GpModel> f;
     Eigen::MatrixXd Xh, Yh;

@@ -102,6 +102,15 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
   return gp::GpModel(X, std::move(Yt), std::move(h), std::move(mean));
 }
 
+// The FITC posterior with g's points as inducing inputs over the pool (X, Y). An output g found
+// static (constant targets, β = 0: train_outputs) stays static: its pool targets are set to
+// its prior mean exactly, so that FITC's β is exactly zero too.
+std::shared_ptr<const gp::GpModel> condition_on_pool(const gp::GpModel& g, const Eigen::MatrixXd& X, Eigen::MatrixXd Y) {
+  for (int a = 0; a < g.e(); ++a)
+    if (g.beta().col(a).cwiseAbs().maxCoeff() == 0.0) Y.col(a).setConstant(g.mean()(a));
+  return std::make_shared<const gp::GpModel>(gp::GpModel::fitc(g.inputs(), X, std::move(Y), g.hyper(), g.mean()));
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -314,8 +323,8 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       for (Eigen::Index c = 0; c < F; ++c) hh.log_sn(c) = 0.5 * std::log(std::exp(2.0 * hh.log_sn(c)) + vh(c) / n);
       for (Eigen::Index q = 0; q < J && q < Dq; ++q) hf.log_sn(q) = 0.5 * std::log(std::exp(2.0 * hf.log_sn(q)) + vq(q) / n);
     }
-    f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
-    h0 = gp::GpModel(h0.inputs(), h0.targets(), std::move(hh), h0.mean());
+    f0 = f0.with_hyper(std::move(hf));
+    h0 = h0.with_hyper(std::move(hh));
   }
   if (i_rate >= 0 && options.rate_noise > 0) {
     // A random walk of the rate (TrainOptions::rate_noise): ρ's (static) output of f gets the
@@ -324,7 +333,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     gp::GpHyper hf = f0.hyper();
     const double rbar = Xf.col(i_rate).mean();
     hf.log_sn(i_rate) = std::max(hf.log_sn(i_rate), std::log(rate_walk_step_sd(options.rate_noise, rbar)));
-    f0 = gp::GpModel(f0.inputs(), f0.targets(), std::move(hf), f0.mean());
+    f0 = f0.with_hyper(std::move(hf));
     t.rate_walk = options.rate_noise;
   }
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
@@ -346,9 +355,19 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     if (c.kappa != 1.0) {
       gp::GpHyper hh = h->hyper();
       hh.log_sn.array() += 0.5 * std::log(c.kappa);
-      h = std::make_shared<const gp::GpModel>(h->inputs(), h->targets(), std::move(hh), h->mean());
+      h = std::make_shared<const gp::GpModel>(h->with_hyper(std::move(hh)));
       t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
     }
+  }
+  if (options.sparse) {
+    // FITC (gp_model.hpp): the chosen points become inducing inputs conditioned on the whole
+    // pool, so the step costs what they cost while the posterior uses every datum. The
+    // hyper-parameters, the noise calibration and κ above are the exact model's on the chosen
+    // points (TrainOptions::sparse).
+    report(progress, 0.98, "condition the inducing points on the whole pool (FITC)");
+    f = condition_on_pool(*f, Xf, Yf);
+    h = condition_on_pool(*h, Xh, Yh);
+    t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
   }
   if (options.progressive.on()) {
     auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
@@ -415,6 +434,7 @@ Bundle train_bundle(const io::Manifest& m, const TrainOptions& options, const st
   s.gpmp_restarts = options.gpmp.restarts;
   s.gp_restarts = options.gp.restarts;
   s.shared_length_scales = options.shared_length_scales;
+  s.sparse = options.sparse;
   b.check();
   return b;
 }

@@ -37,11 +37,30 @@ inline gp::GpModel make_gp(int N, int D, int E, std::uint64_t seed, bool shared 
   return gp::GpModel(std::move(X), std::move(Y), std::move(h), std::move(m0));
 }
 
+/// make_gp's data (N points) under the FITC posterior with M seeded inducing inputs spread a
+/// little wider than the data (pseudo-inputs, not data points).
+inline gp::GpModel make_fitc_gp(int M, int N, int D, int E, std::uint64_t seed, bool shared = false) {
+  const gp::GpModel g = make_gp(N, D, E, seed, shared);
+  std::mt19937_64 rng(seed + 99);
+  return gp::GpModel::fitc(1.1 * randn(M, D, rng), g.inputs(), g.targets(), g.hyper(), g.mean());
+}
+
 /// A random PSD, non-diagonal D×D matrix with eigenvalues of order scale².
 inline Eigen::MatrixXd random_cov(int D, double scale, std::mt19937_64& rng) {
   const Eigen::MatrixXd A = randn(D, D, rng);
   Eigen::MatrixXd S = scale * scale * (A * A.transpose() / D + 0.2 * Eigen::MatrixXd::Identity(D, D));
   return 0.5 * (S + S.transpose());
+}
+
+/// K_a(A, Xs) (rows of A × columns of Xs) of output a of `g`, vectorised.
+inline Eigen::MatrixXd gram_cols(const gp::GpModel& g, int a, const Eigen::MatrixXd& A, const Eigen::MatrixXd& Xs) {
+  const Eigen::VectorXd il = (-g.hyper().log_ell.row(a).transpose().array()).exp();
+  const Eigen::MatrixXd Xa = A * il.asDiagonal();  // rows×D
+  const Eigen::MatrixXd Sa = il.asDiagonal() * Xs;  // D×n
+  Eigen::MatrixXd K = -2.0 * Xa * Sa;
+  K.colwise() += Xa.rowwise().squaredNorm();
+  K.rowwise() += Sa.colwise().squaredNorm();
+  return (g.signal_var(a) * (-0.5 * K.array().max(0.0)).exp()).matrix();
 }
 
 /// Posterior mean (E×n) and latent variance (E×n) of `g` at the columns of Xs (D×n), by the dense
@@ -52,16 +71,39 @@ inline void eval_points(const gp::GpModel& g, const Eigen::MatrixXd& Xs, Eigen::
   mean.resize(g.e(), n);
   var.resize(g.e(), n);
   for (int a = 0; a < g.e(); ++a) {
-    const Eigen::VectorXd il = (-g.hyper().log_ell.row(a).transpose().array()).exp();
-    const Eigen::MatrixXd Xa = g.inputs() * il.asDiagonal();  // N×D
-    const Eigen::MatrixXd Sa = il.asDiagonal() * Xs;          // D×n
-    Eigen::MatrixXd K = -2.0 * Xa * Sa;
-    K.colwise() += Xa.rowwise().squaredNorm();
-    K.rowwise() += Sa.colwise().squaredNorm();
-    K = (g.signal_var(a) * (-0.5 * K.array().max(0.0)).exp()).matrix();
+    const Eigen::MatrixXd K = gram_cols(g, a, g.inputs(), Xs);
     mean.row(a) = (K.transpose() * g.beta().col(a)).transpose().array() + g.mean()(a);
     const Eigen::MatrixXd iKK = g.inv_gram(a) * K;
     var.row(a) = (g.signal_var(a) - (K.array() * iKK.array()).colwise().sum()).matrix();
+  }
+}
+
+/// The FITC posterior (gp_model.hpp) at the columns of Xs (D×n) by the N-dimensional dense
+/// formulas of Quiñonero-Candela & Rasmussen (2005), independent of the model's β and R:
+///   m(x) = m0 + Q_xn (Q_nn + Λ)⁻¹ (y − m0),  var(x) = α² − Q_xn (Q_nn + Λ)⁻¹ Q_nx,
+/// with Q_xn = k(x, Z) K_mm⁻¹ K(Z, X), K_mm with the model's reported ridge. Both are
+/// evaluated as k(x, Z) w and k(x, Z) G k(Z, x) with w and G formed through the N×N matrix
+/// Q_nn + Λ (the model goes through the M×M matrix B instead). Not clamped.
+inline void fitc_dense_points(const gp::GpModel& g, const Eigen::MatrixXd& Xs, Eigen::MatrixXd& mean,
+                              Eigen::MatrixXd& var) {
+  const Eigen::MatrixXd &Z = g.inputs(), &X = g.data_inputs();
+  mean.resize(g.e(), Xs.cols());
+  var.resize(g.e(), Xs.cols());
+  for (int a = 0; a < g.e(); ++a) {
+    Eigen::MatrixXd Kmm = gram_cols(g, a, Z, Z.transpose());
+    Kmm.diagonal().array() += g.jitter(a);
+    const Eigen::MatrixXd Kmn = gram_cols(g, a, Z, X.transpose());
+    const Eigen::MatrixXd P = Eigen::LDLT<Eigen::MatrixXd>(Kmm).solve(Kmn);  // K_mm⁻¹ K_mn
+    const Eigen::MatrixXd Qnn = Kmn.transpose() * P;
+    Eigen::MatrixXd C = Qnn;
+    C.diagonal().array() += g.signal_var(a) - Qnn.diagonal().array() + g.noise_var(a);
+    const Eigen::LDLT<Eigen::MatrixXd> c(C);
+    const Eigen::VectorXd r = g.targets().col(a).array() - g.mean()(a);
+    const Eigen::VectorXd w = P * c.solve(r);
+    const Eigen::MatrixXd G = P * c.solve(P.transpose());
+    const Eigen::MatrixXd Ks = gram_cols(g, a, Z, Xs);  // M×n
+    mean.row(a) = (Ks.transpose() * w).transpose().array() + g.mean()(a);
+    var.row(a) = (g.signal_var(a) - (Ks.array() * (G * Ks).array()).colwise().sum()).matrix();
   }
 }
 
@@ -74,10 +116,12 @@ struct McMoments {
 };
 
 /// Per-batch estimates (for derived quantities): called as f(M_b, V_b, C_b) for each batch.
-template <typename PerBatch>
+/// `points(g, Xs, mean, var)` evaluates the posterior (eval_points, or fitc_dense_points for a
+/// sparse model).
+template <typename PerBatch, typename Points>
 inline McMoments mc_moments(const gp::GpModel& g, const Eigen::VectorXd& mu,
                             const Eigen::MatrixXd& Sigma, bool with_noise, int batches,
-                            int per_batch, std::uint64_t seed, PerBatch&& per_batch_fn) {
+                            int per_batch, std::uint64_t seed, PerBatch&& per_batch_fn, Points&& points) {
   const int D = g.d(), E = g.e();
   std::mt19937_64 rng(seed);
   const Eigen::MatrixXd L = Sigma.llt().matrixL();
@@ -87,7 +131,7 @@ inline McMoments mc_moments(const gp::GpModel& g, const Eigen::VectorXd& mu,
   for (int b = 0; b < batches; ++b) {
     Eigen::MatrixXd Xs = L * randn(D, per_batch, rng);
     Xs.colwise() += mu;
-    eval_points(g, Xs, mean, var);
+    points(g, Xs, mean, var);
     const Eigen::VectorXd Mb = mean.rowwise().mean();
     const Eigen::VectorXd xb = Xs.rowwise().mean();
     const Eigen::MatrixXd mc = mean.colwise() - Mb;
@@ -117,6 +161,15 @@ inline McMoments mc_moments(const gp::GpModel& g, const Eigen::VectorXd& mu,
   r.se_V = se(sV, sV2);
   r.se_C = se(sC, sC2);
   return r;
+}
+
+template <typename PerBatch>
+inline McMoments mc_moments(const gp::GpModel& g, const Eigen::VectorXd& mu,
+                            const Eigen::MatrixXd& Sigma, bool with_noise, int batches,
+                            int per_batch, std::uint64_t seed, PerBatch&& per_batch_fn) {
+  return mc_moments(g, mu, Sigma, with_noise, batches, per_batch, seed, per_batch_fn,
+                    [](const gp::GpModel& m, const Eigen::MatrixXd& Xs, Eigen::MatrixXd& mean,
+                       Eigen::MatrixXd& var) { eval_points(m, Xs, mean, var); });
 }
 
 inline McMoments mc_moments(const gp::GpModel& g, const Eigen::VectorXd& mu,

@@ -96,6 +96,40 @@ TEST_P(MomentsVsMonteCarlo, EveryEntryWithinFiveStandardErrors) {
 INSTANTIATE_TEST_SUITE_P(Dims, MomentsVsMonteCarlo,
                          ::testing::Combine(::testing::Values(1, 3, 7), ::testing::Values(1, 3)));
 
+// The FITC posterior (gp_model.hpp) through the same moment matching: every entry within 5
+// standard errors of Monte Carlo over the reference's N-dimensional dense FITC formulas (not the
+// model's β and R), pseudo-inputs off the data; the shared-geometry path gives the same moments.
+TEST(MomentsVsMonteCarlo, FitcPosteriorWithinFiveStandardErrors) {
+  for (const auto& [D, shared] : {std::pair{3, false}, std::pair{7, true}}) {
+    const int E = 3, M = 10 + D, N = 60;
+    const std::uint64_t seed = 700 + D;
+    const GpModel g = tandem::test::make_fitc_gp(M, N, D, E, seed, shared);
+    ASSERT_EQ(g.shared_length_scales(), shared);
+    std::mt19937_64 rng(seed + 1);
+    const Eigen::VectorXd mu = 0.4 * tandem::test::randn(D, 1, rng);
+    const Eigen::MatrixXd S = tandem::test::random_cov(D, 0.6, rng);
+    const Mom m = run(g, mu, S, D == 3);
+    ASSERT_TRUE(m.st.ok());
+    const auto mc = tandem::test::mc_moments(
+        g, mu, S, D == 3, 100, tandem::test::kMcPerBatch, seed + 2,
+        [](const Eigen::VectorXd&, const Eigen::MatrixXd&, const Eigen::MatrixXd&) {},
+        [](const GpModel& model, const Eigen::MatrixXd& Xs, Eigen::MatrixXd& mean, Eigen::MatrixXd& var) {
+          tandem::test::fitc_dense_points(model, Xs, mean, var);
+        });
+    expect_within_se(m.M, mc.M, mc.se_M, "FITC M");
+    expect_within_se(m.V, mc.V, mc.se_V, "FITC V");
+    expect_within_se(m.C, mc.C, mc.se_C, "FITC C");
+    EXPECT_LT(mc.se_V.maxCoeff(), 0.02 * tandem::test::kMcSeScale * m.V.diagonal().maxCoeff());
+    EXPECT_GT(m.C.cwiseAbs().maxCoeff(), 20.0 / tandem::test::kMcSeScale * mc.se_C.maxCoeff());
+    if (shared) {
+      const Mom general = run(g, mu, S, false, false), fast = run(g, mu, S, false, true);
+      expect_near_rel(fast.M, general.M, 1e-12, "shared M");
+      expect_near_rel(fast.V, general.V, 1e-12, "shared V");
+      expect_near_rel(fast.C, general.C, 1e-12, "shared C");
+    }
+  }
+}
+
 // §13.2: tensor Gauss–Hermite quadrature on x = μ + L z, 60 and 80 nodes per dimension.
 namespace {
 Mom gauss_hermite_moments(const GpModel& g, const Eigen::VectorXd& mu, const Eigen::MatrixXd& S,

@@ -7,6 +7,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/gp/gp_model.hpp"
 #include "tandem/gp/jitter_cholesky.hpp"
+#include "filter/gp_reference.hpp"
 #include "test_util.hpp"
 
 using namespace tandem::gp;
@@ -77,4 +78,125 @@ TEST(GpModel, RejectsBadInput) {
   Eigen::VectorXd m(1), v(1);
   EXPECT_THROW(ok.predict(Eigen::Vector3d::Zero(), m, v), tandem::Error);
   EXPECT_THROW(ok.predict(Eigen::Vector2d(std::nan(""), 0), m, v), tandem::Error);
+}
+
+// FITC (Snelson & Ghahramani 2006): the model's M-dimensional β and R against the N-dimensional
+// dense formulas of the test reference, at points inside and outside the data.
+TEST(GpModel, FitcPredictionMatchesDenseFormulas) {
+  const int M = 9, N = 45, D = 2, E = 2;
+  const GpModel g = tandem::test::make_fitc_gp(M, N, D, E, 21);
+  ASSERT_TRUE(g.sparse());
+  EXPECT_EQ(g.n(), M);
+  EXPECT_EQ(g.n_data(), N);
+  EXPECT_EQ(g.inputs().rows(), M);
+  EXPECT_EQ(g.data_inputs().rows(), N);
+  std::mt19937_64 rng(5);
+  const Eigen::MatrixXd Xs = 1.5 * tandem::test::randn(D, 12, rng);
+  Eigen::MatrixXd mean_ref, var_ref;
+  tandem::test::fitc_dense_points(g, Xs, mean_ref, var_ref);
+  for (Eigen::Index k = 0; k < Xs.cols(); ++k) {
+    Eigen::VectorXd mean(E), var(E);
+    g.predict(Xs.col(k), mean, var);
+    for (int a = 0; a < E; ++a) {
+      EXPECT_NEAR(mean(a), mean_ref(a, k), 1e-9) << "point " << k << " output " << a;
+      EXPECT_NEAR(var(a), var_ref(a, k), 1e-9) << "point " << k << " output " << a;
+      EXPECT_GE(var(a), 0.0);
+      EXPECT_LE(var(a), g.signal_var(a));
+    }
+  }
+  // R = K_mm⁻¹ − A⁻¹ is symmetric positive semi-definite (A ⪰ K_mm).
+  for (int a = 0; a < E; ++a) {
+    EXPECT_EQ((g.inv_gram(a) - g.inv_gram(a).transpose()).cwiseAbs().maxCoeff(), 0.0);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(g.inv_gram(a));
+    EXPECT_GT(es.eigenvalues().minCoeff(), -1e-9 * es.eigenvalues().maxCoeff());
+    EXPECT_GE(g.jitter(a), kFitcRidge * g.signal_var(a));
+  }
+  // Far from every inducing input the posterior is the prior.
+  Eigen::VectorXd mean(E), var(E);
+  g.predict(Eigen::VectorXd::Constant(D, 50.0), mean, var);
+  for (int a = 0; a < E; ++a) {
+    EXPECT_NEAR(mean(a), g.mean()(a), 1e-12);
+    EXPECT_NEAR(var(a), g.signal_var(a), 1e-12);
+  }
+}
+
+// With every datum as an inducing input, Q_nn = K_nn up to the ridge δ and FITC is the exact
+// posterior: the difference is of order δ/σ_n² (here 1.4e-6 · 1.44 / 0.09 ≈ 2e-5).
+TEST(GpModel, FitcWithTheDataAsInducingInputsIsTheExactPosterior) {
+  std::mt19937_64 rng(17);
+  const int N = 30, D = 2, E = 2;
+  const Eigen::MatrixXd X = tandem::test::randn(N, D, rng);
+  Eigen::MatrixXd Y(N, E);
+  Y.col(0) = (X.col(0).array().sin() + 0.3 * X.col(1).array()).matrix();
+  Y.col(1) = (X.col(1).array().cos() * 2.0 + 1.0).matrix();
+  GpHyper h = make_hyper(E, D, 0.9, 1.2, 0.3);
+  h.log_ell(1, 0) = std::log(1.7);
+  const Eigen::Vector2d m0(0.2, 1.0);
+  const GpModel exact(X, Y, h, m0);
+  const GpModel fitc = GpModel::fitc(X, X, Y, h, m0);
+  for (int k = 0; k < 10; ++k) {
+    const Eigen::VectorXd xs = tandem::test::randn(D, 1, rng);
+    Eigen::VectorXd me(E), ve(E), mf(E), vf(E);
+    exact.predict(xs, me, ve);
+    fitc.predict(xs, mf, vf);
+    for (int a = 0; a < E; ++a) {
+      EXPECT_NEAR(mf(a), me(a), 2e-4) << "point " << k;
+      EXPECT_NEAR(vf(a), ve(a), 2e-4) << "point " << k;
+    }
+  }
+  // The tolerance is not vacuous: an FITC of 10 inducing inputs differs by far more.
+  const GpModel coarse = GpModel::fitc(X.topRows(10), X, Y, h, m0);
+  Eigen::VectorXd me(E), ve(E), mc(E), vc(E);
+  const Eigen::Vector2d xs(0.4, -0.3);
+  exact.predict(xs, me, ve);
+  coarse.predict(xs, mc, vc);
+  EXPECT_GT((mc - me).cwiseAbs().maxCoeff() + (vc - ve).cwiseAbs().maxCoeff(), 1e-2);
+}
+
+TEST(GpModel, WithHyperKeepsThePosteriorAndTheData) {
+  const GpModel g = tandem::test::make_fitc_gp(7, 30, 3, 2, 41);
+  GpHyper h = g.hyper();
+  h.log_sn.array() += 0.5;
+  const GpModel w = g.with_hyper(h);
+  EXPECT_TRUE(w.sparse());
+  EXPECT_EQ(w.inputs(), g.inputs());
+  EXPECT_EQ(w.data_inputs(), g.data_inputs());
+  EXPECT_EQ(w.targets(), g.targets());
+  const GpModel ref = GpModel::fitc(g.inputs(), g.data_inputs(), g.targets(), h, g.mean());
+  EXPECT_EQ(w.beta(), ref.beta());
+  EXPECT_EQ(w.inv_gram(1), ref.inv_gram(1));
+  const GpModel e = tandem::test::make_gp(20, 3, 2, 43);
+  const GpModel we = e.with_hyper(h);
+  EXPECT_FALSE(we.sparse());
+  EXPECT_EQ(we.beta(), GpModel(e.inputs(), e.targets(), h, e.mean()).beta());
+  EXPECT_EQ(&e.data_inputs(), &e.inputs());
+}
+
+TEST(GpModel, OutputsKeepThePosteriorAndTheirColumns) {
+  for (const GpModel& g : {tandem::test::make_fitc_gp(7, 30, 3, 3, 45), tandem::test::make_gp(20, 3, 3, 47)}) {
+    const GpModel s = g.outputs({2, 0});
+    EXPECT_EQ(s.sparse(), g.sparse());
+    EXPECT_EQ(s.e(), 2);
+    EXPECT_EQ(s.n_data(), g.n_data());
+    EXPECT_TRUE(tandem::test::same_bits(s.beta().col(0), g.beta().col(2)));
+    EXPECT_TRUE(tandem::test::same_bits(s.beta().col(1), g.beta().col(0)));
+    EXPECT_TRUE(tandem::test::same_bits(s.inv_gram(0), g.inv_gram(2)));
+    EXPECT_TRUE(tandem::test::same_bits(s.hyper().log_ell.row(1), g.hyper().log_ell.row(0)));
+    EXPECT_EQ(s.mean()(0), g.mean()(2));
+  }
+  EXPECT_THROW(tandem::test::make_gp(20, 3, 3, 47).outputs({3}), tandem::Error);
+  EXPECT_THROW(tandem::test::make_gp(20, 3, 3, 47).outputs({}), tandem::Error);
+}
+
+TEST(GpModel, FitcRejectsBadInducingInputs) {
+  const GpModel g = tandem::test::make_gp(12, 2, 1, 3);
+  auto fitc = [&](const Eigen::MatrixXd& Z) { return GpModel::fitc(Z, g.inputs(), g.targets(), g.hyper(), g.mean()); };
+  EXPECT_THROW(fitc(Eigen::MatrixXd::Zero(13, 2)), tandem::Error);  // M > N
+  EXPECT_THROW(fitc(Eigen::MatrixXd::Zero(0, 2)), tandem::Error);
+  EXPECT_THROW(fitc(Eigen::MatrixXd::Zero(4, 3)), tandem::Error);   // wrong D
+  Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(4, 2);
+  Z(1, 1) = std::nan("");
+  EXPECT_THROW(fitc(Z), tandem::Error);
+  // Duplicate inducing inputs are factored with the ridge (and the ladder when needed).
+  EXPECT_NO_THROW(fitc(Eigen::MatrixXd::Zero(4, 2)));
 }

@@ -115,6 +115,7 @@ struct TrainingSettings {
   double ns_per_flop = 0.0, ns_per_exp = 0.0, overhead_us = 0.0;
   int gpmp_grid = 0, gpmp_restarts = 0, gp_restarts = 0;
   bool shared_length_scales = false;  ///< optional in the file (default false)
+  bool sparse = false;                ///< TrainOptions::sparse; optional in the file (default false)
 };
 
 class Bundle {

@@ -125,12 +125,15 @@ struct TrainOptions {
   /// mean instead of increments (P2); the phase, phase rate and style outputs stay increments.
   /// Implied by a style state.
   bool absolute_targets = false;
-  /// Estimated time of one filter step [µs] (step_cost.hpp). The default fits N = 300 per GP on
-  /// a letters-sized state (D = 12, F = 2, two moment-matched joints: 2.14 ms estimated), the
-  /// size the documented results use; a real-time loop that answers each pose within 1 ms
-  /// trains with less (scripts/run.sh: --budget-us 1000).
+  /// Estimated time of one filter step [µs] (step_cost.hpp). The default buys N ≈ 370 per GP on
+  /// a letters-sized state (D = 12, F = 2, two moment-matched joints) with the step cost measured
+  /// at training, inside the daemon's 4 ms period; a real-time loop that answers each pose within
+  /// 1 ms trains with less (scripts/run.sh: --budget-us 1000).
   double budget_us = 2500.0;
-  int max_points = 300;       ///< upper bound on N per GP
+  /// Upper bound on N per GP. High enough that the budget, not the cap, sets N on the documented
+  /// models (the letters reach N ≈ 370 at the default budget); it bounds the O(N³) training of
+  /// a cheap model (few inputs and outputs) whose budget would allow thousands of points.
+  int max_points = 500;
   int min_points = 10;        ///< fewer fitting the budget is an error
   Selection selection = Selection::farthest_point;
   int stride = 1;             ///< filter step = stride × sampling period
@@ -149,6 +152,13 @@ struct TrainOptions {
   /// one exponent matrix per step instead of one per output pair, so the budget buys more
   /// points (docs/model.md "Shared length-scales"). Default off: the exact per-output model.
   bool shared_length_scales = false;
+  /// Sparse f and h (gp::GpModel::fitc, FITC): the N points the budget allows become inducing
+  /// inputs and the posterior is conditioned on the whole pool (every grid point of every
+  /// demonstration), so that the step costs what N points cost while using every datum
+  /// (docs/model.md "Sparse GP"). The hyper-parameters, the noise calibration and the
+  /// inflation κ stay those of the exact model on the chosen points. Training then costs
+  /// O(E·N²·pool) more. Default off: the exact model on the chosen points.
+  bool sparse = false;
   TrainOptions() {
     gpmp.grid = 100;
     gpmp.restarts = 2;
