@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Issue 19's work-reducing option at equal step budgets: each data set trained with the exact
-# per-output model and with --shared-length-scales, at --budget-us 1000 and 2500, --max-points
-# 1000 for both (so that the budget, not the cap, sets N), step cost measured (the default); then
+# Issue 19's work-reducing options at equal step budgets: each data set trained with the exact
+# per-output model, with --shared-length-scales and with --sparse (FITC), at --budget-us 1000 and
+# 2500, --max-points 1000 for all (so that the budget, not the cap, sets N), step cost measured
+# (the default); BUDGETS="2500" and VARIANTS="exact sparse" choose a part. Then
 # held-out RMSE through `tandem predict` (scripts/predict-rmse.py) and the step `tandem inspect`
 # measures. Data: the letters (pairs 1-40 / 41-50), Maeda's three tasks (every third
 # demonstration held out, --stride 10), the shipped hand-over (handover_mid_08 held out).
-# Needs a build and ../shared/data; writes into out/shared-ell-checks/. About 10 minutes.
+# Needs a build and ../shared/data; writes into out/shared-ell-checks/. About 15 minutes (all).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -42,10 +43,11 @@ sizes() {  # model.json -> "N_f/N_h" per task
   "$tandem" inspect "$1" | sed -n 's/.*N_f = \([0-9]*\) .*N_h = \([0-9]*\) .*/\1\/\2/p' | tr '\n' ' '
 }
 printf '| data | budget µs | model | N_f/N_h | step µs measured | RMSE | coverage |\n|---|---|---|---|---|---|---|\n'
-for budget in 1000 2500; do
-  for variant in exact shared; do
+for budget in ${BUDGETS:-1000 2500}; do
+  for variant in ${VARIANTS:-exact shared sparse}; do
     flags="--budget-us $budget --max-points 1000 --no-progress --no-recognizer"
     [ "$variant" = shared ] && flags="$flags --shared-length-scales"
+    [ "$variant" = sparse ] && flags="$flags --sparse"
     m="$out/letters_${variant}_$budget.json"
     "$tandem" train "$out/letters.json" -o "$m" $flags >/dev/null
     r=$($rmse --model "$m" --columns b_x,b_y --truth a_x,a_y $letters_tests)
