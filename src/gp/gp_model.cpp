@@ -103,13 +103,18 @@ bool same_length_scales(const GpHyper& h) {
 }
 }  // namespace
 
-void GpModel::build_exact() {
-  const Eigen::Index N = X_.rows(), E = Y_.cols();
-  beta_.resize(N, E);
+void GpModel::size_caches() {
+  const Eigen::Index E = Y_.cols();
+  beta_.resize(X_.rows(), E);
   jitter_.resize(E);
   inv_gram_.resize(static_cast<size_t>(E));
   chol_.resize(static_cast<size_t>(E));
   shared_ell_ = same_length_scales(hyper_);
+}
+
+void GpModel::build_exact() {
+  const Eigen::Index N = X_.rows(), E = Y_.cols();
+  size_caches();
   for (Eigen::Index a = 0; a < E; ++a) {
     Eigen::MatrixXd Kt = se_ard_gram(X_, X_, hyper_.log_ell.row(a).transpose(), hyper_.log_sf(a));
     Kt.diagonal().array() += std::exp(2.0 * hyper_.log_sn(a));
@@ -125,11 +130,7 @@ void GpModel::build_exact() {
 
 void GpModel::build_fitc() {
   const Eigen::Index M = X_.rows(), E = Y_.cols();
-  beta_.resize(M, E);
-  jitter_.resize(E);
-  inv_gram_.resize(static_cast<size_t>(E));
-  chol_.resize(static_cast<size_t>(E));
-  shared_ell_ = same_length_scales(hyper_);
+  size_caches();
   const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(M, M);
   for (Eigen::Index a = 0; a < E; ++a) {
     const auto sa = static_cast<size_t>(a);

@@ -99,6 +99,7 @@ class GpModel {
  private:
   GpModel() = default;
   void check_inputs() const;  // dimensions, finiteness and ranges of the stored data
+  void size_caches();  // β, jitter, R and L for the support points, and shared_ell_
   void build_exact();
   void build_fitc();
 
