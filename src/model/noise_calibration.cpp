@@ -110,7 +110,8 @@ double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::Matrix
 // demonstrations; κ by secant steps on log NIS(log κ) until the pooled mean NIS is F (κ ≥ 1).
 Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vector<filter::Targets>& targets,
                                 const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
-                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout) {
+                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
+                                const SparsePool* pool) {
   const int R = static_cast<int>(seq.state.size()), K = options.calibration_folds;
   // Recorded samples in, recorded robot to cover, when known; else the smoothed grid sequences.
   const bool raw = seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size();
@@ -120,10 +121,11 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
   const std::vector<Eigen::MatrixXd>& obs = raw ? seq.raw_obs : seq.obs;
   const gp::GpModel& f = full.f();
   const gp::GpModel& h = full.h();
-  require(!f.sparse() && !h.sparse(), "noise calibration: runs on the exact model (before TrainOptions::sparse)");
+  require(pool ? f.sparse() && h.sparse() : !f.sparse() && !h.sparse(),
+          "noise calibration: a sparse model needs its pool, an exact one none");
   struct Fold {
     std::shared_ptr<const gp::GpModel> f;
-    Eigen::MatrixXd Xh, Yh;
+    Eigen::MatrixXd Xh, Yh, Xh_data;  // h's points and targets (sparse: inducing points, pool rows)
     std::vector<int> held;
     Eigen::VectorXd m0;
     Eigen::MatrixXd P0;
@@ -136,9 +138,20 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
     for (size_t i = 0; i < gf.size(); ++i) if (gf[i] % K != k) in_f.push_back(static_cast<int>(i));
     for (size_t i = 0; i < gh.size(); ++i) if (gh[i] % K != k) in_h.push_back(static_cast<int>(i));
     if (fo.held.empty() || in_f.size() < 2 || in_h.size() < 2 || in_r.size() < 2) continue;
-    fo.f = std::make_shared<const gp::GpModel>(rows_of(f.inputs(), in_f), rows_of(f.targets(), in_f), f.hyper(), f.mean());
-    fo.Xh = rows_of(h.inputs(), in_h);
-    fo.Yh = rows_of(h.targets(), in_h);
+    if (pool) {
+      std::vector<int> pf, ph;  // the other folds' pool rows
+      for (size_t i = 0; i < pool->group_f.size(); ++i) if (pool->group_f[i] % K != k) pf.push_back(static_cast<int>(i));
+      for (size_t i = 0; i < pool->group_h.size(); ++i) if (pool->group_h[i] % K != k) ph.push_back(static_cast<int>(i));
+      fo.f = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(rows_of(f.inputs(), in_f), rows_of(pool->Xf, pf),
+                                                                   rows_of(pool->Yf, pf), f.hyper(), f.mean()));
+      fo.Xh = rows_of(h.inputs(), in_h);
+      fo.Xh_data = rows_of(pool->Xh, ph);
+      fo.Yh = rows_of(pool->Yh, ph);
+    } else {
+      fo.f = std::make_shared<const gp::GpModel>(rows_of(f.inputs(), in_f), rows_of(f.targets(), in_f), f.hyper(), f.mean());
+      fo.Xh = rows_of(h.inputs(), in_h);
+      fo.Yh = rows_of(h.targets(), in_h);
+    }
     initial_belief(rows_of(first, in_r), options, layout, fo.m0, fo.P0);
     folds.push_back(std::move(fo));
   }
@@ -153,7 +166,8 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
     for (const Fold& fo : folds) {
       gp::GpHyper hh = h.hyper();
       hh.log_sn.array() += 0.5 * std::log(kappa);
-      auto hk = std::make_shared<const gp::GpModel>(fo.Xh, fo.Yh, std::move(hh), h.mean());
+      auto hk = pool ? std::make_shared<const gp::GpModel>(gp::GpModel::fitc(fo.Xh, fo.Xh_data, fo.Yh, std::move(hh), h.mean()))
+                     : std::make_shared<const gp::GpModel>(fo.Xh, fo.Yh, std::move(hh), h.mean());
       const filter::GpAdfModel m(fo.f, hk, targets, full.advanced_inputs());
       double cv = 0.0;
       long cnt = 0;

@@ -102,13 +102,13 @@ gp::GpModel train_outputs(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, co
   return gp::GpModel(X, std::move(Yt), std::move(h), std::move(mean));
 }
 
-// The FITC posterior with g's points as inducing inputs over the pool (X, Y). An output g found
-// static (constant targets, β = 0: train_outputs) stays static: its pool targets are set to
-// its prior mean exactly, so that FITC's β is exactly zero too.
-std::shared_ptr<const gp::GpModel> condition_on_pool(const gp::GpModel& g, const Eigen::MatrixXd& X, Eigen::MatrixXd Y) {
+// The pool's targets for a FITC model of g's points (TrainOptions::sparse): an output g found
+// static (constant targets, β = 0: train_outputs) stays static, its pool targets set to its prior
+// mean exactly, so that FITC's β is exactly zero too.
+Eigen::MatrixXd pool_targets(const gp::GpModel& g, Eigen::MatrixXd Y) {
   for (int a = 0; a < g.e(); ++a)
     if (g.beta().col(a).cwiseAbs().maxCoeff() == 0.0) Y.col(a).setConstant(g.mean()(a));
-  return std::make_shared<const gp::GpModel>(gp::GpModel::fitc(g.inputs(), X, std::move(Y), g.hyper(), g.mean()));
+  return Y;
 }
 
 std::string utc_now() {
@@ -338,13 +338,27 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   }
   auto f = std::make_shared<const gp::GpModel>(std::move(f0));
   auto h = std::make_shared<const gp::GpModel>(std::move(h0));
+  // TrainOptions::sparse: the pool's targets as the FITC models (and the calibration's folds) use them.
+  const Eigen::MatrixXd Yf_pool = options.sparse ? pool_targets(*f, Yf) : Eigen::MatrixXd();
+  const Eigen::MatrixXd Yh_pool = options.sparse ? pool_targets(*h, Yh) : Eigen::MatrixXd();
+  if (options.sparse) {
+    // FITC (gp_model.hpp): the chosen points become inducing inputs conditioned on the whole
+    // pool, so the step costs what they cost while the posterior uses every datum. The
+    // hyper-parameters and the style's noise calibration are the exact model's on the chosen
+    // points; κ and the gate's scale below are calibrated on sparse fold models.
+    report(progress, 0.9, "condition the inducing points on the whole pool (FITC)");
+    f = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(f->inputs(), Xf, Yf_pool, f->hyper(), f->mean()));
+    h = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(h->inputs(), Xh, Yh_pool, h->hyper(), h->mean()));
+  }
   t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
   initial_belief(first, options, L, t.initial_mean, t.initial_cov);
   if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
     std::vector<int> gf, gh;
     for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
     for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
-    const Calibration c = calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, L);
+    const detail::SparsePool pool{Xf, Yf_pool, Xh, Yh_pool, group_f, group_h};
+    const Calibration c =
+        calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, L, options.sparse ? &pool : nullptr);
     t.noise_inflation = c.kappa;
     t.calibration_nis_before = c.nis_before;
     t.calibration_nis_after = c.nis_after;
@@ -358,16 +372,6 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       h = std::make_shared<const gp::GpModel>(h->with_hyper(std::move(hh)));
       t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
     }
-  }
-  if (options.sparse) {
-    // FITC (gp_model.hpp): the chosen points become inducing inputs conditioned on the whole
-    // pool, so the step costs what they cost while the posterior uses every datum. The
-    // hyper-parameters, the noise calibration and κ above are the exact model's on the chosen
-    // points (TrainOptions::sparse).
-    report(progress, 0.98, "condition the inducing points on the whole pool (FITC)");
-    f = condition_on_pool(*f, Xf, Yf);
-    h = condition_on_pool(*h, Xh, Yh);
-    t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
   }
   if (options.progressive.on()) {
     auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);

@@ -49,8 +49,19 @@ struct Calibration {
 
 // The inflation κ of h's noise variance, by folds over the demonstrations
 // (TrainOptions::calibration_folds; noise_calibration.cpp).
+/// The pool a sparse model (TrainOptions::sparse) is conditioned on, each row's demonstration
+/// beside it: f's rows (targets with f's static outputs already at their prior mean) and h's.
+struct SparsePool {
+  const Eigen::MatrixXd &Xf, &Yf, &Xh, &Yh;
+  const std::vector<int> &group_f, &group_h;
+};
+
+/// With `pool` (the model's f and h sparse), each fold's f and h are FITC models of the other
+/// folds' inducing points conditioned on the other folds' pool rows, so that κ and the NIS tail
+/// are those of the sparse model; without, exact models of the other folds' points.
 Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vector<filter::Targets>& targets,
                                 const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
-                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout);
+                                const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
+                                const SparsePool* pool = nullptr);
 
 }  // namespace tandem::model::detail

@@ -1,8 +1,10 @@
 // TrainOptions::sparse (issue 19): the points the budget allows become FITC inducing inputs
 // conditioned on the whole pool. Checked: the trained GPs keep the exact model's points,
-// hyper-parameters and static outputs and are conditioned on every grid point; their
-// predictions equal the dense N-dimensional FITC formulas; the moments equal the general path
-// and Monte Carlo; the file keeps it bit for bit and refuses a damaged or unknown posterior.
+// length-scales, f's noise and the static outputs (h's noise has its own κ, calibrated on sparse
+// fold models) and are conditioned on every grid point; their predictions equal the dense
+// N-dimensional FITC formulas; the moments equal Monte Carlo over those formulas; the filter
+// follows the demonstrated robot as the exact model does; the file keeps it bit for bit and
+// refuses a damaged or unknown posterior.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -65,9 +67,14 @@ TEST(SparseGp, TrainedGpsAreTheExactPointsConditionedOnThePool) {
     EXPECT_EQ(gs->n(), ge->n());  // the step's cost: the same support
     EXPECT_TRUE(test::same_bits(gs->inputs(), ge->inputs()));
     EXPECT_TRUE(test::same_bits(gs->hyper().log_ell, ge->hyper().log_ell));
-    EXPECT_TRUE(test::same_bits(gs->hyper().log_sn, ge->hyper().log_sn));
     EXPECT_GT(gs->n_data(), 5 * gs->n()) << "conditioned on the pool, not on the chosen points";
   }
+  // f's noise is the exact model's; h's differs by its own κ, calibrated on sparse fold models.
+  EXPECT_TRUE(test::same_bits(s.f().hyper().log_sn, e.f().hyper().log_sn));
+  const double ks = b.tasks[0].noise_inflation, ke = exact.tasks[0].noise_inflation;
+  EXPECT_GE(ks, 1.0);
+  for (int c = 0; c < s.h().e(); ++c)
+    EXPECT_NEAR(s.h().hyper().log_sn(c) - e.h().hyper().log_sn(c), 0.5 * std::log(ks / ke), 1e-12);
   EXPECT_EQ(s.f().n_data(), b.tasks[0].f_record.pool);
   EXPECT_EQ(s.h().n_data(), b.tasks[0].h_record.pool);
   EXPECT_EQ(s.static_outputs(), e.static_outputs());  // the rate and style stay static
