@@ -96,6 +96,8 @@ void GpModel::check_inputs() const {
 }
 
 namespace {
+constexpr Eigen::Index kFitcBlock = 2048;  // data rows per block of build_fitc()
+
 bool same_length_scales(const GpHyper& h) {
   for (Eigen::Index a = 1; a < h.log_ell.rows(); ++a)
     if (h.log_ell.row(a) != h.log_ell.row(0)) return false;
@@ -144,18 +146,24 @@ void GpModel::build_fitc() {
     jitter_(a) = kFitcRidge * sf2 + fac.jitter;
     const Eigen::MatrixXd Lm = fac.llt.matrixL();
     const auto L = Lm.triangularView<Eigen::Lower>();
-    const Eigen::MatrixXd V = L.solve(se_ard_gram(X_, data_X_, ell, hyper_.log_sf(a)));  // M×N
-    // Λ = diag(K_nn − Q_nn) + σ_n²; K_nn's diagonal is α², Q_nn's the columns' squared norms.
-    const Eigen::ArrayXd lam = (sf2 - V.colwise().squaredNorm().transpose().array()).max(0.0) + sn2;
-    const Eigen::MatrixXd Vs = V * lam.rsqrt().matrix().asDiagonal();
+    // B = I + V Λ⁻¹ Vᵀ and w = V Λ⁻¹ r, V = L_m⁻¹ K_mn, accumulated over blocks of the data so
+    // that memory is O(M·block) whatever N (a pool of 10⁵ rows would otherwise hold M×N matrices).
+    // Λ = diag(K_nn − Q_nn) + σ_n²: K_nn's diagonal is α², Q_nn's V's columns' squared norms.
     Eigen::MatrixXd B = I;
-    B.selfadjointView<Eigen::Lower>().rankUpdate(Vs);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(M);
+    const Eigen::Index N = data_X_.rows();
+    for (Eigen::Index j0 = 0; j0 < N; j0 += kFitcBlock) {
+      const Eigen::Index nb = std::min(kFitcBlock, N - j0);
+      const Eigen::MatrixXd V = L.solve(se_ard_gram(X_, data_X_.middleRows(j0, nb), ell, hyper_.log_sf(a)));
+      const Eigen::ArrayXd lam = (sf2 - V.colwise().squaredNorm().transpose().array()).max(0.0) + sn2;
+      B.selfadjointView<Eigen::Lower>().rankUpdate(V * lam.rsqrt().matrix().asDiagonal());
+      w.noalias() += V * ((Y_.col(a).segment(j0, nb).array() - mean_(a)) / lam).matrix();
+    }
     B.triangularView<Eigen::StrictlyUpper>() = B.transpose();
     const Eigen::LLT<Eigen::MatrixXd> lb(B);
     require(lb.info() == Eigen::Success, "GP (FITC): B = I + V Λ⁻¹ Vᵀ of output " + std::to_string(a) +
                                              " could not be factored");
-    const Eigen::VectorXd r = ((Y_.col(a).array() - mean_(a)) / lam).matrix();
-    beta_.col(a) = L.transpose().solve(lb.solve(V * r));
+    beta_.col(a) = L.transpose().solve(lb.solve(w));
     // R = L_m⁻ᵀ (I − B⁻¹) L_m⁻¹, symmetric by construction; rounding made exactly so.
     const Eigen::MatrixXd P = L.transpose().solve(I - lb.solve(I));  // L_m⁻ᵀ T
     Eigen::MatrixXd R = L.transpose().solve(P.transpose());          // L_m⁻ᵀ (L_m⁻ᵀ T)ᵀ = L_m⁻ᵀ T L_m⁻¹

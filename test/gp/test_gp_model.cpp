@@ -200,3 +200,30 @@ TEST(GpModel, FitcRejectsBadInducingInputs) {
   // Duplicate inducing inputs are factored with the ridge (and the ladder when needed).
   EXPECT_NO_THROW(fitc(Eigen::MatrixXd::Zero(4, 2)));
 }
+
+// The FITC sums over the data run in blocks of 2048 rows: with N = 5000 (three blocks) β and R
+// equal the same algebra over all rows at once, written out here (M×N matrices, no blocks).
+TEST(GpModel, FitcOverSeveralDataBlocksEqualsTheWholeSums) {
+  std::mt19937_64 rng(61);
+  const int N = 5000, M = 6;
+  const Eigen::MatrixXd X = 3.0 * tandem::test::randn(N, 1, rng);
+  const Eigen::MatrixXd Y = (X.array().sin() + 0.1 * tandem::test::randn(N, 1, rng).array()).matrix();
+  const Eigen::MatrixXd Z = Eigen::VectorXd::LinSpaced(M, -4.0, 4.0);
+  const GpHyper h = make_hyper(1, 1, 1.1, 0.9, 0.2);
+  const Eigen::VectorXd m0 = Eigen::VectorXd::Constant(1, 0.05);
+  const GpModel g = GpModel::fitc(Z, X, Y, h, m0);
+  const double sf2 = 0.81, sn2 = 0.04;
+  Eigen::MatrixXd Kmm = se_ard_gram(Z, Z, h.log_ell.row(0).transpose(), h.log_sf(0));
+  Kmm.diagonal().array() += g.jitter(0);
+  const Eigen::MatrixXd L = Kmm.llt().matrixL();
+  const Eigen::MatrixXd V = L.triangularView<Eigen::Lower>().solve(se_ard_gram(Z, X, h.log_ell.row(0).transpose(), h.log_sf(0)));
+  const Eigen::ArrayXd lam = (sf2 - V.colwise().squaredNorm().transpose().array()).max(0.0) + sn2;
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Identity(M, M) + V * lam.inverse().matrix().asDiagonal() * V.transpose();
+  const Eigen::VectorXd w = V * ((Y.col(0).array() - m0(0)) / lam).matrix();
+  const Eigen::VectorXd beta = L.transpose().triangularView<Eigen::Upper>().solve(B.llt().solve(w));
+  const Eigen::MatrixXd Li = L.inverse();
+  const Eigen::MatrixXd R = Li.transpose() * (Eigen::MatrixXd::Identity(M, M) - B.inverse()) * Li;
+  EXPECT_LE((g.beta().col(0) - beta).cwiseAbs().maxCoeff(), 1e-9 * beta.cwiseAbs().maxCoeff());
+  EXPECT_LE((g.inv_gram(0) - R).cwiseAbs().maxCoeff(), 1e-9 * R.cwiseAbs().maxCoeff());
+  EXPECT_GT(beta.cwiseAbs().maxCoeff(), 0.1);  // not a vacuous comparison
+}
