@@ -17,18 +17,25 @@ GpHyper make_hyper(int E, int D, double ell, double sf, double sn) {
   return GpHyper{Eigen::MatrixXd::Constant(E, D, std::log(ell)), Eigen::VectorXd::Constant(E, std::log(sf)),
                  Eigen::VectorXd::Constant(E, std::log(sn))};
 }
+// 30 seeded 2-D inputs and two smooth outputs with different length-scales (noise sd `sn`).
+struct TwoOutputs {
+  Eigen::MatrixXd X, Y;
+  GpHyper h;
+  Eigen::Vector2d m0{0.2, 1.0};
+};
+TwoOutputs two_outputs(std::uint64_t seed, double sn) {
+  std::mt19937_64 rng(seed);
+  TwoOutputs t{tandem::test::randn(30, 2, rng), Eigen::MatrixXd(30, 2), make_hyper(2, 2, 0.9, 1.2, sn)};
+  t.Y.col(0) = (t.X.col(0).array().sin() + 0.3 * t.X.col(1).array()).matrix();
+  t.Y.col(1) = (t.X.col(1).array().cos() * 2.0 + 1.0).matrix();
+  t.h.log_ell(1, 0) = std::log(1.7);  // outputs with different length-scales
+  return t;
+}
 }  // namespace
 
 TEST(GpModel, PredictionMatchesDenseFormulas) {
-  std::mt19937_64 rng(11);
-  const int N = 30, D = 2, E = 2;
-  const Eigen::MatrixXd X = tandem::test::randn(N, D, rng);
-  Eigen::MatrixXd Y(N, E);
-  Y.col(0) = (X.col(0).array().sin() + 0.3 * X.col(1).array()).matrix();
-  Y.col(1) = (X.col(1).array().cos() * 2.0 + 1.0).matrix();
-  GpHyper h = make_hyper(E, D, 0.9, 1.2, 0.1);
-  h.log_ell(1, 0) = std::log(1.7);  // outputs with different length-scales
-  const Eigen::Vector2d m0(0.2, 1.0);
+  const int E = 2;
+  const auto [X, Y, h, m0] = two_outputs(11, 0.1);
   const GpModel gp(X, Y, h, m0);
   EXPECT_FALSE(gp.shared_length_scales());
 
@@ -123,15 +130,9 @@ TEST(GpModel, FitcPredictionMatchesDenseFormulas) {
 // With every datum as an inducing input, Q_nn = K_nn up to the ridge δ and FITC is the exact
 // posterior: the difference is of order δ/σ_n² (here 1.4e-6 · 1.44 / 0.09 ≈ 2e-5).
 TEST(GpModel, FitcWithTheDataAsInducingInputsIsTheExactPosterior) {
-  std::mt19937_64 rng(17);
-  const int N = 30, D = 2, E = 2;
-  const Eigen::MatrixXd X = tandem::test::randn(N, D, rng);
-  Eigen::MatrixXd Y(N, E);
-  Y.col(0) = (X.col(0).array().sin() + 0.3 * X.col(1).array()).matrix();
-  Y.col(1) = (X.col(1).array().cos() * 2.0 + 1.0).matrix();
-  GpHyper h = make_hyper(E, D, 0.9, 1.2, 0.3);
-  h.log_ell(1, 0) = std::log(1.7);
-  const Eigen::Vector2d m0(0.2, 1.0);
+  const int D = 2, E = 2;
+  const auto [X, Y, h, m0] = two_outputs(17, 0.3);
+  std::mt19937_64 rng(18);
   const GpModel exact(X, Y, h, m0);
   const GpModel fitc = GpModel::fitc(X, X, Y, h, m0);
   for (int k = 0; k < 10; ++k) {
