@@ -4,7 +4,8 @@
 // fold models) and are conditioned on every grid point; their predictions equal the dense
 // N-dimensional FITC formulas; the moments equal Monte Carlo over those formulas; the filter
 // follows the demonstrated robot as the exact model does; the file keeps it bit for bit and
-// refuses a damaged or unknown posterior.
+// refuses a damaged or unknown posterior; with shared length-scales the one-geometry path gives
+// the general path's moments.
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
@@ -167,4 +168,34 @@ TEST(SparseGp, TheFileKeepsItAndRefusesADamagedPosterior) {
             }).find("does not match"),
             std::string::npos);
   EXPECT_NE(load_damaged([](json& j) { j["tasks"][0]["h"]["n_data"] = 3; }).find("n_data"), std::string::npos);
+}
+
+// The two options together: the sparse f's moment-matched outputs share one geometry, so the
+// step builds one exponent matrix for them, and that path gives the general path's moments.
+TEST(SparseGp, CombinesWithSharedLengthScales) {
+  model::TrainOptions o = test::small_train_options();
+  o.sparse = true;
+  o.shared_length_scales = true;
+  io::Manifest m = io::load_manifest(test::synthetic_manifest());
+  m.tasks.resize(1);
+  const model::Bundle b = model::train_bundle(m, o, "test");
+  const filter::GpAdfModel& t = *b.tasks[0].filter;
+  for (const gp::GpModel* g : {&t.f_moments(), &t.h()}) {
+    EXPECT_TRUE(g->sparse());
+    ASSERT_TRUE(g->shared_length_scales());
+    const Eigen::VectorXd mu = g->data_inputs().colwise().mean().transpose();
+    const Eigen::MatrixXd Xc = g->data_inputs().rowwise() - mu.transpose();
+    const Eigen::MatrixXd S = Eigen::MatrixXd((0.01 * Xc.array().square().colwise().mean().transpose() + 1e-9).matrix().asDiagonal());
+    Eigen::VectorXd M1(g->e()), M2(g->e());
+    Eigen::MatrixXd V1(g->e(), g->e()), V2 = V1, C1(g->d(), g->e()), C2 = C1;
+    filter::MomentWorkspace shared(*g), general(*g);
+    general.use_shared_geometry = false;
+    ASSERT_TRUE(filter::moments(*g, shared, mu, S, true, M1, V1, C1).ok());
+    ASSERT_TRUE(filter::moments(*g, general, mu, S, true, M2, V2, C2).ok());
+    // Rounding only: FITC's R = K_mm⁻¹ − A⁻¹ has larger entries than K̃⁻¹ (the ridge 10⁻⁶α² bounds
+    // it, not σ_n²), so V's cancellation leaves ~1e-9 relative where the exact model leaves 1e-10.
+    EXPECT_TRUE(M1.isApprox(M2, 1e-10));
+    EXPECT_TRUE(V1.isApprox(V2, 1e-8)) << "shared\n" << V1 << "\ngeneral\n" << V2;
+    EXPECT_TRUE(C1.isApprox(C2, 1e-8));
+  }
 }
