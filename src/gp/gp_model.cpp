@@ -24,6 +24,16 @@ Eigen::MatrixXd se_ard_gram(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B,
   return K;
 }
 
+namespace {
+constexpr Eigen::Index kFitcBlock = 2048;  // data rows per block of build_fitc()
+
+bool same_length_scales(const GpHyper& h) {
+  for (Eigen::Index a = 1; a < h.log_ell.rows(); ++a)
+    if (h.log_ell.row(a) != h.log_ell.row(0)) return false;
+  return true;
+}
+}  // namespace
+
 GpModel::GpModel(Eigen::MatrixXd X, Eigen::MatrixXd Y, GpHyper hyper, Eigen::VectorXd mean)
     : X_(std::move(X)), Y_(std::move(Y)), hyper_(std::move(hyper)), mean_(std::move(mean)) {
   check_inputs();
@@ -50,22 +60,34 @@ GpModel GpModel::with_hyper(GpHyper hyper) const {
 }
 
 GpModel GpModel::outputs(const std::vector<int>& which) const {
+  // Each output's β, R, L and jitter depend on that output alone: the selected ones are copied,
+  // not computed again (an O(M²N) FITC or O(N³) exact build per output at every model load).
   const auto E = static_cast<Eigen::Index>(which.size());
   require(E > 0, "GP: select at least one output");
-  GpHyper h{Eigen::MatrixXd(E, d()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
-  Eigen::MatrixXd Y(Y_.rows(), E);
-  Eigen::VectorXd mean(E);
+  GpModel g;
+  g.posterior_ = posterior_;
+  g.X_ = X_;
+  g.data_X_ = data_X_;
+  g.hyper_ = GpHyper{Eigen::MatrixXd(E, d()), Eigen::VectorXd(E), Eigen::VectorXd(E)};
+  g.Y_.resize(Y_.rows(), E);
+  g.mean_.resize(E);
+  g.beta_.resize(beta_.rows(), E);
+  g.jitter_.resize(E);
   for (Eigen::Index i = 0; i < E; ++i) {
     const int a = which[static_cast<size_t>(i)];
     require(a >= 0 && a < e(), "GP: output " + std::to_string(a) + " out of range [0, " + std::to_string(e()) + ")");
-    h.log_ell.row(i) = hyper_.log_ell.row(a);
-    h.log_sf(i) = hyper_.log_sf(a);
-    h.log_sn(i) = hyper_.log_sn(a);
-    Y.col(i) = Y_.col(a);
-    mean(i) = mean_(a);
+    g.hyper_.log_ell.row(i) = hyper_.log_ell.row(a);
+    g.hyper_.log_sf(i) = hyper_.log_sf(a);
+    g.hyper_.log_sn(i) = hyper_.log_sn(a);
+    g.Y_.col(i) = Y_.col(a);
+    g.mean_(i) = mean_(a);
+    g.beta_.col(i) = beta_.col(a);
+    g.jitter_(i) = jitter_(a);
+    g.inv_gram_.push_back(inv_gram_[static_cast<size_t>(a)]);
+    g.chol_.push_back(chol_[static_cast<size_t>(a)]);
   }
-  if (sparse()) return fitc(X_, data_X_, std::move(Y), std::move(h), std::move(mean));
-  return GpModel(X_, std::move(Y), std::move(h), std::move(mean));
+  g.shared_ell_ = same_length_scales(g.hyper_);
+  return g;
 }
 
 void GpModel::check_inputs() const {
@@ -95,15 +117,6 @@ void GpModel::check_inputs() const {
           "GP: log hyper-parameters out of range (|log| must be < 300)");
 }
 
-namespace {
-constexpr Eigen::Index kFitcBlock = 2048;  // data rows per block of build_fitc()
-
-bool same_length_scales(const GpHyper& h) {
-  for (Eigen::Index a = 1; a < h.log_ell.rows(); ++a)
-    if (h.log_ell.row(a) != h.log_ell.row(0)) return false;
-  return true;
-}
-}  // namespace
 
 void GpModel::size_caches() {
   const Eigen::Index E = Y_.cols();

@@ -62,7 +62,7 @@ class GpModel {
   /// The same kind of posterior on the same data with other hyper-parameters.
   GpModel with_hyper(GpHyper hyper) const;
   /// The GP of outputs `which` (indices into 0..e()−1, in that order): the same kind of
-  /// posterior, data and hyper-parameters, bit for bit the same β and R for those outputs.
+  /// posterior, data and hyper-parameters, and those outputs' β, R, L and jitter copied (not rebuilt).
   GpModel outputs(const std::vector<int>& which) const;
 
   int n() const { return static_cast<int>(X_.rows()); }  ///< support points (N exact, M FITC)
