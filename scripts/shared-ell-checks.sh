@@ -2,7 +2,8 @@
 # Issue 19's work-reducing options at equal step budgets: each data set trained with the exact
 # per-output model, with --shared-length-scales and with --sparse (FITC), at --budget-us 1000 and
 # 2500, --max-points 1000 for all (so that the budget, not the cap, sets N), step cost measured
-# (the default); BUDGETS="2500" and VARIANTS="exact sparse" choose a part. Then
+# (the default); BUDGETS="2500" and VARIANTS="exact sparse" choose a part, VARIANTS=both runs
+# the two options together (not in the default list). Then
 # held-out RMSE through `tandem predict` (scripts/predict-rmse.py) and the step `tandem inspect`
 # measures. Data: the letters (pairs 1-40 / 41-50), Maeda's three tasks (every third
 # demonstration held out, --stride 10), the shipped hand-over (handover_mid_08 held out).
@@ -48,6 +49,7 @@ for budget in ${BUDGETS:-1000 2500}; do
     flags="--budget-us $budget --max-points 1000 --no-progress --no-recognizer"
     [ "$variant" = shared ] && flags="$flags --shared-length-scales"
     [ "$variant" = sparse ] && flags="$flags --sparse"
+    [ "$variant" = both ] && flags="$flags --shared-length-scales --sparse"
     m="$out/letters_${variant}_$budget.json"
     "$tandem" train "$out/letters.json" -o "$m" $flags >/dev/null
     r=$($rmse --model "$m" --columns b_x,b_y --truth a_x,a_y $letters_tests)
