@@ -39,6 +39,7 @@ add_executable(tandem_tests
   filter/test_worker_handover.cpp
   filter/test_progressive_update.cpp
   filter/test_tracker.cpp
+  filter/test_rate_modes.cpp
   filter/test_innovation_gate.cpp
   filter/test_tracker_users.cpp
   model/test_bundle.cpp

@@ -95,6 +95,10 @@ Runner add_evaluate_command(CLI::App& app) {
   c->add_flag("!--no-plots", a->plots, "do not draw the SVG figures");
   c->add_option("--python", a->python, "Python interpreter for the figures")->default_val("python3");
   c->add_option("--seed", a->o.seed, "seed of the dropouts and the noise")->default_val(1);
+  c->add_option("--rate-modes", a->o.rate_modes_walk,
+                "train every tandem model with rate modes of this changing walk (tandem train --rate-modes; "
+                "default 0: one filter)")
+      ->check(CLI::Range(0.0, 10.0));
   return [a] { return run_evaluate(*a); };
 }
 

@@ -117,6 +117,13 @@ int run_inspect(const InspectArgs& a) {
                                           std::to_string(std::exp(t.filter->f().hyper().log_sn(ir))) + " per step)"
                                     : std::string("constant within a motion (no random walk)"))
                 << "\n";
+      if (const filter::RateModes& rm = t.filter->rate_modes(); rm.on()) {
+        std::cout << "    rate modes (IMM): " << rm.count << " modes;";
+        for (size_t j = 0; j < static_cast<size_t>(rm.count); ++j)
+          std::cout << " mode " << j << " walk " << rm.walk[j] << " (+" << rm.extra_var[j] << " variance per step), "
+                    << "stays with probability " << rm.transition[j][j] << ", initially " << rm.initial[j]
+                    << (j + 1 < static_cast<size_t>(rm.count) ? ";" : "\n");
+      }
     }
     std::cout << "    innovation gate: NIS scale " << t.nis_scale
               << (t.nis_scale < 1.0 ? " (the filter's S is wider than its innovations on unseen demonstrations; "

@@ -153,6 +153,20 @@ Runner add_train_command(CLI::App& app) {
                 "after one mean motion, x the demonstrations' mean rate (default 0.2; 0: the rate is constant "
                 "within a motion; docs/model.md \"Phase rate as a random walk\"; stored in the model)")
       ->check(CLI::Range(0.0, 10.0));
+  c->add_option("--rate-modes", a->options.rate_modes_walk,
+                "an interacting multiple-model filter over the rate: a steady mode (--rate-noise) and a changing "
+                "one whose walk is X (>= --rate-noise), weighed by how well each explains the person "
+                "(default 0: one filter; docs/filter.md \"Rate modes\"; stored in the model)")
+      ->check(CLI::Range(0.0, 10.0));
+  c->add_option_function<std::vector<double>>(
+       "--rate-modes-switch",
+       [a](const std::vector<double>& v) {
+         a->options.rate_modes_up = v[0];
+         a->options.rate_modes_down = v[1];
+       },
+       "with --rate-modes: how often a person starts and ends a change of speed, UP DOWN per mean motion "
+       "(default 1 4)")
+      ->expected(2);
   c->add_flag("--advanced-phase", a->options.joints_at_advanced_phase,
               "f reads the phase already advanced by its rate: the joints answer for their own step's phase at "
               "any speed (docs/model.md \"Joints at the advanced phase\"; stored in the model)");
@@ -175,6 +189,9 @@ Runner add_train_command(CLI::App& app) {
       a->command += " --progressive " + std::to_string(a->options.progressive.max_steps) + " --progressive-ratio " +
                     std::to_string(a->options.progressive.ratio);
     a->command += " --rate-noise " + std::to_string(a->options.rate_noise);
+    if (a->options.rate_modes_walk > 0)
+      a->command += " --rate-modes " + std::to_string(a->options.rate_modes_walk) + " --rate-modes-switch " +
+                    std::to_string(a->options.rate_modes_up) + " " + std::to_string(a->options.rate_modes_down);
     if (a->options.joints_at_advanced_phase) a->command += " --advanced-phase";
     if (a->no_recognizer) a->command += " --no-recognizer";
     if (a->options.shared_length_scales) a->command += " --shared-length-scales";

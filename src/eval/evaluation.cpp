@@ -19,8 +19,9 @@
 
 namespace tandem::eval {
 
-model::TrainOptions evaluation_train_options(int max_points, int stride) {
+model::TrainOptions evaluation_train_options(int max_points, int stride, double rate_modes_walk) {
   model::TrainOptions o;
+  o.rate_modes_walk = rate_modes_walk;
   o.max_points = max_points;  // the default budget (2500 µs) fits every part's max_points
   o.stride = stride;
   o.gpmp.grid = 50;

@@ -100,7 +100,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
           r.push_back(Rall[j]);
         }
       }
-      models.add(h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride), period, std::move(test));
+      models.add(h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride, o.rate_modes_walk), period, std::move(test));
     }
     run_speed("maeda", models.groups(), o, out);
     out.timing["speed_maeda_s"] = seconds_since(t1);
@@ -127,7 +127,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
         r.push_back(Rall[j]);
       }
     const model::TaskModel tm =
-        model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride));
+        model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride, o.rate_modes_walk));
     auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(h, r));
     FilterPredictor fp(tm, period, 7);
     PrompPredictor pe(promp, {}, false);

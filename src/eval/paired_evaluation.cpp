@@ -29,12 +29,12 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(H, R));
   const double promp_s = seconds_since(t0);
   t0 = Clock::now();
-  const model::TrainOptions train_options = evaluation_train_options(o.letters_points, o.letters_filter_stride);
+  const model::TrainOptions train_options = evaluation_train_options(o.letters_points, o.letters_filter_stride, o.rate_modes_walk);
   const model::TaskModel tm = model::train_task(set.part, H, R, 1.0, train_options);
   const double train_s = seconds_since(t0);
   // The speed-range option (TrainOptions::rate_range_lo/hi = 0.5, 2): a second tandem model,
   // same settings otherwise, in every row of this part beside the default one.
-  model::TrainOptions wide_rate = evaluation_train_options(o.letters_points, o.letters_filter_stride);
+  model::TrainOptions wide_rate = evaluation_train_options(o.letters_points, o.letters_filter_stride, o.rate_modes_walk);
   wide_rate.rate_range_lo = 0.5;
   wide_rate.rate_range_hi = 2.0;
   t0 = Clock::now();

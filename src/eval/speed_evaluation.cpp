@@ -154,7 +154,7 @@ void run_speed_handover(const EvaluationOptions& o, Out& out) {
     }
     std::vector<io::Demonstration> H, R;
     episodes_to_demonstrations(train, hn, rn, H, R);
-    models.add(H, R, so.period, evaluation_train_options(o.letters_points, 1), so.period, std::move(test));
+    models.add(H, R, so.period, evaluation_train_options(o.letters_points, 1, o.rate_modes_walk), so.period, std::move(test));
   }
   run_speed("handover", models.groups(), o, out);
   out.timing["speed_handover_s"] = seconds_since(t0);

@@ -80,6 +80,48 @@ void GpAdfModel::set_progressive(const ProgressiveUpdate& p) {
   progressive_ = p;
 }
 
+std::string RateModes::validate(int state_dim) const {
+  if (count < 1 || count > kMaxModes) return "count must be in [1, " + std::to_string(kMaxModes) + "]";
+  if (count == 1) return "";
+  if (rate_index < 0 || rate_index >= state_dim) return "rate index must be a state component";
+  double sum_initial = 0.0;
+  for (int j = 0; j < count; ++j) {
+    const size_t u = static_cast<size_t>(j);
+    if (!(std::isfinite(extra_var[u]) && extra_var[u] >= 0.0)) return "extra variances must be finite and >= 0";
+    if (!(std::isfinite(walk[u]) && walk[u] >= 0.0)) return "walks must be finite and >= 0";
+    if (!(initial[u] >= 0.0 && initial[u] <= 1.0)) return "initial probabilities must be in [0, 1]";
+    sum_initial += initial[u];
+    double row = 0.0;
+    for (int i = 0; i < count; ++i) {
+      const double p = transition[u][static_cast<size_t>(i)];
+      if (!(p >= 0.0 && p <= 1.0)) return "transition probabilities must be in [0, 1]";
+      row += p;
+    }
+    if (std::abs(row - 1.0) > 1e-9) return "each transition row must sum to 1";
+  }
+  if (std::abs(sum_initial - 1.0) > 1e-9) return "initial probabilities must sum to 1";
+  return "";
+}
+
+RateModes RateModes::two(int rate_index, double extra_var_changing, double p_up, double p_down) {
+  if (!(p_up > 0.0 && p_up < 1.0 && p_down > 0.0 && p_down < 1.0))
+    throw Error("rate modes: the switching probabilities must be in (0, 1)");
+  RateModes r;
+  r.count = 2;
+  r.rate_index = rate_index;
+  r.extra_var[1] = extra_var_changing;
+  r.transition[0] = {1.0 - p_up, p_up, 0.0, 0.0};
+  r.transition[1] = {p_down, 1.0 - p_down, 0.0, 0.0};
+  r.initial[0] = p_down / (p_up + p_down);
+  r.initial[1] = p_up / (p_up + p_down);
+  return r;
+}
+
+void GpAdfModel::set_rate_modes(const RateModes& r) {
+  if (const std::string e = r.validate(state_dim()); !e.empty()) throw Error("GP-ADF: the rate modes' " + e);
+  rate_modes_ = r;
+}
+
 GpAdfWorkspace::GpAdfWorkspace(const GpAdfModel& m, int threads)
     : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
       wf(m.f_moments(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),

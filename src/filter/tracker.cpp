@@ -33,8 +33,128 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
       m_(Eigen::VectorXd::Zero(model.state_dim())),
       mn_(Eigen::VectorXd::Zero(model.state_dim())),
       P_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
-      Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())) {
+      Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
+      mu_(Eigen::VectorXd::Ones(1)) {
   set_gate(gate);
+  const RateModes& rm = model.rate_modes();
+  if (rm.on()) {
+    const Eigen::Index D = model.state_dim();
+    const size_t M = static_cast<size_t>(rm.count);
+    mj_.assign(M, m_);
+    mnj_.assign(M, m_);
+    mo_.assign(M, m_);
+    Pj_.assign(M, P_);
+    Pnj_.assign(M, P_);
+    Po_.assign(M, P_);
+    mu_.resize(rm.count);
+    for (int j = 0; j < rm.count; ++j) mu_(j) = rm.initial[static_cast<size_t>(j)];
+    cn_ = mu_;
+    mo_mu_ = mu_;
+    ll_ = Eigen::VectorXd::Zero(rm.count);
+    m0_ = Eigen::VectorXd::Zero(D);
+    d_ = Eigen::VectorXd::Zero(D);
+    P0_ = Eigen::MatrixXd::Zero(D, D);
+  }
+}
+
+void Tracker::mixture(const Eigen::VectorXd& w, const std::vector<Eigen::VectorXd>& ms,
+                      const std::vector<Eigen::MatrixXd>& Ps, Eigen::VectorXd& m, Eigen::MatrixXd& P) {
+  // Σ w_j m_j and Σ w_j (P_j + (m_j − m)(m_j − m)ᵀ), in loops (no temporaries).
+  const Eigen::Index D = m.size();
+  m.setZero();
+  for (Eigen::Index j = 0; j < w.size(); ++j) m.noalias() += w(j) * ms[static_cast<size_t>(j)];
+  P.setZero();
+  for (Eigen::Index j = 0; j < w.size(); ++j) {
+    const size_t u = static_cast<size_t>(j);
+    d_.noalias() = ms[u] - m;
+    for (Eigen::Index b = 0; b < D; ++b)
+      for (Eigen::Index a = 0; a < D; ++a) P(a, b) += w(j) * (Ps[u](a, b) + d_(a) * d_(b));
+  }
+  for (Eigen::Index b = 0; b < D; ++b)
+    for (Eigen::Index a = b + 1; a < D; ++a) P(a, b) = P(b, a) = 0.5 * (P(a, b) + P(b, a));
+}
+
+MomentStatus Tracker::predict_modes() {
+  const RateModes& rm = model_.rate_modes();
+  const int M = rm.count;
+  const Eigen::Index D = m_.size(), r = rm.rate_index;
+  MomentStatus status;
+  for (int j = 0; j < M; ++j) {
+    const size_t uj = static_cast<size_t>(j);
+    double c = 0.0;
+    for (int i = 0; i < M; ++i) c += rm.transition[static_cast<size_t>(i)][uj] * mu_(i);
+    cn_(j) = c;
+    // The mixed belief mode j starts from: Σ_i w_i N(m_i, P_i), w_i = Π_ij μ_i / c_j.
+    m0_.setZero();
+    for (int i = 0; i < M; ++i) {
+      const double w = c > 0.0 ? rm.transition[static_cast<size_t>(i)][uj] * mu_(i) / c : (i == j ? 1.0 : 0.0);
+      m0_.noalias() += w * mj_[static_cast<size_t>(i)];
+    }
+    P0_.setZero();
+    for (int i = 0; i < M; ++i) {
+      const size_t ui = static_cast<size_t>(i);
+      const double w = c > 0.0 ? rm.transition[ui][uj] * mu_(i) / c : (i == j ? 1.0 : 0.0);
+      d_.noalias() = mj_[ui] - m0_;
+      for (Eigen::Index b = 0; b < D; ++b)
+        for (Eigen::Index a = 0; a < D; ++a) P0_(a, b) += w * (Pj_[ui](a, b) + d_(a) * d_(b));
+    }
+    const MomentStatus st = filter::predict(model_, ws_, m0_, P0_, mnj_[uj], Pnj_[uj]);
+    if (!st.ok()) return st;
+    if (j == 0) status = st;
+    status.clamped_variances = std::max(status.clamped_variances, st.clamped_variances);
+    status.out_of_support = std::max(status.out_of_support, st.out_of_support);
+    Pnj_[uj](r, r) += rm.extra_var[uj];
+  }
+  cn_ /= cn_.sum();
+  mixture(cn_, mnj_, Pnj_, mn_, Pn_);
+  return status;
+}
+
+StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                                 const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  // A mode never dies: a probability stays at least this, so a mode can take over again.
+  constexpr double kFloor = 1e-9;
+  const std::vector<Eigen::VectorXd>& pm = from_prepared ? mnj_ : mj_;
+  const std::vector<Eigen::MatrixXd>& pP = from_prepared ? Pnj_ : Pj_;
+  const Eigen::VectorXd& c = from_prepared ? cn_ : mu_;
+  const bool open = open_for(k);
+  const double thr = threshold_for(k);
+  StepResult res;
+  res.nis = inf;
+  for (Eigen::Index j = 0; j < c.size(); ++j) {
+    const size_t u = static_cast<size_t>(j);
+    // Every mode is updated (no early gate: the same work whatever the observation).
+    const StepResult rj = filter::update(model_, ws_, pm[u], pP[u], pi, Sigma_pi, mo_[u], Po_[u], inf, open ? thr : inf);
+    if (!rj.ok()) {
+      gate_after(k, rj, thr);
+      return rj;  // nothing swapped: the belief is kept
+    }
+    if (j == 0) res.update = rj.update;
+    res.update.out_of_support = std::max(res.update.out_of_support, rj.update.out_of_support);
+    res.nis = std::min(res.nis, rj.nis);
+    res.inflation = std::max(res.inflation, rj.inflation);
+    res.jitter = std::max(res.jitter, rj.jitter);
+    res.out_of_support = res.out_of_support || rj.out_of_support;
+    ll_(j) = std::log(std::max(c(j), 1e-300)) + rj.log_likelihood;
+  }
+  const double lmax = ll_.maxCoeff();
+  res.log_likelihood = lmax + std::log((ll_.array() - lmax).exp().sum());
+  if (!open && res.nis > thr) {  // no mode explains it: gated, every mode stays its prediction
+    res.code = StepCode::gated;
+    gate_after(k, res, thr);
+    return res;
+  }
+  for (Eigen::Index j = 0; j < c.size(); ++j) mo_mu_(j) = std::max(kFloor, std::exp(ll_(j) - res.log_likelihood));
+  mo_mu_ /= mo_mu_.sum();
+  for (size_t u = 0; u < mj_.size(); ++u) {
+    mj_[u].swap(mo_[u]);
+    Pj_[u].swap(Po_[u]);
+  }
+  mu_.swap(mo_mu_);
+  mixture(mu_, mj_, Pj_, m_, P_);
+  gate_after(k, res, thr);
+  return res;
 }
 
 void Tracker::set_gate(const InnovationGate& gate) {
@@ -78,6 +198,7 @@ void Tracker::gate_after(long k, const StepResult& r, double threshold) {
 StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Eigen::MatrixXd& P_pred,
                                  const Eigen::Ref<const Eigen::VectorXd>& pi,
                                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  if (multi()) return update_modes(k, &m_pred == &mn_, pi, Sigma_pi);
   // Shut: gated above the threshold. Open: taken, S inflated above it (filter::update's soften).
   constexpr double inf = std::numeric_limits<double>::infinity();
   const bool open = open_for(k);
@@ -96,6 +217,14 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
                 std::to_string(D) + ")");
   m_ = m0;
   P_ = P0;
+  if (multi()) {
+    const RateModes& rm = model_.rate_modes();
+    for (size_t u = 0; u < mj_.size(); ++u) {
+      mj_[u] = m0;
+      Pj_[u] = P0;
+      mu_(static_cast<Eigen::Index>(u)) = rm.initial[u];
+    }
+  }
   step_ = step;
   predicted_ = false;
   prepared_ = false;
@@ -105,7 +234,7 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
 
 MomentStatus Tracker::prepare() {
   if (!prepared_) {
-    prepared_status_ = filter::predict(model_, ws_, m_, P_, mn_, Pn_);
+    prepared_status_ = multi() ? predict_modes() : filter::predict(model_, ws_, m_, P_, mn_, Pn_);
     prepared_ = true;
   }
   return prepared_status_;
@@ -119,6 +248,11 @@ MomentStatus Tracker::predict_to(long k) {
     // The prediction becomes the belief: swapping the buffers moves no data and allocates nothing.
     m_.swap(mn_);
     P_.swap(Pn_);
+    for (size_t u = 0; u < mj_.size(); ++u) {
+      mj_[u].swap(mnj_[u]);
+      Pj_[u].swap(Pnj_[u]);
+    }
+    if (multi()) mu_.swap(cn_);
     ++step_;
     predicted_ = true;
     prepared_ = false;

@@ -255,7 +255,8 @@ Bundle bundle_from_json(const JsonReader& r) {
     const JsonReader tj = tasks.at(i);
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
-            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "step_cost"});
+            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "step_cost",
+             "rate_modes"});
     TaskModel t;
     t.label = tj.string("label");
     if (t.label.empty()) tj["label"].fail("empty");
@@ -327,6 +328,30 @@ Bundle bundle_from_json(const JsonReader& r) {
         p.ratio = pu.number("ratio");
         if (!(p.ratio > 0.0)) pu["ratio"].fail("must be > 0");
         fm->set_progressive(p);
+      }
+      if (tj.has("rate_modes")) {  // optional (old files: one filter)
+        const JsonReader rj = tj["rate_modes"];
+        rj.only({"walks", "extra_var", "transition", "initial"});
+        if (b.layout.rate_index() < 0) rj.fail("needs the phase rate in the state");
+        const Eigen::Index M = static_cast<Eigen::Index>(rj.array("extra_var").size());
+        if (M < 2 || M > filter::RateModes::kMaxModes)
+          rj["extra_var"].fail("expected 2 to " + std::to_string(filter::RateModes::kMaxModes) + " modes");
+        filter::RateModes rm;
+        rm.count = static_cast<int>(M);
+        rm.rate_index = b.layout.rate_index();
+        const Eigen::VectorXd extra = rj.numbers("extra_var", M), walks = rj.numbers("walks", M),
+                              initial = rj.numbers("initial", M);
+        const JsonReader tr = rj.array("transition", M);
+        for (Eigen::Index j = 0; j < M; ++j) {
+          const size_t u = static_cast<size_t>(j);
+          rm.extra_var[u] = extra(j);
+          rm.walk[u] = walks(j);
+          rm.initial[u] = initial(j);
+          const Eigen::VectorXd row = tr.at(u).numbers(M);
+          for (Eigen::Index i = 0; i < M; ++i) rm.transition[u][static_cast<size_t>(i)] = row(i);
+        }
+        if (const std::string e = rm.validate(b.layout.dim()); !e.empty()) rj.fail(e);
+        fm->set_rate_modes(rm);
       }
       t.filter = std::move(fm);
     }

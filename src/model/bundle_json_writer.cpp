@@ -132,6 +132,18 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
     if (t.filter->progressive().on())  // optional (default: the plain update)
       tj["progressive_update"] = {{"max_steps", t.filter->progressive().max_steps},
                                   {"ratio", t.filter->progressive().ratio}};
+    if (const filter::RateModes& rm = t.filter->rate_modes(); rm.on()) {  // optional (default: one filter)
+      json walks = json::array(), extra = json::array(), initial = json::array(), transition = json::array();
+      for (size_t j = 0; j < static_cast<size_t>(rm.count); ++j) {
+        walks.push_back(rm.walk[j]);
+        extra.push_back(rm.extra_var[j]);
+        initial.push_back(rm.initial[j]);
+        json row = json::array();
+        for (size_t i = 0; i < static_cast<size_t>(rm.count); ++i) row.push_back(rm.transition[j][i]);
+        transition.push_back(row);
+      }
+      tj["rate_modes"] = {{"walks", walks}, {"extra_var", extra}, {"transition", transition}, {"initial", initial}};
+    }
     tj["style_variance_kept"] = t.style_variance_kept;
     tj["initial_mean"] = vec_json(t.initial_mean);
     tj["initial_cov"] = matrix_json(t.initial_cov);

@@ -248,25 +248,27 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   int moving = 0;
   for (Eigen::Index d = 0; d < D; ++d) moving += !constant_targets(Yf.col(d));
   TaskModel t;
+  // With rate modes each step runs one filter per mode: each gets its share of the budget.
+  const int modes = options.rate_modes_walk > 0 && i_rate >= 0 ? 2 : 1;
   StepCostModel cost = options.cost;
   if (options.measure_cost) {
     report(progress, 0.0, "time the step on this machine");
     const StepShape shape{Xf, Yf, Xh, Yh, targets, adv_in, options.progressive, options.shared_length_scales};
-    const CostCalibration c = calibrate_step_cost(options.cost, shape, options.budget_us, options.max_points,
+    const CostCalibration c = calibrate_step_cost(options.cost, shape, options.budget_us / modes, options.max_points,
                                                   options.min_points, std::max(1, moving));
     cost = c.cost;
     t.cost_measured = true;
     t.step_cost = c.cost;
     t.cost_samples = c.samples;
   }
-  const PointBudget pb = points_for_budget(cost, options.budget_us, int(D), int(F), int(nf), int(nh), options.max_points,
+  const PointBudget pb = points_for_budget(cost, options.budget_us / modes, int(D), int(F), int(nf), int(nh), options.max_points,
                                            options.min_points, std::max(1, moving), options.shared_length_scales);
   t.label = label;
   t.demonstrations = static_cast<int>(seq.state.size());
   t.mean_duration = seq.mean_duration;
   t.human_gpmp = seq.human_gpmp;
   t.robot_gpmp = seq.robot_gpmp;
-  t.estimated_step_us = pb.estimated_step_us;
+  t.estimated_step_us = modes * pb.estimated_step_us;
   t.style_variance_kept = seq.style_variance_kept;
 
   auto select = [&options](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
@@ -376,6 +378,12 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   if (options.progressive.on()) {
     auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
     fm->set_progressive(options.progressive);
+    t.filter = std::move(fm);
+  }
+  if (modes > 1) {
+    auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
+    fm->set_rate_modes(two_rate_modes(static_cast<int>(i_rate), Xf.col(i_rate).mean(), options.rate_noise,
+                                      options.rate_modes_walk, options.rate_modes_up, options.rate_modes_down));
     t.filter = std::move(fm);
   }
   report(progress, 1.0, "done");

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "tandem/core/error.hpp"
 #include "tandem/model/training.hpp"
 
 namespace tandem::model {
@@ -11,6 +12,22 @@ int auto_style_dims(int demonstrations) { return std::clamp(demonstrations / 5, 
 
 double rate_walk_step_sd(double drift_per_motion, double mean_rate) {
   return drift_per_motion * mean_rate * std::sqrt(std::max(mean_rate, 0.0));
+}
+
+filter::RateModes two_rate_modes(int rate_index, double mean_rate, double walk_steady, double walk_changing,
+                                 double up, double down) {
+  if (!(std::isfinite(mean_rate) && mean_rate > 0.0 && mean_rate <= 1.0))
+    throw Error("rate modes: the mean rate must be in (0, 1] phase per step");
+  if (!(walk_steady >= 0.0 && walk_changing >= walk_steady && walk_changing <= 10.0))
+    throw Error("rate modes: the changing walk must be in [the steady walk, 10]");
+  if (!(up > 0.0 && up <= 100.0 && down > 0.0 && down <= 100.0))
+    throw Error("rate modes: the switching rates must be in (0, 100] per mean motion");
+  const double s_steady = rate_walk_step_sd(walk_steady, mean_rate), s_changing = rate_walk_step_sd(walk_changing, mean_rate);
+  filter::RateModes r = filter::RateModes::two(rate_index, s_changing * s_changing - s_steady * s_steady,
+                                               -std::expm1(-up * mean_rate), -std::expm1(-down * mean_rate));
+  r.walk[0] = walk_steady;
+  r.walk[1] = walk_changing;
+  return r;
 }
 
 std::string TrainOptions::validate() const {
@@ -25,6 +42,11 @@ std::string TrainOptions::validate() const {
   if (!(std::isfinite(rate_range_lo) && std::isfinite(rate_range_hi) && rate_range_lo > 0 && rate_range_hi >= rate_range_lo))
     return "the rate range must be 0 < lo <= hi";
   if (!(rate_noise >= 0 && rate_noise <= 10)) return "rate_noise must be in [0, 10]";
+  if (!(rate_modes_walk == 0 || (rate_modes_walk >= rate_noise && rate_modes_walk <= 10)))
+    return "--rate-modes: the changing walk must be 0 (off) or in [--rate-noise, 10]";
+  if (rate_modes_walk > 0 && !phase_rate) return "--rate-modes needs the phase rate in the state";
+  if (!(rate_modes_up > 0 && rate_modes_up <= 100 && rate_modes_down > 0 && rate_modes_down <= 100))
+    return "--rate-modes: the switching rates must be in (0, 100] per mean motion";
   if (const std::string e = progressive.validate(); !e.empty()) return "progressive." + e;
   if (calibration_folds < 0 || calibration_folds == 1) return "calibration_folds must be 0 or >= 2";
   if (calibration_iterations < 1) return "calibration_iterations must be >= 1";

@@ -138,6 +138,8 @@ int main(int argc, char** argv) {
   app.add_flag("--no-advanced-phase", not_advanced, "train f on the previous state, not the advanced one");
   app.add_option("--rate-noise", rate_noise, "the rate's random walk: its sd after one mean motion, x the mean rate")
       ->check(CLI::NonNegativeNumber);
+  std::string modes;
+  app.add_option("--rate-modes", modes, "X,UP,DOWN: two rate modes (the changing one's walk X, switches per motion)");
   app.add_flag("--changing-speeds", changing,
                "also the speeds changing within the motion (sinusoid, ramp, stop) at each of --strides");
   CLI11_PARSE(app, argc, argv);
@@ -172,6 +174,14 @@ int main(int argc, char** argv) {
                                                    tm.filter->f().mean());
       tm.filter = std::make_shared<const filter::GpAdfModel>(f, std::make_shared<const gp::GpModel>(tm.filter->h()),
                                                              tm.filter->targets(), tm.filter->advanced_inputs());
+    }
+    if (!modes.empty()) {  // an IMM over two rate modes (model::two_rate_modes), without recalibration
+      const std::vector<double> v = numbers(modes);
+      if (v.size() != 3) throw Error("--rate-modes takes X,UP,DOWN");
+      const double base = rate_noise >= 0 ? rate_noise : tm.rate_walk;
+      auto fm = std::make_shared<filter::GpAdfModel>(*tm.filter);
+      fm->set_rate_modes(model::two_rate_modes(ir, tm.initial_mean(ir), base, v[0], v[1], v[2]));
+      tm.filter = fm;
     }
     for (int i = style_begin; i < style_begin + style_count && z_scale != 1; ++i) {
       tm.initial_cov.row(i) *= std::sqrt(z_scale);

@@ -289,12 +289,13 @@ namespace {
 // filter::Tracker (the one belief holder of the daemon, predict, the evaluation and the C API):
 // 5000 steps mixing updates (prepared and not), dropouts, look-ahead commands, in-place
 // observations of a looked-ahead step, stale observations, holds and resets.
-void tracker_allocates_nothing(int threads) {
+void tracker_allocates_nothing(int threads, bool rate_modes = false) {
   using namespace tandem::filter;
   const int D = 7, F = 3;
   auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 31));
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 32));
-  const GpAdfModel model(f, h);
+  GpAdfModel model(f, h);
+  if (rate_modes) model.set_rate_modes(RateModes::two(5, 0.01, 0.05, 0.2));  // the IMM's buffers too
   // The gate on (never re-opening) with a small false-alarm rate: the clean observations pass,
   // the glitch of the default case is gated.
   Tracker tr(model, threads, InnovationGate{1e-12, 0});
@@ -355,3 +356,4 @@ void tracker_allocates_nothing(int threads) {
 
 TEST(NoAllocation, TrackerEveryOperation) { tracker_allocates_nothing(1); }
 TEST(NoAllocation, TrackerEveryOperationWorkerThread) { tracker_allocates_nothing(2); }
+TEST(NoAllocation, TrackerWithRateModesEveryOperation) { tracker_allocates_nothing(1, true); }

@@ -14,6 +14,7 @@
 #include "tandem/model/bundle.hpp"
 #include "tandem/model/bundle_json.hpp"
 #include "tandem/model/sequence_filter.hpp"
+#include "tandem/model/training.hpp"
 
 using nlohmann::json;
 using tandem::test::TempFile;
@@ -294,6 +295,50 @@ TEST(ModelBundle, ProgressiveUpdateIsOptionalAndRoundTrips) {
   u["tasks"][0]["progressive_update"]["extra"] = 1;
   TempFile h("u.json", u.dump());
   EXPECT_THROW(model::load_bundle(h.path()), tandem::Error);
+}
+
+// Rate modes (the IMM over the rate's walk) are optional in the file: absent = one filter;
+// saved and loaded bit for bit when set; bad values are refused with their field, and a file
+// whose state has no phase rate cannot have them.
+TEST(ModelBundle, RateModesAreOptionalAndRoundTrip) {
+  model::Bundle b = tandem::test::small_bundle();
+  const int ir = b.layout.rate_index();
+  ASSERT_GE(ir, 0);
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  EXPECT_FALSE(json::parse(tandem::test::read_file(f.path()))["tasks"][0].contains("rate_modes"));
+  EXPECT_FALSE(model::load_bundle(f.path()).tasks[0].filter->rate_modes().on());
+  auto fm = std::make_shared<tandem::filter::GpAdfModel>(*b.tasks[0].filter);
+  const tandem::filter::RateModes rm = model::two_rate_modes(ir, b.tasks[0].initial_mean(ir), 0.2, 1.5, 1.0, 4.0);
+  fm->set_rate_modes(rm);
+  b.tasks[0].filter = fm;
+  TempFile g("r.json", "");
+  model::save_bundle(b, g.path());
+  const model::Bundle back = model::load_bundle(g.path());
+  const tandem::filter::RateModes& r = back.tasks[0].filter->rate_modes();
+  EXPECT_EQ(r.count, 2);
+  EXPECT_EQ(r.rate_index, ir);
+  EXPECT_EQ(r.extra_var, rm.extra_var);
+  EXPECT_EQ(r.transition, rm.transition);
+  EXPECT_EQ(r.initial, rm.initial);
+  EXPECT_EQ(r.walk, rm.walk);
+  EXPECT_FALSE(back.tasks[1].filter->rate_modes().on());
+  json k = json::parse(tandem::test::read_file(g.path()));
+  const std::vector<std::pair<std::string, json>> bad{
+      {"extra_var", json::array({0.0, -1e-6})}, {"extra_var", json::array({0.0})},
+      {"transition", json::array({json::array({0.5, 0.6}), json::array({0.1, 0.9})})},
+      {"initial", json::array({0.9, 0.9})}, {"walks", "x"}, {"extra", 1}};
+  for (const auto& [field, value] : bad) {
+    json d = k;
+    d["tasks"][0]["rate_modes"][field] = value;
+    TempFile h("d.json", d.dump());
+    try {
+      model::load_bundle(h.path());
+      ADD_FAILURE() << field << " = " << value.dump() << " loaded";
+    } catch (const tandem::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("rate_modes"), std::string::npos) << e.what();
+    }
+  }
 }
 
 // f's advanced inputs are optional in the file: absent = f reads ξ_{k−1} (older files); saved

@@ -182,6 +182,38 @@ TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
   EXPECT_EQ(r.code, 2) << r.output;
 }
 
+// `tandem train --rate-modes X --rate-modes-switch UP DOWN` stores the IMM over two rate modes in
+// the model (docs/filter.md "Rate modes"); inspect prints it, predict runs it; a changing walk
+// below the steady one is refused.
+TEST(ModelCli, RateModesFlagStoresTheImmAndPredictRunsIt) {
+  TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
+  write_one_task_manifest(man);
+  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --rate-modes 1.2 --rate-modes-switch 2 5");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const tandem::model::Bundle b = tandem::model::load_bundle(model.path());
+  const tandem::filter::RateModes& rm = b.tasks[0].filter->rate_modes();
+  ASSERT_EQ(rm.count, 2);
+  EXPECT_EQ(rm.rate_index, b.layout.rate_index());
+  EXPECT_EQ(rm.walk[0], tandem::model::kDefaultRateWalk);
+  EXPECT_EQ(rm.walk[1], 1.2);
+  // Switching rates per mean motion: per step 1 − e^{−2ρ̄} and 1 − e^{−5ρ̄} for the training
+  // pool's mean rate ρ̄, about m_0's (each demonstration weighted once there).
+  const double rbar = -std::log1p(-rm.transition[0][1]) / 2.0;
+  EXPECT_NEAR(rbar / b.tasks[0].initial_mean(b.layout.rate_index()), 1.0, 0.2);
+  EXPECT_NEAR(rm.transition[1][0], -std::expm1(-5.0 * rbar), 1e-12);
+  EXPECT_NE(b.provenance.command.find("--rate-modes 1.2"), std::string::npos) << b.provenance.command;
+  r = run("inspect " + model.path());
+  EXPECT_NE(r.output.find("rate modes (IMM): 2 modes"), std::string::npos) << r.output;
+  r = run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
+          b.tasks[0].label + " --time-column t_s -o " + out.path());
+  EXPECT_EQ(r.code, 0) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-modes 0.1");  // below --rate-noise 0.2
+  EXPECT_NE(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("--rate-modes"), std::string::npos) << r.output;
+  r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-modes 1 --rate-modes-switch 0 4");
+  EXPECT_NE(r.code, 0) << r.output;
+}
+
 TEST(ModelCli, StepCostFlags) {
   TempFile man("one.json", ""), model("m.json", "");
   write_one_task_manifest(man);

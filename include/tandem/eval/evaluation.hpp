@@ -66,6 +66,9 @@ struct EvaluationOptions {
   /// γ of the command-smoother rows (CommandSmoother over tandem's filter and over iProMP,
   /// letters and warp): 0.5, a half-life of one step.
   double smoother_decay = 0.5;
+  /// Every tandem model trained with rate modes of this changing walk
+  /// (TrainOptions::rate_modes_walk; `tandem evaluate --rate-modes X`). 0: one filter (default).
+  double rate_modes_walk = 0.0;
   unsigned long long seed = 1;
   std::string validate() const;  ///< empty when valid
 };
@@ -73,8 +76,8 @@ struct EvaluationOptions {
 /// The training settings of every tandem model `tandem evaluate` trains: `tandem train`'s
 /// default model (style state, phase rate) with cheap GPMP/GP settings (one restart, a 50-point
 /// grid; those of test/model/test_shared_data_eval.cpp); N ≤ max_points, filter step `stride`
-/// samples.
-model::TrainOptions evaluation_train_options(int max_points, int stride);
+/// samples; rate modes of changing walk `rate_modes_walk` (0: none; TrainOptions::rate_modes_walk).
+model::TrainOptions evaluation_train_options(int max_points, int stride, double rate_modes_walk = 0.0);
 
 /// Episodes as paired demonstrations for training (DoF names `human_dofs`, `robot_dofs`;
 /// velocities estimated as load_demonstration_csv does). Replaces `human` and `robot`.

@@ -19,6 +19,7 @@
 /// F³/3 + 3DF² + D²F for the Kalman part and D³/3 for the PD check of P_k.
 
 #include <Eigen/Core>
+#include <array>
 #include <limits>
 #include <memory>
 #include <string>
@@ -63,6 +64,36 @@ struct ProgressiveUpdate {
   bool on() const { return max_steps > 1; }
   /// "" when the fields are in range, else what is wrong ("max_steps must be in [1, 64]", …).
   std::string validate() const;
+};
+
+/// Interacting multiple models over the phase rate (IMM, Blom & Bar-Shalom 1988; docs/filter.md
+/// "Rate modes"). A person keeps a steady pace for most of a motion and changes it now and then
+/// (hesitates, speeds up towards a hand-over): one random walk of the rate is a compromise
+/// between the two. With `count` = M > 1 modes, mode j's prediction adds `extra_var[j]` to the
+/// predicted variance of state component `rate_index` (on top of f's own noise there, which is
+/// the steadiest mode's walk), and the mode is a Markov chain with per-step transition
+/// probabilities `transition[i][j]` = P(mode j at step k | mode i at step k − 1). filter::Tracker
+/// keeps one belief per mode, mixes them before each prediction and weighs them by their
+/// innovation likelihoods after each update; what it reports (mean(), cov()) is their
+/// moment-matched mixture. count = 1 (the default) is the single filter bit for bit.
+struct RateModes {
+  static constexpr int kMaxModes = 4;
+  int count = 1;        ///< M ∈ [1, kMaxModes]; 1: off
+  int rate_index = -1;  ///< the state index of the phase rate ρ (when on)
+  std::array<double, kMaxModes> extra_var{};  ///< per mode, ≥ 0, added to P_p(ρ, ρ) per step
+  std::array<std::array<double, kMaxModes>, kMaxModes> transition{};  ///< rows sum to 1
+  std::array<double, kMaxModes> initial{};  ///< mode probabilities at a reset (sum 1)
+  /// Informative: each mode's walk X (the rate's sd after one mean motion over ρ̄,
+  /// TrainOptions::rate_noise's unit); 0 when not known.
+  std::array<double, kMaxModes> walk{};
+
+  bool on() const { return count > 1; }
+  /// "" when the fields are in range for a state of dimension D, else what is wrong.
+  std::string validate(int state_dim) const;
+  /// Two modes: mode 0 adds nothing (f's own walk), mode 1 adds `extra_var_changing`; per step
+  /// mode 0 → 1 with probability p_up and 1 → 0 with p_down, both in (0, 1). The initial
+  /// probabilities are the chain's stationary ones, (p_down, p_up) / (p_up + p_down).
+  static RateModes two(int rate_index, double extra_var_changing, double p_up, double p_down);
 };
 
 /// The two GPs of the filter and the target convention of each output of f. Immutable.
@@ -125,6 +156,11 @@ class GpAdfModel {
   /// Sets the progressive update (before the model is shared; it is immutable afterwards).
   /// @throws tandem::Error if max_steps ∉ [1, 64] or ratio is not finite and > 0.
   void set_progressive(const ProgressiveUpdate& p);
+  /// The IMM over rate modes filter::Tracker runs (default: off, one filter).
+  const RateModes& rate_modes() const { return rate_modes_; }
+  /// Sets the rate modes (before the model is shared; it is immutable afterwards).
+  /// @throws tandem::Error if RateModes::validate(state_dim()) fails.
+  void set_rate_modes(const RateModes& r);
 
  private:
   std::shared_ptr<const gp::GpModel> f_, h_, f_dyn_;
@@ -135,6 +171,7 @@ class GpAdfModel {
   std::vector<int> static_, dyn_;
   Eigen::VectorXd static_mean_, static_var_;
   ProgressiveUpdate progressive_;
+  RateModes rate_modes_;
   friend struct StaticMoments;
 };
 

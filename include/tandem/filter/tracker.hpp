@@ -38,11 +38,24 @@
 /// moved step by step, and a glitch that arrives meanwhile moves it the less the farther off it
 /// is. The first observation taken outside counts in reacquisitions().
 ///
-/// Cost: update() and observe() one MM of h (and one of f if not prepared); prepare() and each
-/// predicted step one MM of f. Wrong dimensions throw tandem::Error (before anything changes).
+/// Rate modes (GpAdfModel::rate_modes(), docs/filter.md "Rate modes"): with M > 1 modes the
+/// tracker is an interacting multiple-model estimator (Blom & Bar-Shalom 1988). It keeps one
+/// belief N(m_j, P_j) per mode and the mode probabilities μ_j. prepare() mixes the beliefs for
+/// each mode (c_j = Σ_i Π_ij μ_i, weights Π_ij μ_i / c_j), predicts each mixture through f and
+/// adds the mode's rate variance; update() updates every mode's prediction through h and sets
+/// μ_j ∝ c_j N(π; m_h,j, S_j). mean() and cov() are the moment-matched mixture Σ_j μ_j N(m_j, P_j)
+/// (what the daemon commands and previews from); the gate tests the smallest NIS of the modes
+/// (an observation is gated when no mode explains it); StepResult::log_likelihood is the
+/// mixture's, log Σ_j c_j N(π; m_h,j, S_j), and workspace() holds the last mode's update. Every
+/// mode is updated whatever the observation (also a gated one), so the step's cost does not
+/// depend on the data. M = 1 is the single filter bit for bit.
+///
+/// Cost: update() and observe() M MMs of h (and M of f if not prepared); prepare() and each
+/// predicted step M MMs of f. Wrong dimensions throw tandem::Error (before anything changes).
 
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "tandem/filter/gp_adf.hpp"
 
@@ -168,6 +181,11 @@ class Tracker {
     return lookahead(model_, ws_, m_, P_, means, covs);
   }
 
+  /// The rate modes' probabilities μ_j of the current belief (size M; [1] without modes).
+  const Eigen::VectorXd& mode_probabilities() const { return mu_; }
+  /// The number of rate modes M (1: the single filter).
+  int modes() const { return static_cast<int>(mu_.size()); }
+
   long step() const { return step_; }
   /// True when the belief at step() is a prediction (no observation of that step taken).
   bool predicted() const { return predicted_; }
@@ -195,6 +213,25 @@ class Tracker {
   long last_observed_ = 0;  // the step of the last observation tested, taken or gated
   bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
+  // Rate modes (M = mu_.size() > 1): per mode the belief, its prepared prediction and an
+  // update's output; the mode probabilities of the belief (mu_), of the prediction (cn_) and of
+  // an update (mo_mu_); mixing and log-likelihood scratch. Sized at construction (empty, and
+  // mu_ = [1], without modes).
+  std::vector<Eigen::VectorXd> mj_, mnj_, mo_;
+  std::vector<Eigen::MatrixXd> Pj_, Pnj_, Po_;
+  Eigen::VectorXd mu_, cn_, mo_mu_, ll_, m0_, d_;
+  Eigen::MatrixXd P0_;
+
+  bool multi() const { return mu_.size() > 1; }
+  // prepare() with modes: mixing, then each mode's prediction, and their mixture into mn_, Pn_.
+  MomentStatus predict_modes();
+  // gated_update() with modes: every mode's prediction (the prepared ones, or the beliefs when
+  // they are a prediction of step k) updated, the mode probabilities, the mixture into m_, P_.
+  StepResult update_modes(long k, bool from_prepared, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                          const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
+  // m, P ← the mixture Σ_j w_j N(m_j, P_j) (moment-matched).
+  void mixture(const Eigen::VectorXd& w, const std::vector<Eigen::VectorXd>& ms,
+               const std::vector<Eigen::MatrixXd>& Ps, Eigen::VectorXd& m, Eigen::MatrixXd& P);
 
   // The gate for an observation of step k: (hard, soft) = (threshold, +∞) while shut; while
   // open or when it opens now (+∞, threshold): taken, S inflated above the threshold.

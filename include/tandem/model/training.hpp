@@ -53,6 +53,16 @@ inline constexpr double kDefaultRateWalk = 0.2;
 /// step): X·ρ̄·√ρ̄, whose variance summed over the 1/ρ̄ steps of a motion is (X ρ̄)².
 double rate_walk_step_sd(double drift_per_motion, double mean_rate);
 
+/// Two rate modes (filter::RateModes::two) for a model whose f holds the walk `walk_steady` (X
+/// per mean motion; TrainOptions::rate_noise) at mean rate ρ̄ (phase per step): a steady mode
+/// (f as it is) and a changing one whose walk is `walk_changing` ≥ walk_steady (its extra
+/// per-step variance σ(X_c)² − σ(X_s)², rate_walk_step_sd). Per step the person starts a change
+/// with probability 1 − exp(−up·ρ̄) and ends one with 1 − exp(−down·ρ̄): `up` and `down` are
+/// rates per mean motion, so the chain is the same at any step period.
+/// @throws tandem::Error on a bad value.
+filter::RateModes two_rate_modes(int rate_index, double mean_rate, double walk_steady, double walk_changing,
+                                 double up, double down);
+
 struct TrainOptions {
   /// Append the joint velocities q̇ (from the GPMP retrieval, per second) after the positions:
   /// the "positions+velocities" state.
@@ -103,6 +113,14 @@ struct TrainOptions {
   /// period). Recorded per task (TaskModel::rate_walk). 0: ρ constant, the demonstrations' model
   /// (docs/model.md "Phase rate as a random walk").
   double rate_noise = kDefaultRateWalk;
+  /// Rate modes (filter::RateModes, an IMM over the rate's walk; docs/filter.md "Rate modes"):
+  /// with rate_modes_walk = X_c > 0 the filter runs two modes, the steady walk rate_noise and a
+  /// changing one of walk X_c ≥ rate_noise, switching into a change rate_modes_up times and out
+  /// of one rate_modes_down times per mean motion (two_rate_modes). Stored in the model file
+  /// (`rate_modes`, optional). The NIS calibration runs the single filter; the budget is split
+  /// over the two modes (each costs one step). 0 (default): one filter.
+  double rate_modes_walk = 0.0;
+  double rate_modes_up = 1.0, rate_modes_down = 4.0;
   /// The filter's measurement update (filter::ProgressiveUpdate), stored in the model file
   /// (`progressive_update`, optional) so every caller of filter::update follows it. Default: the
   /// plain single update. The NIS calibration (calibration_folds) runs the plain update.
