@@ -168,7 +168,8 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
       hh.log_sn.array() += 0.5 * std::log(kappa);
       auto hk = pool ? std::make_shared<const gp::GpModel>(gp::GpModel::fitc(fo.Xh, fo.Xh_data, fo.Yh, std::move(hh), h.mean()))
                      : std::make_shared<const gp::GpModel>(fo.Xh, fo.Yh, std::move(hh), h.mean());
-      const filter::GpAdfModel m(fo.f, hk, targets, full.advanced_inputs());
+      filter::GpAdfModel m(fo.f, hk, targets, full.advanced_inputs());
+      m.set_rate_modes(full.rate_modes());  // the filter tandemd runs (one or more rate modes)
       double cv = 0.0;
       long cnt = 0;
       const double nis = mean_nis(m, obs, truth, fo.held, fo.m0, fo.P0, cv, cnt, values);

@@ -352,7 +352,18 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     f = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(f->inputs(), Xf, Yf_pool, f->hyper(), f->mean()));
     h = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(h->inputs(), Xh, Yh_pool, h->hyper(), h->mean()));
   }
-  t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
+  // Rate modes (TrainOptions::rate_modes_walk) are part of the filter the calibration runs, so κ
+  // and the gate's scale are those of the filter tandemd runs.
+  const filter::RateModes rate_modes =
+      modes > 1 ? two_rate_modes(static_cast<int>(i_rate), Xf.col(i_rate).mean(), options.rate_noise,
+                                 options.rate_modes_walk, options.rate_modes_up, options.rate_modes_down)
+                : filter::RateModes{};
+  auto make_filter = [&]() {
+    auto fm = std::make_shared<filter::GpAdfModel>(f, h, targets, adv_in);
+    fm->set_rate_modes(rate_modes);
+    return std::shared_ptr<const filter::GpAdfModel>(std::move(fm));
+  };
+  t.filter = make_filter();
   initial_belief(first, options, L, t.initial_mean, t.initial_cov);
   if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
     std::vector<int> gf, gh;
@@ -372,18 +383,12 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       gp::GpHyper hh = h->hyper();
       hh.log_sn.array() += 0.5 * std::log(c.kappa);
       h = std::make_shared<const gp::GpModel>(h->with_hyper(std::move(hh)));
-      t.filter = std::make_shared<const filter::GpAdfModel>(f, h, targets, adv_in);
+      t.filter = make_filter();
     }
   }
   if (options.progressive.on()) {
     auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
     fm->set_progressive(options.progressive);
-    t.filter = std::move(fm);
-  }
-  if (modes > 1) {
-    auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
-    fm->set_rate_modes(two_rate_modes(static_cast<int>(i_rate), Xf.col(i_rate).mean(), options.rate_noise,
-                                      options.rate_modes_walk, options.rate_modes_up, options.rate_modes_down));
     t.filter = std::move(fm);
   }
   report(progress, 1.0, "done");

@@ -117,7 +117,7 @@ struct TrainOptions {
   /// with rate_modes_walk = X_c > 0 the filter runs two modes, the steady walk rate_noise and a
   /// changing one of walk X_c ≥ rate_noise, switching into a change rate_modes_up times and out
   /// of one rate_modes_down times per mean motion (two_rate_modes). Stored in the model file
-  /// (`rate_modes`, optional). The NIS calibration runs the single filter; the budget is split
+  /// (`rate_modes`, optional). The NIS calibration runs the filter with its modes; the budget is split
   /// over the two modes (each costs one step). 0 (default): one filter.
   double rate_modes_walk = 0.0;
   double rate_modes_up = 1.0, rate_modes_down = 4.0;
