@@ -8,7 +8,8 @@
 # Writes out/bench-daemon/{latency.lcmlog,latency.json,rss.csv,summary.txt} and prints the summary.
 # SOAK_S=0 skips part 2; BENCH_BUILD=0 skips the build; BENCH_OUT names the output folder
 # (default out/bench-daemon); BENCH_URL the LCM URL; TANDEMD the daemon binary (default: the
-# installed tandemd). The summary has the load average and tandemd's own breakdown of the path.
+# installed tandemd); BENCH_TRAIN_ARGS the training flags beside --budget-us 1000 (default
+# --rate-modes 1.5, the main job's; "" for the single filter). The summary has the load average and tandemd's own breakdown of the path.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -31,7 +32,9 @@ echo "tools: ${rt:-normal scheduling}; tandemd ${TANDEMD_ARGS:-(defaults)}"
 # A port of its own: other tandem runs on the default group and port (tests, demos) would reach
 # the daemon's socket and mix into the log.
 url="${BENCH_URL:-udpm://239.255.76.67:7681?ttl=0}"
-tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --budget-us 1000 --no-progress >/dev/null
+# The main job's model (scripts/run.sh); BENCH_TRAIN_ARGS replaces its --rate-modes 1.5.
+tandem train data/synthetic_handover/manifest.json -o "$out/model.json" --budget-us 1000 \
+  ${BENCH_TRAIN_ARGS---rate-modes 1.5} --no-progress >/dev/null
 
 # A human moving for the whole run: the held-out hand path, back and forth, resampled to the rate.
 make_human() {  # seconds rate file

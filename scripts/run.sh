@@ -25,7 +25,10 @@ data=data/synthetic_handover
 # 1. Train on every shipped demonstration (the recognizer's settings are chosen by
 # leave-one-out over them: tandem inspect prints why). --budget-us 1000: a step sized for the
 # daemon's 1 ms pose -> target answer (the default, 2500, sizes for accuracy; README "Benchmarks").
-tandem train "$data/manifest.json" -o out/yumi_handover.json --budget-us 1000 --no-progress
+# --rate-modes 1.5: the filter follows a change of pace with a second, changing rate mode (an
+# IMM, docs/filter.md "Rate modes"; this person stops, then hurries); the budget is split over
+# the two modes.
+tandem train "$data/manifest.json" -o out/yumi_handover.json --budget-us 1000 --rate-modes 1.5 --no-progress
 tandem inspect out/yumi_handover.json > out/inspect.txt
 head -n 12 out/inspect.txt
 
