@@ -74,6 +74,23 @@ void Tracker::mixture(const Eigen::VectorXd& w, const std::vector<Eigen::VectorX
     for (Eigen::Index a = b + 1; a < D; ++a) P(a, b) = P(b, a) = 0.5 * (P(a, b) + P(b, a));
 }
 
+namespace {
+
+// Estimate projection onto ξ_r ≥ 0 (Simon 2010, "Kalman filtering with state constraints"): a
+// belief whose mean of ξ_r is negative is moved along its regression on ξ_r to the nearest mean
+// with ξ_r = 0, m' = m − P_{·r} m_r / P_rr; P is kept. The phase rate is a person's pace through
+// the motion and never negative: a wide changing mode can otherwise let the phase run backwards
+// out of the demonstrations (a slow person at the start, where the motion says little).
+void project_nonnegative(Eigen::VectorXd& m, const Eigen::MatrixXd& P, Eigen::Index r) {
+  const double v = P(r, r);
+  if (!(m(r) < 0.0) || !(v > 0.0) || !std::isfinite(v)) return;
+  const double k = m(r) / v;
+  for (Eigen::Index i = 0; i < m.size(); ++i) m(i) -= k * P(i, r);
+  m(r) = 0.0;
+}
+
+}  // namespace
+
 MomentStatus Tracker::predict_modes() {
   const RateModes& rm = model_.rate_modes();
   const int M = rm.count;
@@ -104,6 +121,7 @@ MomentStatus Tracker::predict_modes() {
     status.clamped_variances = std::max(status.clamped_variances, st.clamped_variances);
     status.out_of_support = std::max(status.out_of_support, st.out_of_support);
     Pnj_[uj](r, r) += rm.extra_var[uj];
+    project_nonnegative(mnj_[uj], Pnj_[uj], r);  // a person's pace is never negative
   }
   cn_ /= cn_.sum();
   mixture(cn_, mnj_, Pnj_, mn_, Pn_);
@@ -148,6 +166,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<co
   for (Eigen::Index j = 0; j < c.size(); ++j) mo_mu_(j) = std::max(kFloor, std::exp(ll_(j) - res.log_likelihood));
   mo_mu_ /= mo_mu_.sum();
   for (size_t u = 0; u < mj_.size(); ++u) {
+    project_nonnegative(mo_[u], Po_[u], model_.rate_modes().rate_index);
     mj_[u].swap(mo_[u]);
     Pj_[u].swap(Po_[u]);
   }

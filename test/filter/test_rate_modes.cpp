@@ -5,6 +5,7 @@
 //    the reported belief is their mixture, checked against Monte Carlo samples of it;
 //  - identical modes are the single filter, and their probabilities stay where they started;
 //  - predicting only, the mode probabilities follow the Markov chain's closed form;
+//  - a negative rate mean is projected onto 0 along the belief's regression;
 //  - a glitch no mode explains is gated and the belief is the mixture of the predictions;
 //  - RateModes' checks and the training helper's per-motion units.
 #include <gtest/gtest.h>
@@ -26,8 +27,31 @@ namespace {
 
 constexpr int D = 4, F = 2;
 
+// The estimate projection onto ξ_r ≥ 0 (docs/filter.md "Rate modes"), written out: a negative
+// mean of ξ_r moves along the belief's regression on ξ_r to 0, P kept.
+void project(Eigen::VectorXd& m, const Eigen::MatrixXd& P, int r) {
+  if (m(r) >= 0.0) return;
+  const Eigen::VectorXd shift = P.col(r) * (m(r) / P(r, r));
+  m -= shift;
+  m(r) = 0.0;
+}
+
+// f of a random smooth dynamics whose component 2 behaves like a phase rate: a static output
+// (zero increments, β ≡ 0) with a small walk, so that it stays where it starts.
+gp::GpModel rate_like_f() {
+  const gp::GpModel g = test::make_gp(25, D, D, 71);
+  Eigen::MatrixXd Y = g.targets();
+  Y.col(2).setZero();
+  Eigen::VectorXd mean = g.mean();
+  mean(2) = 0.0;
+  gp::GpHyper h = g.hyper();
+  h.log_sf(2) = std::log(1e-6);
+  h.log_sn(2) = std::log(0.01);
+  return gp::GpModel(g.inputs(), std::move(Y), std::move(h), std::move(mean));
+}
+
 struct Modes : ::testing::Test {
-  std::shared_ptr<const gp::GpModel> f = std::make_shared<const gp::GpModel>(test::make_gp(25, D, D, 71));
+  std::shared_ptr<const gp::GpModel> f = std::make_shared<const gp::GpModel>(rate_like_f());
   std::shared_ptr<const gp::GpModel> h = std::make_shared<const gp::GpModel>(test::make_gp(25, D, F, 72));
   filter::GpAdfModel single{f, h};
   std::mt19937_64 rng{73};
@@ -67,8 +91,10 @@ TEST_F(Modes, WithoutSwitchingTheyAreABankOfFiltersWeighedByTheirEvidence) {
     for (int j = 0; j < 2; ++j) {
       ASSERT_TRUE(filter::predict(single, ws, m[j], P[j], mp, Pp).ok());
       Pp(2, 2) += rm.extra_var[static_cast<size_t>(j)];
+      project(mp, Pp, 2);
       const filter::StepResult r = filter::update(single, ws, mp, Pp, obs.col(k), Spi, m[j], P[j]);
       ASSERT_TRUE(r.ok());
+      project(m[j], P[j], 2);
       logw[j] += r.log_likelihood;
     }
     const filter::StepResult r = tr.update(obs.col(k), Spi);
@@ -108,11 +134,42 @@ TEST_F(Modes, WithoutSwitchingTheyAreABankOfFiltersWeighedByTheirEvidence) {
   }
 }
 
+TEST_F(Modes, ANegativeRateMeanIsProjectedAlongItsRegression) {
+  // Both modes start from N(m0, P0) with ξ_2 well below 0: after one prediction each mode's
+  // prediction is projected onto ξ_2 = 0, and the tracker's prediction is their mixture.
+  const filter::GpAdfModel model = with_modes(0.05, 0.1, 0.3);
+  filter::Tracker tr(model, 1, filter::InnovationGate::off());
+  Eigen::VectorXd start = m0;
+  start(2) = -1.0;
+  tr.reset(start, P0);
+  ASSERT_TRUE(tr.predict_to(1).ok());
+  filter::GpAdfWorkspace ws(single);
+  Eigen::VectorXd mp(D), mix = Eigen::VectorXd::Zero(D);
+  Eigen::MatrixXd Pp(D, D);
+  const double c1 = 0.1 / 0.4;  // stationary, and the chain keeps it
+  for (int j = 0; j < 2; ++j) {
+    ASSERT_TRUE(filter::predict(single, ws, start, P0, mp, Pp).ok());
+    ASSERT_LT(mp(2), -0.1);  // the unconstrained prediction is negative: the test tests something
+    Pp(2, 2) += j == 0 ? 0.0 : 0.05;
+    const Eigen::VectorXd before = mp;
+    project(mp, Pp, 2);
+    EXPECT_EQ(mp(2), 0.0);
+    EXPECT_GT((mp - before).cwiseAbs().maxCoeff(), 0.1);
+    mix += (j == 0 ? 1.0 - c1 : c1) * mp;
+  }
+  EXPECT_NEAR(tr.mean()(2), 0.0, 1e-12);
+  EXPECT_LT((tr.mean() - mix).cwiseAbs().maxCoeff(), 1e-12);
+  // A positive rate is left alone: the identical-modes test below runs without projections.
+}
+
 TEST_F(Modes, IdenticalModesAreTheSingleFilterAndKeepTheirProbabilities) {
   const filter::GpAdfModel model = with_modes(0.0, 0.2, 0.3);
   filter::Tracker a(model, 1, filter::InnovationGate::off()), b(single, 1, filter::InnovationGate::off());
-  a.reset(m0, P0);
-  b.reset(m0, P0);
+  // The "rate" (component 2) well above 0, so that the projection onto ξ_2 ≥ 0 never acts.
+  Eigen::VectorXd start = m0;
+  start(2) = 1.5;
+  a.reset(start, P0);
+  b.reset(start, P0);
   for (int k = 0; k < obs.cols(); ++k) {
     if (k % 4 == 3) {  // a dropout, then an in-place observation of the looked-ahead step
       ASSERT_TRUE(a.predict_to(a.step() + 1).ok());
@@ -125,6 +182,7 @@ TEST_F(Modes, IdenticalModesAreTheSingleFilterAndKeepTheirProbabilities) {
       EXPECT_NEAR(ra.log_likelihood, rb.log_likelihood, 1e-9) << k;
       EXPECT_NEAR(ra.nis, rb.nis, 1e-9) << k;
     }
+    ASSERT_GT(b.mean()(2), 0.5) << k;  // the projection (of a negative mean) stayed idle
     EXPECT_LT((a.mean() - b.mean()).cwiseAbs().maxCoeff(), 1e-10) << k;
     EXPECT_LT((a.cov() - b.cov()).cwiseAbs().maxCoeff(), 1e-10) << k;
     EXPECT_NEAR(a.mode_probabilities()(1), 0.2 / 0.5, 1e-12) << k;  // stationary: p_up / (p_up + p_down)

@@ -43,7 +43,8 @@
 /// belief N(m_j, P_j) per mode and the mode probabilities μ_j. prepare() mixes the beliefs for
 /// each mode (c_j = Σ_i Π_ij μ_i, weights Π_ij μ_i / c_j), predicts each mixture through f and
 /// adds the mode's rate variance; update() updates every mode's prediction through h and sets
-/// μ_j ∝ c_j N(π; m_h,j, S_j). mean() and cov() are the moment-matched mixture Σ_j μ_j N(m_j, P_j)
+/// μ_j ∝ c_j N(π; m_h,j, S_j). A mode's prediction or posterior whose rate mean is negative is
+/// projected onto ρ = 0 along its regression on ρ (a pace is never negative). mean() and cov() are the moment-matched mixture Σ_j μ_j N(m_j, P_j)
 /// (what the daemon commands and previews from); the gate tests the smallest NIS of the modes
 /// (an observation is gated when no mode explains it); StepResult::log_likelihood is the
 /// mixture's, log Σ_j c_j N(π; m_h,j, S_j), and workspace() holds the last mode's update. Every
