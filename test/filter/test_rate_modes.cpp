@@ -60,11 +60,15 @@ struct Modes : ::testing::Test {
   Eigen::MatrixXd obs = 0.4 * test::randn(F, 12, rng);
   Eigen::MatrixXd Spi = 0.01 * Eigen::MatrixXd::Identity(F, F);
 
-  // Two modes on component 2: no extra variance and `extra`, transition `stay` on the diagonal.
-  filter::GpAdfModel with_modes(double extra, double p_up, double p_down) const {
+  // The fixture's model with these rate modes.
+  filter::GpAdfModel with_modes(const filter::RateModes& rm) const {
     filter::GpAdfModel m = single;
-    m.set_rate_modes(filter::RateModes::two(2, extra, p_up, p_down));
+    m.set_rate_modes(rm);
     return m;
+  }
+  // Two modes on component 2: no extra variance and `extra`, switching p_up and p_down per step.
+  filter::GpAdfModel with_modes(double extra, double p_up, double p_down) const {
+    return with_modes(filter::RateModes::two(2, extra, p_up, p_down));
   }
 };
 
@@ -76,8 +80,7 @@ TEST_F(Modes, WithoutSwitchingTheyAreABankOfFiltersWeighedByTheirEvidence) {
   rm.transition[1] = {0.0, 1.0, 0.0, 0.0};
   rm.initial[0] = 0.3;
   rm.initial[1] = 0.7;
-  filter::GpAdfModel model = single;
-  model.set_rate_modes(rm);
+  const filter::GpAdfModel model = with_modes(rm);
   filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(m0, P0);
   ASSERT_EQ(tr.modes(), 2);
@@ -193,8 +196,7 @@ TEST_F(Modes, PredictingOnlyTheProbabilitiesFollowTheMarkovChain) {
   filter::RateModes rm = filter::RateModes::two(2, 0.01, 0.05, 0.2);
   rm.initial[0] = 1.0;
   rm.initial[1] = 0.0;
-  filter::GpAdfModel model = single;
-  model.set_rate_modes(rm);
+  const filter::GpAdfModel model = with_modes(rm);
   filter::Tracker tr(model, 1, filter::InnovationGate::off());
   tr.reset(m0, P0);
   // μ₁(k) = π₁ + (μ₁(0) − π₁)(1 − p_up − p_down)^k, π₁ = p_up / (p_up + p_down).

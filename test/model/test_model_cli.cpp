@@ -32,6 +32,21 @@ void write_one_task_manifest(const TempFile& man) {
   m.tasks.resize(1);
   tandem::io::save_manifest(m, man.path());
 }
+
+// Trains that one task with kCheap and `flags` into `model` (the training must succeed) and
+// loads it.
+tandem::model::Bundle train_one_task(const TempFile& man, const TempFile& model, const std::string& flags) {
+  write_one_task_manifest(man);
+  const Result r = run("train " + man.path() + " -o " + model.path() + kCheap + flags);
+  EXPECT_EQ(r.code, 0) << r.output;
+  return tandem::model::load_bundle(model.path());
+}
+
+// `tandem predict` of a model's first task on a shipped hand-over into `out`.
+Result predict_handover(const TempFile& model, const tandem::model::Bundle& b, const TempFile& out) {
+  return run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
+             b.tasks[0].label + " --time-column t_s -o " + out.path());
+}
 }  // namespace
 
 TEST(ModelCli, EveryCommandHasHelp) {
@@ -165,16 +180,12 @@ TEST(ModelCli, RateNoiseFlagMakesThePhaseRateARandomWalk) {
 
 TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
   TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
-  write_one_task_manifest(man);
-  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --progressive 3 --progressive-ratio 2.5");
-  ASSERT_EQ(r.code, 0) << r.output;
-  const tandem::model::Bundle b = tandem::model::load_bundle(model.path());
+  const tandem::model::Bundle b = train_one_task(man, model, " --progressive 3 --progressive-ratio 2.5");
   ASSERT_EQ(b.tasks.size(), 1u);
   EXPECT_EQ(b.tasks[0].filter->progressive().max_steps, 3);
   EXPECT_EQ(b.tasks[0].filter->progressive().ratio, 2.5);
   EXPECT_NE(b.provenance.command.find("--progressive 3"), std::string::npos) << b.provenance.command;
-  r = run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
-          b.tasks[0].label + " --time-column t_s -o " + out.path());
+  Result r = predict_handover(model, b, out);
   EXPECT_EQ(r.code, 0) << r.output;
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --progressive 0");
   EXPECT_EQ(r.code, 2) << r.output;
@@ -187,10 +198,7 @@ TEST(ModelCli, ProgressiveFlagIsStoredInTheModel) {
 // below the steady one is refused.
 TEST(ModelCli, RateModesFlagStoresTheImmAndPredictRunsIt) {
   TempFile man("manifest.json", ""), model("m.json", ""), out("o.csv", "");
-  write_one_task_manifest(man);
-  Result r = run("train " + man.path() + " -o " + model.path() + kCheap + " --rate-modes 1.2 --rate-modes-switch 2 5");
-  ASSERT_EQ(r.code, 0) << r.output;
-  const tandem::model::Bundle b = tandem::model::load_bundle(model.path());
+  const tandem::model::Bundle b = train_one_task(man, model, " --rate-modes 1.2 --rate-modes-switch 2 5");
   const tandem::filter::RateModes& rm = b.tasks[0].filter->rate_modes();
   ASSERT_EQ(rm.count, 2);
   EXPECT_EQ(rm.rate_index, b.layout.rate_index());
@@ -202,10 +210,9 @@ TEST(ModelCli, RateModesFlagStoresTheImmAndPredictRunsIt) {
   EXPECT_NEAR(rbar / b.tasks[0].initial_mean(b.layout.rate_index()), 1.0, 0.2);
   EXPECT_NEAR(rm.transition[1][0], -std::expm1(-5.0 * rbar), 1e-12);
   EXPECT_NE(b.provenance.command.find("--rate-modes 1.2"), std::string::npos) << b.provenance.command;
-  r = run("inspect " + model.path());
+  Result r = run("inspect " + model.path());
   EXPECT_NE(r.output.find("rate modes (IMM): 2 modes"), std::string::npos) << r.output;
-  r = run("predict " + model.path() + " " + tandem::test::data_dir() + "/synthetic_handover/handover_low_03.csv --task " +
-          b.tasks[0].label + " --time-column t_s -o " + out.path());
+  r = predict_handover(model, b, out);
   EXPECT_EQ(r.code, 0) << r.output;
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-modes 0.1");  // below --rate-noise 0.2
   EXPECT_NE(r.code, 0) << r.output;
