@@ -61,10 +61,7 @@ struct tandem_tracker {
   }
   // As ControlLoop: the task's calibrated gate, re-acquisition timed by the caller's clock.
   void set_gate(double false_alarm, double reacquire) {
-    tandem::filter::InnovationGate g =
-        tandem::filter::InnovationGate::for_period(period, false_alarm, reacquire, nis_scale);
-    g.reacquire_after = 0;
-    tracker.set_gate(g);
+    tracker.set_gate(tandem::filter::InnovationGate::on_caller_clock(period, false_alarm, reacquire, nis_scale));
     reacquire_s = reacquire;
   }
   std::shared_ptr<const tandem::filter::GpAdfModel> model;

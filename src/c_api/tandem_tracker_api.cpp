@@ -93,7 +93,7 @@ tandem::filter::MomentStatus predict_counted(tandem_tracker& tr, long k) {
 // Re-acquisition on the caller's clock, as tandemd's (ControlLoop::filter_step): no observation
 // accepted for longer than reacquire_s before the one of time t opens the gate.
 void open_gate_if_due(tandem_tracker& tr, double t) {
-  if (tr.reacquire_s > 0.0 && t - tr.last_accepted_t > tr.reacquire_s + 1e-9) tr.tracker.open_gate();
+  tr.tracker.open_gate_if_quiet(t - tr.last_accepted_t, tr.reacquire_s);
 }
 
 // The first observation: the belief starts at the task's prior, at step 0 and time t.

@@ -52,9 +52,8 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   const int Q = static_cast<int>(joint_index_.size());
   smoother_ = filter::CorrectionSmoother(Q, opt_.correction_decay);
   // The task's gate; re-acquisition is timed by the loop (filter_step), not in model steps.
-  filter::InnovationGate gate = model_.gate(bundle.period, opt_.gate_false_alarm, opt_.gate_reacquire_s);
-  gate.reacquire_after = 0;
-  tracker_.set_gate(gate);
+  tracker_.set_gate(filter::InnovationGate::on_caller_clock(bundle.period, opt_.gate_false_alarm,
+                                                           opt_.gate_reacquire_s, model_.nis_scale));
   tracker_.reset(model_.initial_mean, model_.initial_cov);
   joints_.resize(Q);
   joints_sd_.resize(Q);
@@ -102,7 +101,7 @@ void ControlLoop::filter_step(const PoseSample* pose, double now_s) {
   if (smoother_.on()) before_ = tracker_.prediction_mean().head(before_.size());
   // Re-acquisition on the loop's clock: poses may come faster or slower than the model's period,
   // so the gate opens after gate_reacquire_s without an accepted pose, not after a step count.
-  if (opt_.gate_reacquire_s > 0.0 && now_s - last_accepted_s_ > opt_.gate_reacquire_s + 1e-9) tracker_.open_gate();
+  tracker_.open_gate_if_quiet(now_s - last_accepted_s_, opt_.gate_reacquire_s);
   const filter::StepResult res = tracker_.update(pi_, Spi_);
   if (res.ok()) {
     last_accepted_s_ = now_s;

@@ -91,6 +91,13 @@ struct InnovationGate {
   /// ⌈reacquire_s / period_s⌉. @throws tandem::Error on a period ≤ 0 or bad values.
   static InnovationGate for_period(double period_s, double false_alarm = kDefaultFalseAlarm,
                                    double reacquire_s = kDefaultReacquireS, double nis_scale = 1.0);
+  /// for_period's gate for a caller that times re-acquisition on its own clock
+  /// (Tracker::open_gate_if_quiet: tandemd's loop, the C API's tracker): reacquire_after = 0.
+  static InnovationGate on_caller_clock(double period_s, double false_alarm, double reacquire_s, double nis_scale) {
+    InnovationGate g = for_period(period_s, false_alarm, reacquire_s, nis_scale);
+    g.reacquire_after = 0;
+    return g;
+  }
   /// No gate: every finite observation is taken (the filter as before the gate).
   static InnovationGate off() { return InnovationGate{0.0, 0, 1.0}; }
 };
@@ -123,6 +130,12 @@ class Tracker {
   /// re-acquisition on the caller's own clock (tandemd: time since the last accepted pose, as its
   /// poses need not come at the model's period), with reacquire_after = 0 for the step count.
   void open_gate() { forced_ = true; }
+  /// open_gate() when no observation was accepted for longer than `reacquire_s` seconds on the
+  /// caller's clock (`since_accepted_s`; 1 ns tolerance); reacquire_s ≤ 0: never. tandemd's loop
+  /// and the C API's tracker both re-acquire through it.
+  void open_gate_if_quiet(double since_accepted_s, double reacquire_s) {
+    if (reacquire_s > 0.0 && since_accepted_s > reacquire_s + 1e-9) open_gate();
+  }
   /// Observations gated, and re-acquisitions (openings of the gate), since construction.
   long gated() const { return gated_; }
   long reacquisitions() const { return reacquisitions_; }
