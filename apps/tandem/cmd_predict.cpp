@@ -109,7 +109,10 @@ int run_predict(const PredictArgs& a) {
   out << "step,time_s";
   for (const auto& n : names) out << "," << n << "_mean," << n << "_sd";
   for (const auto& n : b.human_dofs) out << ",innovation_" << n;
-  out << ",log_lik,status,out_of_support,jitter,nis\n";
+  out << ",log_lik,status,out_of_support,jitter,nis";
+  const Eigen::Index modes = r.mode_p.cols() > 1 ? r.mode_p.cols() : 0;  // rate modes: their probabilities
+  for (Eigen::Index j = 0; j < modes; ++j) out << ",mode_" << j << "_p";
+  out << "\n";
   int failed = 0, oos = 0;
   for (Eigen::Index k = 0; k < obs.rows(); ++k) {
     out << k << "," << num(k * b.period);
@@ -118,7 +121,9 @@ int run_predict(const PredictArgs& a) {
     for (Eigen::Index c = 0; c < r.innovation.cols(); ++c) out << "," << num(r.innovation(k, c), g);
     const auto ks = static_cast<size_t>(k);
     out << "," << num(r.log_lik(k), g) << "," << r.status[ks] << "," << r.out_of_support[ks] << ","
-        << num(r.jitter[ks], g) << "," << num(r.nis(k), g) << "\n";
+        << num(r.jitter[ks], g) << "," << num(r.nis(k), g);
+    for (Eigen::Index j = 0; j < modes; ++j) out << "," << num(r.mode_p(k, j), g);
+    out << "\n";
     failed += r.status[ks] != 0 && r.status[ks] != static_cast<int>(filter::StepCode::gated);
     oos += r.out_of_support[ks];
   }

@@ -54,6 +54,7 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
     m0_ = Eigen::VectorXd::Zero(D);
     d_ = Eigen::VectorXd::Zero(D);
     P0_ = Eigen::MatrixXd::Zero(D, D);
+    mh_ = Eigen::VectorXd::Zero(model.obs_dim());
   }
 }
 
@@ -140,6 +141,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<co
   const double thr = threshold_for(k);
   StepResult res;
   res.nis = inf;
+  mh_.setZero();
   for (Eigen::Index j = 0; j < c.size(); ++j) {
     const size_t u = static_cast<size_t>(j);
     // Every mode is updated (no early gate: the same work whatever the observation).
@@ -155,6 +157,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<co
     res.jitter = std::max(res.jitter, rj.jitter);
     res.out_of_support = res.out_of_support || rj.out_of_support;
     ll_(j) = std::log(std::max(c(j), 1e-300)) + rj.log_likelihood;
+    mh_.noalias() += c(j) * ws_.mh;
   }
   const double lmax = ll_.maxCoeff();
   res.log_likelihood = lmax + std::log((ll_.array() - lmax).exp().sum());

@@ -47,6 +47,8 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   tracker.reset(task.initial_mean, task.initial_cov);
   const Eigen::VectorXd& m = tracker.mean();
   const Eigen::MatrixXd& P = tracker.cov();
+  out.mode_p.resize(T, tracker.modes());
+  out.mode_p.row(0) = tracker.mode_probabilities().transpose();
   constexpr double kLog2Pi = 1.8378770664093454836;
 
   // Row 0: the prior, with the predictive density of π_0 under h at it (diagnostics only: the
@@ -87,12 +89,13 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
     out.out_of_support[ks] = r.out_of_support ? 1 : 0;
     out.jitter[ks] = r.jitter;
     if (r.ok() || r.code == filter::StepCode::gated) {
-      out.innovation.row(k) = (pi - tracker.workspace().mh).transpose();
+      out.innovation.row(k) = (pi - tracker.predicted_observation()).transpose();
       out.log_lik(k) = r.log_likelihood;
       out.nis(k) = r.nis;
     }
     out.mean.row(k) = m.transpose();
     out.sd.row(k) = P.diagonal().cwiseMax(0.0).cwiseSqrt().transpose();
+    out.mode_p.row(k) = tracker.mode_probabilities().transpose();
   }
   out.gated = tracker.gated();
   out.reacquisitions = tracker.reacquisitions();

@@ -91,6 +91,8 @@ TEST_F(Modes, WithoutSwitchingTheyAreABankOfFiltersWeighedByTheirEvidence) {
   Eigen::MatrixXd P[2] = {P0, P0}, Pp(D, D);
   double logw[2] = {std::log(0.3), std::log(0.7)};
   for (int k = 0; k < obs.cols(); ++k) {
+    const double c1 = 1.0 / (1.0 + std::exp(logw[0] - logw[1]));  // the modes' weights before the update
+    Eigen::VectorXd mh_mix = Eigen::VectorXd::Zero(F);
     for (int j = 0; j < 2; ++j) {
       ASSERT_TRUE(filter::predict(single, ws, m[j], P[j], mp, Pp).ok());
       Pp(2, 2) += rm.extra_var[static_cast<size_t>(j)];
@@ -99,9 +101,12 @@ TEST_F(Modes, WithoutSwitchingTheyAreABankOfFiltersWeighedByTheirEvidence) {
       ASSERT_TRUE(r.ok());
       project(m[j], P[j], 2);
       logw[j] += r.log_likelihood;
+      mh_mix += (j == 0 ? 1.0 - std::max(c1, 1e-9) : std::max(c1, 1e-9)) * ws.mh;
     }
     const filter::StepResult r = tr.update(obs.col(k), Spi);
     ASSERT_TRUE(r.ok()) << k;
+    // The predicted observation is the modes' mixture Σ c_j m_h,j.
+    EXPECT_LT((tr.predicted_observation() - mh_mix).cwiseAbs().maxCoeff(), 1e-8) << k;
     const double w1 = 1.0 / (1.0 + std::exp(logw[0] - logw[1]));
     EXPECT_NEAR(tr.mode_probabilities()(1), std::max(w1, 1e-9), 1e-9) << k;
   }

@@ -214,6 +214,18 @@ TEST(ModelCli, RateModesFlagStoresTheImmAndPredictRunsIt) {
   EXPECT_NE(r.output.find("rate modes (IMM): 2 modes"), std::string::npos) << r.output;
   r = predict_handover(model, b, out);
   EXPECT_EQ(r.code, 0) << r.output;
+  // The output names the modes' probabilities, and every row's sum to 1.
+  std::ifstream csv(out.path());
+  std::string header, row;
+  std::getline(csv, header);
+  EXPECT_NE(header.find(",nis,mode_0_p,mode_1_p"), std::string::npos) << header;
+  int rows = 0;
+  while (std::getline(csv, row)) {
+    const size_t b1 = row.rfind(','), b0 = row.rfind(',', b1 - 1);
+    EXPECT_NEAR(std::stod(row.substr(b0 + 1, b1 - b0 - 1)) + std::stod(row.substr(b1 + 1)), 1.0, 1e-6) << row;
+    ++rows;
+  }
+  EXPECT_GT(rows, 10);
   r = run("train " + man.path() + " -o /dev/null" + kCheap + " --rate-modes 0.1");  // below --rate-noise 0.2
   EXPECT_NE(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("--rate-modes"), std::string::npos) << r.output;

@@ -195,6 +195,9 @@ class Tracker {
     return lookahead(model_, ws_, m_, P_, means, covs);
   }
 
+  /// The predicted observation mean of the last update (taken or gated): m_h, with rate modes the
+  /// mixture Σ_j c_j m_h,j of the modes' (the innovation is π minus it).
+  const Eigen::VectorXd& predicted_observation() const { return multi() ? mh_ : ws_.mh; }
   /// The rate modes' probabilities μ_j of the current belief (size M; [1] without modes).
   const Eigen::VectorXd& mode_probabilities() const { return mu_; }
   /// The number of rate modes M (1: the single filter).
@@ -233,7 +236,7 @@ class Tracker {
   // mu_ = [1], without modes).
   std::vector<Eigen::VectorXd> mj_, mnj_, mo_;
   std::vector<Eigen::MatrixXd> Pj_, Pnj_, Po_;
-  Eigen::VectorXd mu_, cn_, mo_mu_, ll_, m0_, d_;
+  Eigen::VectorXd mu_, cn_, mo_mu_, ll_, m0_, d_, mh_;
   Eigen::MatrixXd P0_;
 
   bool multi() const { return mu_.size() > 1; }

@@ -29,6 +29,9 @@ struct FilteredSequence {
   std::vector<int> out_of_support;  ///< T, 1 when f or h was out of support (§11.4)
   std::vector<double> jitter;  ///< T, jitter added to S
   Eigen::VectorXd nis;         ///< T, normalised innovation squared (what the gate tests; NaN when not computed)
+  /// T×M, the rate modes' probabilities after each row (filter::Tracker::mode_probabilities();
+  /// M = 1, all ones, without rate modes).
+  Eigen::MatrixXd mode_p;
   long gated = 0;              ///< rows the innovation gate turned away (status StepCode::gated: the row is the prediction)
   long reacquisitions = 0;     ///< times the gate opened again (filter::Tracker::reacquisitions())
   double step_us_median = 0.0; ///< measured wall time per step (median over rows 1..T−1)
