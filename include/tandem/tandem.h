@@ -43,7 +43,7 @@ const char* tandem_version(void);
 /** The version of this interface (functions, structs, codes). It grows when anything of it
  *  changes; a caller checks `tandem_abi_version() == TANDEM_ABI_VERSION` (the header it was
  *  compiled with) before using the library it loaded. */
-#define TANDEM_ABI_VERSION 2
+#define TANDEM_ABI_VERSION 3
 int tandem_abi_version(void);
 
 /** A multi-output GP regression model (math-spec §3) with its moment-matching workspace. */
@@ -358,6 +358,11 @@ int tandem_tracker_preview(tandem_tracker* tr, int k, double* mean, double* sd);
  *  first observation. */
 int tandem_tracker_belief(const tandem_tracker* tr, long* step, double* t, int* predicted,
                           double* m, double* P);
+
+/** The rate modes (docs/filter.md "Rate modes": a model trained with `--rate-modes`): their
+ *  number M in *count (1: the single filter) and, when p is not NULL, the probabilities of the
+ *  current belief's modes in p[0 … min(M, capacity) − 1] (they sum to 1). ABI 3. */
+int tandem_tracker_modes(const tandem_tracker* tr, int* count, double* p, int capacity);
 
 /** The gate: false_alarm in [0, 0.5] (0: off), reacquire_s in [0, 3600] (0: never re-acquire). */
 int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s);

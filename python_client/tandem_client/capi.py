@@ -49,7 +49,7 @@ TANDEM_TARGET_ADVANCE = 2
 # #defines
 TANDEM_PREVIEW_MAX = 256
 TANDEM_MAX_GAP_STEPS = 256  # the longest gap (steps after the belief) observe/predict/command cross
-TANDEM_ABI_VERSION = 2
+TANDEM_ABI_VERSION = 3
 ABI_VERSION = TANDEM_ABI_VERSION   # the interface this module is written for (checked at load)
 
 STATUS_NAMES = {TANDEM_OK: "ok", TANDEM_GATED: "gated", TANDEM_STALE: "stale",
@@ -173,6 +173,7 @@ _SIGNATURES = {
     "tandem_tracker_belief": (_I, [_H, _LP, _D, _IP, _D, _D]),
     "tandem_tracker_set_gate": (_I, [_H, _F, _F]),
     "tandem_tracker_counts_get": (_I, [_H, _COUNTS]),
+    "tandem_tracker_modes": (_I, [_H, _IP, _D, _I]),
     "tandem_recognizer_create": (_I, [_H, _HP]),
     "tandem_recognizer_destroy": (None, [_H]),
     "tandem_recognizer_reset": (_I, [_H]),
@@ -648,6 +649,14 @@ class Tracker(_Handle):
         _check(self._lib, self._lib.tandem_tracker_belief(self._handle(), ctypes.byref(step), ctypes.byref(t),
                                                           ctypes.byref(predicted), m, P))
         return step.value, t.value, bool(predicted.value), list(m), _matrix(P, D, D)
+
+    def modes(self):
+        """The rate modes' probabilities of the current belief, a list of M (``[1.0]`` for the
+        single filter; tandem_tracker_modes)."""
+        count = ctypes.c_int()
+        p = _zeros(4)
+        _check(self._lib, self._lib.tandem_tracker_modes(self._handle(), ctypes.byref(count), p, 4))
+        return list(p[:count.value])
 
     def set_gate(self, false_alarm, reacquire_s):
         """The innovation gate: false-alarm rate in [0, 0.5] (0: off) and the time [s] without an

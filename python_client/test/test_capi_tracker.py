@@ -276,6 +276,7 @@ class StaleGapsGateRestart(CApiCase):
             self.assertEqual((info.status, info.code, info.step), (TANDEM_STALE, 6, 9), info)
             self.assertTrue(info.stale)
             self.assertTrue(same(tr.belief(), before_b))
+        self.assertEqual(tr.modes(), [1.0])  # the single filter: one rate mode (tandem_tracker_modes)
         c = tr.counts()
         self.assertEqual(c["stale"], before_c["stale"] + 3)
         self.assertEqual({n: v for n, v in c.items() if n != "stale"},

@@ -271,6 +271,17 @@ int tandem_tracker_belief(const tandem_tracker* tr, long* step, double* t, int* 
   return TANDEM_OK;
 }
 
+int tandem_tracker_modes(const tandem_tracker* tr, int* count, double* p, int capacity) {
+  if (!tr || !count) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_modes: NULL argument");
+  if (p && capacity < 0) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_modes: capacity must be >= 0");
+  const Eigen::VectorXd& mu = tr->tracker.mode_probabilities();
+  *count = static_cast<int>(mu.size());
+  if (p)
+    for (Eigen::Index j = 0; j < mu.size() && j < capacity; ++j) p[j] = mu(j);
+  g_last_error.clear();
+  return TANDEM_OK;
+}
+
 int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s) {
   return guarded([&] {
     if (!tr) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_set_gate: tracker is NULL");

@@ -10,11 +10,13 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "recognizer_model_fixture.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/bundle.hpp"
+#include "tandem/model/training.hpp"
 #include "tandem/tandem.h"
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
@@ -85,6 +87,50 @@ TEST_F(CApiTracker, DimensionsNamesAndAbi) {
   tandem_tracker* none = reinterpret_cast<tandem_tracker*>(1);
   EXPECT_EQ(tandem_tracker_create(model, "juggling", &none), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(none, nullptr);
+}
+
+// tandem_tracker_modes: one mode for the single filter; with rate modes (the model file's
+// rate_modes) M = 2 probabilities that start at the chain's stationary ones, move with the
+// observations and sum to 1; NULL and a negative capacity are refused.
+TEST_F(CApiTracker, ModesOfTheSingleFilterAndOfRateModes) {
+  tandem_tracker* tr = make(5);
+  int count = 0;
+  double p[4] = {0, 0, 0, 0};
+  ASSERT_EQ(tandem_tracker_modes(tr, &count, p, 4), TANDEM_OK);
+  EXPECT_EQ(count, 1);
+  EXPECT_EQ(p[0], 1.0);
+  EXPECT_EQ(tandem_tracker_modes(tr, nullptr, p, 4), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_EQ(tandem_tracker_modes(tr, &count, p, -1), TANDEM_E_INVALID_ARGUMENT);
+  tandem_tracker_destroy(tr);
+
+  tandem::model::Bundle b = bundle;
+  const int ir = b.layout.rate_index();
+  ASSERT_GE(ir, 0);
+  auto fm = std::make_shared<tandem::filter::GpAdfModel>(*b.tasks[0].filter);
+  const tandem::filter::RateModes rm = tandem::model::two_rate_modes(ir, b.tasks[0].initial_mean(ir), 0.2, 1.5, 1.0, 4.0);
+  fm->set_rate_modes(rm);
+  b.tasks[0].filter = fm;
+  tandem::test::TempFile g("modes.json", "");
+  tandem::model::save_bundle(b, g.path());
+  tandem_model* mm = nullptr;
+  ASSERT_EQ(tandem_model_load(g.path().c_str(), &mm), TANDEM_OK) << tandem_last_error();
+  ASSERT_EQ(tandem_tracker_create(mm, b.tasks[0].label.c_str(), &tr), TANDEM_OK) << tandem_last_error();
+  ASSERT_EQ(tandem_tracker_modes(tr, &count, p, 4), TANDEM_OK);
+  EXPECT_EQ(count, 2);
+  EXPECT_DOUBLE_EQ(p[1], rm.initial[1]);  // before any observation: the stationary probabilities
+  for (int k = 0; k < 12; ++k) {
+    const Eigen::VectorXd pi = pose(k);
+    const int st = tandem_tracker_observe(tr, period * k, pi.data(), Sp.data(), nullptr);
+    ASSERT_TRUE(st == TANDEM_OK || st == TANDEM_GATED) << tandem_last_error();
+  }
+  double q[1] = {0};
+  ASSERT_EQ(tandem_tracker_modes(tr, &count, q, 1), TANDEM_OK);  // capacity 1: only the first
+  ASSERT_EQ(tandem_tracker_modes(tr, &count, p, 4), TANDEM_OK);
+  EXPECT_EQ(q[0], p[0]);
+  EXPECT_NEAR(p[0] + p[1], 1.0, 1e-12);
+  EXPECT_NE(p[1], rm.initial[1]);  // the observations moved them
+  tandem_tracker_destroy(tr);
+  tandem_model_destroy(mm);
 }
 
 // preview(k) = the belief after k predict-only steps (a second tracker, tandem_tracker_predict)
