@@ -51,6 +51,7 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
     cn_ = mu_;
     mo_mu_ = mu_;
     ll_ = Eigen::VectorXd::Zero(rm.count);
+    wmix_ = Eigen::VectorXd::Zero(rm.count);
     m0_ = Eigen::VectorXd::Zero(D);
     d_ = Eigen::VectorXd::Zero(D);
     P0_ = Eigen::MatrixXd::Zero(D, D);
@@ -95,7 +96,7 @@ void project_nonnegative(Eigen::VectorXd& m, const Eigen::MatrixXd& P, Eigen::In
 MomentStatus Tracker::predict_modes() {
   const RateModes& rm = model_.rate_modes();
   const int M = rm.count;
-  const Eigen::Index D = m_.size(), r = rm.rate_index;
+  const Eigen::Index r = rm.rate_index;
   MomentStatus status;
   for (int j = 0; j < M; ++j) {
     const size_t uj = static_cast<size_t>(j);
@@ -103,19 +104,9 @@ MomentStatus Tracker::predict_modes() {
     for (int i = 0; i < M; ++i) c += rm.transition[static_cast<size_t>(i)][uj] * mu_(i);
     cn_(j) = c;
     // The mixed belief mode j starts from: Σ_i w_i N(m_i, P_i), w_i = Π_ij μ_i / c_j.
-    m0_.setZero();
-    for (int i = 0; i < M; ++i) {
-      const double w = c > 0.0 ? rm.transition[static_cast<size_t>(i)][uj] * mu_(i) / c : (i == j ? 1.0 : 0.0);
-      m0_.noalias() += w * mj_[static_cast<size_t>(i)];
-    }
-    P0_.setZero();
-    for (int i = 0; i < M; ++i) {
-      const size_t ui = static_cast<size_t>(i);
-      const double w = c > 0.0 ? rm.transition[ui][uj] * mu_(i) / c : (i == j ? 1.0 : 0.0);
-      d_.noalias() = mj_[ui] - m0_;
-      for (Eigen::Index b = 0; b < D; ++b)
-        for (Eigen::Index a = 0; a < D; ++a) P0_(a, b) += w * (Pj_[ui](a, b) + d_(a) * d_(b));
-    }
+    for (int i = 0; i < M; ++i)
+      wmix_(i) = c > 0.0 ? rm.transition[static_cast<size_t>(i)][uj] * mu_(i) / c : (i == j ? 1.0 : 0.0);
+    mixture(wmix_, mj_, Pj_, m0_, P0_);
     const MomentStatus st = filter::predict(model_, ws_, m0_, P0_, mnj_[uj], Pnj_[uj]);
     if (!st.ok()) return st;
     if (j == 0) status = st;

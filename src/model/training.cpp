@@ -247,6 +247,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   // demonstration has the same rate.
   int moving = 0;
   for (Eigen::Index d = 0; d < D; ++d) moving += !constant_targets(Yf.col(d));
+  const double rbar = i_rate >= 0 ? Xf.col(i_rate).mean() : 0.0;  // ρ̄, the pool's mean rate (phase per step)
   TaskModel t;
   // With rate modes each step runs one filter per mode: each gets its share of the budget.
   const int modes = options.rate_modes_walk > 0 && i_rate >= 0 ? 2 : 1;
@@ -333,7 +334,6 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     // noise sd σ = X·ρ̄·√ρ̄ per step, so that after the K = 1/ρ̄ steps of a mean motion ρ's sd is
     // X·ρ̄ whatever the step period (the walk's variance grows by σ² per step).
     gp::GpHyper hf = f0.hyper();
-    const double rbar = Xf.col(i_rate).mean();
     hf.log_sn(i_rate) = std::max(hf.log_sn(i_rate), std::log(rate_walk_step_sd(options.rate_noise, rbar)));
     f0 = f0.with_hyper(std::move(hf));
     t.rate_walk = options.rate_noise;
@@ -352,15 +352,18 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     f = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(f->inputs(), Xf, Yf_pool, f->hyper(), f->mean()));
     h = std::make_shared<const gp::GpModel>(gp::GpModel::fitc(h->inputs(), Xh, Yh_pool, h->hyper(), h->mean()));
   }
-  // Rate modes (TrainOptions::rate_modes_walk) are part of the filter the calibration runs, so κ
-  // and the gate's scale are those of the filter tandemd runs.
+  // The task's filter, built again when κ changes h. Rate modes (TrainOptions::rate_modes_walk)
+  // are part of the filter the calibration runs, so κ and the gate's scale are those of the
+  // filter tandemd runs; the progressive update is stored with it (the calibration's fold models
+  // take only the rate modes: it runs the plain update).
   const filter::RateModes rate_modes =
-      modes > 1 ? two_rate_modes(static_cast<int>(i_rate), Xf.col(i_rate).mean(), options.rate_noise,
-                                 options.rate_modes_walk, options.rate_modes_up, options.rate_modes_down)
+      modes > 1 ? two_rate_modes(static_cast<int>(i_rate), rbar, options.rate_noise, options.rate_modes_walk,
+                                 options.rate_modes_up, options.rate_modes_down)
                 : filter::RateModes{};
   auto make_filter = [&]() {
     auto fm = std::make_shared<filter::GpAdfModel>(f, h, targets, adv_in);
     fm->set_rate_modes(rate_modes);
+    fm->set_progressive(options.progressive);
     return std::shared_ptr<const filter::GpAdfModel>(std::move(fm));
   };
   t.filter = make_filter();
@@ -385,11 +388,6 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       h = std::make_shared<const gp::GpModel>(h->with_hyper(std::move(hh)));
       t.filter = make_filter();
     }
-  }
-  if (options.progressive.on()) {
-    auto fm = std::make_shared<filter::GpAdfModel>(*t.filter);
-    fm->set_progressive(options.progressive);
-    t.filter = std::move(fm);
   }
   report(progress, 1.0, "done");
   return t;

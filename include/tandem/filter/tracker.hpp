@@ -236,11 +236,12 @@ class Tracker {
   // mu_ = [1], without modes).
   std::vector<Eigen::VectorXd> mj_, mnj_, mo_;
   std::vector<Eigen::MatrixXd> Pj_, Pnj_, Po_;
-  Eigen::VectorXd mu_, cn_, mo_mu_, ll_, m0_, d_, mh_;
+  Eigen::VectorXd mu_, cn_, mo_mu_, ll_, wmix_, m0_, d_, mh_;
   Eigen::MatrixXd P0_;
 
   bool multi() const { return mu_.size() > 1; }
-  // prepare() with modes: mixing, then each mode's prediction, and their mixture into mn_, Pn_.
+  // prepare() with modes: mixing (mixture() of the mode beliefs with the weights wmix_), then
+  // each mode's prediction, and their mixture into mn_, Pn_.
   MomentStatus predict_modes();
   // gated_update() with modes: every mode's prediction (the prepared ones, or the beliefs when
   // they are a prediction of step k) updated, the mode probabilities, the mixture into m_, P_.
