@@ -19,6 +19,7 @@ import argparse
 import json
 import math
 import os
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -35,7 +36,7 @@ def predict(a, human_csv, out_csv):
     cmd = [a.tandem, "predict", a.model, human_csv, "-o", out_csv, "--columns", a.columns, "--time-column", "t"]
     if a.task:
         cmd += ["--task", a.task]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd + shlex.split(a.predict_args), check=True, stdout=subprocess.DEVNULL)
     return read_csv_columns(out_csv)
 
 
@@ -117,6 +118,8 @@ def main():
     ap.add_argument("--time-column")
     ap.add_argument("--period", type=float, help="row period of CSVs without a time column [s] (default: the model's step)")
     ap.add_argument("--task")
+    ap.add_argument("--predict-args", default="",
+                    help="extra `tandem predict` flags of the glitched runs, e.g. --gate-jump-factor 0")
     ap.add_argument("--label", default="")
     ap.add_argument("--json")
     ap.add_argument("csv", nargs="+")

@@ -130,6 +130,12 @@ int run_inspect(const InspectArgs& a) {
                                       "the gate tests NIS / scale)"
                                     : " (none)")
               << "\n";
+    if (const Eigen::VectorXd& L = t.filter->observation_step_limit(); L.size()) {
+      std::cout << "    jump test: largest step of the demonstrations per observation channel";
+      for (Eigen::Index i = 0; i < L.size(); ++i)
+        std::cout << (i ? ", " : " ") << b.human_dofs[static_cast<size_t>(i)] << " " << L(i);
+      std::cout << " (a pose farther from the previous one than the gate's jump factor times this is a glitch)\n";
+    }
     print_gp("f (\"delta\": increment, \"advance\": increment beyond the rate, else next value)", t.filter->f(), model::f_output_names(sn, t.filter->targets()));
     print_gp("h", t.filter->h(), b.human_dofs);
   }

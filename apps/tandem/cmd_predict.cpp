@@ -25,6 +25,7 @@ struct PredictArgs {
   int digits = 9;
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
+  double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
 };
 
 std::string num(double v, int digits = 9) {
@@ -100,7 +101,7 @@ int run_predict(const PredictArgs& a) {
     Sps[k] += pose_cov[i];
   }
   // The daemon's gate (tandemd's gate_false_alarm and gate_reacquire_s, the same defaults).
-  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s);
+  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s, a.gate_jump_factor);
   const model::FilteredSequence r = model::filter_sequence(task, obs, Sps, gate);
 
   std::ofstream out(a.out);
@@ -130,7 +131,7 @@ int run_predict(const PredictArgs& a) {
   require(static_cast<bool>(out), "error while writing '" + a.out + "'");
   std::cout << "predict: task '" << task.label << "', " << obs.rows() << " steps of " << b.period
             << " s, median step " << r.step_us_median << " us, " << failed << " failed, " << oos
-            << " out of support, " << r.gated << " gated, " << r.reacquisitions << " re-acquisitions -> " << a.out
+            << " out of support, " << r.gated << " gated (" << r.jumps << " as jumps), " << r.reacquisitions << " re-acquisitions -> " << a.out
             << "\n";
   return 0;
 }
@@ -173,6 +174,12 @@ Runner add_predict_command(CLI::App& app) {
                 "innovation gate: no observation accepted for this long [s] and the gate opens (0: never)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 3600.0));
+  c->add_option("--gate-jump-factor", a->gate_jump_factor,
+                "innovation gate's jump test: an observation that moved more than this many times the "
+                "demonstrations' largest step since the previous one is a glitch (0: off; as tandemd's "
+                "gate_jump_factor)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e6));
   return [a] { return run_predict(*a); };
 }
 

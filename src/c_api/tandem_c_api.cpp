@@ -179,7 +179,8 @@ int tandem_filter_step(tandem_filter* flt, const double* pi, const double* Sigma
 int tandem_filter_set_gate(tandem_filter* flt, double false_alarm, long reacquire_steps) {
   return guarded([&] {
     if (!flt) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: flt is NULL");
-    const tandem::filter::InnovationGate g{false_alarm, reacquire_steps, flt->tracker.gate().nis_scale};
+    const tandem::filter::InnovationGate g{false_alarm, reacquire_steps, flt->tracker.gate().nis_scale,
+                                           flt->tracker.gate().jump_factor};
     if (const std::string e = g.validate(); !e.empty())
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: the " + e);
     flt->tracker.set_gate(g);

@@ -122,6 +122,13 @@ void GpAdfModel::set_rate_modes(const RateModes& r) {
   rate_modes_ = r;
 }
 
+void GpAdfModel::set_observation_step_limit(const Eigen::VectorXd& limit) {
+  if (limit.size() != 0 && (limit.size() != obs_dim() || !limit.allFinite() || !(limit.array() > 0.0).all()))
+    throw Error("GP-ADF: the observation step limit must be empty or " + std::to_string(obs_dim()) +
+                " finite values > 0");
+  observation_step_ = limit;
+}
+
 GpAdfWorkspace::GpAdfWorkspace(const GpAdfModel& m, int threads)
     : worker_(threads == 2 ? std::make_unique<WorkerThread>() : nullptr),
       wf(m.f_moments(), worker_.get()), wh(m.h(), worker_.get()), Mf(m.state_dim()), mp(m.state_dim()),

@@ -15,14 +15,17 @@ std::string InnovationGate::validate() const {
   if (!(false_alarm >= 0.0 && false_alarm <= 0.5)) return "false-alarm rate must be in [0, 0.5] (0: off)";
   if (reacquire_after < 0) return "re-acquisition run must be >= 0 steps (0: never)";
   if (!(nis_scale >= 1e-3 && nis_scale <= 1.0)) return "NIS scale must be in [0.001, 1]";
+  if (!(jump_factor >= 0.0 && jump_factor <= 1e6)) return "jump factor must be in [0, 1e6] (0: off)";
   return "";
 }
 
-InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s, double nis_scale) {
+InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s, double nis_scale,
+                                          double jump_factor) {
   if (!(std::isfinite(period_s) && period_s > 0.0)) throw Error("innovation gate: the step period must be > 0");
   if (!(std::isfinite(reacquire_s) && reacquire_s >= 0.0 && reacquire_s <= 3600.0))
     throw Error("innovation gate: the re-acquisition time must be in [0, 3600] s");
-  InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9)), nis_scale};
+  InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9)), nis_scale,
+                   jump_factor};
   if (const std::string e = g.validate(); !e.empty()) throw Error("innovation gate: the " + e);
   return g;
 }
@@ -34,7 +37,11 @@ Tracker::Tracker(const GpAdfModel& model, int threads, const InnovationGate& gat
       mn_(Eigen::VectorXd::Zero(model.state_dim())),
       P_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
       Pn_(Eigen::MatrixXd::Identity(model.state_dim(), model.state_dim())),
-      mu_(Eigen::VectorXd::Ones(1)) {
+      mu_(Eigen::VectorXd::Ones(1)),
+      jump_prev_(Eigen::VectorXd::Zero(model.obs_dim())),
+      jump_prev_var_(Eigen::VectorXd::Zero(model.obs_dim())),
+      jump_acc_(Eigen::VectorXd::Zero(model.obs_dim())),
+      jump_acc_var_(Eigen::VectorXd::Zero(model.obs_dim())) {
   set_gate(gate);
   const RateModes& rm = model.rate_modes();
   if (rm.on()) {
@@ -120,7 +127,7 @@ MomentStatus Tracker::predict_modes() {
   return status;
 }
 
-StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<const Eigen::VectorXd>& pi,
+StepResult Tracker::update_modes(long k, bool from_prepared, bool jump, const Eigen::Ref<const Eigen::VectorXd>& pi,
                                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
   constexpr double inf = std::numeric_limits<double>::infinity();
   // A mode never dies: a probability stays at least this, so a mode can take over again.
@@ -152,7 +159,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, const Eigen::Ref<co
   }
   const double lmax = ll_.maxCoeff();
   res.log_likelihood = lmax + std::log((ll_.array() - lmax).exp().sum());
-  if (!open && res.nis > thr) {  // no mode explains it: gated, every mode stays its prediction
+  if (!open && (jump || res.nis > thr)) {  // a jump, or no mode explains it: gated, every mode stays its prediction
     res.code = StepCode::gated;
     gate_after(k, res, thr);
     return res;
@@ -176,6 +183,57 @@ void Tracker::set_gate(const InnovationGate& gate) {
                     : std::numeric_limits<double>::infinity();
   gate_ = gate;
   open_ = forced_ = false;
+  jump_z_ = gate.on() ? std::sqrt(chi_square_quantile_upper(gate.false_alarm, 1)) : 0.0;
+  in_jump_ = false;
+}
+
+bool Tracker::jump_test_on() const {
+  return gate_.on() && gate_.jump_factor > 0.0 && model_.observation_step_limit().size() > 0;
+}
+
+bool Tracker::jumps_from(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi,
+                         const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g) const {
+  const Eigen::VectorXd& L = model_.observation_step_limit();
+  const double steps = static_cast<double>(std::max<long>(1, g));
+  bool far = false;  // every channel tested: the same work whatever the data
+  for (Eigen::Index i = 0; i < L.size(); ++i) {
+    const double bound = gate_.jump_factor * steps * L(i) + jump_z_ * std::sqrt(std::max(0.0, Sigma_pi(i, i)) + ref_var(i));
+    far = far || !(std::abs(pi(i) - ref(i)) <= bound);
+  }
+  return far;
+}
+
+bool Tracker::jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                        const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  jump_reopened_ = false;
+  if (!jump_test_on() || open_for(k)) {  // an open gate takes the person wherever they are
+    jump_reopened_ = in_jump_ && jump_test_on();  // a re-acquisition, whatever the NIS says
+    in_jump_ = false;
+    return false;
+  }
+  if (!jump_has_prev_) return false;
+  const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_);
+  if (!in_jump_)
+    in_jump_ = from_prev;  // a jump starts
+  else if (from_prev && jump_has_acc_ && !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_))
+    in_jump_ = false;  // it jumped back to where the person was: the glitch ended
+  return in_jump_;
+}
+
+void Tracker::jump_after(long k, const StepResult& r, bool jump, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                         const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
+  if (!(r.ok() || r.code == StepCode::gated)) return;
+  jump_prev_ = pi;
+  jump_prev_var_ = Sigma_pi.diagonal().cwiseMax(0.0);
+  jump_prev_step_ = k;
+  jump_has_prev_ = true;
+  if (r.ok()) {
+    jump_acc_ = jump_prev_;
+    jump_acc_var_ = jump_prev_var_;
+    jump_has_acc_ = true;
+  } else if (jump) {
+    ++jumps_;
+  }
 }
 
 double Tracker::threshold_for(long k) const {
@@ -204,6 +262,7 @@ void Tracker::gate_after(long k, const StepResult& r, double threshold) {
     if (!open_) ++reacquisitions_;
     open_ = true;
   } else {
+    if (jump_reopened_ && !open_) ++reacquisitions_;  // the end of a jump by re-acquisition
     open_ = false;  // inside the gate again: re-armed
   }
 }
@@ -211,14 +270,21 @@ void Tracker::gate_after(long k, const StepResult& r, double threshold) {
 StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Eigen::MatrixXd& P_pred,
                                  const Eigen::Ref<const Eigen::VectorXd>& pi,
                                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
-  if (multi()) return update_modes(k, &m_pred == &mn_, pi, Sigma_pi);
-  // Shut: gated above the threshold. Open: taken, S inflated above it (filter::update's soften).
-  constexpr double inf = std::numeric_limits<double>::infinity();
-  const bool open = open_for(k);
-  const double thr = threshold_for(k);
-  const StepResult res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : thr,
-                                        open ? thr : inf);
-  gate_after(k, res, thr);
+  const bool jump = jump_test(k, pi, Sigma_pi);
+  StepResult res;
+  if (multi()) {
+    res = update_modes(k, &m_pred == &mn_, jump, pi, Sigma_pi);
+  } else {
+    // Shut: gated above the threshold (a jump: always, the update still computed up to the
+    // test). Open: taken, S inflated above it (filter::update's soften).
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    const bool open = open_for(k);
+    const double thr = threshold_for(k);
+    res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : jump ? -1.0 : thr,
+                         open ? thr : inf);
+    gate_after(k, res, thr);
+  }
+  jump_after(k, res, jump, pi, Sigma_pi);
   return res;
 }
 
@@ -243,6 +309,7 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
   prepared_ = false;
   last_accepted_ = last_observed_ = step;
   open_ = forced_ = false;
+  jump_has_prev_ = jump_has_acc_ = in_jump_ = false;
 }
 
 MomentStatus Tracker::prepare() {

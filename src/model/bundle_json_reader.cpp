@@ -256,7 +256,7 @@ Bundle bundle_from_json(const JsonReader& r) {
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
             {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "step_cost",
-             "rate_modes"});
+             "rate_modes", "observation_step_limit"});
     TaskModel t;
     t.label = tj.string("label");
     if (t.label.empty()) tj["label"].fail("empty");
@@ -352,6 +352,11 @@ Bundle bundle_from_json(const JsonReader& r) {
         }
         if (const std::string e = rm.validate(b.layout.dim()); !e.empty()) rj.fail(e);
         fm->set_rate_modes(rm);
+      }
+      if (tj.has("observation_step_limit")) {  // optional (old files: no jump test)
+        const Eigen::VectorXd L = tj.numbers("observation_step_limit", fm->obs_dim());
+        if (!(L.array() > 0.0).all()) tj["observation_step_limit"].fail("must be > 0");
+        fm->set_observation_step_limit(L);
       }
       t.filter = std::move(fm);
     }

@@ -144,6 +144,8 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
       }
       tj["rate_modes"] = {{"walks", walks}, {"extra_var", extra}, {"transition", transition}, {"initial", initial}};
     }
+    if (t.filter->observation_step_limit().size())  // optional (default: no jump test)
+      tj["observation_step_limit"] = vec_json(t.filter->observation_step_limit());
     tj["style_variance_kept"] = t.style_variance_kept;
     tj["initial_mean"] = vec_json(t.initial_mean);
     tj["initial_cov"] = matrix_json(t.initial_cov);

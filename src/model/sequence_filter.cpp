@@ -98,6 +98,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
     out.mode_p.row(k) = tracker.mode_probabilities().transpose();
   }
   out.gated = tracker.gated();
+  out.jumps = tracker.jumps();
   out.reacquisitions = tracker.reacquisitions();
   if (!times.empty()) {
     std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());

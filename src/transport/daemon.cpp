@@ -153,6 +153,7 @@ ControlLoopOptions Daemon::Impl::options(const DaemonConfig& c) {
   o.correction_decay = c.correction_decay;
   o.gate_false_alarm = c.gate_false_alarm;
   o.gate_reacquire_s = c.gate_reacquire_s;
+  o.gate_jump_factor = c.gate_jump_factor;
   return o;
 }
 

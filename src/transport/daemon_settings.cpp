@@ -220,6 +220,11 @@ const std::vector<DaemonSetting>& daemon_settings() {
                                 "really moved (0: never) [s]",
             [](C& c) -> auto& { return c.gate_reacquire_s; }, "in [0, 3600]",
             [](double v, const C&) { return v >= 0.0 && v <= 3600.0; }),
+      field("gate_jump_factor", "innovation gate's jump test: a pose that moved more than this many times the "
+                                "demonstrations' largest step since the previous one is a glitch, gated until it jumps "
+                                "back or the gate opens (0: off; docs/filter.md)",
+            [](C& c) -> auto& { return c.gate_jump_factor; }, "in [0, 1e6]",
+            [](double v, const C&) { return v >= 0.0 && v <= 1e6; }),
       field("preview_points", "look-ahead preview: publish the targets of the next K loop periods with their sigma, "
                               "as if no pose came (joint_preview_t; 0: none)",
             [](C& c) -> auto& { return c.preview_points; }, "in [0, 250]",

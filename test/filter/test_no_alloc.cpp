@@ -296,6 +296,8 @@ void tracker_allocates_nothing(int threads, bool rate_modes = false) {
   auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 32));
   GpAdfModel model(f, h);
   if (rate_modes) model.set_rate_modes(RateModes::two(5, 0.01, 0.05, 0.2));  // the IMM's buffers too
+  // The jump test on: a limit the clean observations pass and the glitch does not.
+  model.set_observation_step_limit(Eigen::VectorXd::Constant(F, 10.0));
   // The gate on (never re-opening) with a small false-alarm rate: the clean observations pass,
   // the glitch of the default case is gated.
   Tracker tr(model, threads, InnovationGate{1e-12, 0});
@@ -349,6 +351,7 @@ void tracker_allocates_nothing(int threads, bool rate_modes = false) {
   EXPECT_EQ(not_ok, 0);
   EXPECT_EQ(stale, 1000);
   EXPECT_EQ(gated, 1000);
+  EXPECT_EQ(tr.jumps(), 1000);  // each glitch jumps from the observation before it
   EXPECT_TRUE(tr.mean().allFinite() && tr.cov().allFinite() && mean.allFinite());
 }
 

@@ -2,6 +2,7 @@
 // rejected with its own reason (and never crashes).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -337,6 +338,52 @@ TEST(ModelBundle, RateModesAreOptionalAndRoundTrip) {
       ADD_FAILURE() << field << " = " << value.dump() << " loaded";
     } catch (const tandem::Error& e) {
       EXPECT_NE(std::string(e.what()).find("rate_modes"), std::string::npos) << e.what();
+    }
+  }
+}
+
+// The jump test's step limit (docs/filter.md "Jump test"): training writes the largest change of
+// each human channel between consecutive steps of the demonstrations (here analytic ones, whose
+// steps are known in closed form); the file round-trips it bit for bit, files without it load
+// with no jump test, and a bad value is refused.
+TEST(ModelBundle, ObservationStepLimitIsTheDemonstrationsLargestStepAndRoundTrips) {
+  const double period = 0.05;
+  std::vector<io::Demonstration> H, Q;
+  double largest = 0.0;
+  for (int r = 0; r < 3; ++r) {
+    const double a = 0.2 + 0.1 * r;
+    const int n = 31 + 6 * r;
+    for (int k = 0; k + 1 < n; ++k)
+      largest = std::max(largest, std::abs(a * (std::sin(M_PI * (k + 1) / (n - 1)) - std::sin(M_PI * k / (n - 1)))));
+    for (bool human : {true, false}) (human ? H : Q).push_back(tandem::test::analytic_demo(a, n, period, human));
+  }
+  const model::TaskModel tm = model::train_task("amp", H, Q, period, tandem::test::small_train_options());
+  ASSERT_EQ(tm.filter->observation_step_limit().size(), 1);
+  EXPECT_NEAR(tm.filter->observation_step_limit()(0), largest, 1e-12);
+
+  const model::Bundle& b = tandem::test::small_bundle();
+  ASSERT_EQ(b.tasks[0].filter->observation_step_limit().size(), 3);
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  const model::Bundle back = model::load_bundle(f.path());
+  for (size_t t = 0; t < b.tasks.size(); ++t)
+    EXPECT_TRUE(tandem::test::same_bits(back.tasks[t].filter->observation_step_limit(),
+                                        b.tasks[t].filter->observation_step_limit()));
+  json k = json::parse(tandem::test::read_file(f.path()));
+  json old = k;
+  old["tasks"][0].erase("observation_step_limit");
+  TempFile o("o.json", old.dump());
+  EXPECT_EQ(model::load_bundle(o.path()).tasks[0].filter->observation_step_limit().size(), 0);
+  for (const json& value : {json::array({0.1, 0.0, 0.1}), json::array({0.1, 0.1}), json::array({0.1, -1.0, 0.1}),
+                            json("x")}) {
+    json d = k;
+    d["tasks"][0]["observation_step_limit"] = value;
+    TempFile h("d.json", d.dump());
+    try {
+      model::load_bundle(h.path());
+      ADD_FAILURE() << value.dump() << " loaded";
+    } catch (const tandem::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("observation_step_limit"), std::string::npos) << e.what();
     }
   }
 }

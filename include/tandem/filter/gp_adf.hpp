@@ -161,6 +161,14 @@ class GpAdfModel {
   /// Sets the rate modes (before the model is shared; it is immutable afterwards).
   /// @throws tandem::Error if RateModes::validate(state_dim()) fails.
   void set_rate_modes(const RateModes& r);
+  /// The largest change of each observation channel between two consecutive steps in the
+  /// training demonstrations (F values in the observation's units, > 0), which the tracker's
+  /// jump test scales (InnovationGate::jump_factor); empty (the default, and old model files):
+  /// no jump test.
+  const Eigen::VectorXd& observation_step_limit() const { return observation_step_; }
+  /// Sets it (before the model is shared). @throws tandem::Error unless empty or F finite
+  /// values > 0.
+  void set_observation_step_limit(const Eigen::VectorXd& limit);
 
  private:
   std::shared_ptr<const gp::GpModel> f_, h_, f_dyn_;
@@ -172,6 +180,7 @@ class GpAdfModel {
   Eigen::VectorXd static_mean_, static_var_;
   ProgressiveUpdate progressive_;
   RateModes rate_modes_;
+  Eigen::VectorXd observation_step_;
   friend struct StaticMoments;
 };
 

@@ -38,6 +38,17 @@
 /// moved step by step, and a glitch that arrives meanwhile moves it the less the farther off it
 /// is. The first observation taken outside counts in reacquisitions().
 ///
+/// Jump test (InnovationGate::jump_factor, GpAdfModel::observation_step_limit(); docs/filter.md
+/// "Jump test"), before the innovation test: a person moves continuously, a glitch jumps. An
+/// observation that is farther from the previous one received, in some channel i, than
+/// c · g · L_i + z √(Σ_π,ii + Σ_prev,ii) (c the factor, g the steps between them, L_i the largest
+/// step of channel i in the demonstrations, z = √χ²_1(1 − α)) starts a *jump*: it and the ones
+/// after it are gated until one jumps back to within that bound of the last accepted
+/// observation (the glitch ended), or until the gate opens (re-acquisition: the person really
+/// moved). It catches a glitch that lies inside the filter's own uncertainty (a 0.3 m marker
+/// swap on a hand whose h is uncertain by ±0.3 m) and a burst of them, and passes a person c
+/// times faster than the fastest demonstrated one. Off without a step limit in the model.
+///
 /// Rate modes (GpAdfModel::rate_modes(), docs/filter.md "Rate modes"): with M > 1 modes the
 /// tracker is an interacting multiple-model estimator (Blom & Bar-Shalom 1988). It keeps one
 /// belief N(m_j, P_j) per mode and the mode probabilities μ_j. prepare() mixes the beliefs for
@@ -73,6 +84,9 @@ struct InnovationGate {
   /// marker swap (bursts of 0.2 s), short enough that a person who really moved is followed
   /// again within 0.5 s.
   static constexpr double kDefaultReacquireS = 0.3;
+  /// Default jump factor c (docs/filter.md "Jump test"): a person may step up to c times farther
+  /// than the farthest step of the demonstrations (issue 16's speeds go to 3×).
+  static constexpr double kDefaultJumpFactor = 5.0;
 
   /// α: P(NIS > threshold) for a χ²_F innovation, in (0, 0.5]; 0 turns the gate off.
   double false_alarm = kDefaultFalseAlarm;
@@ -90,16 +104,20 @@ struct InnovationGate {
   /// The default gate for a filter stepping every `period_s` seconds: reacquire_after =
   /// ⌈reacquire_s / period_s⌉. @throws tandem::Error on a period ≤ 0 or bad values.
   static InnovationGate for_period(double period_s, double false_alarm = kDefaultFalseAlarm,
-                                   double reacquire_s = kDefaultReacquireS, double nis_scale = 1.0);
+                                   double reacquire_s = kDefaultReacquireS, double nis_scale = 1.0,
+                                   double jump_factor = kDefaultJumpFactor);
   /// for_period's gate for a caller that times re-acquisition on its own clock
   /// (Tracker::open_gate_if_quiet: tandemd's loop, the C API's tracker): reacquire_after = 0.
-  static InnovationGate on_caller_clock(double period_s, double false_alarm, double reacquire_s, double nis_scale) {
-    InnovationGate g = for_period(period_s, false_alarm, reacquire_s, nis_scale);
+  static InnovationGate on_caller_clock(double period_s, double false_alarm, double reacquire_s, double nis_scale,
+                                        double jump_factor = kDefaultJumpFactor) {
+    InnovationGate g = for_period(period_s, false_alarm, reacquire_s, nis_scale, jump_factor);
     g.reacquire_after = 0;
     return g;
   }
+  /// c of the jump test, in [0, 1e6]; 0 turns the jump test off (the innovation test stays).
+  double jump_factor = kDefaultJumpFactor;
   /// No gate: every finite observation is taken (the filter as before the gate).
-  static InnovationGate off() { return InnovationGate{0.0, 0, 1.0}; }
+  static InnovationGate off() { return InnovationGate{0.0, 0, 1.0, 0.0}; }
 };
 
 class Tracker {
@@ -136,8 +154,13 @@ class Tracker {
   void open_gate_if_quiet(double since_accepted_s, double reacquire_s) {
     if (reacquire_s > 0.0 && since_accepted_s > reacquire_s + 1e-9) open_gate();
   }
-  /// Observations gated, and re-acquisitions (openings of the gate), since construction.
+  /// Observations gated, and re-acquisitions (openings of the gate, also one that ends a jump),
+  /// since construction.
   long gated() const { return gated_; }
+  /// Of gated(), those the jump test gated.
+  long jumps() const { return jumps_; }
+  /// True when the jump test runs (gate on, factor > 0, the model has a step limit).
+  bool jump_test_on() const;
   long reacquisitions() const { return reacquisitions_; }
 
   /// The belief N(m0, P0) at step `step`, as observed. Dimensions checked (throws before any
@@ -238,6 +261,14 @@ class Tracker {
   std::vector<Eigen::MatrixXd> Pj_, Pnj_, Po_;
   Eigen::VectorXd mu_, cn_, mo_mu_, ll_, wmix_, m0_, d_, mh_;
   Eigen::MatrixXd P0_;
+  // The jump test: the previous observation received (taken or gated) and the last accepted
+  // one, each with its step and variances (diag Σ_π); inside a jump; z; observations gated by it.
+  Eigen::VectorXd jump_prev_, jump_prev_var_, jump_acc_, jump_acc_var_;
+  long jump_prev_step_ = 0;
+  bool jump_has_prev_ = false, jump_has_acc_ = false, in_jump_ = false;
+  bool jump_reopened_ = false;  // this observation ends a jump because the gate opened
+  double jump_z_ = 0.0;
+  long jumps_ = 0;
 
   bool multi() const { return mu_.size() > 1; }
   // prepare() with modes: mixing (mixture() of the mode beliefs with the weights wmix_), then
@@ -245,7 +276,8 @@ class Tracker {
   MomentStatus predict_modes();
   // gated_update() with modes: every mode's prediction (the prepared ones, or the beliefs when
   // they are a prediction of step k) updated, the mode probabilities, the mixture into m_, P_.
-  StepResult update_modes(long k, bool from_prepared, const Eigen::Ref<const Eigen::VectorXd>& pi,
+  // `jump`: gated by the jump test (the modes are still updated: the same work).
+  StepResult update_modes(long k, bool from_prepared, bool jump, const Eigen::Ref<const Eigen::VectorXd>& pi,
                           const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
   // m, P ← the mixture Σ_j w_j N(m_j, P_j) (moment-matched).
   void mixture(const Eigen::VectorXd& w, const std::vector<Eigen::VectorXd>& ms,
@@ -261,6 +293,14 @@ class Tracker {
   // After filter::update of step k against `threshold`: the gate's bookkeeping (an accepted or
   // a gated observation).
   void gate_after(long k, const StepResult& r, double threshold);
+  // The jump test of the observation of step k (updates in_jump_): true when it is gated as a jump.
+  bool jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
+  // True when pi is farther from `ref` (variances ref_var), g steps apart, than the bound.
+  bool jumps_from(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi,
+                  const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g) const;
+  // After the update of step k: the jump test's references and count.
+  void jump_after(long k, const StepResult& r, bool jump, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
 };
 
 }  // namespace tandem::filter

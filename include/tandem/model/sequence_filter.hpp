@@ -33,6 +33,7 @@ struct FilteredSequence {
   /// M = 1, all ones, without rate modes).
   Eigen::MatrixXd mode_p;
   long gated = 0;              ///< rows the innovation gate turned away (status StepCode::gated: the row is the prediction)
+  long jumps = 0;              ///< of `gated`, those the gate's jump test turned away (filter::Tracker::jumps())
   long reacquisitions = 0;     ///< times the gate opened again (filter::Tracker::reacquisitions())
   double step_us_median = 0.0; ///< measured wall time per step (median over rows 1..T−1)
 };

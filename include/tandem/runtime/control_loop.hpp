@@ -96,6 +96,10 @@ struct ControlLoopOptions {
   /// (re-acquisition; 0: never), converted to steps with the model's period.
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
+  /// The gate's jump test (filter::InnovationGate::jump_factor; docs/filter.md "Jump test"): a
+  /// pose farther from the previous one than this many times the demonstrations' largest step
+  /// (plus its noise) is a glitch (0: off).
+  double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
 };
 
 /// Counters of the loop (read by the status publisher; written only by the loop thread).

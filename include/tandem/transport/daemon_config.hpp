@@ -80,6 +80,8 @@ struct DaemonConfig {
   /// accepted pose after which it opens for a person who really moved (0: never) [s].
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
+  /// The gate's jump test (ControlLoopOptions::gate_jump_factor; docs/filter.md "Jump test"): 0 off.
+  double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
   /// The look-ahead preview (joint_preview_t on channel_preview; runtime/preview_planner.hpp,
   /// docs/daemon.md "Look-ahead preview"): K points at the loop period, 0 (default): none; and
   /// how often one is published [Hz].
