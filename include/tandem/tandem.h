@@ -364,7 +364,9 @@ int tandem_tracker_belief(const tandem_tracker* tr, long* step, double* t, int* 
  *  current belief's modes in p[0 … min(M, capacity) − 1] (they sum to 1). ABI 3. */
 int tandem_tracker_modes(const tandem_tracker* tr, int* count, double* p, int capacity);
 
-/** The gate: false_alarm in [0, 0.5] (0: off), reacquire_s in [0, 3600] (0: never re-acquire). */
+/** The gate: false_alarm in [0, 0.5] (0: off), reacquire_s in [0, 3600] (0: never re-acquire).
+ *  Its jump test (docs/filter.md "Jump test", on when the model file has a step limit) keeps
+ *  tandemd's default factor 5; false_alarm 0 turns both tests off. */
 int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s);
 
 /** Counts since creation. */
