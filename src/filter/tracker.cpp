@@ -207,7 +207,7 @@ bool Tracker::jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
                         const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
   jump_reopened_ = false;
   if (!jump_test_on() || open_for(k)) {  // an open gate takes the person wherever they are
-    jump_reopened_ = in_jump_ && jump_test_on();  // a re-acquisition, whatever the NIS says
+    jump_reopened_ = in_jump_;  // a re-acquisition, whatever the NIS says (set_gate clears in_jump_)
     in_jump_ = false;
     return false;
   }

@@ -168,4 +168,20 @@ GridSequences encode_demonstrations(const std::vector<io::Demonstration>& human,
   return s;
 }
 
+namespace detail {
+
+Eigen::VectorXd observation_step_limit(const GridSequences& seq) {
+  const std::vector<Eigen::MatrixXd>& obs = seq.raw_obs.empty() ? seq.obs : seq.raw_obs;
+  if (obs.empty()) return {};
+  Eigen::VectorXd L = Eigen::VectorXd::Zero(obs.front().cols()), scale = L;
+  for (const Eigen::MatrixXd& Y : obs) {
+    scale = scale.cwiseMax(Y.cwiseAbs().colwise().maxCoeff().transpose());
+    if (Y.rows() >= 2)
+      L = L.cwiseMax((Y.bottomRows(Y.rows() - 1) - Y.topRows(Y.rows() - 1)).cwiseAbs().colwise().maxCoeff().transpose());
+  }
+  return L.cwiseMax(1e-6 * (scale.array() + 1.0).matrix());
+}
+
+}  // namespace detail
+
 }  // namespace tandem::model

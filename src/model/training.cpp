@@ -111,22 +111,6 @@ Eigen::MatrixXd pool_targets(const gp::GpModel& g, Eigen::MatrixXd Y) {
   return Y;
 }
 
-// The tracker's jump test's step limit (GpAdfModel::observation_step_limit): per observation
-// channel the largest change between two consecutive grid steps of the recorded human positions
-// (what a filter is fed), or of the smoothed ones when those are not known. A channel that never
-// changes gets a floor far below any real motion, so the limit stays > 0.
-Eigen::VectorXd observation_step_limit(const GridSequences& seq) {
-  const std::vector<Eigen::MatrixXd>& obs = seq.raw_obs.empty() ? seq.obs : seq.raw_obs;
-  if (obs.empty()) return {};
-  Eigen::VectorXd L = Eigen::VectorXd::Zero(obs.front().cols()), scale = L;
-  for (const Eigen::MatrixXd& Y : obs) {
-    scale = scale.cwiseMax(Y.cwiseAbs().colwise().maxCoeff().transpose());
-    if (Y.rows() >= 2)
-      L = L.cwiseMax((Y.bottomRows(Y.rows() - 1) - Y.topRows(Y.rows() - 1)).cwiseAbs().colwise().maxCoeff().transpose());
-  }
-  return L.cwiseMax(1e-6 * (scale.array() + 1.0).matrix());
-}
-
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -376,7 +360,7 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
       modes > 1 ? two_rate_modes(static_cast<int>(i_rate), rbar, options.rate_noise, options.rate_modes_walk,
                                  options.rate_modes_up, options.rate_modes_down)
                 : filter::RateModes{};
-  const Eigen::VectorXd step_limit = observation_step_limit(seq);
+  const Eigen::VectorXd step_limit = detail::observation_step_limit(seq);
   auto make_filter = [&]() {
     auto fm = std::make_shared<filter::GpAdfModel>(f, h, targets, adv_in);
     fm->set_rate_modes(rate_modes);

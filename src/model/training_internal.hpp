@@ -31,6 +31,13 @@ inline bool constant_targets(const Eigen::Ref<const Eigen::VectorXd>& y) {
 
 Eigen::MatrixXd rows_of(const Eigen::MatrixXd& A, const std::vector<int>& idx);
 
+// The tracker's jump test's step limit (GpAdfModel::observation_step_limit): per observation
+// channel the largest change between two consecutive grid steps of the recorded human positions
+// (what a filter is fed), or of the smoothed ones when those are not known; a channel that never
+// changes gets a floor far below any real motion, so the limit stays > 0; empty without
+// sequences (demonstration_encoding.cpp).
+Eigen::VectorXd observation_step_limit(const GridSequences& seq);
+
 // m_0, P_0 from the demonstrations' first states, the rows of `first` (training.cpp).
 void initial_belief(const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
                     Eigen::VectorXd& m0, Eigen::MatrixXd& P0);
