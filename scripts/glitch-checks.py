@@ -119,7 +119,7 @@ def main():
     ap.add_argument("--period", type=float, help="row period of CSVs without a time column [s] (default: the model's step)")
     ap.add_argument("--task")
     ap.add_argument("--predict-args", default="",
-                    help="extra `tandem predict` flags of the glitched runs, e.g. --gate-jump-factor 0")
+                    help="extra `tandem predict` flags of every run, clean and glitched, e.g. --gate-jump-factor 0")
     ap.add_argument("--label", default="")
     ap.add_argument("--json")
     ap.add_argument("csv", nargs="+")

@@ -42,6 +42,7 @@ add_executable(tandem_tests
   filter/test_rate_modes.cpp
   filter/test_innovation_gate.cpp
   filter/test_jump_test.cpp
+  filter/test_phase_slip.cpp
   filter/test_tracker_users.cpp
   model/test_bundle.cpp
   model/test_state_layout.cpp

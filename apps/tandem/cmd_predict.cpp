@@ -26,6 +26,7 @@ struct PredictArgs {
   double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
   double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
+  double gate_phase_slip = filter::InnovationGate::kDefaultPhaseSlip;
 };
 
 std::string num(double v, int digits = 9) {
@@ -101,7 +102,8 @@ int run_predict(const PredictArgs& a) {
     Sps[k] += pose_cov[i];
   }
   // The daemon's gate (tandemd's gate_false_alarm and gate_reacquire_s, the same defaults).
-  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s, a.gate_jump_factor);
+  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s, a.gate_jump_factor,
+                                                   a.gate_phase_slip);
   const model::FilteredSequence r = model::filter_sequence(task, obs, Sps, gate);
 
   std::ofstream out(a.out);
@@ -131,7 +133,8 @@ int run_predict(const PredictArgs& a) {
   require(static_cast<bool>(out), "error while writing '" + a.out + "'");
   std::cout << "predict: task '" << task.label << "', " << obs.rows() << " steps of " << b.period
             << " s, median step " << r.step_us_median << " us, " << failed << " failed, " << oos
-            << " out of support, " << r.gated << " gated (" << r.jumps << " as jumps), " << r.reacquisitions << " re-acquisitions -> " << a.out
+            << " out of support, " << r.gated << " gated (" << r.jumps << " as jumps), " << r.slips << " taken as phase slips, "
+            << r.reacquisitions << " re-acquisitions -> " << a.out
             << "\n";
   return 0;
 }
@@ -180,6 +183,12 @@ Runner add_predict_command(CLI::App& app) {
                 "gate_jump_factor)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1e6));
+  c->add_option("--gate-phase-slip", a->gate_phase_slip,
+                "innovation gate's phase-slip test: an observation outside the gate whose innovation a phase "
+                "error of at most this (of the motion) explains is taken, not gated (0: off; as tandemd's "
+                "gate_phase_slip)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   return [a] { return run_predict(*a); };
 }
 

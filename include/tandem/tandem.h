@@ -366,7 +366,9 @@ int tandem_tracker_modes(const tandem_tracker* tr, int* count, double* p, int ca
 
 /** The gate: false_alarm in [0, 0.5] (0: off), reacquire_s in [0, 3600] (0: never re-acquire).
  *  Its jump test (docs/filter.md "Jump test", on when the model file has a step limit) keeps
- *  tandemd's default factor 5; false_alarm 0 turns both tests off. */
+ *  tandemd's default factor 5, and its phase-slip test (docs/filter.md "Phase slip": a faster or
+ *  slower person is followed, not gated) tandemd's default shift 0.5; false_alarm 0 turns all
+ *  of them off. */
 int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s);
 
 /** Counts since creation. */

@@ -180,7 +180,7 @@ int tandem_filter_set_gate(tandem_filter* flt, double false_alarm, long reacquir
   return guarded([&] {
     if (!flt) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: flt is NULL");
     const tandem::filter::InnovationGate g{false_alarm, reacquire_steps, flt->tracker.gate().nis_scale,
-                                           flt->tracker.gate().jump_factor};
+                                           flt->tracker.gate().jump_factor, flt->tracker.gate().phase_slip};
     if (const std::string e = g.validate(); !e.empty())
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_filter_set_gate: the " + e);
     flt->tracker.set_gate(g);

@@ -45,6 +45,7 @@ GpAdfModel::GpAdfModel(std::shared_ptr<const gp::GpModel> f, std::shared_ptr<con
       require(i + 1 < targets_.size(), "GP-ADF: an advance output needs a rate component after it (output " +
                                            std::to_string(i) + " is the last)");
       has_advance_ = true;
+      if (phase_index_ < 0) phase_index_ = static_cast<int>(i);
     }
   }
   for (int a = 0; a < f_->e(); ++a)
@@ -282,8 +283,10 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
                        const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
                        Eigen::Ref<Eigen::MatrixXd> P_out, const ProgressiveUpdate& opt,
                        double gate = std::numeric_limits<double>::infinity(),
-                       double soften = std::numeric_limits<double>::infinity()) {
+                       double soften = std::numeric_limits<double>::infinity(), const PhaseSlip& slip = PhaseSlip{}) {
   check_fits(model, ws);
+  if (slip.on() && slip.index >= model.state_dim())
+    throw Error("GP-ADF update: the phase-slip index is outside the state");
   check_belief(model, m_pred.size(), P_pred.rows(), P_pred.cols());
   check_belief(model, m_out.size(), P_out.rows(), P_out.cols());
   const Eigen::Index F = model.obs_dim();
@@ -308,7 +311,7 @@ StepResult update_impl(const GpAdfModel& model, GpAdfWorkspace& ws,
   // tr(K̃_i⁻¹Q^{ii}), clamped at 0 as there).
   auto noise = [&h, &ws](int i) { return std::max(0.0, h.signal_var(i) - ws.wh.pair_tr(i)) + h.noise_var(i); };
   return detail::update_core(ws, static_cast<int>(F), model.state_dim(), mm, noise, pi, Sigma_pi, opt, m_out,
-                             P_out, gate, soften);
+                             P_out, gate, soften, slip);
 }
 
 }  // namespace
@@ -317,9 +320,9 @@ StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
-                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate, double soften) {
+                  Eigen::Ref<Eigen::MatrixXd> P_out, double gate, double soften, const PhaseSlip& slip) {
   if (std::isnan(gate) || !(soften > 0.0)) throw Error("GP-ADF update: the gate must not be NaN, soften must be > 0");
-  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive(), gate, soften);
+  return update_impl(model, ws, m_pred, P_pred, pi, Sigma_pi, m_out, P_out, model.progressive(), gate, soften, slip);
 }
 
 StepResult update_progressive(const GpAdfModel& model, GpAdfWorkspace& ws,

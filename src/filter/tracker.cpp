@@ -16,16 +16,17 @@ std::string InnovationGate::validate() const {
   if (reacquire_after < 0) return "re-acquisition run must be >= 0 steps (0: never)";
   if (!(nis_scale >= 1e-3 && nis_scale <= 1.0)) return "NIS scale must be in [0.001, 1]";
   if (!(jump_factor >= 0.0 && jump_factor <= 1e6)) return "jump factor must be in [0, 1e6] (0: off)";
+  if (!(phase_slip >= 0.0 && phase_slip <= 1.0)) return "phase-slip shift must be in [0, 1] (0: off)";
   return "";
 }
 
 InnovationGate InnovationGate::for_period(double period_s, double false_alarm, double reacquire_s, double nis_scale,
-                                          double jump_factor) {
+                                          double jump_factor, double phase_slip) {
   if (!(std::isfinite(period_s) && period_s > 0.0)) throw Error("innovation gate: the step period must be > 0");
   if (!(std::isfinite(reacquire_s) && reacquire_s >= 0.0 && reacquire_s <= 3600.0))
     throw Error("innovation gate: the re-acquisition time must be in [0, 3600] s");
   InnovationGate g{false_alarm, static_cast<long>(std::ceil(reacquire_s / period_s - 1e-9)), nis_scale,
-                   jump_factor};
+                   jump_factor, phase_slip};
   if (const std::string e = g.validate(); !e.empty()) throw Error("innovation gate: the " + e);
   return g;
 }
@@ -184,6 +185,15 @@ void Tracker::set_gate(const InnovationGate& gate) {
   gate_ = gate;
   open_ = forced_ = false;
   jump_z_ = gate.on() ? std::sqrt(chi_square_quantile_upper(gate.false_alarm, 1)) : 0.0;
+  const int F = model_.obs_dim();
+  const bool slip = gate.on() && gate.phase_slip > 0.0 && model_.phase_index() >= 0 && F >= 2 &&
+                    model_.observation_step_limit().size() == F && !model_.rate_modes().on();
+  chi2_perp_ = slip ? chi_square_quantile_upper(gate.false_alarm, F - 1) : 0.0;
+  slip_ = PhaseSlip{};
+  if (slip) {
+    slip_.index = model_.phase_index();
+    slip_.max_shift = gate.phase_slip;
+  }
   in_jump_ = false;
 }
 
@@ -192,12 +202,12 @@ bool Tracker::jump_test_on() const {
 }
 
 bool Tracker::jumps_from(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi,
-                         const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g) const {
+                         const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g, double factor) const {
   const Eigen::VectorXd& L = model_.observation_step_limit();
   const double steps = static_cast<double>(std::max<long>(1, g));
   bool far = false;  // every channel tested: the same work whatever the data
   for (Eigen::Index i = 0; i < L.size(); ++i) {
-    const double bound = gate_.jump_factor * steps * L(i) + jump_z_ * std::sqrt(std::max(0.0, Sigma_pi(i, i)) + ref_var(i));
+    const double bound = factor * steps * L(i) + jump_z_ * std::sqrt(std::max(0.0, Sigma_pi(i, i)) + ref_var(i));
     far = far || !(std::abs(pi(i) - ref(i)) <= bound);
   }
   return far;
@@ -212,10 +222,10 @@ bool Tracker::jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
     return false;
   }
   if (!jump_has_prev_) return false;
-  const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_);
+  const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
   if (!in_jump_)
     in_jump_ = from_prev;  // a jump starts
-  else if (from_prev && jump_has_acc_ && !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_))
+  else if (from_prev && jump_has_acc_ && !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_, gate_.jump_factor))
     in_jump_ = false;  // it jumped back to where the person was: the glitch ended
   return in_jump_;
 }
@@ -234,6 +244,15 @@ void Tracker::jump_after(long k, const StepResult& r, bool jump, const Eigen::Re
   } else if (jump) {
     ++jumps_;
   }
+}
+
+bool Tracker::slip_allowed(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                           const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) const {
+  if (slip_.index < 0) return false;
+  // Only an unbroken chain: the previous observation received was taken, and this one is within
+  // a plausible person's step of it (every channel tested: the same work whatever the data).
+  const bool near = !jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, kSlipStepFactor);
+  return jump_has_prev_ && jump_prev_step_ == last_accepted_ && near;
 }
 
 double Tracker::threshold_for(long k) const {
@@ -258,6 +277,10 @@ void Tracker::gate_after(long k, const StepResult& r, double threshold) {
   if (!r.ok()) return;
   last_accepted_ = k;
   forced_ = false;
+  if (r.phase_slip) {  // taken along the phase while shut: the gate stays armed
+    ++slips_;
+    return;
+  }
   if (r.nis > threshold) {  // taken only because the gate was open (or opened now)
     if (!open_) ++reacquisitions_;
     open_ = true;
@@ -280,8 +303,13 @@ StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Ei
     constexpr double inf = std::numeric_limits<double>::infinity();
     const bool open = open_for(k);
     const double thr = threshold_for(k);
+    PhaseSlip slip;  // off while open, in a jump, or when the chain of accepted observations broke
+    if (!open && !jump && slip_allowed(k, pi, Sigma_pi)) {
+      slip = slip_;
+      slip.threshold = thr / chi2_ * chi2_perp_;  // g · nis_scale · χ²_{F−1}(1 − α)
+    }
     res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : jump ? -1.0 : thr,
-                         open ? thr : inf);
+                         open ? thr : inf, slip);
     gate_after(k, res, thr);
   }
   jump_after(k, res, jump, pi, Sigma_pi);

@@ -66,6 +66,54 @@ double innovation_log_likelihood(const WS& ws, int F) {
   return -0.5 * dense::sumsq(F, ws.wr.data()) - dense::half_logdet(F, ws.Ls.data()) - 0.5 * F * kLog2Pi;
 }
 
+// The phase-slip test (PhaseSlip) at the current ws.mh, ws.Cxh, ws.Pp, the factor ws.Ls of S and
+// the whitened innovation ws.wr: res.slip_shift = δ, res.slip_nis = NIS⊥ and the phase error's
+// maximum-likelihood variance res.slip_var = max(0, δ² − 1/uᵀu) (the along-phase part of the
+// innovation, w_∥ = uᵀw/|u|, has variance 1 + q uᵀu); uses ws.r as scratch (innovation()
+// rewrites it). The same work whatever the data.
+template <class WS>
+void phase_slip_test(WS& ws, int F, const PhaseSlip& slip, StepResult& res) {
+  const int s = slip.index;
+  const double vs = ws.Pp(s, s);
+  for (int i = 0; i < F; ++i) ws.r(i) = vs > 0.0 ? ws.Cxh(s, i) / vs : 0.0;  // b = Cov[π, s] / Var[s]
+  dense::solve_lower(F, ws.Ls.data(), 1, ws.r.data(), F);                     // u = L⁻¹ b
+  double uu = 0.0, uw = 0.0;
+  for (int i = 0; i < F; ++i) {
+    uu += ws.r(i) * ws.r(i);
+    uw += ws.r(i) * ws.wr(i);
+  }
+  if (uu > 0.0 && std::isfinite(uu) && std::isfinite(uw)) {
+    res.slip_shift = uw / uu;
+    res.slip_nis = std::max(0.0, res.nis - uw * res.slip_shift);
+    res.slip_var = std::max(0.0, res.slip_shift * res.slip_shift - 1.0 / uu);
+  }
+}
+
+// A phase slip taken: the prediction widened along the phase's regression line through the
+// state, ξ' = ξ + v e with v = P_{·s} / P_ss and e ~ N(0, q), q = res.slip_var, linearised
+// through h by the slope b = Cov[π, s] / Var[s] = H v: P_p += q v vᵀ, C_xh += q v bᵀ,
+// S += q b bᵀ (the joints move with the phase). Then S is factored again and the innovation
+// whitened with it. False when S is no longer PD. ws.mk and ws.r are scratch (v and b).
+template <class WS, class Pi>
+bool widen_along_phase(WS& ws, int F, int D, int s, double q, const Pi& pi, double& jitter) {
+  const double vs = ws.Pp(s, s);
+  for (int i = 0; i < F; ++i) ws.r(i) = ws.Cxh(s, i) / vs;  // b
+  for (int j = 0; j < D; ++j) ws.mk(j) = ws.Pp(j, s) / vs;   // v
+  for (int b = 0; b < D; ++b)
+    for (int a = 0; a < D; ++a) ws.Pp(a, b) += q * ws.mk(a) * ws.mk(b);
+  for (int i = 0; i < F; ++i)
+    for (int j = 0; j < D; ++j) ws.Cxh(j, i) += q * ws.mk(j) * ws.r(i);
+  for (int j = 0; j < F; ++j)
+    for (int i = 0; i < F; ++i) ws.S(i, j) += q * ws.r(i) * ws.r(j);
+  symmetrise(ws.S);
+  symmetrise(ws.Pp);
+  double jit = 0.0;
+  if (!factor_innovation(ws, F, jit)) return false;
+  jitter = std::max(jitter, jit);
+  innovation(ws, F, pi);
+  return true;
+}
+
 // (U3)–(U5) in the gpf.m form at the belief (m_in, P_in) with ws.mh, ws.Cxh and the factor
 // ws.Ls of S: innovation(), B = L⁻¹C_xhᵀ, m_k = m_in + Bᵀwr, P_k = P_in − BᵀB into ws.mk,
 // ws.Pk. False when P_k fails its Cholesky check (which an infinite variance can pass) or m_k
@@ -93,11 +141,15 @@ bool correct(WS& ws, int F, int D, const Pi& pi, const double* m_in, const doubl
 // StepCode::gated and m_out, P_out are untouched (+∞: no gate). `soften`: above it (the gate
 // open for a re-acquisition) S is inflated by γ = NIS / soften, so the observation counts as one
 // at the threshold and the correction C (γS)⁻¹ r shrinks as the innovation grows (+∞: never).
+// `slip` (PhaseSlip, off by default): an observation above `gate` whose innovation lies along
+// the phase is taken (res.phase_slip) from the prediction widened along the phase by the phase
+// error's variance (widen_along_phase), as one plain update (no sub-updates); should its NIS under
+// the widened S still exceed the gate, S is inflated to put it there.
 template <class WS, class Moments, class Noise, class Pi, class Sig, class MOut, class POut>
 StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const Pi& pi, const Sig& Sigma_pi,
                        const ProgressiveUpdate& opt, MOut& m_out, POut& P_out,
                        double gate = std::numeric_limits<double>::infinity(),
-                       double soften = std::numeric_limits<double>::infinity()) {
+                       double soften = std::numeric_limits<double>::infinity(), const PhaseSlip& slip = PhaseSlip{}) {
   TANDEM_ASSERT(ws.mp.size() == D && ws.Pp.rows() == D && ws.Pp.cols() == D && ws.mk.size() == D &&
                     ws.Pk.rows() == D && ws.S.rows() == F && ws.S.cols() == F && ws.Cxh.rows() == D &&
                     ws.Cxh.cols() == F && ws.B.rows() == F && ws.B.cols() == D,
@@ -121,18 +173,33 @@ StepResult update_core(WS& ws, int F, int D, Moments&& mm, Noise&& noise, const 
   // The gate: rᵀS⁻¹r = |L⁻¹r|² under the filter's own predicted observation covariance.
   innovation(ws, F, pi);
   res.nis = dense::sumsq(F, ws.wr.data());
-  if (res.nis > gate) {
+  if (slip.on()) {
+    phase_slip_test(ws, F, slip, res);
+    res.phase_slip = gate > 0.0 && res.nis > gate && res.slip_nis <= slip.threshold && std::abs(res.slip_shift) <= slip.max_shift;
+  }
+  if (res.nis > gate && !res.phase_slip) {
     res.code = StepCode::gated;
     res.log_likelihood = innovation_log_likelihood(ws, F);
     return res;
   }
-  if (res.nis > soften) {  // S ← γS: the factor scales by √γ (one plain update, below)
+  if (res.phase_slip) {
+    if (!widen_along_phase(ws, F, D, slip.index, res.slip_var, pi, res.jitter)) {
+      res.code = StepCode::innovation_not_pd;
+      return res;
+    }
+    const double widened = dense::sumsq(F, ws.wr.data());
+    if (widened > gate) {  // still outside: taken as one at the gate
+      res.inflation = widened / gate;
+      ws.S *= res.inflation;
+      ws.Ls *= std::sqrt(res.inflation);
+    }
+  } else if (res.nis > soften) {  // S ← γS: the factor scales by √γ (one plain update, below)
     res.inflation = res.nis / soften;
     ws.S *= res.inflation;
     ws.Ls *= std::sqrt(res.inflation);
   }
   int n = 1;
-  if (opt.on() && res.inflation == 1.0) {
+  if (opt.on() && res.inflation == 1.0 && !res.phase_slip) {
     double q = 0.0;
     for (int i = 0; i < F; ++i) {
       const double R = noise(i) + Sigma_pi(i, i);

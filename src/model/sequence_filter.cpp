@@ -100,6 +100,7 @@ FilteredSequence filter_sequence(const TaskModel& task, const Eigen::MatrixXd& o
   out.gated = tracker.gated();
   out.jumps = tracker.jumps();
   out.reacquisitions = tracker.reacquisitions();
+  out.slips = tracker.slips();
   if (!times.empty()) {
     std::nth_element(times.begin(), times.begin() + static_cast<long>(times.size() / 2), times.end());
     out.step_us_median = times[times.size() / 2];

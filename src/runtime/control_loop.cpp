@@ -54,7 +54,7 @@ ControlLoop::ControlLoop(const model::Bundle& bundle, int task, const validate::
   // The task's gate; re-acquisition is timed by the loop (filter_step), not in model steps.
   tracker_.set_gate(filter::InnovationGate::on_caller_clock(bundle.period, opt_.gate_false_alarm,
                                                            opt_.gate_reacquire_s, model_.nis_scale,
-                                                           opt_.gate_jump_factor));
+                                                           opt_.gate_jump_factor, opt_.gate_phase_slip));
   tracker_.reset(model_.initial_mean, model_.initial_cov);
   joints_.resize(Q);
   joints_sd_.resize(Q);

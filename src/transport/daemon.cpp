@@ -154,6 +154,7 @@ ControlLoopOptions Daemon::Impl::options(const DaemonConfig& c) {
   o.gate_false_alarm = c.gate_false_alarm;
   o.gate_reacquire_s = c.gate_reacquire_s;
   o.gate_jump_factor = c.gate_jump_factor;
+  o.gate_phase_slip = c.gate_phase_slip;
   return o;
 }
 

@@ -225,6 +225,11 @@ const std::vector<DaemonSetting>& daemon_settings() {
                                 "back or the gate opens (0: off; docs/filter.md)",
             [](C& c) -> auto& { return c.gate_jump_factor; }, "in [0, 1e6]",
             [](double v, const C&) { return v >= 0.0 && v <= 1e6; }),
+      field("gate_phase_slip", "innovation gate's phase-slip test: a pose outside the gate whose innovation a phase "
+                               "error of at most this fraction of the motion explains (a faster or slower person) is "
+                               "taken, not gated (0: off; docs/filter.md)",
+            [](C& c) -> auto& { return c.gate_phase_slip; }, "in [0, 1]",
+            [](double v, const C&) { return v >= 0.0 && v <= 1.0; }),
       field("preview_points", "look-ahead preview: publish the targets of the next K loop periods with their sigma, "
                               "as if no pose came (joint_preview_t; 0: none)",
             [](C& c) -> auto& { return c.preview_points; }, "in [0, 250]",

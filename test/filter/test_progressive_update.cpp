@@ -13,41 +13,16 @@
 #include <memory>
 #include <random>
 
-#include "../../src/filter/update_core.hpp"
 #include "filter/gp_reference.hpp"
+#include "filter/linear_update.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 
 using namespace tandem::filter;
 using tandem::gp::GpModel;
+using tandem::test::Linear;
+using tandem::test::linear_update;
 
-namespace {
-
-struct Linear {
-  Eigen::MatrixXd H;   // F×D
-  Eigen::VectorXd b;   // F
-  Eigen::VectorXd rh;  // F, the noise variance of h
-};
-
-// The update of an exactly linear h(ξ) = Hξ + b with noise diag(rh) through update_core.
-StepResult linear_update(GpAdfWorkspace& ws, const Linear& L, const Eigen::VectorXd& m, const Eigen::MatrixXd& P,
-                         const Eigen::VectorXd& pi, const Eigen::MatrixXd& Spi, const ProgressiveUpdate& opt,
-                         Eigen::VectorXd& mo, Eigen::MatrixXd& Po) {
-  ws.mp = m;
-  ws.Pp = P;
-  auto mm = [&ws, &L](const auto& mu, const auto& S) {
-    ws.mh = L.H * mu + L.b;
-    ws.Sh = L.H * S * L.H.transpose();
-    ws.Sh.diagonal() += L.rh;
-    ws.Cxh = S * L.H.transpose();
-    return MomentStatus{};
-  };
-  auto noise = [&L](int i) { return L.rh(i); };
-  const int F = static_cast<int>(L.H.rows()), D = static_cast<int>(L.H.cols());
-  return detail::update_core(ws, F, D, mm, noise, pi, Spi, opt, mo, Po);
-}
-
-}  // namespace
 
 TEST(ProgressiveUpdate, LinearGaussianEqualsTheSingleUpdate) {
   const int D = 4, F = 2;

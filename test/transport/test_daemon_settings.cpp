@@ -52,7 +52,7 @@ TEST(DaemonSettings, KeysAndFlagsAreUniqueAndFollowTheKey) {
     EXPECT_EQ(k, s.key);
     EXPECT_EQ(find_daemon_setting(s.key), &s);
   }
-  EXPECT_EQ(keys.size(), 34u);  // every field of DaemonConfig (tracking counts two)
+  EXPECT_EQ(keys.size(), 35u);  // every field of DaemonConfig (tracking counts two)
   EXPECT_EQ(find_daemon_setting("smooth_corrections"), nullptr);
   EXPECT_EQ(find_daemon_setting("correction_decay")->flag(), "--correction-decay");
   EXPECT_STREQ(find_daemon_setting("correction_decay")->old_flag, "--smooth-corrections");
@@ -84,7 +84,7 @@ TEST(DaemonSettings, AFileOfEverySettingReadsBackAsWritten) {
       "workspace_min": [-0.2, -0.7, 0.0], "workspace_max": [0.7, 0.7, 0.9],
       "rest": [0.1, -2.2, 2.3, 0.5, 0.0, 0.7, 0.0, 0.0, -2.2, -2.3, 0.5, 0.0, 0.7, 0.1],
       "realtime": false, "priority": 70, "filter_threads": 2, "spin_us": 150, "correction_decay": 0.5,
-      "gate_false_alarm": 0.001, "gate_reacquire_s": 0.5, "gate_jump_factor": 3.0, "commander_listen_s": 0.2, "channel_preview": "V",
+      "gate_false_alarm": 0.001, "gate_reacquire_s": 0.5, "gate_jump_factor": 3.0, "gate_phase_slip": 0.25, "commander_listen_s": 0.2, "channel_preview": "V",
       "preview_points": 25, "preview_rate_hz": 5.0})");
   ASSERT_EQ(j.size(), daemon_settings().size());
   tandem::test::TempFile f("all.json", j.dump());

@@ -96,6 +96,25 @@ struct RateModes {
   static RateModes two(int rate_index, double extra_var_changing, double p_up, double p_down);
 };
 
+/// The phase-slip test of the innovation gate (docs/filter.md "Phase slip"; filter::Tracker sets
+/// it while its gate is shut). A person faster or slower than the filter's phase gives an
+/// innovation outside the gate that lies *along* the phase: r ≈ b δ, b = Cov[π, s] / Var[s] the
+/// predicted observation's regression on the phase s (state component `index`) and δ the phase
+/// error. A glitch lies off it. With u = L⁻¹b and w = L⁻¹r (S = LLᵀ) the best shift is
+/// δ = uᵀw / uᵀu, and what it leaves, NIS⊥ = wᵀw − (uᵀw)² / uᵀu, is χ²_{F−1} when the
+/// innovation is a phase error. An observation above the gate with NIS⊥ ≤ `threshold` and
+/// |δ| ≤ `max_shift` is not gated but taken (StepResult::phase_slip) from the prediction
+/// widened along the phase's regression line through the state by the phase error's
+/// maximum-likelihood variance q = max(0, δ² − 1/uᵀu): P_p + q v vᵀ with v = P_{·s}/P_ss, so
+/// the joints move with the phase (linearised through h by b). O(F² + D²) whenever it is taken,
+/// O(F²) otherwise.
+struct PhaseSlip {
+  int index = -1;  ///< the phase's state index; −1: off
+  double threshold = std::numeric_limits<double>::infinity();  ///< on NIS⊥
+  double max_shift = 0.0;  ///< the largest |δ| explained as a phase error (phase units, [0, 1])
+  bool on() const { return index >= 0 && max_shift > 0.0; }
+};
+
 /// The two GPs of the filter and the target convention of each output of f. Immutable.
 class GpAdfModel {
  public:
@@ -129,6 +148,8 @@ class GpAdfModel {
   const Eigen::VectorXd& carry() const { return carry_; }
   /// True when some output of f uses Targets::advance (A is then not diagonal).
   bool has_advance() const { return has_advance_; }
+  /// The state index of the first advance output (a phase, its rate after it), or −1.
+  int phase_index() const { return phase_index_; }
   /// f reads the *advanced* state x = B ξ_{k−1}, B = I + Σ_{i advance} e_i e_{i+1}ᵀ (the phase
   /// already moved on by its rate: x_s = s_{k−1} + ρ_{k−1} = s_k), instead of ξ_{k−1}:
   /// ξ_k = A ξ_{k−1} + g(B ξ_{k−1}). Outputs that are functions of the phase (a style state's
@@ -175,6 +196,7 @@ class GpAdfModel {
   std::vector<Targets> targets_;
   Eigen::VectorXd carry_;
   bool has_advance_ = false;
+  int phase_index_ = -1;
   bool advanced_inputs_ = false;
   std::vector<int> static_, dyn_;
   Eigen::VectorXd static_mean_, static_var_;
@@ -272,6 +294,15 @@ struct StepResult {
   double jitter = 0.0;
   /// h (or f) is out of support at the belief (§11.4): the update is then almost void.
   bool out_of_support = false;
+  /// Taken above the gate because the innovation lies along the phase (PhaseSlip): S inflated
+  /// by `inflation` to put the NIS at the gate.
+  bool phase_slip = false;
+  /// The phase-slip test's best phase shift δ, the NIS it leaves, NIS⊥, and the phase error's
+  /// maximum-likelihood variance q = max(0, δ² − 1/bᵀS⁻¹b) a taken slip widens the prediction by
+  /// (NaN when not run).
+  double slip_shift = std::numeric_limits<double>::quiet_NaN();
+  double slip_nis = std::numeric_limits<double>::quiet_NaN();
+  double slip_var = std::numeric_limits<double>::quiet_NaN();
 
   bool ok() const { return code == StepCode::ok; }
 };
@@ -304,14 +335,16 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
 /// result is StepCode::gated before any correction (+∞, the default: no gate). `soften`: above
 /// it S is inflated to γS, γ = NIS / soften (StepResult::inflation), so the update takes the
 /// observation as one at that threshold: a robust update whose correction shrinks as the
-/// innovation grows (the Tracker's open gate; +∞, the default: never).
-/// @throws tandem::Error on wrong dimensions only. Allocation-free.
+/// innovation grows (the Tracker's open gate; +∞, the default: never). `slip`: the phase-slip
+/// test (PhaseSlip; off by default), which takes an observation above `gate` whose innovation
+/// lies along the phase as one at the gate.
+/// @throws tandem::Error on wrong dimensions or a slip index outside the state. Allocation-free.
 StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,
                   const Eigen::Ref<const Eigen::MatrixXd>& P_pred, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi, Eigen::Ref<Eigen::VectorXd> m_out,
                   Eigen::Ref<Eigen::MatrixXd> P_out, double gate = std::numeric_limits<double>::infinity(),
-                  double soften = std::numeric_limits<double>::infinity());
+                  double soften = std::numeric_limits<double>::infinity(), const PhaseSlip& slip = PhaseSlip{});
 
 /// The progressive update (ProgressiveUpdate) with the options `opt` instead of the model's:
 /// n sub-updates (n by opt's rule, ws.sub_updates), sub-update i at the belief N(m_i, P_i)

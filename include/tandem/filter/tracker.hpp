@@ -49,6 +49,16 @@
 /// swap on a hand whose h is uncertain by ±0.3 m) and a burst of them, and passes a person c
 /// times faster than the fastest demonstrated one. Off without a step limit in the model.
 ///
+/// Phase slip (InnovationGate::phase_slip, filter::PhaseSlip; docs/filter.md "Phase slip"): a
+/// person faster or slower than the filter's phase leaves the gate *along* the motion, a glitch
+/// off it. While the gate is shut, an observation above it that is no jump, follows an accepted
+/// observation (the previous one received was taken: a glitch burst's later samples follow a
+/// gated one) within kSlipStepFactor · g · L of it, and whose innovation a phase error of at
+/// most `phase_slip` explains (what is left, NIS⊥, inside g · nis_scale · χ²_{F−1}(1 − α)) is
+/// taken from the prediction widened along the phase by that error's variance; it counts in
+/// slips(), not in gated(), and the gate stays armed. Needs a phase and a step limit in the
+/// model and F ≥ 2; off with rate modes (their changing mode follows a change of pace).
+///
 /// Rate modes (GpAdfModel::rate_modes(), docs/filter.md "Rate modes"): with M > 1 modes the
 /// tracker is an interacting multiple-model estimator (Blom & Bar-Shalom 1988). It keeps one
 /// belief N(m_j, P_j) per mode and the mode probabilities μ_j. prepare() mixes the beliefs for
@@ -87,6 +97,9 @@ struct InnovationGate {
   /// Default jump factor c (docs/filter.md "Jump test"): a person may step up to c times farther
   /// than the farthest step of the demonstrations (issue 16's speeds go to 3×).
   static constexpr double kDefaultJumpFactor = 5.0;
+  /// Default largest phase error the phase-slip test explains (docs/filter.md "Phase slip"): half
+  /// the motion (a person at 2× is half a motion ahead at its end).
+  static constexpr double kDefaultPhaseSlip = 0.5;
 
   /// α: P(NIS > threshold) for a χ²_F innovation, in (0, 0.5]; 0 turns the gate off.
   double false_alarm = kDefaultFalseAlarm;
@@ -105,19 +118,27 @@ struct InnovationGate {
   /// ⌈reacquire_s / period_s⌉. @throws tandem::Error on a period ≤ 0 or bad values.
   static InnovationGate for_period(double period_s, double false_alarm = kDefaultFalseAlarm,
                                    double reacquire_s = kDefaultReacquireS, double nis_scale = 1.0,
-                                   double jump_factor = kDefaultJumpFactor);
+                                   double jump_factor = kDefaultJumpFactor, double phase_slip = kDefaultPhaseSlip);
   /// for_period's gate for a caller that times re-acquisition on its own clock
   /// (Tracker::open_gate_if_quiet: tandemd's loop, the C API's tracker): reacquire_after = 0.
   static InnovationGate on_caller_clock(double period_s, double false_alarm, double reacquire_s, double nis_scale,
-                                        double jump_factor = kDefaultJumpFactor) {
-    InnovationGate g = for_period(period_s, false_alarm, reacquire_s, nis_scale, jump_factor);
+                                        double jump_factor = kDefaultJumpFactor,
+                                        double phase_slip = kDefaultPhaseSlip) {
+    InnovationGate g = for_period(period_s, false_alarm, reacquire_s, nis_scale, jump_factor, phase_slip);
     g.reacquire_after = 0;
     return g;
   }
   /// c of the jump test, in [0, 1e6]; 0 turns the jump test off (the innovation test stays).
   double jump_factor = kDefaultJumpFactor;
+  /// The phase-slip test's largest phase shift |δ| (filter::PhaseSlip::max_shift), in [0, 1]; 0
+  /// turns it off. While the gate is shut, an observation above it that is no jump and whose
+  /// innovation a phase error of at most this explains (what is left of it, NIS⊥, inside
+  /// nis_scale · χ²_{F−1}(1 − α), relaxed over gaps as the threshold is) is taken as one at the
+  /// threshold, not gated: the filter lags or leads a faster or slower person along the motion,
+  /// and a glitch is off it. Needs a phase in the model (GpAdfModel::phase_index()) and F ≥ 2.
+  double phase_slip = kDefaultPhaseSlip;
   /// No gate: every finite observation is taken (the filter as before the gate).
-  static InnovationGate off() { return InnovationGate{0.0, 0, 1.0, 0.0}; }
+  static InnovationGate off() { return InnovationGate{0.0, 0, 1.0, 0.0, 0.0}; }
 };
 
 class Tracker {
@@ -159,6 +180,11 @@ class Tracker {
   long gated() const { return gated_; }
   /// Of gated(), those the jump test gated.
   long jumps() const { return jumps_; }
+  /// Observations above the gate taken because the phase-slip test explained them (not in gated()).
+  long slips() const { return slips_; }
+  /// True when the phase-slip test runs (gate on, phase_slip > 0, a phase and a step limit in the
+  /// model, F ≥ 2, no rate modes).
+  bool phase_slip_on() const { return slip_.index >= 0; }
   /// True when the jump test runs (gate on, factor > 0, the model has a step limit).
   bool jump_test_on() const;
   long reacquisitions() const { return reacquisitions_; }
@@ -249,6 +275,9 @@ class Tracker {
   MomentStatus prepared_status_;
   InnovationGate gate_;
   double chi2_;  // χ²_F(1 − α) of the gate (+∞ when off)
+  double chi2_perp_ = 0.0;  // χ²_{F−1}(1 − α): the phase-slip test's threshold before scale and gap
+  PhaseSlip slip_;  // index −1 when the test is off; threshold set per observation
+  long slips_ = 0;
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
   long last_observed_ = 0;  // the step of the last observation tested, taken or gated
   bool open_ = false, forced_ = false;
@@ -295,9 +324,18 @@ class Tracker {
   void gate_after(long k, const StepResult& r, double threshold);
   // The jump test of the observation of step k (updates in_jump_): true when it is gated as a jump.
   bool jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
-  // True when pi is farther from `ref` (variances ref_var), g steps apart, than the bound.
+  // True when pi is farther from `ref` (variances ref_var), g steps apart, than the bound with
+  // factor c: c · g · L_i + z √(Σ_π,ii + ref_var_i) in some channel i.
   bool jumps_from(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi,
-                  const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g) const;
+                  const Eigen::VectorXd& ref, const Eigen::VectorXd& ref_var, long g, double factor) const;
+  // The phase-slip test may take the observation of step k: the test is on, the previous
+  // observation received was accepted (an unbroken chain: a glitch burst's later samples follow
+  // a gated one) and this one lies within kSlipStepFactor · g · L of it.
+  bool slip_allowed(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
+                    const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) const;
+  // The step factor of the phase-slip chain: the fastest person the evaluation tests (3× the
+  // demonstrations' speed) moves at most 3 L per step.
+  static constexpr double kSlipStepFactor = 3.0;
   // After the update of step k: the jump test's references and count.
   void jump_after(long k, const StepResult& r, bool jump, const Eigen::Ref<const Eigen::VectorXd>& pi,
                   const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);

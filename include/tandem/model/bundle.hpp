@@ -86,12 +86,13 @@ struct TaskModel {
   double nis_scale = 1.0;
 
   /// The innovation gate tandemd runs for this task at the filter's step `period` [s]: the false-
-  /// alarm rate, re-acquisition time and jump factor given, and this task's nis_scale.
-  /// @throws tandem::Error on bad values (filter::InnovationGate::for_period).
+  /// alarm rate, re-acquisition time, jump factor and phase-slip shift given, and this task's
+  /// nis_scale. @throws tandem::Error on bad values (filter::InnovationGate::for_period).
   filter::InnovationGate gate(double period, double false_alarm = filter::InnovationGate::kDefaultFalseAlarm,
                               double reacquire_s = filter::InnovationGate::kDefaultReacquireS,
-                              double jump_factor = filter::InnovationGate::kDefaultJumpFactor) const {
-    return filter::InnovationGate::for_period(period, false_alarm, reacquire_s, nis_scale, jump_factor);
+                              double jump_factor = filter::InnovationGate::kDefaultJumpFactor,
+                              double phase_slip = filter::InnovationGate::kDefaultPhaseSlip) const {
+    return filter::InnovationGate::for_period(period, false_alarm, reacquire_s, nis_scale, jump_factor, phase_slip);
   }
 };
 

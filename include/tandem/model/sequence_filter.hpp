@@ -35,6 +35,7 @@ struct FilteredSequence {
   long gated = 0;              ///< rows the innovation gate turned away (status StepCode::gated: the row is the prediction)
   long jumps = 0;              ///< of `gated`, those the gate's jump test turned away (filter::Tracker::jumps())
   long reacquisitions = 0;     ///< times the gate opened again (filter::Tracker::reacquisitions())
+  long slips = 0;              ///< rows above the gate taken as phase slips (filter::Tracker::slips(); status ok)
   double step_us_median = 0.0; ///< measured wall time per step (median over rows 1..T−1)
 };
 

@@ -100,6 +100,10 @@ struct ControlLoopOptions {
   /// pose farther from the previous one than this many times the demonstrations' largest step
   /// (plus its noise) is a glitch (0: off).
   double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
+  /// The gate's phase-slip test (filter::InnovationGate::phase_slip; docs/filter.md "Phase slip"):
+  /// a pose outside the gate whose innovation a phase error of at most this fraction of the motion
+  /// explains is taken, not gated (0: off).
+  double gate_phase_slip = filter::InnovationGate::kDefaultPhaseSlip;
 };
 
 /// Counters of the loop (read by the status publisher; written only by the loop thread).

@@ -82,6 +82,8 @@ struct DaemonConfig {
   double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
   /// The gate's jump test (ControlLoopOptions::gate_jump_factor; docs/filter.md "Jump test"): 0 off.
   double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
+  /// The gate's phase-slip test (ControlLoopOptions::gate_phase_slip; docs/filter.md "Phase slip"): 0 off.
+  double gate_phase_slip = filter::InnovationGate::kDefaultPhaseSlip;
   /// The look-ahead preview (joint_preview_t on channel_preview; runtime/preview_planner.hpp,
   /// docs/daemon.md "Look-ahead preview"): K points at the loop period, 0 (default): none; and
   /// how often one is published [Hz].
