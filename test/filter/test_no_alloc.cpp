@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <limits>
 #include <vector>
 
 #include "alloc_counter.hpp"
@@ -226,6 +227,49 @@ void progressive_update_allocates_nothing() {
 }
 
 TEST(NoAllocation, GpAdfProgressiveUpdate) { progressive_update_allocates_nothing(); }
+
+// The phase-slip test taken (filter::PhaseSlip: the prediction widened along state component 5,
+// S factored again) and refused, 2000 updates.
+TEST(NoAllocation, GpAdfUpdateWithPhaseSlip) {
+  using namespace tandem::filter;
+  const int D = 7, F = 3, s = 5;
+  auto f = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, D, 41));
+  auto h = std::make_shared<const tandem::gp::GpModel>(tandem::test::make_gp(30, D, F, 42));
+  const GpAdfModel model(f, h);
+  GpAdfWorkspace ws(model);
+  std::mt19937_64 rng(43);
+  const Eigen::VectorXd m = 0.2 * tandem::test::randn(D, 1, rng);
+  const Eigen::MatrixXd P = tandem::test::random_cov(D, 0.3, rng);
+  const Eigen::MatrixXd Spi = 1e-4 * Eigen::MatrixXd::Identity(F, F);
+  Eigen::VectorXd mo(D);
+  Eigen::MatrixXd Po(D, D);
+  // An observation along the predicted observation's slope on component s, and one off it.
+  ASSERT_TRUE(update(model, ws, m, P, Eigen::VectorXd::Zero(F), Spi, mo, Po).ok());
+  const Eigen::VectorXd b = ws.Cxh.row(s).transpose() / P(s, s);
+  const Eigen::VectorXd along = ws.mh + 0.5 * b;
+  Eigen::VectorXd off = ws.mh;
+  off(0) += 10.0 * std::sqrt(ws.S(0, 0));
+  const StepResult probe = update(model, ws, m, P, along, Spi, mo, Po);
+  ASSERT_TRUE(probe.ok());
+  const double gate = probe.nis / 2.0;
+  const PhaseSlip slip{s, 1e-3, 1.0};
+  int slips = 0, gated = 0;
+  std::size_t n = 0;
+  {
+    CountAllScope all;
+    for (int k = 0; k < 2000; ++k) {
+      const StepResult r = update(model, ws, m, P, k % 2 ? off : along, Spi, mo, Po, gate,
+                                  std::numeric_limits<double>::infinity(), slip);
+      slips += r.phase_slip;
+      gated += r.code == StepCode::gated;
+    }
+    n = all.count();
+  }
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(slips, 1000);
+  EXPECT_EQ(gated, 1000);
+  EXPECT_TRUE(mo.allFinite() && Po.allFinite());
+}
 
 TEST(AllocationCounter, SeesAnotherThreadsAllocation) {
   tandem::filter::WorkerThread w;
