@@ -99,6 +99,14 @@ Runner add_evaluate_command(CLI::App& app) {
                 "train every tandem model with rate modes of this changing walk (tandem train --rate-modes; "
                 "default 0: one filter)")
       ->check(CLI::Range(0.0, 10.0));
+  c->add_option("--gate-false-alarm", a->o.gate_false_alarm,
+                "every tandem predictor's innovation gate: false-alarm rate (0: off; as tandemd's gate_false_alarm)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.5));
+  c->add_option("--gate-phase-slip", a->o.gate_phase_slip,
+                "every tandem predictor's innovation gate: phase-slip shift (0: off; as tandemd's gate_phase_slip)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
   return [a] { return run_evaluate(*a); };
 }
 

@@ -126,7 +126,8 @@ struct SpeedGroup {
 // same demonstrations, for these test episodes (speed_evaluation.cpp).
 class SpeedModels {
  public:
-  SpeedModels();
+  /// The tandem predictors run `o`'s gate settings (EvaluationOptions::gate_false_alarm, _phase_slip).
+  explicit SpeedModels(const EvaluationOptions& o);
   ~SpeedModels();
   void add(const std::vector<io::Demonstration>& H, const std::vector<io::Demonstration>& R, double dt,
            const model::TrainOptions& options, double period, std::vector<Episode> test);
@@ -135,6 +136,7 @@ class SpeedModels {
  private:
   std::vector<std::unique_ptr<OnlinePredictor>> owned_;
   std::vector<SpeedGroup> groups_;
+  double gate_false_alarm_, gate_phase_slip_;
 };
 
 // The speed part on one set (`part`: "letters", "maeda", "handover"): every profile at every

@@ -7,7 +7,7 @@
 namespace tandem::eval {
 
 FilterPredictor::FilterPredictor(model::TaskModel task, double period, int joints, double unit_s)
-    : task_(std::move(task)), period_(period), Q_(joints) {
+    : task_(std::move(task)), period_(period), unit_s_(unit_s), Q_(joints) {
   require(std::isfinite(unit_s) && unit_s > 0.0, "filter predictor: the time unit must be positive");
   require(task_.filter != nullptr, "filter predictor: the task has no filter model");
   require(std::isfinite(period_) && period_ > 0.0, "filter predictor: the period must be positive");
@@ -30,6 +30,11 @@ void FilterPredictor::reset(double /*duration: not used, the filter estimates th
   sub_updates_ = 0;
   log_evidence_ = 0.0;
   last_cmd_step_ = base_step_ = -1;
+}
+
+void FilterPredictor::set_gate_settings(double false_alarm, double phase_slip) {
+  set_gate(task_.gate(period_ * unit_s_, false_alarm, filter::InnovationGate::kDefaultReacquireS,
+                      filter::InnovationGate::kDefaultJumpFactor, phase_slip));
 }
 
 void FilterPredictor::set_step_limit(double per_step, int rate_index, double mean_rate) {

@@ -86,7 +86,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     // The speed part: per task a model on two thirds of its demonstrations (every third one
     // left out for the test), the groups pooled.
     const auto t1 = Clock::now();
-    SpeedModels models;
+    SpeedModels models(o);
     for (int c = 0; c < C; ++c) {
       std::vector<io::Demonstration> h, r;
       std::vector<Episode> test;
@@ -130,6 +130,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
         model::train_task("task", h, r, dt, evaluation_train_options(o.maeda_points, o.maeda_filter_stride, o.rate_modes_walk));
     auto promp = std::make_shared<const eval::Promp>(eval::Promp::fit(h, r));
     FilterPredictor fp(tm, period, 7);
+    fp.set_gate_settings(o.gate_false_alarm, o.gate_phase_slip);
     PrompPredictor pe(promp, {}, false);
     const Episode e = episode(i);
     OnlineProtocol p;

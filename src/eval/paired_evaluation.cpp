@@ -69,6 +69,8 @@ void run_paired(const PairedSet& set, const EvaluationOptions& o, bool with_warp
   // The step-limiter option (FilterPredictor::set_step_limit), reported beside the raw filter:
   // the training demonstrations' largest recorded step per filter step at the mean rate.
   FilterPredictor fl(tm, o.letters_filter_stride, Q, set.sample_s);
+  for (FilterPredictor* p : {&fp, &fr, &fl}) p->set_gate_settings(o.gate_false_alarm, o.gate_phase_slip);
+  fb.set_gate_settings(o.gate_false_alarm, o.gate_phase_slip);
   {
     const double rbar = tm.initial_mean(i_rate), dt = o.letters_filter_stride;
     double lim = 0.0;

@@ -115,7 +115,8 @@ void run_speed(const std::string& part, const std::vector<SpeedGroup>& groups, c
   }
 }
 
-SpeedModels::SpeedModels() = default;
+SpeedModels::SpeedModels(const EvaluationOptions& o)
+    : gate_false_alarm_(o.gate_false_alarm), gate_phase_slip_(o.gate_phase_slip) {}
 SpeedModels::~SpeedModels() = default;
 
 void SpeedModels::add(const std::vector<io::Demonstration>& H, const std::vector<io::Demonstration>& R, double dt,
@@ -123,7 +124,9 @@ void SpeedModels::add(const std::vector<io::Demonstration>& H, const std::vector
   const model::TaskModel tm = model::train_task("task", H, R, dt, options);
   auto promp = std::make_shared<const Promp>(Promp::fit(H, R));
   const int Q = static_cast<int>(R.front().position.cols());
-  owned_.push_back(std::make_unique<FilterPredictor>(tm, period, Q));
+  auto fp = std::make_unique<FilterPredictor>(tm, period, Q);
+  fp->set_gate_settings(gate_false_alarm_, gate_phase_slip_);
+  owned_.push_back(std::move(fp));
   OnlinePredictor* tandem = owned_.back().get();
   owned_.push_back(std::make_unique<PrompPredictor>(promp, PrompOnlineOptions{}, false));
   OnlinePredictor* estimated = owned_.back().get();
@@ -140,7 +143,7 @@ void run_speed_handover(const EvaluationOptions& o, Out& out) {
   const std::vector<SyntheticDemo> demos = generate_synthetic_handover(so);
   const std::array<std::string, 7>& joints = yumi_right_arm_joints();
   const std::vector<std::string> hn{"hand_x", "hand_y", "hand_z"}, rn(joints.begin(), joints.end());
-  SpeedModels models;
+  SpeedModels models(o);
   for (const std::string& task : synthetic_handover_tasks()) {
     std::vector<Episode> train, test;
     for (const SyntheticDemo& d : demos) {

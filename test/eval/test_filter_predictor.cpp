@@ -5,12 +5,16 @@
 
 #include <cmath>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include "model/model_fixture.hpp"
 #include "tandem/core/error.hpp"
+#include "tandem/eval/evaluation.hpp"
 #include "tandem/eval/filter_bank_predictor.hpp"
 #include "tandem/eval/filter_predictor.hpp"
 #include "tandem/filter/gp_adf.hpp"
+#include "tandem/io/manifest.hpp"
 #include "tandem/model/sequence_filter.hpp"
 
 using namespace tandem;
@@ -53,6 +57,48 @@ TEST(FilterPredictor, OneSamplePerStepIsFilterSequenceBitForBit) {
   EXPECT_TRUE(same(tr[0].sd, ref.sd.leftCols(Q)));
   EXPECT_EQ(p.updates(), T - 1);  // step 0 is the initial belief, as in filter_sequence
   EXPECT_EQ(p.failed_steps(), 0);
+}
+
+// `tandem evaluate --gate-false-alarm / --gate-phase-slip` (EvaluationOptions, set_gate_settings):
+// the predictor then runs filter_sequence's tracker with the task's gate at those values, bit for
+// bit; on a person at twice the speed the three gates differ.
+TEST(FilterPredictor, GateSettingsAreTheTasksGateWithThoseValues) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  // The first demonstration of the first task (as FastPerson.* of test/filter/test_phase_slip.cpp).
+  const Eigen::MatrixXd all =
+      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
+  Eigen::MatrixXd obs((all.rows() + 1) / 2, all.cols());
+  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  const int T = static_cast<int>(obs.rows()), Q = b.joints();
+  eval::Episode e;
+  e.source = "a shipped hand-over at 2x";
+  e.time = Eigen::VectorXd::LinSpaced(T, 0.0, b.period * (T - 1));
+  e.human = obs;
+  e.robot = Eigen::MatrixXd::Zero(T, Q);
+  std::vector<Eigen::MatrixXd> means;
+  for (const auto& [alpha, slip] : {std::pair{1e-4, 0.5}, std::pair{1e-4, 0.0}, std::pair{0.0, 0.5}}) {
+    const model::FilteredSequence ref = model::filter_sequence(
+        task, obs, Eigen::MatrixXd::Zero(3, 3),
+        task.gate(b.period, alpha, filter::InnovationGate::kDefaultReacquireS,
+                  filter::InnovationGate::kDefaultJumpFactor, slip));
+    eval::FilterPredictor p(task, b.period, Q);
+    p.set_gate_settings(alpha, slip);
+    std::vector<eval::EpisodeTrace> tr;
+    eval::run_online(p, {e}, eval::OnlineProtocol{}, &tr);
+    EXPECT_TRUE(same(tr[0].mean, ref.mean.leftCols(Q))) << alpha << " " << slip;
+    EXPECT_EQ(p.gated(), ref.gated) << alpha << " " << slip;
+    means.push_back(tr[0].mean);
+  }
+  EXPECT_FALSE(same(means[0], means[1]));  // the phase slip matters here
+  EXPECT_FALSE(same(means[1], means[2]));  // and so does the gate
+  eval::FilterPredictor p(task, b.period, Q);
+  EXPECT_THROW(p.set_gate_settings(0.7, 0.5), Error);
+  EXPECT_THROW(p.set_gate_settings(1e-4, 1.5), Error);
+  eval::EvaluationOptions o;
+  EXPECT_TRUE(o.validate().empty());
+  o.gate_phase_slip = -0.1;
+  EXPECT_FALSE(o.validate().empty());
 }
 
 TEST(FilterPredictor, StrideIsPredictThroughTheGapsAndStepOnTheSamples) {

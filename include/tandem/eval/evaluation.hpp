@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "tandem/filter/tracker.hpp"
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/io/demonstration.hpp"
 #include "tandem/model/training.hpp"
@@ -69,6 +70,11 @@ struct EvaluationOptions {
   /// Every tandem model trained with rate modes of this changing walk
   /// (TrainOptions::rate_modes_walk; `tandem evaluate --rate-modes X`). 0: one filter (default).
   double rate_modes_walk = 0.0;
+  /// Every tandem predictor's innovation gate (FilterPredictor::set_gate_settings): its
+  /// false-alarm rate (0: off) and phase-slip shift (0: off), tandemd's defaults unless
+  /// `tandem evaluate --gate-false-alarm / --gate-phase-slip` say otherwise (an A/B of the gate).
+  double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
+  double gate_phase_slip = filter::InnovationGate::kDefaultPhaseSlip;
   unsigned long long seed = 1;
   std::string validate() const;  ///< empty when valid
 };

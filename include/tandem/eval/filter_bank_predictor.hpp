@@ -39,6 +39,10 @@ class FilterBankPredictor : public OnlinePredictor {
   void command(double t, Eigen::Ref<Eigen::VectorXd> mean, Eigen::Ref<Eigen::VectorXd> sd) override;
 
   int members() const { return static_cast<int>(members_.size()); }
+  /// Every member's FilterPredictor::set_gate_settings.
+  void set_gate_settings(double false_alarm, double phase_slip) {
+    for (auto& m : members_) m->set_gate_settings(false_alarm, phase_slip);
+  }
   const FilterPredictor& member(int k) const { return *members_[static_cast<size_t>(k)]; }
   /// The members' current weights (normalised), as the last command used them.
   const Eigen::VectorXd& weights() const { return w_; }

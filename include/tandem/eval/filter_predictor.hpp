@@ -72,6 +72,9 @@ class FilterPredictor : public OnlinePredictor {
     tracker_->set_gate(g);
     gate_ = g;
   }
+  /// set_gate(the task's gate at the period in seconds with this false-alarm rate and phase-slip
+  /// shift, the other settings tandemd's defaults). @throws tandem::Error on bad values.
+  void set_gate_settings(double false_alarm, double phase_slip);
   long gated() const { return tracker_->gated(); }
   /// Sub-updates the filter took since reset (equals updates() for the plain update).
   long sub_updates() const { return sub_updates_; }
@@ -98,6 +101,7 @@ class FilterPredictor : public OnlinePredictor {
  private:
   model::TaskModel task_;
   double period_;
+  double unit_s_;
   int Q_;
   filter::InnovationGate gate_;  // the tracker's (kept when set_progressive rebuilds it)
   std::unique_ptr<filter::Tracker> tracker_;  // on *task_.filter (rebuilt when that changes)
