@@ -380,6 +380,7 @@ def analyze_log(path, gap_factor=3.0, truth=None):
             "rejected_in_log": sum(getattr(last, k) - getattr(first, k) for k in REJECTED),
             "poses_received": last.poses_received, "poses_accepted": last.poses_accepted,
             "poses_gated": last.poses_gated, "reacquisitions": last.reacquisitions,
+            "poses_slipped": last.poses_slipped,
             "commander_id": last.commander_id, "foreign_targets": last.foreign_targets,
             "targets_withheld": last.targets_withheld,
             "limits": {k: getattr(last, k) for k in LIMITS},
@@ -465,8 +466,8 @@ def format_report(rep):
         lines.append("daemon: %d status messages; poses received %d, accepted %d; rejected %d (%s)"
                      % (d["status_messages"], d["poses_received"], d["poses_accepted"], d["rejected_total"],
                         _kv(d["rejected"])))
-        lines.append("daemon innovation gate: %d poses gated as glitches, %d re-acquisitions"
-                     % (d["poses_gated"], d["reacquisitions"]))
+        lines.append("daemon innovation gate: %d poses gated as glitches, %d re-acquisitions, "
+                     "%d poses taken as phase slips" % (d["poses_gated"], d["reacquisitions"], d["poses_slipped"]))
         if d["foreign_targets"]:
             lines.append("daemon %d saw %d joint targets of another commander on its channel; withheld %d of its own"
                          % (d["commander_id"], d["foreign_targets"], d["targets_withheld"]))

@@ -66,7 +66,7 @@ def write_run(path, corrupt_tail=False):
         st.rejected_nonfinite, st.rejected_stale, st.rejected_out_of_order = 2, 2, 1
         st.limit_position, st.limit_velocity, st.limit_workspace = 2, 2, 1
         st.cycles, st.overruns = 1000, 3
-        st.poses_gated, st.reacquisitions = 4, 1
+        st.poses_gated, st.reacquisitions, st.poses_slipped = 4, 1, 3
         st.commander_id, st.foreign_targets, st.targets_withheld = 7, 10, 0
         w.write("TANDEM_STATUS", st, pose_time(N_POSES - 1) + 5000)
         w.write("TANDEM_STATUS", b"\x00" * 12, pose_time(N_POSES - 1) + 6000)     # wrong fingerprint
@@ -119,6 +119,7 @@ class Analyze(unittest.TestCase):
         self.assertEqual([s["state"] for s in d["states"]], ["waiting for human", "tracking"])
         self.assertEqual(d["limits"]["limit_workspace"], 1)
         self.assertEqual((d["poses_gated"], d["reacquisitions"], d["foreign_targets"]), (4, 1, 10))
+        self.assertEqual(d["poses_slipped"], 3)
         cmd = rep["commanders"]["TANDEM_JOINT_TARGET"]
         self.assertEqual([(c["commander_id"], c["targets"]) for c in cmd], [(7, 50), (9, 10)])
         self.assertAlmostEqual(cmd[1]["first_s"], (pose_time(50) + LATENCY_US[50] + 100 - T0 + 5000) / 1e6, places=9)

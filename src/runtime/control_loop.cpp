@@ -116,6 +116,7 @@ void ControlLoop::filter_step(const PoseSample* pose, double now_s) {
     ++counters_.filter_failures;
   }
   counters_.reacquisitions = tracker_.reacquisitions();
+  counters_.phase_slips = tracker_.slips();
 }
 
 void ControlLoop::cycle(double now_s, const PoseSample* poses, int n, TargetSample& out) {

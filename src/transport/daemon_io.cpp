@@ -163,6 +163,7 @@ void Daemon::Impl::publish_status(const LoopReport& r) {
   s.filter_failures = r.loop.filter_failures;
   s.poses_gated = r.loop.gated_poses;
   s.reacquisitions = r.loop.reacquisitions;
+  s.poses_slipped = r.loop.phase_slips;
   s.commander_id = commander_id;
   s.foreign_targets = foreign_targets;
   s.targets_withheld = targets_withheld;

@@ -17,7 +17,9 @@
 #include "tandem/filter/tracker.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/tandem.h"
+#include "model/model_fixture.hpp"
 #include "runtime/loop_fixture.hpp"
+#include "tandem/io/manifest.hpp"
 
 using namespace tandem;
 namespace rt = tandem::runtime;  // the I/O-free real-time core
@@ -109,6 +111,34 @@ TEST_F(Battery, TheDaemonsControlLoop) {
       ASSERT_TRUE(same_bits(out.sigma[i], ref_sd(k, j))) << "sigma, step " << k << " joint " << j;
     }
   }
+}
+
+// The daemon's loop on a person the filter must follow through phase slips (the small trained
+// model, a shipped hand-over at twice its speed: docs/filter.md "Phase slip"): the same beliefs as
+// the tracker's, bit for bit, and its counters say how many poses were taken as slips.
+TEST(TrackerUsers, TheDaemonsControlLoopTakesTheTrackersPhaseSlips) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd all =
+      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
+  Eigen::MatrixXd obs((all.rows() + 1) / 2, 3);
+  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  const Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
+  filter::Tracker tr(*task.filter, 1, task.gate(b.period));
+  tr.reset(task.initial_mean, task.initial_cov);
+  const validate::Validator v = test::loop_validator(0.004, std::numeric_limits<double>::infinity());
+  rt::ControlLoop loop(b, 0, v, rt::ControlLoopOptions{});
+  rt::TargetSample out;
+  for (int k = 0; k < obs.rows(); ++k) {
+    if (k > 0) tr.update(obs.row(k).transpose(), Spi);
+    const rt::PoseSample p = test::pose_at(obs, k, kVar);
+    loop.cycle(b.period * k, &p, 1, out);
+    for (int d = 0; d < tr.mean().size(); ++d)
+      ASSERT_TRUE(same_bits(loop.belief_mean()(d), tr.mean()(d))) << "step " << k << " component " << d;
+  }
+  ASSERT_GT(tr.slips(), 0) << "the person must slip for the case to mean something";
+  EXPECT_EQ(loop.counters().phase_slips, tr.slips());
+  EXPECT_EQ(loop.counters().gated_poses, tr.gated());
 }
 
 TEST_F(Battery, TheCApisFilterHandle) {

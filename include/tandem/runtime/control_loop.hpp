@@ -121,6 +121,9 @@ struct LoopCounters {
   /// opened again for a person who really moved (filter::Tracker::reacquisitions()).
   std::int64_t gated_poses = 0;
   std::int64_t reacquisitions = 0;
+  /// Poses outside the gate taken as phase slips (filter::Tracker::slips(): a person faster or
+  /// slower than the filter, followed rather than gated).
+  std::int64_t phase_slips = 0;
 
   /// Adds another loop's counts (the task-switching loop reports the sum over its tasks).
   LoopCounters& operator+=(const LoopCounters& o) {
@@ -133,6 +136,7 @@ struct LoopCounters {
     prepared_steps += o.prepared_steps;
     gated_poses += o.gated_poses;
     reacquisitions += o.reacquisitions;
+    phase_slips += o.phase_slips;
     return *this;
   }
 };

@@ -10,7 +10,7 @@ except ImportError:
 import struct
 
 class daemon_status_t(object):
-    __slots__ = ["utime", "seq", "state", "state_name", "message", "realtime_scheduling", "memory_locked", "cycles", "overruns", "targets_published", "targets_held", "poses_received", "poses_accepted", "rejected_undecodable", "rejected_fingerprint", "rejected_nonfinite", "rejected_covariance", "rejected_stale", "rejected_future", "rejected_out_of_order", "rejected_quaternion", "poses_dropped", "poses_superseded", "limit_position", "limit_velocity", "limit_acceleration", "limit_workspace", "limit_nonfinite", "filter_failures", "poses_gated", "reacquisitions", "commander_id", "foreign_targets", "targets_withheld", "step_us_p50", "step_us_p99", "step_us_max", "period_us_p50", "period_us_p99", "period_us_max"]
+    __slots__ = ["utime", "seq", "state", "state_name", "message", "realtime_scheduling", "memory_locked", "cycles", "overruns", "targets_published", "targets_held", "poses_received", "poses_accepted", "rejected_undecodable", "rejected_fingerprint", "rejected_nonfinite", "rejected_covariance", "rejected_stale", "rejected_future", "rejected_out_of_order", "rejected_quaternion", "poses_dropped", "poses_superseded", "limit_position", "limit_velocity", "limit_acceleration", "limit_workspace", "limit_nonfinite", "filter_failures", "poses_gated", "reacquisitions", "poses_slipped", "commander_id", "foreign_targets", "targets_withheld", "step_us_p50", "step_us_p99", "step_us_max", "period_us_p50", "period_us_p99", "period_us_max"]
 
     def __init__(self):
         self.utime = 0
@@ -44,6 +44,7 @@ class daemon_status_t(object):
         self.filter_failures = 0
         self.poses_gated = 0
         self.reacquisitions = 0
+        self.poses_slipped = 0
         self.commander_id = 0
         self.foreign_targets = 0
         self.targets_withheld = 0
@@ -70,7 +71,7 @@ class daemon_status_t(object):
         buf.write(struct.pack('>I', len(__message_encoded)+1))
         buf.write(__message_encoded)
         buf.write(b"\0")
-        buf.write(struct.pack(">bbqqqqqqqqqqqqqqqqqqqqqqqqqqqdddddd", self.realtime_scheduling, self.memory_locked, self.cycles, self.overruns, self.targets_published, self.targets_held, self.poses_received, self.poses_accepted, self.rejected_undecodable, self.rejected_fingerprint, self.rejected_nonfinite, self.rejected_covariance, self.rejected_stale, self.rejected_future, self.rejected_out_of_order, self.rejected_quaternion, self.poses_dropped, self.poses_superseded, self.limit_position, self.limit_velocity, self.limit_acceleration, self.limit_workspace, self.limit_nonfinite, self.filter_failures, self.poses_gated, self.reacquisitions, self.commander_id, self.foreign_targets, self.targets_withheld, self.step_us_p50, self.step_us_p99, self.step_us_max, self.period_us_p50, self.period_us_p99, self.period_us_max))
+        buf.write(struct.pack(">bbqqqqqqqqqqqqqqqqqqqqqqqqqqqqdddddd", self.realtime_scheduling, self.memory_locked, self.cycles, self.overruns, self.targets_published, self.targets_held, self.poses_received, self.poses_accepted, self.rejected_undecodable, self.rejected_fingerprint, self.rejected_nonfinite, self.rejected_covariance, self.rejected_stale, self.rejected_future, self.rejected_out_of_order, self.rejected_quaternion, self.poses_dropped, self.poses_superseded, self.limit_position, self.limit_velocity, self.limit_acceleration, self.limit_workspace, self.limit_nonfinite, self.filter_failures, self.poses_gated, self.reacquisitions, self.poses_slipped, self.commander_id, self.foreign_targets, self.targets_withheld, self.step_us_p50, self.step_us_p99, self.step_us_max, self.period_us_p50, self.period_us_p99, self.period_us_max))
 
     def decode(data):
         if hasattr(data, 'read'):
@@ -91,14 +92,14 @@ class daemon_status_t(object):
         self.message = buf.read(__message_len)[:-1].decode('utf-8', 'replace')
         self.realtime_scheduling = bool(struct.unpack('b', buf.read(1))[0])
         self.memory_locked = bool(struct.unpack('b', buf.read(1))[0])
-        self.cycles, self.overruns, self.targets_published, self.targets_held, self.poses_received, self.poses_accepted, self.rejected_undecodable, self.rejected_fingerprint, self.rejected_nonfinite, self.rejected_covariance, self.rejected_stale, self.rejected_future, self.rejected_out_of_order, self.rejected_quaternion, self.poses_dropped, self.poses_superseded, self.limit_position, self.limit_velocity, self.limit_acceleration, self.limit_workspace, self.limit_nonfinite, self.filter_failures, self.poses_gated, self.reacquisitions, self.commander_id, self.foreign_targets, self.targets_withheld, self.step_us_p50, self.step_us_p99, self.step_us_max, self.period_us_p50, self.period_us_p99, self.period_us_max = struct.unpack(">qqqqqqqqqqqqqqqqqqqqqqqqqqqdddddd", buf.read(264))
+        self.cycles, self.overruns, self.targets_published, self.targets_held, self.poses_received, self.poses_accepted, self.rejected_undecodable, self.rejected_fingerprint, self.rejected_nonfinite, self.rejected_covariance, self.rejected_stale, self.rejected_future, self.rejected_out_of_order, self.rejected_quaternion, self.poses_dropped, self.poses_superseded, self.limit_position, self.limit_velocity, self.limit_acceleration, self.limit_workspace, self.limit_nonfinite, self.filter_failures, self.poses_gated, self.reacquisitions, self.poses_slipped, self.commander_id, self.foreign_targets, self.targets_withheld, self.step_us_p50, self.step_us_p99, self.step_us_max, self.period_us_p50, self.period_us_p99, self.period_us_max = struct.unpack(">qqqqqqqqqqqqqqqqqqqqqqqqqqqqdddddd", buf.read(272))
         return self
     _decode_one = staticmethod(_decode_one)
 
     _hash = None
     def _get_hash_recursive(parents):
         if daemon_status_t in parents: return 0
-        tmphash = (0xe70d3941d93ae422) & 0xffffffffffffffff
+        tmphash = (0x769259c9af6169c1) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff)  + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _get_hash_recursive = staticmethod(_get_hash_recursive)
