@@ -209,7 +209,8 @@ class GpAdfModel {
 /// Buffers of one filter, sized once from a GpAdfModel. Content between calls is scratch,
 /// except that after a successful `step()` the intermediate results below describe that step
 /// (useful for diagnostics and smoothing):
-///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D);
+///  - `mp`, `Pp`: predicted belief N(m_p, P_p) (dim D, D×D; after a phase slip, PhaseSlip, the
+///    prediction widened along the phase);
 ///  - `Mf`, `Vf`, `Cf`: moments of f at the old belief (D, D×D, D×D; with advanced inputs at
 ///    the advanced belief N(B m, B P Bᵀ), Cf = Cov[B ξ_{k−1}, g]); otherwise Cov[ξ_{k−1}, ξ_k] is
 ///    P_{k−1} Aᵀ + Cf with A = diag(model.carry()) (+ the advance entries, GpAdfModel::carry)
@@ -294,8 +295,9 @@ struct StepResult {
   double jitter = 0.0;
   /// h (or f) is out of support at the belief (§11.4): the update is then almost void.
   bool out_of_support = false;
-  /// Taken above the gate because the innovation lies along the phase (PhaseSlip): S inflated
-  /// by `inflation` to put the NIS at the gate.
+  /// Taken above the gate because the innovation lies along the phase (PhaseSlip), from the
+  /// prediction widened along the phase; `inflation` > 1 only when the NIS under the widened S
+  /// was still above the gate (S then inflated to put it there).
   bool phase_slip = false;
   /// The phase-slip test's best phase shift δ, the NIS it leaves, NIS⊥, and the phase error's
   /// maximum-likelihood variance q = max(0, δ² − 1/bᵀS⁻¹b) a taken slip widens the prediction by
@@ -337,7 +339,8 @@ MomentStatus predict(const GpAdfModel& model, GpAdfWorkspace& ws,
 /// observation as one at that threshold: a robust update whose correction shrinks as the
 /// innovation grows (the Tracker's open gate; +∞, the default: never). `slip`: the phase-slip
 /// test (PhaseSlip; off by default), which takes an observation above `gate` whose innovation
-/// lies along the phase as one at the gate.
+/// lies along the phase from the prediction widened along it (then ws.Pp and ws.Cxh hold the
+/// widened prediction's).
 /// @throws tandem::Error on wrong dimensions or a slip index outside the state. Allocation-free.
 StepResult update(const GpAdfModel& model, GpAdfWorkspace& ws,
                   const Eigen::Ref<const Eigen::VectorXd>& m_pred,

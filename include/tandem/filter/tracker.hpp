@@ -131,11 +131,13 @@ struct InnovationGate {
   /// c of the jump test, in [0, 1e6]; 0 turns the jump test off (the innovation test stays).
   double jump_factor = kDefaultJumpFactor;
   /// The phase-slip test's largest phase shift |δ| (filter::PhaseSlip::max_shift), in [0, 1]; 0
-  /// turns it off. While the gate is shut, an observation above it that is no jump and whose
-  /// innovation a phase error of at most this explains (what is left of it, NIS⊥, inside
-  /// nis_scale · χ²_{F−1}(1 − α), relaxed over gaps as the threshold is) is taken as one at the
-  /// threshold, not gated: the filter lags or leads a faster or slower person along the motion,
-  /// and a glitch is off it. Needs a phase in the model (GpAdfModel::phase_index()) and F ≥ 2.
+  /// turns it off. While the gate is shut, an observation above it that is no jump, follows an
+  /// accepted one within Tracker::kSlipStepFactor times the step limit, and whose innovation a
+  /// phase error of at most this explains (what is left of it, NIS⊥, inside
+  /// nis_scale · χ²_{F−1}(1 − α), relaxed over gaps as the threshold is) is taken from the
+  /// prediction widened along the phase, not gated: the filter lags or leads a faster or slower
+  /// person along the motion, and a glitch is off it. Needs a phase and a step limit in the model
+  /// (GpAdfModel::phase_index(), observation_step_limit()), F ≥ 2 and no rate modes.
   double phase_slip = kDefaultPhaseSlip;
   /// No gate: every finite observation is taken (the filter as before the gate).
   static InnovationGate off() { return InnovationGate{0.0, 0, 1.0, 0.0, 0.0}; }
