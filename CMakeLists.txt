@@ -116,6 +116,7 @@ add_library(tandem SHARED
   src/filter/pair_scheduler.cpp
   src/filter/gp_adf.cpp
   src/filter/tracker.cpp
+  src/filter/tracker_rate_modes.cpp
   src/filter/correction_smoother.cpp
   # model: the state layout, training, the model file, the offline filter driver
   src/model/state_layout.cpp
