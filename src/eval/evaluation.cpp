@@ -155,8 +155,10 @@ std::string fmt(double v, const char* f = "%.4f") {
 }  // namespace
 
 std::string EvaluationOptions::validate() const {
-  if (!(gate_false_alarm >= 0.0 && gate_false_alarm <= 0.5)) return "the gate's false-alarm rate must be in [0, 0.5]";
-  if (!(gate_phase_slip >= 0.0 && gate_phase_slip <= 1.0)) return "the gate's phase-slip shift must be in [0, 1]";
+  filter::InnovationGate gate;  // the gate's own checks of the two settings
+  gate.false_alarm = gate_false_alarm;
+  gate.phase_slip = gate_phase_slip;
+  if (const std::string e = gate.validate(); !e.empty()) return "the innovation gate's " + e;
   if (letters_train < 2 || letters_test < 1 || letters_train + letters_test > 50)
     return "letters: need ≥ 2 training and ≥ 1 test pairs, at most 50 in all";
   for (int s : strides)
