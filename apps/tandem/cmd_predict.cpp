@@ -53,7 +53,7 @@ const model::TaskModel& recognised_task(const model::Bundle& b, const recognise:
     eta += (c ? ", " : "") + rec->task_names()[static_cast<std::size_t>(c)] + " " + num(tr.eta(last, c)) +
            " novelty " + num(tr.average(last, c));
   require(d >= 0, "--task auto: the task is unknown (eta: " + eta + "; novelty threshold " + num(tr.threshold) +
-                      "): no task passes the decision rule and explains the motion; choose one with --task");
+                      "): no task passes the decision rule and explains the motion best; choose one with --task");
   Eigen::Index first = 0;
   while (first + 1 < tr.decision.size() && tr.decision(first) != d) ++first;
   std::cout << "predict: task auto -> '" << rec->task_names()[static_cast<std::size_t>(d)]

@@ -1,6 +1,6 @@
 // The novelty test (recognise/novelty_monitor.hpp): its moving averages against the offline
 // filter (model::filter_sequence, another path through the tracker) with the average written
-// out here; the veto rule; a hand-over explained by its own task's filter and a motion of
+// out here; the veto rule (its task must explain the motion best); a hand-over explained by its own task's filter and a motion of
 // neither task explained by none; bad inputs. (observe() allocation-free: the task-switching
 // loop's NoAllocation test runs it in prepare().)
 #include <gtest/gtest.h>
@@ -83,6 +83,34 @@ TEST(NoveltyMonitor, ItsOwnTaskExplainsAHandOverAndNoTaskExplainsSteppingBack) {
     EXPECT_EQ(n.veto(kUnknownTask, task), kUnknownTask);
     EXPECT_EQ(a.veto(task, kUnknownTask), task);
   }
+}
+
+// The rule written out at every step of the shipped hand-overs: a new decision for c is taken
+// iff c's average is at most the threshold and no other task's average is smaller. The streams
+// must hold steps where a task explains the motion but another explains it better (there the
+// rule differs from "c explains"), or this test would check nothing new.
+TEST(NoveltyMonitor, ANewDecisionNeedsItsTaskToExplainTheMotionBest) {
+  const model::Bundle& b = test::small_bundle();
+  const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(3, 3);
+  int explained_not_best = 0, checked = 0;
+  for (int task = 0; task < 2; ++task)
+    for (int i : {0, 4, 7}) {
+      const Eigen::MatrixXd obs = shipped(task, i);
+      NoveltyMonitor m(b);
+      for (Eigen::Index k = 0; k < obs.rows(); ++k) {
+        m.observe(b.period * static_cast<double>(k), obs.row(k).transpose(), Z);
+        for (int c = 0; c < 2; ++c) {
+          const double own = m.average(c), other = m.average(1 - c);
+          const bool take = own <= m.threshold() && own <= other;
+          ASSERT_EQ(m.veto(c, kUnknownTask), take ? c : kUnknownTask) << "task " << task << " stream " << i << " step " << k;
+          ASSERT_EQ(m.veto(c, c), c);  // taken, it stays
+          explained_not_best += own <= m.threshold() && other < own;
+          ++checked;
+        }
+      }
+    }
+  std::printf("novelty rule: %d of %d (step, task) cases explained but not best\n", explained_not_best, checked);
+  EXPECT_GT(explained_not_best, 0);
 }
 
 TEST(NoveltyMonitor, BadInputsChangeNothing) {

@@ -16,8 +16,9 @@
 ///
 /// The decision rule that uses it (runtime::TaskSwitchingLoop, `tandem recognize` and
 /// `tandem predict --task auto` on a model file): the classifiers' decision d is taken only
-/// when task d explains the motion at that moment; otherwise the outcome stays unknown,
-/// whatever η_d is, until it does. Once taken it stays (veto()).
+/// when task d explains the motion at that moment and no other task's filter explains it
+/// better (a smaller average); otherwise the outcome stays unknown, whatever η_d is, until
+/// both hold. Once taken it stays (veto()).
 ///
 /// Model / workspace: the bundle is shared read-only; the monitor owns the trackers and sums,
 /// sized at construction; observe() allocates nothing and never throws on values.
@@ -53,16 +54,20 @@ class NoveltyMonitor {
   bool observe(double t_s, const Eigen::Ref<const Eigen::VectorXd>& y, const Eigen::Ref<const Eigen::MatrixXd>& Sigma);
   /// True while task c's filter explains the stream (no observation yet: true).
   bool explains(int c) const { return average_(c) <= threshold_; }
+  /// True while task c's filter explains the stream and no other task's explains it better
+  /// (its average is the smallest; ties count for c).
+  bool explains_best(int c) const { return explains(c) && average_(c) <= average_.minCoeff(); }
   /// The moving average of NIS / nis_scale of task c (0 before the first update).
   double average(int c) const { return average_(c); }
   double threshold() const { return threshold_; }
   int tasks() const { return static_cast<int>(trackers_.size()); }
   /// The decision `d` of the classifiers with the novelty test applied, given the outcome
-  /// `current` so far: a new decision (d ≠ current) is taken only if task d explains the motion,
-  /// else the outcome is kUnknownTask (−1); a decision taken stays (the classifiers alone can
-  /// withdraw it), so a person whom the filter follows less well later — a much faster one —
-  /// is not dropped mid-motion.
-  int veto(int d, int current) const { return d >= 0 && d != current && d < tasks() && !explains(d) ? -1 : d; }
+  /// `current` so far: a new decision (d ≠ current) is taken only if task d explains the motion
+  /// best (explains_best), else the outcome is kUnknownTask (−1) — the classifiers and the
+  /// filters must agree; a decision taken stays (the classifiers alone can withdraw it), so a
+  /// person whom the filter follows less well later — a much faster one — is not dropped
+  /// mid-motion.
+  int veto(int d, int current) const { return d >= 0 && d != current && d < tasks() && !explains_best(d) ? -1 : d; }
 
  private:
   const model::Bundle& bundle_;

@@ -31,7 +31,8 @@
 ///  - **novelty** (`novelty`, default on): every pose's position also goes through each task's
 ///    filter in a recognise::NoveltyMonitor, run in prepare() (off the pose → target path, on
 ///    the newest pose of the cycle); the classifiers' decision d is taken only when task d's
-///    filter explains the motion then, else the robot stays in the safe mode until it does;
+///    filter explains the motion then and no other task's explains it better, else the robot
+///    stays in the safe mode until both hold;
 ///    a decision taken stays (NoveltyMonitor::veto). Its filters step only while the test can
 ///    still matter and the loop has time: not during a catch-up, and not once a task is decided
 ///    and the recognition window is complete (the classifiers' decision cannot change then).
