@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "gate_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/eval/evaluation.hpp"
 
@@ -16,6 +17,7 @@ namespace {
 
 struct EvaluateArgs {
   eval::EvaluationOptions o;
+  transport::DaemonConfig daemon;  ///< only its gate_* settings: the flags of tandemd's gate (gate_flags.hpp)
   std::string out = "out/evaluation";
   std::vector<std::string> only;
   bool quick = false, plots = true;
@@ -31,6 +33,8 @@ std::string quoted(const std::string& s) {
 int run_evaluate(EvaluateArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   eval::EvaluationOptions& o = a.o;
+  o.gate_false_alarm = a.daemon.gate_false_alarm;
+  o.gate_phase_slip = a.daemon.gate_phase_slip;
   if (!a.only.empty()) {
     o.letters = o.warp = o.degraded = o.maeda = o.uci = o.speed = false;
     for (const std::string& p : a.only) {
@@ -99,14 +103,8 @@ Runner add_evaluate_command(CLI::App& app) {
                 "train every tandem model with rate modes of this changing walk (tandem train --rate-modes; "
                 "default 0: one filter)")
       ->check(CLI::Range(0.0, 10.0));
-  c->add_option("--gate-false-alarm", a->o.gate_false_alarm,
-                "every tandem predictor's innovation gate: false-alarm rate (0: off; as tandemd's gate_false_alarm)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 0.5));
-  c->add_option("--gate-phase-slip", a->o.gate_phase_slip,
-                "every tandem predictor's innovation gate: phase-slip shift (0: off; as tandemd's gate_phase_slip)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+  // Every tandem predictor's innovation gate (EvaluationOptions::gate_*).
+  add_gate_flags(c, a->daemon, {"gate_false_alarm", "gate_phase_slip"});
   return [a] { return run_evaluate(*a); };
 }
 

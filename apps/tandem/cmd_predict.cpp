@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "gate_flags.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/tracker.hpp"
 #include "tandem/io/lcm_log.hpp"
@@ -23,10 +24,7 @@ struct PredictArgs {
   std::vector<std::string> columns;
   double period = 0.0, obs_sd = 0.0;
   int digits = 9;
-  double gate_false_alarm = filter::InnovationGate::kDefaultFalseAlarm;
-  double gate_reacquire_s = filter::InnovationGate::kDefaultReacquireS;
-  double gate_jump_factor = filter::InnovationGate::kDefaultJumpFactor;
-  double gate_phase_slip = filter::InnovationGate::kDefaultPhaseSlip;
+  transport::DaemonConfig daemon;  ///< only its gate_* settings: the flags of tandemd's gate (gate_flags.hpp)
 };
 
 std::string num(double v, int digits = 9) {
@@ -101,9 +99,10 @@ int run_predict(const PredictArgs& a) {
     while (i + 1 < pose_cov.size() && d.time(static_cast<Eigen::Index>(i + 1)) <= t + 1e-12) ++i;
     Sps[k] += pose_cov[i];
   }
-  // The daemon's gate (tandemd's gate_false_alarm and gate_reacquire_s, the same defaults).
-  const filter::InnovationGate gate = task.gate(b.period, a.gate_false_alarm, a.gate_reacquire_s, a.gate_jump_factor,
-                                                   a.gate_phase_slip);
+  // The daemon's gate (tandemd's gate_* settings, the same defaults).
+  const transport::DaemonConfig& g = a.daemon;
+  const filter::InnovationGate gate =
+      task.gate(b.period, g.gate_false_alarm, g.gate_reacquire_s, g.gate_jump_factor, g.gate_phase_slip);
   const model::FilteredSequence r = model::filter_sequence(task, obs, Sps, gate);
 
   std::ofstream out(a.out);
@@ -168,27 +167,7 @@ Runner add_predict_command(CLI::App& app) {
       ->check(CLI::Range(3, 17));
   c->add_option("--obs-sd", a->obs_sd, "extra observation noise sd per human DoF (Sigma_pi)")
       ->check(CLI::NonNegativeNumber);
-  c->add_option("--gate-false-alarm", a->gate_false_alarm,
-                "innovation gate: false-alarm rate of the chi-square test that turns a glitch away (0: off; "
-                "as tandemd's gate_false_alarm)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 0.5));
-  c->add_option("--gate-reacquire-s", a->gate_reacquire_s,
-                "innovation gate: no observation accepted for this long [s] and the gate opens (0: never)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 3600.0));
-  c->add_option("--gate-jump-factor", a->gate_jump_factor,
-                "innovation gate's jump test: an observation that moved more than this many times the "
-                "demonstrations' largest step since the previous one is a glitch (0: off; as tandemd's "
-                "gate_jump_factor)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1e6));
-  c->add_option("--gate-phase-slip", a->gate_phase_slip,
-                "innovation gate's phase-slip test: an observation outside the gate whose innovation a phase "
-                "error of at most this (of the motion) explains is taken, not gated (0: off; as tandemd's "
-                "gate_phase_slip)")
-      ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+  add_gate_flags(c, a->daemon, {"gate_false_alarm", "gate_reacquire_s", "gate_jump_factor", "gate_phase_slip"});
   return [a] { return run_predict(*a); };
 }
 

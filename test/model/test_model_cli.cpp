@@ -8,12 +8,15 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "model_fixture.hpp"
 #include "tandem/model/bundle.hpp"
 #include "tandem/recognise/model_file.hpp"
+#include "tandem/transport/daemon_settings.hpp"
 
 using tandem::test::TempFile;
 
@@ -137,6 +140,34 @@ TEST(ModelCli, BadInputsExitWithTheirCode) {
   r = run("train " + tandem::test::synthetic_manifest() + " -o /dev/null --budget-us 1 --restarts 1");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_NE(r.output.find("too small"), std::string::npos) << r.output;
+}
+
+// The gate flags of `tandem predict` and `tandem evaluate` are tandemd's settings (gate_flags.hpp):
+// the flag, help line and rule of the settings table, and a value the rule refuses is a usage
+// error naming it that changes nothing.
+TEST(ModelCli, GateFlagsAreTandemdsSettings) {
+  const std::string m = tandem::test::synthetic_manifest();
+  const std::vector<std::pair<std::string, std::vector<const char*>>> commands = {
+      {"predict " + m + " " + m + " -o /dev/null",
+       {"gate_false_alarm", "gate_reacquire_s", "gate_jump_factor", "gate_phase_slip"}},
+      {"evaluate --quick --no-plots -o /dev/null", {"gate_false_alarm", "gate_phase_slip"}}};
+  for (const auto& [cmd, keys] : commands) {
+    const std::string sub = cmd.substr(0, cmd.find(' '));
+    const Result help = run(sub + " --help");
+    ASSERT_EQ(help.code, 0) << help.output;
+    for (const char* key : keys) {
+      const tandem::transport::DaemonSetting* s = tandem::transport::find_daemon_setting(key);
+      ASSERT_NE(s, nullptr) << key;
+      EXPECT_NE(help.output.find(s->flag() + " FLOAT:" + s->rule), std::string::npos) << sub << " " << key << help.output;
+      EXPECT_NE(help.output.find(std::string(s->help) + " (as tandemd's " + key + ")"), std::string::npos)
+          << sub << " " << key;
+      for (const char* bad : {"-0.5", "1e7", "nan"}) {
+        const Result r = run(cmd + " " + s->flag() + " " + bad);
+        EXPECT_EQ(r.code, 2) << sub << " " << key << " " << bad << ": " << r.output;
+        EXPECT_NE(r.output.find(s->flag() + ": must be " + s->rule), std::string::npos) << r.output;
+      }
+    }
+  }
 }
 
 // `tandem train --progressive N --progressive-ratio R` stores the progressive update in every
