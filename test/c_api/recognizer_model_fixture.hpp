@@ -1,7 +1,8 @@
 #pragma once
 // A model file for the C API's recognizer tests: the small model (model_fixture.hpp) with a task
 // recognizer trained on the shipped synthetic hand-over (handover_recognizer_fixture.hpp),
-// saved, and the recognizer read back from the file as the C API reads it.
+// saved, and the recognizer read back from the file as the C API reads it; CApiRecognizerModel
+// also loads it through the C API.
 #include <memory>
 #include <string>
 
@@ -9,6 +10,7 @@
 #include "../recognise/handover_recognizer_fixture.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
 #include "tandem/recognise/model_file.hpp"
+#include "tandem/tandem.h"
 
 namespace tandem::test {
 
@@ -22,5 +24,26 @@ inline std::shared_ptr<const recognise::TaskRecognizer> save_small_model_with_re
   recognise::save_model(file, path);
   return recognise::load_model(path).recognizer;
 }
+
+/// That model file in a temporary folder, its recognizer read back (C++), the shipped manifest
+/// whose demonstrations the tests run, and the file loaded through the C API (`model`, null when
+/// the recognizer or the load failed: tandem_last_error() says why). Destroys `model` unless a
+/// test took it (set it to nullptr).
+struct CApiRecognizerModel {
+  TempFile file;
+  std::shared_ptr<const recognise::TaskRecognizer> recognizer;
+  io::Manifest manifest;
+  tandem_model* model = nullptr;
+
+  explicit CApiRecognizerModel(const std::string& name)
+      : file(name, ""),
+        recognizer(save_small_model_with_recognizer(file.path())),
+        manifest(io::load_manifest(synthetic_manifest())) {
+    if (recognizer && tandem_model_load(file.path().c_str(), &model) != TANDEM_OK) model = nullptr;
+  }
+  ~CApiRecognizerModel() { tandem_model_destroy(model); }
+  CApiRecognizerModel(const CApiRecognizerModel&) = delete;
+  CApiRecognizerModel& operator=(const CApiRecognizerModel&) = delete;
+};
 
 }  // namespace tandem::test

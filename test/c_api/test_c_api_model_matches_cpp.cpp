@@ -47,14 +47,13 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
 #include "recognizer_model_fixture.hpp"
 
 TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
-  tandem::test::TempFile f("m.json", "");
   // The C++ recognizer as the C API has it: read from the file.
-  const auto read_back = tandem::test::save_small_model_with_recognizer(f.path());
-  ASSERT_TRUE(read_back);
-  const tandem::recognise::TaskRecognizer& rec = *read_back;
-  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  tandem_model* model = nullptr;
-  ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
+  const tandem::test::CApiRecognizerModel fx("m.json");
+  ASSERT_TRUE(fx.recognizer);
+  ASSERT_NE(fx.model, nullptr) << tandem_last_error();
+  const tandem::recognise::TaskRecognizer& rec = *fx.recognizer;
+  const tandem::io::Manifest& man = fx.manifest;
+  tandem_model* model = fx.model;
   int has = 0, compared = 0, decided_right = 0;
   ASSERT_EQ(tandem_model_has_recognizer(model, &has), TANDEM_OK);
   EXPECT_EQ(has, 1);
@@ -85,8 +84,7 @@ TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
         decided_right += part == 1.0 && decision == t;
       }
   EXPECT_EQ(compared, 32);
-  EXPECT_EQ(decided_right, 16);  // training streams, whole: each its own task
-  tandem_model_destroy(model);
+  EXPECT_EQ(decided_right, 16);  // training streams, whole: each its own task (fx destroys its model)
 
   // One task: no recognizer.
   tandem::model::Bundle one = tandem::test::small_bundle();

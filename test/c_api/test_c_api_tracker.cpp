@@ -394,16 +394,15 @@ TEST_F(CApiTracker, MixedTargetFilterEqualsTheModelsFilter) {
 // The online recognizer, fed a stream one observation at a time, ends where the C++
 // recognizer's whole-stream run does (and tandem_model_recognize), bit for bit; reset starts over.
 TEST(CApiRecognizer, OnlineEqualsTheWholeStream) {
-  tandem::test::TempFile f("rec.json", "");
-  const auto read_back = tandem::test::save_small_model_with_recognizer(f.path());
-  ASSERT_TRUE(read_back);
-  const tandem::recognise::TaskRecognizer& rec = *read_back;
-  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
-  tandem_model* model = nullptr;
-  ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
+  tandem::test::CApiRecognizerModel fx("rec.json");
+  ASSERT_TRUE(fx.recognizer);
+  ASSERT_NE(fx.model, nullptr) << tandem_last_error();
+  const tandem::recognise::TaskRecognizer& rec = *fx.recognizer;
+  const tandem::io::Manifest& man = fx.manifest;
   tandem_recognizer* r = nullptr;
-  ASSERT_EQ(tandem_recognizer_create(model, &r), TANDEM_OK) << tandem_last_error();
-  tandem_model_destroy(model);
+  ASSERT_EQ(tandem_recognizer_create(fx.model, &r), TANDEM_OK) << tandem_last_error();
+  tandem_model_destroy(fx.model);  // the recognizer outlives the model handle
+  fx.model = nullptr;
   int decided = 0;
   for (int t = 0; t < 2; ++t)
     for (const auto& d : tandem::io::load_task(man, t).human) {
@@ -434,6 +433,7 @@ TEST(CApiRecognizer, OnlineEqualsTheWholeStream) {
   one.tasks.resize(1);
   tandem::test::TempFile g("one.json", "");
   tandem::model::save_bundle(one, g.path());
+  tandem_model* model = nullptr;
   ASSERT_EQ(tandem_model_load(g.path().c_str(), &model), TANDEM_OK);
   tandem_recognizer* none = reinterpret_cast<tandem_recognizer*>(1);
   EXPECT_EQ(tandem_recognizer_create(model, &none), TANDEM_E_INVALID_ARGUMENT);
