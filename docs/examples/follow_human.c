@@ -129,9 +129,13 @@ int main(int argc, char** argv) {
       fprintf(stderr, "follow_human: preview %d steps ahead: joint 1 %.4f +- %.4f -> %.4f +- %.4f\n", K, pm[0],
               psd[0], pm[(K - 1) * J], psd[(K - 1) * J]);
     tandem_tracker_counts n;
+    long jumps = 0, slips = 0;
     tandem_tracker_counts_get(tr, &n);
-    fprintf(stderr, "follow_human: task '%s', %d poses: %ld updates, %ld gated, %ld re-acquisitions, %ld failures\n",
-            tandem_tracker_task(tr), rows, n.updates, n.gated, n.reacquisitions, n.failures);
+    tandem_tracker_gate_counts(tr, &jumps, &slips);
+    fprintf(stderr,
+            "follow_human: task '%s', %d poses: %ld updates (%ld as phase slips), %ld gated (%ld as jumps), "
+            "%ld re-acquisitions, %ld failures\n",
+            tandem_tracker_task(tr), rows, n.updates, slips, n.gated, jumps, n.reacquisitions, n.failures);
   }
   tandem_tracker_destroy(tr);
   return status;

@@ -43,7 +43,7 @@ const char* tandem_version(void);
 /** The version of this interface (functions, structs, codes). It grows when anything of it
  *  changes; a caller checks `tandem_abi_version() == TANDEM_ABI_VERSION` (the header it was
  *  compiled with) before using the library it loaded. */
-#define TANDEM_ABI_VERSION 3
+#define TANDEM_ABI_VERSION 4
 int tandem_abi_version(void);
 
 /** A multi-output GP regression model (math-spec §3) with its moment-matching workspace. */
@@ -373,6 +373,12 @@ int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacq
 
 /** Counts since creation. */
 int tandem_tracker_counts_get(const tandem_tracker* tr, tandem_tracker_counts* out);
+
+/** The innovation gate's two tests since creation (docs/filter.md "Jump test", "Phase slip"):
+ *  in *jumps the observations of counts.gated that the jump test turned away, in *slips the
+ *  observations above the gate taken as phase slips (a person ahead of or behind the filter's
+ *  phase; counted in counts.updates, not in counts.gated). Either pointer may be NULL. ABI 4. */
+int tandem_tracker_gate_counts(const tandem_tracker* tr, long* jumps, long* slips);
 
 /* ---------------------------------------------------------------------------------------------
  * The online task recognizer (docs/recognition.md): one person's stream, one observation at a

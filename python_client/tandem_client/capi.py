@@ -49,7 +49,7 @@ TANDEM_TARGET_ADVANCE = 2
 # #defines
 TANDEM_PREVIEW_MAX = 256
 TANDEM_MAX_GAP_STEPS = 256  # the longest gap (steps after the belief) observe/predict/command cross
-TANDEM_ABI_VERSION = 3
+TANDEM_ABI_VERSION = 4
 ABI_VERSION = TANDEM_ABI_VERSION   # the interface this module is written for (checked at load)
 
 STATUS_NAMES = {TANDEM_OK: "ok", TANDEM_GATED: "gated", TANDEM_STALE: "stale",
@@ -173,6 +173,7 @@ _SIGNATURES = {
     "tandem_tracker_belief": (_I, [_H, _LP, _D, _IP, _D, _D]),
     "tandem_tracker_set_gate": (_I, [_H, _F, _F]),
     "tandem_tracker_counts_get": (_I, [_H, _COUNTS]),
+    "tandem_tracker_gate_counts": (_I, [_H, _LP, _LP]),
     "tandem_tracker_modes": (_I, [_H, _IP, _D, _I]),
     "tandem_recognizer_create": (_I, [_H, _HP]),
     "tandem_recognizer_destroy": (None, [_H]),
@@ -669,6 +670,14 @@ class Tracker(_Handle):
         c = TrackerCountsStruct()
         _check(self._lib, self._lib.tandem_tracker_counts_get(self._handle(), ctypes.byref(c)))
         return {name: getattr(c, name) for name, _ in TrackerCountsStruct._fields_}
+
+    def gate_counts(self):
+        """The gate's two tests since creation: dict of jumps (of the gated observations, those the
+        jump test turned away) and slips (observations above the gate taken as phase slips;
+        tandem_tracker_gate_counts)."""
+        jumps, slips = ctypes.c_long(), ctypes.c_long()
+        _check(self._lib, self._lib.tandem_tracker_gate_counts(self._handle(), ctypes.byref(jumps), ctypes.byref(slips)))
+        return {"jumps": jumps.value, "slips": slips.value}
 
     def restart(self):
         """Forget the person: the next observation starts the belief again (counts kept)."""

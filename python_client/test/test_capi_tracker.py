@@ -316,6 +316,9 @@ class StaleGapsGateRestart(CApiCase):
         self.assertTrue(info.gated and info.nis > info.gate_threshold)
         self.assertTrue(same(tr.belief(), ref.belief()))
         self.assertEqual(tr.counts()["gated"], c1["gated"] + 1)
+        # 1 km from the previous observation: far beyond the jump test's bound (5 × the
+        # demonstrations' largest step), so the jump test gated it; no slip was taken
+        self.assertEqual(tr.gate_counts(), {"jumps": 1, "slips": 0})
         # the same glitch, again and again: after 0.3 s without an accepted observation the gate
         # opens and takes it (re-acquisition), with S inflated
         taken = None
@@ -405,6 +408,7 @@ class InvalidArguments(CApiCase):
             self.assert_invalid(lib, lib.tandem_tracker_set_gate(h, fa, re_s), "set_gate(%r, %r)" % (fa, re_s))
         self.assert_invalid(lib, lib.tandem_tracker_counts_get(h, None), "counts NULL")
         self.assert_invalid(lib, lib.tandem_tracker_counts_get(None, ctypes.byref(capi.TrackerCountsStruct())), "counts")
+        self.assert_invalid(lib, lib.tandem_tracker_gate_counts(None, None, None), "gate counts")
         self.assert_invalid(lib, lib.tandem_tracker_dims(None, None, None, None, None), "dims NULL")
         self.assert_invalid(lib, lib.tandem_tracker_restart(None), "restart NULL")
         self.assert_invalid(lib, lib.tandem_tracker_prepare(None), "prepare NULL")

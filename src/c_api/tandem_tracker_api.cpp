@@ -300,6 +300,14 @@ int tandem_tracker_counts_get(const tandem_tracker* tr, tandem_tracker_counts* o
   return TANDEM_OK;
 }
 
+int tandem_tracker_gate_counts(const tandem_tracker* tr, long* jumps, long* slips) {
+  if (!tr) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_gate_counts: tracker is NULL");
+  if (jumps) *jumps = tr->tracker.jumps();
+  if (slips) *slips = tr->tracker.slips();
+  g_last_error.clear();
+  return TANDEM_OK;
+}
+
 int tandem_recognizer_create(const tandem_model* model, tandem_recognizer** out) {
   return guarded([&] {
     if (!out) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_recognizer_create: out is NULL");

@@ -141,6 +141,51 @@ TEST(TrackerUsers, TheDaemonsControlLoopTakesTheTrackersPhaseSlips) {
   EXPECT_EQ(loop.counters().gated_poses, tr.gated());
 }
 
+// The C API's tracker on the same fast person, with two glitches 1 km off: the tracker's beliefs
+// bit for bit, and tandem_tracker_gate_counts are the tracker's jumps and slips.
+TEST(TrackerUsers, TheCApisTrackerCountsTheTrackersJumpsAndSlips) {
+  const model::Bundle& b = test::small_bundle();
+  const model::TaskModel& task = b.tasks[0];
+  const Eigen::MatrixXd all =
+      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
+  Eigen::MatrixXd obs((all.rows() + 1) / 2, 3);
+  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  obs(8, 0) += 1000.0;
+  obs(16, 0) += 1000.0;
+  const Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
+  filter::Tracker tr(*task.filter, 1, task.gate(b.period));
+  tr.reset(task.initial_mean, task.initial_cov);
+  test::TempFile f("slips.json", "");
+  model::save_bundle(b, f.path());
+  tandem_model* m = nullptr;
+  ASSERT_EQ(tandem_model_load(f.path().c_str(), &m), TANDEM_OK) << tandem_last_error();
+  tandem_tracker* c = nullptr;
+  ASSERT_EQ(tandem_tracker_create(m, task.label.c_str(), &c), TANDEM_OK) << tandem_last_error();
+  tandem_model_destroy(m);
+  Eigen::VectorXd belief(tr.mean().size());
+  for (int k = 0; k < obs.rows(); ++k) {
+    if (k > 0) tr.update(obs.row(k).transpose(), Spi);
+    const Eigen::VectorXd pi = obs.row(k).transpose();
+    const int st = tandem_tracker_observe(c, b.period * k, pi.data(), Spi.data(), nullptr);
+    ASSERT_TRUE(st == TANDEM_OK || st == TANDEM_GATED) << tandem_last_error();
+    ASSERT_EQ(tandem_tracker_belief(c, nullptr, nullptr, nullptr, belief.data(), nullptr), TANDEM_OK);
+    for (int d = 0; d < belief.size(); ++d) ASSERT_TRUE(same_bits(belief(d), tr.mean()(d))) << "step " << k << " component " << d;
+  }
+  ASSERT_GT(tr.slips(), 0) << "the person must slip for the case to mean something";
+  EXPECT_EQ(tr.jumps(), 2);
+  long jumps = -1, slips = -1;
+  ASSERT_EQ(tandem_tracker_gate_counts(c, &jumps, &slips), TANDEM_OK);
+  EXPECT_EQ(jumps, tr.jumps());
+  EXPECT_EQ(slips, tr.slips());
+  tandem_tracker_counts n{};
+  ASSERT_EQ(tandem_tracker_counts_get(c, &n), TANDEM_OK);
+  EXPECT_EQ(n.gated, tr.gated());
+  ASSERT_EQ(tandem_tracker_gate_counts(c, nullptr, nullptr), TANDEM_OK);
+  EXPECT_EQ(tandem_tracker_gate_counts(nullptr, &jumps, &slips), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(tandem_last_error()).find("tracker is NULL"), std::string::npos);
+  tandem_tracker_destroy(c);
+}
+
 TEST_F(Battery, TheCApisFilterHandle) {
   test::TempFile f("loop.json", "");
   model::save_bundle(bundle, f.path());
