@@ -113,16 +113,25 @@ TEST_F(Battery, TheDaemonsControlLoop) {
   }
 }
 
+// The first shipped hand-over of task 0 at twice its speed (every other sample at the model's
+// period): a person the filter follows through phase slips.
+namespace {
+Eigen::MatrixXd fast_person(const model::Bundle& b) {
+  const Eigen::MatrixXd all =
+      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
+  Eigen::MatrixXd obs((all.rows() + 1) / 2, 3);
+  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  return obs;
+}
+}  // namespace
+
 // The daemon's loop on a person the filter must follow through phase slips (the small trained
 // model, a shipped hand-over at twice its speed: docs/filter.md "Phase slip"): the same beliefs as
 // the tracker's, bit for bit, and its counters say how many poses were taken as slips.
 TEST(TrackerUsers, TheDaemonsControlLoopTakesTheTrackersPhaseSlips) {
   const model::Bundle& b = test::small_bundle();
   const model::TaskModel& task = b.tasks[0];
-  const Eigen::MatrixXd all =
-      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
-  Eigen::MatrixXd obs((all.rows() + 1) / 2, 3);
-  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  const Eigen::MatrixXd obs = fast_person(b);
   const Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
   filter::Tracker tr(*task.filter, 1, task.gate(b.period));
   tr.reset(task.initial_mean, task.initial_cov);
@@ -146,10 +155,7 @@ TEST(TrackerUsers, TheDaemonsControlLoopTakesTheTrackersPhaseSlips) {
 TEST(TrackerUsers, TheCApisTrackerCountsTheTrackersJumpsAndSlips) {
   const model::Bundle& b = test::small_bundle();
   const model::TaskModel& task = b.tasks[0];
-  const Eigen::MatrixXd all =
-      model::resample(io::load_task(io::load_manifest(test::synthetic_manifest()), 0).human[0], b.period);
-  Eigen::MatrixXd obs((all.rows() + 1) / 2, 3);
-  for (Eigen::Index k = 0; k < obs.rows(); ++k) obs.row(k) = all.row(2 * k);
+  Eigen::MatrixXd obs = fast_person(b);
   obs(8, 0) += 1000.0;
   obs(16, 0) += 1000.0;
   const Eigen::MatrixXd Spi = kVar * Eigen::MatrixXd::Identity(3, 3);
