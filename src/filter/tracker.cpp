@@ -146,8 +146,8 @@ bool Tracker::slip_allowed(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
 
 double Tracker::threshold_for(long k) const {
   // The scale was measured on one-step predictions; an observation g steps after the previous
-  // one (accepted or gated: a gated burst stays at g = 1) is tested against g · scale · χ²_F
-  // (docs/filter.md "Gaps").
+  // one (accepted, or gated by the innovation test: a gated burst stays at g = 1; a jump counts
+  // as a dropout) is tested against g · scale · χ²_F (docs/filter.md "Gaps").
   const double g = static_cast<double>(std::max<long>(1, k - last_observed_));
   return g * gate_.nis_scale * chi2_;
 }
@@ -157,8 +157,10 @@ bool Tracker::open_for(long k) const {
   return open_ || forced_ || opens;
 }
 
-void Tracker::gate_after(long k, const StepResult& r, double threshold) {
-  if (r.code == StepCode::gated || r.ok()) last_observed_ = k;
+void Tracker::gate_after(long k, const StepResult& r, double threshold, bool jump) {
+  // A glitch the jump test gated is no sight of the person: for the gap of the next threshold it
+  // counts as a dropout. One the innovation test gated counts as observed (a burst stays at g = 1).
+  if (r.ok() || (r.code == StepCode::gated && !jump)) last_observed_ = k;
   if (r.code == StepCode::gated) {
     ++gated_;
     return;
@@ -199,7 +201,7 @@ StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Ei
     }
     res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : jump ? -1.0 : thr,
                          open ? thr : inf, slip);
-    gate_after(k, res, thr);
+    gate_after(k, res, thr, jump);
   }
   jump_after(k, res, jump, pi, Sigma_pi);
   return res;

@@ -90,7 +90,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, bool jump, const Ei
     // Every mode is updated (no early gate: the same work whatever the observation).
     const StepResult rj = filter::update(model_, ws_, pm[u], pP[u], pi, Sigma_pi, mo_[u], Po_[u], inf, open ? thr : inf);
     if (!rj.ok()) {
-      gate_after(k, rj, thr);
+      gate_after(k, rj, thr, jump);
       return rj;  // nothing swapped: the belief is kept
     }
     if (j == 0) res.update = rj.update;
@@ -106,7 +106,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, bool jump, const Ei
   res.log_likelihood = lmax + std::log((ll_.array() - lmax).exp().sum());
   if (!open && (jump || res.nis > thr)) {  // a jump, or no mode explains it: gated, every mode stays its prediction
     res.code = StepCode::gated;
-    gate_after(k, res, thr);
+    gate_after(k, res, thr, jump);
     return res;
   }
   for (Eigen::Index j = 0; j < c.size(); ++j) mo_mu_(j) = std::max(kFloor, std::exp(ll_(j) - res.log_likelihood));
@@ -118,7 +118,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, bool jump, const Ei
   }
   mu_.swap(mo_mu_);
   mixture(mu_, mj_, Pj_, m_, P_);
-  gate_after(k, res, thr);
+  gate_after(k, res, thr, jump);
   return res;
 }
 

@@ -169,7 +169,7 @@ struct FastPerson : ::testing::Test {
 
 }  // namespace
 
-TEST_F(FastPerson, ObservationsAlongThePhaseAreTakenByTheRuleAndAGatedOneBreaksTheChain) {
+TEST_F(FastPerson, ObservationsAlongThePhaseAreTakenByTheRuleAndAGatedGlitchBreaksTheChainUnlessItJumped) {
   ASSERT_GE(task.filter->phase_index(), 0);
   const filter::InnovationGate with = task.gate(bundle.period);
   filter::InnovationGate without = with;
@@ -205,32 +205,62 @@ TEST_F(FastPerson, ObservationsAlongThePhaseAreTakenByTheRuleAndAGatedOneBreaksT
   EXPECT_EQ(slips, tr.slips());
   ASSERT_GE(first, 2) << "a slip after an observation inside the gate is needed for the chain case";
 
-  // The observation before that slip replaced by a glitch: it is gated, and the slip the update
-  // would take from the tracker's prediction at the next step (filter::update with the slip test,
-  // called here by hand) is not taken: the chain broke.
-  Eigen::MatrixXd y = obs;
-  y(first - 1, 2) += 0.12;
-  filter::Tracker tg(*task.filter, 1, with);
-  tg.reset(task.initial_mean, task.initial_cov);
-  for (Eigen::Index j = 1; j < first; ++j) {
-    const StepResult r = tg.observe(j, y.row(j).transpose(), Spi);
-    ASSERT_TRUE(r.ok() || j == first - 1) << j;
-    if (j == first - 1) {
-      ASSERT_EQ(r.code, filter::StepCode::gated);
+  // The observation before that slip replaced by a glitch; the next observation (step `first`)
+  // is then tested from the tracker's prediction, which filter::update with the slip test,
+  // called here by hand, reproduces.
+  //  - A glitch the innovation test gated counts as observed (the gap stays 1: the threshold is
+  //    one step's) and breaks the chain: the slip the update would take is refused, gated.
+  //  - A glitch the jump test gated counts as a dropout: the threshold is two steps' (the gap
+  //    since the last accepted observation), the chain runs over it, and the observation, which
+  //    ends the jump, is taken as the update says (inside the wider gate, or as a slip).
+  for (const bool jump : {false, true}) {
+    SCOPED_TRACE(jump ? "a glitch the jump test gates" : "a glitch the innovation test gates");
+    // The same glitch, 0.12 on z; for the innovation test alone, the jump test's bound raised
+    // out of its reach.
+    filter::InnovationGate gate = with;
+    if (!jump) gate.jump_factor = 1e3;
+    Eigen::MatrixXd y = obs;
+    y(first - 1, 2) += 0.12;
+    filter::Tracker tg(*task.filter, 1, gate);
+    tg.reset(task.initial_mean, task.initial_cov);
+    double one_step = 0.0;
+    for (Eigen::Index j = 1; j < first; ++j) {
+      if (j == first - 1) one_step = tg.threshold_for(j);
+      const StepResult r = tg.observe(j, y.row(j).transpose(), Spi);
+      ASSERT_TRUE(r.ok() || j == first - 1) << j;
+      if (j == first - 1) {
+        ASSERT_EQ(r.code, filter::StepCode::gated) << "the glitch must be gated for the case to mean something";
+      }
+    }
+    ASSERT_EQ(tg.jumps(), jump ? 1 : 0);
+    ASSERT_TRUE(tg.prepare().ok());
+    const double t = tg.threshold_for(first);
+    EXPECT_DOUBLE_EQ(t, (jump ? 2.0 : 1.0) * one_step);
+    filter::GpAdfWorkspace ws(*task.filter);
+    Eigen::VectorXd mo(tg.mean().size());
+    Eigen::MatrixXd Po(tg.cov().rows(), tg.cov().cols());
+    const StepResult by_hand = filter::update(*task.filter, ws, tg.prediction_mean(), tg.prediction_cov(),
+                                              y.row(first).transpose(), Spi, mo, Po, t,
+                                              std::numeric_limits<double>::infinity(),
+                                              PhaseSlip{task.filter->phase_index(), t * perp, with.phase_slip});
+    ASSERT_TRUE(by_hand.ok()) << "the update must take it for the case to mean something";
+    if (!jump) {
+      ASSERT_TRUE(by_hand.phase_slip) << "the update must take it as a slip for the case to mean something";
+    }
+    std::printf("fast person, %s: the next observation NIS %.3g, threshold %.3g, taken as a slip %d\n",
+                jump ? "after a jump" : "after an innovation-gated glitch", by_hand.nis, t, by_hand.phase_slip ? 1 : 0);
+    const long slips_before = tg.slips();
+    const StepResult r = tg.observe(first, y.row(first).transpose(), Spi);
+    EXPECT_EQ(r.nis, by_hand.nis);
+    if (jump) {
+      EXPECT_EQ(r.code, by_hand.code);
+      EXPECT_EQ(r.phase_slip, by_hand.phase_slip);
+      for (Eigen::Index d = 0; d < mo.size(); ++d) EXPECT_EQ(tg.mean()(d), mo(d)) << d;
+      EXPECT_EQ(tg.slips(), slips_before + (by_hand.phase_slip ? 1 : 0));
+    } else {
+      EXPECT_EQ(r.code, filter::StepCode::gated);
+      EXPECT_FALSE(r.phase_slip);
+      EXPECT_EQ(tg.slips(), slips_before);
     }
   }
-  ASSERT_TRUE(tg.prepare().ok());
-  const double t = tg.threshold_for(first);
-  filter::GpAdfWorkspace ws(*task.filter);
-  Eigen::VectorXd mo(tg.mean().size());
-  Eigen::MatrixXd Po(tg.cov().rows(), tg.cov().cols());
-  const StepResult by_hand = filter::update(*task.filter, ws, tg.prediction_mean(), tg.prediction_cov(),
-                                            y.row(first).transpose(), Spi, mo, Po, t,
-                                            std::numeric_limits<double>::infinity(),
-                                            PhaseSlip{task.filter->phase_index(), t * perp, with.phase_slip});
-  ASSERT_TRUE(by_hand.phase_slip) << "the update must take it for the case to mean something";
-  const StepResult r = tg.observe(first, y.row(first).transpose(), Spi);
-  EXPECT_EQ(r.code, filter::StepCode::gated);
-  EXPECT_FALSE(r.phase_slip);
-  EXPECT_EQ(r.nis, by_hand.nis);
 }

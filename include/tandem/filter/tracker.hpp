@@ -281,7 +281,7 @@ class Tracker {
   PhaseSlip slip_;  // index −1 when the test is off; threshold set per observation
   long slips_ = 0;
   long last_accepted_ = 0;  // the step of the last observation taken (or of the reset)
-  long last_observed_ = 0;  // the step of the last observation tested, taken or gated
+  long last_observed_ = 0;  // the step of the last observation taken or gated by the innovation test (not a jump)
   bool open_ = false, forced_ = false;
   long gated_ = 0, reacquisitions_ = 0;
   // Rate modes (M = mu_.size() > 1): per mode the belief, its prepared prediction and an
@@ -323,7 +323,7 @@ class Tracker {
                           const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
   // After filter::update of step k against `threshold`: the gate's bookkeeping (an accepted or
   // a gated observation).
-  void gate_after(long k, const StepResult& r, double threshold);
+  void gate_after(long k, const StepResult& r, double threshold, bool jump);
   // The jump test of the observation of step k (updates in_jump_): true when it is gated as a jump.
   bool jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi, const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi);
   // True when pi is farther from `ref` (variances ref_var), g steps apart, than the bound with
