@@ -4,7 +4,6 @@
 // (`gate_false_alarm` → --gate-false-alarm), help line, default and range as tandemd's, so an
 // offline run is told the daemon's gate in the daemon's words and the two cannot drift apart.
 #include <CLI/CLI.hpp>
-#include <cmath>
 #include <initializer_list>
 #include <string>
 #include <variant>
@@ -23,18 +22,18 @@ inline void add_gate_flags(CLI::App* c, transport::DaemonConfig& into, std::init
     const transport::DaemonSetting* s = transport::find_daemon_setting(key);
     const auto* field = s ? std::get_if<transport::SettingField<double>>(&s->access) : nullptr;
     if (!field) throw Error(std::string("gate flags: no setting of type double named ") + key);
-    const transport::SettingField<double> f = *field;
-    const std::string rule = s->rule, name = s->flag();
-    c->add_option(name, f.ref(into), std::string(s->help) + " (as tandemd's " + key + ")")
+    // The value is checked as tandemd checks it: the table's DaemonSetting::check on a copy of
+    // the settings holding it.
+    c->add_option(s->flag(), field->ref(into), std::string(s->help) + " (as tandemd's " + key + ")")
         ->capture_default_str()
         ->check(CLI::Validator(
-            [f, rule, &into](std::string& text) -> std::string {
-              double v = 0.0;
-              if (!CLI::detail::lexical_cast(text, v) || !(f.ok ? f.ok(v, into) : std::isfinite(v)))
-                return "must be " + rule;
+            [s, field, &into](std::string& text) -> std::string {
+              transport::DaemonConfig trial = into;
+              if (!CLI::detail::lexical_cast(text, field->ref(trial)) || !s->check(trial).empty())
+                return std::string("must be ") + s->rule;
               return std::string();
             },
-            rule));
+            s->rule));
   }
 }
 
