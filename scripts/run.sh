@@ -15,8 +15,11 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash scripts/ensure-deps.sh
-# Only what the main job runs: no tests and no benchmarks (the test command builds those).
-bash scripts/build.sh -DBUILD_TESTING=OFF -DTANDEM_BUILD_BENCHMARKS=OFF
+# Only what the main job runs: no tests and no benchmarks (the test command builds those). A
+# build tree already configured with them keeps them, so that they are rebuilt with the library
+# instead of left stale beside it (a later test run would run old test binaries).
+kept() { grep -q "^$1:BOOL=ON\$" build/tandem/CMakeCache.txt 2>/dev/null && echo ON || echo OFF; }
+bash scripts/build.sh -DBUILD_TESTING="$(kept BUILD_TESTING)" -DTANDEM_BUILD_BENCHMARKS="$(kept TANDEM_BUILD_BENCHMARKS)"
 set +u; . install/setup.sh; set -u  # colcon's POSIX-shell environment (tandem, tandem_client)
 bash scripts/loopback-multicast.sh
 mkdir -p out/plots
