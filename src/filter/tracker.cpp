@@ -83,7 +83,7 @@ void Tracker::set_gate(const InnovationGate& gate) {
     slip_.index = model_.phase_index();
     slip_.max_shift = gate.phase_slip;
   }
-  in_jump_ = false;
+  in_jump_ = open_glitch_ = false;
 }
 
 bool Tracker::jump_test_on() const {
@@ -105,12 +105,26 @@ bool Tracker::jumps_from(const Eigen::Ref<const Eigen::VectorXd>& pi, const Eige
 bool Tracker::jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
                         const Eigen::Ref<const Eigen::MatrixXd>& Sigma_pi) {
   jump_reopened_ = false;
-  if (!jump_test_on() || open_for(k)) {  // an open gate takes the person wherever they are
-    jump_reopened_ = in_jump_;  // a re-acquisition, whatever the NIS says (set_gate clears in_jump_)
+  if (!jump_test_on()) {
+    jump_reopened_ = in_jump_;  // (set_gate clears in_jump_)
     in_jump_ = false;
     return false;
   }
   if (!jump_has_prev_) return false;
+  if (open_for(k)) {
+    // An open gate takes the person wherever they are now: a jump in progress ends (the person
+    // is elsewhere for good; a re-acquisition, whatever the NIS says). But a pose that jumped
+    // away from the one received before it is still a glitch as the gate opens, unless it jumped
+    // back to the last accepted one; one pose at most: the next is taken wherever it is.
+    const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
+    const bool back = in_jump_ && jump_has_acc_ &&
+                      !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_, gate_.jump_factor);
+    const bool glitch = from_prev && !back && !open_glitch_;
+    jump_reopened_ = in_jump_ && !glitch;
+    in_jump_ = open_glitch_ = glitch;
+    return glitch;
+  }
+  open_glitch_ = false;
   const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
   if (!in_jump_)
     in_jump_ = from_prev;  // a jump starts
@@ -199,7 +213,7 @@ StepResult Tracker::gated_update(long k, const Eigen::VectorXd& m_pred, const Ei
       slip = slip_;
       slip.threshold = thr / chi2_ * chi2_perp_;  // g · nis_scale · χ²_{F−1}(1 − α)
     }
-    res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, open ? inf : jump ? -1.0 : thr,
+    res = filter::update(model_, ws_, m_pred, P_pred, pi, Sigma_pi, m_, P_, jump ? -1.0 : open ? inf : thr,
                          open ? thr : inf, slip);
     gate_after(k, res, thr, jump);
   }
@@ -228,7 +242,7 @@ void Tracker::reset(const Eigen::Ref<const Eigen::VectorXd>& m0, const Eigen::Re
   prepared_ = false;
   last_accepted_ = last_observed_ = step;
   open_ = forced_ = false;
-  jump_has_prev_ = jump_has_acc_ = in_jump_ = false;
+  jump_has_prev_ = jump_has_acc_ = in_jump_ = open_glitch_ = false;
 }
 
 MomentStatus Tracker::prepare() {

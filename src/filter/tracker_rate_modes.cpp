@@ -104,7 +104,7 @@ StepResult Tracker::update_modes(long k, bool from_prepared, bool jump, const Ei
   }
   const double lmax = ll_.maxCoeff();
   res.log_likelihood = lmax + std::log((ll_.array() - lmax).exp().sum());
-  if (!open && (jump || res.nis > thr)) {  // a jump, or no mode explains it: gated, every mode stays its prediction
+  if (jump || (!open && res.nis > thr)) {  // a jump, or no mode explains it: gated, every mode stays its prediction
     res.code = StepCode::gated;
     gate_after(k, res, thr, jump);
     return res;

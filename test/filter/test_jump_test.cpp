@@ -1,7 +1,8 @@
 // The innovation gate's jump test (filter::InnovationGate::jump_factor, docs/filter.md "Jump
 // test") against the rule written out in this file: a single glitch, a burst, a fast but
 // continuous motion and a real jump (re-acquisition) give exactly the steps the rule gates;
-// gated steps leave the belief of a tracker that never saw them (dropouts), bit for bit; with the
+// gated steps leave the belief of a tracker that never saw them (dropouts), bit for bit; a glitch
+// as the gate opens is still gated, once; with the
 // factor 0, without a step limit in the model, or with the observation's own covariance wide
 // enough, nothing is a jump. The fixture's NIS gate is set lenient (α = 1e-300), and a run with
 // the jump test off checks that it gates none of these observations, so what is gated here is
@@ -50,12 +51,16 @@ std::vector<bool> reference_jumps(const Eigen::MatrixXd& y, int first, const Eig
   };
   std::vector<bool> gated(static_cast<size_t>(y.rows()), false);
   int prev = first - 1, acc = first - 1;
-  bool in_jump = false;
+  bool in_jump = false, open_glitch = false;
   for (int k = first; k < y.rows(); ++k) {
     bool g = false;
     if (k - acc > kReacquire) {
-      in_jump = false;  // the gate opens: taken
+      // The gate is open: taken, unless it jumped from the previous pose and not back to the last
+      // accepted one; one pose at most.
+      g = far(k, prev, k - prev) && !(in_jump && !far(k, acc, k - acc)) && !open_glitch;
+      in_jump = open_glitch = g;
     } else {
+      open_glitch = false;
       const bool from_prev = far(k, prev, k - prev);
       if (!in_jump)
         in_jump = from_prev;
@@ -145,6 +150,35 @@ TEST_F(JumpFixture, GatesExactlyTheStepsOfTheRuleAndLeavesTheirDropoutsBelief) {
   EXPECT_EQ(off.gated(), 0);
   EXPECT_EQ(tr.reacquisitions(), 1);  // the real jump, once
   EXPECT_EQ(off.reacquisitions(), 0);
+}
+
+TEST_F(JumpFixture, AGlitchAsTheGateOpensIsGatedOnceAndThePersonIsTakenAfterIt) {
+  // The attacked path, continued to 49 steps at its last step. A +40 mm glitch exactly where the
+  // gate opens after the real jump (39); a second real jump, 100 mm back, at 41 (gated 41–45 as a
+  // jump, the gate open from 46) and a −40 mm glitch as it opens (46). Each glitch is gated, and
+  // the pose after it, where the person moved for good, is taken.
+  Eigen::MatrixXd y(49, 3);
+  y.topRows(obs.rows()) = attacked();
+  const Eigen::RowVectorXd step = obs.row(39) - obs.row(38);
+  for (Eigen::Index k = obs.rows(); k < y.rows(); ++k) y.row(k) = y.row(k - 1) + step;
+  for (int k = 41; k < y.rows(); ++k) y(k, 0) -= 0.1;
+  y(39, 0) += 0.04;
+  y(46, 0) -= 0.04;
+  const std::vector<bool> ref = reference_jumps(y, kSettle + 1, limited.observation_step_limit(), Spi(0, 0));
+  for (int k : {34, 35, 36, 37, 38, 39, 41, 42, 43, 44, 45, 46}) ASSERT_TRUE(ref[static_cast<size_t>(k)]) << k;
+  for (int k : {33, 40, 47, 48}) ASSERT_FALSE(ref[static_cast<size_t>(k)]) << k;
+
+  filter::Tracker tr(limited, 1, gate);
+  settle(tr, gate);
+  long gated = 0;
+  for (int k = kSettle + 1; k < y.rows(); ++k) {
+    const filter::StepResult r = tr.observe(k, y.row(k).transpose(), Spi);
+    EXPECT_EQ(r.code == filter::StepCode::gated, ref[static_cast<size_t>(k)]) << "step " << k;
+    EXPECT_TRUE(r.code == filter::StepCode::gated || r.ok()) << k;
+    gated += r.code == filter::StepCode::gated;
+  }
+  EXPECT_EQ(tr.jumps(), gated);
+  EXPECT_EQ(tr.reacquisitions(), 2);  // the two real jumps, once each
 }
 
 TEST_F(JumpFixture, NothingIsAJumpWithoutTheFactorTheLimitOrWithAWideCovariance) {

@@ -298,6 +298,7 @@ class Tracker {
   long jump_prev_step_ = 0;
   bool jump_has_prev_ = false, jump_has_acc_ = false, in_jump_ = false;
   bool jump_reopened_ = false;  // this observation ends a jump because the gate opened
+  bool open_glitch_ = false;    // the previous observation was gated as a jump while the gate was open
   double jump_z_ = 0.0;
   long jumps_ = 0;
 
