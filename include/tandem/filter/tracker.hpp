@@ -45,7 +45,8 @@
 /// step of channel i in the demonstrations, z = √χ²_1(1 − α)) starts a *jump*: it and the ones
 /// after it are gated until one jumps back to within that bound of the last accepted
 /// observation (the glitch ended), or until the gate opens (re-acquisition: the person really
-/// moved). It catches a glitch that lies inside the filter's own uncertainty (a 0.3 m marker
+/// moved). While the gate is open a pose that jumps from the previous one (and not back to the
+/// last accepted one) is still gated, once: the next is taken wherever it is. It catches a glitch that lies inside the filter's own uncertainty (a 0.3 m marker
 /// swap on a hand whose h is uncertain by ±0.3 m) and a burst of them, and passes a person c
 /// times faster than the fastest demonstrated one. Off without a step limit in the model.
 ///
