@@ -132,6 +132,10 @@ void TaskSwitchingLoop::ingest(double now_s, const PoseSample* poses, int n) {
     loops_[static_cast<std::size_t>(fixed_)]->ingest(now_s, poses, n);
     return;
   }
+  if (novelty_due_ && prepared_) {  // prepare() was not called after the last cycle: its decision without the monitor
+    novelty_due_ = false;
+    follow_decision();
+  }
   if (n > 0) {
     if (!seen_pose_ || now_s - last_pose_s_ > opt_.tracking.lost_after_s) new_person();
     seen_pose_ = true;
@@ -149,11 +153,16 @@ void TaskSwitchingLoop::ingest(double now_s, const PoseSample* poses, int n) {
     // observe() throws only on a size or workspace mismatch, which the constructor excluded.
     recognise::observe(*recognizer_, *rws_, y_);
     ++counters_.recognised_poses;
-    follow_decision();
+    // With the novelty test (run by prepare()) the classifiers' decision is followed there, once
+    // the monitor has seen the pose: `tandem recognize` vetoes sample k with the averages of k.
+    // A caller that never calls prepare() has no novelty test, and the decision is followed here.
+    if (!novelty_ || !prepared_) follow_decision();
     if (novelty_) {  // the newest pose of the cycle, for prepare()
       novelty_y_ = y_;
       for (int i = 0; i < 9; ++i) novelty_cov_(i / 3, i % 3) = p.cov[i];
-      novelty_t_ = now_s;
+      // The pose's own time of measurement, as `tandem recognize` has the stream's times: the
+      // averages' weights (and the monitor's step) then do not depend on when the pose arrived.
+      novelty_t_ = 1e-6 * static_cast<double>(p.utime);
       novelty_due_ = true;
     }
     if (!stream_.push(p)) ++counters_.buffer_dropped;
@@ -197,10 +206,12 @@ void TaskSwitchingLoop::follow_decision() {
 
 void TaskSwitchingLoop::prepare() {
   loops_[static_cast<std::size_t>(automatic() ? active_ : fixed_)]->prepare();
+  prepared_ = true;
   if (novelty_due_) {
     novelty_due_ = false;
     const bool settled = decided_ >= 0 && rws_->tracker.complete();
-    if (!settled && !catching_up_ && novelty_->observe(novelty_t_, novelty_y_, novelty_cov_)) follow_decision();
+    if (!settled && !catching_up_) novelty_->observe(novelty_t_, novelty_y_, novelty_cov_);
+    follow_decision();
   }
 }
 

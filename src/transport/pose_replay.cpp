@@ -1,6 +1,7 @@
 #include "tandem/transport/pose_replay.hpp"
 
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <lcm/lcm-cpp.hpp>
 #include <tandem/human_pose_t.hpp>
@@ -35,6 +36,12 @@ ReplayReport replay_poses(const Eigen::MatrixXd& positions, const ReplayOptions&
 
   using clock = std::chrono::steady_clock;
   const auto t0 = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(o.lead_in_s));
+  // Each pose is stamped with its sample's time (the first one's wall-clock time + k · dt), as a
+  // tracker stamps its measurements, not with when the sleep let it go.
+  const std::int64_t wall0_us = std::chrono::duration_cast<std::chrono::microseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count() +
+                                std::llround(1e6 * o.lead_in_s);
   const double dt = o.period / o.speed;
   ReplayReport rep;
   for (Eigen::Index k = 0; k < positions.rows(); ++k) {
@@ -43,9 +50,7 @@ ReplayReport replay_poses(const Eigen::MatrixXd& positions, const ReplayOptions&
     std::this_thread::sleep_until(due);
     const double late = std::chrono::duration<double, std::micro>(clock::now() - due).count();
     rep.max_lateness_us = std::max(rep.max_lateness_us, late);
-    m.utime = std::chrono::duration_cast<std::chrono::microseconds>(
-                  std::chrono::system_clock::now().time_since_epoch())
-                  .count();
+    m.utime = wall0_us + std::llround(1e6 * dt * static_cast<double>(k));
     m.seq = o.first_seq + k;
     for (int i = 0; i < 3; ++i) m.position[i] = positions(k, i);
     const int n = m.encode(buf.data(), 0, static_cast<int>(buf.size()));

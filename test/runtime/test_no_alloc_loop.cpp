@@ -181,6 +181,7 @@ TEST(NoAllocation, TaskSwitchingLoopThroughDecisionReplayAndNewPeople) {
         for (int r = 0; r < 12; ++r, ++c) {  // one pose per 48 ms
           PoseSample s = test::pose_at(obs, k);
           s.seq = seq;
+          s.utime = 1000 + 4000 * c;  // measured as it arrives
           loop.cycle(0.004 * static_cast<double>(c), &s, r == 0 ? 1 : 0, out);
           loop.prepare();
           seq += r == 0;

@@ -15,6 +15,7 @@
 #include "tandem/core/error.hpp"
 #include "tandem/model/sequence_filter.hpp"
 #include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/runtime/task_switch.hpp"
 #include "runtime/loop_fixture.hpp"
@@ -110,6 +111,7 @@ std::vector<Cycle> drive(TaskSwitchingLoop& loop, const Eigen::MatrixXd& obs, in
     if (k < obs.rows() && c == c0 + std::lround(cycles_per_pose * k)) {
       p = test::pose_at(obs, k);
       p.seq = pose_offset + k;
+      p.utime = 1000 + std::llround(1e6 * kLoopPeriod * static_cast<double>(c));  // measured as it arrives
       r.pose = k++;
       n = 1;
     }
@@ -253,8 +255,12 @@ bool same_cycles(const std::vector<Cycle>& a, const std::vector<Cycle>& b) {
 
 TEST(TaskSwitch, PreparedPredictionsChangeNoTargetAndBelongToTheActiveTask) {
   const model::Bundle& b = switch_bundle();
-  TaskSwitchingLoop plain(b, kAutoTask, &switch_recognizer(), validator(), options());
-  TaskSwitchingLoop split(b, kAutoTask, &switch_recognizer(), validator(), options());
+  // Without the novelty test, which prepare() would also run (and decide after): the split step
+  // alone is compared with the step on the spot.
+  TaskSwitchOptions sw;
+  sw.novelty = false;
+  TaskSwitchingLoop plain(b, kAutoTask, &switch_recognizer(), validator(), options(), sw);
+  TaskSwitchingLoop split(b, kAutoTask, &switch_recognizer(), validator(), options(), sw);
   const Eigen::MatrixXd mid = shipped_human(0), low = shipped_human(1, 3);
   long c0 = 0;
   int segment = 0;
@@ -346,6 +352,49 @@ TEST(TaskSwitch, NoveltyKeepsAMotionOfNoTaskAtRestAndLetsTheHandOversThrough) {
     }
   std::printf("task switch with the novelty test: %d / 16 shipped hand-overs decided right\n", right);
   EXPECT_GE(right, 15);
+}
+
+// The loop's novelty test is `tandem recognize`'s (recognise::novelty_stream) on the same
+// samples, whenever they arrive: poses that reach the loop up to 8 ms early or late (their
+// utime the sample's time) give, pose by pose until the decision, the same moving averages and
+// the same outcome — in particular a decision is not taken with the averages of the pose
+// before. Stepping back (vetoed throughout) and shipped hand-overs (decided).
+TEST(TaskSwitch, TheNoveltyTestDecidesAsTandemRecognizeWhateverThePosesArrival) {
+  const model::Bundle& b = switch_bundle();
+  int compared_decisions = 0, vetoed_streams = 0;
+  for (int t = 0; t < 2; ++t)
+    for (int i : {2, 5}) {
+      for (bool back : {false, true}) {
+        Eigen::MatrixXd obs = shipped_human(t, i);
+        if (back) obs.col(0) = 2.0 * obs(0, 0) - obs.col(0).array();
+        io::Demonstration demo;
+        demo.position = obs;
+        demo.time = Eigen::VectorXd::LinSpaced(obs.rows(), 0.0, b.period * static_cast<double>(obs.rows() - 1));
+        const recognise::NoveltyTrace ref = recognise::novelty_stream(b, switch_recognizer(), demo);
+        TaskSwitchingLoop loop(b, kAutoTask, &switch_recognizer(), validator(), options());
+        const double cycles_per_pose = b.period / kLoopPeriod;
+        TargetSample out;
+        long c = 0;
+        for (int k = 0; k < obs.rows() && loop.task() < 0; ++k) {
+          const long arrive = std::lround(cycles_per_pose * k) + (k * 7) % 5 - 2;  // −2 … +2 cycles
+          for (; c < arrive; ++c) {
+            loop.cycle(kLoopPeriod * static_cast<double>(c), nullptr, 0, out);
+            loop.prepare();
+          }
+          PoseSample p = test::pose_at(obs, k, 0.0);  // Σ_π = 0, as novelty_stream has it
+          p.utime = 1000 + std::llround(1e6 * b.period * k);  // the sample's time
+          loop.cycle(kLoopPeriod * static_cast<double>(c++), &p, 1, out);
+          loop.prepare();
+          for (int task = 0; task < 2; ++task)
+            ASSERT_NEAR(loop.novelty()->average(task), ref.average(k, task), 1e-9) << "pose " << k;
+          ASSERT_EQ(loop.task(), ref.decision(k)) << "pose " << k << (back ? " stepping back" : "");
+          compared_decisions += ref.decision(k) >= 0;
+        }
+        vetoed_streams += back && (ref.classifier.array() >= 0).any() && (ref.decision.array() < 0).all();
+      }
+    }
+  EXPECT_EQ(compared_decisions, 4) << "every hand-over decided, each at the same pose";
+  EXPECT_GE(vetoed_streams, 2) << "the classifiers alone should decide a task for most of these";
 }
 
 TEST(TaskSwitch, WithoutReplayTheBeliefStartsAtTheDecidingPose) {

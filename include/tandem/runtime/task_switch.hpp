@@ -30,7 +30,10 @@
 ///    back to the safe mode (hold).
 ///  - **novelty** (`novelty`, default on): every pose's position also goes through each task's
 ///    filter in a recognise::NoveltyMonitor, run in prepare() (off the pose → target path, on
-///    the newest pose of the cycle); the classifiers' decision d is taken only when task d's
+///    the newest pose of the cycle, at the pose's own time `utime`); the classifiers' decision d
+///    is followed there, after the monitor saw the pose (a cycle without prepare() has it
+///    followed at the next ingest; a caller that never calls prepare() has no novelty test
+///    and its decisions followed in ingest), and taken only when task d's
 ///    filter explains the motion then and no other task's explains it better, else the robot
 ///    stays in the safe mode until both hold;
 ///    a decision taken stays (NoveltyMonitor::veto). Its filters step only while the test can
@@ -120,7 +123,8 @@ class TaskSwitchingLoop {
   /// target (safe mode, replay of the buffered window, or the decided task's loop).
   void ingest(double now_s, const PoseSample* poses, int n);
   void emit(double now_s, TargetSample& out);
-  /// ControlLoop::prepare of the loop that made the last target.
+  /// ControlLoop::prepare of the loop that made the last target; in automatic mode with the
+  /// novelty test, also the monitor's step on the cycle's newest pose and the decision.
   void prepare();
   /// The filter worker thread of the active loop (null with one filter thread).
   filter::WorkerThread* filter_worker();
@@ -178,6 +182,7 @@ class TaskSwitchingLoop {
   double novelty_t_ = 0.0;
   bool vetoed_ = false;       // the novelty test holds the classifiers' decision back
   bool novelty_due_ = false;  // a pose of this cycle waits for the novelty monitor (prepare())
+  bool prepared_ = false;     // prepare() has been called: the novelty test runs, decisions follow there
   PoseQueue stream_, pending_;  // this person's poses; poses waiting for the active loop
   std::vector<PoseSample> batch_;
   int active_ = 0, decided_ = -1;
