@@ -43,7 +43,7 @@ const char* tandem_version(void);
 /** The version of this interface (functions, structs, codes). It grows when anything of it
  *  changes; a caller checks `tandem_abi_version() == TANDEM_ABI_VERSION` (the header it was
  *  compiled with) before using the library it loaded. */
-#define TANDEM_ABI_VERSION 4
+#define TANDEM_ABI_VERSION 5
 int tandem_abi_version(void);
 
 /** A multi-output GP regression model (math-spec §3) with its moment-matching workspace. */
@@ -227,6 +227,19 @@ int tandem_model_recognize(const tandem_model* model, const double* window, int 
 int tandem_model_recognize_ex(const tandem_model* model, const double* window, int n,
                               double* probs_out, double* normalised_out, double* progress_out,
                               int* decision);
+
+/** The decision tandemd (`--task auto`) and `tandem recognize` take on the same samples: the
+ *  classifiers' (tandem_model_recognize) *with the novelty test* (docs/recognition.md
+ *  "Novelty"): each task's own filter runs over the window, and a task is decided only when its
+ *  filter explains the motion and no other task's explains it better; "unknown" (-1) otherwise,
+ *  also for a motion of no task that the classifiers assign. `window`: as for
+ *  tandem_model_recognize, the samples `period_s` seconds apart (a finite value in (0, 60]).
+ *  `*decision` is the outcome after the last sample (a decision taken stays, as in the daemon);
+ *  `novelty_out` (may be NULL): per task, the filter's moving average of NIS / scale there
+ *  (≤ the threshold: it explains the motion). Allocates (a window function). Errors as
+ *  tandem_model_recognize, and a bad period. ABI 5. */
+int tandem_model_recognize_novelty(const tandem_model* model, const double* window, int n, double period_s,
+                                   int* decision, double* novelty_out);
 
 
 /* ---------------------------------------------------------------------------------------------

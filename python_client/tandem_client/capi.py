@@ -49,7 +49,7 @@ TANDEM_TARGET_ADVANCE = 2
 # #defines
 TANDEM_PREVIEW_MAX = 256
 TANDEM_MAX_GAP_STEPS = 256  # the longest gap (steps after the belief) observe/predict/command cross
-TANDEM_ABI_VERSION = 4
+TANDEM_ABI_VERSION = 5
 ABI_VERSION = TANDEM_ABI_VERSION   # the interface this module is written for (checked at load)
 
 STATUS_NAMES = {TANDEM_OK: "ok", TANDEM_GATED: "gated", TANDEM_STALE: "stale",
@@ -159,6 +159,7 @@ _SIGNATURES = {
     "tandem_model_has_recognizer": (_I, [_H, _IP]),
     "tandem_model_recognize": (_I, [_H, _D, _I, _D, _IP]),
     "tandem_model_recognize_ex": (_I, [_H, _D, _I, _D, _D, _D, _IP]),
+    "tandem_model_recognize_novelty": (_I, [_H, _D, _I, ctypes.c_double, _IP, _D]),
     "tandem_tracker_create": (_I, [_H, _S, _HP]),
     "tandem_tracker_destroy": (None, [_H]),
     "tandem_tracker_dims": (_I, [_H, _IP, _IP, _IP, _D]),
@@ -536,6 +537,19 @@ class Model(_Handle):
         probs, decision = (ctypes.c_double * self.n_tasks)(), ctypes.c_int()
         _check(self._lib, self._lib.tandem_model_recognize(self._handle(), buf, n, probs, ctypes.byref(decision)))
         return list(probs), decision.value
+
+    def recognize_novelty(self, window, period_s=None):
+        """The decision tandemd and ``tandem recognize`` take (tandem_model_recognize_novelty):
+        the classifiers' with the novelty test (each task's filter must explain the motion, and
+        none better than the decided one's). ``window`` n×F observations ``period_s`` apart
+        (default: the model's period). Returns ``(decision, novelty)``: the task index or -1
+        (unknown), and per task its filter's moving average of NIS / scale."""
+        buf, n = self._window(window)
+        nov, decision = (ctypes.c_double * self.n_tasks)(), ctypes.c_int()
+        period = self.period if period_s is None else float(period_s)
+        _check(self._lib, self._lib.tandem_model_recognize_novelty(self._handle(), buf, n, period,
+                                                                   ctypes.byref(decision), nov))
+        return decision.value, list(nov)
 
     def filter(self, task=None):
         """A :class:`Filter` for one task (its label, or None for the first) at the task's initial

@@ -539,6 +539,20 @@ class OnlineRecognizer(CApiCase):
         with self.assertRaisesRegex(CApiError, "too short"):
             m.recognize(stream[:1])
 
+    def test_recognize_with_the_novelty_test(self):
+        fx = fixture(self)
+        m, stream = fx.model, fx.raw
+        decision, nov = m.recognize_novelty(stream)
+        self.assertEqual(decision, m.task_labels.index(TASK))     # a hand-over of the task: decided
+        self.assertEqual(len(nov), m.n_tasks)
+        self.assertTrue(all(math.isfinite(v) and v >= 0.0 for v in nov), nov)
+        self.assertEqual(m.recognize_novelty(stream, m.period), (decision, nov))
+        for bad in (0.0, -1.0, NAN, 61.0):
+            with self.assertRaisesRegex(CApiError, "period_s"):
+                m.recognize_novelty(stream, bad)
+        with self.assertRaisesRegex(CApiError, "too short"):
+            m.recognize_novelty(stream[:1])
+
     def test_model_without_recognizer(self):
         fx = fixture(self)
         with Model.load(util.trained_model(self, recognizer=False), fx.lib) as m:

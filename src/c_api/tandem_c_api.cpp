@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "c_api_handles.hpp"
+#include "tandem/io/demonstration.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
 
 using tandem::c_api::fail;
 using tandem::c_api::g_last_error;
@@ -325,6 +327,28 @@ int tandem_model_recognize_ex(const tandem_model* model, const double* window, i
 int tandem_model_recognize(const tandem_model* model, const double* window, int n,
                            double* probs_out, int* decision) {
   return tandem_model_recognize_ex(model, window, n, probs_out, nullptr, nullptr, decision);
+}
+
+int tandem_model_recognize_novelty(const tandem_model* model, const double* window, int n, double period_s,
+                                   int* decision, double* novelty_out) {
+  return guarded([&] {
+    if (!(std::isfinite(period_s) && period_s > 0.0 && period_s <= 60.0))
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize_novelty: period_s must be in (0, 60] s");
+    // The window's checks (and messages) are tandem_model_recognize's.
+    std::vector<double> probs(model ? model->bundle.tasks.size() : 0);
+    int classifier = -1;
+    if (const int st = tandem_model_recognize_ex(model, window, n, probs.data(), nullptr, nullptr, &classifier);
+        st != TANDEM_OK)
+      return st;
+    tandem::io::Demonstration demo;
+    demo.position = read(window, n, model->recognizer->window().channels);
+    demo.time = Eigen::VectorXd::LinSpaced(n, 0.0, period_s * static_cast<double>(n - 1));
+    const tandem::recognise::NoveltyTrace tr = tandem::recognise::novelty_stream(model->bundle, *model->recognizer, demo);
+    *decision = tr.decision(n - 1);
+    if (novelty_out)
+      for (Eigen::Index c = 0; c < tr.average.cols(); ++c) novelty_out[c] = tr.average(n - 1, c);
+    return static_cast<int>(TANDEM_OK);
+  });
 }
 
 }  // extern "C"

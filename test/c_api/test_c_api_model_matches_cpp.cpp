@@ -2,6 +2,8 @@
 // bit for bit.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <cstring>
 
 #include "../model/model_fixture.hpp"
@@ -45,6 +47,9 @@ TEST(CApi, ModelFilterEqualsTheCppModelStage) {
 // fill and decision, bit for bit, on every demonstration of both tasks, whole and cut to its
 // first 30 %; a one-task model has no recognizer and says so.
 #include "recognizer_model_fixture.hpp"
+#include "tandem/recognise/bundle_recognizer.hpp"
+#include "tandem/recognise/novelty_monitor.hpp"
+#include "tandem/recognise/recognizer_json.hpp"
 
 TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
   // The C++ recognizer as the C API has it: read from the file.
@@ -102,5 +107,62 @@ TEST(CApi, ModelRecognizeEqualsTheCppRecognizer) {
       << tandem_last_error();
   EXPECT_EQ(p[0], -7.0);
   EXPECT_EQ(dec, -5);
+  tandem_model_destroy(model);
+}
+
+// tandem_model_recognize_novelty is `tandem recognize`'s outcome (recognise::novelty_stream) on
+// the same samples: on the shipped hand-overs, and on stepping back (the hand's x mirrored about
+// its start). The model's recognizer here is the loop tests' (start-relative features, trained on
+// generated hand-overs): its classifiers assign stepping back to a task, and the novelty test
+// keeps it unknown. Bad periods and a NULL window are refused and change nothing.
+TEST(CApi, ModelRecognizeNoveltyIsTandemRecognizes) {
+  const tandem::model::Bundle& bundle = tandem::test::small_bundle();
+  tandem::recognise::ModelFile file{bundle, nullptr};
+  file.recognizer = std::make_shared<const tandem::recognise::TaskRecognizer>(tandem::recognise::checked_recognizer(
+      nlohmann::json(tandem::recognise::train_task_recognizer(tandem::test::generated_handover_humans(),
+                                                              tandem::test::handover_recognizer_options())),
+      tandem::recognise::task_labels(bundle), bundle.obs_dim()));
+  tandem::test::TempFile f("novelty.json", "");
+  tandem::recognise::save_model(file, f.path());
+  tandem_model* model = nullptr;
+  ASSERT_EQ(tandem_model_load(f.path().c_str(), &model), TANDEM_OK) << tandem_last_error();
+  const tandem::recognise::ModelFile loaded = tandem::recognise::load_model(f.path());  // as the C API reads it
+  ASSERT_TRUE(loaded.recognizer);
+  const tandem::recognise::TaskRecognizer& rec = *loaded.recognizer;
+  const tandem::io::Manifest man = tandem::io::load_manifest(tandem::test::synthetic_manifest());
+  int novel_right = 0, vetoed = 0;
+  for (int t = 0; t < 2; ++t)
+    for (const auto& d : tandem::io::load_task(man, t).human)
+      for (bool back : {false, true}) {
+        tandem::io::Demonstration s = d;
+        if (back) s.position.col(0) = 2.0 * s.position(0, 0) - s.position.col(0).array();
+        const RowMajor Yr = s.position;
+        const int n = s.samples();
+        s.time = Eigen::VectorXd::LinSpaced(n, 0.0, bundle.period * (n - 1));
+        const tandem::recognise::NoveltyTrace ref = tandem::recognise::novelty_stream(bundle, rec, s);
+        int decision = -5;
+        double nov[2] = {-1, -1};
+        ASSERT_EQ(tandem_model_recognize_novelty(model, Yr.data(), n, bundle.period, &decision, nov), TANDEM_OK)
+            << tandem_last_error();
+        EXPECT_EQ(decision, ref.decision(n - 1));
+        for (int c = 0; c < 2; ++c) EXPECT_EQ(nov[c], ref.average(n - 1, c));
+        novel_right += !back && decision == t;
+        vetoed += back && (ref.classifier.array() >= 0).any() && decision == -1;
+      }
+  std::printf("C API with the novelty test: %d / 16 hand-overs decided right, %d of 16 stepping back assigned by "
+              "the classifiers and kept unknown\n", novel_right, vetoed);
+  EXPECT_GE(novel_right, 15);
+  EXPECT_GE(vetoed, 3) << "the classifiers alone should assign a task to some stepping back";
+  const double w[6] = {0.4, -0.2, 0.3, 0.41, -0.2, 0.3};
+  int dn = -5;
+  double nv[2] = {-1, -1};
+  for (double bad : {0.0, -0.05, 61.0, std::nan("")}) {
+    EXPECT_EQ(tandem_model_recognize_novelty(model, w, 2, bad, &dn, nv), TANDEM_E_INVALID_ARGUMENT) << bad;
+    EXPECT_NE(std::string(tandem_last_error()).find("period_s must be in (0, 60]"), std::string::npos);
+  }
+  EXPECT_EQ(tandem_model_recognize_novelty(model, nullptr, 2, 0.05, &dn, nv), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_EQ(tandem_model_recognize_novelty(model, w, 1, 0.05, &dn, nv), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_EQ(dn, -5);
+  EXPECT_EQ(nv[0], -1.0);
   tandem_model_destroy(model);
 }
