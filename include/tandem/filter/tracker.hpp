@@ -46,9 +46,10 @@
 /// after it are gated until one jumps back to within that bound of the last accepted
 /// observation (the glitch ended), or until the gate opens (re-acquisition: the person really
 /// moved). While the gate is open a pose that jumps from the previous one (and not back to the
-/// last accepted one) is still gated, once: the next is taken wherever it is. It catches a glitch that lies inside the filter's own uncertainty (a 0.3 m marker
-/// swap on a hand whose h is uncertain by ±0.3 m) and a burst of them, and passes a person c
-/// times faster than the fastest demonstrated one. Off without a step limit in the model.
+/// last accepted one) is still gated, once: the next is taken wherever it is. It catches a
+/// glitch that lies inside the filter's own uncertainty (a 0.3 m marker swap on a hand whose h
+/// is uncertain by ±0.3 m) and a burst of them, and passes a person c times faster than the
+/// fastest demonstrated one. Off without a step limit in the model.
 ///
 /// Phase slip (InnovationGate::phase_slip, filter::PhaseSlip; docs/filter.md "Phase slip"): a
 /// person faster or slower than the filter's phase leaves the gate *along* the motion, a glitch
