@@ -111,24 +111,25 @@ bool Tracker::jump_test(long k, const Eigen::Ref<const Eigen::VectorXd>& pi,
     return false;
   }
   if (!jump_has_prev_) return false;
+  // Where the pose lies: farther than the bound from the one received before it; within it of
+  // the last accepted one (both tested every time: the same work whatever the data).
+  const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
+  const bool near_acc =
+      jump_has_acc_ && !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_, gate_.jump_factor);
   if (open_for(k)) {
     // An open gate takes the person wherever they are now: a jump in progress ends (the person
     // is elsewhere for good; a re-acquisition, whatever the NIS says). But a pose that jumped
     // away from the one received before it is still a glitch as the gate opens, unless it jumped
     // back to the last accepted one; one pose at most: the next is taken wherever it is.
-    const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
-    const bool back = in_jump_ && jump_has_acc_ &&
-                      !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_, gate_.jump_factor);
-    const bool glitch = from_prev && !back && !open_glitch_;
+    const bool glitch = from_prev && !(in_jump_ && near_acc) && !open_glitch_;
     jump_reopened_ = in_jump_ && !glitch;
     in_jump_ = open_glitch_ = glitch;
     return glitch;
   }
   open_glitch_ = false;
-  const bool from_prev = jumps_from(pi, Sigma_pi, jump_prev_, jump_prev_var_, k - jump_prev_step_, gate_.jump_factor);
   if (!in_jump_)
     in_jump_ = from_prev;  // a jump starts
-  else if (from_prev && jump_has_acc_ && !jumps_from(pi, Sigma_pi, jump_acc_, jump_acc_var_, k - last_accepted_, gate_.jump_factor))
+  else if (from_prev && near_acc)
     in_jump_ = false;  // it jumped back to where the person was: the glitch ended
   return in_jump_;
 }
