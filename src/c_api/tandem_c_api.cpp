@@ -290,6 +290,29 @@ int tandem_model_has_recognizer(const tandem_model* model, int* has) {
   return TANDEM_OK;
 }
 
+namespace {
+
+// tandem_model_recognize's checks of the model's recognizer and the window (its messages): the
+// window as an n×F matrix into Y, or the failure's code.
+int read_recognizer_window(const tandem_model& model, const double* window, int n, Eigen::MatrixXd& Y) {
+  if (!model.recognizer)
+    return fail(TANDEM_E_INVALID_ARGUMENT,
+                "tandem_model_recognize: the model has no task recognizer (" +
+                    std::string(model.bundle.tasks.size() < 2 ? "it has one task" : "trained with --no-recognizer") +
+                    ")");
+  if (n < 2 || n > 10000000)
+    return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize: observation window too short or too long: n = " +
+                                               std::to_string(n) + " (need 2 <= n <= 10^7)");
+  Y = read(window, n, model.recognizer->window().channels);
+  for (int k = 0; k < n; ++k)
+    if (!Y.row(k).allFinite())
+      return fail(TANDEM_E_INVALID_ARGUMENT,
+                  "tandem_model_recognize: window row " + std::to_string(k) + " contains NaN or Inf");
+  return TANDEM_OK;
+}
+
+}  // namespace
+
 int tandem_model_recognize_ex(const tandem_model* model, const double* window, int n,
                               double* probs_out, double* normalised_out, double* progress_out,
                               int* decision) {
@@ -297,22 +320,9 @@ int tandem_model_recognize_ex(const tandem_model* model, const double* window, i
     if (!model || !window || !probs_out || !decision)
       return fail(TANDEM_E_INVALID_ARGUMENT,
                   "tandem_model_recognize: model, window, probs_out and decision must not be NULL");
-    if (!model->recognizer)
-      return fail(TANDEM_E_INVALID_ARGUMENT,
-                  "tandem_model_recognize: the model has no task recognizer (" +
-                      std::string(model->bundle.tasks.size() < 2 ? "it has one task"
-                                                                 : "trained with --no-recognizer") +
-                      ")");
-    if (n < 2 || n > 10000000)
-      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize: observation window too short or too long: n = " +
-                                                 std::to_string(n) + " (need 2 <= n <= 10^7)");
+    Eigen::MatrixXd Y;
+    if (const int st = read_recognizer_window(*model, window, n, Y); st != TANDEM_OK) return st;
     const tandem::recognise::TaskRecognizer& r = *model->recognizer;
-    const int F = r.window().channels;
-    const Eigen::MatrixXd Y = read(window, n, F);
-    for (int k = 0; k < n; ++k)
-      if (!Y.row(k).allFinite())
-        return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize: window row " + std::to_string(k) +
-                                                   " contains NaN or Inf");
     const tandem::recognise::RecognizerWorkspace ws = tandem::recognise::recognise_stream(r, Y);
     const int C = r.tasks();
     for (int c = 0; c < C; ++c) probs_out[c] = ws.probability(c);
@@ -334,14 +344,10 @@ int tandem_model_recognize_novelty(const tandem_model* model, const double* wind
   return guarded([&] {
     if (!(std::isfinite(period_s) && period_s > 0.0 && period_s <= 60.0))
       return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize_novelty: period_s must be in (0, 60] s");
-    // The window's checks (and messages) are tandem_model_recognize's.
-    std::vector<double> probs(model ? model->bundle.tasks.size() : 0);
-    int classifier = -1;
-    if (const int st = tandem_model_recognize_ex(model, window, n, probs.data(), nullptr, nullptr, &classifier);
-        st != TANDEM_OK)
-      return st;
-    tandem::io::Demonstration demo;
-    demo.position = read(window, n, model->recognizer->window().channels);
+    if (!model || !window || !decision)
+      return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_model_recognize_novelty: model, window and decision must not be NULL");
+    tandem::io::Demonstration demo;  // the window's checks (and messages) are tandem_model_recognize's
+    if (const int st = read_recognizer_window(*model, window, n, demo.position); st != TANDEM_OK) return st;
     demo.time = Eigen::VectorXd::LinSpaced(n, 0.0, period_s * static_cast<double>(n - 1));
     const tandem::recognise::NoveltyTrace tr = tandem::recognise::novelty_stream(model->bundle, *model->recognizer, demo);
     *decision = tr.decision(n - 1);
