@@ -32,6 +32,7 @@
 #include "tandem/runtime/task_switch.hpp"
 #include "tandem/transport/daemon.hpp"
 #include "tandem/validate/validator.hpp"
+#include "wall_clock.hpp"
 
 namespace tandem::transport {
 // The real-time core (runtime/) this I/O shell drives, and the message checks (io/).
@@ -47,13 +48,8 @@ namespace detail {
 constexpr std::size_t kPoseRing = 1024;    // accepted poses waiting for the loop
 constexpr std::size_t kTargetRing = 4096;  // targets waiting for the I/O thread (16 s at 250 Hz)
 
-// The wall clock (µs since the epoch, the messages' utime) and CLOCK_MONOTONIC (s).
-inline std::int64_t wall_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
+// The wall clock is wall_us() (wall_clock.hpp: µs since the epoch, the messages' utime);
+// CLOCK_MONOTONIC in s:
 inline double mono_s(const timespec& t) { return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec); }
 
 inline double mono_now() {

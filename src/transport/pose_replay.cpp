@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "tandem/core/error.hpp"
+#include "wall_clock.hpp"
 
 namespace tandem::transport {
 
@@ -38,10 +39,7 @@ ReplayReport replay_poses(const Eigen::MatrixXd& positions, const ReplayOptions&
   const auto t0 = clock::now() + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(o.lead_in_s));
   // Each pose is stamped with its sample's time (the first one's wall-clock time + k · dt), as a
   // tracker stamps its measurements, not with when the sleep let it go.
-  const std::int64_t wall0_us = std::chrono::duration_cast<std::chrono::microseconds>(
-                                    std::chrono::system_clock::now().time_since_epoch())
-                                    .count() +
-                                std::llround(1e6 * o.lead_in_s);
+  const std::int64_t wall0_us = detail::wall_us() + std::llround(1e6 * o.lead_in_s);
   const double dt = o.period / o.speed;
   ReplayReport rep;
   for (Eigen::Index k = 0; k < positions.rows(); ++k) {
