@@ -100,6 +100,15 @@ target_link_libraries(tandem_tests PRIVATE lcm::lcm)
 # gtest and Eigen parsed once for the ~45 test files: a precompiled header (the test build takes
 # 121 s instead of 138 s in Release on the 2-vCPU machine; json in it too gained nothing).
 target_precompile_headers(tandem_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string> <memory> <cmath>)
+# The test files compiled in batches (a unity build): each batch instantiates Eigen's product and
+# factorisation kernels once instead of each file doing it (they are most of a test file's
+# compile time: the sanitizer build's tests take about half as long). Off
+# (-DTANDEM_UNITY_TESTS=OFF) compiles one file at a time, quicker when editing a single test.
+set(TANDEM_UNITY_BATCH 8 CACHE STRING "Test files per unity batch")
+option(TANDEM_UNITY_TESTS "Compile the test files in batches (unity build)" ON)
+if(TANDEM_UNITY_TESTS)
+  set_target_properties(tandem_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${TANDEM_UNITY_BATCH})
+endif()
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 # The sanitizer build runs the heavy tests on a smaller workload (test_util.hpp, kSmallWorkload).
 option(TANDEM_SMALL_TESTS "Heavy tests on a smaller workload (default in the sanitizer build)" ${TANDEM_SANITIZE})

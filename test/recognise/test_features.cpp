@@ -39,7 +39,7 @@ Eigen::MatrixXd curve(int n) {
   return P;
 }
 
-Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) { return tandem::test::resample_rows(P, m); }
+using tandem::test::resample_rows;
 
 tandem::io::Demonstration demo_of(const Eigen::MatrixXd& P, double dt) {
   tandem::io::Demonstration d;
@@ -82,15 +82,15 @@ TEST(RecogniseFeatures, SameFeaturesAtHalfAndDoubleSpeed) {
   const Eigen::VectorXd f1 = stream_features(w, P);
   // 0.5× speed: twice as many samples over the same motion; the new polyline lies on the old
   // one, so the features agree to rounding.
-  const Eigen::VectorXd f_slow = stream_features(w, resample(P, 801));
+  const Eigen::VectorXd f_slow = stream_features(w, resample_rows(P, 801));
   EXPECT_LT((f_slow - f1).cwiseAbs().maxCoeff(), 1e-12);
   // 2× speed: every second sample; the coarser polyline cuts corners slightly.
-  const Eigen::VectorXd f_fast = stream_features(w, resample(P, 201));
+  const Eigen::VectorXd f_fast = stream_features(w, resample_rows(P, 201));
   std::printf("max feature change at 2x speed: %.2e (path-length budget %.1f)\n",
               (f_fast - f1).cwiseAbs().maxCoeff(), w.path_length);
   EXPECT_LT((f_fast - f1).cwiseAbs().maxCoeff(), 1e-4);
   // A time window would not be invariant: the positions after 30 % of the samples differ.
-  EXPECT_GT((P.row(120) - resample(P, 801).row(120)).norm(), 0.1);
+  EXPECT_GT((P.row(120) - resample_rows(P, 801).row(120)).norm(), 0.1);
 }
 
 TEST(RecogniseFeatures, OnlineEqualsBatchAndUnreachedPointsHoldTheLatestSample) {

@@ -70,7 +70,7 @@ std::vector<TaskData> group(const std::vector<Labelled>& all, const std::vector<
   return tasks;
 }
 
-Eigen::MatrixXd resample(const Eigen::MatrixXd& P, int m) { return tandem::test::resample_rows(P, m); }
+using tandem::test::resample_rows;
 
 Eigen::MatrixXd every_second(const Eigen::MatrixXd& P) {
   Eigen::MatrixXd Q((P.rows() + 1) / 2, P.cols());
@@ -197,7 +197,7 @@ TEST(RecogniseMaeda, SameDecisionAtHalfAndDoubleSpeed) {
   for (size_t i = 0; i < all.size(); ++i) {
     if (train[i]) continue;
     const Eigen::MatrixXd& P = all[i].demo.position;  // 300 samples
-    const Eigen::MatrixXd slow = resample(P, 2 * static_cast<int>(P.rows()) - 1);  // 0.5×
+    const Eigen::MatrixXd slow = resample_rows(P, 2 * static_cast<int>(P.rows()) - 1);  // 0.5×
     const Eigen::MatrixXd fast = every_second(P);                                   // 2×
     // The whole stream (the window completes) and the first 30 % of the motion.
     for (bool first30 : {false, true}) {

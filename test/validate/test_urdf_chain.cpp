@@ -17,8 +17,7 @@ namespace tv = tandem::validate;
 
 namespace {
 
-constexpr double kPi = 3.141592653589793;
-double deg(double d) { return d * kPi / 180.0; }
+double deg(double d) { return d * M_PI / 180.0; }
 
 // One row of the joint table: origin xyz, rpy, limits in degrees, velocity in deg/s.
 struct Row {
@@ -27,7 +26,7 @@ struct Row {
 };
 
 std::vector<Row> table(char s) {
-  const double h = kPi / 2;
+  const double h = M_PI / 2;
   std::vector<Row> rows;
   if (s == 'r')
     rows.push_back({"yumi_joint_1_r", 0.05355, -0.0725, 0.41492, -0.9795, -0.5682, -2.3155, -168.5, 168.5, 180});

@@ -16,7 +16,6 @@ using Eigen::VectorXd;
 
 namespace {
 
-constexpr double kPi = 3.141592653589793;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -56,9 +55,9 @@ TEST(Validator, DefaultYumiLimitsAreTheUrdfTable) {
   for (int i = 0; i < 14; ++i) {
     const int k = i % 7;
     EXPECT_EQ(v.joint_names()[static_cast<std::size_t>(i)], std::string("yumi_joint_") + axes[k] + (i < 7 ? "_r" : "_l"));
-    EXPECT_DOUBLE_EQ(v.lower()(i), lo_deg[k] * kPi / 180);
-    EXPECT_DOUBLE_EQ(v.upper()(i), hi_deg[k] * kPi / 180);
-    EXPECT_DOUBLE_EQ(v.max_velocity()(i), v_deg[k] * kPi / 180);
+    EXPECT_DOUBLE_EQ(v.lower()(i), lo_deg[k] * M_PI / 180);
+    EXPECT_DOUBLE_EQ(v.upper()(i), hi_deg[k] * M_PI / 180);
+    EXPECT_DOUBLE_EQ(v.max_velocity()(i), v_deg[k] * M_PI / 180);
     EXPECT_EQ(v.max_acceleration()(i), 40.0);
   }
   EXPECT_EQ(v.arm_offset(1), 7);
@@ -78,9 +77,9 @@ TEST(Validator, MarginScaleAndOverridesTighten) {
   o.acceleration = 2.0;
   cfg.overrides = {o};
   const tv::Validator v = yumi(cfg);
-  EXPECT_DOUBLE_EQ(v.lower()(0), -168.5 * kPi / 180 + 0.1);
-  EXPECT_DOUBLE_EQ(v.upper()(1), 43.5 * kPi / 180 - 0.1);
-  EXPECT_DOUBLE_EQ(v.max_velocity()(4), 0.5 * 400 * kPi / 180);
+  EXPECT_DOUBLE_EQ(v.lower()(0), -168.5 * M_PI / 180 + 0.1);
+  EXPECT_DOUBLE_EQ(v.upper()(1), 43.5 * M_PI / 180 - 0.1);
+  EXPECT_DOUBLE_EQ(v.max_velocity()(4), 0.5 * 400 * M_PI / 180);
   EXPECT_EQ(v.max_acceleration()(2), 10.0);
   const int i = v.joint_index("yumi_joint_4_l");
   ASSERT_EQ(i, 11);
@@ -89,7 +88,7 @@ TEST(Validator, MarginScaleAndOverridesTighten) {
   EXPECT_EQ(v.max_velocity()(i), 1.0);
   EXPECT_EQ(v.max_acceleration()(i), 2.0);
   // The URDF limits themselves are kept as read.
-  EXPECT_DOUBLE_EQ(v.urdf_limits()[11].lower, -290 * kPi / 180);
+  EXPECT_DOUBLE_EQ(v.urdf_limits()[11].lower, -290 * M_PI / 180);
 }
 
 TEST(Validator, RefusesConfigurationsThatWidenOrBreakLimits) {
