@@ -13,6 +13,12 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+// The compilers' own declaration of posix_memalign (clang's mm_malloc.h, which Eigen's SIMD
+// headers include, has no noexcept) must come before this file's definition: clang refuses a
+// redeclaration that drops the definition's exception specification.
+#if __has_include(<mm_malloc.h>)
+#include <mm_malloc.h>
+#endif
 
 extern "C" {
 void* __libc_malloc(std::size_t);
