@@ -108,6 +108,11 @@ set(TANDEM_UNITY_BATCH 8 CACHE STRING "Test files per unity batch")
 option(TANDEM_UNITY_TESTS "Compile the test files in batches (unity build)" ON)
 if(TANDEM_UNITY_TESTS)
   set_target_properties(tandem_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${TANDEM_UNITY_BATCH})
+  # g++ takes a batch's included test files for headers and warns on every fixture in an
+  # anonymous namespace that a test derives from; in a batch that is each file's own fixture.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(tandem_tests PRIVATE -Wno-subobject-linkage)
+  endif()
 endif()
 gtest_discover_tests(tandem_tests DISCOVERY_TIMEOUT 60 ${TANDEM_TEST_PROPERTIES})
 # The sanitizer build runs the heavy tests on a smaller workload (test_util.hpp, kSmallWorkload).
