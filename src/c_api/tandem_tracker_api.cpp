@@ -285,10 +285,11 @@ int tandem_tracker_modes(const tandem_tracker* tr, int* count, double* p, int ca
 int tandem_tracker_set_gate(tandem_tracker* tr, double false_alarm, double reacquire_s) {
   return guarded([&] {
     if (!tr) return fail(TANDEM_E_INVALID_ARGUMENT, "tandem_tracker_set_gate: tracker is NULL");
-    if (!(false_alarm >= 0.0 && false_alarm <= 0.5) || !(reacquire_s >= 0.0 && reacquire_s <= 3600.0))
-      return fail(TANDEM_E_INVALID_ARGUMENT,
-                  "tandem_tracker_set_gate: need false_alarm in [0, 0.5] and reacquire_s in [0, 3600]");
-    tr->set_gate(false_alarm, reacquire_s);
+    try {  // the gate's own checks (InnovationGate::for_period); a refused gate changes nothing
+      tr->set_gate(false_alarm, reacquire_s);
+    } catch (const tandem::Error& e) {
+      return fail(TANDEM_E_INVALID_ARGUMENT, std::string("tandem_tracker_set_gate: ") + e.what());
+    }
     return static_cast<int>(TANDEM_OK);
   });
 }

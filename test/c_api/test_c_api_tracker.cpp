@@ -281,6 +281,10 @@ TEST_F(CApiTracker, InvalidCallsChangeNothing) {
   EXPECT_EQ(tandem_tracker_command(tr, far, mean.data(), sd.data()), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_set_gate(tr, 0.7, 0.3), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(tandem_tracker_set_gate(tr, 1e-4, -1.0), TANDEM_E_INVALID_ARGUMENT);
+  EXPECT_NE(std::string(tandem_last_error()).find("tandem_tracker_set_gate: innovation gate: the re-acquisition time"),
+            std::string::npos)
+      << tandem_last_error();
+  EXPECT_EQ(tandem_tracker_set_gate(tr, std::nan(""), 0.3), TANDEM_E_INVALID_ARGUMENT);
   EXPECT_EQ(info.status, -99);  // never written on an invalid argument
   EXPECT_EQ(mean[0], -7.0);
   long step = -1;
