@@ -31,6 +31,7 @@ void NoveltyMonitor::reset() {
   for (size_t c = 0; c < trackers_.size(); ++c)
     trackers_[c]->reset(bundle_.tasks[c].initial_mean, bundle_.tasks[c].initial_cov, 0);
   average_.setZero();
+  margin_ = 0.0;
   started_ = any_ = false;
 }
 
@@ -57,6 +58,7 @@ bool NoveltyMonitor::observe(double t_s, const Eigen::Ref<const Eigen::VectorXd>
     const auto i = static_cast<Eigen::Index>(c);
     average_(i) += w * (v - average_(i));
   }
+  margin_ = std::sqrt(2.0 * F * w / (2.0 - w));
   any_ = true;
   last_t_ = t_s;
   return true;

@@ -6,6 +6,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <random>
 
 #include "../model/model_fixture.hpp"
 #include "tandem/core/chi_square.hpp"
@@ -97,20 +99,48 @@ TEST(NoveltyMonitor, ANewDecisionNeedsItsTaskToExplainTheMotionBest) {
     for (int i : {0, 4, 7}) {
       const Eigen::MatrixXd obs = shipped(task, i);
       NoveltyMonitor m(b);
+      const double tau = NoveltyOptions{}.time_constant_s;
       for (Eigen::Index k = 0; k < obs.rows(); ++k) {
         m.observe(b.period * static_cast<double>(k), obs.row(k).transpose(), Z);
+        // The margin written out: the sd of an exponential average of χ²_3 samples of weight w
+        // (w = 1 for the first update, then 1 − e^{−Δt/τ}); 0 before any update.
+        const double w = k <= 1 ? 1.0 : 1.0 - std::exp(-b.period / tau);
+        const double margin = k == 0 ? 0.0 : std::sqrt(6.0 * w / (2.0 - w));
+        ASSERT_NEAR(m.margin(), margin, 1e-12);
         for (int c = 0; c < 2; ++c) {
           const double own = m.average(c), other = m.average(1 - c);
-          const bool take = own <= m.threshold() && own <= other;
+          const bool take = own <= m.threshold() && own + margin <= other;
           ASSERT_EQ(m.veto(c, kUnknownTask), take ? c : kUnknownTask) << "task " << task << " stream " << i << " step " << k;
           ASSERT_EQ(m.veto(c, c), c);  // taken, it stays
-          explained_not_best += own <= m.threshold() && other < own;
+          explained_not_best += own <= m.threshold() && other < own + margin;
           ++checked;
         }
       }
     }
   std::printf("novelty rule: %d of %d (step, task) cases explained but not best\n", explained_not_best, checked);
   EXPECT_GT(explained_not_best, 0);
+}
+
+// The margin is the standard deviation of the moving average of χ²_F samples: checked by
+// Monte Carlo on the exponential average of independent χ²_3 draws at the weight of 20 Hz poses.
+TEST(NoveltyMonitor, TheMarginIsTheAveragesStandardDeviationUnderChiSquare) {
+  const double w = 1.0 - std::exp(-0.05 / NoveltyOptions{}.time_constant_s);
+  std::mt19937_64 rng(7);
+  std::chi_squared_distribution<double> chi2(3.0);
+  double a = 3.0, s1 = 0.0, s2 = 0.0;
+  const int burn = 1000, n = test::kSmallWorkload ? 200000 : 1000000;
+  for (int i = 0; i < burn + n; ++i) {
+    a += w * (chi2(rng) - a);
+    if (i >= burn) {
+      s1 += a;
+      s2 += a * a;
+    }
+  }
+  const double mean = s1 / n, sd = std::sqrt(s2 / n - mean * mean);
+  const double margin = std::sqrt(2.0 * 3.0 * w / (2.0 - w));
+  std::printf("novelty margin at 20 Hz: %.4f, Monte Carlo sd of the average %.4f (mean %.3f)\n", margin, sd, mean);
+  EXPECT_NEAR(mean, 3.0, 0.03);
+  EXPECT_NEAR(sd / margin, 1.0, 0.03);
 }
 
 TEST(NoveltyMonitor, BadInputsChangeNothing) {

@@ -16,9 +16,9 @@
 ///
 /// The decision rule that uses it (runtime::TaskSwitchingLoop, `tandem recognize` and
 /// `tandem predict --task auto` on a model file): the classifiers' decision d is taken only
-/// when task d explains the motion at that moment and no other task's filter explains it
-/// better (a smaller average); otherwise the outcome stays unknown, whatever η_d is, until
-/// both hold. Once taken it stays (veto()).
+/// when task d explains the motion at that moment and d's filter explains it better than every
+/// other task's, by more than the averages' own noise (margin()); otherwise the outcome stays
+/// unknown, whatever η_d is, until both hold. Once taken it stays (veto()).
 ///
 /// Model / workspace: the bundle is shared read-only; the monitor owns the trackers and sums,
 /// sized at construction; observe() allocates nothing and never throws on values.
@@ -54,9 +54,18 @@ class NoveltyMonitor {
   bool observe(double t_s, const Eigen::Ref<const Eigen::VectorXd>& y, const Eigen::Ref<const Eigen::MatrixXd>& Sigma);
   /// True while task c's filter explains the stream (no observation yet: true).
   bool explains(int c) const { return average_(c) <= threshold_; }
-  /// True while task c's filter explains the stream and no other task's explains it better
-  /// (its average is the smallest; ties count for c).
-  bool explains_best(int c) const { return explains(c) && average_(c) <= average_.minCoeff(); }
+  /// True while task c's filter explains the stream and every other task's average exceeds c's
+  /// by at least margin(): c explains it better by more than the averages' own noise.
+  bool explains_best(int c) const {
+    if (!explains(c)) return false;
+    for (Eigen::Index j = 0; j < average_.size(); ++j)
+      if (j != c && !(average_(c) + margin_ <= average_(j))) return false;
+    return true;
+  }
+  /// The standard deviation of one task's average were its samples χ²_F at the current pose
+  /// rate: √(2F · w / (2 − w)) for the last sample's weight w (an exponential average of
+  /// independent samples of variance 2F). A task explains the motion best only by this much.
+  double margin() const { return margin_; }
   /// The moving average of NIS / nis_scale of task c (0 before the first update).
   double average(int c) const { return average_(c); }
   double threshold() const { return threshold_; }
@@ -75,7 +84,7 @@ class NoveltyMonitor {
   double threshold_ = 0.0;
   std::vector<std::unique_ptr<filter::Tracker>> trackers_;
   Eigen::VectorXd average_;
-  double t0_ = 0.0, last_t_ = 0.0;
+  double t0_ = 0.0, last_t_ = 0.0, margin_ = 0.0;
   bool started_ = false, any_ = false;
 };
 

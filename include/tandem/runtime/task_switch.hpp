@@ -34,7 +34,7 @@
 ///    is followed there, after the monitor saw the pose (a cycle without prepare() has it
 ///    followed at the next ingest; a caller that never calls prepare() has no novelty test
 ///    and its decisions followed in ingest), and taken only when task d's
-///    filter explains the motion then and no other task's explains it better, else the robot
+///    filter explains the motion then, better than any other task's by the monitor's margin, else the robot
 ///    stays in the safe mode until both hold;
 ///    a decision taken stays (NoveltyMonitor::veto). Its filters step only while the test can
 ///    still matter and the loop has time: not during a catch-up, and not once a task is decided
