@@ -97,8 +97,8 @@ target_compile_definitions(tandem_tests PRIVATE TANDEM_URDF="${PROJECT_SOURCE_DI
 add_dependencies(tandem_tests tandem_cli tandemd)
 target_compile_definitions(tandem_tests PRIVATE TANDEM_DAEMON="$<TARGET_FILE:tandemd>")
 target_link_libraries(tandem_tests PRIVATE lcm::lcm)
-# gtest and Eigen parsed once for the ~45 test files: a precompiled header (the test build takes
-# 121 s instead of 138 s in Release on the 2-vCPU machine; json in it too gained nothing).
+# gtest and Eigen parsed once per target: a precompiled header (measured when the ~45 test files
+# were compiled one by one: 121 s instead of 138 s in Release; json in it too gained nothing).
 target_precompile_headers(tandem_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string> <memory> <cmath>)
 # The test files compiled in batches (a unity build): each batch instantiates Eigen's product and
 # factorisation kernels once instead of each file doing it (they are most of a test file's
