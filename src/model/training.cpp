@@ -111,6 +111,22 @@ Eigen::MatrixXd pool_targets(const gp::GpModel& g, Eigen::MatrixXd Y) {
   return Y;
 }
 
+// White recording noise on top of the calibrated noise (TrainOptions::recording_noise): the mean
+// square of recorded − smoothed over every grid point of every demonstration, added to h's
+// outputs and to f's first Dq (joint) outputs.
+void add_recording_noise(const GridSequences& seq, Eigen::Index Dq, gp::GpHyper& hf, gp::GpHyper& hh) {
+  const Eigen::Index F = seq.obs[0].cols(), J = seq.raw_joints[0].cols();
+  Eigen::VectorXd vh = Eigen::VectorXd::Zero(F), vq = Eigen::VectorXd::Zero(J);
+  double n = 0;
+  for (size_t r = 0; r < seq.state.size(); ++r) {
+    vh += (seq.raw_obs[r] - seq.obs[r]).colwise().squaredNorm().transpose();
+    vq += (seq.raw_joints[r] - seq.state[r].leftCols(J)).colwise().squaredNorm().transpose();
+    n += double(seq.obs[r].rows());
+  }
+  for (Eigen::Index c = 0; c < F; ++c) hh.log_sn(c) = 0.5 * std::log(std::exp(2.0 * hh.log_sn(c)) + vh(c) / n);
+  for (Eigen::Index q = 0; q < J && q < Dq; ++q) hf.log_sn(q) = 0.5 * std::log(std::exp(2.0 * hf.log_sn(q)) + vq(q) / n);
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -301,31 +317,20 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   // "stay where you are" (math-spec §7); absolute outputs and h keep a constant prior mean.
   gp::GpModel f0 = train_outputs(rows_of(Xf, idf), rows_of(Yf, idf), options, fspec, t.f_record.nlml, progress, 0.0, share_f, "f");
   gp::GpModel h0 = train_outputs(rows_of(Xh, idh), rows_of(Yh, idh), options, hspec, t.h_record.nlml, progress, share_f, 1.0, "h");
+  // The demonstration of each chosen point (the style's noise calibration and κ's folds).
+  std::vector<int> gf, gh;
   if (styled) {
-    // With a style state, f's joint outputs and h are regressions across demonstrations: their
-    // noise is what they make on a demonstration they have not seen.
-    std::vector<int> gf, gh;
     for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
     for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
+    // With a style state, f's joint outputs and h are regressions across demonstrations: their
+    // noise is what they make on a demonstration they have not seen.
     std::vector<char> wf(static_cast<size_t>(D), 0), wh(static_cast<size_t>(F), 1);
     for (Eigen::Index a = 0; a < Dq; ++a) wf[static_cast<size_t>(a)] = 1;
     gp::GpHyper hf = f0.hyper(), hh = h0.hyper();
     calibrate_noise(f0.inputs(), f0.targets(), gf, wf, hf, f0.mean());
     calibrate_noise(h0.inputs(), h0.targets(), gh, wh, hh, h0.mean());
-    if (options.recording_noise && seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size()) {
-      // White recording noise on top (TrainOptions::recording_noise): mean square of recorded −
-      // smoothed over every grid point of every demonstration.
-      const Eigen::Index J = seq.raw_joints[0].cols();
-      Eigen::VectorXd vh = Eigen::VectorXd::Zero(F), vq = Eigen::VectorXd::Zero(J);
-      double n = 0;
-      for (size_t r = 0; r < seq.state.size(); ++r) {
-        vh += (seq.raw_obs[r] - seq.obs[r]).colwise().squaredNorm().transpose();
-        vq += (seq.raw_joints[r] - seq.state[r].leftCols(J)).colwise().squaredNorm().transpose();
-        n += double(seq.obs[r].rows());
-      }
-      for (Eigen::Index c = 0; c < F; ++c) hh.log_sn(c) = 0.5 * std::log(std::exp(2.0 * hh.log_sn(c)) + vh(c) / n);
-      for (Eigen::Index q = 0; q < J && q < Dq; ++q) hf.log_sn(q) = 0.5 * std::log(std::exp(2.0 * hf.log_sn(q)) + vq(q) / n);
-    }
+    if (options.recording_noise && seq.raw_obs.size() == seq.state.size() && seq.raw_joints.size() == seq.state.size())
+      add_recording_noise(seq, Dq, hf, hh);
     f0 = f0.with_hyper(std::move(hf));
     h0 = h0.with_hyper(std::move(hh));
   }
@@ -371,9 +376,6 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   t.filter = make_filter();
   initial_belief(first, options, L, t.initial_mean, t.initial_cov);
   if (styled && options.calibration_folds >= 2 && static_cast<int>(seq.state.size()) >= options.calibration_folds) {
-    std::vector<int> gf, gh;
-    for (int k : idf) gf.push_back(group_f[static_cast<size_t>(k)]);
-    for (int k : idh) gh.push_back(group_h[static_cast<size_t>(k)]);
     const detail::SparsePool pool{Xf, Yf_pool, Xh, Yh_pool, group_f, group_h};
     const Calibration c =
         calibrate_inflation(*t.filter, targets, gf, gh, seq, first, options, L, options.sparse ? &pool : nullptr);
