@@ -130,7 +130,7 @@ TEST(LcmLog, RobotInterpolatedAtPoseTimesAndSkipsCounted) {
                       std::abs(p.robot.position(i, 1) - (0.1 + 2.0 * t))});
   }
   EXPECT_LT(worst, 2e-6 * 2.0 + 1e-12);  // utime is rounded to 1 µs; slope ≤ 2
-  std::filesystem::remove(path);
+  std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 TEST(LcmLog, BadMessagesAndSchemasAreRejected) {
@@ -157,7 +157,7 @@ TEST(LcmLog, BadMessagesAndSchemasAreRejected) {
   s.robot_indices = {1, 1};
   s.robot_names = {"a", "b"};
   EXPECT_FALSE(s.validate().empty());
-  std::filesystem::remove(path);
+  std::filesystem::remove_all(std::filesystem::path(path).parent_path());
 }
 
 // The shipped CSVs of one task turned into LCM logs (poses and robot states at the rows' times):
