@@ -103,6 +103,9 @@ Runner add_evaluate_command(CLI::App& app) {
                 "train every tandem model with rate modes of this changing walk (tandem train --rate-modes; "
                 "default 0: one filter)")
       ->check(CLI::Range(0.0, 10.0));
+  c->add_flag("--recognizer-point-fills", a->o.recognizer_point_fills,
+              "Maeda task recognition: also train the recognizer on each stream's beginning at its window's "
+              "feature points (tandem recognizer-train --point-fills)");
   // Every tandem predictor's innovation gate (EvaluationOptions::gate_*).
   add_gate_flags(c, a->daemon, {"gate_false_alarm", "gate_phase_slip"});
   return [a] { return run_evaluate(*a); };

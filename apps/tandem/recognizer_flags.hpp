@@ -31,8 +31,9 @@ struct RecognizerFlags {
 };
 
 /// Registers --<prefix>window, --<prefix>window-seconds, --<prefix>points,
-/// --<prefix>path-quantile, --<prefix>min-step, --<prefix>relative, --<prefix>threshold, --<prefix>release and
-/// --<prefix>min-progress on `c`.
+/// --<prefix>path-quantile, --<prefix>min-step, --<prefix>relative, --<prefix>prefix-fills,
+/// --<prefix>point-fills, --<prefix>threshold, --<prefix>release and --<prefix>min-progress on
+/// `c`.
 inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::string& prefix) {
   const std::string p = "--" + prefix;
   const char* searched = " (given: no search of the window, frame, dead band and min-progress)";
@@ -59,6 +60,9 @@ inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::str
                 "recognizer: also train on each stream's beginning at these window fills, in (0, 1), "
                 "comma-separated, e.g. 0.25,0.5,0.75 (earlier decisions; docs/recognition.md \"Early windows\")")
       ->delimiter(',');
+  c->add_flag(p + "point-fills", f.options.point_fills,
+              "recognizer: also train on each stream's beginning where the window reaches each of its inner "
+              "feature points (earlier decisions; docs/recognition.md \"Early windows\")");
   c->add_option(p + "threshold", f.options.decision.threshold,
                 "recognizer: decision threshold on eta, in (0.5, 1)");
   c->add_option(p + "release", f.options.decision.release,

@@ -197,7 +197,9 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
       th[c].push_back(Hall[j]);
       tr[c].push_back(Rall[j]);
     }
-    const recognise::TaskRecognizer rec = recognise::train_task_recognizer(tasks);
+    recognise::RecognizerOptions ro;
+    ro.point_fills = o.recognizer_point_fills;
+    const recognise::TaskRecognizer rec = recognise::train_task_recognizer(tasks, ro);
     std::vector<std::unique_ptr<eval::Promp>> pm;
     std::vector<std::unique_ptr<eval::PrompOnline>> po;
     for (int c = 0; c < C; ++c) {

@@ -1,5 +1,6 @@
 #include "tandem/recognise/task_recognizer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <string>
@@ -97,6 +98,16 @@ TaskRecognizer TaskRecognizer::with_selection(std::string selection) const {
   return copy;
 }
 
+std::vector<double> training_fills(const RecognizerOptions& options) {
+  std::vector<double> fills = options.prefix_fills;
+  const int M = options.features.points;
+  if (options.point_fills)
+    for (int j = 1; j + 1 < M; ++j) fills.push_back(double(j) / double(M - 1));
+  std::sort(fills.begin(), fills.end());
+  fills.erase(std::unique(fills.begin(), fills.end()), fills.end());
+  return fills;
+}
+
 TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
                                      const RecognizerOptions& options,
                                      RecognizerTrainReport* report) {
@@ -138,7 +149,7 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     row_task.push_back(task_of[i]);
     if (progress < 1.0) ++rep.incomplete_windows;
   }
-  for (double p : options.prefix_fills)
+  for (double p : training_fills(options))
     for (size_t i = 0; i < all.size(); ++i) {
       FeatureTracker ft(window);
       for (Eigen::Index k = 0; k < all[i].position.rows() && !ft.complete(); ++k) {

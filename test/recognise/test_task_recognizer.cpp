@@ -531,3 +531,34 @@ TEST(RecogniseTraining, PrefixFillsAddTheBeginningsOfTheStreams) {
   o.prefix_fills = {1.0};
   EXPECT_THROW(train_task_recognizer(tasks, o), tandem::Error);
 }
+
+// The point fills (RecognizerOptions::point_fills): the fills where the window reaches each
+// inner feature point, j / (M − 1), merged with the listed ones (each once, ascending); each
+// stream's row at fill j / (M − 1) has its first j + 1 points where the stream first crossed
+// them (those of the complete window) and the later ones at the sample that reached point j.
+TEST(RecogniseTraining, PointFillsAreTheWindowsFeaturePoints) {
+  RecognizerOptions o;
+  EXPECT_TRUE(training_fills(o).empty());
+  o.features.points = 5;
+  o.point_fills = true;
+  EXPECT_EQ(training_fills(o), (std::vector<double>{0.25, 0.5, 0.75}));
+  o.prefix_fills = {0.5, 0.1};
+  EXPECT_EQ(training_fills(o), (std::vector<double>{0.1, 0.25, 0.5, 0.75}));
+  o.prefix_fills.clear();
+  const auto tasks = synthetic_tasks(8);
+  const TaskRecognizer m = train_task_recognizer(tasks, o);
+  const int S = 12, M = 5;
+  const Eigen::MatrixXd& X = m.training_features();
+  ASSERT_EQ(X.rows(), S * (M - 1));
+  const int F = m.window().channels;
+  for (int j = 1; j + 1 < M; ++j)
+    for (int i = 0; i < S; ++i) {
+      const Eigen::Index r = static_cast<Eigen::Index>(j) * S + i;
+      // Points 0 … j: those of the complete window (the same crossings).
+      EXPECT_LT((X.row(r).head((j + 1) * F) - X.row(i).head((j + 1) * F)).cwiseAbs().maxCoeff(), 1e-12)
+          << "fill " << j << "/" << M - 1 << ", stream " << i;
+      // Points j + 1 … M − 1 hold one sample, the latest at that fill.
+      for (int q = j + 1; q < M; ++q)
+        EXPECT_EQ((X.row(r).segment(q * F, F) - X.row(r).segment((j + 1) * F, F)).cwiseAbs().maxCoeff(), 0.0);
+    }
+}

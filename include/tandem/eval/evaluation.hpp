@@ -60,6 +60,10 @@ struct EvaluationOptions {
   std::vector<double> noise_levels{1.0, 3.0};
   int maeda_folds = 0;          ///< leave-one-out folds per task (0: all demonstrations)
   std::vector<double> fractions{0.1, 0.2, 0.3, 0.5, 0.7, 1.0};
+  /// true: the Maeda task recognition's recognizer also trains on each stream's beginning at its
+  /// window's feature points (recognise::RecognizerOptions::point_fills; `tandem evaluate
+  /// --recognizer-point-fills`). Off by default: docs/recognition.md "Early windows" says why.
+  bool recognizer_point_fills = false;
   int letters_points = 300;     ///< N ≤ this for f and h (letters, UCI)
   int maeda_points = 100;
   int letters_filter_stride = 1;  ///< filter step in samples (letters, UCI)

@@ -65,7 +65,19 @@ struct RecognizerOptions {
   /// each of these fills (the online features then: unreached points hold the latest sample),
   /// labelled with its task, so the classifiers know partly filled windows (early decisions).
   std::vector<double> prefix_fills;
+  /// true: each training stream also gives its beginning at the fills where the window reaches
+  /// each of its inner feature points, j / (M − 1) for j = 1 … M − 2 (M − 2 more rows per
+  /// stream; with prefix_fills, both), so that the classifiers know each partly filled window the
+  /// online features pass through (docs/recognition.md "Early windows"; the training rows grow
+  /// (M − 1)-fold). Off by default (`tandem recognizer-train --point-fills`, `tandem
+  /// train --recognizer-point-fills`, `tandem evaluate --recognizer-point-fills`): on Maeda it
+  /// trades later decisions and one early wrong one for the early argmax.
+  bool point_fills = false;
 };
+
+/// The window fills training adds rows at (RecognizerOptions::prefix_fills and, with
+/// point_fills, j / (M − 1) for j = 1 … M − 2), ascending, each once.
+std::vector<double> training_fills(const RecognizerOptions& options);
 
 /// The human demonstrations of one task.
 struct TaskData {
