@@ -127,6 +127,123 @@ void add_recording_noise(const GridSequences& seq, Eigen::Index Dq, gp::GpHyper&
   for (Eigen::Index q = 0; q < J && q < Dq; ++q) hf.log_sn(q) = 0.5 * std::log(std::exp(2.0 * hf.log_sn(q)) + vq(q) / n);
 }
 
+// How f's and h's outputs are trained (train_outputs) for the state layout: with a style state
+// the joints' outputs and h ignore the joints (and the rate) as inputs and keep a floor on the
+// style's length-scales; the phase advance Δs = ρ is a function of the rate alone.
+struct OutputSpecs {
+  std::vector<OutputSpec> f, h;
+};
+
+OutputSpecs output_specs(const StateLayout& L, const TrainOptions& options, const std::vector<filter::Targets>& targets,
+                         Eigen::Index F) {
+  const Eigen::Index D = L.dim(), Dq = L.joint_dims(), i_phase = L.phase_index(), i_rate = L.rate_index();
+  const auto [style_begin, style_count] = L.style_range();
+  const bool styled = style_count > 0;
+  OutputSpecs spec;
+  spec.f.resize(static_cast<size_t>(D));
+  spec.h.resize(static_cast<size_t>(F));
+  for (Eigen::Index a = 0; a < D; ++a) {
+    OutputSpec& o = spec.f[static_cast<size_t>(a)];
+    o.constant_mean = targets[static_cast<size_t>(a)] == filter::Targets::absolute;
+    if (a < Dq && styled) {
+      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
+      if (options.rate_invariant_joints && i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
+    }
+    if (a == i_phase && i_rate >= 0)  // Δs = ρ: a function of the rate alone
+      for (Eigen::Index d = 0; d < D; ++d)
+        if (d != i_rate) o.ignored_inputs.push_back(static_cast<int>(d));
+  }
+  std::vector<double> style_floor(static_cast<size_t>(D), 0.0);
+  for (int d = style_begin; d < style_begin + style_count; ++d)
+    style_floor[static_cast<size_t>(d)] = options.style_ell_floor;
+  if (styled)
+    for (Eigen::Index a = 0; a < Dq; ++a) spec.f[static_cast<size_t>(a)].ell_floor = style_floor;
+  for (OutputSpec& o : spec.h) {
+    if (styled) o.ell_floor = style_floor;
+    o.constant_mean = options.gp.constant_mean;
+    if (styled) {
+      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
+      if (i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
+    }
+  }
+  return spec;
+}
+
+// The training pools of every demonstration's grid sequence: f's inputs ξ_{k−1} (with advanced
+// inputs B ξ: s + ρ) and targets (ξ_k, or its increment for a delta target, Δs − ρ for the
+// advance), h's inputs ξ_k and targets π_k, each row's demonstration, and each demonstration's
+// first state.
+struct Pools {
+  Eigen::MatrixXd Xf, Yf, Xh, Yh, first;
+  std::vector<int> group_f, group_h;  // demonstration of each pool row
+};
+
+Pools build_pools(const GridSequences& seq, const std::vector<filter::Targets>& targets, bool advance, bool adv_in,
+                  const StateLayout& L, Eigen::Index nf, Eigen::Index nh) {
+  const Eigen::Index D = L.dim(), F = seq.obs[0].cols(), i_phase = L.phase_index(), i_rate = L.rate_index();
+  Pools p;
+  p.Xf.resize(nf, D);
+  p.Yf.resize(nf, D);
+  p.Xh.resize(nh, D);
+  p.Yh.resize(nh, F);
+  p.first.resize(static_cast<Eigen::Index>(seq.state.size()), D);
+  Eigen::Index i = 0, j = 0;
+  for (size_t r = 0; r < seq.state.size(); ++r) {
+    const Eigen::MatrixXd& x = seq.state[r];
+    const Eigen::Index K = x.rows();
+    p.group_f.insert(p.group_f.end(), static_cast<size_t>(K - 1), static_cast<int>(r));
+    p.group_h.insert(p.group_h.end(), static_cast<size_t>(K), static_cast<int>(r));
+    p.first.row(static_cast<Eigen::Index>(r)) = x.row(0);
+    p.Xf.middleRows(i, K - 1) = x.topRows(K - 1);
+    p.Yf.middleRows(i, K - 1) = x.bottomRows(K - 1);
+    for (Eigen::Index d = 0; d < D; ++d)
+      if (targets[static_cast<size_t>(d)] != filter::Targets::absolute)
+        p.Yf.block(i, d, K - 1, 1) -= x.block(0, d, K - 1, 1);
+    if (advance) p.Yf.block(i, i_phase, K - 1, 1) -= x.block(0, i_rate, K - 1, 1);  // Δs − ρ
+    if (adv_in) p.Xf.block(i, i_phase, K - 1, 1) += x.block(0, i_rate, K - 1, 1);   // inputs B ξ: s + ρ
+    i += K - 1;
+    p.Xh.middleRows(j, K) = x;
+    p.Yh.middleRows(j, K) = seq.obs[r];
+    j += K;
+  }
+  // A state dimension that does not move in any demonstration (e.g. a joint held fixed) is made
+  // exactly constant: otherwise retrieval round-off gives it a spread of ~1e-12, its
+  // length-scale follows that spread and the smallest deviation at run time puts the state
+  // out of support.
+  for (Eigen::Index d = 0; d < D; ++d) {
+    const double mu = p.Xh.col(d).mean();
+    const double sd = std::sqrt((p.Xh.col(d).array() - mu).square().mean());
+    if (sd <= 1e-9 * (1.0 + std::abs(mu))) {
+      p.Xh.col(d).setConstant(mu);
+      p.Xf.col(d).setConstant(mu);
+      if (targets[static_cast<size_t>(d)] == filter::Targets::absolute) p.Yf.col(d).setConstant(mu); else p.Yf.col(d).setZero();
+      for (Eigen::Index r = 0; r < p.first.rows(); ++r) p.first(r, d) = mu;
+    }
+  }
+  return p;
+}
+
+// The pool rows a GP keeps: every row when n covers the pool, else n by the selection rule
+// (farthest-point traversal or an even time stride); the record gets the pool size, the rule and
+// the covering radius.
+std::vector<int> select_points(const Eigen::MatrixXd& X, int n, Selection selection, GpTrainingRecord& rec) {
+  rec.pool = static_cast<int>(X.rows());
+  std::vector<int> idx;
+  if (n >= X.rows()) {
+    rec.selection = "all";
+    for (int k = 0; k < X.rows(); ++k) idx.push_back(k);
+  } else if (selection == Selection::time_stride) {
+    rec.selection = "time-stride";
+    for (int k = 0; k < n; ++k)
+      idx.push_back(static_cast<int>(std::llround(double(k) * double(X.rows() - 1) / double(std::max(1, n - 1)))));
+  } else {
+    rec.selection = "farthest-point";
+    idx = farthest_point_selection(X, n);
+  }
+  rec.covering_radius = covering_radius(X, idx);
+  return idx;
+}
+
 std::string utc_now() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -189,75 +306,18 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   require(L.validate().empty() && L.dim() == D && L == options.layout(L.joints, static_cast<int>(seq.state.size())),
           "training: the grid sequences do not match the state options");
   const Eigen::Index Dq = L.joint_dims(), i_phase = L.phase_index(), i_rate = L.rate_index();
-  const auto [style_begin, style_count] = L.style_range();
   std::vector<filter::Targets> targets(static_cast<size_t>(D), filter::Targets::delta);
-  const bool styled = style_count > 0;
+  const bool styled = L.style_range().second > 0;
   for (Eigen::Index d = 0; d < Dq; ++d)
     if (options.absolute_targets || styled) targets[static_cast<size_t>(d)] = filter::Targets::absolute;
   const bool advance = i_phase >= 0 && i_rate >= 0 && options.exact_phase_advance;  // ρ right after s
   if (advance) targets[static_cast<size_t>(i_phase)] = filter::Targets::advance;
   const bool adv_in = advance && options.joints_at_advanced_phase;
-  std::vector<OutputSpec> fspec(static_cast<size_t>(D)), hspec(static_cast<size_t>(F));
-  for (Eigen::Index a = 0; a < D; ++a) {
-    OutputSpec& o = fspec[static_cast<size_t>(a)];
-    o.constant_mean = targets[static_cast<size_t>(a)] == filter::Targets::absolute;
-    if (a < Dq && styled) {
-      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
-      if (options.rate_invariant_joints && i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
-    }
-    if (a == i_phase && i_rate >= 0)  // Δs = ρ: a function of the rate alone
-      for (Eigen::Index d = 0; d < D; ++d)
-        if (d != i_rate) o.ignored_inputs.push_back(static_cast<int>(d));
-  }
-  std::vector<double> style_floor(static_cast<size_t>(D), 0.0);
-  for (int d = style_begin; d < style_begin + style_count; ++d)
-    style_floor[static_cast<size_t>(d)] = options.style_ell_floor;
-  if (styled)
-    for (Eigen::Index a = 0; a < Dq; ++a) fspec[static_cast<size_t>(a)].ell_floor = style_floor;
-  for (OutputSpec& o : hspec) {
-    if (styled) o.ell_floor = style_floor;
-    o.constant_mean = options.gp.constant_mean;
-    if (styled) {
-      for (Eigen::Index d = 0; d < Dq; ++d) o.ignored_inputs.push_back(static_cast<int>(d));
-      if (i_rate >= 0) o.ignored_inputs.push_back(static_cast<int>(i_rate));
-    }
-  }
-  Eigen::MatrixXd Xf(nf, D), Yf(nf, D), Xh(nh, D), Yh(nh, F);
-  Eigen::MatrixXd first(static_cast<Eigen::Index>(seq.state.size()), D);
-  std::vector<int> group_f, group_h;  // demonstration of each pool row
-  Eigen::Index i = 0, j = 0;
-  for (size_t r = 0; r < seq.state.size(); ++r) {
-    const Eigen::MatrixXd& x = seq.state[r];
-    const Eigen::Index K = x.rows();
-    group_f.insert(group_f.end(), static_cast<size_t>(K - 1), static_cast<int>(r));
-    group_h.insert(group_h.end(), static_cast<size_t>(K), static_cast<int>(r));
-    first.row(static_cast<Eigen::Index>(r)) = x.row(0);
-    Xf.middleRows(i, K - 1) = x.topRows(K - 1);
-    Yf.middleRows(i, K - 1) = x.bottomRows(K - 1);
-    for (Eigen::Index d = 0; d < D; ++d)
-      if (targets[static_cast<size_t>(d)] != filter::Targets::absolute)
-        Yf.block(i, d, K - 1, 1) -= x.block(0, d, K - 1, 1);
-    if (advance) Yf.block(i, i_phase, K - 1, 1) -= x.block(0, i_rate, K - 1, 1);  // Δs − ρ
-    if (adv_in) Xf.block(i, i_phase, K - 1, 1) += x.block(0, i_rate, K - 1, 1);   // inputs B ξ: s + ρ
-    i += K - 1;
-    Xh.middleRows(j, K) = x;
-    Yh.middleRows(j, K) = seq.obs[r];
-    j += K;
-  }
-  // A state dimension that does not move in any demonstration (e.g. a joint held fixed) is made
-  // exactly constant: otherwise retrieval round-off gives it a spread of ~1e-12, its
-  // length-scale follows that spread and the smallest deviation at run time puts the state
-  // out of support.
-  for (Eigen::Index d = 0; d < D; ++d) {
-    const double mu = Xh.col(d).mean();
-    const double sd = std::sqrt((Xh.col(d).array() - mu).square().mean());
-    if (sd <= 1e-9 * (1.0 + std::abs(mu))) {
-      Xh.col(d).setConstant(mu);
-      Xf.col(d).setConstant(mu);
-      if (targets[static_cast<size_t>(d)] == filter::Targets::absolute) Yf.col(d).setConstant(mu); else Yf.col(d).setZero();
-      for (Eigen::Index r = 0; r < first.rows(); ++r) first(r, d) = mu;
-    }
-  }
+  const OutputSpecs spec = output_specs(L, options, targets, F);
+  const std::vector<OutputSpec>&fspec = spec.f, &hspec = spec.h;
+  const Pools pools = build_pools(seq, targets, advance, adv_in, L, nf, nh);
+  const Eigen::MatrixXd &Xf = pools.Xf, &Yf = pools.Yf, &Xh = pools.Xh, &Yh = pools.Yh, &first = pools.first;
+  const std::vector<int>&group_f = pools.group_f, &group_h = pools.group_h;
   // Outputs of f with constant targets are static (no moment matching, GpAdfModel): with a
   // style state the rate and style increments always, the phase advance when every
   // demonstration has the same rate.
@@ -288,30 +348,13 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
   t.estimated_step_us = modes * pb.estimated_step_us;
   t.style_variance_kept = seq.style_variance_kept;
 
-  auto select = [&options](const Eigen::MatrixXd& X, int n, GpTrainingRecord& rec) {
-    rec.pool = static_cast<int>(X.rows());
-    std::vector<int> idx;
-    if (n >= X.rows()) {
-      rec.selection = "all";
-      for (int k = 0; k < X.rows(); ++k) idx.push_back(k);
-    } else if (options.selection == Selection::time_stride) {
-      rec.selection = "time-stride";
-      for (int k = 0; k < n; ++k)
-        idx.push_back(static_cast<int>(std::llround(double(k) * double(X.rows() - 1) / double(std::max(1, n - 1)))));
-    } else {
-      rec.selection = "farthest-point";
-      idx = farthest_point_selection(X, n);
-    }
-    rec.covering_radius = covering_radius(X, idx);
-    return idx;
-  };
   report(progress, 0.0, "select points");
   // f: cover the joint input-target space, so that an ambiguous state (a robot at rest that
   // may wait or start) keeps examples of each behaviour instead of one.
   Eigen::MatrixXd XYf(Xf.rows(), 2 * D);
   XYf << Xf, Yf;
-  const auto idf = select(XYf, pb.n_f, t.f_record);
-  const auto idh = select(Xh, pb.n_h, t.h_record);
+  const auto idf = select_points(XYf, pb.n_f, options.selection, t.f_record);
+  const auto idh = select_points(Xh, pb.n_h, options.selection, t.h_record);
   const double share_f = double(D) * pb.n_f * pb.n_f / (double(D) * pb.n_f * pb.n_f + double(F) * pb.n_h * pb.n_h);
   // f's increment outputs have a zero prior mean, so that away from the data they revert to
   // "stay where you are" (math-spec §7); absolute outputs and h keep a constant prior mean.
