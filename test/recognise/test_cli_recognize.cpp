@@ -87,4 +87,16 @@ TEST(CliRecognize, TrainThenRecognizeANewStream) {
   r = run("recognizer-train --task " + tx + " --columns a,b --time-column t -o " + json.path());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.output.find("at least 2 tasks"), std::string::npos) << r.output;
+
+  // --point-fills: one more training row per stream at each inner feature point (5 points: 3).
+  auto training_rows = [&](const std::string& flags) {
+    TempFile j("f.json", "");
+    const Result t = run("recognizer-train --task " + tx + " --task " + ty + " --columns a,b --time-column t --window 0.3 "
+                         "--points 5 " + flags + " -o " + j.path());
+    EXPECT_EQ(t.code, 0) << t.output;
+    std::ifstream fin(j.path());
+    return nlohmann::json::parse(fin).at("training").at("task").size();
+  };
+  EXPECT_EQ(training_rows(""), 10u);
+  EXPECT_EQ(training_rows("--point-fills"), 40u);
 }
