@@ -131,6 +131,7 @@ add_library(tandem SHARED
   src/model/demonstration_encoding.cpp
   src/model/noise_calibration.cpp
   src/model/training.cpp
+  src/model/training_sets.cpp
   src/model/sequence_filter.cpp
   # recognise: Laplace GP classification, the task recognizer, the model file that holds it
   src/recognise/laplace_gpc.cpp

@@ -1,7 +1,7 @@
 #pragma once
 // Private to libtandem: the helpers that training.cpp (fit_task, train_bundle),
-// demonstration_encoding.cpp (encode_demonstrations), noise_calibration.cpp and
-// cost_calibration.cpp share.
+// demonstration_encoding.cpp (encode_demonstrations), training_sets.cpp, noise_calibration.cpp
+// and cost_calibration.cpp share.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -70,5 +70,39 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
                                 const std::vector<int>& gf, const std::vector<int>& gh, const GridSequences& seq,
                                 const Eigen::MatrixXd& first, const TrainOptions& options, const StateLayout& layout,
                                 const SparsePool* pool = nullptr);
+
+// How one output of f or h is trained (training.cpp's train_outputs): its prior mean and the
+// inputs it ignores, and a floor on its length-scales.
+struct OutputSpec {
+  bool constant_mean = true;
+  std::vector<int> ignored_inputs;
+  std::vector<double> ell_floor;
+};
+
+struct OutputSpecs {
+  std::vector<OutputSpec> f, h;
+};
+
+// The outputs' specs for the state layout: with a style state the joints' outputs and h ignore
+// the joints (and the rate) as inputs and keep a floor on the style's length-scales; the phase
+// advance Δs = ρ is a function of the rate alone (training_sets.cpp).
+OutputSpecs output_specs(const StateLayout& L, const TrainOptions& options, const std::vector<filter::Targets>& targets,
+                         Eigen::Index F);
+
+// The training pools: f's inputs ξ_{k−1} (with advanced inputs B ξ: s + ρ) and targets (ξ_k, or
+// its increment for a delta target, Δs − ρ for the advance), h's inputs ξ_k and targets π_k,
+// each row's demonstration and each demonstration's first state; a state dimension that never
+// moves made exactly constant (training_sets.cpp).
+struct Pools {
+  Eigen::MatrixXd Xf, Yf, Xh, Yh, first;
+  std::vector<int> group_f, group_h;  // demonstration of each pool row
+};
+
+Pools build_pools(const GridSequences& seq, const std::vector<filter::Targets>& targets, bool advance, bool adv_in,
+                  const StateLayout& L, Eigen::Index nf, Eigen::Index nh);
+
+// The pool rows a GP keeps: every row when n covers the pool, else n by the selection rule; the
+// record gets the pool size, the rule and the covering radius (training_sets.cpp).
+std::vector<int> select_points(const Eigen::MatrixXd& X, int n, Selection selection, GpTrainingRecord& rec);
 
 }  // namespace tandem::model::detail

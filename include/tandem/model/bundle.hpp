@@ -46,7 +46,7 @@ inline constexpr int kBundleSchemaVersion = 2;
 /// How one GP's training set was built.
 struct GpTrainingRecord {
   int pool = 0;                   ///< candidate points (all steps of all demonstrations)
-  std::string selection;          ///< "farthest-point" or "all"
+  std::string selection;          ///< "farthest-point", "time-stride" or "all"
   double covering_radius = 0.0;   ///< of the chosen points over the pool (scaled inputs)
   std::vector<double> nlml;       ///< per output, at the optimum
 };
