@@ -130,6 +130,12 @@ int run_inspect(const InspectArgs& a) {
                                       "the gate tests NIS / scale)"
                                     : " (none)")
               << "\n";
+    if (t.novelty_variance > 0.0)
+      std::cout << "    novelty noise: r = NIS / scale on unseen demonstrations has variance " << t.novelty_variance
+                << " and lag-1 autocorrelation " << t.novelty_autocorrelation
+                << " (the novelty test's margin is its moving average's sd)\n";
+    else
+      std::cout << "    novelty noise: not measured (the novelty test's margin assumes independent chi^2 samples)\n";
     if (const Eigen::VectorXd& L = t.filter->observation_step_limit(); L.size()) {
       std::cout << "    jump test: largest step of the demonstrations per observation channel";
       for (Eigen::Index i = 0; i < L.size(); ++i)

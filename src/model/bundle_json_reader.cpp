@@ -255,7 +255,7 @@ Bundle bundle_from_json(const JsonReader& r) {
     const JsonReader tj = tasks.at(i);
     tj.only({"label", "demonstrations", "mean_duration_s", "estimated_step_us", "targets", "style_variance_kept",
              "initial_mean", "initial_cov", "f", "h", "gpmp"},
-            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "step_cost",
+            {"noise_inflation", "progressive_update", "f_advanced_inputs", "rate_walk", "nis_scale", "novelty_noise", "step_cost",
              "rate_modes", "observation_step_limit"});
     TaskModel t;
     t.label = tj.string("label");
@@ -280,6 +280,15 @@ Bundle bundle_from_json(const JsonReader& r) {
     if (tj.has("nis_scale")) {
       t.nis_scale = tj.number("nis_scale");
       if (!(t.nis_scale >= 1e-3 && t.nis_scale <= 1.0)) tj["nis_scale"].fail("must be in [0.001, 1]");
+    }
+    if (tj.has("novelty_noise")) {
+      const JsonReader nn = tj["novelty_noise"];
+      nn.only({"variance", "autocorrelation"});
+      t.novelty_variance = nn.number("variance");
+      t.novelty_autocorrelation = nn.number("autocorrelation");
+      if (!(t.novelty_variance > 0.0 && t.novelty_variance <= 1e6)) nn["variance"].fail("must be in (0, 1e6]");
+      if (!(t.novelty_autocorrelation >= 0.0 && t.novelty_autocorrelation <= 0.999))
+        nn["autocorrelation"].fail("must be in [0, 0.999]");
     }
     if (tj.has("step_cost")) {  // informative: the step cost model measured at training
       const JsonReader sc = tj["step_cost"];

@@ -122,6 +122,8 @@ json bundle_to_json(const Bundle& b, const json& recognizer) {
     if (t.noise_inflation != 1.0) tj["noise_inflation"] = t.noise_inflation;  // optional (default 1)
     if (t.rate_walk > 0.0) tj["rate_walk"] = t.rate_walk;  // optional (default 0: a constant rate)
     if (t.nis_scale != 1.0) tj["nis_scale"] = t.nis_scale;  // optional (default 1)
+    if (t.novelty_variance > 0.0)  // optional (default: independent χ²_F samples)
+      tj["novelty_noise"] = {{"variance", t.novelty_variance}, {"autocorrelation", t.novelty_autocorrelation}};
     if (t.filter->advanced_inputs()) tj["f_advanced_inputs"] = true;  // optional (default false)
     if (t.cost_measured) {  // optional: the cost model measured at training (cost_calibration.hpp)
       json samples = json::array();

@@ -8,6 +8,7 @@
 
 #include <Eigen/Cholesky>
 
+#include "tandem/core/chi_square.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/filter/tracker.hpp"
@@ -70,11 +71,12 @@ void calibrate_noise(const Eigen::MatrixXd& X, const Eigen::MatrixXd& Y, const s
 namespace {
 
 // Mean normalised innovation squared (and the joints' 95 % coverage) of `model` on the
-// demonstrations `which`, every step observed from step 1 on, from N(m0, P0).
+// demonstrations `which`, every step observed from step 1 on, from N(m0, P0); each
+// demonstration's NIS values appended to `values` as one series.
 double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::MatrixXd>& obs,
                 const std::vector<Eigen::MatrixXd>& truth, const std::vector<int>& which,
                 const Eigen::VectorXd& m0, const Eigen::MatrixXd& P0, double& coverage, long& count,
-                std::vector<double>& values) {
+                std::vector<std::vector<double>>& values) {
   filter::Tracker tracker(model, 1, filter::InnovationGate::off());  // the daemon's belief holder; every innovation counts
   const Eigen::Index F = model.obs_dim();
   const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(F, F);
@@ -87,12 +89,13 @@ double mean_nis(const filter::GpAdfModel& model, const std::vector<Eigen::Matrix
     const Eigen::MatrixXd& y = obs[static_cast<size_t>(r)];
     const Eigen::Index Dq = x.cols();
     tracker.reset(m0, P0);
+    values.emplace_back();
     for (Eigen::Index k = 1; k < y.rows(); ++k) {
       const Eigen::VectorXd pi = y.row(k).transpose();
       const filter::StepResult res = tracker.update(pi, Z);
       if (!res.ok()) continue;
       sum += tracker.workspace().wr.squaredNorm();
-      values.push_back(tracker.workspace().wr.squaredNorm());
+      values.back().push_back(tracker.workspace().wr.squaredNorm());
       ++n;
       for (Eigen::Index q = 0; q < Dq; ++q, ++nq)
         inside += std::abs(x(k, q) - m(q)) <= 1.959964 * std::sqrt(std::max(0.0, P(q, q)));
@@ -158,7 +161,7 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
   Calibration c;
   if (folds.empty()) return c;
   const double F = full.obs_dim();
-  std::vector<double> values;  // every fold NIS of the last pooled() call
+  std::vector<std::vector<double>> values;  // every fold NIS of the last pooled() call, per demonstration
   auto pooled = [&](double kappa, double& cov) {
     double sum = 0.0, csum = 0.0;
     long n = 0;
@@ -198,10 +201,41 @@ Calibration calibrate_inflation(const filter::GpAdfModel& full, const std::vecto
     nis = pooled(c.kappa, cov);
   }
   c.nis_after = nis;
-  if (!values.empty()) {
-    const auto at = values.begin() + static_cast<long>(0.99 * double(values.size() - 1));
-    std::nth_element(values.begin(), at, values.end());
-    c.nis_q99 = *at;
+  std::vector<double> all;
+  for (const auto& v : values) all.insert(all.end(), v.begin(), v.end());
+  if (all.empty()) return c;
+  const auto at = all.begin() + static_cast<long>(0.99 * double(all.size() - 1));
+  std::nth_element(all.begin(), at, all.end());
+  c.nis_q99 = *at;
+  // The gate's scale: the folds' 99th NIS percentile against χ²_F's (≤ 1: κ already raised an
+  // over-confident h). The tail, not the mean: real innovations are heavier-tailed than χ².
+  const double chi2 = chi_square_quantile_upper(0.01, full.obs_dim());
+  c.nis_scale = std::clamp(c.nis_q99 / chi2, 1e-3, 1.0);
+  // The novelty monitor's r = NIS / scale on these unseen demonstrations, capped as the monitor
+  // caps it (recognise::NoveltyMonitor, at its default threshold χ²_F(0.99)): its variance, and
+  // its lag-1 autocorrelation within a demonstration (each series about its own mean), so that
+  // the monitor's margin is the real noise of its average, not that of independent χ² samples.
+  double s1 = 0.0, s2 = 0.0, num = 0.0, den = 0.0;
+  long n = 0;
+  for (const auto& v : values) {
+    if (v.size() < 2) continue;
+    std::vector<double> r(v.size());
+    for (size_t k = 0; k < v.size(); ++k) r[k] = std::min(v[k] / c.nis_scale, 2.0 * chi2);
+    double m = 0.0;
+    for (double x : r) m += x;
+    m /= double(r.size());
+    for (size_t k = 0; k < r.size(); ++k) {
+      s1 += r[k];
+      s2 += r[k] * r[k];
+      den += (r[k] - m) * (r[k] - m);
+      if (k > 0) num += (r[k] - m) * (r[k - 1] - m);
+    }
+    n += static_cast<long>(r.size());
+  }
+  if (n >= 2 && den > 0.0) {
+    const double mean = s1 / double(n);
+    c.r_variance = std::max(0.0, s2 / double(n) - mean * mean);
+    c.r_autocorrelation = std::clamp(num / den, 0.0, 0.999);
   }
   return c;
 }

@@ -10,7 +10,6 @@
 #include <ctime>
 #include <memory>
 
-#include "tandem/core/chi_square.hpp"
 #include "tandem/core/error.hpp"
 #include "tandem/filter/gp_adf.hpp"
 #include "tandem/model/cost_calibration.hpp"
@@ -302,10 +301,9 @@ TaskModel fit_task(const std::string& label, const GridSequences& seq, const Tra
     t.noise_inflation = c.kappa;
     t.calibration_nis_before = c.nis_before;
     t.calibration_nis_after = c.nis_after;
-    // The gate's scale: the folds' 99th NIS percentile against χ²_F's (≤ 1: κ already raised an
-    // over-confident h). The tail, not the mean: real innovations are heavier-tailed than χ².
-    if (c.nis_q99 > 0.0)
-      t.nis_scale = std::clamp(c.nis_q99 / chi_square_quantile_upper(0.01, t.filter->obs_dim()), 1e-3, 1.0);
+    t.nis_scale = c.nis_scale;
+    t.novelty_variance = c.r_variance;
+    t.novelty_autocorrelation = c.r_autocorrelation;
     if (c.kappa != 1.0) {
       gp::GpHyper hh = h->hyper();
       hh.log_sn.array() += 0.5 * std::log(c.kappa);

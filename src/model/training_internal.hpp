@@ -52,6 +52,11 @@ struct Calibration {
   /// The 99th percentile of the folds' NIS values at the final κ (0: no folds): the innovation
   /// gate's scale (TaskModel::nis_scale) comes from it.
   double nis_q99 = 0.0;
+  /// TaskModel::nis_scale from nis_q99 (1: no folds).
+  double nis_scale = 1.0;
+  /// TaskModel::novelty_variance and novelty_autocorrelation: r = NIS / nis_scale on the folds
+  /// (0, 0: no folds).
+  double r_variance = 0.0, r_autocorrelation = 0.0;
 };
 
 // The inflation κ of h's noise variance, by folds over the demonstrations

@@ -23,7 +23,16 @@ NoveltyMonitor::NoveltyMonitor(const model::Bundle& bundle, NoveltyOptions optio
   threshold_ = chi_square_quantile_upper(opt_.quantile, bundle.obs_dim());
   for (const auto& t : bundle.tasks)
     trackers_.push_back(std::make_unique<filter::Tracker>(*t.filter, 1, t.gate(bundle.period)));
-  average_ = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(trackers_.size()));
+  const auto C = static_cast<Eigen::Index>(trackers_.size());
+  average_ = margin_ = Eigen::VectorXd::Zero(C);
+  variance_.resize(C);
+  rho_.resize(C);
+  for (Eigen::Index c = 0; c < C; ++c) {  // measured at training, else independent χ²_F samples
+    const model::TaskModel& t = bundle.tasks[static_cast<size_t>(c)];
+    const bool measured = t.novelty_variance > 0.0;
+    variance_(c) = measured ? t.novelty_variance : 2.0 * bundle.obs_dim();
+    rho_(c) = measured ? t.novelty_autocorrelation : 0.0;
+  }
   reset();
 }
 
@@ -31,7 +40,7 @@ void NoveltyMonitor::reset() {
   for (size_t c = 0; c < trackers_.size(); ++c)
     trackers_[c]->reset(bundle_.tasks[c].initial_mean, bundle_.tasks[c].initial_cov, 0);
   average_.setZero();
-  margin_ = 0.0;
+  margin_.setZero();
   started_ = any_ = false;
 }
 
@@ -49,7 +58,8 @@ bool NoveltyMonitor::observe(double t_s, const Eigen::Ref<const Eigen::VectorXd>
   }
   const long k = std::lround((t_s - t0_) / bundle_.period);
   if (k < 1 || !trackers_.front()->can_observe(k)) return false;
-  const double w = any_ ? 1.0 - std::exp(-std::max(0.0, t_s - last_t_) / opt_.time_constant_s) : 1.0;
+  const double dt = std::max(0.0, t_s - last_t_);
+  const double w = any_ ? 1.0 - std::exp(-dt / opt_.time_constant_s) : 1.0;
   for (size_t c = 0; c < trackers_.size(); ++c) {
     const filter::StepResult r = trackers_[c]->observe(k, y, Sigma);
     const double scale = bundle_.tasks[c].nis_scale;
@@ -57,8 +67,8 @@ bool NoveltyMonitor::observe(double t_s, const Eigen::Ref<const Eigen::VectorXd>
     const double v = std::isfinite(r.nis) ? std::min(r.nis / scale, 2.0 * threshold_) : 2.0 * threshold_;
     const auto i = static_cast<Eigen::Index>(c);
     average_(i) += w * (v - average_(i));
+    margin_(i) = novelty_margin(variance_(i), rho_(i) > 0.0 ? std::pow(rho_(i), dt / bundle_.period) : 0.0, w);
   }
-  margin_ = std::sqrt(2.0 * F * w / (2.0 - w));
   any_ = true;
   last_t_ = t_s;
   return true;

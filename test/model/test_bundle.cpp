@@ -180,6 +180,11 @@ TEST(ModelBundle, DamagedFilesAreRejectedWithTheirReason) {
       {"noise inflation below 1", [](json& j) { j["tasks"][1]["noise_inflation"] = 0.5; }, "tasks[1].noise_inflation: must be >= 1"},
       {"negative rate walk", [](json& j) { j["tasks"][0]["rate_walk"] = -0.2; }, "tasks[0].rate_walk: must be in [0, 10]"},
       {"NIS scale above 1", [](json& j) { j["tasks"][0]["nis_scale"] = 2.0; }, "tasks[0].nis_scale: must be in [0.001, 1]"},
+      {"novelty autocorrelation 1", [](json& j) { j["tasks"][0]["novelty_noise"]["autocorrelation"] = 1.0; },
+       "tasks[0].novelty_noise.autocorrelation: must be in [0, 0.999]"},
+      {"novelty variance 0", [](json& j) { j["tasks"][1]["novelty_noise"]["variance"] = 0.0; },
+       "tasks[1].novelty_noise.variance: must be in (0, 1e6]"},
+      {"novelty noise field", [](json& j) { j["tasks"][1]["novelty_noise"]["lag"] = 1; }, "tasks[1].novelty_noise.lag: unknown field"},
       {"unknown top-level field", [](json& j) { j["colour"] = "red"; }, "colour: unknown field"},
       {"missing version", [](json& j) { j.erase("schema_version"); }, "schema_version: required field missing"},
       {"integer beyond 64 bits signed", [](json& j) { j["tasks"][0]["f"]["n"] = 18446744073709551615ULL; },
@@ -259,6 +264,25 @@ TEST(ModelBundle, NisScaleIsOptionalAndRoundTrips) {
   TempFile g("old.json", j.dump());
   const model::Bundle old = model::load_bundle(g.path());
   for (const auto& t : old.tasks) EXPECT_EQ(t.nis_scale, 1.0);
+}
+
+// The novelty monitor's noise (from the same folds) round-trips and is optional: a file
+// without it loads as "not measured" (0, 0: the monitor's margin assumes independent χ²).
+TEST(ModelBundle, NoveltyNoiseIsOptionalAndRoundTrips) {
+  model::Bundle b = tandem::test::small_bundle();
+  b.tasks[1].novelty_variance = 7.5;
+  b.tasks[1].novelty_autocorrelation = 0.9;
+  TempFile f("m.json", "");
+  model::save_bundle(b, f.path());
+  json j = json::parse(tandem::test::read_file(f.path()));
+  EXPECT_EQ(j["tasks"][1]["novelty_noise"]["variance"], 7.5);
+  const model::Bundle back = model::load_bundle(f.path());
+  EXPECT_EQ(back.tasks[1].novelty_variance, 7.5);
+  EXPECT_EQ(back.tasks[1].novelty_autocorrelation, 0.9);
+  for (size_t t = 0; t < b.tasks.size(); ++t) j["tasks"][t].erase("novelty_noise");
+  TempFile g("old.json", j.dump());
+  const model::Bundle old = model::load_bundle(g.path());
+  for (const auto& t : old.tasks) EXPECT_EQ(t.novelty_variance, 0.0);
 }
 
 // The progressive update is optional in the file: absent = the plain update (older files);

@@ -102,13 +102,19 @@ TEST(NoveltyMonitor, ANewDecisionNeedsItsTaskToExplainTheMotionBest) {
       const double tau = NoveltyOptions{}.time_constant_s;
       for (Eigen::Index k = 0; k < obs.rows(); ++k) {
         m.observe(b.period * static_cast<double>(k), obs.row(k).transpose(), Z);
-        // The margin written out: the sd of an exponential average of χ²_3 samples of weight w
-        // (w = 1 for the first update, then 1 − e^{−Δt/τ}); 0 before any update.
+        // The margin written out: the sd of an exponential average of weight w (w = 1 for the
+        // first update, then 1 − e^{−Δt/τ}) of an AR(1) series of the task's measured variance
+        // and autocorrelation per step (the poses are one filter step apart); 0 before any update.
         const double w = k <= 1 ? 1.0 : 1.0 - std::exp(-b.period / tau);
-        const double margin = k == 0 ? 0.0 : std::sqrt(6.0 * w / (2.0 - w));
-        ASSERT_NEAR(m.margin(), margin, 1e-12);
         for (int c = 0; c < 2; ++c) {
-          const double own = m.average(c), other = m.average(1 - c);
+          const model::TaskModel& t = b.tasks[static_cast<size_t>(c)];
+          ASSERT_GT(t.novelty_variance, 0.0);  // measured at training
+          const double a = t.novelty_autocorrelation * (1.0 - w);
+          const double margin = k == 0 ? 0.0 : std::sqrt(t.novelty_variance * w / (2.0 - w) * (1.0 + a) / (1.0 - a));
+          ASSERT_NEAR(m.margin(c), margin, 1e-12 * (1.0 + margin));
+        }
+        for (int c = 0; c < 2; ++c) {
+          const double own = m.average(c), other = m.average(1 - c), margin = m.margin(c);
           const bool take = own <= m.threshold() && own + margin <= other;
           ASSERT_EQ(m.veto(c, kUnknownTask), take ? c : kUnknownTask) << "task " << task << " stream " << i << " step " << k;
           ASSERT_EQ(m.veto(c, c), c);  // taken, it stays
@@ -121,19 +127,27 @@ TEST(NoveltyMonitor, ANewDecisionNeedsItsTaskToExplainTheMotionBest) {
   EXPECT_GT(explained_not_best, 0);
 }
 
-// The margin is the standard deviation of the moving average of χ²_F samples: checked by
-// Monte Carlo on the exponential average of independent χ²_3 draws at the weight of 20 Hz poses.
-TEST(NoveltyMonitor, TheMarginIsTheAveragesStandardDeviationUnderChiSquare) {
+// The margin is the standard deviation of the moving average: checked by Monte Carlo on the
+// exponential average, at the weight of 20 Hz poses, of independent χ²_3 draws (the formula
+// without a measured noise) and of a Gaussian AR(1) series of the autocorrelation measured on
+// the hand-overs (novelty_margin with ρ > 0).
+TEST(NoveltyMonitor, TheMarginIsTheAveragesStandardDeviation) {
   const double w = 1.0 - std::exp(-0.05 / NoveltyOptions{}.time_constant_s);
   std::mt19937_64 rng(7);
   std::chi_squared_distribution<double> chi2(3.0);
-  double a = 3.0, s1 = 0.0, s2 = 0.0;
+  std::normal_distribution<double> normal;
+  const double rho = 0.94, var = 20.0;
+  double a = 3.0, s1 = 0.0, s2 = 0.0, x = 0.0, b = 0.0, t1 = 0.0, t2 = 0.0;
   const int burn = 1000, n = test::kSmallWorkload ? 200000 : 1000000;
   for (int i = 0; i < burn + n; ++i) {
     a += w * (chi2(rng) - a);
+    x = rho * x + std::sqrt(var * (1.0 - rho * rho)) * normal(rng);
+    b += w * (x - b);
     if (i >= burn) {
       s1 += a;
       s2 += a * a;
+      t1 += b;
+      t2 += b * b;
     }
   }
   const double mean = s1 / n, sd = std::sqrt(s2 / n - mean * mean);
@@ -141,6 +155,11 @@ TEST(NoveltyMonitor, TheMarginIsTheAveragesStandardDeviationUnderChiSquare) {
   std::printf("novelty margin at 20 Hz: %.4f, Monte Carlo sd of the average %.4f (mean %.3f)\n", margin, sd, mean);
   EXPECT_NEAR(mean, 3.0, 0.03);
   EXPECT_NEAR(sd / margin, 1.0, 0.03);
+  EXPECT_NEAR(novelty_margin(6.0, 0.0, w), margin, 1e-15);
+  const double bm = t1 / n, bsd = std::sqrt(t2 / n - bm * bm), ar = novelty_margin(var, rho, w);
+  std::printf("AR(1) rho %.2f: margin %.4f, Monte Carlo sd %.4f\n", rho, ar, bsd);
+  EXPECT_NEAR(bsd / ar, 1.0, 0.05);
+  EXPECT_GT(ar, 1.5 * std::sqrt(var * w / (2.0 - w)));  // the correlation matters
 }
 
 TEST(NoveltyMonitor, BadInputsChangeNothing) {

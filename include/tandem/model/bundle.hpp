@@ -84,6 +84,12 @@ struct TaskModel {
   /// synthetic human), and the gate tests NIS / scale against χ²_F. Optional in the file
   /// (default 1).
   double nis_scale = 1.0;
+  /// The noise of the novelty monitor's r = NIS / nis_scale (recognise::NoveltyMonitor) on the
+  /// same folds, capped as the monitor caps it: its variance, and its lag-1 autocorrelation
+  /// within a demonstration at the filter's step (`period`). The monitor's margin is the standard
+  /// deviation of its moving average of such a series (AR(1)). 0, 0 (files written before it, or
+  /// no folds): independent χ²_F samples, variance 2F. Optional in the file ("novelty_noise").
+  double novelty_variance = 0.0, novelty_autocorrelation = 0.0;
 
   /// The innovation gate tandemd runs for this task at the filter's step `period` [s]: the false-
   /// alarm rate, re-acquisition time, jump factor and phase-slip shift given, and this task's

@@ -17,12 +17,13 @@
 /// The decision rule that uses it (runtime::TaskSwitchingLoop, `tandem recognize` and
 /// `tandem predict --task auto` on a model file): the classifiers' decision d is taken only
 /// when task d explains the motion at that moment and d's filter explains it better than every
-/// other task's, by more than the averages' own noise (margin()); otherwise the outcome stays
+/// other task's, by more than the averages' own noise (margin(c)); otherwise the outcome stays
 /// unknown, whatever η_d is, until both hold. Once taken it stays (veto()).
 ///
 /// Model / workspace: the bundle is shared read-only; the monitor owns the trackers and sums,
 /// sized at construction; observe() allocates nothing and never throws on values.
 #include <Eigen/Core>
+#include <cmath>
 #include <memory>
 #include <vector>
 
@@ -32,6 +33,15 @@
 #include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::recognise {
+
+/// The standard deviation of an exponential moving average a_k = (1 − w) a_{k−1} + w r_k of a
+/// stationary series r of variance `variance` whose autocorrelation at lag ℓ is ρ^ℓ
+/// (`rho`, per sample; AR(1)): √(variance · w / (2 − w) · (1 + a) / (1 − a)), a = ρ (1 − w).
+/// ρ = 0 and variance 2F: the χ²_F case.
+inline double novelty_margin(double variance, double rho, double w) {
+  const double a = rho * (1.0 - w);
+  return std::sqrt(variance * w / (2.0 - w) * (1.0 + a) / (1.0 - a));
+}
 
 struct NoveltyOptions {
   double quantile = 0.01;        ///< threshold = χ²_F(1 − quantile) on the averaged NIS / scale
@@ -59,13 +69,16 @@ class NoveltyMonitor {
   bool explains_best(int c) const {
     if (!explains(c)) return false;
     for (Eigen::Index j = 0; j < average_.size(); ++j)
-      if (j != c && !(average_(c) + margin_ <= average_(j))) return false;
+      if (j != c && !(average_(c) + margin_(c) <= average_(j))) return false;
     return true;
   }
-  /// The standard deviation of one task's average were its samples χ²_F at the current pose
-  /// rate: √(2F · w / (2 − w)) for the last sample's weight w (an exponential average of
-  /// independent samples of variance 2F). A task explains the motion best only by this much.
-  double margin() const { return margin_; }
+  /// The standard deviation of task c's average at the current pose rate (novelty_margin() for
+  /// the last sample's weight w): r's variance and autocorrelation as measured on unseen
+  /// demonstrations at training (TaskModel::novelty_variance, novelty_autocorrelation; the
+  /// autocorrelation per sample ρ^(Δt / period) for poses Δt apart), or, for a model without
+  /// them, independent χ²_F samples: √(2F · w / (2 − w)). A task explains the motion best only
+  /// by this much. 0 before the first update.
+  double margin(int c) const { return margin_(c); }
   /// The moving average of NIS / nis_scale of task c (0 before the first update).
   double average(int c) const { return average_(c); }
   double threshold() const { return threshold_; }
@@ -83,8 +96,8 @@ class NoveltyMonitor {
   NoveltyOptions opt_;
   double threshold_ = 0.0;
   std::vector<std::unique_ptr<filter::Tracker>> trackers_;
-  Eigen::VectorXd average_;
-  double t0_ = 0.0, last_t_ = 0.0, margin_ = 0.0;
+  Eigen::VectorXd average_, margin_, variance_, rho_;  // rho_: r's autocorrelation at the filter's step
+  double t0_ = 0.0, last_t_ = 0.0;
   bool started_ = false, any_ = false;
 };
 
