@@ -106,6 +106,9 @@ Runner add_evaluate_command(CLI::App& app) {
   c->add_flag("--recognizer-point-fills", a->o.recognizer_point_fills,
               "Maeda task recognition: also train the recognizer on each stream's beginning at its window's "
               "feature points (tandem recognizer-train --point-fills)");
+  c->add_flag("--recognizer-partial-classifiers", a->o.recognizer_partial_classifiers,
+              "Maeda task recognition: a second set of classifiers for partly filled windows (tandem "
+              "recognizer-train --partial-classifiers)");
   // Every tandem predictor's innovation gate (EvaluationOptions::gate_*).
   add_gate_flags(c, a->daemon, {"gate_false_alarm", "gate_phase_slip"});
   return [a] { return run_evaluate(*a); };

@@ -61,6 +61,9 @@ void print_recognizer(const model::Bundle& b, const recognise::TaskRecognizer* r
     std::cout << "    " << r->task_names()[static_cast<size_t>(c)] << ": alpha "
               << std::exp(r->classifier(c).hyper().log_sf) << ", log evidence "
               << r->classifier(c).mode().log_evidence << "\n";
+  if (!r->partial_classifiers().empty())
+    std::cout << "    while the window fills: classifiers of their own, " << r->partial_classifiers().front().n()
+              << " training windows (the streams' beginnings at the window's feature points)\n";
   std::cout << "    settings: " << (r->selection().empty() ? "given on the command line" : r->selection()) << "\n";
 }
 

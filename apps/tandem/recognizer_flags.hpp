@@ -32,7 +32,7 @@ struct RecognizerFlags {
 
 /// Registers --<prefix>window, --<prefix>window-seconds, --<prefix>points,
 /// --<prefix>path-quantile, --<prefix>min-step, --<prefix>relative, --<prefix>prefix-fills,
-/// --<prefix>point-fills, --<prefix>threshold, --<prefix>release and --<prefix>min-progress on
+/// --<prefix>point-fills, --<prefix>partial-classifiers, --<prefix>threshold, --<prefix>release and --<prefix>min-progress on
 /// `c`.
 inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::string& prefix) {
   const std::string p = "--" + prefix;
@@ -63,6 +63,10 @@ inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::str
   c->add_flag(p + "point-fills", f.options.point_fills,
               "recognizer: also train on each stream's beginning where the window reaches each of its inner "
               "feature points (earlier decisions; docs/recognition.md \"Early windows\")");
+  c->add_flag(p + "partial-classifiers", f.options.partial_classifiers,
+              "recognizer: beside the complete windows' classifiers, a set for partly filled windows (trained on "
+              "the streams' beginnings at the window's feature points), used while it fills (docs/recognition.md "
+              "\"Early windows\")");
   c->add_option(p + "threshold", f.options.decision.threshold,
                 "recognizer: decision threshold on eta, in (0.5, 1)");
   c->add_option(p + "release", f.options.decision.release,

@@ -16,27 +16,91 @@ const char* approx_name(ProbabilityApprox a) {
 
 json vec(const Eigen::VectorXd& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
 
-}  // namespace
-
-void to_json(nlohmann::json& j, const TaskRecognizer& m) {
-  const FeatureWindow& w = m.window();
-  const Eigen::MatrixXd& X = m.training_features();
+// One classifier set: its training rows and tasks, and per task the hyper-parameters and the
+// Laplace posterior (which the reader recomputes and checks).
+json training_json(const Eigen::MatrixXd& X, const Eigen::VectorXi& task) {
   json rows = json::array();
   for (Eigen::Index i = 0; i < X.rows(); ++i) rows.push_back(vec(X.row(i).transpose()));
   json tasks = json::array();
-  for (Eigen::Index i = 0; i < m.training_tasks().size(); ++i) tasks.push_back(m.training_tasks()(i));
+  for (Eigen::Index i = 0; i < task.size(); ++i) tasks.push_back(task(i));
+  return json{{"features", rows}, {"task", tasks}};
+}
+
+json classifiers_json(const std::vector<std::string>& names, const std::vector<LaplaceGpc>& set) {
   json classifiers = json::array();
-  for (int c = 0; c < m.tasks(); ++c) {
-    const LaplaceGpc& g = m.classifier(c);
+  for (size_t c = 0; c < set.size(); ++c) {
+    const LaplaceGpc& g = set[c];
     json chol = json::array();
     for (int i = 0; i < g.n(); ++i) chol.push_back(vec(g.mode().chol_b.row(i).head(i + 1).transpose()));
-    classifiers.push_back({{"task", m.task_names()[static_cast<size_t>(c)]},
+    classifiers.push_back({{"task", names[c]},
                            {"log_ell", vec(g.hyper().log_ell)},
                            {"log_sf", g.hyper().log_sf},
                            {"mode", vec(g.mode().phi)},
                            {"chol_b", chol},
                            {"log_evidence", g.mode().log_evidence}});
   }
+  return classifiers;
+}
+
+// The training rows and tasks of a set (at least 2 rows of Fc features, tasks in 0..C−1).
+void read_training(const JsonReader& jtr, int Fc, int C, Eigen::MatrixXd& X, Eigen::VectorXi& train_task) {
+  jtr.only({"features", "task"});
+  const JsonReader jx = jtr.array("features");
+  if (jx.size() < 2) jx.fail("must be an array of at least 2 rows");
+  const Eigen::Index N = static_cast<Eigen::Index>(jx.size());
+  X.resize(N, Fc);
+  for (Eigen::Index i = 0; i < N; ++i) X.row(i) = jx.at(static_cast<size_t>(i)).numbers(Fc).transpose();
+  const JsonReader jtt = jtr.array("task", N);
+  train_task.resize(N);
+  for (Eigen::Index i = 0; i < N; ++i)
+    train_task(i) = static_cast<int>(jtt.at(static_cast<size_t>(i)).integer(0, C - 1));
+}
+
+// A set's classifiers, each rebuilt from the training rows and its hyper-parameters; the stored
+// posterior must be the one they give.
+std::vector<LaplaceGpc> read_classifiers(const JsonReader& jc, const std::vector<std::string>& names,
+                                         const Eigen::MatrixXd& X, const Eigen::VectorXi& train_task) {
+  const Eigen::Index N = X.rows();
+  const auto Fc = static_cast<int>(X.cols());
+  std::vector<LaplaceGpc> classifiers;
+  for (size_t c = 0; c < names.size(); ++c) {
+    const JsonReader g = jc.at(c);
+    g.only({"task", "log_ell", "log_sf", "mode", "chol_b", "log_evidence"});
+    if (g.string("task") != names[c]) g["task"].fail("must be \"" + names[c] + "\" (the task order)");
+    GpcHyper h;
+    h.log_ell = g.numbers("log_ell", Fc);
+    h.log_sf = g.number("log_sf");
+    const Eigen::VectorXd phi = g.numbers("mode", N);
+    const JsonReader jl = g.array("chol_b", N);
+    Eigen::MatrixXd L = Eigen::MatrixXd::Zero(N, N);
+    for (Eigen::Index i = 0; i < N; ++i) L.row(i).head(i + 1) = jl.at(static_cast<size_t>(i)).numbers(i + 1).transpose();
+    g.number("log_evidence");
+    Eigen::VectorXd labels(N);
+    for (Eigen::Index i = 0; i < N; ++i) labels(i) = train_task(i) == static_cast<int>(c) ? 1.0 : -1.0;
+    try {
+      classifiers.emplace_back(X, labels, h);
+    } catch (const Error& e) {
+      g.fail(e.what());
+    }
+    const LaplaceMode& m = classifiers.back().mode();
+    const double dphi = (m.phi - phi).cwiseAbs().maxCoeff();
+    if (!(dphi <= 1e-6 * (1.0 + m.phi.cwiseAbs().maxCoeff())))
+      g["mode"].fail("disagrees with the mode recomputed from the training data and hyper-parameters (max difference " +
+                     std::to_string(dphi) + ")");
+    const double dl = (m.chol_b - L).cwiseAbs().maxCoeff();
+    if (!(dl <= 1e-6 * (1.0 + m.chol_b.cwiseAbs().maxCoeff())))
+      g["chol_b"].fail("disagrees with the factor recomputed from the training data and hyper-parameters (max "
+                       "difference " + std::to_string(dl) + ")");
+  }
+  return classifiers;
+}
+
+}  // namespace
+
+void to_json(nlohmann::json& j, const TaskRecognizer& m) {
+  const FeatureWindow& w = m.window();
+  std::vector<LaplaceGpc> complete;
+  for (int c = 0; c < m.tasks(); ++c) complete.push_back(m.classifier(c));
   j = json{{"format", kRecognizerFormat},
            {"version", kRecognizerVersion},
            {"tasks", m.task_names()},
@@ -56,9 +120,12 @@ void to_json(nlohmann::json& j, const TaskRecognizer& m) {
              {"release", m.rule().release},
              {"min_progress", m.rule().min_progress}}},
            {"probability_approx", approx_name(m.approx())},
-           {"training", {{"features", rows}, {"task", tasks}}},
-           {"classifiers", classifiers}};
+           {"training", training_json(m.training_features(), m.training_tasks())},
+           {"classifiers", classifiers_json(m.task_names(), complete)}};
   if (!m.selection().empty()) j["selection"] = m.selection();
+  if (!m.partial_classifiers().empty())  // optional: RecognizerOptions::partial_classifiers
+    j["partial"] = {{"training", training_json(m.partial_classifiers().front().inputs(), m.partial_training_tasks())},
+                    {"classifiers", classifiers_json(m.task_names(), m.partial_classifiers())}};
 }
 
 TaskRecognizer recognizer_from_json(const nlohmann::json& j) { return recognizer_from_json(JsonReader(j, "recognizer")); }
@@ -71,7 +138,7 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
     r["version"].fail("unsupported version " + std::to_string(version) + " (this build reads " +
                       std::to_string(kRecognizerVersion) + ")");
   r.only({"format", "version", "tasks", "features", "decision", "probability_approx", "training", "classifiers"},
-         {"selection"});
+         {"selection", "partial"});
 
   const JsonReader jt = r.array("tasks");
   if (jt.size() == 0) jt.fail("the model has no tasks");
@@ -107,56 +174,25 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
   const ProbabilityApprox approx =
       r.choice("probability_approx", {"mackay", "probit"}) == 0 ? ProbabilityApprox::mackay : ProbabilityApprox::probit;
 
-  const JsonReader jtr = r["training"];
-  jtr.only({"features", "task"});
-  const JsonReader jx = jtr.array("features");
-  if (jx.size() < 2) jx.fail("must be an array of at least 2 rows");
-  const Eigen::Index N = static_cast<Eigen::Index>(jx.size());
   const int Fc = w.dim();
-  Eigen::MatrixXd X(N, Fc);
-  for (Eigen::Index i = 0; i < N; ++i) X.row(i) = jx.at(static_cast<size_t>(i)).numbers(Fc).transpose();
-  const JsonReader jtt = jtr.array("task", N);
-  Eigen::VectorXi train_task(N);
-  for (Eigen::Index i = 0; i < N; ++i)
-    train_task(i) = static_cast<int>(jtt.at(static_cast<size_t>(i)).integer(0, C - 1));
-
-  const JsonReader jc = r.array("classifiers", C);
-  std::vector<LaplaceGpc> classifiers;
-  for (int c = 0; c < C; ++c) {
-    const JsonReader g = jc.at(static_cast<size_t>(c));
-    g.only({"task", "log_ell", "log_sf", "mode", "chol_b", "log_evidence"});
-    if (g.string("task") != names[static_cast<size_t>(c)])
-      g["task"].fail("must be \"" + names[static_cast<size_t>(c)] + "\" (the task order)");
-    GpcHyper h;
-    h.log_ell = g.numbers("log_ell", Fc);
-    h.log_sf = g.number("log_sf");
-    const Eigen::VectorXd phi = g.numbers("mode", N);
-    const JsonReader jl = g.array("chol_b", N);
-    Eigen::MatrixXd L = Eigen::MatrixXd::Zero(N, N);
-    for (Eigen::Index i = 0; i < N; ++i) L.row(i).head(i + 1) = jl.at(static_cast<size_t>(i)).numbers(i + 1).transpose();
-    g.number("log_evidence");
-    Eigen::VectorXd labels(N);
-    for (Eigen::Index i = 0; i < N; ++i) labels(i) = train_task(i) == c ? 1.0 : -1.0;
-    try {
-      classifiers.emplace_back(X, labels, h);
-    } catch (const Error& e) {
-      g.fail(e.what());
-    }
-    // The stored posterior must be the one its data and hyper-parameters give.
-    const LaplaceMode& m = classifiers.back().mode();
-    const double dphi = (m.phi - phi).cwiseAbs().maxCoeff();
-    if (!(dphi <= 1e-6 * (1.0 + m.phi.cwiseAbs().maxCoeff())))
-      g["mode"].fail("disagrees with the mode recomputed from the training data and hyper-parameters (max difference " +
-                     std::to_string(dphi) + ")");
-    const double dl = (m.chol_b - L).cwiseAbs().maxCoeff();
-    if (!(dl <= 1e-6 * (1.0 + m.chol_b.cwiseAbs().maxCoeff())))
-      g["chol_b"].fail("disagrees with the factor recomputed from the training data and hyper-parameters (max "
-                       "difference " + std::to_string(dl) + ")");
+  Eigen::MatrixXd X;
+  Eigen::VectorXi train_task;
+  read_training(r["training"], Fc, C, X, train_task);
+  std::vector<LaplaceGpc> classifiers = read_classifiers(r.array("classifiers", C), names, X, train_task);
+  std::vector<LaplaceGpc> partial;
+  Eigen::VectorXi partial_task;
+  if (r.has("partial")) {
+    const JsonReader jp = r["partial"];
+    jp.only({"training", "classifiers"});
+    Eigen::MatrixXd Xp;
+    read_training(jp["training"], Fc, C, Xp, partial_task);
+    partial = read_classifiers(jp.array("classifiers", C), names, Xp, partial_task);
   }
   const std::string selection = r.has("selection") ? r.string("selection") : std::string();
   try {
     return TaskRecognizer(std::move(names), w, std::move(classifiers), std::move(train_task), rule, approx)
-        .with_selection(selection);
+        .with_selection(selection)
+        .with_partial_classifiers(std::move(partial), std::move(partial_task));
   } catch (const Error& e) {
     r.fail(e.what());
   }

@@ -43,28 +43,53 @@ TaskRecognizer::TaskRecognizer(std::vector<std::string> names, FeatureWindow win
   require(why.empty(), "task recognizer: " + why);
   require(approx_ == ProbabilityApprox::mackay || approx_ == ProbabilityApprox::probit,
           "task recognizer: unknown probability approximation");
-  require(static_cast<int>(classifiers_.size()) == C,
-          "task recognizer: " + std::to_string(C) + " tasks but " +
-              std::to_string(classifiers_.size()) + " classifiers");
-  const Eigen::MatrixXd& X = classifiers_.front().inputs();
+  check_set(classifiers_, train_task_, "");
+}
+
+// One classifier per task over the window's dimension, all on the same training inputs, the
+// labels +1 exactly for the rows of its task (`train_task`).
+void TaskRecognizer::check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task,
+                               const std::string& which) const {
+  const int C = tasks();
+  require(static_cast<int>(set.size()) == C,
+          "task recognizer: " + which + std::to_string(C) + " tasks but " + std::to_string(set.size()) + " classifiers");
+  const Eigen::MatrixXd& X = set.front().inputs();
   const Eigen::Index N = X.rows();
-  require(train_task_.size() == N, "task recognizer: " + std::to_string(N) +
-                                       " training rows but " + std::to_string(train_task_.size()) +
-                                       " training task indices");
-  require(N == 0 || (train_task_.minCoeff() >= 0 && train_task_.maxCoeff() < C),
-          "task recognizer: a training task index is outside 0.." + std::to_string(C - 1));
+  require(train_task.size() == N, "task recognizer: " + which + std::to_string(N) + " training rows but " +
+                                      std::to_string(train_task.size()) + " training task indices");
+  require(N == 0 || (train_task.minCoeff() >= 0 && train_task.maxCoeff() < C),
+          "task recognizer: " + which + "a training task index is outside 0.." + std::to_string(C - 1));
   for (int c = 0; c < C; ++c) {
-    const LaplaceGpc& g = classifiers_[static_cast<size_t>(c)];
-    const std::string who = "task recognizer: classifier of task '" + names_[static_cast<size_t>(c)] + "'";
+    const LaplaceGpc& g = set[static_cast<size_t>(c)];
+    const std::string who = "task recognizer: " + which + "classifier of task '" + names_[static_cast<size_t>(c)] + "'";
     require(g.dim() == window_.dim(), who + " has input dimension " + std::to_string(g.dim()) +
                                           ", the window gives " + std::to_string(window_.dim()));
     require(g.n() == N && g.inputs() == X, who + " has other training inputs than task '" +
                                                names_.front() + "'");
     for (Eigen::Index i = 0; i < N; ++i)
-      require(g.labels()(i) == (train_task_(i) == c ? 1.0 : -1.0),
+      require(g.labels()(i) == (train_task(i) == c ? 1.0 : -1.0),
               who + ": label of training row " + std::to_string(i) +
                   " disagrees with its training task");
   }
+}
+
+TaskRecognizer TaskRecognizer::with_partial_classifiers(std::vector<LaplaceGpc> classifiers,
+                                                        Eigen::VectorXi train_task) const {
+  TaskRecognizer copy = *this;
+  if (classifiers.empty()) {
+    copy.partial_.clear();
+    copy.partial_task_.resize(0);
+    return copy;
+  }
+  check_set(classifiers, train_task, "partial windows: ");
+  copy.partial_ = std::move(classifiers);
+  copy.partial_task_ = std::move(train_task);
+  return copy;
+}
+
+int TaskRecognizer::max_training_rows() const {
+  int n = classifiers_.front().n();
+  return partial_.empty() ? n : std::max(n, partial_.front().n());
 }
 
 int TaskRecognizer::task_index(const std::string& name) const {
@@ -173,28 +198,59 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     groups.resize(window.dim());
     for (int d = 0; d < window.dim(); ++d) groups(d) = d % window.channels;
   }
-  std::vector<LaplaceGpc> classifiers;
-  for (size_t c = 0; c < tasks.size(); ++c) {
-    Eigen::VectorXd labels(N);
-    for (Eigen::Index i = 0; i < N; ++i) labels(i) = train_task(i) == static_cast<int>(c) ? 1.0 : -1.0;
-    GpcTrainReport gr;
-    classifiers.push_back(train_gpc(X, labels, groups, options.gpc, &gr));
-    rep.log_evidence.push_back(gr.log_evidence);
-    rep.iterations.push_back(gr.iterations);
+  // One classifier per task (one-vs-rest) on the rows X of tasks `task`.
+  auto train_set = [&](const Eigen::MatrixXd& Xs, const Eigen::VectorXi& task, bool record) {
+    std::vector<LaplaceGpc> set;
+    for (size_t c = 0; c < tasks.size(); ++c) {
+      Eigen::VectorXd labels(Xs.rows());
+      for (Eigen::Index i = 0; i < Xs.rows(); ++i) labels(i) = task(i) == static_cast<int>(c) ? 1.0 : -1.0;
+      GpcTrainReport gr;
+      set.push_back(train_gpc(Xs, labels, groups, options.gpc, &gr));
+      if (record) {
+        rep.log_evidence.push_back(gr.log_evidence);
+        rep.iterations.push_back(gr.iterations);
+      }
+    }
+    return set;
+  };
+  std::vector<LaplaceGpc> classifiers = train_set(X, train_task, true);
+  std::vector<LaplaceGpc> partial;
+  Eigen::VectorXi partial_task;
+  if (options.partial_classifiers) {  // each stream's beginning at the point fills (and prefix fills)
+    RecognizerOptions po = options;
+    po.point_fills = true;
+    std::vector<Eigen::VectorXd> prow;
+    std::vector<int> ptask;
+    for (double p : training_fills(po))
+      for (size_t i = 0; i < all.size(); ++i) {
+        const Eigen::MatrixXd& P = all[i].position;
+        FeatureTracker ft(window);
+        for (Eigen::Index k = 0; k < P.rows() && ft.progress(window) < p; ++k) ft.add(window, P.row(k).transpose());
+        prow.push_back(ft.features());  // a stream that never reaches the fill: its end
+        ptask.push_back(task_of[i]);
+      }
+    Eigen::MatrixXd Xp(static_cast<Eigen::Index>(prow.size()), window.dim());
+    partial_task.resize(Xp.rows());
+    for (Eigen::Index i = 0; i < Xp.rows(); ++i) {
+      Xp.row(i) = prow[static_cast<size_t>(i)].transpose();
+      partial_task(i) = ptask[static_cast<size_t>(i)];
+    }
+    partial = train_set(Xp, partial_task, false);
   }
   if (report) *report = rep;
-  return TaskRecognizer(std::move(names), window, std::move(classifiers), std::move(train_task),
-                        options.decision, options.approx);
+  return TaskRecognizer(std::move(names), window, std::move(classifiers), std::move(train_task), options.decision,
+                        options.approx)
+      .with_partial_classifiers(std::move(partial), std::move(partial_task));
 }
 
 RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
     : tracker(model.window()),
-      gpc(model.classifier(0).n()),
+      gpc(model.max_training_rows()),
       probability(Eigen::VectorXd::Constant(model.tasks(), 0.5)),
       distribution(Eigen::VectorXd::Constant(model.tasks(), 1.0 / model.tasks())) {}
 
 bool RecognizerWorkspace::fits(const TaskRecognizer& model) const {
-  return tracker.fits(model.window()) && gpc.kstar.size() == model.classifier(0).n() &&
+  return tracker.fits(model.window()) && gpc.kstar.size() == model.max_training_rows() &&
          probability.size() == model.tasks();
 }
 
@@ -245,13 +301,14 @@ ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
   const bool was_complete = ws.tracker.complete();
   ws.tracker.add(model.window(), y);
   ++ws.updates;
+  r.progress = ws.tracker.progress(model.window());
   if (!was_complete) {
+    const std::vector<LaplaceGpc>& set = model.classifiers_at(r.progress);
     for (int c = 0; c < model.tasks(); ++c)
-      ws.probability(c) = model.classifier(c).probability(ws.tracker.features(), ws.gpc, model.approx());
+      ws.probability(c) = set[static_cast<size_t>(c)].probability(ws.tracker.features(), ws.gpc, model.approx());
     ws.distribution = ws.probability / ws.probability.sum();
   }
   const int before = ws.decision;
-  r.progress = ws.tracker.progress(model.window());
   const int d = decide(model.rule(), ws.probability, r.progress, before);
   ws.decision = d;
   r.decision = d;

@@ -89,14 +89,20 @@ TEST(CliRecognize, TrainThenRecognizeANewStream) {
   EXPECT_NE(r.output.find("at least 2 tasks"), std::string::npos) << r.output;
 
   // --point-fills: one more training row per stream at each inner feature point (5 points: 3).
-  auto training_rows = [&](const std::string& flags) {
+  // --partial-classifiers: the complete windows' rows as without, and a second set on the
+  // streams' beginnings at the inner feature points (30 rows).
+  auto training_rows = [&](const std::string& flags, const char* set = "training") {
     TempFile j("f.json", "");
     const Result t = run("recognizer-train --task " + tx + " --task " + ty + " --columns a,b --time-column t --window 0.3 "
                          "--points 5 " + flags + " -o " + j.path());
     EXPECT_EQ(t.code, 0) << t.output;
     std::ifstream fin(j.path());
-    return nlohmann::json::parse(fin).at("training").at("task").size();
+    const nlohmann::json doc = nlohmann::json::parse(fin);
+    const nlohmann::json& part = std::string(set) == "training" ? doc : doc.at("partial");
+    return part.at("training").at("task").size();
   };
   EXPECT_EQ(training_rows(""), 10u);
   EXPECT_EQ(training_rows("--point-fills"), 40u);
+  EXPECT_EQ(training_rows("--partial-classifiers"), 10u);
+  EXPECT_EQ(training_rows("--partial-classifiers", "partial"), 30u);
 }

@@ -562,3 +562,76 @@ TEST(RecogniseTraining, PointFillsAreTheWindowsFeaturePoints) {
         EXPECT_EQ((X.row(r).segment(q * F, F) - X.row(r).segment((j + 1) * F, F)).cwiseAbs().maxCoeff(), 0.0);
     }
 }
+
+// The partial-window classifiers (RecognizerOptions::partial_classifiers): trained on the
+// streams' beginnings at the window's feature points only — the rows a point-fills recognizer
+// adds, in the same order — with hyper-parameters of their own; the complete windows'
+// classifiers are exactly those without the option. Online, every η while the window fills is
+// the partial classifiers' probability of the features so far, written out with a fresh
+// workspace, and every η after it is the complete windows'. The file keeps them.
+TEST(RecogniseTraining, PartialClassifiersServeThePartlyFilledWindows) {
+  RecognizerOptions o;
+  o.features.points = 5;
+  const auto tasks = synthetic_tasks(8);
+  const TaskRecognizer plain = train_task_recognizer(tasks, o);
+  EXPECT_TRUE(plain.partial_classifiers().empty());
+  RecognizerOptions op = o;
+  op.partial_classifiers = true;
+  const TaskRecognizer m = train_task_recognizer(tasks, op);
+  RecognizerOptions of = o;
+  of.point_fills = true;
+  const TaskRecognizer filled = train_task_recognizer(tasks, of);
+  const int S = 12, M = 5;
+  ASSERT_EQ(m.partial_classifiers().size(), 2u);
+  const Eigen::MatrixXd& Xp = m.partial_classifiers().front().inputs();
+  ASSERT_EQ(Xp.rows(), S * (M - 2));
+  EXPECT_EQ(Xp, filled.training_features().bottomRows(S * (M - 2)));
+  EXPECT_EQ(m.partial_training_tasks(), filled.training_tasks().tail(S * (M - 2)));
+  EXPECT_EQ(m.training_features(), plain.training_features());
+  for (int c = 0; c < 2; ++c) {
+    EXPECT_EQ(m.classifier(c).hyper().log_ell, plain.classifier(c).hyper().log_ell);
+    EXPECT_EQ(m.classifier(c).mode().phi, plain.classifier(c).mode().phi);
+  }
+  EXPECT_EQ(m.max_training_rows(), S * (M - 2));
+
+  const nlohmann::json j = m;
+  const TaskRecognizer back = recognizer_from_json(nlohmann::json::parse(j.dump()));
+  ASSERT_EQ(back.partial_classifiers().size(), 2u);
+  int partial_steps = 0, complete_steps = 0;
+  double largest_change = 0.0;  // how far the partial classifiers move η from the plain ones'
+  for (const auto& t : synthetic_tasks(9))
+    for (const auto& d : t.demos) {
+      RecognizerWorkspace ws(m), wb(back), wp(plain);
+      for (Eigen::Index k = 0; k < d.position.rows(); ++k) {
+        const bool was_complete = ws.tracker.complete();
+        const ObserveResult r = observe(m, ws, d.position.row(k).transpose());
+        observe(back, wb, d.position.row(k).transpose());
+        observe(plain, wp, d.position.row(k).transpose());
+        ASSERT_LT((ws.probability - wb.probability).cwiseAbs().maxCoeff(), 1e-12) << "file round trip, step " << k;
+        if (was_complete) continue;  // η stays once the window is full
+        const bool partial = r.progress < 1.0;
+        (partial ? partial_steps : complete_steps) += 1;
+        GpcWorkspace g(S * (M - 2));
+        for (int c = 0; c < 2; ++c) {
+          const LaplaceGpc& gpc = partial ? m.partial_classifiers()[static_cast<size_t>(c)] : m.classifier(c);
+          ASSERT_NEAR(ws.probability(c), gpc.probability(ws.tracker.features(), g, m.approx()), 1e-14) << "step " << k;
+        }
+        if (partial) largest_change = std::max(largest_change, (ws.probability - wp.probability).cwiseAbs().maxCoeff());
+        else
+          EXPECT_EQ(ws.probability, wp.probability);  // the complete windows: as without the option
+      }
+    }
+  std::printf("partial classifiers: %d partly filled and %d complete steps, eta moved by up to %.3f\n", partial_steps,
+              complete_steps, largest_change);
+  EXPECT_GT(partial_steps, 0);
+  EXPECT_GT(complete_steps, 0);
+  EXPECT_GT(largest_change, 0.05);
+
+  // A partial set whose labels disagree with its training tasks is refused.
+  Eigen::VectorXi wrong = m.partial_training_tasks();
+  wrong(0) = 1 - wrong(0);
+  EXPECT_THROW(m.with_partial_classifiers(m.partial_classifiers(), wrong), tandem::Error);
+  nlohmann::json bad = j;
+  bad["partial"]["classifiers"].erase(1);
+  EXPECT_THROW(recognizer_from_json(bad), tandem::Error);
+}

@@ -64,6 +64,9 @@ struct EvaluationOptions {
   /// window's feature points (recognise::RecognizerOptions::point_fills; `tandem evaluate
   /// --recognizer-point-fills`). Off by default: docs/recognition.md "Early windows" says why.
   bool recognizer_point_fills = false;
+  /// The Maeda recognizer with classifiers for partly filled windows (recognise::
+  /// RecognizerOptions::partial_classifiers; `tandem evaluate --recognizer-partial-classifiers`).
+  bool recognizer_partial_classifiers = false;
   int letters_points = 300;     ///< N ≤ this for f and h (letters, UCI)
   int maeda_points = 100;
   int letters_filter_stride = 1;  ///< filter step in samples (letters, UCI)

@@ -73,6 +73,15 @@ struct RecognizerOptions {
   /// train --recognizer-point-fills`, `tandem evaluate --recognizer-point-fills`): on Maeda it
   /// trades later decisions and one early wrong one for the early argmax.
   bool point_fills = false;
+  /// true: beside the classifiers of the complete windows (trained as above), a second set of
+  /// classifiers (one per task, their own hyper-parameters) for partly filled windows, trained
+  /// on every stream's beginning at each fill where its window reaches an inner feature point,
+  /// j / (M − 1) for j = 1 … M − 2 (and at `prefix_fills`); online, η comes from it while the
+  /// window fills and from the complete windows' classifiers once it is full
+  /// (TaskRecognizer::classifiers_at). So the complete windows' classifiers are exactly those
+  /// without the option, and the early ones learn only early windows (docs/recognition.md
+  /// "Early windows"). Off by default (`--partial-classifiers`).
+  bool partial_classifiers = false;
 };
 
 /// The window fills training adds rows at (RecognizerOptions::prefix_fills and, with
@@ -116,12 +125,28 @@ class TaskRecognizer {
   const Eigen::MatrixXd& training_features() const { return classifiers_.front().inputs(); }
   const Eigen::VectorXi& training_tasks() const { return train_task_; }
 
-  /// η_c (dim C) for a feature vector (dim M·F). Allocates a workspace; not for the
+  /// η_c (dim C) for a feature vector (dim M·F), from the complete windows' classifiers. Allocates a workspace; not for the
   /// real-time path. Throws tandem::Error on a wrong size or a non-finite feature.
   Eigen::VectorXd probabilities(const Eigen::VectorXd& features) const;
 
   /// A copy with another decision rule (validated).
   TaskRecognizer with_rule(const DecisionRule& rule) const;
+  /// The classifiers for partly filled windows (RecognizerOptions::partial_classifiers), one
+  /// per task; empty when the complete windows' classifiers serve every fill.
+  const std::vector<LaplaceGpc>& partial_classifiers() const { return partial_; }
+  /// The task of each training row of the partial classifiers.
+  const Eigen::VectorXi& partial_training_tasks() const { return partial_task_; }
+  /// A copy with these partial-window classifiers (empty: none), checked as the complete set is
+  /// (one classifier per task over the window's dimension, the same training rows, labels +1
+  /// exactly for the rows of its task). Throws tandem::Error with the reason.
+  TaskRecognizer with_partial_classifiers(std::vector<LaplaceGpc> classifiers, Eigen::VectorXi train_task) const;
+  /// The classifiers η comes from at window fill `progress`: the partial-window ones while the
+  /// window fills (progress < 1) if there are any, else the complete windows'.
+  const std::vector<LaplaceGpc>& classifiers_at(double progress) const {
+    return partial_.empty() || progress >= 1.0 ? classifiers_ : partial_;
+  }
+  /// The largest training-row count over the classifier sets (the workspace's size).
+  int max_training_rows() const;
   /// How the settings were chosen (RecognizerTrainReport::selection; "" when given by the user).
   const std::string& selection() const { return selection_; }
   /// A copy carrying that provenance text.
@@ -132,9 +157,12 @@ class TaskRecognizer {
   FeatureWindow window_;
   std::vector<LaplaceGpc> classifiers_;
   Eigen::VectorXi train_task_;
+  std::vector<LaplaceGpc> partial_;
+  Eigen::VectorXi partial_task_;
   DecisionRule rule_;
   ProbabilityApprox approx_;
   std::string selection_;
+  void check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task, const std::string& which) const;
 };
 
 /// Trains one classifier per task (one-vs-rest) on window features of all demonstrations.
@@ -180,7 +208,8 @@ struct ObserveResult {
 };
 
 /// Adds one observation y (dim F) to the stream: extends the window features (until complete),
-/// updates η and the normalised distribution, applies the decision rule. Allocation-free,
+/// updates η (from TaskRecognizer::classifiers_at the new fill) and the normalised
+/// distribution, applies the decision rule. Allocation-free,
 /// O(C·(N·M·F + N²)) while the window fills, O(C) after.
 /// @throws tandem::Error if ws does not fit the model or y has the wrong size (nothing changed).
 ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
