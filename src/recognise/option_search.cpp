@@ -73,12 +73,25 @@ RecognizerOptions search_recognizer_options(const std::vector<TaskData>& tasks, 
   OptionSearchReport rep;
   rep.folds = K;
   rep.streams = N;
-  for (const SearchCandidate& cand : grid) {
-    CandidateScore s;
-    s.candidate = cand;
-    s.decided_at = 0.0;
+  // Candidates that differ only in min_progress share their recognizers (the decision rule is
+  // applied online, not trained): each fold's recognizer is trained once per window and frame.
+  rep.scores.resize(grid.size());
+  std::vector<char> done(grid.size(), 0);
+  for (size_t g = 0; g < grid.size(); ++g) {
+    if (done[g]) continue;
+    std::vector<size_t> group;
+    for (size_t i = g; i < grid.size(); ++i)
+      if (!done[i] && grid[i].window == grid[g].window && grid[i].relative == grid[g].relative) {
+        group.push_back(i);
+        done[i] = 1;
+      }
+    for (size_t i : group) {
+      rep.scores[i] = CandidateScore{};
+      rep.scores[i].candidate = grid[i];
+      rep.scores[i].decided_at = 0.0;
+    }
     try {
-      const RecognizerOptions o = candidate_options(all, base, cand);
+      const RecognizerOptions o = candidate_options(all, base, grid[g]);
       for (int k = 0; k < K; ++k) {
         std::vector<TaskData> train(tasks.size());
         for (size_t c = 0; c < tasks.size(); ++c) train[c].name = tasks[c].name;
@@ -88,14 +101,22 @@ RecognizerOptions search_recognizer_options(const std::vector<TaskData>& tasks, 
         for (const auto& t : train) every_task = every_task && !t.demos.empty();
         if (!every_task) continue;  // a task's only demonstration is held out: nothing to learn it from
         const TaskRecognizer r = train_task_recognizer(train, o);
-        for (int i = k; i < N; i += K) score_stream(r, all[static_cast<size_t>(i)], task_of[static_cast<size_t>(i)], s);
+        for (size_t c : group) {
+          DecisionRule rule = r.rule();
+          rule.min_progress = grid[c].min_progress;
+          const TaskRecognizer rc = r.with_rule(rule);
+          for (int i = k; i < N; i += K)
+            score_stream(rc, all[static_cast<size_t>(i)], task_of[static_cast<size_t>(i)], rep.scores[c]);
+        }
       }
-      s.trained = s.streams > 0;
+      for (size_t c : group) rep.scores[c].trained = rep.scores[c].streams > 0;
     } catch (const Error&) {
-      s.trained = false;
+      for (size_t c : group) rep.scores[c].trained = false;
     }
-    s.decided_at = s.clean > 0 ? s.decided_at / s.clean : 1.0;
-    rep.scores.push_back(s);
+    for (size_t c : group) {
+      CandidateScore& s = rep.scores[c];
+      s.decided_at = s.clean > 0 ? s.decided_at / s.clean : 1.0;
+    }
   }
   for (size_t i = 0; i < rep.scores.size(); ++i) {
     const CandidateScore& s = rep.scores[i];
