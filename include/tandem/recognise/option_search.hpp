@@ -16,7 +16,8 @@
 /// maximises clean − 2·wrong; ties go to the earlier mean decision (fraction of the stream: the
 /// more of the motion the robot follows), then to the larger held-out log probability of the
 /// true task at the streams' ends (Σ log η, a proper scoring rule), then to the earlier
-/// candidate in the grid. Folds: leave-one-out up to 24 streams, else 10
+/// candidate in the grid. Candidates that differ only in min_progress share each fold's
+/// recognizer (trained once per window and frame). Folds: leave-one-out up to 24 streams, else 10
 /// folds dealt round-robin over the streams in task order (each fold sees every task).
 #include <string>
 #include <vector>
