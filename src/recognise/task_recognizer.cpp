@@ -174,25 +174,34 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     row_task.push_back(task_of[i]);
     if (progress < 1.0) ++rep.incomplete_windows;
   }
-  for (double p : training_fills(options))
-    for (size_t i = 0; i < all.size(); ++i) {
-      FeatureTracker ft(window);
-      for (Eigen::Index k = 0; k < all[i].position.rows() && !ft.complete(); ++k) {
-        ft.add(window, all[i].position.row(k).transpose());
-        if (ft.progress(window) >= p) {
-          rows.push_back(ft.features());
-          row_task.push_back(task_of[i]);
-          break;
+  // Each stream's beginning at each of `fills`: its features at the first sample whose window
+  // fill reaches it (none for a stream whose window is complete or ends before).
+  auto add_fill_rows = [&](const std::vector<double>& fills, std::vector<Eigen::VectorXd>& out, std::vector<int>& out_task) {
+    for (double p : fills)
+      for (size_t i = 0; i < all.size(); ++i) {
+        FeatureTracker ft(window);
+        for (Eigen::Index k = 0; k < all[i].position.rows() && !ft.complete(); ++k) {
+          ft.add(window, all[i].position.row(k).transpose());
+          if (ft.progress(window) >= p) {
+            out.push_back(ft.features());
+            out_task.push_back(task_of[i]);
+            break;
+          }
         }
       }
+  };
+  auto stack = [&](const std::vector<Eigen::VectorXd>& r, const std::vector<int>& t, Eigen::MatrixXd& Xs, Eigen::VectorXi& ts) {
+    Xs.resize(static_cast<Eigen::Index>(r.size()), window.dim());
+    ts.resize(Xs.rows());
+    for (Eigen::Index i = 0; i < Xs.rows(); ++i) {
+      Xs.row(i) = r[static_cast<size_t>(i)].transpose();
+      ts(i) = t[static_cast<size_t>(i)];
     }
-  const Eigen::Index N = static_cast<Eigen::Index>(rows.size());
-  Eigen::MatrixXd X(N, window.dim());
-  Eigen::VectorXi train_task(N);
-  for (Eigen::Index i = 0; i < N; ++i) {
-    X.row(i) = rows[static_cast<size_t>(i)].transpose();
-    train_task(i) = row_task[static_cast<size_t>(i)];
-  }
+  };
+  add_fill_rows(training_fills(options), rows, row_task);
+  Eigen::MatrixXd X;
+  Eigen::VectorXi train_task;
+  stack(rows, row_task, X, train_task);
   Eigen::VectorXi groups;
   if (options.tie_length_scales) {
     groups.resize(window.dim());
@@ -221,20 +230,9 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     po.point_fills = true;
     std::vector<Eigen::VectorXd> prow;
     std::vector<int> ptask;
-    for (double p : training_fills(po))
-      for (size_t i = 0; i < all.size(); ++i) {
-        const Eigen::MatrixXd& P = all[i].position;
-        FeatureTracker ft(window);
-        for (Eigen::Index k = 0; k < P.rows() && ft.progress(window) < p; ++k) ft.add(window, P.row(k).transpose());
-        prow.push_back(ft.features());  // a stream that never reaches the fill: its end
-        ptask.push_back(task_of[i]);
-      }
-    Eigen::MatrixXd Xp(static_cast<Eigen::Index>(prow.size()), window.dim());
-    partial_task.resize(Xp.rows());
-    for (Eigen::Index i = 0; i < Xp.rows(); ++i) {
-      Xp.row(i) = prow[static_cast<size_t>(i)].transpose();
-      partial_task(i) = ptask[static_cast<size_t>(i)];
-    }
+    add_fill_rows(training_fills(po), prow, ptask);
+    Eigen::MatrixXd Xp;
+    stack(prow, ptask, Xp, partial_task);
     partial = train_set(Xp, partial_task, false);
   }
   if (report) *report = rep;
