@@ -120,14 +120,18 @@ int run_recognize(const RecognizeArgs& a) {
     require(static_cast<bool>(out), "cannot write '" + a.out + "'");
     out << std::setprecision(10) << "k,time_s";
     for (const auto& n : m.task_names()) out << ",eta_" << n;
-    if (bundle)
+    if (bundle) {
       for (const auto& n : m.task_names()) out << ",novelty_" << n;
+      for (const auto& n : m.task_names()) out << ",margin_" << n;
+    }
     out << ",decision\n";
     for (Eigen::Index k = 0; k < per.rows(); ++k) {
       out << k << "," << d.time(k);
       for (int c = 0; c < m.tasks(); ++c) out << "," << per(k, c);
-      if (bundle)
+      if (bundle) {
         for (int c = 0; c < m.tasks(); ++c) out << "," << nov.average(k, c);
+        for (int c = 0; c < m.tasks(); ++c) out << "," << nov.margin(k, c);
+      }
       out << "," << name(dec(k)) << "\n";
     }
     require(static_cast<bool>(out), "error while writing '" + a.out + "'");

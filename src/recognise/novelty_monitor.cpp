@@ -86,11 +86,15 @@ NoveltyTrace novelty_stream(const model::Bundle& bundle, const TaskRecognizer& r
   tr.threshold = mon.threshold();
   const Eigen::Index T = demo.position.rows();
   tr.average.resize(T, mon.tasks());
+  tr.margin.resize(T, mon.tasks());
   tr.decision.resize(T);
   const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(F, F);
   for (Eigen::Index k = 0; k < T; ++k) {
     mon.observe(demo.time(k), demo.position.row(k).transpose(), zero);
-    for (int c = 0; c < mon.tasks(); ++c) tr.average(k, c) = mon.average(c);
+    for (int c = 0; c < mon.tasks(); ++c) {
+      tr.average(k, c) = mon.average(c);
+      tr.margin(k, c) = mon.margin(c);
+    }
     tr.decision(k) = mon.veto(tr.classifier(k), k > 0 ? tr.decision(k - 1) : kUnknownTask);
   }
   return tr;

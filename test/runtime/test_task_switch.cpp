@@ -385,8 +385,10 @@ TEST(TaskSwitch, TheNoveltyTestDecidesAsTandemRecognizeWhateverThePosesArrival) 
           p.utime = 1000 + std::llround(1e6 * b.period * k);  // the sample's time
           loop.cycle(kLoopPeriod * static_cast<double>(c++), &p, 1, out);
           loop.prepare();
-          for (int task = 0; task < 2; ++task)
+          for (int task = 0; task < 2; ++task) {
             ASSERT_NEAR(loop.novelty()->average(task), ref.average(k, task), 1e-9) << "pose " << k;
+            ASSERT_NEAR(loop.novelty()->margin(task), ref.margin(k, task), 1e-9) << "pose " << k;
+          }
           ASSERT_EQ(loop.task(), ref.decision(k)) << "pose " << k << (back ? " stepping back" : "");
           compared_decisions += ref.decision(k) >= 0;
         }

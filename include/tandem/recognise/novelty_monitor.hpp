@@ -106,6 +106,7 @@ class NoveltyMonitor {
 struct NoveltyTrace {
   Eigen::MatrixXd eta;          ///< T×C classifier probabilities
   Eigen::MatrixXd average;      ///< T×C moving averages of NIS / scale
+  Eigen::MatrixXd margin;       ///< T×C each task's margin (NoveltyMonitor::margin) after the sample
   Eigen::VectorXi classifier;   ///< T: the classifiers' decision
   Eigen::VectorXi decision;     ///< T: with the novelty test (the outcome)
   double threshold = 0.0;
