@@ -99,8 +99,6 @@ std::vector<LaplaceGpc> read_classifiers(const JsonReader& jc, const std::vector
 
 void to_json(nlohmann::json& j, const TaskRecognizer& m) {
   const FeatureWindow& w = m.window();
-  std::vector<LaplaceGpc> complete;
-  for (int c = 0; c < m.tasks(); ++c) complete.push_back(m.classifier(c));
   j = json{{"format", kRecognizerFormat},
            {"version", kRecognizerVersion},
            {"tasks", m.task_names()},
@@ -121,7 +119,7 @@ void to_json(nlohmann::json& j, const TaskRecognizer& m) {
              {"min_progress", m.rule().min_progress}}},
            {"probability_approx", approx_name(m.approx())},
            {"training", training_json(m.training_features(), m.training_tasks())},
-           {"classifiers", classifiers_json(m.task_names(), complete)}};
+           {"classifiers", classifiers_json(m.task_names(), m.classifiers())}};
   if (!m.selection().empty()) j["selection"] = m.selection();
   if (!m.partial_classifiers().empty())  // optional: RecognizerOptions::partial_classifiers
     j["partial"] = {{"training", training_json(m.partial_classifiers().front().inputs(), m.partial_training_tasks())},

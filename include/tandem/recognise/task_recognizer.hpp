@@ -119,6 +119,8 @@ class TaskRecognizer {
   int task_index(const std::string& name) const;
   const FeatureWindow& window() const { return window_; }
   const LaplaceGpc& classifier(int c) const { return classifiers_[static_cast<size_t>(c)]; }
+  /// The complete windows' classifiers, one per task.
+  const std::vector<LaplaceGpc>& classifiers() const { return classifiers_; }
   const DecisionRule& rule() const { return rule_; }
   ProbabilityApprox approx() const { return approx_; }
   /// Training features (N×M·F, shared by all classifiers) and the task of each row (dim N).
