@@ -58,6 +58,7 @@ add_executable(tandem_tests
   recognise/test_features.cpp
   recognise/test_task_recognizer.cpp
   recognise/test_option_search.cpp
+  recognise/test_later_window.cpp
   recognise/test_novelty_monitor.cpp
   recognise/test_cli_recognize.cpp
   recognise/test_bundle_recognizer.cpp

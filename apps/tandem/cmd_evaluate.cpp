@@ -109,6 +109,11 @@ Runner add_evaluate_command(CLI::App& app) {
   c->add_flag("--recognizer-partial-classifiers", a->o.recognizer_partial_classifiers,
               "Maeda task recognition: a second set of classifiers for partly filled windows (tandem "
               "recognizer-train --partial-classifiers)");
+  c->add_option("--recognizer-later-window", a->o.recognizer_later_window,
+                "Maeda task recognition: the recognizer's later window (tandem recognizer-train --later-window; 0: "
+                "none)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   // Every tandem predictor's innovation gate (EvaluationOptions::gate_*).
   add_gate_flags(c, a->daemon, {"gate_false_alarm", "gate_phase_slip"});
   return [a] { return run_evaluate(*a); };

@@ -64,6 +64,11 @@ void print_recognizer(const model::Bundle& b, const recognise::TaskRecognizer* r
   if (!r->partial_classifiers().empty())
     std::cout << "    while the window fills: classifiers of their own, " << r->partial_classifiers().front().n()
               << " training windows (the streams' beginnings at the window's feature points)\n";
+  if (r->has_later())
+    std::cout << "    later window: from " << r->later().offset << " " << b.human_unit << " of the first window's path, path "
+              << r->later().window.path_length << " " << b.human_unit << ", classifiers of their own on "
+              << r->later().classifiers.front().n()
+              << " training windows; it decides where the first window has not, and overrides it once complete\n";
   std::cout << "    settings: " << (r->selection().empty() ? "given on the command line" : r->selection()) << "\n";
 }
 

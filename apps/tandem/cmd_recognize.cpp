@@ -70,6 +70,7 @@ int run_train(TrainArgs& a) {
     std::cout << "  " << m.task_names()[static_cast<size_t>(c)] << ": log evidence "
               << rep.log_evidence[static_cast<size_t>(c)] << "\n";
   if (!rep.selection.empty()) std::cout << "  settings " << rep.selection << "\n";
+  if (!rep.no_later_window.empty()) std::cout << "  note: no later window: " << rep.no_later_window << "\n";
   if (rep.incomplete_windows > 0)
     std::cout << "  note: " << rep.incomplete_windows
               << " training streams are shorter than the window path\n";

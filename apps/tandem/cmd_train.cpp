@@ -76,6 +76,7 @@ int run_train(TrainArgs& a) {
     for (double e : rec.log_evidence) std::cout << " " << e;
     std::cout << "\n";
     if (!rec.selection.empty()) std::cout << "  recognizer settings " << rec.selection << "\n";
+    if (!rec.no_later_window.empty()) std::cout << "  note: no later window: " << rec.no_later_window << "\n";
     if (rec.incomplete_windows > 0)
       std::cout << "  note: " << rec.incomplete_windows
                 << " training streams are shorter than the recognizer's window path\n";

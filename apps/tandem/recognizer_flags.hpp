@@ -32,7 +32,7 @@ struct RecognizerFlags {
 
 /// Registers --<prefix>window, --<prefix>window-seconds, --<prefix>points,
 /// --<prefix>path-quantile, --<prefix>min-step, --<prefix>relative, --<prefix>prefix-fills,
-/// --<prefix>point-fills, --<prefix>partial-classifiers, --<prefix>threshold, --<prefix>release and --<prefix>min-progress on
+/// --<prefix>point-fills, --<prefix>partial-classifiers, --<prefix>later-window, --<prefix>threshold, --<prefix>release and --<prefix>min-progress on
 /// `c`.
 inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::string& prefix) {
   const std::string p = "--" + prefix;
@@ -67,6 +67,12 @@ inline void add_recognizer_flags(CLI::App* c, RecognizerFlags& f, const std::str
               "recognizer: beside the complete windows' classifiers, a set for partly filled windows (trained on "
               "the streams' beginnings at the window's feature points), used while it fills (docs/recognition.md "
               "\"Early windows\")");
+  c->add_option(p + "later-window", f.options.later_offset,
+                "recognizer: > 0, a second window with its own classifiers, starting where the first has counted "
+                "this fraction of its path; it decides where the first has not, and overrides it once complete (docs/recognition.md "
+                "\"A later window\"); 0: none")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   c->add_option(p + "threshold", f.options.decision.threshold,
                 "recognizer: decision threshold on eta, in (0.5, 1)");
   c->add_option(p + "release", f.options.decision.release,

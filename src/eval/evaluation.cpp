@@ -235,6 +235,7 @@ json run_evaluation(const EvaluationOptions& o, const std::function<void(const s
                 {"noise_levels", o.noise_levels}, {"maeda_folds", o.maeda_folds}, {"fractions", o.fractions},
                 {"recognizer_point_fills", o.recognizer_point_fills},
                 {"recognizer_partial_classifiers", o.recognizer_partial_classifiers},
+                {"recognizer_later_window", o.recognizer_later_window},
                 {"letters_points", o.letters_points}, {"maeda_points", o.maeda_points},
                 {"letters_filter_stride", o.letters_filter_stride}, {"maeda_filter_stride", o.maeda_filter_stride},
                 {"seed", o.seed}, {"band", "95 % (1.96 sd)"},

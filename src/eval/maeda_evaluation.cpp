@@ -200,6 +200,7 @@ void run_maeda(const std::string& dir, const EvaluationOptions& o, Out& out) {
     recognise::RecognizerOptions ro;
     ro.point_fills = o.recognizer_point_fills;
     ro.partial_classifiers = o.recognizer_partial_classifiers;
+    ro.later_offset = o.recognizer_later_window;
     const recognise::TaskRecognizer rec = recognise::train_task_recognizer(tasks, ro);
     std::vector<std::unique_ptr<eval::Promp>> pm;
     std::vector<std::unique_ptr<eval::PrompOnline>> po;

@@ -12,6 +12,7 @@ namespace tandem::recognise {
 std::string NoveltyOptions::validate() const {
   if (!(quantile > 0.0 && quantile < 0.5)) return "novelty quantile must be in (0, 0.5)";
   if (!(time_constant_s > 0.0 && std::isfinite(time_constant_s))) return "novelty time constant must be > 0";
+  if (!(margin_sds >= 0.0 && margin_sds <= 10.0)) return "novelty margin must be in [0, 10] standard deviations";
   return "";
 }
 
@@ -81,21 +82,28 @@ NoveltyTrace novelty_stream(const model::Bundle& bundle, const TaskRecognizer& r
           "novelty: the stream has " + std::to_string(demo.n_dof()) + " channels, the model observes " +
               std::to_string(F));
   NoveltyTrace tr;
-  recognise_stream(recognizer, demo.position, &tr.eta, &tr.classifier);  // also checks the stream
+  recognise_stream(recognizer, demo.position, nullptr, nullptr);  // checks the stream
   NoveltyMonitor mon(bundle, options);
+  RecognizerWorkspace ws(recognizer);
   tr.threshold = mon.threshold();
   const Eigen::Index T = demo.position.rows();
+  tr.eta.resize(T, recognizer.tasks());
+  tr.classifier.resize(T);
   tr.average.resize(T, mon.tasks());
   tr.margin.resize(T, mon.tasks());
   tr.decision.resize(T);
   const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(F, F);
   for (Eigen::Index k = 0; k < T; ++k) {
-    mon.observe(demo.time(k), demo.position.row(k).transpose(), zero);
+    const Eigen::VectorXd y = demo.position.row(k).transpose();
+    tr.classifier(k) = observe(recognizer, ws, y).decision;
+    tr.eta.row(k) = ws.probability.transpose();
+    const int outcome = k > 0 ? tr.decision(k - 1) : kUnknownTask;
+    if (novelty_observes(outcome, ws)) mon.observe(demo.time(k), y, zero);  // as tandemd: see TaskSwitchingLoop
     for (int c = 0; c < mon.tasks(); ++c) {
       tr.average(k, c) = mon.average(c);
       tr.margin(k, c) = mon.margin(c);
     }
-    tr.decision(k) = mon.veto(tr.classifier(k), k > 0 ? tr.decision(k - 1) : kUnknownTask);
+    tr.decision(k) = mon.veto(tr.classifier(k), outcome);
   }
   return tr;
 }

@@ -16,6 +16,38 @@ const char* approx_name(ProbabilityApprox a) {
 
 json vec(const Eigen::VectorXd& v) { return json(std::vector<double>(v.data(), v.data() + v.size())); }
 
+json window_json(const FeatureWindow& w) {
+  return json{{"channels", w.channels},
+              {"points", w.points},
+              {"path_length", w.path_length},
+              {"relative_to_start", w.relative_to_start},
+              {"min_step", w.min_step},
+              {"unit", unit_name(w.unit)},
+              {"length", w.length},
+              {"path_quantile", w.path_quantile},
+              {"nominal_seconds", w.nominal_seconds},
+              {"typical_duration", w.typical_duration}};
+}
+
+FeatureWindow read_window(const JsonReader& jf) {
+  jf.only({"channels", "points", "path_length", "relative_to_start", "min_step", "unit", "length", "path_quantile",
+           "nominal_seconds", "typical_duration"});
+  constexpr long long kInt = 1000000000LL;
+  FeatureWindow w;
+  w.channels = static_cast<int>(jf.integer("channels", -kInt, kInt));
+  w.points = static_cast<int>(jf.integer("points", -kInt, kInt));
+  w.path_length = jf.number("path_length");
+  w.relative_to_start = jf.boolean("relative_to_start");
+  w.min_step = jf.number("min_step");
+  w.unit = jf.choice("unit", {"seconds", "fraction"}) == 0 ? WindowUnit::seconds : WindowUnit::fraction;
+  w.length = jf.number("length");
+  w.path_quantile = jf.number("path_quantile");
+  w.nominal_seconds = jf.number("nominal_seconds");
+  w.typical_duration = jf.number("typical_duration");
+  if (const std::string why = w.validate(); !why.empty()) jf.fail(why);
+  return w;
+}
+
 // One classifier set: its training rows and tasks, and per task the hyper-parameters and the
 // Laplace posterior (which the reader recomputes and checks).
 json training_json(const Eigen::MatrixXd& X, const Eigen::VectorXi& task) {
@@ -98,21 +130,10 @@ std::vector<LaplaceGpc> read_classifiers(const JsonReader& jc, const std::vector
 }  // namespace
 
 void to_json(nlohmann::json& j, const TaskRecognizer& m) {
-  const FeatureWindow& w = m.window();
   j = json{{"format", kRecognizerFormat},
            {"version", kRecognizerVersion},
            {"tasks", m.task_names()},
-           {"features",
-            {{"channels", w.channels},
-             {"points", w.points},
-             {"path_length", w.path_length},
-             {"relative_to_start", w.relative_to_start},
-             {"min_step", w.min_step},
-             {"unit", unit_name(w.unit)},
-             {"length", w.length},
-             {"path_quantile", w.path_quantile},
-             {"nominal_seconds", w.nominal_seconds},
-             {"typical_duration", w.typical_duration}}},
+           {"features", window_json(m.window())},
            {"decision",
             {{"threshold", m.rule().threshold},
              {"release", m.rule().release},
@@ -124,6 +145,11 @@ void to_json(nlohmann::json& j, const TaskRecognizer& m) {
   if (!m.partial_classifiers().empty())  // optional: RecognizerOptions::partial_classifiers
     j["partial"] = {{"training", training_json(m.partial_classifiers().front().inputs(), m.partial_training_tasks())},
                     {"classifiers", classifiers_json(m.task_names(), m.partial_classifiers())}};
+  if (m.has_later())  // optional: RecognizerOptions::later_offset
+    j["later"] = {{"offset", m.later().offset},
+                  {"features", window_json(m.later().window)},
+                  {"training", training_json(m.later().classifiers.front().inputs(), m.later().train_task)},
+                  {"classifiers", classifiers_json(m.task_names(), m.later().classifiers)}};
 }
 
 TaskRecognizer recognizer_from_json(const nlohmann::json& j) { return recognizer_from_json(JsonReader(j, "recognizer")); }
@@ -136,7 +162,7 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
     r["version"].fail("unsupported version " + std::to_string(version) + " (this build reads " +
                       std::to_string(kRecognizerVersion) + ")");
   r.only({"format", "version", "tasks", "features", "decision", "probability_approx", "training", "classifiers"},
-         {"selection", "partial"});
+         {"selection", "partial", "later"});
 
   const JsonReader jt = r.array("tasks");
   if (jt.size() == 0) jt.fail("the model has no tasks");
@@ -144,22 +170,7 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
   for (size_t c = 0; c < jt.size(); ++c) names.push_back(jt.at(c).string());
   const int C = static_cast<int>(names.size());
 
-  const JsonReader jf = r["features"];
-  jf.only({"channels", "points", "path_length", "relative_to_start", "min_step", "unit", "length", "path_quantile",
-           "nominal_seconds", "typical_duration"});
-  constexpr long long kInt = 1000000000LL;
-  FeatureWindow w;
-  w.channels = static_cast<int>(jf.integer("channels", -kInt, kInt));
-  w.points = static_cast<int>(jf.integer("points", -kInt, kInt));
-  w.path_length = jf.number("path_length");
-  w.relative_to_start = jf.boolean("relative_to_start");
-  w.min_step = jf.number("min_step");
-  w.unit = jf.choice("unit", {"seconds", "fraction"}) == 0 ? WindowUnit::seconds : WindowUnit::fraction;
-  w.length = jf.number("length");
-  w.path_quantile = jf.number("path_quantile");
-  w.nominal_seconds = jf.number("nominal_seconds");
-  w.typical_duration = jf.number("typical_duration");
-  if (const std::string why = w.validate(); !why.empty()) jf.fail(why);
+  const FeatureWindow w = read_window(r["features"]);
 
   const JsonReader jd = r["decision"];
   jd.only({"threshold", "release", "min_progress"});
@@ -186,11 +197,22 @@ TaskRecognizer recognizer_from_json(const JsonReader& r) {
     read_training(jp["training"], Fc, C, Xp, partial_task);
     partial = read_classifiers(jp.array("classifiers", C), names, Xp, partial_task);
   }
+  LaterWindow later;
+  Eigen::MatrixXd X_later;
+  if (r.has("later")) {
+    const JsonReader jl = r["later"];
+    jl.only({"offset", "features", "training", "classifiers"});
+    later.offset = jl.number("offset");
+    later.window = read_window(jl["features"]);
+    read_training(jl["training"], later.window.dim(), C, X_later, later.train_task);
+    later.classifiers = read_classifiers(jl.array("classifiers", C), names, X_later, later.train_task);
+  }
   const std::string selection = r.has("selection") ? r.string("selection") : std::string();
   try {
     return TaskRecognizer(std::move(names), w, std::move(classifiers), std::move(train_task), rule, approx)
         .with_selection(selection)
-        .with_partial_classifiers(std::move(partial), std::move(partial_task));
+        .with_partial_classifiers(std::move(partial), std::move(partial_task))
+        .with_later(std::move(later));
   } catch (const Error& e) {
     r.fail(e.what());
   }

@@ -10,6 +10,25 @@
 
 namespace tandem::recognise {
 
+namespace {
+
+// Where the later window starts: at the point of the path where the first window has counted
+// `offset` (the first window is complete by then at the latest, as offset ≤ L_w), interpolated
+// on the segment from the first window's last counted sample `from` (its path then `before`) to
+// the sample y just added, so that it starts at the same point of the path whatever the
+// sampling. Returns false while the offset is not reached; else `from` becomes that point and
+// `lambda` its place on the segment, in [0, 1].
+bool later_start(const FeatureTracker& first, double offset, double before, Eigen::Ref<Eigen::VectorXd> from,
+                 const Eigen::Ref<const Eigen::VectorXd>& y, double& lambda) {
+  if (!(first.complete() || first.travelled() >= offset)) return false;
+  const double seg = first.travelled() - before;
+  lambda = seg > 0.0 ? std::clamp((offset - before) / seg, 0.0, 1.0) : 1.0;
+  from += lambda * (y - from);
+  return true;
+}
+
+}  // namespace
+
 std::string DecisionRule::validate() const {
   if (!(threshold > 0.5 && threshold < 1.0))
     return "decision threshold must be in (0.5, 1) (0.5 is the prior far from the data), got " +
@@ -43,12 +62,12 @@ TaskRecognizer::TaskRecognizer(std::vector<std::string> names, FeatureWindow win
   require(why.empty(), "task recognizer: " + why);
   require(approx_ == ProbabilityApprox::mackay || approx_ == ProbabilityApprox::probit,
           "task recognizer: unknown probability approximation");
-  check_set(classifiers_, train_task_, "");
+  check_set(classifiers_, train_task_, window_.dim(), "");
 }
 
 // One classifier per task over the window's dimension, all on the same training inputs, the
 // labels +1 exactly for the rows of its task (`train_task`).
-void TaskRecognizer::check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task,
+void TaskRecognizer::check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task, int dim,
                                const std::string& which) const {
   const int C = tasks();
   require(static_cast<int>(set.size()) == C,
@@ -62,8 +81,8 @@ void TaskRecognizer::check_set(const std::vector<LaplaceGpc>& set, const Eigen::
   for (int c = 0; c < C; ++c) {
     const LaplaceGpc& g = set[static_cast<size_t>(c)];
     const std::string who = "task recognizer: " + which + "classifier of task '" + names_[static_cast<size_t>(c)] + "'";
-    require(g.dim() == window_.dim(), who + " has input dimension " + std::to_string(g.dim()) +
-                                          ", the window gives " + std::to_string(window_.dim()));
+    require(g.dim() == dim, who + " has input dimension " + std::to_string(g.dim()) + ", the window gives " +
+                                std::to_string(dim));
     require(g.n() == N && g.inputs() == X, who + " has other training inputs than task '" +
                                                names_.front() + "'");
     for (Eigen::Index i = 0; i < N; ++i)
@@ -81,15 +100,36 @@ TaskRecognizer TaskRecognizer::with_partial_classifiers(std::vector<LaplaceGpc> 
     copy.partial_task_.resize(0);
     return copy;
   }
-  check_set(classifiers, train_task, "partial windows: ");
+  check_set(classifiers, train_task, window_.dim(), "partial windows: ");
   copy.partial_ = std::move(classifiers);
   copy.partial_task_ = std::move(train_task);
   return copy;
 }
 
+TaskRecognizer TaskRecognizer::with_later(LaterWindow later) const {
+  TaskRecognizer copy = *this;
+  if (later.classifiers.empty()) {
+    copy.later_ = LaterWindow{};
+    return copy;
+  }
+  const std::string why = later.window.validate();
+  require(why.empty(), "task recognizer: later window: " + why);
+  require(later.window.channels == window_.channels,
+          "task recognizer: later window has " + std::to_string(later.window.channels) + " channels, the first " +
+              std::to_string(window_.channels));
+  require(later.offset > 0.0 && later.offset <= window_.path_length,
+          "task recognizer: later window offset must be in (0, " + std::to_string(window_.path_length) +
+              "] (the first window's path), got " + std::to_string(later.offset));
+  check_set(later.classifiers, later.train_task, later.window.dim(), "later window: ");
+  copy.later_ = std::move(later);
+  return copy;
+}
+
 int TaskRecognizer::max_training_rows() const {
   int n = classifiers_.front().n();
-  return partial_.empty() ? n : std::max(n, partial_.front().n());
+  if (!partial_.empty()) n = std::max(n, partial_.front().n());
+  if (has_later()) n = std::max(n, later_.classifiers.front().n());
+  return n;
 }
 
 int TaskRecognizer::task_index(const std::string& name) const {
@@ -164,44 +204,11 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
   }
   for (double p : options.prefix_fills)
     require(p > 0.0 && p < 1.0, "task recognizer training: prefix fills must be in (0, 1)");
+  require(options.later_offset >= 0.0 && options.later_offset <= 1.0,
+          "task recognizer training: the later window's offset must be in [0, 1] (of the first window's path), got " +
+              std::to_string(options.later_offset));
   const FeatureWindow window = calibrate_window(all, options.features);
-  std::vector<Eigen::VectorXd> rows;
-  std::vector<int> row_task;
   RecognizerTrainReport rep;
-  for (size_t i = 0; i < all.size(); ++i) {
-    double progress = 0.0;
-    rows.push_back(stream_features(window, all[i].position, &progress));
-    row_task.push_back(task_of[i]);
-    if (progress < 1.0) ++rep.incomplete_windows;
-  }
-  // Each stream's beginning at each of `fills`: its features at the first sample whose window
-  // fill reaches it (none for a stream whose window is complete or ends before).
-  auto add_fill_rows = [&](const std::vector<double>& fills, std::vector<Eigen::VectorXd>& out, std::vector<int>& out_task) {
-    for (double p : fills)
-      for (size_t i = 0; i < all.size(); ++i) {
-        FeatureTracker ft(window);
-        for (Eigen::Index k = 0; k < all[i].position.rows() && !ft.complete(); ++k) {
-          ft.add(window, all[i].position.row(k).transpose());
-          if (ft.progress(window) >= p) {
-            out.push_back(ft.features());
-            out_task.push_back(task_of[i]);
-            break;
-          }
-        }
-      }
-  };
-  auto stack = [&](const std::vector<Eigen::VectorXd>& r, const std::vector<int>& t, Eigen::MatrixXd& Xs, Eigen::VectorXi& ts) {
-    Xs.resize(static_cast<Eigen::Index>(r.size()), window.dim());
-    ts.resize(Xs.rows());
-    for (Eigen::Index i = 0; i < Xs.rows(); ++i) {
-      Xs.row(i) = r[static_cast<size_t>(i)].transpose();
-      ts(i) = t[static_cast<size_t>(i)];
-    }
-  };
-  add_fill_rows(training_fills(options), rows, row_task);
-  Eigen::MatrixXd X;
-  Eigen::VectorXi train_task;
-  stack(rows, row_task, X, train_task);
   Eigen::VectorXi groups;
   if (options.tie_length_scales) {
     groups.resize(window.dim());
@@ -222,41 +229,128 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     }
     return set;
   };
+  std::vector<io::Demonstration> later_streams;
+  std::vector<int> later_task;
+  if (options.later_offset > 0.0)  // each stream from the sample at which the first window has counted the offset
+    for (size_t i = 0; i < all.size(); ++i) {
+      FeatureTracker ft(window);
+      const io::Demonstration& d = all[i];
+      for (Eigen::Index k = 0; k < d.position.rows(); ++k) {
+        Eigen::VectorXd from = ft.anchor();
+        const double before = ft.travelled();
+        ft.add(window, d.position.row(k).transpose());
+        double lambda = 1.0;
+        if (!later_start(ft, options.later_offset * window.path_length, before, from, d.position.row(k).transpose(),
+                         lambda))
+          continue;
+        // The stream from that point on: the point itself unless it is sample k.
+        const bool point = lambda < 1.0 && k > 0;
+        const Eigen::Index T = d.position.rows() - k + (point ? 1 : 0);
+        if (T < 2) break;
+        io::Demonstration cut;
+        cut.source = d.source;
+        cut.dofs = d.dofs;
+        cut.time.resize(T);
+        cut.position.resize(T, d.n_dof());
+        cut.time.tail(d.position.rows() - k) = d.time.tail(d.position.rows() - k);
+        cut.position.bottomRows(d.position.rows() - k) = d.position.bottomRows(d.position.rows() - k);
+        if (point) {
+          cut.time(0) = d.time(k) - (1.0 - lambda) * (d.time(k) - d.time(k - 1));
+          cut.position.row(0) = from.transpose();
+        }
+        cut.time.array() -= cut.time(0);
+        cut.velocity = Eigen::MatrixXd::Zero(T, d.n_dof());  // not used by the features
+        later_streams.push_back(std::move(cut));
+        later_task.push_back(task_of[i]);
+        break;
+      }
+    }
+  // The rows of window `w` from `streams`: each whole stream (if `whole`) and its beginning at
+  // each of `fills` (its features at the first sample whose window fill reaches it; none for a
+  // stream whose window is complete or ends before).
+  auto rows_of = [&](const FeatureWindow& w, const std::vector<io::Demonstration>& streams, const std::vector<int>& task,
+                     bool whole, const std::vector<double>& fills, Eigen::MatrixXd& X, Eigen::VectorXi& row_task) {
+    std::vector<Eigen::VectorXd> rows;
+    std::vector<int> rt;
+    std::vector<double> at;
+    if (whole) at.push_back(2.0);  // a fill never reached: the whole stream
+    at.insert(at.end(), fills.begin(), fills.end());
+    for (double p : at)
+      for (size_t i = 0; i < streams.size(); ++i) {
+        FeatureTracker ft(w);
+        const Eigen::MatrixXd& P = streams[i].position;
+        for (Eigen::Index k = 0; k < P.rows() && !ft.complete(); ++k) {
+          ft.add(w, P.row(k).transpose());
+          if (ft.progress(w) >= p) break;
+        }
+        if (p > 1.0 || ft.progress(w) >= p) {
+          rows.push_back(ft.features());
+          rt.push_back(task[i]);
+        }
+        if (p > 1.0 && ft.progress(w) < 1.0 && &streams == &all) ++rep.incomplete_windows;
+      }
+    X.resize(static_cast<Eigen::Index>(rows.size()), w.dim());
+    row_task.resize(X.rows());
+    for (Eigen::Index i = 0; i < X.rows(); ++i) {
+      X.row(i) = rows[static_cast<size_t>(i)].transpose();
+      row_task(i) = rt[static_cast<size_t>(i)];
+    }
+  };
+  Eigen::MatrixXd X;
+  Eigen::VectorXi train_task;
+  rows_of(window, all, task_of, true, training_fills(options), X, train_task);
   std::vector<LaplaceGpc> classifiers = train_set(X, train_task, true);
   std::vector<LaplaceGpc> partial;
   Eigen::VectorXi partial_task;
   if (options.partial_classifiers) {  // each stream's beginning at the point fills (and prefix fills)
     RecognizerOptions po = options;
     po.point_fills = true;
-    std::vector<Eigen::VectorXd> prow;
-    std::vector<int> ptask;
-    add_fill_rows(training_fills(po), prow, ptask);
     Eigen::MatrixXd Xp;
-    stack(prow, ptask, Xp, partial_task);
+    rows_of(window, all, task_of, false, training_fills(po), Xp, partial_task);
     partial = train_set(Xp, partial_task, false);
+  }
+  LaterWindow later;
+  for (size_t c = 0; c < tasks.size() && options.later_offset > 0.0 && rep.no_later_window.empty(); ++c)
+    if (std::find(later_task.begin(), later_task.end(), static_cast<int>(c)) == later_task.end())
+      rep.no_later_window = "no stream of task '" + tasks[c].name + "' goes on after the later window's start (" +
+                            std::to_string(options.later_offset) + " of the first window's path)";
+  if (options.later_offset > 0.0 && rep.no_later_window.empty()) {
+    later.offset = options.later_offset * window.path_length;
+    later.window = calibrate_window(later_streams, options.features);
+    Eigen::MatrixXd Xl;
+    rows_of(later.window, later_streams, later_task, true, training_fills(options), Xl, later.train_task);
+    later.classifiers = train_set(Xl, later.train_task, false);
   }
   if (report) *report = rep;
   return TaskRecognizer(std::move(names), window, std::move(classifiers), std::move(train_task), options.decision,
                         options.approx)
-      .with_partial_classifiers(std::move(partial), std::move(partial_task));
+      .with_partial_classifiers(std::move(partial), std::move(partial_task))
+      .with_later(std::move(later));
 }
 
 RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
     : tracker(model.window()),
+      later_tracker(model.has_later() ? model.later().window : model.window()),
       gpc(model.max_training_rows()),
       probability(Eigen::VectorXd::Constant(model.tasks(), 0.5)),
-      distribution(Eigen::VectorXd::Constant(model.tasks(), 1.0 / model.tasks())) {}
+      distribution(Eigen::VectorXd::Constant(model.tasks(), 1.0 / model.tasks())),
+      first_probability(probability),
+      later_probability(probability),
+      later_from(Eigen::VectorXd::Zero(model.window().channels)) {}
 
 bool RecognizerWorkspace::fits(const TaskRecognizer& model) const {
-  return tracker.fits(model.window()) && gpc.kstar.size() == model.max_training_rows() &&
-         probability.size() == model.tasks();
+  return tracker.fits(model.window()) && later_tracker.fits(model.has_later() ? model.later().window : model.window()) &&
+         gpc.kstar.size() == model.max_training_rows() && probability.size() == model.tasks();
 }
 
 void RecognizerWorkspace::reset() {
   tracker.reset();
+  later_tracker.reset();
   probability.setConstant(0.5);
+  first_probability.setConstant(0.5);
+  later_probability.setConstant(0.5);
   distribution.setConstant(1.0 / static_cast<double>(distribution.size()));
-  decision = kUnknownTask;
+  first_decision = later_decision = decision = kUnknownTask;
   updates = 0;
 }
 
@@ -297,17 +391,45 @@ ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
     return r;
   }
   const bool was_complete = ws.tracker.complete();
+  const bool later_waits = model.has_later() && ws.later_tracker.samples() == 0;
+  double path_before = 0.0;
+  if (later_waits) {
+    ws.later_from = ws.tracker.anchor();
+    path_before = ws.tracker.travelled();
+  }
   ws.tracker.add(model.window(), y);
   ++ws.updates;
   r.progress = ws.tracker.progress(model.window());
   if (!was_complete) {
     const std::vector<LaplaceGpc>& set = model.classifiers_at(r.progress);
     for (int c = 0; c < model.tasks(); ++c)
-      ws.probability(c) = set[static_cast<size_t>(c)].probability(ws.tracker.features(), ws.gpc, model.approx());
-    ws.distribution = ws.probability / ws.probability.sum();
+      ws.first_probability(c) = set[static_cast<size_t>(c)].probability(ws.tracker.features(), ws.gpc, model.approx());
   }
+  ws.first_decision = decide(model.rule(), ws.first_probability, r.progress, ws.first_decision);
+  double lambda = 1.0;
+  const bool later_starts =
+      later_waits && later_start(ws.tracker, model.later().offset, path_before, ws.later_from, y, lambda);
+  if (later_starts || (model.has_later() && !later_waits)) {  // the later window's samples, from its start
+    const LaterWindow& lw = model.later();
+    const bool later_was_complete = ws.later_tracker.complete();
+    if (later_starts && lambda < 1.0) ws.later_tracker.add(lw.window, ws.later_from);
+    ws.later_tracker.add(lw.window, y);
+    const double lp = ws.later_tracker.progress(lw.window);
+    if (!later_was_complete)
+      for (int c = 0; c < model.tasks(); ++c)
+        ws.later_probability(c) =
+            lw.classifiers[static_cast<size_t>(c)].probability(ws.later_tracker.features(), ws.gpc, model.approx());
+    ws.later_decision = decide(model.rule(), ws.later_probability, lp, ws.later_decision);
+  }
+  // The later window's decision is the outcome where the first has none, and overrides the
+  // first's once its own window is complete (a partly filled one has not seen its stretch of the
+  // motion yet); the η is that of the window whose decision is the outcome.
+  const bool later_decides = ws.later_decision != kUnknownTask &&
+                             (ws.first_decision == kUnknownTask || ws.later_tracker.complete());
+  ws.probability = later_decides ? ws.later_probability : ws.first_probability;
+  ws.distribution = ws.probability / ws.probability.sum();
   const int before = ws.decision;
-  const int d = decide(model.rule(), ws.probability, r.progress, before);
+  const int d = later_decides ? ws.later_decision : ws.first_decision;
   ws.decision = d;
   r.decision = d;
   r.changed = d != before;

@@ -209,8 +209,7 @@ void TaskSwitchingLoop::prepare() {
   prepared_ = true;
   if (novelty_due_) {
     novelty_due_ = false;
-    const bool settled = decided_ >= 0 && rws_->tracker.complete();
-    if (!settled && !catching_up_) novelty_->observe(novelty_t_, novelty_y_, novelty_cov_);
+    if (recognise::novelty_observes(decided_, *rws_) && !catching_up_) novelty_->observe(novelty_t_, novelty_y_, novelty_cov_);
     follow_decision();
   }
 }

@@ -304,28 +304,33 @@ TEST(NoAllocation, TaskRecognizerObserve) {
       d.velocity = Eigen::MatrixXd::Zero(T, 2);
       tasks[static_cast<size_t>(c)].demos.push_back(d);
     }
-  const TaskRecognizer model = train_task_recognizer(tasks);
-  RecognizerWorkspace ws(model);
-  Eigen::VectorXd y(2);
-  std::size_t n = 0;
-  int decided = 0;
-  {
-    CountScope c;
-    for (int rep = 0; rep < 20; ++rep) {
-      ws.reset();
-      for (int k = 0; k < 80; ++k) {
-        const double s = k / 60.0;
-        y << (rep % 2 ? 0.0 : s), (rep % 2 ? s : 0.0);
-        observe(model, ws, y);
+  RecognizerOptions with_later;
+  with_later.later_offset = 0.5;  // and a second window (RecognizerOptions::later_offset)
+  for (const RecognizerOptions& o : {RecognizerOptions{}, with_later}) {
+    const TaskRecognizer model = train_task_recognizer(tasks, o);
+    ASSERT_EQ(model.has_later(), o.later_offset > 0.0);
+    RecognizerWorkspace ws(model);
+    Eigen::VectorXd y(2);
+    std::size_t n = 0;
+    int decided = 0;
+    {
+      CountScope c;
+      for (int rep = 0; rep < 20; ++rep) {
+        ws.reset();
+        for (int k = 0; k < 80; ++k) {
+          const double s = k / 60.0;
+          y << (rep % 2 ? 0.0 : s), (rep % 2 ? s : 0.0);
+          observe(model, ws, y);
+        }
+        y(0) = std::nan("");
+        observe(model, ws, y);  // rejected, still no allocation
+        decided += ws.decision == rep % 2;
       }
-      y(0) = std::nan("");
-      observe(model, ws, y);  // rejected, still no allocation
-      decided += ws.decision == rep % 2;
+      n = c.count();
     }
-    n = c.count();
+    EXPECT_EQ(n, 0u);
+    EXPECT_EQ(decided, 20);
   }
-  EXPECT_EQ(n, 0u);
-  EXPECT_EQ(decided, 20);
 }
 
 namespace {

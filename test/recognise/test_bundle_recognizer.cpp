@@ -124,8 +124,11 @@ TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
   nlohmann::json j = good;
   auto& rec = j["recognizer"];
   std::swap(rec["tasks"][0], rec["tasks"][1]);
-  std::swap(rec["classifiers"][0], rec["classifiers"][1]);
-  for (auto& t : rec["training"]["task"]) t = 1 - t.get<int>();
+  for (nlohmann::json* set : {&rec, rec.contains("later") ? &rec["later"] : nullptr}) {
+    if (!set) continue;
+    std::swap((*set)["classifiers"][0], (*set)["classifiers"][1]);
+    for (auto& t : (*set)["training"]["task"]) t = 1 - t.get<int>();
+  }
   EXPECT_NO_THROW(recognizer_from_json(rec));
   std::string e = load_error(j);
   EXPECT_NE(e.find("model file: recognizer: the recognizer's tasks [handover_low, handover_mid] are not the "
@@ -136,6 +139,7 @@ TEST(BundleRecognizer, LoadingRejectsTasksOtherThanTheBundles) {
   j = good;
   j["recognizer"]["tasks"][1] = "handover_high";
   j["recognizer"]["classifiers"][1]["task"] = "handover_high";
+  if (j["recognizer"].contains("later")) j["recognizer"]["later"]["classifiers"][1]["task"] = "handover_high";
   e = load_error(j);
   EXPECT_NE(e.find("not the model's tasks"), std::string::npos) << e;
   // A recognizer of one task only is not that of this bundle either.

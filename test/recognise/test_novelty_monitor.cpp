@@ -88,41 +88,46 @@ TEST(NoveltyMonitor, ItsOwnTaskExplainsAHandOverAndNoTaskExplainsSteppingBack) {
 }
 
 // The rule written out at every step of the shipped hand-overs: a new decision for c is taken
-// iff c's average is at most the threshold and no other task's average is smaller. The streams
+// iff c's average is at most the threshold and every other task's exceeds it by at least
+// margin_sds · margin(c) — the default 0 (no other task's average is smaller) and 1. The streams
 // must hold steps where a task explains the motion but another explains it better (there the
 // rule differs from "c explains"), or this test would check nothing new.
 TEST(NoveltyMonitor, ANewDecisionNeedsItsTaskToExplainTheMotionBest) {
   const model::Bundle& b = test::small_bundle();
   const Eigen::MatrixXd Z = Eigen::MatrixXd::Zero(3, 3);
   int explained_not_best = 0, checked = 0;
-  for (int task = 0; task < 2; ++task)
-    for (int i : {0, 4, 7}) {
-      const Eigen::MatrixXd obs = shipped(task, i);
-      NoveltyMonitor m(b);
-      const double tau = NoveltyOptions{}.time_constant_s;
-      for (Eigen::Index k = 0; k < obs.rows(); ++k) {
-        m.observe(b.period * static_cast<double>(k), obs.row(k).transpose(), Z);
-        // The margin written out: the sd of an exponential average of weight w (w = 1 for the
-        // first update, then 1 − e^{−Δt/τ}) of an AR(1) series of the task's measured variance
-        // and autocorrelation per step (the poses are one filter step apart); 0 before any update.
-        const double w = k <= 1 ? 1.0 : 1.0 - std::exp(-b.period / tau);
-        for (int c = 0; c < 2; ++c) {
-          const model::TaskModel& t = b.tasks[static_cast<size_t>(c)];
-          ASSERT_GT(t.novelty_variance, 0.0);  // measured at training
-          const double a = t.novelty_autocorrelation * (1.0 - w);
-          const double margin = k == 0 ? 0.0 : std::sqrt(t.novelty_variance * w / (2.0 - w) * (1.0 + a) / (1.0 - a));
-          ASSERT_NEAR(m.margin(c), margin, 1e-12 * (1.0 + margin));
-        }
-        for (int c = 0; c < 2; ++c) {
-          const double own = m.average(c), other = m.average(1 - c), margin = m.margin(c);
-          const bool take = own <= m.threshold() && own + margin <= other;
-          ASSERT_EQ(m.veto(c, kUnknownTask), take ? c : kUnknownTask) << "task " << task << " stream " << i << " step " << k;
-          ASSERT_EQ(m.veto(c, c), c);  // taken, it stays
-          explained_not_best += own <= m.threshold() && other < own + margin;
-          ++checked;
+  for (double margin_sds : {NoveltyOptions{}.margin_sds, 1.0}) {
+    for (int task = 0; task < 2; ++task)
+      for (int i : {0, 4, 7}) {
+        const Eigen::MatrixXd obs = shipped(task, i);
+        NoveltyOptions opt;
+        opt.margin_sds = margin_sds;
+        NoveltyMonitor m(b, opt);
+        const double tau = NoveltyOptions{}.time_constant_s;
+        for (Eigen::Index k = 0; k < obs.rows(); ++k) {
+          m.observe(b.period * static_cast<double>(k), obs.row(k).transpose(), Z);
+          // The margin written out: the sd of an exponential average of weight w (w = 1 for the
+          // first update, then 1 − e^{−Δt/τ}) of an AR(1) series of the task's measured variance
+          // and autocorrelation per step (the poses are one filter step apart); 0 before any update.
+          const double w = k <= 1 ? 1.0 : 1.0 - std::exp(-b.period / tau);
+          for (int c = 0; c < 2; ++c) {
+            const model::TaskModel& t = b.tasks[static_cast<size_t>(c)];
+            ASSERT_GT(t.novelty_variance, 0.0);  // measured at training
+            const double a = t.novelty_autocorrelation * (1.0 - w);
+            const double margin = k == 0 ? 0.0 : std::sqrt(t.novelty_variance * w / (2.0 - w) * (1.0 + a) / (1.0 - a));
+            ASSERT_NEAR(m.margin(c), margin, 1e-12 * (1.0 + margin));
+          }
+          for (int c = 0; c < 2; ++c) {
+            const double own = m.average(c), other = m.average(1 - c), margin = m.margin(c);
+            const bool take = own <= m.threshold() && own + margin_sds * margin <= other;
+            ASSERT_EQ(m.veto(c, kUnknownTask), take ? c : kUnknownTask) << "task " << task << " stream " << i << " step " << k;
+            ASSERT_EQ(m.veto(c, c), c);  // taken, it stays
+            explained_not_best += own <= m.threshold() && other < own + margin_sds * margin;
+            ++checked;
+          }
         }
       }
-    }
+  }
   std::printf("novelty rule: %d of %d (step, task) cases explained but not best\n", explained_not_best, checked);
   EXPECT_GT(explained_not_best, 0);
 }
@@ -169,6 +174,8 @@ TEST(NoveltyMonitor, BadInputsChangeNothing) {
   EXPECT_THROW(m.observe(0.0, Eigen::VectorXd::Zero(2), Z), Error);
   EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.0, 0.5}), Error);
   EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.01, -1.0}), Error);
+  EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.01, 0.5, -1.0}), Error);
+  EXPECT_THROW(NoveltyMonitor(b, NoveltyOptions{0.01, 0.5, std::nan("")}), Error);
   const Eigen::MatrixXd obs = shipped(0, 1);
   Eigen::VectorXd y = obs.row(0).transpose();
   EXPECT_TRUE(m.observe(0.0, y, Z));

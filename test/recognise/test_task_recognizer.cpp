@@ -572,6 +572,7 @@ TEST(RecogniseTraining, PointFillsAreTheWindowsFeaturePoints) {
 TEST(RecogniseTraining, PartialClassifiersServeThePartlyFilledWindows) {
   RecognizerOptions o;
   o.features.points = 5;
+  o.later_offset = 0.0;  // η is the first window's throughout
   const auto tasks = synthetic_tasks(8);
   const TaskRecognizer plain = train_task_recognizer(tasks, o);
   EXPECT_TRUE(plain.partial_classifiers().empty());

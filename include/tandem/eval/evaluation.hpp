@@ -33,6 +33,7 @@
 #include "tandem/eval/online_harness.hpp"
 #include "tandem/io/demonstration.hpp"
 #include "tandem/model/training.hpp"
+#include "tandem/recognise/task_recognizer.hpp"
 
 namespace tandem::eval {
 
@@ -67,6 +68,9 @@ struct EvaluationOptions {
   /// The Maeda recognizer with classifiers for partly filled windows (recognise::
   /// RecognizerOptions::partial_classifiers; `tandem evaluate --recognizer-partial-classifiers`).
   bool recognizer_partial_classifiers = false;
+  /// The Maeda recognizer's later window (recognise::RecognizerOptions::later_offset; `tandem
+  /// evaluate --recognizer-later-window`, 0: none).
+  double recognizer_later_window = recognise::RecognizerOptions{}.later_offset;
   int letters_points = 300;     ///< N ≤ this for f and h (letters, UCI)
   int maeda_points = 100;
   int letters_filter_stride = 1;  ///< filter step in samples (letters, UCI)

@@ -92,6 +92,8 @@ class FeatureTracker {
 
   int samples() const { return samples_; }    ///< observations added since reset
   double travelled() const { return travelled_; }  ///< path length counted so far
+  /// The last sample counted in the path (the polyline's end; zero before the first sample).
+  const Eigen::VectorXd& anchor() const { return anchor_; }
   /// travelled/L_w in [0, 1]; 1 when complete.
   double progress(const FeatureWindow& window) const;
   bool complete() const { return next_ >= points_; }

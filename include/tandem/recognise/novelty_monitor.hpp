@@ -16,9 +16,10 @@
 ///
 /// The decision rule that uses it (runtime::TaskSwitchingLoop, `tandem recognize` and
 /// `tandem predict --task auto` on a model file): the classifiers' decision d is taken only
-/// when task d explains the motion at that moment and d's filter explains it better than every
-/// other task's, by more than the averages' own noise (margin(c)); otherwise the outcome stays
-/// unknown, whatever η_d is, until both hold. Once taken it stays (veto()).
+/// when task d explains the motion at that moment and d's filter explains it at least as well as
+/// every other task's (by NoveltyOptions::margin_sds of the averages' own noise margin(c),
+/// default 0); otherwise the outcome stays unknown, whatever η_d is, until both hold. Once taken
+/// it stays (veto()).
 ///
 /// Model / workspace: the bundle is shared read-only; the monitor owns the trackers and sums,
 /// sized at construction; observe() allocates nothing and never throws on values.
@@ -46,6 +47,10 @@ inline double novelty_margin(double variance, double rho, double w) {
 struct NoveltyOptions {
   double quantile = 0.01;        ///< threshold = χ²_F(1 − quantile) on the averaged NIS / scale
   double time_constant_s = 0.5;  ///< τ of the moving average [s]
+  /// How much better the decided task's filter must explain the motion than every other task's,
+  /// in standard deviations of its average (margin(c)): 0, at least as well — the filters' best
+  /// must be the classifiers' task (docs/recognition.md "Novelty" says why 0).
+  double margin_sds = 0.0;
   /// Empty when valid, else the reason.
   std::string validate() const;
 };
@@ -65,19 +70,19 @@ class NoveltyMonitor {
   /// True while task c's filter explains the stream (no observation yet: true).
   bool explains(int c) const { return average_(c) <= threshold_; }
   /// True while task c's filter explains the stream and every other task's average exceeds c's
-  /// by at least margin(): c explains it better by more than the averages' own noise.
+  /// by at least margin_sds · margin(c) (NoveltyOptions::margin_sds; 0: c's is the smallest).
   bool explains_best(int c) const {
     if (!explains(c)) return false;
     for (Eigen::Index j = 0; j < average_.size(); ++j)
-      if (j != c && !(average_(c) + margin_(c) <= average_(j))) return false;
+      if (j != c && !(average_(c) + opt_.margin_sds * margin_(c) <= average_(j))) return false;
     return true;
   }
   /// The standard deviation of task c's average at the current pose rate (novelty_margin() for
   /// the last sample's weight w): r's variance and autocorrelation as measured on unseen
   /// demonstrations at training (TaskModel::novelty_variance, novelty_autocorrelation; the
   /// autocorrelation per sample ρ^(Δt / period) for poses Δt apart), or, for a model without
-  /// them, independent χ²_F samples: √(2F · w / (2 − w)). A task explains the motion best only
-  /// by this much. 0 before the first update.
+  /// them, independent χ²_F samples: √(2F · w / (2 − w)). explains_best() asks for
+  /// NoveltyOptions::margin_sds of it. 0 before the first update.
   double margin(int c) const { return margin_(c); }
   /// The moving average of NIS / nis_scale of task c (0 before the first update).
   double average(int c) const { return average_(c); }
@@ -100,6 +105,15 @@ class NoveltyMonitor {
   double t0_ = 0.0, last_t_ = 0.0;
   bool started_ = false, any_ = false;
 };
+
+/// Whether the monitor observes the next pose, given the outcome so far and the recognizer's
+/// state after that pose: while no task is decided, or the first window still fills. Then it
+/// stops (its trackers cost a filter step per task and pose, beside the decided task's own):
+/// with the first window complete a decision is no longer the classifiers' early guess, and a
+/// later window's switch to another task is judged by the averages of that moment.
+inline bool novelty_observes(int outcome, const RecognizerWorkspace& ws) {
+  return outcome == kUnknownTask || !ws.tracker.complete();
+}
 
 /// A whole stream through a recognizer and a NoveltyMonitor, sample by sample as tandemd does
 /// (offline, so the novelty of a sample applies at that sample).

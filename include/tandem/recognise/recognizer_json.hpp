@@ -12,7 +12,11 @@
 ///   "training": {"features": N rows of M·F numbers, "task": N task indices},
 ///   "classifiers": one per task, in task order: {"task": name, "log_ell": [M·F], "log_sf",
 ///                  "mode": [N] (φ̂), "chol_b": N rows, row i holding L_i0..L_ii (the lower
-///                  Cholesky factor of B = I + W^½KW^½), "log_evidence"}.
+///                  Cholesky factor of B = I + W^½KW^½), "log_evidence"};
+///   optional "selection": the settings search's reason (text);
+///   optional "partial": {"training", "classifiers"} as above, the partly filled windows' set;
+///   optional "later": {"offset" (path before it starts), "features" (its window, as above),
+///                      "training", "classifiers"}, the second window (LaterWindow).
 ///
 /// Loading validates everything (core/json_reader.hpp: no unknown field, every type, finite
 /// numbers) and throws tandem::Error with one clear reason, "recognizer: <field>: <reason>"

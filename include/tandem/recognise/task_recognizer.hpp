@@ -82,6 +82,18 @@ struct RecognizerOptions {
   /// without the option, and the early ones learn only early windows (docs/recognition.md
   /// "Early windows"). Off by default (`--partial-classifiers`).
   bool partial_classifiers = false;
+  /// > 0: a second window later in the motion, with its own classifiers (docs/recognition.md "A
+  /// later window"). It starts at the first sample at which the first window has counted
+  /// `later_offset` × L_w of path (so it starts at the same point of the path whatever the
+  /// person's speed), its path length is calibrated as the first's (FeatureOptions, on the
+  /// streams from that sample on; start-relative features are relative to its own first
+  /// sample), and it is trained on the same fills. Online each window
+  /// applies the decision rule to its own η; the outcome is the later window's decision where
+  /// the first has none or once the later window is complete, else the first's. Not trained
+  /// (RecognizerTrainReport::no_later_window says why) when a task has no stream that goes on
+  /// after its start. 0: none. In [0, 1]; default 1: the later window is the stretch of
+  /// path after the first (`--later-window`; docs/recognition.md "A later window" says why).
+  double later_offset = 1.0;
 };
 
 /// The window fills training adds rows at (RecognizerOptions::prefix_fills and, with
@@ -100,6 +112,18 @@ struct RecognizerTrainReport {
   std::vector<int> iterations;       ///< L-BFGS iterations
   int incomplete_windows = 0;        ///< training demos whose whole stream is shorter than L_w
   std::string selection;             ///< RecognizerOptions::search: why these settings (else "")
+  /// Why a later window was asked for (RecognizerOptions::later_offset > 0) but not trained:
+  /// a task none of whose streams goes on after its start (the first window covers them). The
+  /// recognizer then has the first window only. "" otherwise.
+  std::string no_later_window;
+};
+
+/// A recognizer's second window (RecognizerOptions::later_offset).
+struct LaterWindow {
+  double offset = 0.0;                  ///< path [observation units] the first window counts before it starts, in (0, L_w]
+  FeatureWindow window;                 ///< its own calibrated window (the first's channel count)
+  std::vector<LaplaceGpc> classifiers;  ///< one per task, on its own training rows
+  Eigen::VectorXi train_task;           ///< the task of each of those rows
 };
 
 /// The trained recognizer. Immutable.
@@ -147,6 +171,14 @@ class TaskRecognizer {
   const std::vector<LaplaceGpc>& classifiers_at(double progress) const {
     return partial_.empty() || progress >= 1.0 ? classifiers_ : partial_;
   }
+  /// True when the recognizer has a second, later window (RecognizerOptions::later_offset).
+  bool has_later() const { return !later_.classifiers.empty(); }
+  /// The later window (offset 0 and no classifiers when there is none).
+  const LaterWindow& later() const { return later_; }
+  /// A copy with this later window (no classifiers: none), checked as the complete set is over its
+  /// own window, which must have the first's channel count and an offset in (0, L_w]. Throws
+  /// tandem::Error with the reason.
+  TaskRecognizer with_later(LaterWindow later) const;
   /// The largest training-row count over the classifier sets (the workspace's size).
   int max_training_rows() const;
   /// How the settings were chosen (RecognizerTrainReport::selection; "" when given by the user).
@@ -161,10 +193,12 @@ class TaskRecognizer {
   Eigen::VectorXi train_task_;
   std::vector<LaplaceGpc> partial_;
   Eigen::VectorXi partial_task_;
+  LaterWindow later_;
   DecisionRule rule_;
   ProbabilityApprox approx_;
   std::string selection_;
-  void check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task, const std::string& which) const;
+  void check_set(const std::vector<LaplaceGpc>& set, const Eigen::VectorXi& train_task, int dim,
+                 const std::string& which) const;
 };
 
 /// Trains one classifier per task (one-vs-rest) on window features of all demonstrations.
@@ -184,11 +218,20 @@ class RecognizerWorkspace {
   /// Starts a new stream: no samples, probabilities 0.5 (the prior), decision unknown.
   void reset();
 
-  FeatureTracker tracker;          ///< the window's features so far
+  FeatureTracker tracker;          ///< the (first) window's features so far
+  FeatureTracker later_tracker;    ///< the later window's (sized as the first's when there is none; unused then)
   GpcWorkspace gpc;                ///< prediction scratch
-  Eigen::VectorXd probability;     ///< dim C: η_c, one-vs-rest, do NOT sum to 1 (decision input)
+  /// dim C: η_c, one-vs-rest, do NOT sum to 1: the η of the window whose decision is the outcome.
+  Eigen::VectorXd probability;
   Eigen::VectorXd distribution;    ///< dim C: η normalised to sum 1 (heuristic, display only)
-  int decision = kUnknownTask;     ///< decided task index, or kUnknownTask
+  Eigen::VectorXd first_probability;  ///< dim C: the first window's η
+  Eigen::VectorXd later_probability;  ///< dim C: the later window's η (0.5 until it starts)
+  Eigen::VectorXd later_from;         ///< dim F: scratch, where the later window starts
+  int first_decision = kUnknownTask;  ///< the rule on the first window's η
+  int later_decision = kUnknownTask;  ///< the rule on the later window's η
+  /// The outcome: later_decision where first_decision is unknown or the later window is complete
+  /// (it overrides the first once it has seen its whole stretch), else first_decision.
+  int decision = kUnknownTask;
   int updates = 0;                 ///< accepted observations since reset
 };
 
@@ -211,8 +254,8 @@ struct ObserveResult {
 
 /// Adds one observation y (dim F) to the stream: extends the window features (until complete),
 /// updates η (from TaskRecognizer::classifiers_at the new fill) and the normalised
-/// distribution, applies the decision rule. Allocation-free,
-/// O(C·(N·M·F + N²)) while the window fills, O(C) after.
+/// distribution, applies the decision rule; the same for the later window once the first has
+/// counted its offset. Allocation-free, O(C·(N·M·F + N²)) per window while it fills, O(C) after.
 /// @throws tandem::Error if ws does not fit the model or y has the wrong size (nothing changed).
 ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
                       const Eigen::Ref<const Eigen::VectorXd>& y);
