@@ -7,7 +7,8 @@ held out, loses its first DROP samples (so the recognizer's window starts DROP s
 motion), `tandem recognizer-train` on the other streams with the given flags, then `tandem
 recognize` of the held-out one. Prints per stream: right at the end, a wrong task ever, the first
 decision as a share of the whole (uncut) stream, η of the true task at the end; then the totals.
-The recognizer alone: no novelty test (a recognizer file, not a model file).
+The recognizer alone, one window (--later-window 0 before the given flags): no novelty test (a
+recognizer file, not a model file).
 
 Usage: recognition-later-window.py [--bin DIR] [--drop 30] [-- recognizer-train flags]
        e.g. -- --window 0.6 --relative --min-progress 0.5
@@ -54,7 +55,7 @@ def main():
             spec = []
             for t, v in sorted(tasks.items()):
                 spec += ["--task", "%s=%s" % (t, ",".join(v))]
-            subprocess.run([tandem, "recognizer-train"] + spec + HUMAN + a.flags + ["-o", rec], check=True,
+            subprocess.run([tandem, "recognizer-train"] + spec + HUMAN + ["--later-window", "0"] + a.flags + ["-o", rec], check=True,
                            capture_output=True)
             subprocess.run([tandem, "recognize", cut[f], "--recognizer", rec] + HUMAN + ["-o", steps], check=True,
                            capture_output=True)

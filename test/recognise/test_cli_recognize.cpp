@@ -98,11 +98,20 @@ TEST(CliRecognize, TrainThenRecognizeANewStream) {
     EXPECT_EQ(t.code, 0) << t.output;
     std::ifstream fin(j.path());
     const nlohmann::json doc = nlohmann::json::parse(fin);
-    const nlohmann::json& part = std::string(set) == "training" ? doc : doc.at("partial");
+    if (std::string(set) != "training" && !doc.contains(set)) return std::size_t{0};
+    const nlohmann::json& part = std::string(set) == "training" ? doc : doc.at(set);
     return part.at("training").at("task").size();
   };
   EXPECT_EQ(training_rows(""), 10u);
   EXPECT_EQ(training_rows("--point-fills"), 40u);
   EXPECT_EQ(training_rows("--partial-classifiers"), 10u);
   EXPECT_EQ(training_rows("--partial-classifiers", "partial"), 30u);
+  // The later window (default --later-window 1): one row per stream that goes on after it;
+  // --later-window 0: none. A value outside [0, 1] is refused.
+  EXPECT_EQ(training_rows("", "later"), 10u);
+  EXPECT_EQ(training_rows("--later-window 0", "later"), 0u);
+  r = run("recognizer-train --task " + tx + " --task " + ty + " --columns a,b --time-column t --later-window 1.5 -o " +
+          json.path());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.output.find("later-window"), std::string::npos) << r.output;
 }
