@@ -7,11 +7,11 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-#include <random>
 
 #include "tandem/core/error.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
 #include "tandem/recognise/task_recognizer.hpp"
+#include "shared_start_fixture.hpp"
 
 using namespace tandem::recognise;
 using tandem::io::Demonstration;
@@ -19,29 +19,9 @@ using tandem::io::Demonstration;
 namespace {
 
 // Both tasks rise along +c for the first 30 % of the time, then "x" goes along +x and "y" along
-// +y; durations 1.5–2.3 s at 20 Hz, the turn and the speed vary a little.
+// +y; durations 1.5–2.3 s at 20 Hz, the turn and a drift vary a little.
 std::vector<TaskData> shared_start_tasks(unsigned seed, int per_task) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<TaskData> tasks{{"x", {}}, {"y", {}}};
-  for (int c = 0; c < 2; ++c)
-    for (int r = 0; r < per_task; ++r) {
-      const int T = 30 + 2 * r;
-      Demonstration d;
-      d.source = "synthetic";
-      d.dofs = {"a", "b", "c"};
-      d.time = Eigen::VectorXd::LinSpaced(T, 0.0, 0.05 * (T - 1));
-      d.position.resize(T, 3);
-      const double turn = 0.3 + 0.01 * n(rng), wobble_a = 0.01 * n(rng), wobble_b = 0.01 * n(rng);
-      for (int k = 0; k < T; ++k) {
-        const double s = static_cast<double>(k) / (T - 1);
-        const double up = std::min(s, turn), out = std::max(0.0, s - turn);
-        d.position.row(k) = Eigen::RowVector3d(wobble_a * s + (c == 0 ? out : 0.0), wobble_b * s + (c == 1 ? out : 0.0), up);
-      }
-      d.velocity = Eigen::MatrixXd::Zero(T, 3);
-      tasks[static_cast<size_t>(c)].demos.push_back(d);
-    }
-  return tasks;
+  return tandem::test::shared_start_tasks(seed, per_task, 0.3, 0.01, 2, 0.01);
 }
 
 RecognizerOptions short_window() {

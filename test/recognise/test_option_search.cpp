@@ -5,11 +5,11 @@
 // trained recognizer and its JSON.
 #include <gtest/gtest.h>
 
-#include <random>
 
 #include "tandem/core/error.hpp"
 #include "tandem/recognise/option_search.hpp"
 #include "tandem/recognise/recognizer_json.hpp"
+#include "shared_start_fixture.hpp"
 
 using namespace tandem::recognise;
 using tandem::io::Demonstration;
@@ -18,29 +18,7 @@ namespace {
 
 // Both tasks rise along +c for the first 40 % of the time, then task "x" goes along +x and
 // task "y" along +y; 2 % noise on the turn, durations 1.5–2.2 s at 20 Hz.
-std::vector<TaskData> shared_start_tasks(unsigned seed) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> n(0.0, 1.0);
-  std::vector<TaskData> tasks{{"x", {}}, {"y", {}}};
-  for (int c = 0; c < 2; ++c)
-    for (int r = 0; r < 5; ++r) {
-      const int T = 30 + 3 * r;
-      Demonstration d;
-      d.source = "synthetic";
-      d.dofs = {"a", "b", "c"};
-      d.time = Eigen::VectorXd::LinSpaced(T, 0.0, 0.05 * (T - 1));
-      d.position.resize(T, 3);
-      const double turn = 0.4 + 0.02 * n(rng);
-      for (int k = 0; k < T; ++k) {
-        const double s = static_cast<double>(k) / (T - 1);
-        const double up = std::min(s, turn), out = std::max(0.0, s - turn);
-        d.position.row(k) = c == 0 ? Eigen::RowVector3d(out, 0.0, up) : Eigen::RowVector3d(0.0, out, up);
-      }
-      d.velocity = Eigen::MatrixXd::Zero(T, 3);
-      tasks[static_cast<size_t>(c)].demos.push_back(d);
-    }
-  return tasks;
-}
+std::vector<TaskData> shared_start_tasks(unsigned seed) { return tandem::test::shared_start_tasks(seed, 5, 0.4, 0.02, 3); }
 
 }  // namespace
 
