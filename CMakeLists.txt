@@ -137,6 +137,7 @@ add_library(tandem SHARED
   src/recognise/laplace_gpc.cpp
   src/recognise/features.cpp
   src/recognise/task_recognizer.cpp
+  src/recognise/task_recognizer_training.cpp
   src/recognise/option_search.cpp
   src/recognise/novelty_monitor.cpp
   src/recognise/recognizer_json.cpp

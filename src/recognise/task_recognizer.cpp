@@ -5,29 +5,11 @@
 #include <set>
 #include <string>
 
+#include "later_window_start.hpp"
 #include "tandem/core/error.hpp"
-#include "tandem/recognise/option_search.hpp"
 
 namespace tandem::recognise {
 
-namespace {
-
-// Where the later window starts: at the point of the path where the first window has counted
-// `offset` (the first window is complete by then at the latest, as offset ≤ L_w), interpolated
-// on the segment from the first window's last counted sample `from` (its path then `before`) to
-// the sample y just added, so that it starts at the same point of the path whatever the
-// sampling. Returns false while the offset is not reached; else `from` becomes that point and
-// `lambda` its place on the segment, in [0, 1].
-bool later_start(const FeatureTracker& first, double offset, double before, Eigen::Ref<Eigen::VectorXd> from,
-                 const Eigen::Ref<const Eigen::VectorXd>& y, double& lambda) {
-  if (!(first.complete() || first.travelled() >= offset)) return false;
-  const double seg = first.travelled() - before;
-  lambda = seg > 0.0 ? std::clamp((offset - before) / seg, 0.0, 1.0) : 1.0;
-  from += lambda * (y - from);
-  return true;
-}
-
-}  // namespace
 
 std::string DecisionRule::validate() const {
   if (!(threshold > 0.5 && threshold < 1.0))
@@ -163,171 +145,6 @@ TaskRecognizer TaskRecognizer::with_selection(std::string selection) const {
   return copy;
 }
 
-std::vector<double> training_fills(const RecognizerOptions& options) {
-  std::vector<double> fills = options.prefix_fills;
-  const int M = options.features.points;
-  if (options.point_fills)
-    for (int j = 1; j + 1 < M; ++j) fills.push_back(double(j) / double(M - 1));
-  std::sort(fills.begin(), fills.end());
-  fills.erase(std::unique(fills.begin(), fills.end()), fills.end());
-  return fills;
-}
-
-TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
-                                     const RecognizerOptions& options,
-                                     RecognizerTrainReport* report) {
-  if (options.search) {
-    OptionSearchReport search;
-    RecognizerOptions chosen = search_recognizer_options(tasks, options, default_search_grid(), &search);
-    chosen.search = false;
-    RecognizerTrainReport rep;
-    TaskRecognizer r = train_task_recognizer(tasks, chosen, &rep).with_selection(search.summary());
-    rep.selection = r.selection();
-    if (report) *report = rep;
-    return r;
-  }
-  require(tasks.size() >= 2, "task recognizer training: one-vs-rest needs at least 2 tasks, got " +
-                                 std::to_string(tasks.size()));
-  std::string why = options.decision.validate();
-  require(why.empty(), "task recognizer training: " + why);
-  std::vector<std::string> names;
-  std::vector<io::Demonstration> all;
-  std::vector<int> task_of;
-  for (size_t c = 0; c < tasks.size(); ++c) {
-    require(!tasks[c].demos.empty(),
-            "task recognizer training: task '" + tasks[c].name + "' has no demonstrations");
-    names.push_back(tasks[c].name);
-    for (const auto& d : tasks[c].demos) {
-      all.push_back(d);
-      task_of.push_back(static_cast<int>(c));
-    }
-  }
-  for (double p : options.prefix_fills)
-    require(p > 0.0 && p < 1.0, "task recognizer training: prefix fills must be in (0, 1)");
-  require(options.later_offset >= 0.0 && options.later_offset <= 1.0,
-          "task recognizer training: the later window's offset must be in [0, 1] (of the first window's path), got " +
-              std::to_string(options.later_offset));
-  const FeatureWindow window = calibrate_window(all, options.features);
-  RecognizerTrainReport rep;
-  Eigen::VectorXi groups;
-  if (options.tie_length_scales) {
-    groups.resize(window.dim());
-    for (int d = 0; d < window.dim(); ++d) groups(d) = d % window.channels;
-  }
-  // One classifier per task (one-vs-rest) on the rows X of tasks `task`.
-  auto train_set = [&](const Eigen::MatrixXd& Xs, const Eigen::VectorXi& task, bool record) {
-    std::vector<LaplaceGpc> set;
-    for (size_t c = 0; c < tasks.size(); ++c) {
-      Eigen::VectorXd labels(Xs.rows());
-      for (Eigen::Index i = 0; i < Xs.rows(); ++i) labels(i) = task(i) == static_cast<int>(c) ? 1.0 : -1.0;
-      GpcTrainReport gr;
-      set.push_back(train_gpc(Xs, labels, groups, options.gpc, &gr));
-      if (record) {
-        rep.log_evidence.push_back(gr.log_evidence);
-        rep.iterations.push_back(gr.iterations);
-      }
-    }
-    return set;
-  };
-  std::vector<io::Demonstration> later_streams;
-  std::vector<int> later_task;
-  if (options.later_offset > 0.0)  // each stream from the sample at which the first window has counted the offset
-    for (size_t i = 0; i < all.size(); ++i) {
-      FeatureTracker ft(window);
-      const io::Demonstration& d = all[i];
-      for (Eigen::Index k = 0; k < d.position.rows(); ++k) {
-        Eigen::VectorXd from = ft.anchor();
-        const double before = ft.travelled();
-        ft.add(window, d.position.row(k).transpose());
-        double lambda = 1.0;
-        if (!later_start(ft, options.later_offset * window.path_length, before, from, d.position.row(k).transpose(),
-                         lambda))
-          continue;
-        // The stream from that point on: the point itself unless it is sample k.
-        const bool point = lambda < 1.0 && k > 0;
-        const Eigen::Index T = d.position.rows() - k + (point ? 1 : 0);
-        if (T < 2) break;
-        io::Demonstration cut;
-        cut.source = d.source;
-        cut.dofs = d.dofs;
-        cut.time.resize(T);
-        cut.position.resize(T, d.n_dof());
-        cut.time.tail(d.position.rows() - k) = d.time.tail(d.position.rows() - k);
-        cut.position.bottomRows(d.position.rows() - k) = d.position.bottomRows(d.position.rows() - k);
-        if (point) {
-          cut.time(0) = d.time(k) - (1.0 - lambda) * (d.time(k) - d.time(k - 1));
-          cut.position.row(0) = from.transpose();
-        }
-        cut.time.array() -= cut.time(0);
-        cut.velocity = Eigen::MatrixXd::Zero(T, d.n_dof());  // not used by the features
-        later_streams.push_back(std::move(cut));
-        later_task.push_back(task_of[i]);
-        break;
-      }
-    }
-  // The rows of window `w` from `streams`: each whole stream (if `whole`) and its beginning at
-  // each of `fills` (its features at the first sample whose window fill reaches it; none for a
-  // stream whose window is complete or ends before).
-  auto rows_of = [&](const FeatureWindow& w, const std::vector<io::Demonstration>& streams, const std::vector<int>& task,
-                     bool whole, const std::vector<double>& fills, Eigen::MatrixXd& X, Eigen::VectorXi& row_task) {
-    std::vector<Eigen::VectorXd> rows;
-    std::vector<int> rt;
-    std::vector<double> at;
-    if (whole) at.push_back(2.0);  // a fill never reached: the whole stream
-    at.insert(at.end(), fills.begin(), fills.end());
-    for (double p : at)
-      for (size_t i = 0; i < streams.size(); ++i) {
-        FeatureTracker ft(w);
-        const Eigen::MatrixXd& P = streams[i].position;
-        for (Eigen::Index k = 0; k < P.rows() && !ft.complete(); ++k) {
-          ft.add(w, P.row(k).transpose());
-          if (ft.progress(w) >= p) break;
-        }
-        if (p > 1.0 || ft.progress(w) >= p) {
-          rows.push_back(ft.features());
-          rt.push_back(task[i]);
-        }
-        if (p > 1.0 && ft.progress(w) < 1.0 && &streams == &all) ++rep.incomplete_windows;
-      }
-    X.resize(static_cast<Eigen::Index>(rows.size()), w.dim());
-    row_task.resize(X.rows());
-    for (Eigen::Index i = 0; i < X.rows(); ++i) {
-      X.row(i) = rows[static_cast<size_t>(i)].transpose();
-      row_task(i) = rt[static_cast<size_t>(i)];
-    }
-  };
-  Eigen::MatrixXd X;
-  Eigen::VectorXi train_task;
-  rows_of(window, all, task_of, true, training_fills(options), X, train_task);
-  std::vector<LaplaceGpc> classifiers = train_set(X, train_task, true);
-  std::vector<LaplaceGpc> partial;
-  Eigen::VectorXi partial_task;
-  if (options.partial_classifiers) {  // each stream's beginning at the point fills (and prefix fills)
-    RecognizerOptions po = options;
-    po.point_fills = true;
-    Eigen::MatrixXd Xp;
-    rows_of(window, all, task_of, false, training_fills(po), Xp, partial_task);
-    partial = train_set(Xp, partial_task, false);
-  }
-  LaterWindow later;
-  for (size_t c = 0; c < tasks.size() && options.later_offset > 0.0 && rep.no_later_window.empty(); ++c)
-    if (std::find(later_task.begin(), later_task.end(), static_cast<int>(c)) == later_task.end())
-      rep.no_later_window = "no stream of task '" + tasks[c].name + "' goes on after the later window's start (" +
-                            std::to_string(options.later_offset) + " of the first window's path)";
-  if (options.later_offset > 0.0 && rep.no_later_window.empty()) {
-    later.offset = options.later_offset * window.path_length;
-    later.window = calibrate_window(later_streams, options.features);
-    Eigen::MatrixXd Xl;
-    rows_of(later.window, later_streams, later_task, true, training_fills(options), Xl, later.train_task);
-    later.classifiers = train_set(Xl, later.train_task, false);
-  }
-  if (report) *report = rep;
-  return TaskRecognizer(std::move(names), window, std::move(classifiers), std::move(train_task), options.decision,
-                        options.approx)
-      .with_partial_classifiers(std::move(partial), std::move(partial_task))
-      .with_later(std::move(later));
-}
-
 RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
     : tracker(model.window()),
       later_tracker(model.has_later() ? model.later().window : model.window()),
@@ -408,7 +225,7 @@ ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
   ws.first_decision = decide(model.rule(), ws.first_probability, r.progress, ws.first_decision);
   double lambda = 1.0;
   const bool later_starts =
-      later_waits && later_start(ws.tracker, model.later().offset, path_before, ws.later_from, y, lambda);
+      later_waits && detail::later_start(ws.tracker, model.later().offset, path_before, ws.later_from, y, lambda);
   if (later_starts || (model.has_later() && !later_waits)) {  // the later window's samples, from its start
     const LaterWindow& lw = model.later();
     const bool later_was_complete = ws.later_tracker.complete();
