@@ -82,7 +82,7 @@ NoveltyTrace novelty_stream(const model::Bundle& bundle, const TaskRecognizer& r
           "novelty: the stream has " + std::to_string(demo.n_dof()) + " channels, the model observes " +
               std::to_string(F));
   NoveltyTrace tr;
-  recognise_stream(recognizer, demo.position, nullptr, nullptr);  // checks the stream
+  check_stream(recognizer, demo.position);
   NoveltyMonitor mon(bundle, options);
   RecognizerWorkspace ws(recognizer);
   tr.threshold = mon.threshold();

@@ -10,7 +10,6 @@
 
 namespace tandem::recognise {
 
-
 std::string DecisionRule::validate() const {
   if (!(threshold > 0.5 && threshold < 1.0))
     return "decision threshold must be in (0.5, 1) (0.5 is the prior far from the data), got " +
@@ -253,8 +252,7 @@ ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
   return r;
 }
 
-RecognizerWorkspace recognise_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions,
-                                     Eigen::MatrixXd* per_step, Eigen::VectorXi* decisions) {
+void check_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions) {
   const int F = model.window().channels;
   require(positions.cols() == F, "observation stream has " + std::to_string(positions.cols()) +
                                      " channels, the recognizer expects " + std::to_string(F));
@@ -263,6 +261,12 @@ RecognizerWorkspace recognise_stream(const TaskRecognizer& model, const Eigen::M
   for (Eigen::Index k = 0; k < positions.rows(); ++k)
     require(positions.row(k).allFinite(),
             "observation stream: sample " + std::to_string(k) + " contains NaN or Inf");
+}
+
+RecognizerWorkspace recognise_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions,
+                                     Eigen::MatrixXd* per_step, Eigen::VectorXi* decisions) {
+  check_stream(model, positions);
+  const int F = model.window().channels;
   RecognizerWorkspace ws(model);
   if (per_step) per_step->resize(positions.rows(), model.tasks());
   if (decisions) decisions->resize(positions.rows());

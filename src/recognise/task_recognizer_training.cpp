@@ -87,9 +87,8 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
         const double before = ft.travelled();
         ft.add(window, d.position.row(k).transpose());
         double lambda = 1.0;
-        if (!detail::later_start(ft, options.later_offset * window.path_length, before, from, d.position.row(k).transpose(),
-                         lambda))
-          continue;
+        const Eigen::VectorXd y = d.position.row(k).transpose();
+        if (!detail::later_start(ft, options.later_offset * window.path_length, before, from, y, lambda)) continue;
         // The stream from that point on: the point itself unless it is sample k.
         const bool point = lambda < 1.0 && k > 0;
         const Eigen::Index T = d.position.rows() - k + (point ? 1 : 0);

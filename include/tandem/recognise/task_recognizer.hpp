@@ -260,6 +260,11 @@ struct ObserveResult {
 ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
                       const Eigen::Ref<const Eigen::VectorXd>& y);
 
+/// Checks a whole stream (rows of `positions`, T×F) for recognise_stream(): throws tandem::Error
+/// on fewer than 2 rows ("observation window too short"), a column count other than the
+/// recognizer's or a non-finite value.
+void check_stream(const TaskRecognizer& model, const Eigen::MatrixXd& positions);
+
 /// Runs a whole stream (rows of `positions`, T×F) through a fresh workspace and returns the
 /// final state; when `per_step` is not null it receives T×C per-step probabilities η and
 /// `decisions` (if not null) the T per-step decisions. Throws tandem::Error on fewer than 2
