@@ -15,6 +15,7 @@ add_library(tandem_fuzz_core STATIC
   ${src}/model/bundle.cpp ${src}/model/bundle_json_writer.cpp ${src}/model/bundle_json_reader.cpp
   ${src}/model/bundle_file.cpp
   ${src}/recognise/laplace_gpc.cpp ${src}/recognise/features.cpp ${src}/recognise/task_recognizer.cpp
+  ${src}/recognise/task_recognizer_training.cpp
   ${src}/recognise/option_search.cpp
   ${src}/recognise/recognizer_json.cpp ${src}/recognise/bundle_recognizer.cpp ${src}/recognise/model_file.cpp
   ${src}/transport/daemon_config.cpp ${src}/transport/daemon_settings.cpp ${src}/io/manifest.cpp ${src}/gp/hyper_optimizer.cpp)
