@@ -10,6 +10,22 @@
 
 namespace tandem::recognise {
 
+namespace {
+
+// η of each task's classifier in `set` for `features` (allocation-free with a sized `gpc`).
+void set_probabilities(const std::vector<LaplaceGpc>& set, const Eigen::VectorXd& features, GpcWorkspace& gpc,
+                       ProbabilityApprox approx, Eigen::Ref<Eigen::VectorXd> eta) {
+  for (size_t c = 0; c < set.size(); ++c)
+    eta(static_cast<Eigen::Index>(c)) = set[c].probability(features, gpc, approx);
+}
+
+// The later window's size for the workspace: its own, or the first's when there is none.
+const FeatureWindow& later_or_first(const TaskRecognizer& model) {
+  return model.has_later() ? model.later().window : model.window();
+}
+
+}  // namespace
+
 std::string DecisionRule::validate() const {
   if (!(threshold > 0.5 && threshold < 1.0))
     return "decision threshold must be in (0.5, 1) (0.5 is the prior far from the data), got " +
@@ -126,7 +142,7 @@ Eigen::VectorXd TaskRecognizer::probabilities(const Eigen::VectorXd& features) c
   require(features.allFinite(), "task recognizer: feature vector contains NaN or Inf");
   GpcWorkspace ws(classifiers_.front().n());
   Eigen::VectorXd eta(tasks());
-  for (int c = 0; c < tasks(); ++c) eta(c) = classifier(c).probability(features, ws, approx_);
+  set_probabilities(classifiers_, features, ws, approx_, eta);
   return eta;
 }
 
@@ -146,7 +162,7 @@ TaskRecognizer TaskRecognizer::with_selection(std::string selection) const {
 
 RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
     : tracker(model.window()),
-      later_tracker(model.has_later() ? model.later().window : model.window()),
+      later_tracker(later_or_first(model)),
       gpc(model.max_training_rows()),
       probability(Eigen::VectorXd::Constant(model.tasks(), 0.5)),
       distribution(Eigen::VectorXd::Constant(model.tasks(), 1.0 / model.tasks())),
@@ -155,7 +171,7 @@ RecognizerWorkspace::RecognizerWorkspace(const TaskRecognizer& model)
       later_from(Eigen::VectorXd::Zero(model.window().channels)) {}
 
 bool RecognizerWorkspace::fits(const TaskRecognizer& model) const {
-  return tracker.fits(model.window()) && later_tracker.fits(model.has_later() ? model.later().window : model.window()) &&
+  return tracker.fits(model.window()) && later_tracker.fits(later_or_first(model)) &&
          gpc.kstar.size() == model.max_training_rows() && probability.size() == model.tasks();
 }
 
@@ -216,25 +232,21 @@ ObserveResult observe(const TaskRecognizer& model, RecognizerWorkspace& ws,
   ws.tracker.add(model.window(), y);
   ++ws.updates;
   r.progress = ws.tracker.progress(model.window());
-  if (!was_complete) {
-    const std::vector<LaplaceGpc>& set = model.classifiers_at(r.progress);
-    for (int c = 0; c < model.tasks(); ++c)
-      ws.first_probability(c) = set[static_cast<size_t>(c)].probability(ws.tracker.features(), ws.gpc, model.approx());
-  }
+  if (!was_complete)
+    set_probabilities(model.classifiers_at(r.progress), ws.tracker.features(), ws.gpc, model.approx(),
+                      ws.first_probability);
   ws.first_decision = decide(model.rule(), ws.first_probability, r.progress, ws.first_decision);
   double lambda = 1.0;
   const bool later_starts =
       later_waits && detail::later_start(ws.tracker, model.later().offset, path_before, ws.later_from, y, lambda);
-  if (later_starts || (model.has_later() && !later_waits)) {  // the later window's samples, from its start
+  if (model.has_later() && (!later_waits || later_starts)) {  // the later window's samples, from its start
     const LaterWindow& lw = model.later();
     const bool later_was_complete = ws.later_tracker.complete();
     if (later_starts && lambda < 1.0) ws.later_tracker.add(lw.window, ws.later_from);
     ws.later_tracker.add(lw.window, y);
     const double lp = ws.later_tracker.progress(lw.window);
     if (!later_was_complete)
-      for (int c = 0; c < model.tasks(); ++c)
-        ws.later_probability(c) =
-            lw.classifiers[static_cast<size_t>(c)].probability(ws.later_tracker.features(), ws.gpc, model.approx());
+      set_probabilities(lw.classifiers, ws.later_tracker.features(), ws.gpc, model.approx(), ws.later_probability);
     ws.later_decision = decide(model.rule(), ws.later_probability, lp, ws.later_decision);
   }
   // The later window's decision is the outcome where the first has none, and overrides the

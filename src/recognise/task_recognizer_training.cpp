@@ -10,6 +10,43 @@
 
 namespace tandem::recognise {
 
+namespace {
+
+// Stream `d` from where the later window starts (detail::later_start, as observe() finds it):
+// the point of the path at `offset` of the first window `window`, unless it is a sample, then
+// the samples after it, times from 0. False when the stream never gets there or has fewer than
+// 2 samples left.
+bool stream_after(const io::Demonstration& d, const FeatureWindow& window, double offset, io::Demonstration& cut) {
+  FeatureTracker ft(window);
+  for (Eigen::Index k = 0; k < d.position.rows(); ++k) {
+    Eigen::VectorXd from = ft.anchor();
+    const double before = ft.travelled();
+    const Eigen::VectorXd y = d.position.row(k).transpose();
+    ft.add(window, y);
+    double lambda = 1.0;
+    if (!detail::later_start(ft, offset, before, from, y, lambda)) continue;
+    const bool point = lambda < 1.0 && k > 0;  // the start is between samples k − 1 and k
+    const Eigen::Index rest = d.position.rows() - k, T = rest + (point ? 1 : 0);
+    if (T < 2) return false;
+    cut.source = d.source;
+    cut.dofs = d.dofs;
+    cut.time.resize(T);
+    cut.position.resize(T, d.n_dof());
+    cut.time.tail(rest) = d.time.tail(rest);
+    cut.position.bottomRows(rest) = d.position.bottomRows(rest);
+    if (point) {
+      cut.time(0) = d.time(k) - (1.0 - lambda) * (d.time(k) - d.time(k - 1));
+      cut.position.row(0) = from.transpose();
+    }
+    cut.time.array() -= cut.time(0);
+    cut.velocity = Eigen::MatrixXd::Zero(T, d.n_dof());  // not used by the features
+    return true;
+  }
+  return false;
+}
+
+}  // namespace
+
 std::vector<double> training_fills(const RecognizerOptions& options) {
   std::vector<double> fills = options.prefix_fills;
   const int M = options.features.points;
@@ -78,62 +115,40 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
   };
   std::vector<io::Demonstration> later_streams;
   std::vector<int> later_task;
-  if (options.later_offset > 0.0)  // each stream from the sample at which the first window has counted the offset
+  if (options.later_offset > 0.0)
     for (size_t i = 0; i < all.size(); ++i) {
-      FeatureTracker ft(window);
-      const io::Demonstration& d = all[i];
-      for (Eigen::Index k = 0; k < d.position.rows(); ++k) {
-        Eigen::VectorXd from = ft.anchor();
-        const double before = ft.travelled();
-        ft.add(window, d.position.row(k).transpose());
-        double lambda = 1.0;
-        const Eigen::VectorXd y = d.position.row(k).transpose();
-        if (!detail::later_start(ft, options.later_offset * window.path_length, before, from, y, lambda)) continue;
-        // The stream from that point on: the point itself unless it is sample k.
-        const bool point = lambda < 1.0 && k > 0;
-        const Eigen::Index T = d.position.rows() - k + (point ? 1 : 0);
-        if (T < 2) break;
-        io::Demonstration cut;
-        cut.source = d.source;
-        cut.dofs = d.dofs;
-        cut.time.resize(T);
-        cut.position.resize(T, d.n_dof());
-        cut.time.tail(d.position.rows() - k) = d.time.tail(d.position.rows() - k);
-        cut.position.bottomRows(d.position.rows() - k) = d.position.bottomRows(d.position.rows() - k);
-        if (point) {
-          cut.time(0) = d.time(k) - (1.0 - lambda) * (d.time(k) - d.time(k - 1));
-          cut.position.row(0) = from.transpose();
-        }
-        cut.time.array() -= cut.time(0);
-        cut.velocity = Eigen::MatrixXd::Zero(T, d.n_dof());  // not used by the features
-        later_streams.push_back(std::move(cut));
-        later_task.push_back(task_of[i]);
-        break;
-      }
+      io::Demonstration cut;
+      if (!stream_after(all[i], window, options.later_offset * window.path_length, cut)) continue;
+      later_streams.push_back(std::move(cut));
+      later_task.push_back(task_of[i]);
     }
-  // The rows of window `w` from `streams`: each whole stream (if `whole`) and its beginning at
-  // each of `fills` (its features at the first sample whose window fill reaches it; none for a
-  // stream whose window is complete or ends before).
+  // The rows of window `w` from `streams`: each whole stream (if `whole`; `incomplete`, if not
+  // null, counts those whose window it does not fill) and its beginning at each of `fills` (its
+  // features at the first sample whose window fill reaches it; none for a stream whose window is
+  // complete or ends before).
   auto rows_of = [&](const FeatureWindow& w, const std::vector<io::Demonstration>& streams, const std::vector<int>& task,
-                     bool whole, const std::vector<double>& fills, Eigen::MatrixXd& X, Eigen::VectorXi& row_task) {
+                     bool whole, const std::vector<double>& fills, Eigen::MatrixXd& X, Eigen::VectorXi& row_task,
+                     int* incomplete) {
     std::vector<Eigen::VectorXd> rows;
     std::vector<int> rt;
-    std::vector<double> at;
-    if (whole) at.push_back(2.0);  // a fill never reached: the whole stream
-    at.insert(at.end(), fills.begin(), fills.end());
-    for (double p : at)
+    if (whole)
+      for (size_t i = 0; i < streams.size(); ++i) {
+        double progress = 0.0;
+        rows.push_back(stream_features(w, streams[i].position, &progress));
+        rt.push_back(task[i]);
+        if (progress < 1.0 && incomplete) ++*incomplete;
+      }
+    for (double p : fills)
       for (size_t i = 0; i < streams.size(); ++i) {
         FeatureTracker ft(w);
-        const Eigen::MatrixXd& P = streams[i].position;
-        for (Eigen::Index k = 0; k < P.rows() && !ft.complete(); ++k) {
-          ft.add(w, P.row(k).transpose());
-          if (ft.progress(w) >= p) break;
+        for (Eigen::Index k = 0; k < streams[i].position.rows() && !ft.complete(); ++k) {
+          ft.add(w, streams[i].position.row(k).transpose());
+          if (ft.progress(w) >= p) {
+            rows.push_back(ft.features());
+            rt.push_back(task[i]);
+            break;
+          }
         }
-        if (p > 1.0 || ft.progress(w) >= p) {
-          rows.push_back(ft.features());
-          rt.push_back(task[i]);
-        }
-        if (p > 1.0 && ft.progress(w) < 1.0 && &streams == &all) ++rep.incomplete_windows;
       }
     X.resize(static_cast<Eigen::Index>(rows.size()), w.dim());
     row_task.resize(X.rows());
@@ -144,7 +159,7 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
   };
   Eigen::MatrixXd X;
   Eigen::VectorXi train_task;
-  rows_of(window, all, task_of, true, training_fills(options), X, train_task);
+  rows_of(window, all, task_of, true, training_fills(options), X, train_task, &rep.incomplete_windows);
   std::vector<LaplaceGpc> classifiers = train_set(X, train_task, true);
   std::vector<LaplaceGpc> partial;
   Eigen::VectorXi partial_task;
@@ -152,7 +167,7 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     RecognizerOptions po = options;
     po.point_fills = true;
     Eigen::MatrixXd Xp;
-    rows_of(window, all, task_of, false, training_fills(po), Xp, partial_task);
+    rows_of(window, all, task_of, false, training_fills(po), Xp, partial_task, nullptr);
     partial = train_set(Xp, partial_task, false);
   }
   LaterWindow later;
@@ -164,7 +179,7 @@ TaskRecognizer train_task_recognizer(const std::vector<TaskData>& tasks,
     later.offset = options.later_offset * window.path_length;
     later.window = calibrate_window(later_streams, options.features);
     Eigen::MatrixXd Xl;
-    rows_of(later.window, later_streams, later_task, true, training_fills(options), Xl, later.train_task);
+    rows_of(later.window, later_streams, later_task, true, training_fills(options), Xl, later.train_task, nullptr);
     later.classifiers = train_set(Xl, later.train_task, false);
   }
   if (report) *report = rep;

@@ -83,11 +83,11 @@ struct RecognizerOptions {
   /// "Early windows"). Off by default (`--partial-classifiers`).
   bool partial_classifiers = false;
   /// > 0: a second window later in the motion, with its own classifiers (docs/recognition.md "A
-  /// later window"). It starts at the first sample at which the first window has counted
-  /// `later_offset` × L_w of path (so it starts at the same point of the path whatever the
-  /// person's speed), its path length is calibrated as the first's (FeatureOptions, on the
-  /// streams from that sample on; start-relative features are relative to its own first
-  /// sample), and it is trained on the same fills. Online each window
+  /// later window"). It starts at the point of the path where the first window has counted
+  /// `later_offset` × L_w (interpolated between the samples around it, so it starts at the same
+  /// point whatever the person's speed and the sampling), its path length is calibrated as the first's (FeatureOptions, on the
+  /// streams from that point on; start-relative features are relative to that point), and it is
+  /// trained on the same fills. Online each window
   /// applies the decision rule to its own η; the outcome is the later window's decision where
   /// the first has none or once the later window is complete, else the first's. Not trained
   /// (RecognizerTrainReport::no_later_window says why) when a task has no stream that goes on
